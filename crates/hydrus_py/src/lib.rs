@@ -1,0 +1,22 @@
+//! `hydrus_pivot._core`: the compiled half of the `hydrus_pivot` Python package.
+//!
+//! This crate only converts types and errors; every computation lives in `hydrus_core` (and
+//! later `hydrus_sim`). Python-facing docs are in `python/hydrus_pivot/_core.pyi`.
+
+use pyo3::prelude::*;
+
+mod conv;
+mod errors;
+mod model;
+mod params;
+
+/// The compiled module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<params::PyRobotParams>()?;
+    m.add_class::<params::PyBoxParams>()?;
+    m.add_class::<model::PyRobotModel>()?;
+    m.add_class::<model::PyConfiguration>()?;
+    Ok(())
+}

@@ -1,0 +1,182 @@
+//! `RobotModel` and `Configuration` wrappers.
+
+use hydrus_core::{Configuration, RobotModel};
+use nalgebra::Vector3;
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::prelude::*;
+
+use crate::conv;
+use crate::errors::to_py;
+use crate::params::PyRobotParams;
+
+/// The robot model (see `_core.pyi`).
+#[pyclass(name = "RobotModel", module = "hydrus_pivot._core", frozen)]
+pub struct PyRobotModel {
+    pub inner: RobotModel,
+}
+
+#[pymethods]
+impl PyRobotModel {
+    #[new]
+    fn py_new(robot: PyRef<'_, PyRobotParams>) -> PyResult<Self> {
+        Ok(Self { inner: RobotModel::new(robot.inner.clone()).map_err(to_py)? })
+    }
+
+    #[getter]
+    fn params(&self) -> PyRobotParams {
+        PyRobotParams { inner: self.inner.params().clone() }
+    }
+
+    #[getter]
+    fn n_links(&self) -> usize {
+        self.inner.n_links()
+    }
+
+    #[pyo3(signature = (q, external_force = None, external_torque = None))]
+    fn at(
+        &self,
+        q: &Bound<'_, PyAny>,
+        external_force: Option<&Bound<'_, PyAny>>,
+        external_torque: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyConfiguration> {
+        let q = conv::vector(q, "q", self.inner.n_links() - 1)?;
+        let f = conv::vec3_or_zero(external_force, "external_force")?;
+        let t = conv::vec3_or_zero(external_torque, "external_torque")?;
+        Ok(PyConfiguration { inner: self.inner.at(&q, f, t).map_err(to_py)? })
+    }
+
+    fn joint_torques<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        ee_forces: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = conv::vector(q, "q", self.inner.n_links() - 1)?;
+        let (_, f) = conv::matrix(ee_forces, "ee_forces", Some(2), 3)?;
+        let forces = [Vector3::new(f[0], f[1], f[2]), Vector3::new(f[3], f[4], f[5])];
+        let s = self.inner.joint_torques(&q, &forces).map_err(to_py)?;
+        Ok(conv::to_array1(py, &s.torque))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("RobotModel(n_links={})", self.inner.n_links())
+    }
+}
+
+/// The model evaluated at one joint vector (see `_core.pyi`).
+#[pyclass(name = "Configuration", module = "hydrus_pivot._core", frozen)]
+pub struct PyConfiguration {
+    pub inner: Configuration,
+}
+
+#[pymethods]
+impl PyConfiguration {
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, &self.inner.q)
+    }
+    #[getter]
+    fn total_mass(&self) -> f64 {
+        self.inner.total_mass
+    }
+    #[getter]
+    fn cog<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, self.inner.cog.as_slice())
+    }
+    #[getter]
+    fn cog_yaw(&self) -> f64 {
+        self.inner.cog_yaw
+    }
+    #[getter]
+    fn inertia<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        conv::mat3(py, &self.inner.inertia)
+    }
+    #[getter]
+    fn link_origins<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        conv::vec3s(py, &self.inner.link_origins)
+    }
+    #[getter]
+    fn link_yaws<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, &self.inner.link_yaws)
+    }
+    #[getter]
+    fn rotor_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        conv::vec3s(py, &self.inner.rotor_positions)
+    }
+    #[getter]
+    fn rotor_positions_root<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        conv::vec3s(py, &self.inner.rotor_positions_root)
+    }
+    #[getter]
+    fn allocation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.inner.allocation.len();
+        let data = (0..4).flat_map(|r| self.inner.allocation.iter().map(move |c| c[r])).collect();
+        conv::to_array2(py, 4, n, data)
+    }
+    #[getter]
+    fn external_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, self.inner.external_force.as_slice())
+    }
+    #[getter]
+    fn external_torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, self.inner.external_torque.as_slice())
+    }
+    #[getter]
+    fn hover_thrust<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, &self.inner.hover_thrust)
+    }
+    #[getter]
+    fn thrust_variance(&self) -> f64 {
+        self.inner.thrust_variance
+    }
+    #[getter]
+    fn authority<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, &self.inner.authority)
+    }
+    #[getter]
+    fn fc_t_min(&self) -> f64 {
+        self.inner.fc_t_min
+    }
+    #[getter]
+    fn fc_rp_min(&self) -> f64 {
+        self.inner.fc_rp_min
+    }
+    #[getter]
+    fn is_feasible(&self) -> bool {
+        self.inner.is_feasible()
+    }
+    #[getter]
+    fn infeasible_reason(&self) -> Option<String> {
+        self.inner.infeasibility.as_ref().map(|r| r.to_string())
+    }
+    #[getter]
+    fn infeasible_kind(&self) -> Option<&'static str> {
+        self.inner.infeasibility.as_ref().map(|r| r.kind())
+    }
+    #[getter]
+    fn ee_positions<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        self.inner.ee_positions.map(|p| conv::vec3s(py, &p)).transpose()
+    }
+    #[getter]
+    fn ee_jacobians<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray3<f64>>>> {
+        let Some(j) = &self.inner.ee_jacobians else { return Ok(None) };
+        let cols = j[0].len() / 2;
+        let data: Vec<f64> = j.iter().flat_map(|m| m.iter().copied()).collect();
+        Ok(Some(PyArray1::from_vec(py, data).reshape([2, 2, cols])?))
+    }
+    #[getter]
+    fn joint_torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        conv::to_array1(py, &self.inner.joint_torque)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.inner;
+        format!(
+            "Configuration(q={:?}, total_mass={:.4}, hover_thrust={:?}, feasible={})",
+            c.q,
+            c.total_mass,
+            c.hover_thrust.iter().map(|f| (f * 1e4).round() / 1e4).collect::<Vec<_>>(),
+            c.is_feasible()
+        )
+    }
+}

@@ -1,0 +1,25 @@
+"""hydrus_pivot: simulator, planner and controller for aerial pivoting with HYDRUS.
+
+A transformable multilink drone (4 links, 3 yaw joints, 4 rotors) grasps the far end of a long
+box lying on the ground and turns it upright about its other edge (Shi et al., ICRA 2020).
+
+Units are SI throughout (m, kg, s, N, rad); the world frame is z up; see DESIGN.md §3.
+"""
+
+from __future__ import annotations
+
+from . import errors
+from ._core import BoxParams, Configuration, RobotModel, RobotParams, __version__
+from .errors import HydrusError, InfeasibleError, InvalidParamsError
+
+__all__ = [
+    "BoxParams",
+    "Configuration",
+    "HydrusError",
+    "InfeasibleError",
+    "InvalidParamsError",
+    "RobotModel",
+    "RobotParams",
+    "__version__",
+    "errors",
+]

@@ -1,0 +1,292 @@
+"""Typed stubs of the compiled module ``hydrus_pivot._core``.
+
+Units are SI (m, kg, s, N, N·m, rad). Positions of parts are in the robot's root frame (link 1's
+frame); inertia, rotor positions, the allocation and external wrenches are in the CoG frame C
+(origin at the centre of mass, axes of the baselink). Arrays are float64 numpy arrays.
+"""
+
+from os import PathLike
+from typing import Any, Self
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+"""Anything ``numpy.asarray`` accepts (lists, tuples, arrays of any numeric dtype)."""
+FloatArray = npt.NDArray[np.float64]
+
+__version__: str
+
+class RobotParams:
+    """Parameters of a HYDRUS-type planar multilink robot (validated at construction).
+
+    The default is the lab's quad ``default_mode_201907`` (lumped per link exactly as the lab's
+    model code lumps its URDF) plus the paper's two end effectors (assumed dimensions, see
+    DESIGN.md §4.1). Instances are immutable; use :meth:`replace` for a modified copy.
+    """
+
+    def __init__(self) -> None:
+        """The default quad with end effectors (same as ``RobotParams.hydrus()``)."""
+    def __eq__(self, other: object) -> bool: ...
+    @classmethod
+    def hydrus(cls, n_links: int = 4, end_effectors: bool = True) -> Self:
+        """The HYDRUS preset with ``n_links`` links built from the lab's link modules.
+
+        Args:
+            n_links: Number of links (>= 3); 4 is the lab's quad, 6 the hexa preset.
+            end_effectors: Fit the two end effectors (arm, FT sensor, soft sphere).
+
+        Raises:
+            InvalidParamsError: If ``n_links < 3``.
+        """
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> Self:
+        """Loads and validates a TOML file (format of ``hydrus_pivot/data/hydrus_quad.toml``).
+
+        Raises:
+            InvalidParamsError: Naming the field path (e.g. ``links[1].com``) for bad values,
+                wrong array lengths or unknown keys.
+            OSError: If the file cannot be read.
+        """
+    @classmethod
+    def from_toml_str(cls, text: str) -> Self:
+        """Like :meth:`from_toml` but from TOML text."""
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Self:
+        """Builds from a dict with the TOML layout (the inverse of :meth:`to_dict`)."""
+    def to_toml(self) -> str:
+        """TOML text that round-trips through :meth:`from_toml_str`."""
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict with the TOML layout."""
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with top-level fields replaced (dict values merge one level deep).
+
+        Example: ``robot.replace(thrust_max=18.0, end_effector={"arm_angle": 0.2})``;
+        ``end_effector=None`` removes the end effectors.
+        """
+    @property
+    def n_links(self) -> int:
+        """Number of links n."""
+    @property
+    def n_joints(self) -> int:
+        """Number of joints n - 1."""
+    @property
+    def link_length(self) -> float:
+        """Joint-to-joint link length, m."""
+    @property
+    def link_masses(self) -> list[float]:
+        """Lumped link masses without end effectors, kg."""
+    @property
+    def thrust_min(self) -> float:
+        """Minimum rotor thrust, N."""
+    @property
+    def thrust_max(self) -> float:
+        """Maximum rotor thrust, N."""
+    @property
+    def joint_min(self) -> float:
+        """Lower joint limit, rad."""
+    @property
+    def joint_max(self) -> float:
+        """Upper joint limit, rad."""
+    @property
+    def joint_effort(self) -> float:
+        """Joint servo effort limit, N·m."""
+    @property
+    def gravity(self) -> float:
+        """Gravitational acceleration, m/s²."""
+    @property
+    def m_f_rate(self) -> float:
+        """Rotor drag-moment rate κ, m (yaw moment σ κ F per rotor)."""
+    @property
+    def baselink(self) -> int:
+        """Baselink as a 1-based link number (2: the flight controller's link)."""
+    @property
+    def has_end_effectors(self) -> bool:
+        """Whether the two end effectors are fitted."""
+
+class BoxParams:
+    """The box to pivot: lying along +x with its pivot edge at x = 0 (validated).
+
+    Args:
+        length: Length along the box axis, m (the paper's 1.08 m "height" when upright).
+        width: Width across the two grasped side faces (y), m.
+        height: Thickness in the pivot plane (z when lying flat), m.
+        mass: Mass, kg (uniform density).
+        mu: Box-ground Coulomb friction coefficient.
+        grasp_from_end: Grasp point's distance from the far end along the axis, m.
+
+    Raises:
+        InvalidParamsError: Naming the field for non-finite or out-of-range values.
+    """
+
+    def __init__(
+        self,
+        length: float = 1.08,
+        width: float = 0.26,
+        height: float = 0.26,
+        mass: float = 1.06,
+        mu: float = 0.5,
+        grasp_from_end: float = 0.05,
+    ) -> None: ...
+    def __eq__(self, other: object) -> bool: ...
+    @classmethod
+    def paper(cls) -> Self:
+        """The paper's box: 1.08 x 0.26 x 0.26 m, 1.06 kg, μ = 0.5, grasped 0.05 m from the end."""
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> Self:
+        """Loads and validates a TOML file (format of ``hydrus_pivot/data/box_paper.toml``)."""
+    @classmethod
+    def from_toml_str(cls, text: str) -> Self:
+        """Like :meth:`from_toml` but from TOML text."""
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Self:
+        """Builds from a dict with the TOML layout."""
+    def to_toml(self) -> str:
+        """TOML text."""
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict with the TOML layout."""
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with fields replaced."""
+    @property
+    def length(self) -> float:
+        """Length along the box axis, m."""
+    @property
+    def width(self) -> float:
+        """Width across the grasped faces, m."""
+    @property
+    def height(self) -> float:
+        """Thickness in the pivot plane, m."""
+    @property
+    def mass(self) -> float:
+        """Mass, kg."""
+    @property
+    def mu(self) -> float:
+        """Box-ground friction coefficient."""
+    @property
+    def grasp_from_end(self) -> float:
+        """Grasp point's distance from the far end, m."""
+
+class Configuration:
+    """The model evaluated at one joint vector (immutable snapshot)."""
+
+    @property
+    def q(self) -> FloatArray:
+        """Joint angles, rad, shape (n-1,)."""
+    @property
+    def total_mass(self) -> float:
+        """Total mass M including end effectors, kg."""
+    @property
+    def cog(self) -> FloatArray:
+        """Centre of mass in the root frame, m, shape (3,)."""
+    @property
+    def cog_yaw(self) -> float:
+        """Yaw of the CoG frame C (the baselink's) in the root frame, rad."""
+    @property
+    def inertia(self) -> FloatArray:
+        """Inertia about the CoG in frame C, kg·m², shape (3, 3)."""
+    @property
+    def link_origins(self) -> FloatArray:
+        """Link frame origins in the root frame, m, shape (n, 3)."""
+    @property
+    def link_yaws(self) -> FloatArray:
+        """Link frame yaws in the root frame, rad, shape (n,)."""
+    @property
+    def rotor_positions(self) -> FloatArray:
+        """Rotor thrust points relative to the CoG in frame C, m, shape (n, 3)."""
+    @property
+    def rotor_positions_root(self) -> FloatArray:
+        """Rotor thrust points in the root frame, m, shape (n, 3)."""
+    @property
+    def allocation(self) -> FloatArray:
+        """Allocation Q of eq. (3), shape (4, n): rows roll, pitch, yaw torque per N, thrust."""
+    @property
+    def external_force(self) -> FloatArray:
+        """External force on the robot used for the hover thrust, frame C, N, shape (3,)."""
+    @property
+    def external_torque(self) -> FloatArray:
+        """External torque about the CoG used for the hover thrust, frame C, N·m, shape (3,)."""
+    @property
+    def hover_thrust(self) -> FloatArray:
+        """Hover thrust F = Q⁻¹[-τ_ext; Mg - f_ext,z] (eq. 3; minimum-norm for n > 4), N, (n,).
+
+        For a singular Q the pseudo-inverse solution (as the lab's code) and
+        ``infeasible_reason == "singular allocation"``.
+        """
+    @property
+    def thrust_variance(self) -> float:
+        """Population variance of the hover thrust, N²."""
+    @property
+    def authority(self) -> FloatArray:
+        """Control authority mt(q): largest symmetric roll, pitch, yaw torque, N·m, shape (3,).
+
+        Zero for infeasible configurations; closed form for 4 rotors, an LP for more.
+        """
+    @property
+    def fc_t_min(self) -> float:
+        """The lab's fc_t_min (nearest face of the torque zonotope), N·m."""
+    @property
+    def fc_rp_min(self) -> float:
+        """The lab's fc_rp_min (2-D roll/pitch version), N·m."""
+    @property
+    def is_feasible(self) -> bool:
+        """Whether the configuration can hover (limits, collisions, allocation, thrust)."""
+    @property
+    def infeasible_reason(self) -> str | None:
+        """Human-readable first reason, e.g. ``"thrust out of limits: rotor 2 at 21.300 N"``."""
+    @property
+    def infeasible_kind(self) -> str | None:
+        """``"joint limit"``, ``"self-collision"``, ``"singular allocation"``,
+        ``"thrust out of limits"`` or None."""
+    @property
+    def ee_positions(self) -> FloatArray | None:
+        """Head and tail end-effector sphere centres in the root frame, m, shape (2, 3)."""
+    @property
+    def ee_jacobians(self) -> FloatArray | None:
+        """Planar Jacobians of both sphere centres, shape (2, 2, n+2).
+
+        Columns: [x_root, y_root, yaw_root, q_1, ..., q_{n-1}]; rows: x, y.
+        """
+    @property
+    def joint_torque(self) -> FloatArray:
+        """Static joint torques holding the shape in hover (drag moments), N·m, shape (n-1,)."""
+
+class RobotModel:
+    """The configuration-dependent rigid-body model of a robot (eq. (3)-(6) inputs)."""
+
+    def __init__(self, robot: RobotParams) -> None: ...
+    @property
+    def params(self) -> RobotParams:
+        """The parameters the model was built from."""
+    @property
+    def n_links(self) -> int:
+        """Number of links n."""
+    def at(
+        self,
+        q: ArrayLike,
+        external_force: ArrayLike | None = None,
+        external_torque: ArrayLike | None = None,
+    ) -> Configuration:
+        """Evaluates the model at joint vector ``q``.
+
+        Args:
+            q: Joint angles, rad, shape (n-1,).
+            external_force: External force on the robot, frame C, N, shape (3,).
+            external_torque: External torque about the CoG, frame C, N·m, shape (3,).
+
+        Raises:
+            InvalidParamsError: For a wrong shape or non-finite values (naming the argument).
+        """
+    def joint_torques(self, q: ArrayLike, ee_forces: ArrayLike) -> FloatArray:
+        """Static joint torques (eq. 5) with forces on the head and tail end effectors.
+
+        The hover thrust balances the vertical force and all moments; an in-plane net force is
+        carried by a small tilt of the thrust, shared by the rotors in proportion to their
+        thrust, so the robot is in exact quasi-static equilibrium.
+
+        Args:
+            q: Joint angles, rad, shape (n-1,).
+            ee_forces: Forces acting on the head and tail spheres, root frame, N, shape (2, 3).
+
+        Returns:
+            Joint torques the servos apply, N·m, shape (n-1,).
+        """

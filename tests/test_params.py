@@ -1,0 +1,115 @@
+"""Parameters: presets, TOML/dict round trips, shipped data files, validation messages."""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import hydrus_pivot as hp
+
+DATA = files("hydrus_pivot") / "data"
+
+
+def test_shipped_toml_files_equal_the_presets() -> None:
+    quad = hp.RobotParams.from_toml(Path(str(DATA / "hydrus_quad.toml")))
+    assert quad == hp.RobotParams.hydrus()
+    hexa = hp.RobotParams.from_toml(Path(str(DATA / "hydrus_hexa.toml")))
+    assert hexa == hp.RobotParams.hydrus(n_links=6)
+    assert hp.BoxParams.from_toml(str(DATA / "box_paper.toml")) == hp.BoxParams.paper()
+
+
+def test_lab_link_table_is_the_default() -> None:
+    # HYDRUS_MASS.md table (b): lumped link masses of default_mode_201907.
+    masses = hp.RobotParams.hydrus().link_masses
+    assert masses == pytest.approx([1.04512, 0.69665, 0.88773, 1.0951], abs=1e-9)
+
+
+def test_toml_and_dict_round_trips(tmp_path: Path) -> None:
+    for robot in (hp.RobotParams.hydrus(), hp.RobotParams.hydrus(6, end_effectors=False)):
+        assert hp.RobotParams.from_toml_str(robot.to_toml()) == robot
+        assert hp.RobotParams.from_dict(robot.to_dict()) == robot
+        path = tmp_path / "robot.toml"
+        path.write_text(robot.to_toml())
+        assert hp.RobotParams.from_toml(path) == robot
+        as_dict = {k: v for k, v in robot.to_dict().items() if v is not None}
+        assert tomllib.loads(robot.to_toml()) == as_dict
+    box = hp.BoxParams(mass=2.0, mu=0.7)
+    assert hp.BoxParams.from_toml_str(box.to_toml()) == box
+    assert hp.BoxParams.from_dict(box.to_dict()) == box
+
+
+def test_replace_merges_and_validates() -> None:
+    robot = hp.RobotParams.hydrus()
+    r2 = robot.replace(thrust_max=18.0, end_effector={"arm_angle": 0.2})
+    assert r2.thrust_max == 18.0
+    assert r2.to_dict()["end_effector"]["arm_angle"] == 0.2
+    assert (
+        r2.to_dict()["end_effector"]["arm_length"] == robot.to_dict()["end_effector"]["arm_length"]
+    )
+    assert not robot.replace(end_effector=None).has_end_effectors
+    with pytest.raises(hp.InvalidParamsError, match="thrust_min"):
+        robot.replace(thrust_max=0.5)
+
+
+def _broken(mutate: Any) -> dict[str, Any]:
+    d = copy.deepcopy(hp.RobotParams.hydrus().to_dict())
+    mutate(d)
+    return d
+
+
+@pytest.mark.parametrize(
+    ("field", "mutate"),
+    [
+        ("links[1].mass", lambda d: d["links"][1].__setitem__("mass", -0.5)),
+        ("links[2].mass", lambda d: d["links"][2].__setitem__("mass", 0.0)),
+        ("links[0].com[1]", lambda d: d["links"][0]["com"].__setitem__(1, math.nan)),
+        ("links[3].inertia", lambda d: d["links"][3].__setitem__("inertia", [1, 1, 1, 2, 0, 0])),
+        ("links[1].com", lambda d: d["links"][1].__setitem__("com", [0.3, 0.0])),
+        ("links[0].inertia", lambda d: d["links"][0].__setitem__("inertia", [1e-3] * 5)),
+        ("link_length", lambda d: d.__setitem__("link_length", -0.6)),
+        ("link_length", lambda d: d.__setitem__("link_length", math.inf)),
+        ("thrust_min", lambda d: d.__setitem__("thrust_min", 25.0)),
+        ("gravity", lambda d: d.__setitem__("gravity", math.nan)),
+        ("links", lambda d: d.__setitem__("links", d["links"][:2])),
+        ("baselink", lambda d: d.__setitem__("baselink", 7)),
+        ("end_effector.sphere_radius", lambda d: d["end_effector"].__setitem__("sphere_radius", 0)),
+        ("links[0].rotor_direction", lambda d: d["links"][0].__setitem__("rotor_direction", 0.5)),
+        ("mass_typo", lambda d: d["links"][0].__setitem__("mass_typo", 1.0)),
+    ],
+)
+def test_robot_validation_names_the_field(field: str, mutate: Any) -> None:
+    with pytest.raises(hp.InvalidParamsError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        hp.RobotParams.from_dict(_broken(mutate))
+
+
+def test_invalid_params_error_is_a_value_error() -> None:
+    with pytest.raises(ValueError, match="n_links"):
+        hp.RobotParams.hydrus(n_links=2)
+    assert issubclass(hp.InvalidParamsError, hp.HydrusError)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"mass": -1.0}, "mass"),
+        ({"mass": math.nan}, "mass"),
+        ({"length": 0.0}, "length"),
+        ({"width": -0.2}, "width"),
+        ({"mu": -0.1}, "mu"),
+        ({"grasp_from_end": 2.0}, "grasp_from_end"),
+    ],
+)
+def test_box_validation_names_the_field(kwargs: dict[str, float], field: str) -> None:
+    with pytest.raises(hp.InvalidParamsError, match=field):
+        hp.BoxParams(**kwargs)
+
+
+def test_missing_file_is_an_os_error(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        hp.RobotParams.from_toml(tmp_path / "nope.toml")
