@@ -11,6 +11,7 @@ from __future__ import annotations
 from . import errors
 from ._core import BoxParams, Configuration, RobotModel, RobotParams, __version__
 from .errors import HydrusError, InfeasibleError, InvalidParamsError
+from .planning import PivotPlan, PlannerWeights, plan_pivot
 
 __all__ = [
     "BoxParams",
@@ -18,8 +19,11 @@ __all__ = [
     "HydrusError",
     "InfeasibleError",
     "InvalidParamsError",
+    "PivotPlan",
+    "PlannerWeights",
     "RobotModel",
     "RobotParams",
     "__version__",
     "errors",
+    "plan_pivot",
 ]

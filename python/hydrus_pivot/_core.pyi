@@ -16,6 +16,8 @@ ArrayLike = npt.ArrayLike
 FloatArray = npt.NDArray[np.float64]
 
 __version__: str
+GRAVITY: float
+"""Standard gravity used throughout (the lab's model code), m/s²."""
 
 class RobotParams:
     """Parameters of a HYDRUS-type planar multilink robot (validated at construction).
@@ -290,3 +292,26 @@ class RobotModel:
         Returns:
             Joint torques the servos apply, N·m, shape (n-1,).
         """
+
+def plan_pivot(
+    box_params: BoxParams,
+    mu: float,
+    mu_ee: float,
+    step_deg: float,
+    grasp_from_end: float,
+    v_eps: float,
+    w_r: ArrayLike,
+    w_delta: ArrayLike,
+    warm_start: str,
+    squeeze_safety: float,
+    min_margin: float,
+    solver: str,
+) -> dict[str, Any]:
+    """The sequential force plan as a dict of arrays; use :func:`hydrus_pivot.plan_pivot`.
+
+    Releases the GIL while solving.
+
+    Raises:
+        InvalidParamsError: Naming the field for a bad input.
+        InfeasibleError: Naming θ when a step has no solution.
+    """

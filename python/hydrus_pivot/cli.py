@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -75,6 +76,50 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def _box_from_args(args: argparse.Namespace) -> _core.BoxParams:
+    """Box parameters from ``--box PATH`` and the override flags."""
+    box = _core.BoxParams.from_toml(args.box) if getattr(args, "box", None) else _core.BoxParams()
+    changes = {}
+    for flag, key in (("box_mass", "mass"), ("mu", "mu")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            changes[key] = value
+    return box.replace(**changes) if changes else box
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .planning import plan_pivot
+    from .plots import plot_plan
+    from .rundir import default_run_dir, run_dir
+
+    box = _box_from_args(args)
+    plan = plan_pivot(box, step_deg=args.step_deg, warm_start=args.warm_start)
+    out = Path(args.out) if args.out else default_run_dir("plan")
+    with run_dir(out) as tmp:
+        plan.to_npz(tmp / "plan.npz")
+        summary = plan.summary()
+        _write_json(tmp / "plan.json", {"inputs": plan.inputs, "summary": summary})
+        plot_plan(plan, tmp / "plan.png")
+    s = summary
+    print(f"Pivot force plan: {len(plan)} steps of {args.step_deg} deg, μ = {box.mu}")
+    peak, at = s["peak_grasp_force_n"], s["peak_grasp_force_angle_deg"]
+    print(f"  peak |f_R|        {peak:.3f} N at {at:.0f} deg")
+    print(
+        f"  peak lift f_R,z   {s['peak_lift_force_n']:.3f} N = "
+        f"{s['peak_lift_over_box_weight']:.3f} x box weight ({s['box_weight_n']:.3f} N)"
+    )
+    print(f"  min ε             {s['min_friction_residual_n']:.3f} N")
+    print(f"  min cone margin   {s['min_cone_margin_n']:.3f} N")
+    print(f"  CoM over pivot at {s['com_over_pivot_angle_deg']:.0f} deg")
+    print(f"  peak squeeze      {s['peak_squeeze_force_n']:.3f} N per end effector")
+    print(f"wrote {out}/plan.npz, plan.json, plan.png")
+    return 0
+
+
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
     p.add_argument("--n-links", type=int, default=4, help="links of the HYDRUS preset (default 4)")
@@ -97,6 +142,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_flags(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(handler=_cmd_model)
+
+    p = sub.add_parser("plan", help="the sequential grasp-force plan over the pivot (Sec. V)")
+    p.add_argument("--mu", type=float, help="box-ground friction coefficient (default 0.5)")
+    p.add_argument("--box-mass", type=float, help="box mass, kg (default 1.06)")
+    p.add_argument("--box", metavar="PATH", help="box parameters (TOML); default: the paper's")
+    p.add_argument("--step-deg", type=float, default=1.0, help="angle step, deg (must divide 90)")
+    p.add_argument(
+        "--warm-start", choices=["zero", "solve"], default="zero", help="first-step reference"
+    )
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/plan-<time>)")
+    p.set_defaults(handler=_cmd_plan)
     return parser
 
 

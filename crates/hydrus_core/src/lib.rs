@@ -11,6 +11,7 @@
 pub mod error;
 pub mod model;
 pub mod params;
+pub mod planning;
 
 pub use error::{HydrusError, Result};
 pub use model::{Configuration, Infeasibility, RobotModel};

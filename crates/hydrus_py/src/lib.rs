@@ -9,14 +9,17 @@ mod conv;
 mod errors;
 mod model;
 mod params;
+mod planning;
 
 /// The compiled module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("GRAVITY", hydrus_core::params::GRAVITY)?;
     m.add_class::<params::PyRobotParams>()?;
     m.add_class::<params::PyBoxParams>()?;
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<model::PyConfiguration>()?;
+    m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
     Ok(())
 }

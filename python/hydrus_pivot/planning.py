@@ -1,0 +1,223 @@
+"""The pivot force planner (paper Sec. V, eq. (7)-(11), Alg. 1) and its result type.
+
+The quasi-static 2-D problem lives in the world x-z plane: the box lies along +x with its pivot
+edge at the origin; θ is the box angle (0 lying flat, 90° upright). Forces in newtons, positions
+in metres, angles in radians unless the name ends in ``_deg``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["PivotPlan", "PlannerWeights", "plan_pivot"]
+
+
+@dataclass(frozen=True)
+class PlannerWeights:
+    """Weights of the QP (11); the cost is in newtons.
+
+    Attributes:
+        v_eps: Reward V_ε on the friction residual ε (dimensionless, >= 0).
+        w_r: Penalty W_R on the grasp force, symmetric PSD 2x2, 1/N.
+        w_delta: Penalty W_δ on the change of grasp force between steps, symmetric PSD, 1/N.
+            ``w_r + w_delta`` must be positive definite.
+    """
+
+    v_eps: float = 1.0
+    w_r: tuple[tuple[float, float], tuple[float, float]] = ((0.1, 0.0), (0.0, 0.1))
+    w_delta: tuple[tuple[float, float], tuple[float, float]] = ((10.0, 0.0), (0.0, 10.0))
+
+
+@dataclass(frozen=True)
+class PivotPlan:
+    """The sequential force plan, one row per box angle (ascending from 0 to 90°).
+
+    Attributes:
+        angle: Box angle θ, rad, shape (N,).
+        grasp_force: Total force f_R of both end effectors on the box (x, z), N, (N, 2).
+        ground_force: Ground force f_e on the box (x, z), N, (N, 2).
+        friction_residual: ε, N, (N,).
+        cone_margin: (-f_e,x + μ f_e,z, f_e,x + μ f_e,z), N, (N, 2).
+        grasp_point: Grasp point p_R(θ) in the world x-z plane, m, (N, 2).
+        box_com: Box centre of mass p_g(θ), world x-z, m, (N, 2).
+        squeeze_force: Squeeze each end effector needs, |f_R| / (2 μ_ee) · safety, N, (N,).
+        iterations: Interior-point iterations per step, (N,).
+        status: Solver status per step.
+        solve_time: Solver time per step, s, (N,).
+        inputs: The box and every option the plan was made with (JSON-serialisable).
+    """
+
+    angle: FloatArray
+    grasp_force: FloatArray
+    ground_force: FloatArray
+    friction_residual: FloatArray
+    cone_margin: FloatArray
+    grasp_point: FloatArray
+    box_com: FloatArray
+    squeeze_force: FloatArray
+    iterations: npt.NDArray[np.int64]
+    status: list[str]
+    solve_time: FloatArray
+    inputs: dict[str, Any] = field(default_factory=dict)
+
+    _ARRAYS = (
+        "angle",
+        "grasp_force",
+        "ground_force",
+        "friction_residual",
+        "cone_margin",
+        "grasp_point",
+        "box_com",
+        "squeeze_force",
+        "iterations",
+        "solve_time",
+    )
+
+    @property
+    def angle_deg(self) -> FloatArray:
+        """Box angle θ, degrees, shape (N,)."""
+        return np.degrees(self.angle)
+
+    def __len__(self) -> int:
+        return int(self.angle.shape[0])
+
+    def summary(self) -> dict[str, float]:
+        """Peak forces, the minimum margin and where the profile turns (JSON-ready)."""
+        mg = float(self.inputs["box"]["mass"]) * float(self.inputs["gravity"])
+        norm = np.hypot(self.grasp_force[:, 0], self.grasp_force[:, 1])
+        k_peak = int(np.argmax(norm))
+        k_fz = int(np.argmax(self.grasp_force[:, 1]))
+        delta = np.diff(self.grasp_force, axis=0)
+        step = np.hypot(delta[:, 0], delta[:, 1]) if len(delta) else np.zeros(1)
+        com_x = self.box_com[:, 0]
+        crossing = np.nonzero(np.sign(com_x[:-1]) != np.sign(com_x[1:]))[0]
+        return {
+            "peak_grasp_force_n": float(norm[k_peak]),
+            "peak_grasp_force_angle_deg": float(self.angle_deg[k_peak]),
+            "peak_lift_force_n": float(self.grasp_force[k_fz, 1]),
+            "peak_lift_over_box_weight": float(self.grasp_force[k_fz, 1] / mg),
+            "box_weight_n": mg,
+            "min_friction_residual_n": float(self.friction_residual.min()),
+            "min_cone_margin_n": float(self.cone_margin.min()),
+            "max_force_step_n": float(step.max()),
+            "peak_squeeze_force_n": float(self.squeeze_force.max()),
+            "com_over_pivot_angle_deg": float(self.angle_deg[crossing[0] + 1])
+            if len(crossing)
+            else float("nan"),
+            "total_iterations": int(self.iterations.sum()),
+        }
+
+    def to_npz(self, path: str | Path) -> None:
+        """Writes every array plus the inputs (as JSON) to an ``.npz`` file."""
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        np.savez(
+            Path(path),
+            **arrays,
+            status=np.array(self.status),
+            inputs=np.array(json.dumps(self.inputs)),
+        )
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> PivotPlan:
+        """Reads a plan written by :meth:`to_npz`."""
+        with np.load(Path(path), allow_pickle=False) as z:
+            arrays = {name: np.array(z[name]) for name in cls._ARRAYS}
+            return cls(
+                **arrays,
+                status=[str(s) for s in z["status"]],
+                inputs=json.loads(str(z["inputs"])),
+            )
+
+
+def plan_pivot(
+    box: _core.BoxParams | None = None,
+    *,
+    mu: float | None = None,
+    step_deg: float = 1.0,
+    weights: PlannerWeights | None = None,
+    grasp_from_end: float | None = None,
+    warm_start: Literal["zero", "solve"] = "zero",
+    mu_ee: float = 1.0,
+    squeeze_safety: float = 1.5,
+    min_margin: float = 0.0,
+    solver: Literal["clarabel", "exact"] = "clarabel",
+) -> PivotPlan:
+    """Plans the grasp force over the pivot, θ from 0° to 90° (Alg. 1).
+
+    Args:
+        box: The box (default: the paper's).
+        mu: Box-ground friction coefficient (default: ``box.mu``).
+        step_deg: Angle step, degrees; must divide 90.
+        weights: QP weights (default :class:`PlannerWeights`).
+        grasp_from_end: Grasp point's distance from the far end, m (default: the box's).
+        warm_start: ``"zero"``: the first step's reference force is 0 as Alg. 1 writes;
+            ``"solve"``: it is the single-step optimum.
+        mu_ee: End-effector-box friction coefficient used for the squeeze force.
+        squeeze_safety: Safety factor on the squeeze force (>= 1).
+        min_margin: Smallest acceptable friction residual ε, N.
+        solver: ``"clarabel"`` (interior point, the reference) or ``"exact"`` (the closed-form
+            solution of the same QP: the forces satisfying (7)-(8) form a line, on which the
+            cost is a convex quadratic plus V_ε |f_R,x|; about 50x faster, agrees to 1e-6).
+
+    Returns:
+        The plan; nothing partial is ever returned.
+
+    Raises:
+        InvalidParamsError: For a bad input, naming the field.
+        InfeasibleError: Naming θ and the reason when a step has no solution.
+    """
+    box = box if box is not None else _core.BoxParams.paper()
+    weights = weights if weights is not None else PlannerWeights()
+    mu = box.mu if mu is None else float(mu)
+    grasp_from_end = box.grasp_from_end if grasp_from_end is None else float(grasp_from_end)
+    raw = _core.plan_pivot(
+        box,
+        mu,
+        float(mu_ee),
+        float(step_deg),
+        grasp_from_end,
+        float(weights.v_eps),
+        np.asarray(weights.w_r, dtype=np.float64),
+        np.asarray(weights.w_delta, dtype=np.float64),
+        warm_start,
+        float(squeeze_safety),
+        float(min_margin),
+        solver,
+    )
+    inputs = {
+        "box": box.to_dict(),
+        "mu": mu,
+        "mu_ee": float(mu_ee),
+        "step_deg": float(step_deg),
+        "grasp_from_end": grasp_from_end,
+        "weights": {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(weights).items()},
+        "warm_start": warm_start,
+        "squeeze_safety": float(squeeze_safety),
+        "min_margin": float(min_margin),
+        "solver": solver,
+        "gravity": _core.GRAVITY,
+    }
+    return PivotPlan(
+        angle=raw["angle"],
+        grasp_force=raw["grasp_force"],
+        ground_force=raw["ground_force"],
+        friction_residual=raw["friction_residual"],
+        cone_margin=raw["cone_margin"],
+        grasp_point=raw["grasp_point"],
+        box_com=raw["box_com"],
+        squeeze_force=raw["squeeze_force"],
+        iterations=raw["iterations"].astype(np.int64),
+        status=list(raw["status"]),
+        solve_time=raw["solve_time"],
+        inputs=inputs,
+    )

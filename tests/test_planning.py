@@ -1,0 +1,226 @@
+"""The pivot force planner against statics, two independent QP formulations and monotonicity."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import clarabel
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.optimize import minimize
+
+import hydrus_pivot as hp
+from hydrus_pivot.planning import PivotPlan, PlannerWeights, plan_pivot
+
+G = 9.80665
+BOX = hp.BoxParams.paper()
+
+
+def geometry(box: hp.BoxParams, theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grasp point and CoM in the world x-z plane, written independently of the library."""
+    rot = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    grasp = rot @ [box.length - box.grasp_from_end, box.height / 2]
+    com = rot @ [box.length / 2, box.height / 2]
+    return grasp, com
+
+
+def cross(a: np.ndarray, f: np.ndarray) -> float:
+    return float(a[0] * f[1] - a[1] * f[0])
+
+
+def reduced_qp(box, mu, weights, prev, theta, solver: str) -> np.ndarray:
+    """The same QP with f_e eliminated: variables (f_R,x, f_R,z, ε)."""
+    mg = box.mass * G
+    p_r, p_g = geometry(box, theta)
+    w_r, w_d = np.asarray(weights.w_r), np.asarray(weights.w_delta)
+    hess = np.zeros((3, 3))
+    hess[:2, :2] = 2 * (w_r + w_d)
+    lin = np.r_[-2 * w_d @ prev, -weights.v_eps]
+    a_eq = np.array([[-p_r[1], p_r[0], 0.0]])
+    b_eq = np.array([p_g[0] * mg])
+    # -f_e,x + μ f_e,z >= ε and f_e,x + μ f_e,z >= ε with f_e = (0, m g) - f_R; ε >= 0.
+    a_in = np.array([[-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]])
+    b_in = np.array([mu * mg, mu * mg, 0.0])
+    if solver == "clarabel":
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
+        s = clarabel.DefaultSolver(
+            sp.triu(sp.csc_matrix(hess)).tocsc(),
+            lin,
+            sp.csc_matrix(np.vstack([a_eq, a_in])),
+            np.r_[b_eq, b_in],
+            [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(3)],
+            st,
+        )
+        sol = s.solve()
+        assert sol.status == clarabel.SolverStatus.Solved
+        return np.asarray(sol.x)
+    res = minimize(
+        lambda x: 0.5 * x @ hess @ x + lin @ x,
+        x0=np.r_[prev, 0.0],
+        jac=lambda x: hess @ x + lin,
+        constraints=[
+            {"type": "eq", "fun": lambda x: a_eq @ x - b_eq, "jac": lambda x: a_eq},
+            {"type": "ineq", "fun": lambda x: b_in - a_in @ x, "jac": lambda x: -a_in},
+        ],
+        method="SLSQP",
+        options={"ftol": 1e-12, "maxiter": 1000},
+    )
+    assert res.success, res.message
+    return np.asarray(res.x)
+
+
+@pytest.fixture(scope="module")
+def plan() -> PivotPlan:
+    return plan_pivot(BOX)
+
+
+def test_every_step_is_in_equilibrium_inside_the_cone(plan: PivotPlan) -> None:
+    mg = BOX.mass * G
+    assert len(plan) == 91
+    np.testing.assert_allclose(plan.angle_deg, np.arange(91.0), atol=1e-12)
+    for k, theta in enumerate(plan.angle):
+        p_r, p_g = geometry(BOX, theta)
+        np.testing.assert_allclose(plan.grasp_point[k], p_r, atol=1e-12)
+        f_r, f_e = plan.grasp_force[k], plan.ground_force[k]
+        np.testing.assert_allclose(f_r + f_e, [0.0, mg], atol=1e-9)  # (7)
+        assert abs(cross(p_r, f_r) - cross(p_g, np.array([0.0, mg]))) < 1e-9  # (8), p_e = 0
+        eps = plan.friction_residual[k]
+        assert eps >= -1e-9
+        assert -f_e[0] + BOX.mu * f_e[1] >= eps - 1e-9  # (9)-(10)
+        assert f_e[0] + BOX.mu * f_e[1] >= eps - 1e-9
+    assert all(s in ("Solved", "AlmostSolved") for s in plan.status)
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "scipy"])
+def test_independent_formulations_agree(plan: PivotPlan, solver: str) -> None:
+    weights = PlannerWeights()
+    prev = np.zeros(2)
+    mg = BOX.mass * G
+    for k, theta in enumerate(plan.angle):
+        x = reduced_qp(BOX, BOX.mu, weights, prev, theta, solver)
+        np.testing.assert_allclose(plan.grasp_force[k], x[:2], atol=1e-6, err_msg=f"θ_{k}")
+        np.testing.assert_allclose(plan.ground_force[k], [-x[0], mg - x[1]], atol=1e-6)
+        assert abs(plan.friction_residual[k] - x[2]) < 1e-6
+        prev = x[:2]
+
+
+@pytest.mark.parametrize("warm_start", ["zero", "solve"])
+def test_exact_path_agrees_with_clarabel(plan: PivotPlan, warm_start: str) -> None:
+    ref = plan if warm_start == "zero" else plan_pivot(BOX, warm_start="solve")
+    exact = plan_pivot(BOX, solver="exact", warm_start=warm_start)
+    np.testing.assert_allclose(exact.grasp_force, ref.grasp_force, atol=1e-6)
+    np.testing.assert_allclose(exact.friction_residual, ref.friction_residual, atol=1e-6)
+
+
+def test_lift_at_zero_is_the_lever_rule_when_horizontal_force_vanishes() -> None:
+    # The single-step optimum at θ = 0 has f_R,x = 0 (the cost has a kink there), so the lift is
+    # exactly m g x_g / x_R: about half the weight with the grasp near the far end.
+    plan = plan_pivot(BOX, warm_start="solve")
+    mg = BOX.mass * G
+    p_r, p_g = geometry(BOX, 0.0)
+    assert abs(plan.grasp_force[0, 0]) < 1e-6
+    assert plan.grasp_force[0, 1] == pytest.approx(mg * p_g[0] / p_r[0], abs=1e-6)
+    assert 0.45 * mg < plan.grasp_force[0, 1] < 0.55 * mg
+
+
+def test_forces_follow_gravity_moment_sign_change(plan: PivotPlan) -> None:
+    turn = math.degrees(math.atan2(BOX.length, BOX.height))  # CoM over the pivot edge
+    mg = BOX.mass * G
+    gravity_moment = np.array([cross(geometry(BOX, t)[1], np.array([0, mg])) for t in plan.angle])
+    grasp_moment = np.array(
+        [cross(plan.grasp_point[k], plan.grasp_force[k]) for k in range(len(plan))]
+    )
+    before, after = plan.angle_deg < turn, plan.angle_deg > turn
+    assert np.all(gravity_moment[before] > 0) and np.all(gravity_moment[after] < 0)
+    assert np.all(grasp_moment[before] > 0) and np.all(grasp_moment[after] < 0)
+    assert plan.summary()["com_over_pivot_angle_deg"] == math.ceil(turn)
+
+
+def _max_step(p: PivotPlan) -> float:
+    return float(np.abs(np.diff(p.grasp_force, axis=0)).max())
+
+
+def test_monotonic_in_the_weights_and_mu() -> None:
+    steps = [
+        _max_step(plan_pivot(BOX, weights=PlannerWeights(w_delta=((w, 0), (0, w)))))
+        for w in (0.5, 5.0, 50.0)
+    ]
+    assert steps[0] > steps[1] > steps[2]
+    eps = [
+        plan_pivot(BOX, weights=PlannerWeights(v_eps=v)).friction_residual.mean()
+        for v in (0.5, 1.0, 2.0)
+    ]
+    assert eps[0] < eps[1] < eps[2]
+    margins = [plan_pivot(BOX, mu=mu).cone_margin.min() for mu in (0.3, 0.5, 0.8)]
+    assert margins[0] < margins[1] < margins[2]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"mu": -0.1}, "mu"),
+        ({"step_deg": 7.0}, "step_deg"),
+        ({"step_deg": 0.0}, "step_deg"),
+        ({"weights": PlannerWeights(v_eps=math.nan)}, "weights.v_eps"),
+        ({"weights": PlannerWeights(w_r=((1.0, 2.0), (2.0, 1.0)))}, "weights.w_r"),
+        ({"weights": PlannerWeights(w_delta=((1.0, 0.0), (0.5, 1.0)))}, "weights.w_delta"),
+        ({"weights": PlannerWeights(w_r=((0, 0), (0, 0)), w_delta=((0, 0), (0, 0)))}, "weights"),
+        ({"grasp_from_end": 1.5}, "grasp_from_end"),
+        ({"warm_start": "hot"}, "warm_start"),
+        ({"solver": "osqp"}, "solver"),
+    ],
+)
+def test_bad_inputs_name_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(hp.InvalidParamsError, match=field):
+        plan_pivot(BOX, **kwargs)
+
+
+def test_negative_mass_is_rejected_by_the_box() -> None:
+    with pytest.raises(hp.InvalidParamsError, match="mass"):
+        hp.BoxParams(mass=-1.0)
+
+
+def test_impossible_margin_raises_infeasible_naming_theta() -> None:
+    with pytest.raises(hp.InfeasibleError, match=r"θ = \d+\.\d+°"):
+        plan_pivot(BOX, mu=0.05, min_margin=3.0)
+
+
+def test_npz_round_trip(plan: PivotPlan, tmp_path: Path) -> None:
+    path = tmp_path / "plan.npz"
+    plan.to_npz(path)
+    back = PivotPlan.from_npz(path)
+    for name in PivotPlan._ARRAYS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(plan, name))
+    assert back.status == plan.status and back.inputs == plan.inputs
+
+
+def test_cli_plan_writes_the_run_folder(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    res = subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--mu", "0.6", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["plan.json", "plan.npz", "plan.png"]
+    meta = json.loads((out / "plan.json").read_text())
+    assert meta["inputs"]["mu"] == 0.6
+    assert meta["summary"]["peak_lift_force_n"] > 0
+    assert "peak lift" in res.stdout
+    bad = subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--step-deg", "7", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert bad.returncode == 1 and "step_deg" in bad.stderr
+    # The failed run left the previous folder untouched and no partial folder behind.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
