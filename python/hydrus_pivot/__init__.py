@@ -9,8 +9,17 @@ Units are SI throughout (m, kg, s, N, rad); the world frame is z up; see DESIGN.
 from __future__ import annotations
 
 from . import errors
-from ._core import BoxParams, Configuration, RobotModel, RobotParams, __version__
+from ._core import (
+    BoxParams,
+    Configuration,
+    RobotModel,
+    RobotParams,
+    Sim,
+    SimParams,
+    __version__,
+)
 from .errors import HydrusError, InfeasibleError, InvalidParamsError
+from .geometry import box_pose_on_edge
 from .planning import PivotPlan, PlannerWeights, plan_pivot
 
 __all__ = [
@@ -23,7 +32,10 @@ __all__ = [
     "PlannerWeights",
     "RobotModel",
     "RobotParams",
+    "Sim",
+    "SimParams",
     "__version__",
+    "box_pose_on_edge",
     "errors",
     "plan_pivot",
 ]

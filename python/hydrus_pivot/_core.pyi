@@ -315,3 +315,112 @@ def plan_pivot(
         InvalidParamsError: Naming the field for a bad input.
         InfeasibleError: Naming θ when a step has no solution.
     """
+
+class SimParams:
+    """Simulation parameters (validated; unknown keywords are rejected by name).
+
+    Every field has a default (1 kHz physics, the lab's simulated sensor noise, a 20 ms rotor
+    lag, downwash and ground effect on); pass keywords to change them, e.g.
+    ``SimParams(dt=0.001, seed=0, downwash_gain=1.0, ground_effect=True)``. Fields (SI units):
+    ``dt`` s, ``seed``, ``solver_iterations``, ``contact_frequency`` Hz,
+    ``contact_damping_ratio``, ``robot_friction``, ``rotor_time_constant`` s, ``servo_kp``
+    N·m/rad, ``servo_kd`` N·m·s/rad, ``downwash_gain``, ``jet_spread``,
+    ``box_drag_coefficient``, ``air_density`` kg/m³, ``ground_effect``,
+    ``ground_effect_min_height`` (× rotor radius), ``noise``, ``mocap_rate`` Hz,
+    ``mocap_position_noise`` m, ``mocap_attitude_noise`` rad, ``mocap_velocity_noise`` m/s,
+    ``mocap_angular_velocity_noise`` rad/s, ``gyro_noise`` rad/s, ``accel_noise`` m/s²,
+    ``encoder_resolution`` rad, ``ft_force_noise`` N, ``ft_torque_noise`` N·m,
+    ``ft_time_constant`` s.
+
+    Raises:
+        InvalidParamsError: Naming the field for a bad or unknown value.
+    """
+
+    def __init__(self, **kwargs: Any) -> None: ...
+    def __eq__(self, other: object) -> bool: ...
+    def __getattr__(self, name: str) -> Any: ...
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> Self:
+        """Loads and validates a TOML file with any subset of the fields."""
+    def to_toml(self) -> str:
+        """TOML text with every field."""
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as a plain dict."""
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with fields replaced."""
+
+class Sim:
+    """The simulated world: ground, optional box, and the robot (rapier3d-f64, 1 kHz).
+
+    Args:
+        robot: Robot parameters.
+        box_params: The box; None for a world without one. It lies flat with its pivot edge at
+            the origin unless ``box_pose`` is given.
+        sim: Simulation parameters (default ``SimParams()``).
+        q0: Initial joint angles, rad, shape (n-1,) (default 2π/n each).
+        robot_pose: Root (link 1) frame pose: (3,) position, m, or (7,) position and
+            quaternion ``[x, y, z, w]`` (default: standing on its legs at the origin).
+        box_pose: Box centre pose, (3,) or (7,) like ``robot_pose``.
+
+    Raises:
+        InvalidParamsError: For bad parameters or shapes, or bodies overlapping at the start.
+    """
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        box_params: BoxParams | None = None,
+        sim: SimParams | None = None,
+        q0: ArrayLike | None = None,
+        robot_pose: ArrayLike | None = None,
+        box_pose: ArrayLike | None = None,
+    ) -> None: ...
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+    @property
+    def steps(self) -> int:
+        """Physics steps taken."""
+    def run_open_loop(
+        self, thrust_cmd: ArrayLike, joint_target: ArrayLike, record_every: int = 1
+    ) -> dict[str, FloatArray]:
+        """Runs one physics step per row of commands, entirely in Rust (releases the GIL).
+
+        Args:
+            thrust_cmd: Rotor thrust commands, N, shape (T, n). A non-positive command disarms
+                the rotor (its thrust decays to 0); positive ones saturate to the limits.
+            joint_target: Joint targets of the servo PD, rad, (T, n-1) or (n-1,) for all steps.
+            record_every: Record every k-th step.
+
+        Returns:
+            The trajectory: arrays shaped (T', *shape), e.g. ``time`` (T',), ``link_position``
+            (T', n, 3), ``joint_angle`` (T', n-1), ``thrust`` (T', n), ``ee_force`` (T', 2, 3),
+            ``ft_head`` (T', 6), ``box_angle`` (T',). World frame, SI units, quaternions
+            ``[x, y, z, w]``; see the ``hydrus_sim::Trajectory`` docs for every column.
+
+        Raises:
+            InvalidParamsError: For a wrong shape or a non-finite command (nothing is run).
+        """
+    def set_rotor_state(self, thrust: ArrayLike) -> None:
+        """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""
+    def add_disturbance(
+        self,
+        body: str | int,
+        force: ArrayLike,
+        torque: ArrayLike | None = None,
+        point: ArrayLike | None = None,
+        start: float = 0.0,
+        end: float = ...,
+    ) -> None:
+        """A scripted external wrench on ``"box"`` or link ``i`` (0-based) in [start, end) s.
+
+        Args:
+            body: ``"box"`` or a link index.
+            force: World force, N, (3,).
+            torque: Additional world torque, N·m, (3,).
+            point: Application point in the body frame, m (default: the centre of mass).
+            start: Start time, s.
+            end: End time, s (exclusive; default never).
+        """
+    def state(self) -> dict[str, FloatArray]:
+        """A snapshot of the current state with the trajectory's keys (no time axis)."""

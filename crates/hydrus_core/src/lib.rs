@@ -8,6 +8,7 @@
 //! `L_{i+1} = L_i · Trans(l, 0, 0) · RotZ(q_i)` with `L_1` at the head end of the chain, and the
 //! CoG frame `C` at the total centre of mass with the baselink's axes.
 
+pub mod control;
 pub mod error;
 pub mod model;
 pub mod params;

@@ -10,6 +10,7 @@ mod errors;
 mod model;
 mod params;
 mod planning;
+mod sim;
 
 /// The compiled module.
 #[pymodule]
@@ -21,5 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<model::PyConfiguration>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
+    m.add_class::<sim::PySimParams>()?;
+    m.add_class::<sim::PySim>()?;
     Ok(())
 }

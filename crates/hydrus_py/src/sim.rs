@@ -1,0 +1,271 @@
+//! `SimParams` and `Sim` wrappers: the simulated world, run from Python once per batch.
+
+use std::sync::Mutex;
+
+use hydrus_sim::{
+    BodyRef, Disturbance, InitialState, OpenLoop, SimParams, SimWorld, Trajectory, run,
+};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyType};
+
+use crate::conv;
+use crate::errors::{invalid, to_py};
+use crate::params::{PyBoxParams, PyRobotParams};
+
+/// Simulation parameters (see `_core.pyi`).
+#[pyclass(name = "SimParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
+#[derive(Clone, PartialEq)]
+pub struct PySimParams {
+    pub inner: SimParams,
+}
+
+fn dict_json(d: Option<&Bound<'_, PyDict>>, py: Python<'_>) -> PyResult<String> {
+    match d {
+        Some(d) => py.import("json")?.call_method1("dumps", (d,))?.extract(),
+        None => Ok("{}".into()),
+    }
+}
+
+#[pymethods]
+impl PySimParams {
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn py_new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(Self { inner: SimParams::from_json(&dict_json(kwargs, py)?).map_err(to_py)? })
+    }
+
+    #[classmethod]
+    fn from_toml(_cls: &Bound<'_, PyType>, path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)?;
+        Ok(Self { inner: SimParams::from_toml(&text).map_err(to_py)? })
+    }
+
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        Ok(py
+            .import("json")?
+            .call_method1("loads", (self.inner.to_json(),))?
+            .cast_into::<PyDict>()?)
+    }
+
+    #[pyo3(signature = (**changes))]
+    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let d = self.to_dict(py)?;
+        if let Some(c) = changes {
+            d.update(c.as_mapping())?;
+        }
+        Ok(Self { inner: SimParams::from_json(&dict_json(Some(&d), py)?).map_err(to_py)? })
+    }
+
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        match self.to_dict(py)?.get_item(name)? {
+            Some(v) => Ok(v.unbind()),
+            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                "SimParams has no field {name:?}"
+            ))),
+        }
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("SimParams({})", self.to_dict(py)?.repr()?))
+    }
+}
+
+/// A pose argument: `(3,)` position or `(7,)` position + quaternion `[x, y, z, w]`.
+fn pose_arg(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vector3<f64>, UnitQuaternion<f64>)> {
+    let a = conv::array(obj, field)?;
+    let v = a.as_slice()?.to_vec();
+    let p = match v.len() {
+        3 | 7 => Vector3::new(v[0], v[1], v[2]),
+        n => {
+            return Err(invalid(
+                field,
+                format!("{n} values"),
+                "expected (3,) position or (7,) position + quaternion [x, y, z, w]",
+            ));
+        }
+    };
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(invalid(field, format!("{v:?}"), "must be finite"));
+    }
+    let q = if v.len() == 7 {
+        let raw = Quaternion::new(v[6], v[3], v[4], v[5]);
+        if (raw.norm() - 1.0).abs() > 1e-6 {
+            return Err(invalid(field, format!("{v:?}"), "quaternion must have unit norm"));
+        }
+        UnitQuaternion::from_quaternion(raw)
+    } else {
+        UnitQuaternion::identity()
+    };
+    Ok((p, q))
+}
+
+/// Converts a trajectory to a dict of `(T, *shape)` float64 arrays.
+pub fn trajectory_dict<'py>(py: Python<'py>, t: Trajectory) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let rows = t.len();
+    for col in t.columns() {
+        let mut shape = vec![rows];
+        shape.extend(&col.shape);
+        let arr = PyArray1::from_slice(py, &col.data).reshape(shape)?;
+        d.set_item(&col.name, arr)?;
+    }
+    Ok(d)
+}
+
+/// The simulated world (see `_core.pyi`).
+#[pyclass(name = "Sim", module = "hydrus_pivot._core")]
+pub struct PySim {
+    inner: Mutex<SimWorld>,
+}
+
+impl PySim {
+    fn world(&self) -> PyResult<std::sync::MutexGuard<'_, SimWorld>> {
+        self.inner.lock().map_err(|_| {
+            pyo3::exceptions::PyRuntimeError::new_err("the simulator panicked earlier")
+        })
+    }
+}
+
+#[pymethods]
+impl PySim {
+    #[new]
+    #[pyo3(signature = (robot, box_params = None, sim = None, q0 = None, robot_pose = None, box_pose = None))]
+    fn py_new(
+        robot: PyRef<'_, PyRobotParams>,
+        box_params: Option<PyRef<'_, PyBoxParams>>,
+        sim: Option<PyRef<'_, PySimParams>>,
+        q0: Option<&Bound<'_, PyAny>>,
+        robot_pose: Option<&Bound<'_, PyAny>>,
+        box_pose: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let r = &robot.inner;
+        let nj = r.n_joints();
+        let q = match q0 {
+            Some(o) if !o.is_none() => conv::vector(o, "q0", nj)?,
+            _ => vec![std::f64::consts::TAU / r.n_links() as f64; nj],
+        };
+        let (robot_position, robot_orientation) = match robot_pose {
+            Some(o) if !o.is_none() => pose_arg(o, "robot_pose")?,
+            _ => (Vector3::new(0.0, 0.0, r.leg_length), UnitQuaternion::identity()),
+        };
+        let box_pose = match box_pose {
+            Some(o) if !o.is_none() => Some(pose_arg(o, "box_pose")?),
+            _ => None,
+        };
+        let params = sim.map(|s| s.inner.clone()).unwrap_or_default();
+        let init = InitialState { q, robot_position, robot_orientation, box_pose };
+        let world = SimWorld::new(r, box_params.as_ref().map(|b| &b.inner), &params, &init)
+            .map_err(to_py)?;
+        Ok(Self { inner: Mutex::new(world) })
+    }
+
+    #[pyo3(signature = (thrust_cmd, joint_target, record_every = 1))]
+    fn run_open_loop<'py>(
+        &self,
+        py: Python<'py>,
+        thrust_cmd: &Bound<'py, PyAny>,
+        joint_target: &Bound<'py, PyAny>,
+        record_every: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut world = self.world()?;
+        let n = world.model().n_links();
+        let (steps, thrust) = conv::matrix(thrust_cmd, "thrust_cmd", None, n)?;
+        let target = {
+            let a = conv::array(joint_target, "joint_target")?;
+            if a.ndim() == 1 {
+                let row = conv::vector(joint_target, "joint_target", n - 1)?;
+                row.iter().copied().cycle().take(steps * (n - 1)).collect()
+            } else {
+                conv::matrix(joint_target, "joint_target", Some(steps), n - 1)?.1
+            }
+        };
+        let w: &mut SimWorld = &mut world;
+        let traj = py
+            .detach(|| {
+                let mut ctl = OpenLoop::new(&thrust, &target, n)?;
+                run(w, &mut ctl, steps, record_every)
+            })
+            .map_err(to_py)?;
+        trajectory_dict(py, traj)
+    }
+
+    fn set_rotor_state(&self, thrust: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut world = self.world()?;
+        let n = world.model().n_links();
+        let v = conv::vector(thrust, "thrust", n)?;
+        world.set_rotor_state(&v).map_err(to_py)
+    }
+
+    #[pyo3(signature = (body, force, torque = None, point = None, start = 0.0, end = f64::INFINITY))]
+    fn add_disturbance(
+        &self,
+        body: &Bound<'_, PyAny>,
+        force: &Bound<'_, PyAny>,
+        torque: Option<&Bound<'_, PyAny>>,
+        point: Option<&Bound<'_, PyAny>>,
+        start: f64,
+        end: f64,
+    ) -> PyResult<()> {
+        let body = if let Ok(s) = body.extract::<String>() {
+            match s.as_str() {
+                "box" => BodyRef::Box,
+                other => {
+                    return Err(invalid(
+                        "body",
+                        format!("{other:?}"),
+                        "expected \"box\" or a link index",
+                    ));
+                }
+            }
+        } else {
+            BodyRef::Link(
+                body.extract::<usize>()
+                    .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
+            )
+        };
+        let point = match point {
+            Some(p) if !p.is_none() => {
+                Some(Vector3::from_column_slice(&conv::vector(p, "point", 3)?))
+            }
+            _ => None,
+        };
+        let d = Disturbance {
+            body,
+            force: Vector3::from_column_slice(&conv::vector(force, "force", 3)?),
+            torque: conv::vec3_or_zero(torque, "torque")?,
+            point,
+            start,
+            end,
+        };
+        self.world()?.add_disturbance(d).map_err(to_py)
+    }
+
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let world = self.world()?;
+        let mut t = Trajectory::new(world.model().n_links(), world.box_params().is_some(), 1);
+        t.record(&world);
+        let d = trajectory_dict(py, t)?;
+        // A snapshot: drop the leading length-1 time axis.
+        let out = PyDict::new(py);
+        for (k, v) in d.iter() {
+            out.set_item(k, v.get_item(0)?)?;
+        }
+        Ok(out)
+    }
+
+    #[getter]
+    fn time(&self) -> PyResult<f64> {
+        Ok(self.world()?.time())
+    }
+
+    #[getter]
+    fn steps(&self) -> PyResult<u64> {
+        Ok(self.world()?.steps())
+    }
+}

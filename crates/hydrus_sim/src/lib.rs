@@ -1,0 +1,20 @@
+//! `hydrus_sim`: the world `hydrus_pivot` flies in.
+//!
+//! HYDRUS (one rigid body per link, revolute joints about z), the box and the ground in
+//! rapier3d-f64 with `enhanced-determinism`; rotors with lag, saturation and drag moment;
+//! joint servos; rotor downwash on the box and ground effect; motion capture, IMU, encoders and
+//! 6-axis FT sensors with seeded noise. The run loop lives here, in Rust: Python crosses the
+//! boundary once per run. Conventions are those of `hydrus_core` (SI units, z up).
+
+pub mod aero;
+pub mod convert;
+pub mod params;
+pub mod run;
+pub mod sensors;
+pub mod trajectory;
+pub mod world;
+
+pub use params::SimParams;
+pub use run::{OpenLoop, run};
+pub use trajectory::Trajectory;
+pub use world::{BodyRef, BodyState, Contacts, Disturbance, InitialState, SimWorld};

@@ -1,0 +1,79 @@
+//! The run loop: the world and a controller stepped together inside Rust.
+
+use hydrus_core::control::{Command, Controller, Sensors};
+use hydrus_core::error::{HydrusError, Result};
+
+use crate::trajectory::Trajectory;
+use crate::world::SimWorld;
+
+/// Replays per-step thrust commands and joint targets (row-major `T × n` and `T × (n − 1)`).
+#[derive(Debug, Clone)]
+pub struct OpenLoop<'a> {
+    thrust: &'a [f64],
+    target: &'a [f64],
+    n: usize,
+    k: usize,
+}
+
+impl<'a> OpenLoop<'a> {
+    /// Checks shapes and finiteness; `steps` rows of each.
+    pub fn new(thrust: &'a [f64], target: &'a [f64], n: usize) -> Result<Self> {
+        let steps = thrust.len() / n;
+        if thrust.len() != steps * n || target.len() != steps * (n - 1) {
+            return Err(HydrusError::invalid(
+                "joint_target",
+                format!("{} values for {} thrust rows", target.len(), steps),
+                format!("expected {} rows of {} joint targets", steps, n - 1),
+            ));
+        }
+        for (name, v) in [("thrust_cmd", thrust), ("joint_target", target)] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                let w = if name == "thrust_cmd" { n } else { n - 1 };
+                return Err(HydrusError::invalid(
+                    format!("{name}[{}, {}]", i / w, i % w),
+                    v[i],
+                    "must be finite",
+                ));
+            }
+        }
+        Ok(Self { thrust, target, n, k: 0 })
+    }
+
+    /// Number of steps.
+    pub fn steps(&self) -> usize {
+        self.thrust.len() / self.n
+    }
+}
+
+impl Controller for OpenLoop<'_> {
+    fn update(&mut self, _sensors: &Sensors, cmd: &mut Command) {
+        let (n, k) = (self.n, self.k.min(self.steps().saturating_sub(1)));
+        cmd.thrust.copy_from_slice(&self.thrust[k * n..(k + 1) * n]);
+        cmd.joint_target.copy_from_slice(&self.target[k * (n - 1)..(k + 1) * (n - 1)]);
+        self.k += 1;
+    }
+}
+
+/// Steps `world` `steps` times with `controller`, recording every `record_every`-th step.
+pub fn run(
+    world: &mut SimWorld,
+    controller: &mut dyn Controller,
+    steps: usize,
+    record_every: usize,
+) -> Result<Trajectory> {
+    if record_every == 0 {
+        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
+    }
+    let n = world.model().n_links();
+    let (q, _) = world.joint_state();
+    let mut cmd = Command::new(n, &q);
+    let mut traj = Trajectory::new(n, world.box_params().is_some(), steps / record_every + 1);
+    for k in 0..steps {
+        controller.update(world.sensors(), &mut cmd);
+        world.step(&cmd)?;
+        if (k + 1) % record_every == 0 {
+            traj.record(world);
+        }
+    }
+    Ok(traj)
+}

@@ -1,0 +1,194 @@
+//! The recorded run: a struct of arrays, one row per recorded step.
+
+use crate::convert::xyzw;
+use crate::world::SimWorld;
+
+/// One recorded signal: `data` holds `rows × Π shape` values, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// Name (the key at the Python edge).
+    pub name: String,
+    /// Shape of one row (empty for a scalar per row).
+    pub shape: Vec<usize>,
+    /// Values, row-major.
+    pub data: Vec<f64>,
+}
+
+impl Column {
+    fn width(&self) -> usize {
+        self.shape.iter().product()
+    }
+}
+
+/// Time series of a run (world frame, SI units; quaternions `[x, y, z, w]`).
+///
+/// Columns (per row): `time`; `link_position` (n, 3), `link_quaternion` (n, 4),
+/// `link_velocity` (n, 3), `link_angular_velocity` (n, 3) of the link frames;
+/// `robot_position`, `robot_velocity` (3) of the robot's centre of mass; `joint_angle`,
+/// `joint_rate`, `joint_torque` (n − 1); `thrust_cmd`, `thrust`, `ground_effect` (n);
+/// `ee_force`, `ee_torque` (2, 3) contact wrench on the spheres; `ground_force`, `ground_point`
+/// (3) on the box; `robot_box_force` (3) from other robot parts; `robot_ground_force` (3);
+/// `ft_head`, `ft_tail` (6) sensor readings (force, torque; sensor frame); `box_position` (3),
+/// `box_quaternion` (4), `box_velocity`, `box_angular_velocity` (3), `box_angle`;
+/// `downwash_force`, `downwash_torque` (3); `mocap_position` (3), `mocap_quaternion` (4),
+/// `imu_gyro`, `imu_accel` (3), `encoder` (n − 1).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    columns: Vec<Column>,
+    rows: usize,
+    has_box: bool,
+}
+
+/// Columns that exist only in a world with a box.
+const BOX_COLUMNS: [&str; 9] = [
+    "ground_force",
+    "ground_point",
+    "box_position",
+    "box_quaternion",
+    "box_velocity",
+    "box_angular_velocity",
+    "box_angle",
+    "downwash_force",
+    "downwash_torque",
+];
+
+impl Trajectory {
+    /// An empty trajectory for a robot with `n` links (with or without a box).
+    pub fn new(n: usize, has_box: bool, capacity: usize) -> Self {
+        let j = n - 1;
+        let spec: Vec<(&str, Vec<usize>)> = vec![
+            ("time", vec![]),
+            ("link_position", vec![n, 3]),
+            ("link_quaternion", vec![n, 4]),
+            ("link_velocity", vec![n, 3]),
+            ("link_angular_velocity", vec![n, 3]),
+            ("robot_position", vec![3]),
+            ("robot_velocity", vec![3]),
+            ("joint_angle", vec![j]),
+            ("joint_rate", vec![j]),
+            ("joint_torque", vec![j]),
+            ("thrust_cmd", vec![n]),
+            ("thrust", vec![n]),
+            ("ground_effect", vec![n]),
+            ("ee_force", vec![2, 3]),
+            ("ee_torque", vec![2, 3]),
+            ("ground_force", vec![3]),
+            ("ground_point", vec![3]),
+            ("robot_box_force", vec![3]),
+            ("robot_ground_force", vec![3]),
+            ("ft_head", vec![6]),
+            ("ft_tail", vec![6]),
+            ("box_position", vec![3]),
+            ("box_quaternion", vec![4]),
+            ("box_velocity", vec![3]),
+            ("box_angular_velocity", vec![3]),
+            ("box_angle", vec![]),
+            ("downwash_force", vec![3]),
+            ("downwash_torque", vec![3]),
+            ("mocap_position", vec![3]),
+            ("mocap_quaternion", vec![4]),
+            ("imu_gyro", vec![3]),
+            ("imu_accel", vec![3]),
+            ("encoder", vec![j]),
+        ];
+        let columns = spec
+            .into_iter()
+            .filter(|(name, _)| has_box || !BOX_COLUMNS.contains(name))
+            .map(|(name, shape)| {
+                let w: usize = shape.iter().product();
+                Column {
+                    name: name.to_string(),
+                    shape,
+                    data: Vec::with_capacity(w.max(1) * capacity),
+                }
+            })
+            .collect();
+        Self { columns, rows: 0, has_box }
+    }
+
+    /// Number of recorded rows.
+    pub fn len(&self) -> usize {
+        self.rows
+    }
+
+    /// `true` when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+
+    /// All columns in a fixed order.
+    pub fn columns(&self) -> &[Column] {
+        &self.columns
+    }
+
+    /// The column called `name`.
+    pub fn column(&self, name: &str) -> Option<&Column> {
+        self.columns.iter().find(|c| c.name == name)
+    }
+
+    /// Appends the world's current state as one row.
+    pub fn record(&mut self, w: &SimWorld) {
+        let n = w.model().n_links();
+        let mut row: Vec<f64> = Vec::with_capacity(256);
+        row.push(w.time());
+        let poses: Vec<_> = (0..n).map(|i| w.link_pose(i)).collect();
+        let twists: Vec<_> = (0..n).map(|i| w.link_twist(i)).collect();
+        poses.iter().for_each(|(p, _)| row.extend(p.iter()));
+        poses.iter().for_each(|(_, q)| row.extend(xyzw(q)));
+        twists.iter().for_each(|(v, _)| row.extend(v.iter()));
+        twists.iter().for_each(|(_, o)| row.extend(o.iter()));
+        let (_, com, vcom) = w.robot_com();
+        row.extend(com.iter());
+        row.extend(vcom.iter());
+        let (q, qd) = w.joint_state();
+        row.extend(&q);
+        row.extend(&qd);
+        let (cmd, torque) = w.last_command();
+        row.extend(torque);
+        row.extend(cmd);
+        let (thrust, ge) = w.rotor_thrust();
+        row.extend(thrust);
+        row.extend(ge);
+        let c = w.contacts();
+        for k in 0..2 {
+            row.extend(c.ee_force[k].iter());
+        }
+        for k in 0..2 {
+            row.extend(c.ee_torque[k].iter());
+        }
+        if self.has_box {
+            row.extend(c.ground_force.iter());
+            row.extend(c.ground_point.iter());
+        }
+        row.extend(c.robot_box_force.iter());
+        row.extend(c.robot_ground_force.iter());
+        let s = w.sensors();
+        for ft in &s.ft {
+            row.extend(ft.force.iter());
+            row.extend(ft.torque.iter());
+        }
+        if let Some(b) = w.box_state() {
+            row.extend(b.position.iter());
+            row.extend(xyzw(&b.orientation));
+            row.extend(b.velocity.iter());
+            row.extend(b.angular_velocity.iter());
+            row.push(w.box_angle().unwrap_or(f64::NAN));
+            let (f, t) = w.downwash();
+            row.extend(f.iter());
+            row.extend(t.iter());
+        }
+        row.extend(s.mocap.position.iter());
+        row.extend(xyzw(&s.mocap.orientation));
+        row.extend(s.imu.gyro.iter());
+        row.extend(s.imu.accel.iter());
+        row.extend(&s.joint_angle);
+        let mut at = 0;
+        for col in &mut self.columns {
+            let wdt = col.width().max(1);
+            col.data.extend_from_slice(&row[at..at + wdt]);
+            at += wdt;
+        }
+        assert_eq!(at, row.len(), "recorded row layout matches the columns");
+        self.rows += 1;
+    }
+}

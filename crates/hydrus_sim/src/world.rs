@@ -1,0 +1,833 @@
+//! The simulated world: ground, box and the HYDRUS chain in rapier3d-f64, with actuators,
+//! aerodynamics, sensors and scripted disturbances.
+//!
+//! Contact model (measured on this scene before committing, DESIGN.md §4.5): impulse revolute
+//! joints (half the step cost of multibody joints, and multibody contacts creep on the grasp),
+//! contact recycling off (otherwise the grasp creeps ~20 mm per radian), Coulomb friction (so
+//! tangential forces can be read), contact softness 200 Hz / ζ = 1 (0.08 mm penetration at
+//! 20 N). Friction coefficients combine by multiplication with the box's own coefficient set to
+//! 1: box–ground is exactly `BoxParams::mu` and sphere–box exactly `EndEffectorParams::friction`.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rapier3d_f64::parry::query;
+use rapier3d_f64::prelude::*;
+use rapier3d_f64::utils::OrthonormalBasis;
+
+use hydrus_core::control::{Command, JointMode, Sensors, Wrench};
+use hydrus_core::error::{HydrusError, Result};
+use hydrus_core::model::rot_z;
+use hydrus_core::{BoxParams, RobotModel, RobotParams};
+
+use crate::aero::{DownwashModel, Jet, ground_effect_factor};
+use crate::convert::{mat_to_g, pose, rot_to_n, to_g, to_n};
+use crate::params::SimParams;
+use crate::sensors::{ForceTorque, Imu, Mocap, RATE_RESOLUTION, Truth, encoder};
+
+/// Radius of the link beam capsules, m.
+const LINK_RADIUS: f64 = 0.015;
+/// Half thickness of the rotor-guard discs, m.
+const GUARD_HALF_HEIGHT: f64 = 0.01;
+/// Radius of the leg feet, m.
+const FOOT_RADIUS: f64 = 0.01;
+/// Lateral offset of the lab's end legs from the link ends, m (`leg1` at 0.04116 on link1).
+const END_LEG_OFFSET: f64 = 0.04116;
+/// Allowed initial penetration between bodies, m.
+const OVERLAP_TOLERANCE: f64 = 1e-3;
+
+fn ground_groups() -> InteractionGroups {
+    InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And)
+}
+fn robot_groups() -> InteractionGroups {
+    // Robot parts touch the ground and the box (and a payload), never each other: self-collision
+    // is the model's business (rotor guards), not the contact solver's.
+    InteractionGroups::new(
+        Group::GROUP_2,
+        Group::GROUP_1 | Group::GROUP_3 | Group::GROUP_4,
+        InteractionTestMode::And,
+    )
+}
+fn box_groups() -> InteractionGroups {
+    InteractionGroups::new(Group::GROUP_3, Group::ALL, InteractionTestMode::And)
+}
+
+/// Where the robot and the box start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialState {
+    /// Joint angles, rad (n − 1).
+    pub q: Vec<f64>,
+    /// Root (link 1) frame origin, world, m.
+    pub robot_position: Vector3<f64>,
+    /// Root frame orientation.
+    pub robot_orientation: UnitQuaternion<f64>,
+    /// Box centre and orientation; `None` puts the box flat with its pivot edge at the origin.
+    pub box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
+}
+
+/// A scripted external wrench on a body over a time window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disturbance {
+    /// Which body: `Link(i)` (0-based) or `Box`.
+    pub body: BodyRef,
+    /// Force, world, N.
+    pub force: Vector3<f64>,
+    /// Additional torque, world, N·m.
+    pub torque: Vector3<f64>,
+    /// Application point in the body's frame, m (`None`: the centre of mass).
+    pub point: Option<Vector3<f64>>,
+    /// Start time, s.
+    pub start: f64,
+    /// End time, s (exclusive).
+    pub end: f64,
+}
+
+/// A body of the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyRef {
+    /// Link `i` of the robot (0-based).
+    Link(usize),
+    /// The box.
+    Box,
+}
+
+/// Pose and twist of a rigid body (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyState {
+    /// Position of the body frame origin (the box centre), m.
+    pub position: Vector3<f64>,
+    /// Orientation.
+    pub orientation: UnitQuaternion<f64>,
+    /// Linear velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vector3<f64>,
+}
+
+/// Contact forces of one step (world frame, N).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Contacts {
+    /// Contact force on each end-effector sphere (from the box and the ground).
+    pub ee_force: [Vector3<f64>; 2],
+    /// Contact torque on each sphere about its centre.
+    pub ee_torque: [Vector3<f64>; 2],
+    /// Force of the ground on the box.
+    pub ground_force: Vector3<f64>,
+    /// Force-weighted centroid of the box–ground contact points (the pivot), m.
+    pub ground_point: Vector3<f64>,
+    /// Force of robot parts other than the spheres on the box (should stay zero).
+    pub robot_box_force: Vector3<f64>,
+    /// Total ground force on the robot (legs and any other part).
+    pub robot_ground_force: Vector3<f64>,
+}
+
+struct RotorState {
+    /// Lagged motor thrust before ground effect, N.
+    motor: Vec<f64>,
+    /// Thrust after ground effect, N.
+    thrust: Vec<f64>,
+    /// Ground-effect factor.
+    ground_factor: Vec<f64>,
+}
+
+/// The simulated world.
+pub struct SimWorld {
+    model: RobotModel,
+    box_params: Option<BoxParams>,
+    params: SimParams,
+    world: PhysicsWorld,
+    links: Vec<RigidBodyHandle>,
+    joints: Vec<ImpulseJointHandle>,
+    spheres: Option<[ColliderHandle; 2]>,
+    robot_parts: Vec<ColliderHandle>,
+    ground: ColliderHandle,
+    box_handles: Option<(RigidBodyHandle, ColliderHandle)>,
+    rotors: RotorState,
+    joint_torque: Vec<f64>,
+    thrust_cmd: Vec<f64>,
+    downwash: (Vector3<f64>, Vector3<f64>),
+    contacts: Contacts,
+    disturbances: Vec<Disturbance>,
+    mocap: Mocap,
+    imu: Imu,
+    ft: [ForceTorque; 2],
+    sensors: Sensors,
+    step: u64,
+}
+
+impl SimWorld {
+    /// Builds the world; errors on bad parameters, a wrong `q` length or overlapping bodies.
+    pub fn new(
+        robot: &RobotParams,
+        box_params: Option<&BoxParams>,
+        params: &SimParams,
+        init: &InitialState,
+    ) -> Result<Self> {
+        params.validate()?;
+        if let Some(b) = box_params {
+            b.validate()?;
+        }
+        let model = RobotModel::new(robot.clone())?;
+        model.check_q(&init.q)?;
+        for (name, v) in [("robot_position", init.robot_position)] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(HydrusError::invalid(
+                    name,
+                    format!("{:?}", v.as_slice()),
+                    "must be finite",
+                ));
+            }
+        }
+        let n = model.n_links();
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -robot.gravity);
+        {
+            let ip = &mut world.integration_parameters;
+            ip.dt = params.dt;
+            ip.num_solver_iterations = params.solver_iterations;
+            ip.contact_recycling = false;
+            ip.friction_model = FrictionModel::Coulomb;
+            let soft =
+                SpringCoefficients::new(params.contact_frequency, params.contact_damping_ratio);
+            ip.contact_softness = soft;
+            ip.static_contact_softness = soft;
+            ip.friction_in_bias_pass = true;
+            ip.max_ccd_substeps = 0;
+        }
+        let mu_ground = box_params.map_or(0.5, |b| b.mu);
+        let (_, ground) = world.insert(
+            RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
+            ColliderBuilder::cuboid(50.0, 50.0, 0.5)
+                .friction(mu_ground)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .collision_groups(ground_groups()),
+        );
+        let box_handles = box_params.map(|b| {
+            let (centre, rot) = init.box_pose.unwrap_or_else(|| {
+                (Vector3::new(b.length / 2.0, 0.0, b.height / 2.0), UnitQuaternion::identity())
+            });
+            world.insert(
+                RigidBodyBuilder::dynamic().pose(pose(&centre, &rot)).can_sleep(false),
+                ColliderBuilder::cuboid(b.length / 2.0, b.width / 2.0, b.height / 2.0)
+                    .mass(b.mass)
+                    .friction(1.0)
+                    .friction_combine_rule(CoefficientCombineRule::Multiply)
+                    .collision_groups(box_groups()),
+            )
+        });
+
+        // Robot links at the initial configuration.
+        let cfg = model.at(&init.q, Vector3::zeros(), Vector3::zeros())?;
+        let mut links = Vec::with_capacity(n);
+        let mut robot_parts = Vec::new();
+        let part = |b: ColliderBuilder| {
+            b.density(0.0)
+                .friction(params.robot_friction)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .collision_groups(robot_groups())
+        };
+        for i in 0..n {
+            let r_local = UnitQuaternion::from_rotation_matrix(
+                &nalgebra::Rotation3::from_matrix_unchecked(rot_z(cfg.link_yaws[i])),
+            );
+            let rot = init.robot_orientation * r_local;
+            let origin = init.robot_position + init.robot_orientation * cfg.link_origins[i];
+            let mp = MassProperties::with_inertia_matrix(
+                to_g(&model.body_com(i)),
+                model.body_mass(i),
+                mat_to_g(&model.body_inertia(i)),
+            );
+            let h = world.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .pose(pose(&origin, &rot))
+                    .additional_mass_properties(mp)
+                    .can_sleep(false),
+            );
+            let l = robot.link_length;
+            robot_parts.push(
+                world.insert_collider(
+                    part(ColliderBuilder::capsule_x(l / 2.0 - LINK_RADIUS, LINK_RADIUS))
+                        .translation(Vector::new(l / 2.0, 0.0, 0.0)),
+                    Some(h),
+                ),
+            );
+            let rp = robot.links[i].rotor;
+            robot_parts.push(
+                world.insert_collider(
+                    part(ColliderBuilder::cylinder(GUARD_HALF_HEIGHT, robot.rotor_guard_radius))
+                        .translation(Vector::new(rp[0], rp[1], rp[2]))
+                        .rotation(Vector::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0)),
+                    Some(h),
+                ),
+            );
+            let mut legs = vec![if i == 0 { END_LEG_OFFSET } else { 0.0 }];
+            if i == n - 1 {
+                legs.push(l - END_LEG_OFFSET);
+            }
+            for x in legs {
+                robot_parts.push(world.insert_collider(
+                    part(ColliderBuilder::ball(FOOT_RADIUS)).translation(Vector::new(
+                        x,
+                        0.0,
+                        -robot.leg_length + FOOT_RADIUS,
+                    )),
+                    Some(h),
+                ));
+            }
+            links.push(h);
+        }
+        let spheres = match (&robot.end_effector, model.ee_local()) {
+            (Some(ee), Some(local)) => {
+                let mut hs = [ColliderHandle::invalid(); 2];
+                for (k, (link, p)) in [(0, local[0]), (n - 1, local[1])].into_iter().enumerate() {
+                    hs[k] = world.insert_collider(
+                        ColliderBuilder::ball(ee.sphere_radius)
+                            .translation(to_g(&p))
+                            .density(0.0)
+                            .friction(ee.friction)
+                            .friction_combine_rule(CoefficientCombineRule::Multiply)
+                            .collision_groups(robot_groups()),
+                        Some(links[link]),
+                    );
+                }
+                Some(hs)
+            }
+            _ => None,
+        };
+        let mut joints = Vec::with_capacity(n - 1);
+        for i in 0..n - 1 {
+            let j = RevoluteJointBuilder::new(Vector::Z)
+                .local_anchor1(Vector::new(robot.link_length, 0.0, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            joints.push(world.impulse_joints.insert(links[i], links[i + 1], j, true));
+        }
+
+        // rapier would only compute mass properties at the first step; do it now so that every
+        // query (centre of mass, inertia) is valid from the start.
+        let (bodies, colliders) = (&mut world.bodies, &world.colliders);
+        for (_, rb) in bodies.iter_mut() {
+            rb.recompute_mass_properties_from_colliders(colliders);
+        }
+        let mut sim = Self {
+            model,
+            box_params: box_params.cloned(),
+            params: params.clone(),
+            world,
+            links,
+            joints,
+            spheres,
+            robot_parts,
+            ground,
+            box_handles,
+            rotors: RotorState {
+                motor: vec![0.0; n],
+                thrust: vec![0.0; n],
+                ground_factor: vec![1.0; n],
+            },
+            joint_torque: vec![0.0; n - 1],
+            thrust_cmd: vec![0.0; n],
+            downwash: (Vector3::zeros(), Vector3::zeros()),
+            contacts: Contacts::default(),
+            disturbances: Vec::new(),
+            mocap: Mocap::new(params),
+            imu: Imu::new(params),
+            ft: [ForceTorque::new(params, 0), ForceTorque::new(params, 1)],
+            sensors: Sensors::default(),
+            step: 0,
+        };
+        sim.check_overlaps()?;
+        sim.update_sensors();
+        Ok(sim)
+    }
+
+    fn collider_name(&self, c: ColliderHandle) -> String {
+        if c == self.ground {
+            return "ground".into();
+        }
+        if self.box_handles.is_some_and(|(_, bc)| bc == c) {
+            return "box".into();
+        }
+        if let Some(s) = self.spheres {
+            if s[0] == c {
+                return "head end-effector sphere".into();
+            }
+            if s[1] == c {
+                return "tail end-effector sphere".into();
+            }
+        }
+        let link = self.world.colliders[c]
+            .parent()
+            .and_then(|p| self.links.iter().position(|h| *h == p))
+            .map_or(0, |i| i + 1);
+        format!("a part of link {link}")
+    }
+
+    /// Errors if any two bodies that can touch start more than 1 mm inside each other.
+    fn check_overlaps(&self) -> Result<()> {
+        let mut movers: Vec<ColliderHandle> = self.robot_parts.clone();
+        if let Some(s) = self.spheres {
+            movers.extend(s);
+        }
+        let mut fixed = vec![self.ground];
+        if let Some((_, bc)) = self.box_handles {
+            fixed.push(bc);
+            movers.push(bc);
+        }
+        for &a in &movers {
+            for &b in &fixed {
+                if a == b {
+                    continue;
+                }
+                let (ca, cb) = (&self.world.colliders[a], &self.world.colliders[b]);
+                if let Ok(Some(c)) =
+                    query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
+                    && c.dist < -OVERLAP_TOLERANCE
+                {
+                    {
+                        return Err(HydrusError::invalid(
+                            "initial state",
+                            format!(
+                                "{} inside {} by {:.1} mm",
+                                self.collider_name(a),
+                                self.collider_name(b),
+                                -c.dist * 1e3
+                            ),
+                            "bodies must not overlap at the start",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot model used to build the world.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The simulation parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The box parameters, if there is a box.
+    pub fn box_params(&self) -> Option<&BoxParams> {
+        self.box_params.as_ref()
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.params.dt
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Sensor readings after the last step.
+    pub fn sensors(&self) -> &Sensors {
+        &self.sensors
+    }
+
+    /// Contact forces of the last step.
+    pub fn contacts(&self) -> &Contacts {
+        &self.contacts
+    }
+
+    /// Adds a scripted disturbance.
+    pub fn add_disturbance(&mut self, d: Disturbance) -> Result<()> {
+        if let BodyRef::Link(i) = d.body
+            && i >= self.links.len()
+        {
+            return Err(HydrusError::invalid("disturbance.body", i, "no such link"));
+        }
+        if d.body == BodyRef::Box && self.box_handles.is_none() {
+            return Err(HydrusError::invalid("disturbance.body", "box", "the world has no box"));
+        }
+        let ok = d.force.iter().chain(d.torque.iter()).all(|v| v.is_finite())
+            && d.start.is_finite()
+            && d.end.is_finite();
+        if !ok {
+            return Err(HydrusError::invalid("disturbance", format!("{d:?}"), "must be finite"));
+        }
+        self.disturbances.push(d);
+        Ok(())
+    }
+
+    fn body_handle(&self, b: BodyRef) -> RigidBodyHandle {
+        match b {
+            BodyRef::Link(i) => self.links[i],
+            BodyRef::Box => self.box_handles.expect("checked when added").0,
+        }
+    }
+
+    /// Pose (origin, orientation) of link `i`'s frame, world.
+    pub fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let rb = &self.world.bodies[self.links[i]];
+        (to_n(rb.translation()), rot_to_n(*rb.rotation()))
+    }
+
+    /// Velocity of link `i`'s frame origin and its angular velocity, world.
+    pub fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let rb = &self.world.bodies[self.links[i]];
+        (to_n(rb.velocity_at_point(rb.translation())), to_n(rb.angvel()))
+    }
+
+    /// Total mass (kg), centre of mass and its velocity (world) of the robot bodies.
+    pub fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>) {
+        let mut m = 0.0;
+        let mut c = Vector3::zeros();
+        let mut v = Vector3::zeros();
+        for &h in &self.links {
+            let rb = &self.world.bodies[h];
+            m += rb.mass();
+            c += to_n(rb.center_of_mass()) * rb.mass();
+            v += to_n(rb.linvel()) * rb.mass();
+        }
+        (m, c / m, v / m)
+    }
+
+    /// Robot inertia about its centre of mass, world axes, kg·m² (from rapier's bodies).
+    pub fn robot_inertia(&self) -> nalgebra::Matrix3<f64> {
+        let (_, com, _) = self.robot_com();
+        let mut total = nalgebra::Matrix3::zeros();
+        for &h in &self.links {
+            let rb = &self.world.bodies[h];
+            let mp = rb.mass_properties().local_mprops;
+            let local = mp.reconstruct_inertia_matrix();
+            let r = rot_to_n(*rb.rotation()).to_rotation_matrix().into_inner();
+            let li = nalgebra::Matrix3::from_fn(|i, j| local.col(j)[i]);
+            let d = to_n(rb.center_of_mass()) - com;
+            total += r * li * r.transpose()
+                + (nalgebra::Matrix3::identity() * d.norm_squared() - d * d.transpose())
+                    * rb.mass();
+        }
+        total
+    }
+
+    /// Joint angles (rad) and rates (rad/s), ground truth.
+    pub fn joint_state(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut q = Vec::with_capacity(self.joints.len());
+        let mut qd = Vec::with_capacity(self.joints.len());
+        for (i, &j) in self.joints.iter().enumerate() {
+            let (a, b) = self.joint_angle_rate(i, j);
+            q.push(a);
+            qd.push(b);
+        }
+        (q, qd)
+    }
+
+    fn joint_angle_rate(&self, i: usize, j: ImpulseJointHandle) -> (f64, f64) {
+        let joint = self.world.impulse_joints.get(j).expect("joint handles are never removed");
+        let b1 = &self.world.bodies[self.links[i]];
+        let b2 = &self.world.bodies[self.links[i + 1]];
+        let q = joint.data.as_revolute().expect("revolute").angle(b1.rotation(), b2.rotation());
+        let qd = (b2.angvel() - b1.angvel()).dot(*b1.rotation() * Vector::Z);
+        (q, qd)
+    }
+
+    /// Box centre, orientation, linear and angular velocity (world).
+    pub fn box_state(&self) -> Option<BodyState> {
+        self.box_handles.map(|(h, _)| {
+            let rb = &self.world.bodies[h];
+            BodyState {
+                position: to_n(rb.translation()),
+                orientation: rot_to_n(*rb.rotation()),
+                velocity: to_n(rb.linvel()),
+                angular_velocity: to_n(rb.angvel()),
+            }
+        })
+    }
+
+    /// Box angle θ: elevation of the box axis above the ground plane, rad.
+    pub fn box_angle(&self) -> Option<f64> {
+        self.box_state().map(|b| {
+            let axis = b.orientation * Vector3::x();
+            axis.z.atan2(axis.x.hypot(axis.y))
+        })
+    }
+
+    /// Rotor thrust after lag, saturation and ground effect (N), and the ground-effect factors.
+    pub fn rotor_thrust(&self) -> (&[f64], &[f64]) {
+        (&self.rotors.thrust, &self.rotors.ground_factor)
+    }
+
+    /// Sets the rotors' lagged thrust state (N), e.g. to start already spun up at hover.
+    pub fn set_rotor_state(&mut self, thrust: &[f64]) -> Result<()> {
+        let n = self.links.len();
+        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
+            return Err(HydrusError::invalid(
+                "rotor_state",
+                format!("{thrust:?}"),
+                format!("expected {n} finite values >= 0"),
+            ));
+        }
+        self.rotors.motor.copy_from_slice(thrust);
+        Ok(())
+    }
+
+    /// The last thrust command (N) and applied joint torques (N·m).
+    pub fn last_command(&self) -> (&[f64], &[f64]) {
+        (&self.thrust_cmd, &self.joint_torque)
+    }
+
+    /// Downwash force (N) and torque about the box centre (N·m) of the last step, world.
+    pub fn downwash(&self) -> (Vector3<f64>, Vector3<f64>) {
+        self.downwash
+    }
+
+    /// Advances the world by one time step with command `cmd`.
+    pub fn step(&mut self, cmd: &Command) -> Result<()> {
+        let n = self.links.len();
+        check_command(cmd, n)?;
+        let p = &self.params;
+        let robot = self.model.params();
+        let dt = p.dt;
+        let t = self.time();
+        for (_, rb) in self.world.bodies.iter_mut() {
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+        // Rotors: first-order lag, saturation, ground effect; thrust along the link z axis at
+        // the rotor, drag moment c_i F_i about it. A non-positive command disarms the rotor: its
+        // thrust decays to zero through the same lag instead of saturating at thrust_min.
+        let alpha = if p.rotor_time_constant > 0.0 {
+            1.0 - (-dt / p.rotor_time_constant).exp()
+        } else {
+            1.0
+        };
+        let mut jets =
+            [Jet { origin: Vector3::zeros(), direction: -Vector3::z(), thrust: 0.0 }; 16];
+        let n_jets = n.min(jets.len());
+        for i in 0..n {
+            self.thrust_cmd[i] = cmd.thrust[i];
+            let armed = cmd.thrust[i] > 0.0;
+            let m = &mut self.rotors.motor[i];
+            *m += alpha * (cmd.thrust[i].max(0.0) - *m);
+            let motor =
+                if armed { m.clamp(robot.thrust_min, robot.thrust_max) } else { m.max(0.0) };
+            let rb = &self.world.bodies[self.links[i]];
+            let rot = *rb.rotation();
+            let axis = rot * Vector::Z;
+            let at = *rb.position() * Vector::from(robot.links[i].rotor);
+            let factor = if p.ground_effect {
+                ground_effect_factor(at.z, robot.rotor_radius, p.ground_effect_min_height)
+            } else {
+                1.0
+            };
+            let thrust = motor * factor;
+            self.rotors.thrust[i] = thrust;
+            self.rotors.ground_factor[i] = factor;
+            if i < n_jets {
+                jets[i] = Jet { origin: to_n(at), direction: -to_n(axis), thrust };
+            }
+            let drag = self.model.rotor_drag(i) * motor;
+            let rb = &mut self.world.bodies[self.links[i]];
+            rb.add_force_at_point(axis * thrust, at, true);
+            rb.add_torque(axis * drag, true);
+        }
+        // Joint servos: torque on the child link about the parent's z, reaction on the parent.
+        for j in 0..n - 1 {
+            let (q, qd) = self.joint_angle_rate(j, self.joints[j]);
+            let tau = match cmd.joint_mode {
+                JointMode::Position => p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd,
+                JointMode::Torque => cmd.joint_torque[j],
+            }
+            .clamp(-robot.joint_effort, robot.joint_effort);
+            self.joint_torque[j] = tau;
+            let axis = *self.world.bodies[self.links[j]].rotation() * Vector::Z;
+            self.world.bodies[self.links[j]].add_torque(-axis * tau, true);
+            self.world.bodies[self.links[j + 1]].add_torque(axis * tau, true);
+        }
+        // Downwash on the box.
+        self.downwash = (Vector3::zeros(), Vector3::zeros());
+        if let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) {
+            let model = DownwashModel {
+                radius: robot.rotor_radius,
+                spread: p.jet_spread,
+                air_density: p.air_density,
+                drag_coefficient: p.box_drag_coefficient,
+                gain: p.downwash_gain,
+            };
+            let rb = &self.world.bodies[bh];
+            let half = Vector3::new(b.length / 2.0, b.width / 2.0, b.height / 2.0);
+            let (f, tq) = model.box_load(
+                &jets[..n_jets],
+                &to_n(rb.translation()),
+                &rot_to_n(*rb.rotation()),
+                &half,
+            );
+            let rb = &mut self.world.bodies[bh];
+            rb.add_force(to_g(&f), true);
+            rb.add_torque(to_g(&tq), true);
+            self.downwash = (f, tq);
+        }
+        // Scripted disturbances.
+        for d in &self.disturbances {
+            if t >= d.start && t < d.end {
+                let h = self.body_handle(d.body);
+                let rb = &mut self.world.bodies[h];
+                match d.point {
+                    Some(local) => {
+                        let at = *rb.position() * to_g(&local);
+                        rb.add_force_at_point(to_g(&d.force), at, true);
+                    }
+                    None => rb.add_force(to_g(&d.force), true),
+                }
+                rb.add_torque(to_g(&d.torque), true);
+            }
+        }
+        self.world.step();
+        self.step += 1;
+        self.read_contacts();
+        self.update_sensors();
+        Ok(())
+    }
+
+    /// Force (world) on collider `on` from its contacts with `other`, and the force-weighted
+    /// contact points (Σ |f| p, Σ |f|).
+    fn pair_force(
+        &self,
+        on: ColliderHandle,
+        other: ColliderHandle,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
+        let mut f = Vector::ZERO;
+        let mut torque_about_on = Vector::ZERO;
+        let mut wp = Vector::ZERO;
+        let mut w = 0.0;
+        let Some(pair) = self.world.narrow_phase.contact_pair(on, other) else {
+            return (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), 0.0);
+        };
+        let dt = self.params.dt;
+        let sign = if pair.collider1 == on { 1.0 } else { -1.0 };
+        let c_on = &self.world.colliders[on];
+        let centre = c_on.position().translation;
+        for m in pair.solver_manifolds() {
+            let dir1 = -m.data.normal;
+            let t1 = dir1.orthonormal_vector();
+            let t2 = dir1.cross(t1);
+            for sc in &m.data.solver_contacts {
+                let pt = &m.points[sc.contact_indices()[0] as usize];
+                let fc = (dir1 * (pt.data.impulse / dt)
+                    + (t1 * pt.data.tangent_impulse.x + t2 * pt.data.tangent_impulse.y) / dt)
+                    * sign;
+                let (p1, p2) = m.data.solver_contact_world_points(sc, &self.world.bodies);
+                let point = (p1 + p2) * 0.5;
+                f += fc;
+                torque_about_on += (point - centre).cross(fc);
+                let mag = fc.length();
+                wp += point * mag;
+                w += mag;
+            }
+        }
+        (to_n(f), to_n(torque_about_on), to_n(wp), w)
+    }
+
+    fn read_contacts(&mut self) {
+        let mut c = Contacts::default();
+        if let Some(s) = self.spheres {
+            for k in 0..2 {
+                let mut others = vec![self.ground];
+                if let Some((_, bc)) = self.box_handles {
+                    others.push(bc);
+                }
+                for o in others {
+                    let (f, t, _, _) = self.pair_force(s[k], o);
+                    c.ee_force[k] += f;
+                    c.ee_torque[k] += t;
+                }
+            }
+        }
+        if let Some((_, bc)) = self.box_handles {
+            let (f, _, wp, w) = self.pair_force(bc, self.ground);
+            c.ground_force = f;
+            c.ground_point =
+                if w > 0.0 { wp / w } else { Vector3::new(f64::NAN, f64::NAN, f64::NAN) };
+            for &part in &self.robot_parts {
+                c.robot_box_force += self.pair_force(bc, part).0;
+            }
+        }
+        for &part in &self.robot_parts {
+            c.robot_ground_force += self.pair_force(part, self.ground).0;
+        }
+        if let Some(s) = self.spheres {
+            for k in 0..2 {
+                c.robot_ground_force += self.pair_force(s[k], self.ground).0;
+            }
+        }
+        self.contacts = c;
+    }
+
+    fn update_sensors(&mut self) {
+        let p = &self.params;
+        let base = self.model.params().baselink - 1;
+        let (position, orientation) = self.link_pose(base);
+        let (velocity, angular_velocity) = self.link_twist(base);
+        let truth = Truth { position, orientation, velocity, angular_velocity };
+        let t = self.time();
+        let fresh = self.mocap.update(self.step, t, &truth, p);
+        let imu = self.imu.sample(&truth, self.model.params().gravity, p);
+        let (q, qd) = self.joint_state();
+        let n = self.links.len();
+        let mut ft = [Wrench::default(); 2];
+        for k in 0..2 {
+            let link = if k == 0 { 0 } else { n - 1 };
+            let inv = self.link_pose(link).1.inverse();
+            let truth = Wrench {
+                force: inv * self.contacts.ee_force[k],
+                torque: inv * self.contacts.ee_torque[k],
+            };
+            ft[k] = self.ft[k].update(&truth, p);
+        }
+        let s = &mut self.sensors;
+        s.time = t;
+        s.mocap = self.mocap.sample();
+        s.mocap_fresh = fresh;
+        s.imu = imu;
+        s.joint_angle.clear();
+        s.joint_angle.extend(q.iter().map(|a| encoder(*a, p.encoder_resolution)));
+        s.joint_rate.clear();
+        s.joint_rate
+            .extend(qd.iter().map(|r| encoder(*r, if p.noise { RATE_RESOLUTION } else { 0.0 })));
+        s.ft = ft;
+    }
+}
+
+fn check_command(cmd: &Command, n: usize) -> Result<()> {
+    if cmd.thrust.len() != n {
+        return Err(HydrusError::invalid(
+            "thrust",
+            format!("{} values", cmd.thrust.len()),
+            format!("expected {n}"),
+        ));
+    }
+    let (target, torque) = (&cmd.joint_target, &cmd.joint_torque);
+    match cmd.joint_mode {
+        JointMode::Position if target.len() != n - 1 => {
+            return Err(HydrusError::invalid(
+                "joint_target",
+                format!("{} values", target.len()),
+                format!("expected {}", n - 1),
+            ));
+        }
+        JointMode::Torque if torque.len() != n - 1 => {
+            return Err(HydrusError::invalid(
+                "joint_torque",
+                format!("{} values", torque.len()),
+                format!("expected {}", n - 1),
+            ));
+        }
+        _ => {}
+    }
+    let values = cmd.thrust.iter().chain(match cmd.joint_mode {
+        JointMode::Position => target.iter(),
+        JointMode::Torque => torque.iter(),
+    });
+    for v in values {
+        if !v.is_finite() {
+            return Err(HydrusError::invalid("command", v, "must be finite"));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,31 @@
+"""Geometry helpers in the conventions of DESIGN.md §3 (x-z pivot plane, quaternions xyzw)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+
+__all__ = ["box_pose_on_edge"]
+
+
+def box_pose_on_edge(
+    box: _core.BoxParams, theta: float, pivot: tuple[float, float] = (0.0, 0.0)
+) -> npt.NDArray[np.float64]:
+    """Pose of a box resting on its pivot edge at angle θ: ``[x, y, z, qx, qy, qz, qw]``.
+
+    Args:
+        box: The box.
+        theta: Box angle θ, rad (0 lying flat, π/2 upright); the far end is lifted.
+        pivot: World (x, y) of the pivot edge's midpoint, m.
+
+    Returns:
+        The centre position, m, and orientation (a rotation by -θ about y), shape (7,).
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    a, b = box.length / 2, box.height / 2
+    centre = [pivot[0] + a * c - b * s, pivot[1], a * s + b * c]
+    return np.array([*centre, 0.0, -math.sin(theta / 2), 0.0, math.cos(theta / 2)])
