@@ -278,6 +278,9 @@ class RobotModel:
         Raises:
             InvalidParamsError: For a wrong shape or non-finite values (naming the argument).
         """
+    def link_bodies(self) -> list[dict[str, Any]]:
+        """Per-link lumped bodies (end effectors merged in): ``mass`` kg, ``com`` (3,) m in the
+        link frame, ``inertia`` (3, 3) kg·m² about the com in link axes."""
     def joint_torques(self, q: ArrayLike, ee_forces: ArrayLike) -> FloatArray:
         """Static joint torques (eq. 5) with forces on the head and tail end effectors.
 

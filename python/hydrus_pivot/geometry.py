@@ -8,8 +8,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .errors import InvalidParamsError
 
-__all__ = ["box_pose_on_edge"]
+__all__ = ["box_pose_on_edge", "grasp_placement"]
 
 
 def box_pose_on_edge(
@@ -29,3 +30,46 @@ def box_pose_on_edge(
     a, b = box.length / 2, box.height / 2
     centre = [pivot[0] + a * c - b * s, pivot[1], a * s + b * c]
     return np.array([*centre, 0.0, -math.sin(theta / 2), 0.0, math.cos(theta / 2)])
+
+
+def grasp_placement(
+    model: _core.RobotModel, q: npt.ArrayLike, box: _core.BoxParams, theta: float = 0.0
+) -> npt.NDArray[np.float64]:
+    """Root pose that puts the two end-effector spheres on the box's side faces at the grasp.
+
+    The sphere midpoint goes to the grasp point p_R(θ) (mid-thickness, ``grasp_from_end`` from
+    the far end, box pivoting about the origin), the line between the spheres along world y
+    (head sphere on +y when that keeps the robot's CoG beyond the far end, +x), the robot level.
+
+    Args:
+        model: The robot model (with end effectors).
+        q: Joint angles, rad.
+        box: The box.
+        theta: Box angle, rad.
+
+    Returns:
+        ``[x, y, z, qx, qy, qz, qw]`` of the root (link 1) frame.
+
+    Raises:
+        InvalidParamsError: If the robot has no end effectors.
+    """
+    c = model.at(q)
+    if c.ee_positions is None:
+        raise InvalidParamsError(
+            "invalid `robot.end_effector` = None: grasping needs end effectors"
+        )
+    p = c.ee_positions
+    mid = (p[0] + p[1]) / 2
+    e = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
+    yaw = math.pi / 2 - math.atan2(e[1], e[0])
+
+    def rot(y: float) -> npt.NDArray[np.float64]:
+        return np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+
+    if (rot(yaw) @ (c.cog - mid))[0] < 0:
+        yaw += math.pi
+    ct, st = math.cos(theta), math.sin(theta)
+    a, b = box.length - box.grasp_from_end, box.height / 2
+    grasp = np.array([a * ct - b * st, 0.0, a * st + b * ct])
+    pos = grasp - rot(yaw) @ mid
+    return np.array([*pos, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])

@@ -58,6 +58,18 @@ impl PyRobotModel {
         Ok(conv::to_array1(py, &s.torque))
     }
 
+    fn link_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+        (0..self.inner.n_links())
+            .map(|i| {
+                let d = pyo3::types::PyDict::new(py);
+                d.set_item("mass", self.inner.body_mass(i))?;
+                d.set_item("com", conv::to_array1(py, self.inner.body_com(i).as_slice()))?;
+                d.set_item("inertia", conv::mat3(py, &self.inner.body_inertia(i))?)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
     fn __repr__(&self) -> String {
         format!("RobotModel(n_links={})", self.inner.n_links())
     }

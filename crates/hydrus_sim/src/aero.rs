@@ -95,17 +95,41 @@ impl DownwashModel {
             if v_h == 0.0 {
                 continue;
             }
+            // Skip a jet that cannot reach the box: beyond 4 widths the profile is < 1e-7.
+            let reach = half.norm();
+            let d = centre - jet.origin;
+            let s_c = d.dot(&jet.direction);
+            if s_c + reach < 0.0 {
+                continue;
+            }
+            let r_c = (d - jet.direction * s_c).norm();
+            let b_max = self.radius + self.spread * (s_c + reach).max(0.0);
+            if r_c - reach > 4.0 * b_max {
+                continue;
+            }
             for face in 0..3 {
                 let (ua, ub) = ((face + 1) % 3, (face + 2) % 3);
                 let (na, nb) = (PATCHES[ua], PATCHES[ub]);
                 let area = 4.0 * half[ua] * half[ub] / (na * nb) as f64;
+                let face_reach = half[ua].hypot(half[ub]);
                 for sign in [-1.0, 1.0] {
                     let normal = axes[face] * sign;
                     let cos = normal.dot(&jet.direction);
-                    if cos >= 0.0 {
-                        continue; // the flow leaves this face
+                    if cos > -1e-3 {
+                        continue; // the flow leaves this face or grazes it (< 0.1 % of a head-on load)
                     }
                     let face_centre = centre + normal * half[face];
+                    let df = face_centre - jet.origin;
+                    let s_f = df.dot(&jet.direction);
+                    let r_f = (df - jet.direction * s_f).norm();
+                    // Largest downstream distance on the face: exact for a parallelogram.
+                    let s_max = s_f
+                        + half[ua] * axes[ua].dot(&jet.direction).abs()
+                        + half[ub] * axes[ub].dot(&jet.direction).abs();
+                    let b_f = self.radius + self.spread * s_max.max(0.0);
+                    if s_max < 0.0 || r_f - face_reach > 4.0 * b_f {
+                        continue; // this face is out of the jet
+                    }
                     for ia in 0..na {
                         let a = (2.0 * (ia as f64 + 0.5) / na as f64 - 1.0) * half[ua];
                         for ib in 0..nb {

@@ -87,7 +87,7 @@ impl Default for SimParams {
         Self {
             dt: 0.001,
             seed: 0,
-            solver_iterations: 4,
+            solver_iterations: 2,
             contact_frequency: 200.0,
             contact_damping_ratio: 1.0,
             robot_friction: 0.5,

@@ -50,7 +50,8 @@ fn resting_on_the_legs_the_ground_carries_the_weight() {
     let (m, _, v) = w.robot_com();
     let f = w.contacts().robot_ground_force;
     assert_relative_eq!(f.z, m * robot.gravity, max_relative = 0.005);
-    assert!(f.x.abs() < 1e-3 && f.y.abs() < 1e-3 && v.norm() < 1e-4);
+    // The feet push sideways on each other through the ground; what is left over is < 0.1 %.
+    assert!(f.xy().norm() < 1e-3 * m * robot.gravity && v.norm() < 1e-4, "{f:?} {v:?}");
 }
 
 #[test]

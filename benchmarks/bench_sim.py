@@ -1,0 +1,285 @@
+"""One physics step of the pivot scene: hydrus_pivot versus MuJoCo and PyBullet.
+
+The scene: HYDRUS (4 links, 3 revolute joints, lumped masses from the model), standing on its
+five feet and squeezing the paper's box lying flat at its far end between the two end-effector
+spheres, rotors on at 80 % of hover, joint servos (PD, ±10 N·m), dt = 1 ms. The MuJoCo and
+PyBullet scenes are built here from the same numbers (masses, inertias, collision shapes,
+friction, contact pairs); rotor thrusts act along each link's z at the rotor, with the drag
+moment. hydrus_pivot's step also includes what the peers do not: rotor lag, downwash on the
+box, ground effect, sensors with noise and recording. MuJoCo runs inside ``mujoco.rollout``
+(C loop); PyBullet needs a Python call per step (as its users do).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import mujoco
+import numpy as np
+
+import hydrus_pivot as hp
+from hydrus_pivot.geometry import grasp_placement
+
+from common import Timing, table
+
+STEPS = 5000
+
+
+def scene() -> tuple[hp.RobotParams, hp.BoxParams, list[float], np.ndarray, np.ndarray]:
+    robot, box = hp.RobotParams.hydrus(), hp.BoxParams.paper()
+    model = hp.RobotModel(robot)
+
+    def sep(b: float) -> float:
+        p = model.at([1.35, b, 1.35]).ee_positions
+        return float(np.linalg.norm(p[0] - p[1])) - (box.width + 0.06)
+
+    lo, hi = 0.9, 1.57
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if sep(lo) * sep(mid) <= 0 else (mid, hi)
+    q = [1.35, 0.5 * (lo + hi), 1.35]
+    pose = grasp_placement(model, q, box)
+    thrust = 0.8 * model.at(q).hover_thrust
+    return robot, box, q, pose, thrust
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of [w, x, y, z] quaternions."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def mjcf(robot: hp.RobotParams, box: hp.BoxParams, q: list[float], pose: np.ndarray) -> str:
+    bodies = hp.RobotModel(robot).link_bodies()
+    d = robot.to_dict()
+    ee = d["end_effector"]
+    n, ll = robot.n_links, robot.link_length
+    kappa = robot.m_f_rate
+
+    def inertial(i: int) -> str:
+        b = bodies[i]
+        m = b["inertia"]
+        full = f"{m[0, 0]} {m[1, 1]} {m[2, 2]} {m[0, 1]} {m[0, 2]} {m[1, 2]}"
+        com = " ".join(map(str, b["com"]))
+        return f'<inertial pos="{com}" mass="{b["mass"]}" fullinertia="{full}"/>'
+
+    def geoms(i: int) -> str:
+        rotor = d["links"][i]["rotor"]
+        out = [
+            f'<geom type="capsule" fromto="0.015 0 0 {ll - 0.015} 0 0" size="0.015" '
+            f'contype="2" conaffinity="1" mass="0"/>',
+            f'<geom type="cylinder" pos="{rotor[0]} {rotor[1]} {rotor[2]}" size="0.2 0.01" '
+            f'contype="2" conaffinity="1" mass="0"/>',
+            f'<site name="rotor{i}" pos="{rotor[0]} {rotor[1]} {rotor[2]}"/>',
+        ]
+        feet = [0.04116 if i == 0 else 0.0] + ([ll - 0.04116] if i == n - 1 else [])
+        out += [
+            f'<geom type="sphere" pos="{x} 0 {-d["leg_length"] + 0.01}" size="0.01" '
+            f'contype="2" conaffinity="1" mass="0" friction="{0.5 * box.mu}"/>'
+            for x in feet
+        ]
+        if i in (0, n - 1):
+            c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
+            x = -ee["arm_length"] * c if i == 0 else ll + ee["arm_length"] * c
+            out.append(
+                f'<geom type="sphere" pos="{x} {ee["arm_length"] * s} {ee["height"]}" '
+                f'size="{ee["sphere_radius"]}" contype="2" conaffinity="1" mass="0" '
+                f'friction="{ee["friction"]}"/>'
+            )
+        return "\n".join(out)
+
+    chain = ""
+    for i in reversed(range(n)):
+        joint = "<freejoint/>" if i == 0 else '<joint type="hinge" axis="0 0 1"/>'
+        if i == 0:
+            pos = " ".join(map(str, pose[:3]))
+            qw = [pose[6], pose[3], pose[4], pose[5]]
+        else:
+            pos = f"{ll} 0 0"
+            a = q[i - 1]
+            qw = [math.cos(a / 2), 0, 0, math.sin(a / 2)]
+        quat = " ".join(map(str, qw))
+        chain = f'<body pos="{pos}" quat="{quat}">{joint}{inertial(i)}{geoms(i)}{chain}</body>'
+    sigma = [lk["rotor_direction"] for lk in d["links"]]
+    acts = "".join(
+        f'<motor site="rotor{i}" gear="0 0 1 0 0 {kappa * sigma[i]}"/>' for i in range(n)
+    )
+    acts += "".join(
+        f'<position joint="{j}" kp="40" kv="5" forcerange="-10 10" forcelimited="true"/>'
+        for j in [f"j{k}" for k in range(n - 1)]
+    )
+    # Name the hinges for the position actuators.
+    for k in range(n - 1):
+        chain = chain.replace('<joint type="hinge"', f'<joint name="j{k}" type="hinge"', 1)
+    return f"""<mujoco>
+  <option timestep="0.001" gravity="0 0 -9.80665" cone="elliptic" integrator="Euler"/>
+  <worldbody>
+    <geom type="plane" size="50 50 0.1" friction="{box.mu}" contype="1" conaffinity="3"/>
+    <body pos="{box.length / 2} 0 {box.height / 2}">
+      <freejoint/>
+      <geom type="box" size="{box.length / 2} {box.width / 2} {box.height / 2}" mass="{box.mass}"
+            friction="1" contype="1" conaffinity="2"/>
+    </body>
+    {chain}
+  </worldbody>
+  <actuator>{acts}</actuator>
+</mujoco>"""
+
+
+def time_hydrus(robot, box, q, pose, thrust) -> float:  # type: ignore[no-untyped-def]
+    sim = hp.Sim(robot, box, hp.SimParams(), q0=q, robot_pose=pose)
+    sim.set_rotor_state(thrust)
+    cmd = np.tile(thrust, (STEPS, 1))
+    sim.run_open_loop(cmd[:200], q)
+    t0 = time.perf_counter()
+    sim.run_open_loop(cmd, q)
+    return (time.perf_counter() - t0) / STEPS
+
+
+def time_mujoco(robot, box, q, pose, thrust) -> float:  # type: ignore[no-untyped-def]
+    from mujoco import rollout
+
+    m = mujoco.MjModel.from_xml_string(mjcf(robot, box, q, pose))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    ctrl = np.tile(np.r_[thrust, 0.0, 0.0, 0.0], (STEPS, 1))
+    ctrl[:, 4:] = 0.0  # position targets = initial joint angles (qpos0 offsets are 0)
+    state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    rollout.rollout(m, d, state, ctrl[:200])
+    t0 = time.perf_counter()
+    rollout.rollout(m, d, state, ctrl)
+    return (time.perf_counter() - t0) / STEPS
+
+
+def urdf(robot: hp.RobotParams, q: list[float]) -> str:
+    """The robot as URDF for PyBullet (full inertias, the same collision shapes; URDF has no
+    capsule, so links are cylinders)."""
+    bodies = hp.RobotModel(robot).link_bodies()
+    d = robot.to_dict()
+    ee = d["end_effector"]
+    n, ll = robot.n_links, robot.link_length
+    parts = ['<robot name="hydrus">']
+    for i in range(n):
+        b = bodies[i]
+        m = b["inertia"]
+        rotor = d["links"][i]["rotor"]
+        geo = [
+            f'<collision><origin xyz="{ll / 2} 0 0" rpy="0 {math.pi / 2} 0"/>'
+            f'<geometry><cylinder radius="0.015" length="{ll - 0.03}"/></geometry></collision>',
+            f'<collision><origin xyz="{rotor[0]} {rotor[1]} {rotor[2]}"/>'
+            f'<geometry><cylinder radius="0.2" length="0.02"/></geometry></collision>',
+        ]
+        feet = [0.04116 if i == 0 else 0.0] + ([ll - 0.04116] if i == n - 1 else [])
+        geo += [
+            f'<collision><origin xyz="{x} 0 {-d["leg_length"] + 0.01}"/>'
+            f'<geometry><sphere radius="0.01"/></geometry></collision>'
+            for x in feet
+        ]
+        if i in (0, n - 1):
+            c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
+            x = -ee["arm_length"] * c if i == 0 else ll + ee["arm_length"] * c
+            geo.append(
+                f'<collision><origin xyz="{x} {ee["arm_length"] * s} {ee["height"]}"/>'
+                f'<geometry><sphere radius="{ee["sphere_radius"]}"/></geometry></collision>'
+            )
+        com = " ".join(map(str, b["com"]))
+        parts.append(
+            f'<link name="l{i}"><inertial><origin xyz="{com}"/><mass value="{b["mass"]}"/>'
+            f'<inertia ixx="{m[0, 0]}" iyy="{m[1, 1]}" izz="{m[2, 2]}" ixy="{m[0, 1]}" '
+            f'ixz="{m[0, 2]}" iyz="{m[1, 2]}"/></inertial>{"".join(geo)}</link>'
+        )
+        if i > 0:
+            parts.append(
+                f'<joint name="j{i - 1}" type="revolute"><parent link="l{i - 1}"/>'
+                f'<child link="l{i}"/><origin xyz="{ll} 0 0" rpy="0 0 {q[i - 1]}"/>'
+                f'<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="10"/>'
+                f"</joint>"
+            )
+    parts.append("</robot>")
+    return "".join(parts)
+
+
+def time_pybullet(robot, box, q, pose, thrust) -> float | None:  # type: ignore[no-untyped-def]
+    try:
+        import pybullet as p
+    except ImportError:
+        return None
+    import os
+    import tempfile
+
+    cid = p.connect(p.DIRECT)
+    p.setGravity(0, 0, -9.80665)
+    p.setTimeStep(0.001)
+    plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE))
+    p.changeDynamics(plane, -1, lateralFriction=box.mu)
+    half = [box.length / 2, box.width / 2, box.height / 2]
+    box_id = p.createMultiBody(
+        box.mass, p.createCollisionShape(p.GEOM_BOX, halfExtents=half), -1, [half[0], 0, half[2]]
+    )
+    p.changeDynamics(box_id, -1, lateralFriction=1.0)
+    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
+        f.write(urdf(robot, q))
+    try:
+        robot_id = p.loadURDF(
+            f.name, pose[:3].tolist(), pose[3:].tolist(), flags=p.URDF_USE_INERTIA_FROM_FILE
+        )
+    finally:
+        os.unlink(f.name)
+    n = robot.n_links
+    for j in range(n - 1):
+        p.setJointMotorControl2(robot_id, j, p.VELOCITY_CONTROL, force=0)
+    for link in (-1, n - 2):
+        p.changeDynamics(robot_id, link, lateralFriction=1.0)
+    for i in range(n):
+        for j in range(i + 1, n):
+            p.setCollisionFilterPair(robot_id, robot_id, i - 1, j - 1, 0)
+    links = list(range(-1, n - 1))
+    drag = [robot.m_f_rate * lk["rotor_direction"] for lk in robot.to_dict()["links"]]
+
+    def step() -> None:
+        for i, link in enumerate(links):
+            p.applyExternalForce(robot_id, link, [0, 0, thrust[i]], [0.3, 0, 0.013], p.LINK_FRAME)
+            p.applyExternalTorque(robot_id, link, [0, 0, drag[i] * thrust[i]], p.LINK_FRAME)
+        for k, (angle, rate, *_rest) in enumerate(p.getJointStates(robot_id, range(n - 1))):
+            tau = max(-10.0, min(10.0, 40.0 * (0.0 - angle) - 5.0 * rate))
+            p.setJointMotorControl2(robot_id, k, p.TORQUE_CONTROL, force=tau)
+        p.stepSimulation()
+
+    for _ in range(200):
+        step()
+    t0 = time.perf_counter()
+    for _ in range(STEPS):
+        step()
+    dt = (time.perf_counter() - t0) / STEPS
+    p.disconnect(cid)
+    return dt
+
+
+def main() -> str:
+    args = scene()
+    rows = [Timing("hydrus_pivot Sim (rapier3d-f64, full step)", time_hydrus(*args), 0.0, STEPS)]
+    rows.append(Timing("MuJoCo (rollout, C loop)", time_mujoco(*args), 0.0, STEPS))
+    pb = time_pybullet(*args)
+    if pb is not None:
+        rows.append(Timing("PyBullet (stepSimulation per step)", pb, 0.0, STEPS))
+    for r in rows:
+        r.best_s = r.median_s
+    sim10 = rows[0].median_s * 10_000
+    return (
+        table("One physics step of the grasped pivot scene (dt = 1 ms)", rows, unit="us")
+        + f"\n\nA 10 s open-loop run (10 000 steps) of hydrus_pivot: {sim10 * 1e3:.0f} ms."
+    )
+
+
+if __name__ == "__main__":
+    print(main())
