@@ -49,3 +49,17 @@ def test_invalid_params_exit_one_line() -> None:
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:") and "n_links" in lines[0]
     out = _run("model", "--q", "1.0", "1.0")
     assert out.returncode == 1 and "expected shape (3,)" in out.stderr
+
+
+def test_hover_and_compensation_commands(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out = _run("hover", "--duration", "2", "--out", str(tmp_path / "h"))
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in (tmp_path / "h").iterdir()) == [
+        "hover.png",
+        "metrics.json",
+        "trajectory.npz",
+    ]
+    out = _run("compensation", "--out", str(tmp_path / "c"))
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    assert summary["goal_met"] is True and "drift ratio" in out.stdout

@@ -12,6 +12,7 @@ from . import errors
 from ._core import (
     BoxParams,
     Configuration,
+    FlightParams,
     RobotModel,
     RobotParams,
     Sim,
@@ -25,6 +26,7 @@ from .planning import PivotPlan, PlannerWeights, plan_pivot
 __all__ = [
     "BoxParams",
     "Configuration",
+    "FlightParams",
     "HydrusError",
     "InfeasibleError",
     "InvalidParamsError",

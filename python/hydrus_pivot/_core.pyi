@@ -352,6 +352,26 @@ class SimParams:
     def replace(self, **changes: Any) -> Self:
         """A validated copy with fields replaced."""
 
+class FlightParams:
+    """Flight-controller parameters (validated; unknown keywords rejected by name).
+
+    Fields: ``lqi`` (dict: ``z``, ``roll_pitch``, ``yaw`` each ``[p, d, i]``, ``r``; defaults
+    from the lab: z 10/10/20, rp 400/10/40, yaw 100/0.5/50, r 1), ``gain_rate`` Hz (15),
+    ``gain_recompute_threshold`` rad, ``xy_pid`` ``[p, i, d]`` (2.3, 0.02, 4.0),
+    ``xy_acc_limit`` m/s², ``xy_integral_limit`` m·s, ``tilt_limit`` rad,
+    ``z_integral_limit`` m·s, ``attitude_integral_limit`` rad·s, ``integration_height`` m,
+    ``attitude_filter_time_constant`` s, ``gyro_feedforward``, ``compensation`` (contact-wrench
+    compensation, Sec. III-B).
+    """
+
+    def __init__(self, **kwargs: Any) -> None: ...
+    def __eq__(self, other: object) -> bool: ...
+    def __getattr__(self, name: str) -> Any: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as a plain dict."""
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with fields replaced."""
+
 class Sim:
     """The simulated world: ground, optional box, and the robot (rapier3d-f64, 1 kHz).
 
@@ -404,6 +424,40 @@ class Sim:
         Raises:
             InvalidParamsError: For a wrong shape or a non-finite command (nothing is run).
         """
+    def run_flight(
+        self,
+        duration: float,
+        reference: list[dict[str, Any]],
+        flight: FlightParams | None = None,
+        events: list[dict[str, Any]] | None = None,
+        record_every: int = 10,
+    ) -> dict[str, FloatArray]:
+        """Flies the robot with the flight controller for ``duration`` s (releases the GIL).
+
+        The controller reads only the simulated sensors. Physics and attitude loop at 1 kHz,
+        position loop at the motion-capture rate, LQI gains redesigned at ``gain_rate``.
+
+        Args:
+            duration: Simulated time, s.
+            reference: Keyframes ``{"time": s, "position": [x, y, z] (CoG, world, m),
+                "yaw": rad (CoG frame), "joints": [rad] * (n-1), "ee_force": [[N] * 3] * 2}``
+                with increasing times; position, yaw and joints interpolate linearly, the
+                planned end-effector forces (world, on the robot) hold until the next keyframe.
+            flight: Controller parameters (default ``FlightParams()``).
+            events: ``{"time": s, "kind": "attach_payload", "mass": kg, "radius": m}`` (a bar
+                appears between the end effectors, fixed to both) or
+                ``{"time": s, "kind": "release_payload"}``.
+            record_every: Record every k-th physics step.
+
+        Returns:
+            The trajectory (as :meth:`run_open_loop`) plus ``ctrl_*`` controller signals
+            (targets, estimates, integrators, ``ctrl_gain_update``) and ``gain_updates`` (the
+            times the gains were redesigned, s).
+
+        Raises:
+            InvalidParamsError: For a bad reference, event or duration (nothing is run).
+            InfeasibleError: If the initial shape cannot hover.
+        """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""
     def add_disturbance(
@@ -427,3 +481,33 @@ class Sim:
         """
     def state(self) -> dict[str, FloatArray]:
         """A snapshot of the current state with the trajectory's keys (no time axis)."""
+
+def solve_care(
+    a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, warm_start: ArrayLike | None = None
+) -> dict[str, Any]:
+    """Solves AᵀP + PA − PBR⁻¹BᵀP + Q = 0 for the stabilising P and K = R⁻¹BᵀP.
+
+    Newton–Kleinman warm-started from ``warm_start`` (a gain K, m×n) when it stabilises, else
+    the matrix-sign method on the Hamiltonian; every answer is verified (residual ≤ 1e-9,
+    closed loop Hurwitz). Releases the GIL.
+
+    Returns:
+        ``p`` (n, n), ``k`` (m, n), ``residual`` (relative), ``iterations``, ``method``.
+
+    Raises:
+        InvalidParamsError: For inconsistent shapes.
+        InfeasibleError: When (A, B) is not stabilisable or no verified solution exists.
+    """
+
+def lqi_design(
+    model: RobotModel, q: ArrayLike, weights: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The LQI design of the flight controller at joint angles ``q``.
+
+    Returns:
+        ``a`` (12, 12), ``b`` (12, n), ``q`` (12, 12), ``r`` (n, n), ``k`` (n, 12), ``p``,
+        ``residual``, ``abscissa`` (largest closed-loop real part, 1/s).
+
+    Raises:
+        InfeasibleError: If the shape is not stabilisable (e.g. a singular allocation).
+    """

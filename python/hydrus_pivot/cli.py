@@ -120,6 +120,77 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
+    print(title)
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k.ljust(width)}  {v}")
+
+
+def _cmd_hover(args: argparse.Namespace) -> int:
+    from .experiments import hover
+    from .rundir import default_run_dir
+
+    robot = _robot_from_args(args)
+    result = hover.run(
+        robot,
+        q=args.q,
+        height=args.height,
+        duration=args.duration,
+        transform_to=args.transform,
+        seed=args.seed,
+    )
+    out = Path(args.out) if args.out else default_run_dir("hover")
+    result.save(out)
+    m = result.metrics
+    _print_table(
+        f"Hover for {args.duration} s"
+        + (f", transforming to {args.transform}" if args.transform else ""),
+        [
+            ("position RMS error", f"{m['rms_error_m'] * 100:.2f} cm"),
+            ("max position error", f"{m['max_error_m'] * 100:.2f} cm"),
+            ("max tilt", f"{m['max_tilt_deg']:.2f} deg"),
+            ("saturated samples", str(m["saturated_samples"])),
+            ("real-time factor", f"{m['real_time_factor']:.0f}x"),
+        ],
+    )
+    print(f"wrote {out}/metrics.json, trajectory.npz, hover.png")
+    return 0
+
+
+def _cmd_compensation(args: argparse.Namespace) -> int:
+    from .experiments import compensation
+    from .rundir import default_run_dir
+
+    result = compensation.run(
+        _robot_from_args(args), seed=args.seed, payload_mass=args.payload_mass
+    )
+    out = Path(args.out) if args.out else default_run_dir("compensation")
+    result.save(out)
+    m = result.metrics
+    rows = []
+    for mode in ("compensated", "uncompensated"):
+        mm = m["modes"][mode]
+        rows.append(
+            (
+                mode,
+                f"drift {mm['drift_attach_m'] * 100:6.2f} cm at grasp, "
+                f"{mm['drift_release_m'] * 100:6.2f} cm at release; "
+                f"max tilt {mm['max_tilt_deg']:.1f} deg",
+            )
+        )
+    rows.append(
+        (
+            "drift ratio",
+            f"{m['drift_ratio_attach']:.3f} (grasp), {m['drift_ratio_release']:.3f} (release)",
+        )
+    )
+    rows.append(("goal met", "yes" if m["goal_met"] else "no"))
+    _print_table("Contact-wrench compensation (paper Sec. VII-A)", rows)
+    print(f"wrote {out}/metrics.json, trajectory.npz, compensation.png")
+    return 0
+
+
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
     p.add_argument("--n-links", type=int, default=4, help="links of the HYDRUS preset (default 4)")
@@ -153,6 +224,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", metavar="DIR", help="run folder (default runs/plan-<time>)")
     p.set_defaults(handler=_cmd_plan)
+
+    p = sub.add_parser("hover", help="hover with the shape-aware LQI (optionally transforming)")
+    p.add_argument("--q", type=float, nargs="+", metavar="RAD", help="joint angles, rad")
+    p.add_argument("--transform", type=float, nargs="+", metavar="RAD", help="shape to morph to")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
+    p.add_argument("--height", type=float, default=1.0, help="hover height, m (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/hover-<time>)")
+    _add_robot_flags(p)
+    p.set_defaults(handler=_cmd_hover)
+
+    p = sub.add_parser(
+        "compensation", help="experiment A: grasp/release with and without compensation"
+    )
+    p.add_argument("--payload-mass", type=float, default=0.5, help="bar mass, kg (default 0.5)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/compensation-<time>)")
+    _add_robot_flags(p)
+    p.set_defaults(handler=_cmd_compensation)
     return parser
 
 

@@ -10,11 +10,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 
 if TYPE_CHECKING:
     from .planning import PivotPlan
 
-__all__ = ["plot_plan"]
+__all__ = ["plot_compensation", "plot_hover", "plot_plan"]
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -76,5 +77,92 @@ def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
         )
     path = Path(path)
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _events(ax: Axes, times: list[float], labels: list[str]) -> None:
+    for t, label in zip(times, labels, strict=True):
+        ax.axvline(t, color="k", lw=0.8, ls="--")
+        ax.annotate(
+            label,
+            xy=(t, 1.0),
+            xycoords=("data", "axes fraction"),
+            fontsize=8,
+            xytext=(3, -12),
+            textcoords="offset points",
+        )
+
+
+def plot_compensation(result: object, cog: np.ndarray, path: str | Path) -> Path:
+    """Experiment A: position error and rotor thrust versus time, both modes, events marked."""
+    res = result  # RunResult; typed loosely to keep plots free of experiment imports
+    inputs = res.inputs  # type: ignore[attr-defined]
+    events = [inputs["attach_time"], inputs["release_time"]]
+    labels = [f"grasp {inputs['payload_mass']} kg bar", "release"]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
+    colors = {"compensated": "C0", "uncompensated": "C3"}
+    for mode, traj in res.trajectories.items():  # type: ignore[attr-defined]
+        t = traj["time"]
+        d = traj["robot_position"] - cog
+        axes[0].plot(t, np.linalg.norm(d, axis=1) * 100, color=colors[mode], label=mode)
+        axes[1].plot(t, d[:, 2] * 100, color=colors[mode], label=f"{mode}: z")
+    for i, style in enumerate(["-", "--", "-.", ":"]):
+        for mode, traj in res.trajectories.items():  # type: ignore[attr-defined]
+            if i < traj["thrust"].shape[1]:
+                axes[2].plot(
+                    traj["time"],
+                    traj["thrust"][:, i],
+                    style,
+                    color=colors[mode],
+                    lw=0.9,
+                    label=f"{mode}: rotor {i + 1}",
+                )
+    axes[0].set_ylabel("position error |p - p_ref| [cm]")
+    axes[1].set_ylabel("height error [cm]")
+    axes[2].set_ylabel("rotor thrust [N]")
+    axes[2].set_xlabel("time [s]")
+    m = res.metrics["modes"]  # type: ignore[attr-defined]
+    axes[0].set_title(
+        "Contact-wrench compensation: drift after grasp "
+        f"{m['compensated']['drift_attach_m'] * 100:.1f} cm vs "
+        f"{m['uncompensated']['drift_attach_m'] * 100:.1f} cm without"
+    )
+    for ax in axes:
+        _events(ax, events, labels)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2, loc="upper right")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_hover(result: object, cog: np.ndarray, path: str | Path) -> Path:
+    """Hover: position error per axis, tilt and rotor thrust versus time."""
+    traj = result.trajectories["hover"]  # type: ignore[attr-defined]
+    t = traj["time"]
+    d = (traj["robot_position"] - cog) * 100
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    for k, name in enumerate("xyz"):
+        axes[0].plot(t, d[:, k], label=name)
+    axes[0].set_ylabel("CoG position error [cm]")
+    if traj.get("joint_angle") is not None:
+        for j in range(traj["joint_angle"].shape[1]):
+            axes[1].plot(t, np.degrees(traj["joint_angle"][:, j]), label=f"joint {j + 1}")
+    axes[1].set_ylabel("joint angle [deg]")
+    for i in range(traj["thrust"].shape[1]):
+        axes[2].plot(t, traj["thrust"][:, i], label=f"rotor {i + 1}")
+    axes[2].set_ylabel("rotor thrust [N]")
+    axes[2].set_xlabel("time [s]")
+    m = result.metrics  # type: ignore[attr-defined]
+    axes[0].set_title(
+        f"Hover: RMS error {m['rms_error_m'] * 100:.2f} cm, max tilt {m['max_tilt_deg']:.1f} deg"
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -5,6 +5,7 @@
 
 use pyo3::prelude::*;
 
+mod control;
 mod conv;
 mod errors;
 mod model;
@@ -24,5 +25,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
     m.add_class::<sim::PySimParams>()?;
     m.add_class::<sim::PySim>()?;
+    m.add_class::<sim::PyFlightParams>()?;
+    m.add_function(wrap_pyfunction!(control::solve_care, m)?)?;
+    m.add_function(wrap_pyfunction!(control::lqi_design, m)?)?;
     Ok(())
 }

@@ -2,8 +2,12 @@
 
 use std::sync::Mutex;
 
+use hydrus_core::RobotModel;
+use hydrus_core::control::flight::{FlightController, FlightParams};
+use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::{
-    BodyRef, Disturbance, InitialState, OpenLoop, SimParams, SimWorld, Trajectory, run,
+    BodyRef, Disturbance, Event, InitialState, OpenLoop, Scheduled, SimParams, SimWorld,
+    Trajectory, run,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
@@ -74,6 +78,95 @@ impl PySimParams {
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         Ok(format!("SimParams({})", self.to_dict(py)?.repr()?))
     }
+}
+
+/// Flight-controller parameters (see `_core.pyi`).
+#[pyclass(name = "FlightParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
+#[derive(Clone, PartialEq)]
+pub struct PyFlightParams {
+    pub inner: FlightParams,
+}
+
+#[pymethods]
+impl PyFlightParams {
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn py_new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(Self { inner: FlightParams::from_json(&dict_json(kwargs, py)?).map_err(to_py)? })
+    }
+
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        Ok(py
+            .import("json")?
+            .call_method1("loads", (self.inner.to_json(),))?
+            .cast_into::<PyDict>()?)
+    }
+
+    #[pyo3(signature = (**changes))]
+    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let d = self.to_dict(py)?;
+        if let Some(c) = changes {
+            d.update(c.as_mapping())?;
+        }
+        Ok(Self { inner: FlightParams::from_json(&dict_json(Some(&d), py)?).map_err(to_py)? })
+    }
+
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        match self.to_dict(py)?.get_item(name)? {
+            Some(v) => Ok(v.unbind()),
+            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                "FlightParams has no field {name:?}"
+            ))),
+        }
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("FlightParams({})", self.to_dict(py)?.repr()?))
+    }
+}
+
+fn json_list(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    obj.py().import("json")?.call_method1("dumps", (obj,))?.extract()
+}
+
+/// Parses `[{"time": .., "kind": "attach_payload", "mass": .., "radius": ..}, {"time": .., "kind": "release_payload"}]`.
+fn events_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Scheduled>> {
+    let mut out = Vec::new();
+    for (i, item) in obj.try_iter()?.enumerate() {
+        let item = item?;
+        let d = item
+            .cast::<PyDict>()
+            .map_err(|_| invalid(&format!("events[{i}]"), "?", "must be a dict"))?;
+        let get_f = |k: &str, default: Option<f64>| -> PyResult<f64> {
+            match d.get_item(k)? {
+                Some(v) => v
+                    .extract::<f64>()
+                    .map_err(|_| invalid(&format!("events[{i}].{k}"), "?", "must be a number")),
+                None => default
+                    .ok_or_else(|| invalid(&format!("events[{i}].{k}"), "missing", "is required")),
+            }
+        };
+        let kind: String = d
+            .get_item("kind")?
+            .ok_or_else(|| invalid(&format!("events[{i}].kind"), "missing", "is required"))?
+            .extract()?;
+        let event = match kind.as_str() {
+            "attach_payload" => Event::AttachPayload {
+                mass: get_f("mass", None)?,
+                radius: get_f("radius", Some(0.015))?,
+            },
+            "release_payload" => Event::ReleasePayload,
+            other => {
+                return Err(invalid(
+                    &format!("events[{i}].kind"),
+                    format!("{other:?}"),
+                    "expected \"attach_payload\" or \"release_payload\"",
+                ));
+            }
+        };
+        out.push(Scheduled { time: get_f("time", None)?, event });
+    }
+    Ok(out)
 }
 
 /// A pose argument: `(3,)` position or `(7,)` position + quaternion `[x, y, z, w]`.
@@ -193,6 +286,50 @@ impl PySim {
             })
             .map_err(to_py)?;
         trajectory_dict(py, traj)
+    }
+
+    #[pyo3(signature = (duration, reference, flight = None, events = None, record_every = 10))]
+    fn run_flight<'py>(
+        &self,
+        py: Python<'py>,
+        duration: f64,
+        reference: &Bound<'py, PyAny>,
+        flight: Option<PyRef<'py, PyFlightParams>>,
+        events: Option<&Bound<'py, PyAny>>,
+        record_every: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut world = self.world()?;
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(invalid("duration", duration, "must be finite and > 0"));
+        }
+        let n = world.model().n_links();
+        let keys: Vec<Keyframe> = serde_json::from_str(&json_list(reference)?).map_err(|e| {
+            invalid(
+                "reference",
+                "<list>",
+                &format!(
+                    "each keyframe needs time, position, yaw, joints (and optional ee_force): {e}"
+                ),
+            )
+        })?;
+        let reference = Reference::new(keys, n - 1).map_err(to_py)?;
+        let events = match events {
+            Some(e) if !e.is_none() => events_arg(e)?,
+            _ => Vec::new(),
+        };
+        for e in events {
+            world.schedule(e).map_err(to_py)?;
+        }
+        let params = flight.map(|f| f.inner.clone()).unwrap_or_default();
+        let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
+        let q0 = world.sensors().joint_angle.clone();
+        let mut ctl = FlightController::new(model, params, reference, &q0).map_err(to_py)?;
+        let steps = (duration / world.params().dt).round() as usize;
+        let w: &mut SimWorld = &mut world;
+        let traj = py.detach(|| run(w, &mut ctl, steps, record_every)).map_err(to_py)?;
+        let d = trajectory_dict(py, traj)?;
+        d.set_item("gain_updates", conv::to_array1(py, ctl.gain_updates()))?;
+        Ok(d)
     }
 
     fn set_rotor_state(&self, thrust: &Bound<'_, PyAny>) -> PyResult<()> {

@@ -17,4 +17,6 @@ pub mod world;
 pub use params::SimParams;
 pub use run::{OpenLoop, run};
 pub use trajectory::Trajectory;
-pub use world::{BodyRef, BodyState, Contacts, Disturbance, InitialState, SimWorld};
+pub use world::{
+    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Scheduled, SimWorld,
+};

@@ -68,11 +68,14 @@ pub fn run(
     let (q, _) = world.joint_state();
     let mut cmd = Command::new(n, &q);
     let mut traj = Trajectory::new(n, world.box_params().is_some(), steps / record_every + 1);
+    let names = controller.signal_names().to_vec();
+    traj.add_signal_columns(&names);
     for k in 0..steps {
         controller.update(world.sensors(), &mut cmd);
         world.step(&cmd)?;
         if (k + 1) % record_every == 0 {
             traj.record(world);
+            traj.record_signals(controller.signals());
         }
     }
     Ok(traj)

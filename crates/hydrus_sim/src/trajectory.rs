@@ -90,6 +90,7 @@ impl Trajectory {
             ("imu_gyro", vec![3]),
             ("imu_accel", vec![3]),
             ("encoder", vec![j]),
+            ("payload_attached", vec![]),
         ];
         let columns = spec
             .into_iter()
@@ -104,6 +105,25 @@ impl Trajectory {
             })
             .collect();
         Self { columns, rows: 0, has_box }
+    }
+
+    /// Adds one scalar column per name, prefixed `ctrl_` (controller signals).
+    pub fn add_signal_columns(&mut self, names: &[&str]) {
+        for name in names {
+            self.columns.push(Column {
+                name: format!("ctrl_{name}"),
+                shape: vec![],
+                data: Vec::new(),
+            });
+        }
+    }
+
+    /// Appends controller signal values to the last `values.len()` columns.
+    pub fn record_signals(&mut self, values: &[f64]) {
+        let start = self.columns.len() - values.len();
+        for (col, v) in self.columns[start..].iter_mut().zip(values) {
+            col.data.push(*v);
+        }
     }
 
     /// Number of recorded rows.
@@ -182,8 +202,9 @@ impl Trajectory {
         row.extend(s.imu.gyro.iter());
         row.extend(s.imu.accel.iter());
         row.extend(&s.joint_angle);
+        row.push(if w.payload_attached() { 1.0 } else { 0.0 });
         let mut at = 0;
-        for col in &mut self.columns {
+        for col in self.columns.iter_mut().filter(|c| !c.name.starts_with("ctrl_")) {
             let wdt = col.width().max(1);
             col.data.extend_from_slice(&row[at..at + wdt]);
             at += wdt;

@@ -80,6 +80,35 @@ pub struct Disturbance {
     pub end: f64,
 }
 
+/// Something that happens at a scheduled time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// A rigid bar of `mass` kg and `radius` m appears between the two end-effector spheres,
+    /// fixed to the head and tail links by joints created at that instant (a payload grasped).
+    AttachPayload {
+        /// Bar mass, kg.
+        mass: f64,
+        /// Bar radius, m.
+        radius: f64,
+    },
+    /// The payload's joints are removed: it falls.
+    ReleasePayload,
+}
+
+/// An event and the time it happens at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scheduled {
+    /// Time, s.
+    pub time: f64,
+    /// What happens.
+    pub event: Event,
+}
+
+struct Payload {
+    body: RigidBodyHandle,
+    joints: Vec<ImpulseJointHandle>,
+}
+
 /// A body of the world.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodyRef {
@@ -146,6 +175,8 @@ pub struct SimWorld {
     downwash: (Vector3<f64>, Vector3<f64>),
     contacts: Contacts,
     disturbances: Vec<Disturbance>,
+    schedule: Vec<Scheduled>,
+    payload: Option<Payload>,
     mocap: Mocap,
     imu: Imu,
     ft: [ForceTorque; 2],
@@ -328,6 +359,8 @@ impl SimWorld {
             downwash: (Vector3::zeros(), Vector3::zeros()),
             contacts: Contacts::default(),
             disturbances: Vec::new(),
+            schedule: Vec::new(),
+            payload: None,
             mocap: Mocap::new(params),
             imu: Imu::new(params),
             ft: [ForceTorque::new(params, 0), ForceTorque::new(params, 1)],
@@ -445,14 +478,107 @@ impl SimWorld {
         if d.body == BodyRef::Box && self.box_handles.is_none() {
             return Err(HydrusError::invalid("disturbance.body", "box", "the world has no box"));
         }
+        // `end` may be +∞ (a disturbance that never stops).
         let ok = d.force.iter().chain(d.torque.iter()).all(|v| v.is_finite())
+            && d.point.is_none_or(|p| p.iter().all(|v| v.is_finite()))
             && d.start.is_finite()
-            && d.end.is_finite();
+            && !d.end.is_nan()
+            && d.end > d.start;
         if !ok {
             return Err(HydrusError::invalid("disturbance", format!("{d:?}"), "must be finite"));
         }
         self.disturbances.push(d);
         Ok(())
+    }
+
+    /// Schedules an event; events happen at the start of the first step at or after their time.
+    pub fn schedule(&mut self, s: Scheduled) -> Result<()> {
+        if !s.time.is_finite() {
+            return Err(HydrusError::invalid("event.time", s.time, "must be finite"));
+        }
+        if let Event::AttachPayload { mass, radius } = s.event {
+            if !(mass.is_finite() && mass > 0.0) {
+                return Err(HydrusError::invalid("event.mass", mass, "must be finite and > 0"));
+            }
+            if !(radius.is_finite() && radius > 0.0) {
+                return Err(HydrusError::invalid("event.radius", radius, "must be finite and > 0"));
+            }
+            if self.spheres.is_none() {
+                return Err(HydrusError::invalid(
+                    "event",
+                    "attach_payload",
+                    "the robot has no end effectors",
+                ));
+            }
+        }
+        self.schedule.push(s);
+        self.schedule.sort_by(|a, b| a.time.total_cmp(&b.time));
+        Ok(())
+    }
+
+    /// `true` while a payload is attached.
+    pub fn payload_attached(&self) -> bool {
+        self.payload.as_ref().is_some_and(|p| !p.joints.is_empty())
+    }
+
+    /// Centre of the payload bar, world, m.
+    pub fn payload_position(&self) -> Option<Vector3<f64>> {
+        self.payload.as_ref().map(|p| to_n(self.world.bodies[p.body].translation()))
+    }
+
+    fn apply_event(&mut self, e: &Event) {
+        match *e {
+            Event::AttachPayload { mass, radius } => {
+                if self.payload_attached() {
+                    return;
+                }
+                let n = self.links.len();
+                let local = self.model.ee_local().expect("checked when scheduled");
+                let sr = self.model.params().end_effector.as_ref().map_or(0.0, |e| e.sphere_radius);
+                let (ph, rh) = self.link_pose(0);
+                let (pt, rt) = self.link_pose(n - 1);
+                let head = ph + rh * local[0];
+                let tail = pt + rt * local[1];
+                let axis = tail - head;
+                let length = (axis.norm() - 2.0 * sr).max(2.0 * radius);
+                let centre = (head + tail) / 2.0;
+                let rot = UnitQuaternion::rotation_between(&Vector3::x(), &axis.normalize())
+                    .unwrap_or_else(UnitQuaternion::identity);
+                let body = self.world.insert_body(
+                    RigidBodyBuilder::dynamic().pose(pose(&centre, &rot)).can_sleep(false),
+                );
+                self.world.insert_collider(
+                    ColliderBuilder::capsule_x((length / 2.0 - radius).max(1e-4), radius)
+                        .mass(mass)
+                        .collision_groups(InteractionGroups::new(
+                            Group::GROUP_4,
+                            Group::GROUP_1,
+                            InteractionTestMode::And,
+                        )),
+                    Some(body),
+                );
+                let (bodies, colliders) = (&mut self.world.bodies, &self.world.colliders);
+                bodies[body].recompute_mass_properties_from_colliders(colliders);
+                let bar = pose(&centre, &rot);
+                let mut joints = Vec::new();
+                for link in [self.links[0], self.links[n - 1]] {
+                    let frame = self.world.bodies[link].position().inverse() * bar;
+                    let j = FixedJointBuilder::new()
+                        .local_frame1(frame)
+                        .local_frame2(Pose::IDENTITY)
+                        .contacts_enabled(false);
+                    joints.push(self.world.impulse_joints.insert(link, body, j, true));
+                }
+                self.payload = Some(Payload { body, joints });
+            }
+            Event::ReleasePayload => {
+                if let Some(p) = &mut self.payload {
+                    for j in p.joints.drain(..) {
+                        self.world.impulse_joints.remove(j, true);
+                    }
+                }
+            }
+        }
     }
 
     fn body_handle(&self, b: BodyRef) -> RigidBodyHandle {
@@ -581,10 +707,14 @@ impl SimWorld {
     pub fn step(&mut self, cmd: &Command) -> Result<()> {
         let n = self.links.len();
         check_command(cmd, n)?;
+        let t = self.time();
+        while self.schedule.first().is_some_and(|e| e.time <= t + 1e-12) {
+            let e = self.schedule.remove(0);
+            self.apply_event(&e.event);
+        }
         let p = &self.params;
         let robot = self.model.params();
         let dt = p.dt;
-        let t = self.time();
         for (_, rb) in self.world.bodies.iter_mut() {
             rb.reset_forces(false);
             rb.reset_torques(false);

@@ -5,6 +5,11 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+pub mod care;
+pub mod flight;
+pub mod lqi;
+pub mod reference;
+
 /// A 6-axis force/torque reading: force N, torque N·m, in the sensor frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Wrench {
@@ -109,4 +114,14 @@ impl Command {
 pub trait Controller {
     /// Reads `sensors` and writes the actuator commands into `cmd`.
     fn update(&mut self, sensors: &Sensors, cmd: &mut Command);
+
+    /// Names of the internal signals the controller exposes for logging.
+    fn signal_names(&self) -> &[&'static str] {
+        &[]
+    }
+
+    /// Values of the internal signals after the last update, in the order of the names.
+    fn signals(&self) -> &[f64] {
+        &[]
+    }
 }

@@ -1,0 +1,577 @@
+//! The flight controller of HYDRUS: state estimation from the sensors, the position cascade,
+//! the shape-aware LQI attitude/altitude loop and the contact-wrench compensation (Sec. III).
+//!
+//! Rates: the attitude/altitude loop runs at every physics tick (1 kHz); the position loop runs
+//! whenever a motion-capture sample arrives (100 Hz by default); the LQI gains are redesigned at
+//! `gain_rate` (15 Hz, like the robot) and at once when a joint moves more than
+//! `gain_recompute_threshold` from the angles the gains were designed at.
+//!
+//! Control law (per rotor i, errors `e = target − measured`):
+//! `F_i = F_ff,i + Σ_k (k_p,ik e_k + k_d,ik ė_k + k_i,ik ∫e_k) + F_gyro,i` over the axes z, roll,
+//! pitch, yaw, with `F_ff` the hover thrust (3) at the encoder shape — including the planned
+//! contact wrench when compensation is on — and `F_gyro = pinv(Q)_rpy (ω × Iω)`. Saturation
+//! policy of the real robot: if a rotor would exceed its maximum, yaw is dropped and the
+//! altitude part (feed-forward and z terms) is shrunk until it fits; otherwise the yaw part is
+//! scaled down until every rotor is within its limits.
+
+use nalgebra::{DMatrix, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::control::lqi::{LqiDesigner, LqiGains, LqiWeights};
+use crate::control::reference::{Reference, Setpoint};
+use crate::control::{Command, Controller, JointMode, Sensors};
+use crate::error::{HydrusError, Result};
+use crate::model::{Configuration, RobotModel, rot_z};
+
+/// Parameters of the flight controller (defaults from the lab's configs where they exist).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlightParams {
+    /// LQI weights.
+    pub lqi: LqiWeights,
+    /// LQI gain redesign rate, Hz.
+    pub gain_rate: f64,
+    /// Joint change that triggers an immediate redesign, rad.
+    pub gain_recompute_threshold: f64,
+    /// x/y position PID gains (p 1/s², i 1/s³, d 1/s).
+    pub xy_pid: [f64; 3],
+    /// Limit of the commanded horizontal acceleration, m/s².
+    pub xy_acc_limit: f64,
+    /// Limit of the x/y integrators, m·s.
+    pub xy_integral_limit: f64,
+    /// Limit of the roll/pitch targets, rad.
+    pub tilt_limit: f64,
+    /// Limit of the LQI z integrator, m·s.
+    pub z_integral_limit: f64,
+    /// Limit of the LQI attitude integrators, rad·s.
+    pub attitude_integral_limit: f64,
+    /// Integrators run only while the CoG is above this height, m.
+    pub integration_height: f64,
+    /// Time constant of the motion-capture correction of the gyro-integrated attitude, s.
+    pub attitude_filter_time_constant: f64,
+    /// Gyroscopic feed-forward ω × Iω.
+    pub gyro_feedforward: bool,
+    /// Contact-wrench compensation (Sec. III-B): feed-forward of the planned end-effector
+    /// forces in the thrust and in the attitude targets; off = only the integrators react.
+    pub compensation: bool,
+}
+
+impl Default for FlightParams {
+    fn default() -> Self {
+        Self {
+            lqi: LqiWeights::default(),
+            gain_rate: 15.0,
+            gain_recompute_threshold: 0.02,
+            xy_pid: [2.3, 0.02, 4.0],
+            xy_acc_limit: 3.0,
+            xy_integral_limit: 2.0,
+            tilt_limit: 0.35,
+            z_integral_limit: 5.0,
+            attitude_integral_limit: 1.0,
+            integration_height: -1e9,
+            attitude_filter_time_constant: 0.05,
+            gyro_feedforward: true,
+            compensation: true,
+        }
+    }
+}
+
+impl FlightParams {
+    /// Checks every field, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        self.lqi.validate()?;
+        let pos = |f: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(HydrusError::invalid(f, v, "must be finite and > 0"))
+            }
+        };
+        pos("gain_rate", self.gain_rate)?;
+        pos("gain_recompute_threshold", self.gain_recompute_threshold)?;
+        for (k, v) in self.xy_pid.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(HydrusError::invalid(
+                    format!("xy_pid[{k}]"),
+                    v,
+                    "must be finite and >= 0",
+                ));
+            }
+        }
+        pos("xy_acc_limit", self.xy_acc_limit)?;
+        pos("xy_integral_limit", self.xy_integral_limit)?;
+        pos("tilt_limit", self.tilt_limit)?;
+        pos("z_integral_limit", self.z_integral_limit)?;
+        pos("attitude_integral_limit", self.attitude_integral_limit)?;
+        pos("attitude_filter_time_constant", self.attitude_filter_time_constant)?;
+        if !self.integration_height.is_finite() {
+            return Err(HydrusError::invalid(
+                "integration_height",
+                self.integration_height,
+                "must be finite",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Parses JSON and validates.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let p: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
+        })?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Serialises to JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("FlightParams serialises")
+    }
+}
+
+/// What the controller believes about the robot at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// CoG position, world, m.
+    pub cog: Vector3<f64>,
+    /// CoG velocity, world, m/s.
+    pub cog_velocity: Vector3<f64>,
+    /// Orientation of the CoG frame (the baselink's axes).
+    pub attitude: UnitQuaternion<f64>,
+    /// Angular velocity, CoG frame, rad/s.
+    pub rate: Vector3<f64>,
+}
+
+/// Names of the internal signals logged per tick (see [`FlightController::signals`]).
+pub const SIGNAL_NAMES: [&str; 20] = [
+    "target_x",
+    "target_y",
+    "target_z",
+    "est_x",
+    "est_y",
+    "est_z",
+    "est_vx",
+    "est_vy",
+    "est_vz",
+    "roll",
+    "pitch",
+    "yaw",
+    "target_roll",
+    "target_pitch",
+    "target_yaw",
+    "int_z",
+    "int_roll",
+    "int_pitch",
+    "int_yaw",
+    "gain_update",
+];
+
+/// The flight controller; implements [`Controller`].
+pub struct FlightController {
+    model: RobotModel,
+    params: FlightParams,
+    reference: Reference,
+    designer: LqiDesigner,
+    gains: LqiGains,
+    gain_time: f64,
+    gain_updates: Vec<f64>,
+    cfg: Configuration,
+    /// Reused buffer for the next model evaluation.
+    scratch: Configuration,
+    /// Feed-forward thrust (hover at the encoder shape, with the planned wrench if compensating).
+    ff: Vec<f64>,
+    /// pinv(Q) restricted to the torque rows (n × 3), for the gyroscopic feed-forward.
+    torque_map: DMatrix<f64>,
+    attitude: Option<UnitQuaternion<f64>>,
+    est: Estimate,
+    xy_int: Vector3<f64>,
+    lqi_int: [f64; 4],
+    target_rp: [f64; 2],
+    setpoint: Option<Setpoint>,
+    last_time: Option<f64>,
+    signals: [f64; 20],
+    /// Extra horizontal acceleration command added by an outer loop (admittance), m/s².
+    pub acc_offset: Vector3<f64>,
+    /// Position and velocity reference overrides from an outer loop (admittance), world.
+    pub reference_override: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+impl FlightController {
+    /// A controller for `model` following `reference`; designs the first gains at `q0`.
+    pub fn new(
+        model: RobotModel,
+        params: FlightParams,
+        reference: Reference,
+        q0: &[f64],
+    ) -> Result<Self> {
+        params.validate()?;
+        model.check_q(q0)?;
+        let mut designer = LqiDesigner::new(params.lqi.clone())?;
+        let cfg = model.at(q0, Vector3::zeros(), Vector3::zeros())?;
+        if !cfg.is_feasible() {
+            return Err(HydrusError::Infeasible(format!(
+                "cannot fly at q = {q0:?}: {}",
+                cfg.infeasibility.as_ref().map(|r| r.to_string()).unwrap_or_default()
+            )));
+        }
+        let gains = designer.design(&cfg)?;
+        let torque_map = torque_map(&cfg);
+        Ok(Self {
+            ff: cfg.hover_thrust.clone(),
+            model,
+            params,
+            reference,
+            designer,
+            gains,
+            gain_time: 0.0,
+            gain_updates: vec![0.0],
+            scratch: cfg.clone(),
+            cfg,
+            torque_map,
+            attitude: None,
+            est: Estimate {
+                cog: Vector3::zeros(),
+                cog_velocity: Vector3::zeros(),
+                attitude: UnitQuaternion::identity(),
+                rate: Vector3::zeros(),
+            },
+            xy_int: Vector3::zeros(),
+            lqi_int: [0.0; 4],
+            target_rp: [0.0; 2],
+            setpoint: None,
+            last_time: None,
+            signals: [0.0; 20],
+            acc_offset: Vector3::zeros(),
+            reference_override: None,
+        })
+    }
+
+    /// The current gains.
+    pub fn gains(&self) -> &LqiGains {
+        &self.gains
+    }
+
+    /// Times at which the gains were redesigned, s.
+    pub fn gain_updates(&self) -> &[f64] {
+        &self.gain_updates
+    }
+
+    /// The latest state estimate.
+    pub fn estimate(&self) -> &Estimate {
+        &self.est
+    }
+
+    /// The model at the encoder shape (updated at the gain rate).
+    pub fn configuration(&self) -> &Configuration {
+        &self.cfg
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FlightParams {
+        &self.params
+    }
+
+    /// The reference.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// The set point of the last tick.
+    pub fn setpoint(&self) -> Option<&Setpoint> {
+        self.setpoint.as_ref()
+    }
+
+    /// Internal signals of the last tick, in the order of [`SIGNAL_NAMES`].
+    pub fn signals(&self) -> &[f64; 20] {
+        &self.signals
+    }
+
+    /// The feed-forward thrust of the last tick, N.
+    pub fn feedforward(&self) -> &[f64] {
+        &self.ff
+    }
+
+    /// CoG frame (baselink) offset: position of the CoG in the baselink frame.
+    fn cog_in_base(&self) -> Vector3<f64> {
+        let b = self.model.params().baselink - 1;
+        rot_z(self.cfg.link_yaws[b]).transpose() * (self.cfg.cog - self.cfg.link_origins[b])
+    }
+
+    fn estimate_state(&mut self, s: &Sensors, dt: f64) {
+        let gyro = s.imu.gyro;
+        let q = match self.attitude {
+            None => s.mocap.orientation,
+            Some(q) => q * UnitQuaternion::from_scaled_axis(gyro * dt),
+        };
+        let q = if s.mocap_fresh {
+            let alpha = (1.0 / self.model_mocap_rate_hint())
+                .min(self.params.attitude_filter_time_constant)
+                / self.params.attitude_filter_time_constant;
+            q.slerp(&s.mocap.orientation, alpha.clamp(0.0, 1.0))
+        } else {
+            q
+        };
+        self.attitude = Some(q);
+        let r = self.cog_in_base();
+        let base_rot = s.mocap.orientation;
+        let cog = s.mocap.position + base_rot * r;
+        let omega_w = base_rot * s.mocap.angular_velocity;
+        let vel = s.mocap.velocity + omega_w.cross(&(base_rot * r));
+        self.est = Estimate { cog, cog_velocity: vel, attitude: q, rate: gyro };
+    }
+
+    /// The mocap sample period is not known to the controller; a 100 Hz nominal suffices for
+    /// the filter gain (the correction is a fraction of the error per sample).
+    fn model_mocap_rate_hint(&self) -> f64 {
+        100.0
+    }
+
+    /// Refreshes the model at the encoder shape (CoG offset, inertia, allocation, feed-forward)
+    /// when `refresh` is set, and redesigns the gains at the gain rate or on a large change.
+    fn update_model(&mut self, q: &[f64], t: f64, ee_force: &[Vector3<f64>; 2], refresh: bool) {
+        let due = t - self.gain_time >= 1.0 / self.params.gain_rate - 1e-9;
+        let moved = q
+            .iter()
+            .zip(&self.gains.q)
+            .any(|(a, b)| (a - b).abs() > self.params.gain_recompute_threshold);
+        if !(due || moved || refresh) {
+            return;
+        }
+        let ok = self
+            .model
+            .evaluate_into(q, Vector3::zeros(), Vector3::zeros(), &mut self.scratch)
+            .is_ok()
+            && self
+                .scratch
+                .infeasibility
+                .as_ref()
+                .is_none_or(|r| r.kind() != "singular allocation");
+        if !ok {
+            return; // keep the last model and gains rather than use a singular shape
+        }
+        std::mem::swap(&mut self.cfg, &mut self.scratch);
+        if due || moved {
+            if let Ok(g) = self.designer.design(&self.cfg) {
+                self.gains = g;
+                self.gain_time = t;
+                self.gain_updates.push(t);
+                self.signals[19] = 1.0;
+            }
+            self.torque_map = torque_map(&self.cfg);
+        }
+        self.update_feedforward(ee_force);
+    }
+
+    /// Hover thrust at the current shape with the planned contact wrench (if compensating).
+    fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
+        let (f_c, t_c) = if self.params.compensation {
+            self.wrench_in_c(ee_force)
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        if let Ok(c) = self.model.at(&self.cfg.q, f_c, t_c) {
+            self.ff.copy_from_slice(&c.hover_thrust);
+        }
+    }
+
+    /// Planned end-effector forces (world) as a wrench about the CoG in frame C.
+    fn wrench_in_c(&self, ee_force: &[Vector3<f64>; 2]) -> (Vector3<f64>, Vector3<f64>) {
+        let Some(ee) = self.cfg.ee_positions else { return (Vector3::zeros(), Vector3::zeros()) };
+        let att = self.est.attitude;
+        let b = self.model.params().baselink - 1;
+        let to_base = rot_z(self.cfg.link_yaws[b]).transpose();
+        let mut f = Vector3::zeros();
+        let mut t = Vector3::zeros();
+        for k in 0..2 {
+            let arm_c = to_base * (ee[k] - self.cfg.cog); // lever arm in frame C
+            let f_c = att.inverse() * ee_force[k];
+            f += f_c;
+            t += arm_c.cross(&f_c);
+        }
+        (f, t)
+    }
+
+    fn position_loop(&mut self, sp: &Setpoint, dt: f64, ee_force: &[Vector3<f64>; 2]) {
+        let g = self.model.params().gravity;
+        let (p_ref, v_ref) = self.reference_override.unwrap_or((sp.position, sp.velocity));
+        let e = p_ref - self.est.cog;
+        let de = v_ref - self.est.cog_velocity;
+        let [kp, ki, kd] = self.params.xy_pid;
+        if self.est.cog.z > self.params.integration_height {
+            let lim = self.params.xy_integral_limit;
+            self.xy_int.x = (self.xy_int.x + e.x * dt).clamp(-lim, lim);
+            self.xy_int.y = (self.xy_int.y + e.y * dt).clamp(-lim, lim);
+        }
+        let mut a = Vector3::new(
+            kp * e.x + ki * self.xy_int.x + kd * de.x,
+            kp * e.y + ki * self.xy_int.y + kd * de.y,
+            0.0,
+        );
+        let norm = a.norm();
+        if norm > self.params.xy_acc_limit {
+            a *= self.params.xy_acc_limit / norm;
+        }
+        a += self.acc_offset;
+        if self.params.compensation {
+            // The thrust must also cancel the planned horizontal contact force.
+            let f = ee_force[0] + ee_force[1];
+            a -= Vector3::new(f.x, f.y, 0.0) / self.cfg.total_mass;
+        }
+        let yaw = self.est.attitude.euler_angles().2;
+        let a_yaw = rot_z(yaw).transpose() * a;
+        let lim = self.params.tilt_limit;
+        self.target_rp = [(-a_yaw.y / g).clamp(-lim, lim), (a_yaw.x / g).clamp(-lim, lim)];
+    }
+
+    fn attitude_loop(&mut self, sp: &Setpoint, dt: f64, cmd: &mut Command) {
+        let n = self.model.n_links();
+        let (roll, pitch, yaw) = self.est.attitude.euler_angles();
+        let (p_ref, v_ref) = self.reference_override.unwrap_or((sp.position, sp.velocity));
+        let ez = p_ref.z - self.est.cog.z;
+        let dez = v_ref.z - self.est.cog_velocity.z;
+        let e_yaw = wrap(sp.yaw - yaw);
+        let errors = [ez, self.target_rp[0] - roll, self.target_rp[1] - pitch, e_yaw];
+        let rates = [dez, -self.est.rate.x, -self.est.rate.y, -self.est.rate.z];
+        if self.est.cog.z > self.params.integration_height {
+            let limits = [
+                self.params.z_integral_limit,
+                self.params.attitude_integral_limit,
+                self.params.attitude_integral_limit,
+                self.params.attitude_integral_limit,
+            ];
+            for k in 0..4 {
+                self.lqi_int[k] = (self.lqi_int[k] + errors[k] * dt).clamp(-limits[k], limits[k]);
+            }
+        }
+        let ax = self.gains.axes;
+        let g = &self.gains;
+        let gyro = if self.params.gyro_feedforward {
+            let i = self.cfg.inertia;
+            let w = self.est.rate;
+            let m = w.cross(&(i * w));
+            Some(&self.torque_map * nalgebra::DVector::from_column_slice(m.as_slice()))
+        } else {
+            None
+        };
+        let fmax = self.model.params().thrust_max;
+        let fmin = self.model.params().thrust_min;
+        let mut base = vec![0.0; n];
+        let mut rp = vec![0.0; n];
+        let mut yw = vec![0.0; n];
+        for i in 0..n {
+            let part = |k: usize| {
+                g.kp(i, k) * errors[k] + g.kd(i, k) * rates[k] + g.ki(i, k) * self.lqi_int[k]
+            };
+            base[i] = self.ff[i] + part(0);
+            rp[i] = part(1) + part(2) + gyro.as_ref().map_or(0.0, |v| v[i]);
+            yw[i] = if ax == 4 { part(3) } else { 0.0 };
+        }
+        // Saturation policy: drop yaw and shrink the altitude part first.
+        let total: Vec<f64> = (0..n).map(|i| base[i] + rp[i] + yw[i]).collect();
+        if total.iter().any(|f| *f > fmax) {
+            let mut scale: f64 = 1.0;
+            for i in 0..n {
+                if base[i] + rp[i] > fmax && base[i] > 0.0 {
+                    scale = scale.min(((fmax - rp[i]) / base[i]).max(0.0));
+                }
+            }
+            for i in 0..n {
+                cmd.thrust[i] = (base[i] * scale + rp[i]).clamp(fmin, fmax);
+            }
+        } else {
+            let mut lam: f64 = 1.0;
+            for i in 0..n {
+                let f0 = base[i] + rp[i];
+                if yw[i] > 0.0 && f0 + yw[i] > fmax {
+                    lam = lam.min(((fmax - f0) / yw[i]).max(0.0));
+                }
+                if yw[i] < 0.0 && f0 + yw[i] < fmin {
+                    lam = lam.min(((fmin - f0) / yw[i]).max(0.0));
+                }
+            }
+            for i in 0..n {
+                cmd.thrust[i] = (base[i] + rp[i] + lam * yw[i]).clamp(fmin, fmax);
+            }
+        }
+        let s = &mut self.signals;
+        s[0] = p_ref.x;
+        s[1] = p_ref.y;
+        s[2] = p_ref.z;
+        s[3] = self.est.cog.x;
+        s[4] = self.est.cog.y;
+        s[5] = self.est.cog.z;
+        s[6] = self.est.cog_velocity.x;
+        s[7] = self.est.cog_velocity.y;
+        s[8] = self.est.cog_velocity.z;
+        s[9] = roll;
+        s[10] = pitch;
+        s[11] = yaw;
+        s[12] = self.target_rp[0];
+        s[13] = self.target_rp[1];
+        s[14] = sp.yaw;
+        s[15..19].copy_from_slice(&self.lqi_int);
+    }
+
+    /// One control tick; `joint` selects what the joint servos get (position targets from the
+    /// reference unless an outer loop set torque mode).
+    pub fn tick(&mut self, s: &Sensors, cmd: &mut Command) {
+        let dt = self.last_time.map_or(0.001, |t0| (s.time - t0).max(1e-6));
+        self.last_time = Some(s.time);
+        self.signals[19] = 0.0;
+        let sp = self.reference.at(s.time);
+        let ee_force = sp.ee_force;
+        let wrench_changed = self.setpoint.as_ref().is_none_or(|old| old.ee_force != ee_force);
+        self.estimate_state(s, dt);
+        self.update_model(&s.joint_angle, s.time, &ee_force, s.mocap_fresh);
+        if wrench_changed {
+            self.update_feedforward(&ee_force);
+        }
+        if s.mocap_fresh || self.setpoint.is_none() {
+            self.position_loop(&sp, 0.01, &ee_force);
+        }
+        self.attitude_loop(&sp, dt, cmd);
+        if cmd.joint_mode == JointMode::Position {
+            cmd.joint_target.copy_from_slice(&sp.joints);
+        }
+        self.setpoint = Some(sp);
+    }
+}
+
+impl Controller for FlightController {
+    fn update(&mut self, sensors: &Sensors, cmd: &mut Command) {
+        self.tick(sensors, cmd);
+    }
+
+    fn signal_names(&self) -> &[&'static str] {
+        &SIGNAL_NAMES
+    }
+
+    fn signals(&self) -> &[f64] {
+        &self.signals
+    }
+}
+
+/// pinv(Q) restricted to the torque rows: thrust change (n) per unit torque (3).
+fn torque_map(c: &Configuration) -> DMatrix<f64> {
+    let n = c.allocation.len();
+    let q = DMatrix::from_fn(4, n, |r, j| c.allocation[j][r]);
+    let pinv = q.clone().pseudo_inverse(1e-9).unwrap_or_else(|_| DMatrix::zeros(n, 4));
+    pinv.columns(0, 3).into_owned()
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut x = a % t;
+    if x > std::f64::consts::PI {
+        x -= t;
+    } else if x < -std::f64::consts::PI {
+        x += t;
+    }
+    x
+}

@@ -1,0 +1,91 @@
+"""Shared pieces of the experiments: the result type, hover set-up, metrics helpers."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from ..errors import InfeasibleError
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["RunResult", "hover_start", "max_tilt_deg", "settle_time"]
+
+
+@dataclass
+class RunResult:
+    """What an experiment returns.
+
+    Attributes:
+        name: Experiment name (the CLI subcommand).
+        metrics: JSON-ready metrics (SI units unless the key ends in ``_deg``).
+        trajectories: Per run mode, the recorded arrays (``Sim.run_flight`` output).
+        inputs: Every input the experiment was run with (JSON-ready).
+        artifacts: Extra files to write on save: name -> callable(path).
+    """
+
+    name: str
+    metrics: dict[str, Any]
+    trajectories: dict[str, dict[str, FloatArray]]
+    inputs: dict[str, Any] = field(default_factory=dict)
+    artifacts: dict[str, Any] = field(default_factory=dict)
+
+    def save(self, out: str | Path) -> Path:
+        """Writes ``metrics.json``, ``trajectory.npz`` and the artifacts (plots) atomically."""
+        from ..rundir import run_dir
+
+        out = Path(out)
+        with run_dir(out) as tmp:
+            (tmp / "metrics.json").write_text(
+                json.dumps({**self.metrics, "inputs": self.inputs}, indent=2) + "\n"
+            )
+            flat = {
+                f"{mode}/{key}": value
+                for mode, traj in self.trajectories.items()
+                for key, value in traj.items()
+            }
+            np.savez_compressed(tmp / "trajectory.npz", allow_pickle=False, **flat)
+            for name, write in self.artifacts.items():
+                write(tmp / name)
+        return out
+
+
+def hover_start(
+    robot: _core.RobotParams, q: list[float], height: float
+) -> tuple[_core.Configuration, list[float], FloatArray]:
+    """The model at ``q``, the root pose putting it at ``height`` (root frame origin, no yaw),
+    and the CoG position there (world). The CoG frame's yaw in the world is ``c.cog_yaw``:
+    references must use it as the yaw target."""
+    c = _core.RobotModel(robot).at(q)
+    if not c.is_feasible:
+        raise InfeasibleError(f"cannot hover at q = {list(q)}: {c.infeasible_reason}")
+    pose = [0.0, 0.0, float(height)]
+    return c, pose, c.cog + np.array(pose)
+
+
+def max_tilt_deg(traj: dict[str, FloatArray], link: int = 1) -> float:
+    """Largest tilt of link ``link``'s z axis from the vertical over the run, degrees."""
+    q = traj["link_quaternion"][:, link]  # x, y, z, w
+    x, y = q[:, 0], q[:, 1]
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
+    return float(np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0))).max())
+
+
+def settle_time(t: FloatArray, err: FloatArray, t0: float, window: float, band: float) -> float:
+    """Time after ``t0`` until ``err`` stays within ``band`` for the rest of the window, s."""
+    m = (t >= t0) & (t < t0 + window)
+    tt, ee = t[m], err[m]
+    outside = np.nonzero(ee > band)[0]
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(ee) - 1:
+        return math.inf
+    return float(tt[last + 1] - t0)

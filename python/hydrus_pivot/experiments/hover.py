@@ -1,0 +1,106 @@
+"""Hover with the shape-aware LQI, optionally changing shape in flight.
+
+The robot starts at rest at ``height`` with its rotors spun up and holds its CoG position. With
+``transform_to`` the joints move linearly from ``q`` to ``transform_to`` between
+``transform_start`` and ``transform_start + transform_duration`` (both shapes must hover); the
+LQI gains follow the encoder shape at the gain rate. Metrics: the position RMS error after the
+take-over transient (``rms_error_m``), the largest position error (``max_error_m``) and tilt.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from .. import _core
+from ..errors import InvalidParamsError
+from .common import RunResult, hover_start, max_tilt_deg
+
+__all__ = ["run"]
+
+
+def run(
+    robot: _core.RobotParams | None = None,
+    *,
+    q: list[float] | None = None,
+    height: float = 1.0,
+    duration: float = 10.0,
+    transform_to: list[float] | None = None,
+    transform_start: float = 2.0,
+    transform_duration: float = 5.0,
+    settle: float = 1.0,
+    seed: int = 0,
+    sim: _core.SimParams | None = None,
+    flight: _core.FlightParams | None = None,
+) -> RunResult:
+    """Runs the hover (and transformation) and returns metrics and the trajectory.
+
+    Raises:
+        InvalidParamsError: For bad inputs; InfeasibleError if a shape cannot hover.
+    """
+    robot = robot or _core.RobotParams.hydrus()
+    q = list(q) if q is not None else [2 * math.pi / robot.n_links] * robot.n_joints
+    if not (duration > settle >= 0):
+        raise InvalidParamsError(f"invalid `duration` = {duration}: must exceed settle = {settle}")
+    sim = (sim or _core.SimParams()).replace(seed=seed)
+    c, pose, cog = hover_start(robot, q, height)
+    keys: list[dict[str, Any]] = [
+        {"time": 0.0, "position": cog.tolist(), "yaw": c.cog_yaw, "joints": q}
+    ]
+    if transform_to is not None:
+        end = transform_start + transform_duration
+        if len(transform_to) != robot.n_joints or end >= duration or transform_duration <= 0:
+            raise InvalidParamsError(
+                f"invalid `transform_to` = {transform_to}: needs {robot.n_joints} angles and a "
+                f"ramp that ends before the run does ({end} s vs {duration} s)"
+            )
+        hover_start(robot, list(transform_to), height)  # the target shape must hover too
+        keys.append(
+            {"time": transform_start, "position": cog.tolist(), "yaw": c.cog_yaw, "joints": q}
+        )
+        keys.append(
+            {"time": end, "position": cog.tolist(), "yaw": c.cog_yaw, "joints": transform_to}
+        )
+    world = _core.Sim(robot, None, sim, q0=q, robot_pose=pose)
+    world.set_rotor_state(c.hover_thrust)
+    t0 = time.perf_counter()
+    traj = world.run_flight(duration, keys, flight or _core.FlightParams())
+    wall = time.perf_counter() - t0
+    t = traj["time"]
+    err = np.linalg.norm(traj["robot_position"] - cog, axis=1)
+    after = t >= settle
+    fmin, fmax = robot.thrust_min, robot.thrust_max
+    thrust = traj["thrust"][after]
+    metrics = {
+        "rms_error_m": float(np.sqrt(np.mean(err[after] ** 2))),
+        "max_error_m": float(err[after].max()),
+        "max_tilt_deg": max_tilt_deg(traj),
+        "saturated_samples": int(np.sum((thrust <= fmin + 1e-9) | (thrust >= fmax - 1e-9))),
+        "gain_updates": len(traj["gain_updates"]),
+        "sim_duration_s": duration,
+        "wall_time_s": wall,
+        "real_time_factor": duration / wall,
+        "seed": seed,
+    }
+    inputs = {
+        "robot": robot.to_dict(),
+        "q": q,
+        "height": height,
+        "duration": duration,
+        "transform_to": transform_to,
+        "transform_start": transform_start,
+        "transform_duration": transform_duration,
+        "sim": sim.to_dict(),
+    }
+    result = RunResult("hover", metrics, {"hover": traj}, inputs)
+
+    def plot(path: Any) -> None:
+        from ..plots import plot_hover
+
+        plot_hover(result, cog, path)
+
+    result.artifacts["hover.png"] = plot
+    return result
