@@ -511,3 +511,13 @@ def lqi_design(
     Raises:
         InfeasibleError: If the shape is not stabilisable (e.g. a singular allocation).
     """
+
+def time_care(
+    a: ArrayLike,
+    b: ArrayLike,
+    q: ArrayLike,
+    r: ArrayLike,
+    warm_start: ArrayLike | None = None,
+    repeats: int = 200,
+) -> float:
+    """Median time of ``repeats`` :func:`solve_care` calls measured inside Rust, s."""

@@ -106,3 +106,42 @@ pub fn lqi_design<'py>(
     d.set_item("abscissa", g.abscissa)?;
     Ok(d)
 }
+
+/// Median wall time of `repeats` CARE solves inside Rust, s (benchmarks: no Python overhead).
+#[pyfunction]
+#[pyo3(signature = (a, b, q, r, warm_start = None, repeats = 200))]
+pub fn time_care(
+    py: Python<'_>,
+    a: &Bound<'_, PyAny>,
+    b: &Bound<'_, PyAny>,
+    q: &Bound<'_, PyAny>,
+    r: &Bound<'_, PyAny>,
+    warm_start: Option<&Bound<'_, PyAny>>,
+    repeats: usize,
+) -> PyResult<f64> {
+    let a = dmatrix(a, "a", None, None)?;
+    let n = a.nrows();
+    let b = dmatrix(b, "b", Some(n), None)?;
+    let m = b.ncols();
+    let q = dmatrix(q, "q", Some(n), Some(n))?;
+    let r = dmatrix(r, "r", Some(m), Some(m))?;
+    let warm = match warm_start {
+        Some(w) if !w.is_none() => Some(dmatrix(w, "warm_start", Some(m), Some(n))?),
+        _ => None,
+    };
+    if repeats == 0 {
+        return Err(invalid("repeats", 0, "must be >= 1"));
+    }
+    let opts = CareOptions::default();
+    let mut times = py.detach(|| {
+        (0..repeats)
+            .map(|_| {
+                let t0 = std::time::Instant::now();
+                let _ = std::hint::black_box(solve_care_with_options(&a, &b, &q, &r, warm.as_ref(), &opts));
+                t0.elapsed().as_secs_f64()
+            })
+            .collect::<Vec<f64>>()
+    });
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}

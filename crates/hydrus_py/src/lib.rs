@@ -28,5 +28,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyFlightParams>()?;
     m.add_function(wrap_pyfunction!(control::solve_care, m)?)?;
     m.add_function(wrap_pyfunction!(control::lqi_design, m)?)?;
+    m.add_function(wrap_pyfunction!(control::time_care, m)?)?;
     Ok(())
 }
