@@ -63,3 +63,10 @@ def test_hover_and_compensation_commands(tmp_path) -> None:  # type: ignore[no-u
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "c" / "metrics.json").read_text())
     assert summary["goal_met"] is True and "drift ratio" in out.stdout
+
+
+def test_admittance_command(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out = _run("admittance", "--out", str(tmp_path / "a"))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "a" / "admittance.png").exists()
+    assert json.loads((tmp_path / "a" / "metrics.json").read_text())["goal_met"] is True

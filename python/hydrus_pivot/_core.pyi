@@ -367,6 +367,11 @@ class FlightParams:
     def __init__(self, **kwargs: Any) -> None: ...
     def __eq__(self, other: object) -> bool: ...
     def __getattr__(self, name: str) -> Any: ...
+    @classmethod
+    def contact(cls) -> Self:
+        """Gains for contact work: roll/pitch LQI weights 4000/250/20 (p, d, i) and x/y PID
+        3.0/0.2/6.0. The lab's free-flight weights leave a ~0.3 s attitude lag that lets a push
+        carry the robot on and back by several cm; these keep it under 2 cm."""
     def to_dict(self) -> dict[str, Any]:
         """Every field as a plain dict."""
     def replace(self, **changes: Any) -> Self:
@@ -431,6 +436,7 @@ class Sim:
         flight: FlightParams | None = None,
         events: list[dict[str, Any]] | None = None,
         record_every: int = 10,
+        interaction: dict[str, Any] | None = None,
     ) -> dict[str, FloatArray]:
         """Flies the robot with the flight controller for ``duration`` s (releases the GIL).
 
@@ -448,6 +454,15 @@ class Sim:
                 appears between the end effectors, fixed to both) or
                 ``{"time": s, "kind": "release_payload"}``.
             record_every: Record every k-th physics step.
+            interaction: Interaction control around the flight controller (Sec. VI):
+                ``{"impedance": {"stiffness": K (n-1)x(n-1) N·m/rad, "damping": D N·m·s/rad}
+                or None, "admittance": {"axes": [x, z], "stiffness": [K_x, K_z] N/m,
+                "damping": [D_x, D_z] N·s/m, "ft_time_constant": s, "max_speed": m/s,
+                "force_feedforward": bool, "force_deadband": N} or None}``. The impedance
+                squeezes with the keyframes' ``squeeze`` (N per end effector); the admittance
+                follows ``D ṗ_ref = K (p_d − p̂) − (f_d − f̂)`` with f_d the keyframes'
+                ``ee_force`` sum and f̂ the filtered FT readings (forces on the robot, world).
+                Events ``attach_payload`` also take ``"weld": False`` for a bar held by friction.
 
         Returns:
             The trajectory (as :meth:`run_open_loop`) plus ``ctrl_*`` controller signals

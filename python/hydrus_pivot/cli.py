@@ -191,6 +191,37 @@ def _cmd_compensation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_admittance(args: argparse.Namespace) -> int:
+    from .experiments import admittance
+    from .rundir import default_run_dir
+
+    result = admittance.run(_robot_from_args(args), seed=args.seed, force=args.force)
+    out = Path(args.out) if args.out else default_run_dir("admittance")
+    result.save(out)
+    m = result.metrics["modes"]
+    rows = []
+    for mode in ("admittance", "position"):
+        mm = m[mode]
+        v, fd, err = (
+            mm["steady_velocity_mps"],
+            mm["expected_velocity_mps"],
+            mm["velocity_error_ratio"],
+        )
+        moved, back, end = mm["displacement_m"], mm["return_m"], mm["final_offset_m"]
+        rows.append(
+            (
+                mode,
+                f"velocity {v:.3f} m/s (f/D {fd:.3f}, error {err * 100:.1f} %), "
+                f"moved {moved * 100:.1f} cm, returned {back * 100:.1f} cm, "
+                f"ends {end * 100:.1f} cm from start",
+            )
+        )
+    rows.append(("goal met", "yes" if result.metrics["goal_met"] else "no"))
+    _print_table("Admittance in a cooperative task, K_x = 0 (paper Sec. VII-B)", rows)
+    print(f"wrote {out}/metrics.json, trajectory.npz, admittance.png")
+    return 0
+
+
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
     p.add_argument("--n-links", type=int, default=4, help="links of the HYDRUS preset (default 4)")
@@ -243,6 +274,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="run folder (default runs/compensation-<time>)")
     _add_robot_flags(p)
     p.set_defaults(handler=_cmd_compensation)
+
+    p = sub.add_parser("admittance", help="experiment B: a human pushes the held bar (K_x = 0)")
+    p.add_argument("--force", type=float, default=3.0, help="push, N (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/admittance-<time>)")
+    _add_robot_flags(p)
+    p.set_defaults(handler=_cmd_admittance)
     return parser
 
 

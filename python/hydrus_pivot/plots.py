@@ -15,7 +15,7 @@ from matplotlib.axes import Axes
 if TYPE_CHECKING:
     from .planning import PivotPlan
 
-__all__ = ["plot_compensation", "plot_hover", "plot_plan"]
+__all__ = ["plot_admittance", "plot_compensation", "plot_hover", "plot_plan"]
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -162,6 +162,46 @@ def plot_hover(result: object, cog: np.ndarray, path: str | Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_admittance(result: object, cog: np.ndarray, path: str | Path) -> Path:
+    """Experiment B: position, velocity and measured force along x versus time, both modes."""
+    inputs = result.inputs  # type: ignore[attr-defined]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    colors = {"admittance": "C0", "position": "C3"}
+    for mode, traj in result.trajectories.items():  # type: ignore[attr-defined]
+        t = traj["time"]
+        axes[0].plot(
+            t, (traj["robot_position"][:, 0] - cog[0]) * 100, color=colors[mode], label=mode
+        )
+        axes[1].plot(t, traj["robot_velocity"][:, 0], color=colors[mode], label=mode)
+        axes[2].plot(t, traj["ctrl_f_hat_x"], color=colors[mode], label=f"{mode}: measured f_x")
+    v = inputs["force"] / inputs["damping"]
+    for start, sign in inputs["pushes"]:
+        end = start + inputs["push_duration"]
+        for ax in axes:
+            ax.axvspan(start, end, color="grey", alpha=0.15)
+        axes[1].hlines(sign * v, start, end, colors="k", linestyles=":", label="f / D_x")
+    axes[0].set_ylabel("x displacement [cm]")
+    axes[1].set_ylabel("x velocity [m/s]")
+    axes[2].set_ylabel("force on the robot, x [N]")
+    axes[2].set_xlabel("time [s] (shaded: the human pushes the bar)")
+    m = result.metrics["modes"]  # type: ignore[attr-defined]
+    axes[0].set_title(
+        f"Admittance (K_x = 0, D_x = {inputs['damping']} N s/m): velocity error "
+        f"{m['admittance']['velocity_error_ratio'] * 100:.0f} %, return "
+        f"{m['admittance']['return_m'] * 100:.1f} cm; position-only ends "
+        f"{m['position']['final_offset_m'] * 100:.1f} cm from its start"
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
+        uniq = dict(zip(labels, handles, strict=True))
+        ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="upper right")
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

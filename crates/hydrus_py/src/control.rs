@@ -137,7 +137,14 @@ pub fn time_care(
         (0..repeats)
             .map(|_| {
                 let t0 = std::time::Instant::now();
-                let _ = std::hint::black_box(solve_care_with_options(&a, &b, &q, &r, warm.as_ref(), &opts));
+                let _ = std::hint::black_box(solve_care_with_options(
+                    &a,
+                    &b,
+                    &q,
+                    &r,
+                    warm.as_ref(),
+                    &opts,
+                ));
                 t0.elapsed().as_secs_f64()
             })
             .collect::<Vec<f64>>()

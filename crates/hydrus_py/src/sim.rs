@@ -3,7 +3,9 @@
 use std::sync::Mutex;
 
 use hydrus_core::RobotModel;
+use hydrus_core::control::Controller;
 use hydrus_core::control::flight::{FlightController, FlightParams};
+use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::{
     BodyRef, Disturbance, Event, InitialState, OpenLoop, Scheduled, SimParams, SimWorld,
@@ -95,6 +97,11 @@ impl PyFlightParams {
         Ok(Self { inner: FlightParams::from_json(&dict_json(kwargs, py)?).map_err(to_py)? })
     }
 
+    #[classmethod]
+    fn contact(_cls: &Bound<'_, PyType>) -> Self {
+        Self { inner: FlightParams::contact() }
+    }
+
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         Ok(py
             .import("json")?
@@ -154,6 +161,12 @@ fn events_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Scheduled>> {
             "attach_payload" => Event::AttachPayload {
                 mass: get_f("mass", None)?,
                 radius: get_f("radius", Some(0.015))?,
+                weld: match d.get_item("weld")? {
+                    Some(v) => v.extract::<bool>().map_err(|_| {
+                        invalid(&format!("events[{i}].weld"), "?", "must be a bool")
+                    })?,
+                    None => true,
+                },
             },
             "release_payload" => Event::ReleasePayload,
             other => {
@@ -288,7 +301,7 @@ impl PySim {
         trajectory_dict(py, traj)
     }
 
-    #[pyo3(signature = (duration, reference, flight = None, events = None, record_every = 10))]
+    #[pyo3(signature = (duration, reference, flight = None, events = None, record_every = 10, interaction = None))]
     fn run_flight<'py>(
         &self,
         py: Python<'py>,
@@ -297,6 +310,7 @@ impl PySim {
         flight: Option<PyRef<'py, PyFlightParams>>,
         events: Option<&Bound<'py, PyAny>>,
         record_every: usize,
+        interaction: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut world = self.world()?;
         if !(duration.is_finite() && duration > 0.0) {
@@ -323,12 +337,25 @@ impl PySim {
         let params = flight.map(|f| f.inner.clone()).unwrap_or_default();
         let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
         let q0 = world.sensors().joint_angle.clone();
-        let mut ctl = FlightController::new(model, params, reference, &q0).map_err(to_py)?;
+        let flight = FlightController::new(model, params, reference, &q0).map_err(to_py)?;
         let steps = (duration / world.params().dt).round() as usize;
         let w: &mut SimWorld = &mut world;
-        let traj = py.detach(|| run(w, &mut ctl, steps, record_every)).map_err(to_py)?;
-        let d = trajectory_dict(py, traj)?;
-        d.set_item("gain_updates", conv::to_array1(py, ctl.gain_updates()))?;
+        let (traj, gain_updates) = match interaction {
+            Some(obj) if !obj.is_none() => {
+                let p = InteractionParams::from_json(&json_list(obj)?).map_err(to_py)?;
+                let mut ctl = InteractionController::new(flight, &p).map_err(to_py)?;
+                let traj =
+                    py.detach(|| run(w, &mut ctl as &mut dyn Controller, steps, record_every));
+                (traj, ctl.flight().gain_updates().to_vec())
+            }
+            _ => {
+                let mut ctl = flight;
+                let traj = py.detach(|| run(w, &mut ctl, steps, record_every));
+                (traj, ctl.gain_updates().to_vec())
+            }
+        };
+        let d = trajectory_dict(py, traj.map_err(to_py)?)?;
+        d.set_item("gain_updates", conv::to_array1(py, &gain_updates))?;
         Ok(d)
     }
 
@@ -352,11 +379,12 @@ impl PySim {
         let body = if let Ok(s) = body.extract::<String>() {
             match s.as_str() {
                 "box" => BodyRef::Box,
+                "payload" => BodyRef::Payload,
                 other => {
                     return Err(invalid(
                         "body",
                         format!("{other:?}"),
-                        "expected \"box\" or a link index",
+                        "expected \"box\", \"payload\" or a link index",
                     ));
                 }
             }

@@ -83,13 +83,17 @@ pub struct Disturbance {
 /// Something that happens at a scheduled time.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// A rigid bar of `mass` kg and `radius` m appears between the two end-effector spheres,
-    /// fixed to the head and tail links by joints created at that instant (a payload grasped).
+    /// A rigid bar of `mass` kg and half-thickness `radius` m (square section) appears between
+    /// the two end-effector spheres, its ends touching them. With `weld` it is fixed to the head
+    /// and tail links by joints created at that instant (a payload suddenly carried); without,
+    /// it is a free body held only by the friction of the squeeze (a real grasp).
     AttachPayload {
         /// Bar mass, kg.
         mass: f64,
-        /// Bar radius, m.
+        /// Half-thickness of the bar, m.
         radius: f64,
+        /// Weld the bar to the end-effector links instead of holding it by friction.
+        weld: bool,
     },
     /// The payload's joints are removed: it falls.
     ReleasePayload,
@@ -106,7 +110,9 @@ pub struct Scheduled {
 
 struct Payload {
     body: RigidBodyHandle,
+    collider: ColliderHandle,
     joints: Vec<ImpulseJointHandle>,
+    released: bool,
 }
 
 /// A body of the world.
@@ -116,6 +122,8 @@ pub enum BodyRef {
     Link(usize),
     /// The box.
     Box,
+    /// The payload bar; a disturbance on it acts only while the bar exists.
+    Payload,
 }
 
 /// Pose and twist of a rigid body (world frame).
@@ -496,7 +504,7 @@ impl SimWorld {
         if !s.time.is_finite() {
             return Err(HydrusError::invalid("event.time", s.time, "must be finite"));
         }
-        if let Event::AttachPayload { mass, radius } = s.event {
+        if let Event::AttachPayload { mass, radius, .. } = s.event {
             if !(mass.is_finite() && mass > 0.0) {
                 return Err(HydrusError::invalid("event.mass", mass, "must be finite and > 0"));
             }
@@ -516,9 +524,10 @@ impl SimWorld {
         Ok(())
     }
 
-    /// `true` while a payload is attached.
+    /// `true` while a payload is welded to the robot (a held, unwelded bar counts as well
+    /// until it is released).
     pub fn payload_attached(&self) -> bool {
-        self.payload.as_ref().is_some_and(|p| !p.joints.is_empty())
+        self.payload.as_ref().is_some_and(|p| !p.released)
     }
 
     /// Centre of the payload bar, world, m.
@@ -528,8 +537,8 @@ impl SimWorld {
 
     fn apply_event(&mut self, e: &Event) {
         match *e {
-            Event::AttachPayload { mass, radius } => {
-                if self.payload_attached() {
+            Event::AttachPayload { mass, radius, weld } => {
+                if self.payload.is_some() {
                     return;
                 }
                 let n = self.links.len();
@@ -547,12 +556,16 @@ impl SimWorld {
                 let body = self.world.insert_body(
                     RigidBodyBuilder::dynamic().pose(pose(&centre, &rot)).can_sleep(false),
                 );
-                self.world.insert_collider(
-                    ColliderBuilder::capsule_x((length / 2.0 - radius).max(1e-4), radius)
+                // A welded bar only meets the ground; a held one also touches the robot.
+                let filter = if weld { Group::GROUP_1 } else { Group::GROUP_1 | Group::GROUP_2 };
+                let collider = self.world.insert_collider(
+                    ColliderBuilder::cuboid(length / 2.0, radius, radius)
                         .mass(mass)
+                        .friction(1.0)
+                        .friction_combine_rule(CoefficientCombineRule::Multiply)
                         .collision_groups(InteractionGroups::new(
                             Group::GROUP_4,
-                            Group::GROUP_1,
+                            filter,
                             InteractionTestMode::And,
                         )),
                     Some(body),
@@ -561,7 +574,8 @@ impl SimWorld {
                 bodies[body].recompute_mass_properties_from_colliders(colliders);
                 let bar = pose(&centre, &rot);
                 let mut joints = Vec::new();
-                for link in [self.links[0], self.links[n - 1]] {
+                let weld_to = if weld { vec![self.links[0], self.links[n - 1]] } else { vec![] };
+                for link in weld_to {
                     let frame = self.world.bodies[link].position().inverse() * bar;
                     let j = FixedJointBuilder::new()
                         .local_frame1(frame)
@@ -569,22 +583,24 @@ impl SimWorld {
                         .contacts_enabled(false);
                     joints.push(self.world.impulse_joints.insert(link, body, j, true));
                 }
-                self.payload = Some(Payload { body, joints });
+                self.payload = Some(Payload { body, collider, joints, released: false });
             }
             Event::ReleasePayload => {
                 if let Some(p) = &mut self.payload {
                     for j in p.joints.drain(..) {
                         self.world.impulse_joints.remove(j, true);
                     }
+                    p.released = true;
                 }
             }
         }
     }
 
-    fn body_handle(&self, b: BodyRef) -> RigidBodyHandle {
+    fn body_handle(&self, b: BodyRef) -> Option<RigidBodyHandle> {
         match b {
-            BodyRef::Link(i) => self.links[i],
-            BodyRef::Box => self.box_handles.expect("checked when added").0,
+            BodyRef::Link(i) => Some(self.links[i]),
+            BodyRef::Box => self.box_handles.map(|(h, _)| h),
+            BodyRef::Payload => self.payload.as_ref().map(|p| p.body),
         }
     }
 
@@ -796,7 +812,7 @@ impl SimWorld {
         // Scripted disturbances.
         for d in &self.disturbances {
             if t >= d.start && t < d.end {
-                let h = self.body_handle(d.body);
+                let Some(h) = self.body_handle(d.body) else { continue };
                 let rb = &mut self.world.bodies[h];
                 match d.point {
                     Some(local) => {
@@ -857,12 +873,13 @@ impl SimWorld {
     fn read_contacts(&mut self) {
         let mut c = Contacts::default();
         if let Some(s) = self.spheres {
+            let others = [
+                Some(self.ground),
+                self.box_handles.map(|(_, c)| c),
+                self.payload.as_ref().map(|p| p.collider),
+            ];
             for k in 0..2 {
-                let mut others = vec![self.ground];
-                if let Some((_, bc)) = self.box_handles {
-                    others.push(bc);
-                }
-                for o in others {
+                for o in others.into_iter().flatten() {
                     let (f, t, _, _) = self.pair_force(s[k], o);
                     c.ee_force[k] += f;
                     c.ee_torque[k] += t;

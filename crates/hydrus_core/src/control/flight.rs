@@ -77,6 +77,23 @@ impl Default for FlightParams {
 }
 
 impl FlightParams {
+    /// Gains for contact work (holding, pushing, pivoting): stiffer attitude and position
+    /// loops than the lab's free-flight defaults.
+    ///
+    /// The lab's weights make the attitude loop overdamped with a slow closed-loop pole near
+    /// `−√(p/d) ≈ −3 1/s`; that 0.3 s lag, with the soft x/y PID (2.3 / 0.02 / 4.0), lets a 3 N
+    /// push carry the robot on after the push ends and back by 4–6 cm. Roll/pitch weights
+    /// 4000 / 250 / 20 (p, d, i) and x/y PID 3.0 / 0.2 / 6.0 bring that under 2 cm and the
+    /// admittance velocity error under 10 % (experiment B), keep hover noise-free of
+    /// saturation, and leave the closed loop stable at every feasible shape of the test grid.
+    pub fn contact() -> Self {
+        Self {
+            lqi: LqiWeights { roll_pitch: [4000.0, 250.0, 20.0], ..LqiWeights::default() },
+            xy_pid: [3.0, 0.2, 6.0],
+            ..Self::default()
+        }
+    }
+
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         self.lqi.validate()?;
@@ -191,8 +208,12 @@ pub struct FlightController {
     setpoint: Option<Setpoint>,
     last_time: Option<f64>,
     signals: [f64; 20],
-    /// Extra horizontal acceleration command added by an outer loop (admittance), m/s².
-    pub acc_offset: Vector3<f64>,
+    /// Extra forces on the head and tail end effectors that the controller should cancel, world,
+    /// N, on top of the planned ones (set by an outer loop, e.g. the admittance's measured-force
+    /// feed-forward); applied whether or not `compensation` is on. Like the planned wrench, the
+    /// vertical force and the moments go into the thrust feed-forward and the horizontal force
+    /// into the attitude targets.
+    pub ee_force_offset: [Vector3<f64>; 2],
     /// Position and velocity reference overrides from an outer loop (admittance), world.
     pub reference_override: Option<(Vector3<f64>, Vector3<f64>)>,
 }
@@ -242,7 +263,7 @@ impl FlightController {
             setpoint: None,
             last_time: None,
             signals: [0.0; 20],
-            acc_offset: Vector3::zeros(),
+            ee_force_offset: [Vector3::zeros(); 2],
             reference_override: None,
         })
     }
@@ -370,17 +391,20 @@ impl FlightController {
 
     /// Hover thrust at the current shape with the planned contact wrench (if compensating).
     fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
-        let (f_c, t_c) = if self.params.compensation {
-            self.wrench_in_c(ee_force)
-        } else {
-            (Vector3::zeros(), Vector3::zeros())
-        };
+        let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(ee_force));
         if let Ok(c) = self.model.at(&self.cfg.q, f_c, t_c) {
             self.ff.copy_from_slice(&c.hover_thrust);
         }
     }
 
-    /// Planned end-effector forces (world) as a wrench about the CoG in frame C.
+    /// The end-effector forces the feed-forward cancels: the planned ones when compensating,
+    /// plus the outer loop's offsets.
+    fn expected_ee_force(&self, planned: &[Vector3<f64>; 2]) -> [Vector3<f64>; 2] {
+        let on = if self.params.compensation { 1.0 } else { 0.0 };
+        [planned[0] * on + self.ee_force_offset[0], planned[1] * on + self.ee_force_offset[1]]
+    }
+
+    /// End-effector forces (world) as a wrench about the CoG in frame C.
     fn wrench_in_c(&self, ee_force: &[Vector3<f64>; 2]) -> (Vector3<f64>, Vector3<f64>) {
         let Some(ee) = self.cfg.ee_positions else { return (Vector3::zeros(), Vector3::zeros()) };
         let att = self.est.attitude;
@@ -417,12 +441,10 @@ impl FlightController {
         if norm > self.params.xy_acc_limit {
             a *= self.params.xy_acc_limit / norm;
         }
-        a += self.acc_offset;
-        if self.params.compensation {
-            // The thrust must also cancel the planned horizontal contact force.
-            let f = ee_force[0] + ee_force[1];
-            a -= Vector3::new(f.x, f.y, 0.0) / self.cfg.total_mass;
-        }
+        // The thrust must also cancel the expected horizontal contact force.
+        let [f0, f1] = self.expected_ee_force(ee_force);
+        let f = f0 + f1;
+        a -= Vector3::new(f.x, f.y, 0.0) / self.cfg.total_mass;
         let yaw = self.est.attitude.euler_angles().2;
         let a_yaw = rot_z(yaw).transpose() * a;
         let lim = self.params.tilt_limit;

@@ -18,8 +18,11 @@ use crate::control::care::{CareError, CareOptions, solve_care_with_options};
 use crate::error::{HydrusError, Result};
 use crate::model::Configuration;
 
-/// LQI weights `(p, d, i)` per axis and the input weight (lab defaults:
-/// `config/quad/old_model_*/FlightControl.yaml`).
+/// LQI weights `(p, d, i)` per axis and the input weight.
+///
+/// Defaults: the lab's 4-axis LQI weights (`config/quad/old_model_*/FlightControl.yaml`), which
+/// the lab writes in p/i/d order: roll/pitch 400/10/40, yaw 100/0.5/50, z 10/10/20 — here
+/// reordered to `(p, d, i)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LqiWeights {
@@ -36,9 +39,9 @@ pub struct LqiWeights {
 impl Default for LqiWeights {
     fn default() -> Self {
         Self {
-            z: [10.0, 10.0, 20.0],
-            roll_pitch: [400.0, 10.0, 40.0],
-            yaw: [100.0, 0.5, 50.0],
+            z: [10.0, 20.0, 10.0],
+            roll_pitch: [400.0, 40.0, 10.0],
+            yaw: [100.0, 50.0, 0.5],
             r: 1.0,
         }
     }

@@ -7,6 +7,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 pub mod care;
 pub mod flight;
+pub mod interaction;
 pub mod lqi;
 pub mod reference;
 

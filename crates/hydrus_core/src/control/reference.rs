@@ -24,6 +24,10 @@ pub struct Keyframe {
     /// contact-wrench compensation; zero when there is no contact).
     #[serde(default)]
     pub ee_force: [[f64; 3]; 2],
+    /// Commanded squeeze of each end effector on a held object, N (joint impedance; held
+    /// from this keyframe to the next).
+    #[serde(default)]
+    pub squeeze: f64,
 }
 
 /// A validated sequence of keyframes with increasing times.
@@ -45,6 +49,8 @@ pub struct Setpoint {
     pub joints: Vec<f64>,
     /// Planned end-effector forces, world, N.
     pub ee_force: [Vector3<f64>; 2],
+    /// Commanded squeeze per end effector, N.
+    pub squeeze: f64,
 }
 
 impl Reference {
@@ -84,7 +90,16 @@ impl Reference {
 
     /// A constant reference.
     pub fn hold(position: [f64; 3], yaw: f64, joints: Vec<f64>) -> Self {
-        Self { keys: vec![Keyframe { time: 0.0, position, yaw, joints, ee_force: [[0.0; 3]; 2] }] }
+        Self {
+            keys: vec![Keyframe {
+                time: 0.0,
+                position,
+                yaw,
+                joints,
+                ee_force: [[0.0; 3]; 2],
+                squeeze: 0.0,
+            }],
+        }
     }
 
     /// The keyframes.
@@ -100,16 +115,14 @@ impl Reference {
         let ee_force = [Vector3::from(held.ee_force[0]), Vector3::from(held.ee_force[1])];
         if i == 0 || i == keys.len() {
             let k = if i == 0 { &keys[0] } else { held };
+            // Before the first keyframe `held` is the first one, after the last the last one.
             return Setpoint {
                 position: Vector3::from(k.position),
                 velocity: Vector3::zeros(),
                 yaw: k.yaw,
                 joints: k.joints.clone(),
-                ee_force: if i == 0 {
-                    [Vector3::from(k.ee_force[0]), Vector3::from(k.ee_force[1])]
-                } else {
-                    ee_force
-                },
+                ee_force,
+                squeeze: held.squeeze,
             };
         }
         let (a, b) = (&keys[i - 1], &keys[i]);
@@ -123,6 +136,7 @@ impl Reference {
             yaw: a.yaw + (b.yaw - a.yaw) * s,
             joints: a.joints.iter().zip(&b.joints).map(|(x, y)| x + (y - x) * s).collect(),
             ee_force,
+            squeeze: held.squeeze,
         }
     }
 }

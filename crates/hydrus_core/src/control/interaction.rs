@@ -1,0 +1,434 @@
+//! Interaction control (paper Sec. VI): joint-space impedance and task-space admittance around
+//! the flight controller, without changing its structure.
+//!
+//! **Joint impedance** (VI-A): `τ = τ_d + K_τ (q_d − q̂) + D_τ (q̇_d − q̇̂)` with `q̇_d = 0`, where
+//! `τ_d` is the static torque (5) at `q_d` that makes both end effectors press on the held
+//! object with the commanded squeeze (and holds the shape against the rotor drag moments),
+//! limited by the servo effort limit. It drives the servos in torque mode from the encoders.
+//!
+//! **Task-space admittance** (VI-B) in x and z with `M_x = 0`:
+//! `D_x ṗ_ref = K_x (p_d(t) − p̂) − (f_d(t) − f̂)`, integrated into the position and velocity
+//! references of the position controller. `f̂` is the sum of the two end-effector FT readings
+//! in the world frame (the contact force **on the robot**), low-pass filtered; `f_d` is the
+//! planned force on the robot (the sum of the reference's `ee_force`), `p_d` its position.
+//! With `K_x = 0` the robot moves with `ṗ = (f̂ − f_d)/D_x` and stays where it is left.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::control::flight::FlightController;
+use crate::control::{Command, Controller, JointMode, Sensors};
+use crate::error::{HydrusError, Result};
+
+/// Joint-impedance gains: stiffness and damping matrices ((n−1) × (n−1), row-major).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedanceParams {
+    /// Stiffness K_τ, N·m/rad (row-major square matrix).
+    pub stiffness: Vec<Vec<f64>>,
+    /// Damping D_τ, N·m·s/rad.
+    pub damping: Vec<Vec<f64>>,
+}
+
+impl ImpedanceParams {
+    /// Diagonal gains for `n_joints` joints.
+    pub fn diagonal(n_joints: usize, k: f64, d: f64) -> Self {
+        let diag = |v: f64| {
+            (0..n_joints)
+                .map(|i| (0..n_joints).map(|j| if i == j { v } else { 0.0 }).collect())
+                .collect()
+        };
+        Self { stiffness: diag(k), damping: diag(d) }
+    }
+
+    fn matrix(field: &str, m: &[Vec<f64>], n: usize) -> Result<DMatrix<f64>> {
+        if m.len() != n || m.iter().any(|r| r.len() != n) {
+            return Err(HydrusError::invalid(
+                field,
+                format!("{m:?}"),
+                format!("expected a {n}×{n} matrix"),
+            ));
+        }
+        let out = DMatrix::from_fn(n, n, |i, j| m[i][j]);
+        if !out.iter().all(|v| v.is_finite()) {
+            return Err(HydrusError::invalid(field, format!("{m:?}"), "must be finite"));
+        }
+        let sym = (&out + out.transpose()) * 0.5;
+        if sym.symmetric_eigenvalues().min() < 0.0 {
+            return Err(HydrusError::invalid(
+                field,
+                format!("{m:?}"),
+                "must be positive semidefinite",
+            ));
+        }
+        Ok(out)
+    }
+}
+
+/// Task-space admittance parameters for the x and z axes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdmittanceParams {
+    /// Which axes comply: `[x, z]`.
+    pub axes: [bool; 2],
+    /// Spring K per axis (x, z), N/m; 0 allowed.
+    pub stiffness: [f64; 2],
+    /// Damping D per axis (x, z), N·s/m (> 0).
+    pub damping: [f64; 2],
+    /// Time constant of the first-order FT filter, s.
+    pub ft_time_constant: f64,
+    /// Limit of the reference speed, m/s.
+    pub max_speed: f64,
+    /// Feed the measured force deviation `f̂ − f_d` of the compliant axes forward into the
+    /// position loop, so that the reference alone moves the robot. Without it the position
+    /// loop's own stiffness (M k_p ≈ 9 N/m with the lab's gains) lets a push displace the robot
+    /// from the reference, and it springs back when the push ends.
+    pub force_feedforward: bool,
+    /// Force deviations smaller than this do not move the reference, N (sensor noise and
+    /// residual dynamics would otherwise make the robot creep).
+    pub force_deadband: f64,
+}
+
+impl Default for AdmittanceParams {
+    fn default() -> Self {
+        Self {
+            axes: [true, true],
+            stiffness: [0.0, 0.0],
+            damping: [20.0, 40.0],
+            ft_time_constant: 0.05,
+            max_speed: 0.5,
+            force_feedforward: true,
+            force_deadband: 0.3,
+        }
+    }
+}
+
+impl AdmittanceParams {
+    fn validate(&self) -> Result<()> {
+        for k in 0..2 {
+            let axis = ["x", "z"][k];
+            if !(self.stiffness[k].is_finite() && self.stiffness[k] >= 0.0) {
+                return Err(HydrusError::invalid(
+                    format!("admittance.stiffness[{axis}]"),
+                    self.stiffness[k],
+                    "must be finite and >= 0",
+                ));
+            }
+            if !(self.damping[k].is_finite() && self.damping[k] > 0.0) {
+                return Err(HydrusError::invalid(
+                    format!("admittance.damping[{axis}]"),
+                    self.damping[k],
+                    "must be finite and > 0",
+                ));
+            }
+        }
+        if !(self.ft_time_constant.is_finite() && self.ft_time_constant >= 0.0) {
+            return Err(HydrusError::invalid(
+                "admittance.ft_time_constant",
+                self.ft_time_constant,
+                "must be >= 0",
+            ));
+        }
+        if !(self.force_deadband.is_finite() && self.force_deadband >= 0.0) {
+            return Err(HydrusError::invalid(
+                "admittance.force_deadband",
+                self.force_deadband,
+                "must be >= 0",
+            ));
+        }
+        if !(self.max_speed.is_finite() && self.max_speed > 0.0) {
+            return Err(HydrusError::invalid(
+                "admittance.max_speed",
+                self.max_speed,
+                "must be > 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Interaction-control parameters; either part may be off (`None`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InteractionParams {
+    /// Joint impedance (replaces the servos' position PD); `None` keeps the PD.
+    pub impedance: Option<ImpedanceParams>,
+    /// Task-space admittance; `None` leaves the position controller on the reference.
+    pub admittance: Option<AdmittanceParams>,
+}
+
+impl InteractionParams {
+    /// Parses JSON and validates against `n_joints`.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
+        })
+    }
+
+    /// Serialises to JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("InteractionParams serialises")
+    }
+}
+
+/// A first-order low-pass filter of a 3-vector, `y += (1 − e^{−dt/τ}) (x − y)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LowPass3 {
+    tau: f64,
+    state: Option<Vector3<f64>>,
+}
+
+impl LowPass3 {
+    /// A filter with time constant `tau` s (0: pass-through).
+    pub fn new(tau: f64) -> Self {
+        Self { tau, state: None }
+    }
+
+    /// Filters one sample taken `dt` s after the previous one; the first sample initialises.
+    pub fn update(&mut self, x: Vector3<f64>, dt: f64) -> Vector3<f64> {
+        let alpha = if self.tau > 0.0 { 1.0 - (-dt / self.tau).exp() } else { 1.0 };
+        let y = match self.state {
+            None => x,
+            Some(s) => s + (x - s) * alpha,
+        };
+        self.state = Some(y);
+        y
+    }
+
+    /// Sets the state (e.g. to start from a known force).
+    pub fn reset(&mut self, x: Vector3<f64>) {
+        self.state = Some(x);
+    }
+}
+
+/// Names of the signals logged by [`InteractionController`] (after the flight controller's).
+pub const INTERACTION_SIGNALS: [&str; 12] = [
+    "f_hat_x",
+    "f_hat_y",
+    "f_hat_z",
+    "f_d_x",
+    "f_d_y",
+    "f_d_z",
+    "p_ref_x",
+    "p_ref_z",
+    "v_ref_x",
+    "v_ref_z",
+    "squeeze_cmd",
+    "tau_d_max",
+];
+
+/// The flight controller with joint impedance and task-space admittance around it.
+pub struct InteractionController {
+    flight: FlightController,
+    impedance: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    admittance: Option<AdmittanceParams>,
+    ft: LowPass3,
+    ft_each: [LowPass3; 2],
+    p_ref: Option<Vector3<f64>>,
+    tau_d: Vec<f64>,
+    tau_key: Option<(Vec<f64>, f64)>,
+    last_time: Option<f64>,
+    names: Vec<&'static str>,
+    signals: Vec<f64>,
+}
+
+impl InteractionController {
+    /// Wraps `flight` with the interaction laws of `params`.
+    pub fn new(flight: FlightController, params: &InteractionParams) -> Result<Self> {
+        let nj = flight.model().n_links() - 1;
+        let impedance = match &params.impedance {
+            Some(p) => Some((
+                ImpedanceParams::matrix("impedance.stiffness", &p.stiffness, nj)?,
+                ImpedanceParams::matrix("impedance.damping", &p.damping, nj)?,
+            )),
+            None => None,
+        };
+        if let Some(a) = &params.admittance {
+            a.validate()?;
+        }
+        let tau = params.admittance.as_ref().map_or(0.05, |a| a.ft_time_constant);
+        let mut names: Vec<&'static str> = flight.signal_names().to_vec();
+        names.extend(INTERACTION_SIGNALS);
+        let signals = vec![0.0; names.len()];
+        Ok(Self {
+            flight,
+            impedance,
+            admittance: params.admittance.clone(),
+            ft: LowPass3::new(tau),
+            ft_each: [LowPass3::new(tau), LowPass3::new(tau)],
+            p_ref: None,
+            tau_d: vec![0.0; nj],
+            tau_key: None,
+            last_time: None,
+            names,
+            signals,
+        })
+    }
+
+    /// The wrapped flight controller.
+    pub fn flight(&self) -> &FlightController {
+        &self.flight
+    }
+
+    /// The filtered end-effector force on the robot, world, N.
+    pub fn force_estimate(&self) -> Vector3<f64> {
+        self.ft.state.unwrap_or_else(Vector3::zeros)
+    }
+
+    /// The two FT readings rotated into the world with the estimated attitude and shape.
+    fn measured_forces(&self, s: &Sensors) -> [Vector3<f64>; 2] {
+        let cfg = self.flight.configuration();
+        let n = cfg.link_yaws.len();
+        let b = self.flight.model().params().baselink - 1;
+        let att = self.flight.estimate().attitude;
+        let mut f = [Vector3::zeros(); 2];
+        for (k, link) in [0usize, n - 1].into_iter().enumerate() {
+            let yaw = cfg.link_yaws[link] - cfg.link_yaws[b];
+            let rot = att * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+            f[k] = rot * s.ft[k].force;
+        }
+        f
+    }
+
+    /// τ_d at `q_d` for a squeeze of `squeeze` N (pushing the spheres apart is the object's
+    /// reaction), cached until either changes.
+    fn static_torque(&mut self, q_d: &[f64], squeeze: f64) {
+        if self.tau_key.as_ref().is_some_and(|(q, s)| q.as_slice() == q_d && *s == squeeze) {
+            return;
+        }
+        let model = self.flight.model();
+        let effort = model.params().joint_effort;
+        let tau = model.at(q_d, Vector3::zeros(), Vector3::zeros()).ok().and_then(|c| {
+            let p = c.ee_positions?;
+            let u = (p[0] - p[1]).normalize();
+            model.joint_torques(q_d, &[u * squeeze, -u * squeeze]).ok()
+        });
+        if let Some(st) = tau {
+            self.tau_d = st.torque.iter().map(|t| t.clamp(-effort, effort)).collect();
+        }
+        self.tau_key = Some((q_d.to_vec(), squeeze));
+    }
+}
+
+impl Controller for InteractionController {
+    fn update(&mut self, s: &Sensors, cmd: &mut Command) {
+        let dt = self.last_time.map_or(0.001, |t0| (s.time - t0).max(1e-6));
+        self.last_time = Some(s.time);
+        let sp = self.flight.reference().at(s.time);
+        let f_each = self.measured_forces(s);
+        let f_hat = self.ft.update(f_each[0] + f_each[1], dt);
+        let each_hat =
+            [self.ft_each[0].update(f_each[0], dt), self.ft_each[1].update(f_each[1], dt)];
+        let f_d = sp.ee_force[0] + sp.ee_force[1];
+        let mut v_ref = sp.velocity;
+        if let Some(a) = &self.admittance {
+            let p_hat = self.flight.estimate().cog;
+            let p_ref = self.p_ref.get_or_insert(sp.position);
+            for (k, axis) in [0usize, 2].into_iter().enumerate() {
+                if !a.axes[k] {
+                    p_ref[axis] = sp.position[axis];
+                    continue;
+                }
+                let dev = f_hat[axis] - f_d[axis];
+                let dev = if dev.abs() < a.force_deadband { 0.0 } else { dev };
+                let rate =
+                    (a.stiffness[k] * (sp.position[axis] - p_hat[axis]) + dev) / a.damping[k];
+                let rate = rate.clamp(-a.max_speed, a.max_speed);
+                p_ref[axis] += rate * dt;
+                v_ref[axis] = rate;
+            }
+            p_ref.y = sp.position.y;
+            self.flight.reference_override = Some((*p_ref, v_ref));
+            if a.force_feedforward {
+                let mask = Vector3::new(
+                    f64::from(u8::from(a.axes[0])),
+                    0.0,
+                    f64::from(u8::from(a.axes[1])),
+                );
+                for k in 0..2 {
+                    let dev = each_hat[k] - sp.ee_force[k];
+                    self.flight.ee_force_offset[k] = dev.component_mul(&mask);
+                }
+            }
+        }
+        if self.impedance.is_some() {
+            self.static_torque(&sp.joints, sp.squeeze);
+        }
+        if let Some((k, d)) = &self.impedance {
+            cmd.joint_mode = JointMode::Torque;
+            let nj = sp.joints.len();
+            let e = DVector::from_iterator(
+                nj,
+                sp.joints.iter().zip(&s.joint_angle).map(|(a, b)| a - b),
+            );
+            let qd = DVector::from_column_slice(&s.joint_rate);
+            let fb = k * e - d * qd;
+            let effort = self.flight.model().params().joint_effort;
+            for j in 0..nj {
+                cmd.joint_torque[j] = (self.tau_d[j] + fb[j]).clamp(-effort, effort);
+            }
+        }
+        self.flight.tick(s, cmd);
+        let nf = self.flight.signal_names().len();
+        self.signals[..nf].copy_from_slice(self.flight.signals());
+        let p_ref = self.p_ref.unwrap_or(sp.position);
+        let extra = [
+            f_hat.x,
+            f_hat.y,
+            f_hat.z,
+            f_d.x,
+            f_d.y,
+            f_d.z,
+            p_ref.x,
+            p_ref.z,
+            v_ref.x,
+            v_ref.z,
+            sp.squeeze,
+            self.tau_d.iter().fold(0.0f64, |m, t| m.max(t.abs())),
+        ];
+        self.signals[nf..].copy_from_slice(&extra);
+    }
+
+    fn signal_names(&self) -> &[&'static str] {
+        &self.names
+    }
+
+    fn signals(&self) -> &[f64] {
+        &self.signals
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn low_pass_reaches_63_percent_after_one_time_constant() {
+        let tau = 0.05;
+        let dt = 0.001;
+        let mut f = LowPass3::new(tau);
+        f.update(Vector3::zeros(), dt);
+        let mut y = Vector3::zeros();
+        for _ in 0..50 {
+            y = f.update(Vector3::new(2.0, 0.0, -4.0), dt);
+        }
+        let expected = 1.0 - (-1.0f64).exp();
+        assert!((y.x / 2.0 - expected).abs() < 1e-12 && (y.z / -4.0 - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn impedance_gains_must_be_square_and_psd() {
+        let bad = ImpedanceParams {
+            stiffness: vec![vec![1.0, 2.0], vec![2.0, 1.0]],
+            damping: vec![vec![0.0; 2]; 2],
+        };
+        assert!(
+            ImpedanceParams::matrix("impedance.stiffness", &bad.stiffness, 2)
+                .unwrap_err()
+                .to_string()
+                .contains("semidefinite")
+        );
+        assert!(ImpedanceParams::matrix("impedance.damping", &bad.damping, 3).is_err());
+    }
+}
