@@ -359,6 +359,75 @@ impl PySim {
         Ok(d)
     }
 
+    /// Runs the pivot mission (see `_core.pyi`).
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10))]
+    fn run_mission<'py>(
+        &self,
+        py: Python<'py>,
+        max_duration: f64,
+        plan: &Bound<'py, PyAny>,
+        q_grasp: &Bound<'py, PyAny>,
+        mission: Option<&Bound<'py, PyAny>>,
+        flight: Option<PyRef<'py, PyFlightParams>>,
+        record_every: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use hydrus_core::control::interaction::InteractionParams;
+        use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
+        let mut world = self.world()?;
+        if !(max_duration.is_finite() && max_duration > 0.0) {
+            return Err(invalid("max_duration", max_duration, "must be finite and > 0"));
+        }
+        let n = world.model().n_links();
+        let q = conv::vector(q_grasp, "q_grasp", n - 1)?;
+        let table: PivotTable = serde_json::from_str(&json_list(plan)?).map_err(|e| {
+            invalid(
+                "plan",
+                "<dict>",
+                &format!("needs angle, grasp_force, grasp_point, squeeze: {e}"),
+            )
+        })?;
+        let params = match mission {
+            Some(m) if !m.is_none() => MissionParams::from_json(&json_list(m)?).map_err(to_py)?,
+            _ => MissionParams::default(),
+        };
+        let Some(b) = world.box_params().cloned() else {
+            return Err(invalid("box", "None", "the mission needs a box in the world"));
+        };
+        let bs = world.box_state().expect("box exists");
+        let pivot =
+            bs.position + bs.orientation * Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0);
+        let (_, root_rot) = world.link_pose(0);
+        let yaw = root_rot.euler_angles().2;
+        let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
+        let mut fp = flight.map(|f| f.inner.clone()).unwrap_or_else(FlightParams::contact);
+        let start_cog = world.robot_com().1;
+        fp.integration_height = fp.integration_height.max(start_cog.z + 0.03);
+        let q0 = world.sensors().joint_angle.clone();
+        let hold = Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, q.clone());
+        let flight = FlightController::new(model, fp, hold, &q0).map_err(to_py)?;
+        let ip = InteractionParams {
+            impedance: Some(params.impedance(n - 1)),
+            admittance: Some(params.admittance_params.clone()),
+        };
+        let inter = InteractionController::new(flight, &ip).map_err(to_py)?;
+        let grasp_box = [b.length - b.grasp_from_end, b.height / 2.0];
+        let mut ctl = MissionController::new(inter, table, params, &q, yaw, pivot, grasp_box)
+            .map_err(to_py)?;
+        let steps = (max_duration / world.params().dt).round() as usize;
+        let w: &mut SimWorld = &mut world;
+        let traj = py.detach(|| run(w, &mut ctl, steps, record_every)).map_err(to_py)?;
+        let d = trajectory_dict(py, traj)?;
+        let phases = PyDict::new(py);
+        for (t, p) in ctl.transitions() {
+            phases.set_item(p.name(), *t)?;
+        }
+        d.set_item("phase_times", phases)?;
+        d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
+        d.set_item("final_phase", ctl.phase().name())?;
+        d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
+        Ok(d)
+    }
+
     fn set_rotor_state(&self, thrust: &Bound<'_, PyAny>) -> PyResult<()> {
         let mut world = self.world()?;
         let n = world.model().n_links();

@@ -54,7 +54,8 @@ impl Controller for OpenLoop<'_> {
     }
 }
 
-/// Steps `world` `steps` times with `controller`, recording every `record_every`-th step.
+/// Steps `world` up to `steps` times with `controller` (stopping early once the controller is
+/// finished), recording every `record_every`-th step and the last one.
 pub fn run(
     world: &mut SimWorld,
     controller: &mut dyn Controller,
@@ -73,9 +74,13 @@ pub fn run(
     for k in 0..steps {
         controller.update(world.sensors(), &mut cmd);
         world.step(&cmd)?;
-        if (k + 1) % record_every == 0 {
+        let done = controller.finished();
+        if (k + 1) % record_every == 0 || done {
             traj.record(world);
             traj.record_signals(controller.signals());
+        }
+        if done {
+            break;
         }
     }
     Ok(traj)

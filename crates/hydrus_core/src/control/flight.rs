@@ -216,6 +216,9 @@ pub struct FlightController {
     pub ee_force_offset: [Vector3<f64>; 2],
     /// Position and velocity reference overrides from an outer loop (admittance), world.
     pub reference_override: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// A set point computed online by an outer state machine (the pivot mission); replaces
+    /// the keyframe reference while set.
+    pub setpoint_override: Option<Setpoint>,
 }
 
 impl FlightController {
@@ -265,6 +268,7 @@ impl FlightController {
             signals: [0.0; 20],
             ee_force_offset: [Vector3::zeros(); 2],
             reference_override: None,
+            setpoint_override: None,
         })
     }
 
@@ -301,6 +305,11 @@ impl FlightController {
     /// The reference.
     pub fn reference(&self) -> &Reference {
         &self.reference
+    }
+
+    /// The set point at time `t`: the online override if set, else the keyframe reference.
+    pub fn current_setpoint(&self, t: f64) -> Setpoint {
+        self.setpoint_override.clone().unwrap_or_else(|| self.reference.at(t))
     }
 
     /// The set point of the last tick.
@@ -540,13 +549,24 @@ impl FlightController {
         s[15..19].copy_from_slice(&self.lqi_int);
     }
 
+    /// Updates the state estimate and the model from `s` without commanding anything (an
+    /// outer state machine can read a valid estimate before its first control tick).
+    pub fn observe(&mut self, s: &Sensors) {
+        if self.last_time.is_none() {
+            self.estimate_state(s, 0.001);
+            let q = s.joint_angle.clone();
+            let ee = self.current_setpoint(s.time).ee_force;
+            self.update_model(&q, s.time, &ee, true);
+        }
+    }
+
     /// One control tick; `joint` selects what the joint servos get (position targets from the
     /// reference unless an outer loop set torque mode).
     pub fn tick(&mut self, s: &Sensors, cmd: &mut Command) {
         let dt = self.last_time.map_or(0.001, |t0| (s.time - t0).max(1e-6));
         self.last_time = Some(s.time);
         self.signals[19] = 0.0;
-        let sp = self.reference.at(s.time);
+        let sp = self.current_setpoint(s.time);
         let ee_force = sp.ee_force;
         let wrench_changed = self.setpoint.as_ref().is_none_or(|old| old.ee_force != ee_force);
         self.estimate_state(s, dt);

@@ -231,6 +231,10 @@ pub struct InteractionController {
     last_time: Option<f64>,
     names: Vec<&'static str>,
     signals: Vec<f64>,
+    /// Admittance on/off at run time (an outer state machine switches it per phase).
+    pub admittance_enabled: bool,
+    /// Joint impedance on/off at run time (off: the servos' position PD on the set point).
+    pub impedance_enabled: bool,
 }
 
 impl InteractionController {
@@ -263,12 +267,19 @@ impl InteractionController {
             last_time: None,
             names,
             signals,
+            admittance_enabled: true,
+            impedance_enabled: true,
         })
     }
 
     /// The wrapped flight controller.
     pub fn flight(&self) -> &FlightController {
         &self.flight
+    }
+
+    /// The wrapped flight controller, mutable (for outer state machines).
+    pub fn flight_mut(&mut self) -> &mut FlightController {
+        &mut self.flight
     }
 
     /// The filtered end-effector force on the robot, world, N.
@@ -315,14 +326,19 @@ impl Controller for InteractionController {
     fn update(&mut self, s: &Sensors, cmd: &mut Command) {
         let dt = self.last_time.map_or(0.001, |t0| (s.time - t0).max(1e-6));
         self.last_time = Some(s.time);
-        let sp = self.flight.reference().at(s.time);
+        let sp = self.flight.current_setpoint(s.time);
         let f_each = self.measured_forces(s);
         let f_hat = self.ft.update(f_each[0] + f_each[1], dt);
         let each_hat =
             [self.ft_each[0].update(f_each[0], dt), self.ft_each[1].update(f_each[1], dt)];
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         let mut v_ref = sp.velocity;
-        if let Some(a) = &self.admittance {
+        let admittance = self.admittance.as_ref().filter(|_| self.admittance_enabled);
+        if admittance.is_none() && self.p_ref.take().is_some() {
+            self.flight.reference_override = None;
+            self.flight.ee_force_offset = [Vector3::zeros(); 2];
+        }
+        if let Some(a) = admittance {
             let p_hat = self.flight.estimate().cog;
             let p_ref = self.p_ref.get_or_insert(sp.position);
             for (k, axis) in [0usize, 2].into_iter().enumerate() {
@@ -352,10 +368,13 @@ impl Controller for InteractionController {
                 }
             }
         }
-        if self.impedance.is_some() {
+        let impedance = self.impedance.as_ref().filter(|_| self.impedance_enabled);
+        if impedance.is_some() {
             self.static_torque(&sp.joints, sp.squeeze);
+        } else {
+            cmd.joint_mode = JointMode::Position;
         }
-        if let Some((k, d)) = &self.impedance {
+        if let Some((k, d)) = self.impedance.as_ref().filter(|_| self.impedance_enabled) {
             cmd.joint_mode = JointMode::Torque;
             let nj = sp.joints.len();
             let e = DVector::from_iterator(

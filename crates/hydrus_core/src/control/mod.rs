@@ -9,6 +9,7 @@ pub mod care;
 pub mod flight;
 pub mod interaction;
 pub mod lqi;
+pub mod mission;
 pub mod reference;
 
 /// A 6-axis force/torque reading: force N, torque N·m, in the sensor frame.
@@ -124,5 +125,10 @@ pub trait Controller {
     /// Values of the internal signals after the last update, in the order of the names.
     fn signals(&self) -> &[f64] {
         &[]
+    }
+
+    /// `true` once the controller's task is complete (the run loop may stop early).
+    fn finished(&self) -> bool {
+        false
     }
 }

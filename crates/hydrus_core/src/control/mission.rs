@@ -1,0 +1,718 @@
+//! The pivot mission (DESIGN.md §4.4, paper Sec. VII-C): a state machine around the interaction
+//! controller that takes off with the box end grasped, pivots it upright along the force plan
+//! with admittance, releases it and retreats.
+//!
+//! Phases: `Ground` (rotors idle, the joint impedance builds the squeeze) → `TakeOff` (the
+//! reference rises along the grasp-point arc to `takeoff_angle`: the box starts turning
+//! open-loop, as the paper reports) → `Hover` (hold until the contact force settles) → `Pivot`
+//! (admittance in x and z: `p_d = p_R(θ_cmd)`, `f_d = −f_R(θ̂)`, with `θ̂` estimated from the
+//! robot's position and the box geometry and `θ_cmd` advancing at `pivot_rate` but never more
+//! than `lookahead` ahead of `θ̂`) → `Release` (joints open, planned wrench removed) →
+//! `Retreat` → `Done`. Any phase can go to `Aborted` (grasp lost, tilt too large, thrust
+//! saturating, phase timeout): the grip opens and the robot holds its position.
+//!
+//! Geometry: the box pivots about its bottom edge at world `(pivot_x, ·, pivot_z)` in the x–z
+//! plane; the plan's `p_R(θ)`, `f_R(θ)` are relative to the pivot (`force_plan`). The robot is
+//! level with a fixed yaw, so the CoG reference is the grasp point plus the constant world
+//! offset from the grasp point to the CoG, and `θ̂` follows from the CoG estimate.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::control::interaction::{AdmittanceParams, ImpedanceParams, InteractionController};
+use crate::control::reference::Setpoint;
+use crate::control::{Command, Controller, JointMode, Sensors};
+use crate::error::{HydrusError, Result};
+use crate::model::RobotModel;
+
+/// A pivot plan as a lookup table over the box angle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PivotTable {
+    /// Box angle θ, rad, ascending.
+    pub angle: Vec<f64>,
+    /// Grasp force f_R on the box (x, z), N.
+    pub grasp_force: Vec<[f64; 2]>,
+    /// Grasp point p_R relative to the pivot (x, z), m.
+    pub grasp_point: Vec<[f64; 2]>,
+    /// Squeeze per end effector, N.
+    pub squeeze: Vec<f64>,
+}
+
+impl PivotTable {
+    /// Checks lengths, ordering and finiteness.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.angle.len();
+        if n < 2
+            || self.grasp_force.len() != n
+            || self.grasp_point.len() != n
+            || self.squeeze.len() != n
+        {
+            return Err(HydrusError::invalid(
+                "plan",
+                format!("{n} angles"),
+                "needs >= 2 steps and equal lengths",
+            ));
+        }
+        if self.angle.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(HydrusError::invalid("plan.angle", "?", "must be strictly increasing"));
+        }
+        let all = self
+            .angle
+            .iter()
+            .chain(self.squeeze.iter())
+            .chain(self.grasp_force.iter().flatten())
+            .chain(self.grasp_point.iter().flatten());
+        if let Some(v) = all.into_iter().find(|v| !v.is_finite()) {
+            return Err(HydrusError::invalid("plan", v, "must be finite"));
+        }
+        Ok(())
+    }
+
+    /// Linear interpolation at θ (clamped to the table): (f_R, p_R, squeeze).
+    pub fn at(&self, theta: f64) -> ([f64; 2], [f64; 2], f64) {
+        let a = &self.angle;
+        let th = theta.clamp(a[0], a[a.len() - 1]);
+        let i = a.partition_point(|x| *x <= th).clamp(1, a.len() - 1);
+        let s = (th - a[i - 1]) / (a[i] - a[i - 1]);
+        let lerp = |p: [f64; 2], q: [f64; 2]| [p[0] + (q[0] - p[0]) * s, p[1] + (q[1] - p[1]) * s];
+        (
+            lerp(self.grasp_force[i - 1], self.grasp_force[i]),
+            lerp(self.grasp_point[i - 1], self.grasp_point[i]),
+            self.squeeze[i - 1] + (self.squeeze[i] - self.squeeze[i - 1]) * s,
+        )
+    }
+}
+
+/// Mission parameters (angles in degrees where the name says so).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MissionParams {
+    /// Time on the ground building the squeeze with the rotors idle, s.
+    pub ground_time: f64,
+    /// Box angle reached by the take-off, degrees.
+    pub takeoff_angle_deg: f64,
+    /// Take-off duration, s.
+    pub takeoff_time: f64,
+    /// Minimum hover time before pivoting, s.
+    pub hover_time: f64,
+    /// Contact-force change below which the hover counts as settled (over 0.5 s), N.
+    pub settle_force: f64,
+    /// Rate of the commanded box angle during the pivot, degrees/s.
+    pub pivot_rate_deg: f64,
+    /// Largest lead of the commanded over the estimated box angle, degrees.
+    pub lookahead_deg: f64,
+    /// Estimated box angle at which the box is released, degrees.
+    pub end_angle_deg: f64,
+    /// Time to open the grip, s.
+    pub release_time: f64,
+    /// Increase of the sphere separation when opening the grip, m.
+    pub release_opening: f64,
+    /// Retreat displacement after the release, world, m.
+    pub retreat: [f64; 3],
+    /// Retreat duration, s.
+    pub retreat_time: f64,
+    /// Hover time after the retreat before the mission is done, s.
+    pub final_hover_time: f64,
+    /// Timeout of each phase, s (abort when exceeded).
+    pub phase_timeout: f64,
+    /// Abort above this tilt, degrees.
+    pub abort_tilt_deg: f64,
+    /// Grasp counts as lost when an FT force falls below this fraction of the commanded squeeze…
+    pub grasp_lost_fraction: f64,
+    /// …for this long, s.
+    pub grasp_lost_time: f64,
+    /// Abort when a rotor stays at its thrust limit this long, s.
+    pub saturation_time: f64,
+    /// Use the admittance during the pivot (off: position control only; the paper's ablation).
+    pub admittance: bool,
+    /// Keep the admittance on during take-off and hover too. The paper takes off open-loop;
+    /// in simulation the position loop then drags the box along the ground (the pivot edge slid
+    /// 0.5 m in a run without it), so by default the robot is compliant from the take-off.
+    pub compliant_takeoff: bool,
+    /// Admittance gains during the pivot.
+    pub admittance_params: AdmittanceParams,
+    /// Joint-impedance stiffness and damping (diagonal), N·m/rad and N·m·s/rad.
+    pub impedance_gains: [f64; 2],
+}
+
+impl Default for MissionParams {
+    fn default() -> Self {
+        Self {
+            ground_time: 0.5,
+            takeoff_angle_deg: 8.0,
+            takeoff_time: 3.0,
+            hover_time: 1.5,
+            settle_force: 1.5,
+            pivot_rate_deg: 5.0,
+            lookahead_deg: 4.0,
+            end_angle_deg: 89.0,
+            release_time: 1.5,
+            release_opening: 0.08,
+            retreat: [0.5, 0.0, 0.3],
+            retreat_time: 3.0,
+            final_hover_time: 1.0,
+            phase_timeout: 40.0,
+            abort_tilt_deg: 30.0,
+            grasp_lost_fraction: 0.3,
+            grasp_lost_time: 0.2,
+            saturation_time: 0.5,
+            admittance: true,
+            compliant_takeoff: true,
+            // The planned wrench is already cancelled by the contact-wrench compensation; a
+            // measured-force feed-forward would also "cancel" the planned force before the
+            // contact carries it (at take-off) and tilt the robot through the lever arm.
+            admittance_params: AdmittanceParams {
+                axes: [true, true],
+                stiffness: [40.0, 60.0],
+                damping: [30.0, 40.0],
+                force_feedforward: false,
+                ..AdmittanceParams::default()
+            },
+            impedance_gains: [20.0, 3.0],
+        }
+    }
+}
+
+impl MissionParams {
+    /// Impedance parameters for `n_joints`.
+    pub fn impedance(&self, n_joints: usize) -> ImpedanceParams {
+        ImpedanceParams::diagonal(n_joints, self.impedance_gains[0], self.impedance_gains[1])
+    }
+
+    /// Parses JSON and validates.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let p: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
+        })?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Serialises to JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("MissionParams serialises")
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("takeoff_time", self.takeoff_time),
+            ("settle_force", self.settle_force),
+            ("pivot_rate_deg", self.pivot_rate_deg),
+            ("lookahead_deg", self.lookahead_deg),
+            ("release_time", self.release_time),
+            ("retreat_time", self.retreat_time),
+            ("phase_timeout", self.phase_timeout),
+            ("abort_tilt_deg", self.abort_tilt_deg),
+            ("grasp_lost_time", self.grasp_lost_time),
+            ("saturation_time", self.saturation_time),
+        ];
+        for (f, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(HydrusError::invalid(f, v, "must be finite and > 0"));
+            }
+        }
+        let non_negative = [
+            ("ground_time", self.ground_time),
+            ("hover_time", self.hover_time),
+            ("release_opening", self.release_opening),
+            ("final_hover_time", self.final_hover_time),
+            ("grasp_lost_fraction", self.grasp_lost_fraction),
+        ];
+        for (f, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(HydrusError::invalid(f, v, "must be finite and >= 0"));
+            }
+        }
+        if !(0.0..90.0).contains(&self.takeoff_angle_deg) {
+            return Err(HydrusError::invalid(
+                "takeoff_angle_deg",
+                self.takeoff_angle_deg,
+                "must be in [0, 90)",
+            ));
+        }
+        if !(self.end_angle_deg > self.takeoff_angle_deg && self.end_angle_deg <= 90.0) {
+            return Err(HydrusError::invalid(
+                "end_angle_deg",
+                self.end_angle_deg,
+                "must be in (takeoff_angle_deg, 90]",
+            ));
+        }
+        if !self.retreat.iter().all(|v| v.is_finite()) {
+            return Err(HydrusError::invalid(
+                "retreat",
+                format!("{:?}", self.retreat),
+                "must be finite",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Mission phases (logged as their number).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// On the ground, building the squeeze.
+    Ground = 0,
+    /// Rising along the grasp-point arc.
+    TakeOff = 1,
+    /// Holding until the contact force settles.
+    Hover = 2,
+    /// Admittance pivoting along the plan.
+    Pivot = 3,
+    /// Opening the grip.
+    Release = 4,
+    /// Moving away.
+    Retreat = 5,
+    /// Hovering after the retreat: the mission is over.
+    Done = 6,
+    /// Aborted: the grip opened, holding position.
+    Aborted = 7,
+}
+
+impl Phase {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted"]
+            [self as usize]
+    }
+}
+
+/// Why the mission aborted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AbortReason {
+    /// An FT sensor lost its contact force.
+    GraspLost = 1,
+    /// Tilt above the limit.
+    Tilt = 2,
+    /// A rotor stayed saturated.
+    ThrustSaturation = 3,
+    /// A phase took too long.
+    Timeout = 4,
+}
+
+impl AbortReason {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GraspLost => "grasp lost",
+            Self::Tilt => "tilt too large",
+            Self::ThrustSaturation => "thrust saturating",
+            Self::Timeout => "phase timeout",
+        }
+    }
+}
+
+/// Names of the mission's own signals (logged after the interaction controller's).
+pub const MISSION_SIGNALS: [&str; 7] =
+    ["phase", "theta_est", "theta_cmd", "f_plan_x", "f_plan_z", "force_error", "abort_reason"];
+
+/// The pivot mission controller.
+pub struct MissionController {
+    inter: InteractionController,
+    table: PivotTable,
+    params: MissionParams,
+    pivot: Vector3<f64>,
+    /// Grasp point in box coordinates (a along the axis, b across), m.
+    grasp_box: [f64; 2],
+    /// CoG minus grasp midpoint, world, m, for the level robot at its yaw (references).
+    cog_offset: Vector3<f64>,
+    /// Grasp midpoint minus CoG in the CoG frame C, m (estimation: rotated by the attitude).
+    grasp_in_c: Vector3<f64>,
+    yaw: f64,
+    q_grasp: Vec<f64>,
+    q_open: Vec<f64>,
+    phase: Phase,
+    phase_start: f64,
+    transitions: Vec<(f64, Phase)>,
+    theta_cmd: f64,
+    theta_est: f64,
+    hold: Option<Vector3<f64>>,
+    settled_since: Option<(f64, Vector3<f64>)>,
+    lost_since: [Option<f64>; 2],
+    saturated_since: Option<f64>,
+    abort: Option<AbortReason>,
+    last_time: Option<f64>,
+    names: Vec<&'static str>,
+    signals: Vec<f64>,
+}
+
+impl MissionController {
+    /// A mission for the robot grasping at `q_grasp` with its root frame level at yaw `yaw`
+    /// (world), the box pivoting about `pivot` with its grasp point at box coordinates
+    /// `grasp_box`, following `table`.
+    pub fn new(
+        inter: InteractionController,
+        table: PivotTable,
+        params: MissionParams,
+        q_grasp: &[f64],
+        yaw: f64,
+        pivot: Vector3<f64>,
+        grasp_box: [f64; 2],
+    ) -> Result<Self> {
+        table.validate()?;
+        params.validate()?;
+        let model: &RobotModel = inter.flight().model();
+        let c = model.at(q_grasp, Vector3::zeros(), Vector3::zeros())?;
+        let Some(ee) = c.ee_positions else {
+            return Err(HydrusError::invalid(
+                "robot.end_effector",
+                "None",
+                "the mission grasps with the end effectors",
+            ));
+        };
+        let rot = crate::model::rot_z(yaw);
+        let mid = (ee[0] + ee[1]) / 2.0;
+        let cog_offset = rot * (c.cog - mid);
+        let grasp_in_c = crate::model::rot_z(c.cog_yaw).transpose() * (mid - c.cog);
+        let q_open = opening(model, q_grasp, params.release_opening)?;
+        let mut names: Vec<&'static str> = inter.signal_names().to_vec();
+        names.extend(MISSION_SIGNALS);
+        let signals = vec![0.0; names.len()];
+        Ok(Self {
+            inter,
+            table,
+            params,
+            pivot,
+            grasp_box,
+            cog_offset,
+            grasp_in_c,
+            yaw: yaw + c.cog_yaw,
+            q_grasp: q_grasp.to_vec(),
+            q_open,
+            phase: Phase::Ground,
+            phase_start: 0.0,
+            transitions: vec![(0.0, Phase::Ground)],
+            theta_cmd: 0.0,
+            theta_est: 0.0,
+            hold: None,
+            settled_since: None,
+            lost_since: [None, None],
+            saturated_since: None,
+            abort: None,
+            last_time: None,
+            names,
+            signals,
+        })
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Phase transitions: (time s, phase entered).
+    pub fn transitions(&self) -> &[(f64, Phase)] {
+        &self.transitions
+    }
+
+    /// Why the mission aborted, if it did.
+    pub fn abort_reason(&self) -> Option<AbortReason> {
+        self.abort
+    }
+
+    /// The interaction controller.
+    pub fn interaction(&self) -> &InteractionController {
+        &self.inter
+    }
+
+    fn enter(&mut self, p: Phase, t: f64) {
+        self.phase = p;
+        self.phase_start = t;
+        self.transitions.push((t, p));
+    }
+
+    /// CoG reference for box angle θ.
+    fn cog_at(&self, theta: f64) -> Vector3<f64> {
+        let (_, p, _) = self.table.at(theta);
+        self.pivot + Vector3::new(p[0], 0.0, p[1]) + self.cog_offset
+    }
+
+    /// θ̂ from the robot's estimated pose and the box geometry: the grasp midpoint is where the
+    /// CoG estimate and the estimated attitude put it; the box angle follows from where that
+    /// point lies on its circle about the pivot edge.
+    fn estimate_theta(&self) -> f64 {
+        let e = self.inter.flight().estimate();
+        let g = e.cog + e.attitude * self.grasp_in_c - self.pivot;
+        g.z.atan2(g.x) - self.grasp_box[1].atan2(self.grasp_box[0])
+    }
+
+    fn setpoint(
+        &self,
+        position: Vector3<f64>,
+        velocity: Vector3<f64>,
+        joints: &[f64],
+        f_r: Option<[f64; 2]>,
+        squeeze: f64,
+    ) -> Setpoint {
+        let f = f_r.map_or(Vector3::zeros(), |f| Vector3::new(-f[0] / 2.0, 0.0, -f[1] / 2.0));
+        Setpoint {
+            position,
+            velocity,
+            yaw: self.yaw,
+            joints: joints.to_vec(),
+            ee_force: [f, f],
+            squeeze,
+        }
+    }
+
+    fn check_abort(&mut self, s: &Sensors, cmd: &Command) -> Option<AbortReason> {
+        let t = s.time;
+        let (roll, pitch, _) = self.inter.flight().estimate().attitude.euler_angles();
+        if roll.hypot(pitch).to_degrees() > self.params.abort_tilt_deg {
+            return Some(AbortReason::Tilt);
+        }
+        let limits = self.inter.flight().model().params();
+        let saturated = cmd.thrust.iter().any(|f| *f >= limits.thrust_max - 1e-9);
+        if saturated && self.phase != Phase::Ground {
+            let since = *self.saturated_since.get_or_insert(t);
+            if t - since > self.params.saturation_time {
+                return Some(AbortReason::ThrustSaturation);
+            }
+        } else {
+            self.saturated_since = None;
+        }
+        if matches!(self.phase, Phase::TakeOff | Phase::Hover | Phase::Pivot) {
+            let (_, _, squeeze) = self.table.at(self.theta_est);
+            for k in 0..2 {
+                if s.ft[k].force.norm() < self.params.grasp_lost_fraction * squeeze {
+                    let since = *self.lost_since[k].get_or_insert(t);
+                    if t - since > self.params.grasp_lost_time {
+                        return Some(AbortReason::GraspLost);
+                    }
+                } else {
+                    self.lost_since[k] = None;
+                }
+            }
+        }
+        if t - self.phase_start > self.params.phase_timeout
+            && !matches!(self.phase, Phase::Done | Phase::Aborted)
+        {
+            return Some(AbortReason::Timeout);
+        }
+        None
+    }
+}
+
+/// Joint targets that move the spheres `opening` m further apart (along the gradient of the
+/// separation, one Newton step on a linearisation).
+fn opening(model: &RobotModel, q: &[f64], opening: f64) -> Result<Vec<f64>> {
+    let sep = |q: &[f64]| -> Result<f64> {
+        let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+        let p = c
+            .ee_positions
+            .ok_or_else(|| HydrusError::invalid("robot.end_effector", "None", "needed"))?;
+        Ok((p[0] - p[1]).norm())
+    };
+    let s0 = sep(q)?;
+    let h = 1e-6;
+    let mut grad = vec![0.0; q.len()];
+    for j in 0..q.len() {
+        let mut qp = q.to_vec();
+        qp[j] += h;
+        grad[j] = (sep(&qp)? - s0) / h;
+    }
+    let g2: f64 = grad.iter().map(|g| g * g).sum();
+    if g2 < 1e-12 {
+        return Ok(q.to_vec());
+    }
+    let lim = model.params();
+    Ok(q.iter()
+        .zip(&grad)
+        .map(|(a, g)| (a + opening * g / g2).clamp(lim.joint_min, lim.joint_max))
+        .collect())
+}
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+impl Controller for MissionController {
+    fn update(&mut self, s: &Sensors, cmd: &mut Command) {
+        let t = s.time;
+        if self.last_time.is_none() {
+            self.inter.flight_mut().observe(s); // a valid estimate for the first set point
+        }
+        let dt = self.last_time.map_or(0.001, |t0| (t - t0).max(1e-6));
+        self.last_time = Some(t);
+        self.theta_est = self.estimate_theta();
+        let p = self.params.clone();
+        let elapsed = t - self.phase_start;
+        let takeoff = p.takeoff_angle_deg.to_radians();
+        // Phase logic and set point.
+        let (sp, admittance, impedance) = match self.phase {
+            Phase::Ground => {
+                if elapsed >= p.ground_time {
+                    self.enter(Phase::TakeOff, t);
+                }
+                let (_, _, squeeze) = self.table.at(0.0);
+                let here = self.hold.get_or_insert(self.inter.flight().estimate().cog);
+                let here = *here;
+                (
+                    self.setpoint(here, Vector3::zeros(), &self.q_grasp.clone(), None, squeeze),
+                    false,
+                    true,
+                )
+            }
+            Phase::TakeOff => {
+                let start = self.hold.unwrap_or_else(|| self.cog_at(0.0));
+                let s_ = smoothstep(elapsed / p.takeoff_time);
+                self.theta_cmd = takeoff * s_;
+                // Along the arc, blending out the offset between where the robot stood (on its
+                // legs, with the contact softness) and the arc's start.
+                let position =
+                    self.cog_at(self.theta_cmd) + (start - self.cog_at(0.0)) * (1.0 - s_);
+                let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+                if elapsed >= p.takeoff_time {
+                    self.enter(Phase::Hover, t);
+                }
+                let compliant = p.admittance && p.compliant_takeoff;
+                (
+                    self.setpoint(
+                        position,
+                        Vector3::zeros(),
+                        &self.q_grasp.clone(),
+                        Some(f_r),
+                        squeeze,
+                    ),
+                    compliant,
+                    true,
+                )
+            }
+            Phase::Hover => {
+                let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+                // Settled: the contact force stays within `settle_force` of its value at the
+                // start of a 0.5 s window (under position control it need not match the plan
+                // yet; the admittance brings it there).
+                let f = self.inter.force_estimate();
+                match self.settled_since {
+                    Some((_, f0)) if (f - f0).norm() < p.settle_force => {}
+                    _ => self.settled_since = Some((t, f)),
+                }
+                if elapsed >= p.hover_time && self.settled_since.is_some_and(|(t0, _)| t - t0 > 0.5)
+                {
+                    self.enter(Phase::Pivot, t);
+                }
+                let compliant = p.admittance && p.compliant_takeoff;
+                (
+                    self.setpoint(
+                        self.cog_at(self.theta_cmd),
+                        Vector3::zeros(),
+                        &self.q_grasp.clone(),
+                        Some(f_r),
+                        squeeze,
+                    ),
+                    compliant,
+                    true,
+                )
+            }
+            Phase::Pivot => {
+                let rate = p.pivot_rate_deg.to_radians();
+                let cap = self.theta_est + p.lookahead_deg.to_radians();
+                let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
+                let moving = next > self.theta_cmd;
+                self.theta_cmd = self.theta_cmd.max(next);
+                let (f_r, _, squeeze) =
+                    self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+                let v = if moving {
+                    (self.cog_at(self.theta_cmd + 1e-3) - self.cog_at(self.theta_cmd)) / 1e-3 * rate
+                } else {
+                    Vector3::zeros()
+                };
+                if self.theta_est >= p.end_angle_deg.to_radians() {
+                    self.hold = Some(self.cog_at(self.theta_cmd));
+                    self.enter(Phase::Release, t);
+                }
+                (
+                    self.setpoint(
+                        self.cog_at(self.theta_cmd),
+                        v,
+                        &self.q_grasp.clone(),
+                        Some(f_r),
+                        squeeze,
+                    ),
+                    p.admittance,
+                    true,
+                )
+            }
+            Phase::Release | Phase::Aborted => {
+                let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
+                let s_ = smoothstep(elapsed / p.release_time);
+                let q: Vec<f64> =
+                    self.q_grasp.iter().zip(&self.q_open).map(|(a, b)| a + (b - a) * s_).collect();
+                if self.phase == Phase::Release && elapsed >= p.release_time {
+                    self.enter(Phase::Retreat, t);
+                }
+                (self.setpoint(here, Vector3::zeros(), &q, None, 0.0), false, false)
+            }
+            Phase::Retreat | Phase::Done => {
+                let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
+                let s_ = if self.phase == Phase::Done {
+                    1.0
+                } else {
+                    smoothstep(elapsed / p.retreat_time)
+                };
+                let position = here + Vector3::from(p.retreat) * s_;
+                if self.phase == Phase::Retreat && elapsed >= p.retreat_time {
+                    self.enter(Phase::Done, t);
+                }
+                (
+                    self.setpoint(position, Vector3::zeros(), &self.q_open.clone(), None, 0.0),
+                    false,
+                    false,
+                )
+            }
+        };
+        self.inter.admittance_enabled = admittance;
+        self.inter.impedance_enabled = impedance;
+        if !impedance {
+            cmd.joint_mode = JointMode::Position;
+        }
+        self.inter.flight_mut().setpoint_override = Some(sp.clone());
+        self.inter.update(s, cmd);
+        if self.phase == Phase::Ground {
+            cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
+        }
+        if !matches!(self.phase, Phase::Aborted | Phase::Done | Phase::Retreat | Phase::Release)
+            && let Some(reason) = self.check_abort(s, cmd)
+        {
+            self.abort = Some(reason);
+            self.hold = Some(self.inter.flight().estimate().cog);
+            self.enter(Phase::Aborted, t);
+        }
+        let n = self.inter.signal_names().len();
+        self.signals[..n].copy_from_slice(self.inter.signals());
+        let f_d = sp.ee_force[0] + sp.ee_force[1];
+        let err = if self.phase == Phase::Pivot {
+            (self.inter.force_estimate() - f_d).norm()
+        } else {
+            f64::NAN
+        };
+        self.signals[n..].copy_from_slice(&[
+            self.phase as u8 as f64,
+            self.theta_est,
+            self.theta_cmd,
+            f_d.x,
+            f_d.z,
+            err,
+            self.abort.map_or(0.0, |a| a as u8 as f64),
+        ]);
+    }
+
+    fn signal_names(&self) -> &[&'static str] {
+        &self.names
+    }
+
+    fn signals(&self) -> &[f64] {
+        &self.signals
+    }
+
+    fn finished(&self) -> bool {
+        matches!(self.phase, Phase::Done | Phase::Aborted)
+            && self
+                .last_time
+                .is_some_and(|t| t - self.phase_start >= self.params.final_hover_time.max(1.0))
+    }
+}
