@@ -473,6 +473,38 @@ class Sim:
             InvalidParamsError: For a bad reference, event or duration (nothing is run).
             InfeasibleError: If the initial shape cannot hover.
         """
+    def run_mission(
+        self,
+        max_duration: float,
+        plan: dict[str, Any],
+        q_grasp: ArrayLike,
+        mission: dict[str, Any] | None = None,
+        flight: FlightParams | None = None,
+        record_every: int = 10,
+    ) -> dict[str, Any]:
+        """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
+        aborted, or for ``max_duration`` s; releases the GIL.
+
+        Args:
+            max_duration: Simulated time limit, s.
+            plan: ``{"angle": rad (N,), "grasp_force": (N, 2) N, "grasp_point": (N, 2) m,
+                "squeeze": (N,) N}`` — a :class:`~hydrus_pivot.PivotPlan`'s arrays.
+            q_grasp: The grasp shape, rad; the world must start with the robot grasping the
+                box lying flat (see ``geometry.grasp_placement``).
+            mission: Overrides of the mission parameters (ground_time, takeoff_angle_deg,
+                takeoff_time, hover_time, settle_force, pivot_rate_deg, lookahead_deg,
+                end_angle_deg, release_time, release_opening, retreat, retreat_time,
+                final_hover_time, phase_timeout, abort_tilt_deg, grasp_lost_fraction,
+                grasp_lost_time, saturation_time, admittance, compliant_takeoff,
+                admittance_params, impedance_gains).
+            flight: Flight parameters (default ``FlightParams.contact()``).
+            record_every: Record every k-th physics step.
+
+        Returns:
+            The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
+            ``ctrl_f_plan_x`` …), ``phase_times`` (dict), ``abort_reason`` (str or None),
+            ``final_phase`` and ``gain_updates``.
+        """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""
     def add_disturbance(

@@ -222,6 +222,57 @@ def _cmd_admittance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_pivot(args: argparse.Namespace) -> int:
+    from .experiments import pivot
+    from .rundir import default_run_dir
+
+    robot = _robot_from_args(args)
+    box = _box_from_args(args)
+    result = pivot.run(
+        robot,
+        box,
+        seed=args.seed,
+        downwash_gain=args.downwash_gain,
+        noise=not args.no_noise,
+        compensation=not args.no_compensation,
+        admittance=not args.no_admittance,
+        spawn=args.spawn,
+    )
+    out = Path(args.out) if args.out else default_run_dir("pivot")
+    result.save(out)
+    m = result.metrics
+    phases = ", ".join(f"{k} {v:.1f}" for k, v in m["phase_times_s"].items())
+    verdict = "SUCCESS" if m["success"] else f"FAILED ({m['abort_reason'] or 'goal not reached'})"
+    size = f"{box.length} x {box.width} x {box.height} m"
+    _print_table(
+        f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
+        [
+            ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
+            (
+                "force error",
+                f"max {m['max_force_error_n']:.2f} N, rms {m['rms_force_error_n']:.2f} N",
+            ),
+            ("box angle estimate", f"max error {m['max_theta_error_deg']:.2f} deg"),
+            ("pivot-edge slip", f"{m['pivot_slip_m'] * 1000:.2f} mm"),
+            (
+                "grasp slip",
+                f"{m['grasp_slip_m'] * 1000:.2f} mm (lost: {'yes' if m['grasp_lost'] else 'no'})",
+            ),
+            ("rotor thrust", f"{m['min_thrust_n']:.2f} .. {m['max_thrust_n']:.2f} N"),
+            ("max tilt", f"{m['max_tilt_deg']:.2f} deg"),
+            ("phases (s)", phases),
+            (
+                "simulated / wall",
+                f"{m['sim_duration_s']:.1f} s / {m['wall_time_s']:.2f} s "
+                f"({m['real_time_factor']:.0f}x real time)",
+            ),
+        ],
+    )
+    print(f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, grasp.json")
+    print(f"open the recording with: rerun {out}/run.rrd")
+    return 0 if m["success"] else 3
+
+
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
     p.add_argument("--n-links", type=int, default=4, help="links of the HYDRUS preset (default 4)")
@@ -281,6 +332,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="run folder (default runs/admittance-<time>)")
     _add_robot_flags(p)
     p.set_defaults(handler=_cmd_admittance)
+
+    p = sub.add_parser("pivot", help="the pivoting mission end to end (Sec. VII-C, Fig. 7)")
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/pivot-<time>)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--box-mass", type=float, help="box mass, kg (default 1.06)")
+    p.add_argument("--mu", type=float, help="box-ground friction (default 0.5)")
+    p.add_argument("--box", metavar="PATH", help="box parameters (TOML)")
+    p.add_argument("--downwash-gain", type=float, default=1.0, help="rotor downwash on the box")
+    p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument(
+        "--no-compensation", action="store_true", help="ablation: no wrench compensation"
+    )
+    p.add_argument("--no-admittance", action="store_true", help="ablation: position control only")
+    p.add_argument("--spawn", action="store_true", help="stream the recording to a Rerun viewer")
+    _add_robot_flags(p)
+    p.set_defaults(handler=_cmd_pivot)
     return parser
 
 

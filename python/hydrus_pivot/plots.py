@@ -15,7 +15,7 @@ from matplotlib.axes import Axes
 if TYPE_CHECKING:
     from .planning import PivotPlan
 
-__all__ = ["plot_admittance", "plot_compensation", "plot_hover", "plot_plan"]
+__all__ = ["plot_admittance", "plot_compensation", "plot_hover", "plot_pivot", "plot_plan"]
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -202,6 +202,75 @@ def plot_admittance(result: object, cog: np.ndarray, path: str | Path) -> Path:
         handles, labels = ax.get_legend_handles_labels()
         uniq = dict(zip(labels, handles, strict=True))
         ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="upper right")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+PHASE_COLORS = {
+    1: ("take-off", "#f2d7a6"),
+    2: ("hover", "#d8e8c8"),
+    3: ("admittance pivoting", "#cfe0f5"),
+    4: ("release", "#f0c8c8"),
+    5: ("retreat", "#e6e6e6"),
+    7: ("aborted", "#ff9a9a"),
+}
+
+
+def _shade_phases(ax: Axes, t: np.ndarray, phase: np.ndarray, labels: bool) -> None:
+    p = phase.astype(int)
+    edges = np.nonzero(np.diff(p))[0]
+    starts = np.r_[0, edges + 1]
+    ends = np.r_[edges, len(p) - 1]
+    seen = set()
+    for a, b in zip(starts, ends, strict=True):
+        if p[a] in PHASE_COLORS:
+            name, color = PHASE_COLORS[p[a]]
+            label = name if labels and name not in seen else None
+            seen.add(name)
+            ax.axvspan(t[a], t[b], color=color, alpha=0.6, lw=0, label=label)
+
+
+def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
+    """The paper's Fig. 7 for a run: (a) rotor thrust and PWM, (b) end-effector force and its
+    deviation from the planner's target, (c) box angle true and estimated; phases shaded."""
+    from .recording import thrust_to_pwm
+
+    t, phase = traj["time"], traj["ctrl_phase"]
+    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True, constrained_layout=True)
+    ax = axes[0]
+    _shade_phases(ax, t, phase, labels=True)
+    for i in range(traj["thrust"].shape[1]):
+        ax.plot(t, traj["thrust"][:, i], lw=1.0, label=f"rotor {i + 1}")
+    ax.set_ylabel("(a) rotor thrust [N]")
+    lo, hi = ax.get_ylim()
+    ax2 = ax.twinx()
+    ax2.set_ylim(float(thrust_to_pwm(max(lo, 0.0))), float(thrust_to_pwm(hi)))
+    ax2.set_ylabel("PWM duty [%] (lab's curve, 25.2 V)")
+    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    ax = axes[1]
+    _shade_phases(ax, t, phase, labels=False)
+    for axis, color in (("x", "C0"), ("z", "C3")):
+        ax.plot(t, traj[f"ctrl_f_hat_{axis}"], color=color, label=f"measured f_{axis}")
+        ax.plot(t, traj[f"ctrl_f_plan_{axis}"], "--", color=color, label=f"planned f_{axis}")
+    err = traj["ctrl_force_error"]
+    ax.plot(t, err, color="k", lw=0.9, label="|f̂ − f_d| (pivoting)")
+    ax.set_ylabel("(b) force on the end effectors [N]")
+    ax.legend(fontsize=7, ncol=3, loc="lower left")
+    ax = axes[2]
+    _shade_phases(ax, t, phase, labels=False)
+    ax.plot(t, np.degrees(traj["box_angle"]), color="C2", label="box angle (true)")
+    ax.plot(
+        t, np.degrees(traj["ctrl_theta_est"]), "--", color="C1", label="estimated from the robot"
+    )
+    ax.set_ylabel("(c) box angle [deg]")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=7, loc="upper left")
+    for a in axes:
+        a.grid(alpha=0.3)
+    if title:
+        axes[0].set_title(title)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,0 +1,256 @@
+"""The pivoting mission end to end (paper Sec. VII-C, Fig. 7).
+
+The robot starts on the ground already grasping the far end of the box lying flat, in the grasp
+configuration, squeezing with the force plan's squeeze; it takes off (the box starts turning),
+hovers, pivots the box upright with admittance control along the force plan, releases it and
+retreats. See :mod:`hydrus_core::control::mission` for the state machine.
+
+Metrics: ``success`` (the mission completed, the box ends at ≥ 88°, the grasp held, no abort),
+``final_box_angle_deg``, ``max_force_error_n`` / ``rms_force_error_n`` (|f̂ − f_d| while
+pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoting),
+``pivot_slip_m`` (travel of the pivot edge on the ground until the release), ``grasp_slip_m``
+(travel of the grasp point on the box), ``grasp_lost``, ``max_thrust_n``, ``min_thrust_n``
+(after the ground phase), ``saturated``, ``max_tilt_deg``, ``phase_times_s``,
+``sim_duration_s``, ``wall_time_s``, ``real_time_factor``, ``seed`` and the inputs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from .. import _core
+from ..errors import InfeasibleError
+from ..geometry import grasp_placement
+from ..planning import PivotPlan, plan_pivot
+from .common import RunResult, grasp_shape, max_tilt_deg
+
+__all__ = ["run"]
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    u, w = q[..., :3], q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def _choose_grasp(
+    robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
+) -> dict[str, Any]:
+    """The grasp shape and its check against the plan's heaviest step."""
+    q = grasp_shape(robot, box.width)
+    model = _core.RobotModel(robot)
+    c = model.at(q)
+    k = int(np.argmax(np.hypot(plan.grasp_force[:, 0], plan.grasp_force[:, 1])))
+    f = plan.grasp_force[k]
+    # The end effectors are pushed by −f_R in the box plane; as a wrench on the hovering robot.
+    pose = grasp_placement(model, q, box, float(plan.angle[k]))
+    yaw = 2 * math.atan2(pose[5], pose[6])
+    ee = c.ee_positions
+    assert ee is not None
+    rot = np.array(
+        [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
+    )
+    force_w = np.array([-f[0], 0.0, -f[1]])
+    arm_w = rot @ ((ee[0] + ee[1]) / 2 - c.cog)
+    torque_w = np.cross(arm_w, force_w)
+    to_c = np.array(
+        [
+            [math.cos(yaw + c.cog_yaw), -math.sin(yaw + c.cog_yaw), 0],
+            [math.sin(yaw + c.cog_yaw), math.cos(yaw + c.cog_yaw), 0],
+            [0, 0, 1],
+        ]
+    ).T
+    loaded = model.at(q, external_force=to_c @ force_w, external_torque=to_c @ torque_w)
+    if not loaded.is_feasible:
+        raise InfeasibleError(
+            f"the grasp at q = {np.round(q, 4).tolist()} rad cannot carry the plan's peak grasp "
+            f"force {np.round(f, 3).tolist()} N: {loaded.infeasible_reason}"
+        )
+    return {
+        "q": q,
+        "q_deg": np.degrees(q).tolist(),
+        "hover_thrust_n": c.hover_thrust.tolist(),
+        "loaded_hover_thrust_n": loaded.hover_thrust.tolist(),
+        "joint_torque_nm": model.joint_torques(q, np.zeros((2, 3))).tolist(),
+        "method": "symmetric shape solved for the box width (outer joints 1.35 rad)",
+    }
+
+
+def run(
+    robot: _core.RobotParams | None = None,
+    box: _core.BoxParams | None = None,
+    *,
+    mu: float | None = None,
+    seed: int = 0,
+    downwash_gain: float = 1.0,
+    noise: bool = True,
+    compensation: bool = True,
+    admittance: bool = True,
+    squeeze_safety: float = 3.0,
+    mission: dict[str, Any] | None = None,
+    max_duration: float = 80.0,
+    sim: _core.SimParams | None = None,
+    flight: _core.FlightParams | None = None,
+    spawn: bool = False,
+) -> RunResult:
+    """Plans, chooses the grasp and flies the mission; returns metrics and the trajectory.
+
+    Args:
+        robot: Robot parameters (default: the HYDRUS quad with end effectors).
+        box: The box (default: the paper's).
+        mu: Box-ground friction (default: the box's).
+        seed: Noise seed.
+        downwash_gain: Rotor downwash on the box (0 off).
+        noise: Sensor noise on/off.
+        compensation: Contact-wrench compensation (the paper's ablation when off).
+        admittance: Admittance during the pivot (the paper's ablation when off).
+        squeeze_safety: Safety factor of the squeeze over |f_R| / (2 μ_ee). The plan's default
+            1.5 leaves the grasp slipping under flight transients in simulation; 3 holds it.
+        mission: Overrides of the mission parameters (``MissionParams`` fields).
+        max_duration: Simulated time limit, s.
+        sim: Simulation parameters (seed, downwash and noise arguments override).
+        flight: Flight parameters (default ``FlightParams.contact()``; ``compensation`` set).
+        spawn: Stream the recording to a spawned Rerun viewer when saving.
+
+    Raises:
+        InvalidParamsError: For bad inputs.
+        InfeasibleError: Before take-off, when no force plan exists or the grasp cannot carry it.
+    """
+    robot = robot or _core.RobotParams.hydrus()
+    box = box or _core.BoxParams.paper()
+    if mu is not None:
+        box = box.replace(mu=float(mu))
+    plan = plan_pivot(box, squeeze_safety=squeeze_safety)
+    grasp = _choose_grasp(robot, box, plan)
+    q = grasp["q"]
+    model = _core.RobotModel(robot)
+    pose = grasp_placement(model, q, box)
+    sim = (sim or _core.SimParams()).replace(seed=seed, downwash_gain=downwash_gain, noise=noise)
+    flight = (flight or _core.FlightParams.contact()).replace(compensation=compensation)
+    params = {**(mission or {}), "admittance": admittance}
+    table = {
+        "angle": plan.angle.tolist(),
+        "grasp_force": plan.grasp_force.tolist(),
+        "grasp_point": plan.grasp_point.tolist(),
+        "squeeze": plan.squeeze_force.tolist(),
+    }
+    world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
+    t0 = time.perf_counter()
+    traj = world.run_mission(max_duration, table, q, params, flight)
+    wall = time.perf_counter() - t0
+    metrics = _metrics(traj, robot, box, wall, seed)
+    inputs = {
+        "robot": robot.to_dict(),
+        "box": box.to_dict(),
+        "seed": seed,
+        "downwash_gain": downwash_gain,
+        "noise": noise,
+        "compensation": compensation,
+        "admittance": admittance,
+        "squeeze_safety": squeeze_safety,
+        "mission": params,
+        "max_duration": max_duration,
+        "sim": sim.to_dict(),
+        "flight": flight.to_dict(),
+    }
+    arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
+    result = RunResult("pivot", metrics, {"mission": arrays}, inputs)
+    result.extras = {"plan": plan, "grasp": grasp}  # type: ignore[attr-defined]
+
+    def write_plan(path: Any) -> None:
+        plan.to_npz(path)
+
+    def write_grasp(path: Any) -> None:
+        path.write_text(json.dumps({**grasp, "q": list(q)}, indent=2) + "\n")
+
+    def write_plot(path: Any) -> None:
+        from ..plots import plot_pivot
+
+        ok = "success" if metrics["success"] else f"failed ({metrics['abort_reason'] or 'goal'})"
+        angle, err = metrics["final_box_angle_deg"], metrics["max_force_error_n"]
+        title = f"Pivoting the {box.mass} kg box: {ok}, final angle {angle:.1f}°, "
+        plot_pivot(arrays, path, title + f"max force error {err:.2f} N")
+
+    def write_rrd(path: Any) -> None:
+        from ..recording import record_pivot
+
+        record_pivot(path, arrays, robot.to_dict(), box.to_dict(), plan.grasp_point, spawn=spawn)
+
+    result.artifacts.update(
+        {
+            "plan.npz": write_plan,
+            "grasp.json": write_grasp,
+            "pivot.png": write_plot,
+            "run.rrd": write_rrd,
+        }
+    )
+    return result
+
+
+def _metrics(
+    traj: dict[str, Any], robot: _core.RobotParams, box: _core.BoxParams, wall: float, seed: int
+) -> dict[str, Any]:
+    t = traj["time"]
+    phase = traj["ctrl_phase"].astype(int)
+    pivoting = phase == 3
+    flying = phase >= 1
+    before_release = phase <= 3
+    err = traj["ctrl_force_error"][pivoting]
+    th_err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
+    # The pivot edge (box coordinates (0, 0)) and the grasp midpoint on the box.
+    half = np.array([box.length / 2, 0.0, box.height / 2])
+    edge = traj["box_position"] + _rotate(
+        traj["box_quaternion"], np.broadcast_to(-half, (len(t), 3))
+    )
+    slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
+    ee = robot.to_dict()["end_effector"]
+    ll = robot.link_length
+    n = robot.n_links
+    head = traj["link_position"][:, 0] + _rotate(
+        traj["link_quaternion"][:, 0],
+        np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
+    )
+    tail = traj["link_position"][:, n - 1] + _rotate(
+        traj["link_quaternion"][:, n - 1],
+        np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
+    )
+    mid = (head + tail) / 2
+    qb = traj["box_quaternion"]
+    inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
+    in_box = _rotate(inv, mid - traj["box_position"])
+    grasp_slip = float(np.linalg.norm((in_box - in_box[0])[before_release], axis=1).max())
+    thrust = traj["thrust"][flying]
+    abort = traj["abort_reason"]
+    final = float(np.degrees(traj["box_angle"][-1]))
+    grasp_lost = abort == "grasp lost" or grasp_slip > 0.02
+    success = bool(
+        traj["final_phase"] == "done" and final >= 88.0 and not grasp_lost and abort is None
+    )
+    return {
+        "success": success,
+        "final_phase": traj["final_phase"],
+        "abort_reason": abort,
+        "final_box_angle_deg": final,
+        "max_force_error_n": float(np.nanmax(err)) if err.size else float("nan"),
+        "rms_force_error_n": float(np.sqrt(np.nanmean(err**2))) if err.size else float("nan"),
+        "max_theta_error_deg": float(th_err.max()) if th_err.size else float("nan"),
+        "pivot_slip_m": float(slip.max()),
+        "grasp_slip_m": grasp_slip,
+        "grasp_lost": bool(grasp_lost),
+        "max_thrust_n": float(thrust.max()),
+        "min_thrust_n": float(thrust.min()),
+        "saturated": bool(
+            (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
+        ),
+        "max_tilt_deg": max_tilt_deg(traj),
+        "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
+        "sim_duration_s": float(t[-1]),
+        "wall_time_s": wall,
+        "real_time_factor": float(t[-1]) / wall,
+        "seed": seed,
+    }

@@ -1,0 +1,207 @@
+"""Rerun recordings of runs: the 3-D scene under ``world/``, time series under ``plots/``.
+
+Everything is written in columns (one ``send_columns`` call per entity and signal) on the
+``sim_time`` timeline, with a default blueprint: the 3-D view next to the time-series views.
+Open a recording with ``rerun run.rrd`` (the viewer ships with ``rerun-sdk``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["PWM_CURVE", "record_pivot", "thrust_to_pwm"]
+
+#: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
+PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
+
+
+def thrust_to_pwm(thrust: npt.ArrayLike) -> FloatArray:
+    """PWM duty (%) that the spinal firmware sends for a thrust (N), inverting the lab's curve."""
+    c2, c1, c0 = PWM_CURVE
+    f = np.asarray(thrust, dtype=np.float64)
+    disc = c1 * c1 - 4.0 * c2 * 10.0 * (c0 - f)
+    return (-c1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c2)
+
+
+def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4) in [x, y, z, w] order."""
+    u, w = q[..., :3], q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+PHASES = ("ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted")
+
+
+def record_pivot(
+    path: str | Path | None,
+    traj: dict[str, Any],
+    robot: dict[str, Any],
+    box: dict[str, Any],
+    plan_grasp_point: FloatArray,
+    *,
+    spawn: bool = False,
+    recording_id: str = "pivot",
+) -> Path | None:
+    """Writes the pivot mission's recording (or streams it to a spawned viewer).
+
+    Args:
+        path: The ``.rrd`` file to write (ignored with ``spawn``).
+        traj: The mission trajectory (``Sim.run_mission`` output).
+        robot: ``RobotParams.to_dict()``.
+        box: ``BoxParams.to_dict()``.
+        plan_grasp_point: The plan's grasp points p_R(θ) relative to the pivot, (N, 2) (x, z).
+        spawn: Open the Rerun viewer and stream to it instead of writing a file.
+        recording_id: Recording id.
+
+    Returns:
+        The path written, or None when streaming.
+    """
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    t = np.asarray(traj["time"], dtype=np.float64)
+    n = len(robot["links"])
+    bp = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="scene"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/thrust", name="rotor thrust [N]"),
+                rrb.TimeSeriesView(origin="/plots/pwm", name="PWM duty [%]"),
+                rrb.TimeSeriesView(origin="/plots/force", name="end-effector force [N]"),
+                rrb.TimeSeriesView(origin="/plots/box_angle", name="box angle [deg]"),
+                rrb.TimeSeriesView(origin="/plots/cone_margin", name="friction-cone margin [N]"),
+            ),
+            column_shares=[3, 2],
+        )
+    )
+    rec = rr.RecordingStream("hydrus_pivot", recording_id=recording_id)
+    if spawn:
+        rec.spawn(default_blueprint=bp)
+        out = None
+    else:
+        assert path is not None
+        out = Path(path)
+        rec.save(str(out), default_blueprint=bp)
+    idx = [rr.TimeColumn("sim_time", duration=t)]
+
+    def columns(entity: str, cols: Any) -> None:
+        rec.send_columns(entity, indexes=idx, columns=cols)
+
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(
+        "world/ground",
+        rr.Boxes3D(
+            centers=[[0.5, 0, -0.005]], half_sizes=[[2.5, 2.0, 0.005]], colors=[[90, 90, 90]]
+        ),
+        static=True,
+    )
+    # The box.
+    half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
+    rec.log(
+        "world/box",
+        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
+        static=True,
+    )
+    columns(
+        "world/box",
+        rr.Transform3D.columns(translation=traj["box_position"], quaternion=traj["box_quaternion"]),
+    )
+    # The robot's links with their rotor guards.
+    ll = robot["link_length"]
+    guard = robot["rotor_guard_radius"]
+    ring = np.linspace(0, 2 * math.pi, 49)
+    for i in range(n):
+        entity = f"world/robot/link_{i + 1}"
+        rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
+        rec.log(
+            entity,
+            rr.Boxes3D(
+                centers=[[ll / 2, 0, 0]],
+                half_sizes=[[ll / 2, 0.015, 0.01]],
+                colors=[[60, 120, 220]],
+            ),
+            static=True,
+        )
+        circle = np.c_[
+            rotor[0] + guard * np.cos(ring), rotor[1] + guard * np.sin(ring), np.full(49, rotor[2])
+        ]
+        rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[[120, 170, 240]]), static=True)
+        columns(
+            entity,
+            rr.Transform3D.columns(
+                translation=traj["link_position"][:, i], quaternion=traj["link_quaternion"][:, i]
+            ),
+        )
+    # Rotor thrust arrows (2 cm per N along each link's z).
+    lq, lp = traj["link_quaternion"], traj["link_position"]
+    for i in range(n):
+        rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
+        origin = lp[:, i] + _rotate(lq[:, i], np.broadcast_to(rotor, (len(t), 3)))
+        axis = _rotate(lq[:, i], np.broadcast_to([0.0, 0.0, 1.0], (len(t), 3)))
+        columns(
+            f"world/robot/thrust_{i + 1}",
+            rr.Arrows3D.columns(origins=origin, vectors=axis * traj["thrust"][:, i : i + 1] * 0.02),
+        )
+    # End-effector spheres and contact forces (5 cm per N), ground reaction at the pivot.
+    ee = robot["end_effector"]
+    c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
+    local = [
+        (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+        (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+    ]
+    for k, (link, p) in enumerate(local):
+        name = ("head", "tail")[k]
+        pos = lp[:, link] + _rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
+        columns(f"world/robot/ee_{name}", rr.Points3D.columns(positions=pos))
+        rec.log(
+            f"world/robot/ee_{name}",
+            rr.Points3D.from_fields(radii=[ee["sphere_radius"]], colors=[[240, 240, 240]]),
+            static=True,
+        )
+        columns(
+            f"world/contacts/ee_{name}",
+            rr.Arrows3D.columns(origins=pos, vectors=traj["ee_force"][:, k] * 0.05),
+        )
+    ground_point = np.nan_to_num(traj["ground_point"])
+    columns(
+        "world/contacts/ground",
+        rr.Arrows3D.columns(origins=ground_point, vectors=traj["ground_force"] * 0.05),
+    )
+    path_w = np.c_[plan_grasp_point[:, 0], np.zeros(len(plan_grasp_point)), plan_grasp_point[:, 1]]
+    rec.log(
+        "world/plan/grasp_path", rr.LineStrips3D([path_w], colors=[[80, 220, 120]]), static=True
+    )
+    # Time series.
+    for i in range(n):
+        columns(f"plots/thrust/rotor_{i + 1}", rr.Scalars.columns(scalars=traj["thrust"][:, i]))
+        columns(
+            f"plots/pwm/rotor_{i + 1}",
+            rr.Scalars.columns(scalars=thrust_to_pwm(traj["thrust"][:, i])),
+        )
+    for axis in ("x", "z"):
+        columns(
+            f"plots/force/{axis}/measured", rr.Scalars.columns(scalars=traj[f"ctrl_f_hat_{axis}"])
+        )
+        columns(
+            f"plots/force/{axis}/target", rr.Scalars.columns(scalars=traj[f"ctrl_f_plan_{axis}"])
+        )
+    columns("plots/box_angle/true", rr.Scalars.columns(scalars=np.degrees(traj["box_angle"])))
+    columns(
+        "plots/box_angle/estimated", rr.Scalars.columns(scalars=np.degrees(traj["ctrl_theta_est"]))
+    )
+    mu = float(box["mu"])
+    g = traj["ground_force"]
+    margin = np.minimum(-g[:, 0] + mu * g[:, 2], g[:, 0] + mu * g[:, 2])
+    columns("plots/cone_margin", rr.Scalars.columns(scalars=margin))
+    columns("plots/phase", rr.Scalars.columns(scalars=traj["ctrl_phase"]))
+    rec.flush()
+    rec.disconnect()
+    return out

@@ -1,0 +1,143 @@
+"""The pivoting mission end to end (Sec. VII-C): success, recording, estimation, failure paths."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hydrus_pivot as hp
+from hydrus_pivot.experiments import RunResult, pivot
+
+
+@pytest.fixture(scope="module")
+def default_run() -> RunResult:
+    return pivot.run(seed=0)
+
+
+def _check_acceptance(m: dict) -> None:
+    assert m["success"], m
+    assert m["final_box_angle_deg"] >= 88.0
+    assert not m["grasp_lost"]
+    assert m["pivot_slip_m"] <= 0.01
+    assert not m["saturated"]
+    assert m["max_force_error_n"] <= 2.0
+    assert m["max_theta_error_deg"] <= 2.0
+
+
+def test_default_mission_succeeds(default_run: RunResult) -> None:
+    _check_acceptance(default_run.metrics)
+    phases = default_run.metrics["phase_times_s"]
+    assert list(phases) == ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done"]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_mission_succeeds_for_other_seeds(seed: int) -> None:
+    _check_acceptance(pivot.run(seed=seed).metrics)
+
+
+def test_box_angle_estimate_tracks_the_truth(default_run: RunResult) -> None:
+    traj = default_run.trajectories["mission"]
+    pivoting = traj["ctrl_phase"] == 3
+    err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
+    assert pivoting.sum() > 500 and err.max() <= 2.0
+
+
+def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> None:
+    from rerun.chunk import RrdReader
+
+    out = default_run.save(tmp_path / "run")
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "grasp.json",
+        "metrics.json",
+        "pivot.png",
+        "plan.npz",
+        "run.rrd",
+        "trajectory.npz",
+    ]
+    meta = json.loads((out / "metrics.json").read_text())
+    assert meta["success"] is True and "inputs" in meta
+    traj = default_run.trajectories["mission"]
+    store = RrdReader(str(out / "run.rrd")).store()
+    chunks = list(store.stream().to_chunks())
+    paths = {c.entity_path for c in chunks}
+    for expected in [
+        "/world/box",
+        "/world/ground",
+        "/world/robot/link_1",
+        "/world/robot/thrust_1",
+        "/world/contacts/ee_head",
+        "/world/contacts/ground",
+        "/world/plan/grasp_path",
+        "/plots/thrust/rotor_1",
+        "/plots/pwm/rotor_1",
+        "/plots/force/x/measured",
+        "/plots/force/z/target",
+        "/plots/box_angle/true",
+        "/plots/box_angle/estimated",
+        "/plots/cone_margin",
+        "/plots/phase",
+    ]:
+        assert expected in paths, expected
+    batch = next(c for c in chunks if c.entity_path == "/plots/force/z/measured").to_record_batch()
+    values = np.array([v[0] for v in batch.column("Scalars:scalars").to_pylist()])
+    times = np.asarray(batch.column("sim_time").cast("int64")) / 1e9  # duration[ns]
+    np.testing.assert_allclose(values, traj["ctrl_f_hat_z"])
+    assert times[0] == pytest.approx(traj["time"][0]) and times[-1] == pytest.approx(
+        traj["time"][-1]
+    )
+    assert times[-1] == pytest.approx(default_run.metrics["sim_duration_s"], abs=1e-9)
+
+
+def test_too_heavy_box_fails_before_take_off() -> None:
+    with pytest.raises(hp.InfeasibleError, match="cannot carry"):
+        pivot.run(box=hp.BoxParams(mass=8.0))
+    out = subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--box-mass", "8"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 1
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:")
+
+
+def test_bad_flag_value_names_itself() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "lots"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 2 and "--mu" in out.stderr
+    out = subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "-0.2"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 1 and "mu" in out.stderr
+
+
+def test_an_interrupted_save_leaves_no_complete_looking_folder(
+    default_run: RunResult, tmp_path: Path
+) -> None:
+    def boom(path: Path) -> None:
+        raise RuntimeError("interrupted")
+
+    broken = RunResult(
+        default_run.name,
+        default_run.metrics,
+        default_run.trajectories,
+        default_run.inputs,
+        {**default_run.artifacts, "zzz.png": boom},
+    )
+    with pytest.raises(RuntimeError, match="interrupted"):
+        broken.save(tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []
