@@ -186,12 +186,12 @@ def record_pivot(
             f"plots/pwm/rotor_{i + 1}",
             rr.Scalars.columns(scalars=thrust_to_pwm(traj["thrust"][:, i])),
         )
-    for axis in ("x", "z"):
+    for name in ("x", "z"):
         columns(
-            f"plots/force/{axis}/measured", rr.Scalars.columns(scalars=traj[f"ctrl_f_hat_{axis}"])
+            f"plots/force/{name}/measured", rr.Scalars.columns(scalars=traj[f"ctrl_f_hat_{name}"])
         )
         columns(
-            f"plots/force/{axis}/target", rr.Scalars.columns(scalars=traj[f"ctrl_f_plan_{axis}"])
+            f"plots/force/{name}/target", rr.Scalars.columns(scalars=traj[f"ctrl_f_plan_{name}"])
         )
     columns("plots/box_angle/true", rr.Scalars.columns(scalars=np.degrees(traj["box_angle"])))
     columns(
