@@ -85,6 +85,8 @@ def test_bad_construction_is_rejected() -> None:
         hp.SimParams(dt=0.0)
     with pytest.raises(hp.InvalidParamsError, match="dtt"):
         hp.SimParams(dtt=0.001)
+    with pytest.raises(hp.InvalidParamsError, match="aero_rate"):
+        hp.SimParams(aero_rate=-200.0)
     with pytest.raises(hp.InvalidParamsError, match="overlap"):
         hp.Sim(robot, box, q0=Q0, robot_pose=[0.2, -0.3, 0.19])
     with pytest.raises(hp.InvalidParamsError, match="robot_pose"):

@@ -328,7 +328,7 @@ class SimParams:
     ``dt`` s, ``seed``, ``solver_iterations``, ``contact_frequency`` Hz,
     ``contact_damping_ratio``, ``robot_friction``, ``rotor_time_constant`` s, ``servo_kp``
     N·m/rad, ``servo_kd`` N·m·s/rad, ``downwash_gain``, ``jet_spread``,
-    ``box_drag_coefficient``, ``air_density`` kg/m³, ``ground_effect``,
+    ``box_drag_coefficient``, ``air_density`` kg/m³, ``aero_rate`` Hz, ``ground_effect``,
     ``ground_effect_min_height`` (× rotor radius), ``noise``, ``mocap_rate`` Hz,
     ``mocap_position_noise`` m, ``mocap_attitude_noise`` rad, ``mocap_velocity_noise`` m/s,
     ``mocap_angular_velocity_noise`` rad/s, ``gyro_noise`` rad/s, ``accel_noise`` m/s²,

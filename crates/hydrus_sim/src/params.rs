@@ -52,6 +52,8 @@ pub struct SimParams {
     pub box_drag_coefficient: f64,
     /// Air density, kg/m³.
     pub air_density: f64,
+    /// Rate at which the downwash load is re-evaluated (held in between), Hz.
+    pub aero_rate: f64,
     /// Cheeseman–Bennett ground effect on the rotor thrust.
     pub ground_effect: bool,
     /// Heights below `ground_effect_min_height · rotor_radius` are clipped (model validity).
@@ -98,6 +100,7 @@ impl Default for SimParams {
             jet_spread: 0.1,
             box_drag_coefficient: 1.05,
             air_density: 1.225,
+            aero_rate: 200.0,
             ground_effect: true,
             ground_effect_min_height: 0.5,
             noise: true,
@@ -144,6 +147,7 @@ impl SimParams {
         positive("jet_spread", self.jet_spread)?;
         non_negative("box_drag_coefficient", self.box_drag_coefficient)?;
         positive("air_density", self.air_density)?;
+        positive("aero_rate", self.aero_rate)?;
         positive("ground_effect_min_height", self.ground_effect_min_height)?;
         positive("mocap_rate", self.mocap_rate)?;
         for (f, v) in [

@@ -786,9 +786,19 @@ impl SimWorld {
             self.world.bodies[self.links[j]].add_torque(-axis * tau, true);
             self.world.bodies[self.links[j + 1]].add_torque(axis * tau, true);
         }
-        // Downwash on the box.
-        self.downwash = (Vector3::zeros(), Vector3::zeros());
-        if let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) {
+        // Downwash on the box, re-evaluated at `aero_rate` and held in between (the jet moves
+        // with the robot, far slower than the physics step).
+        let every = ((1.0 / (p.aero_rate * dt)).round() as u64).max(1);
+        let fresh = self.step.is_multiple_of(every);
+        if fresh {
+            self.downwash = (Vector3::zeros(), Vector3::zeros());
+        }
+        if let (Some((bh, _)), false) = (self.box_handles, fresh) {
+            let (f, tq) = self.downwash;
+            let rb = &mut self.world.bodies[bh];
+            rb.add_force(to_g(&f), true);
+            rb.add_torque(to_g(&tq), true);
+        } else if let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) {
             let model = DownwashModel {
                 radius: robot.rotor_radius,
                 spread: p.jet_spread,

@@ -36,10 +36,10 @@ fn top_face_load(
     total
 }
 
-fn hover_over_box(gain: f64) -> (f64, f64, f64) {
+fn hover_over_box(gain: f64, aero_rate: f64) -> (f64, f64, f64) {
     let robot = RobotParams::default();
     let b = BoxParams::paper();
-    let p = SimParams { downwash_gain: gain, ground_effect: false, ..quiet() };
+    let p = SimParams { downwash_gain: gain, aero_rate, ground_effect: false, ..quiet() };
     let init = InitialState {
         q: Q0.to_vec(),
         robot_position: Vector3::new(0.24, -0.3, 0.76),
@@ -73,14 +73,32 @@ fn hover_over_box(gain: f64) -> (f64, f64, f64) {
 
 #[test]
 fn downwash_presses_the_box_by_the_documented_load() {
-    let (extra, reported, expected) = hover_over_box(1.0);
+    let (extra, reported, expected) = hover_over_box(1.0, SimParams::default().aero_rate);
     eprintln!(
         "downwash: ground sees +{extra:.4} N, model reports {reported:.4} N, formula {expected:.4} N"
     );
     assert!(expected > 0.05, "the jets reach the box: {expected} N");
     assert!((reported - expected).abs() < 0.03 * expected, "{reported} vs {expected}");
     assert!((extra - reported).abs() < 0.01 * reported + 1e-3, "{extra} vs {reported}");
-    let (extra, reported, _) = hover_over_box(0.0);
+    let (extra, reported, _) = hover_over_box(0.0, SimParams::default().aero_rate);
     assert_eq!(reported, 0.0);
     assert!(extra.abs() < 1e-3, "gain 0: ground carries only the weight (+{extra} N)");
+}
+
+#[test]
+fn holding_the_downwash_between_evaluations_keeps_the_load() {
+    // Evaluated every step (1 kHz) or held at the default rate: the same mean load on the box.
+    let (extra_fast, reported_fast, _) = hover_over_box(1.0, 1000.0);
+    let (extra_held, reported_held, _) = hover_over_box(1.0, SimParams::default().aero_rate);
+    eprintln!(
+        "downwash every step {reported_fast:.4} N (ground +{extra_fast:.4}), held {reported_held:.4} N (ground +{extra_held:.4})"
+    );
+    assert!(
+        (reported_fast - reported_held).abs() < 0.01 * reported_fast,
+        "{reported_fast} vs {reported_held}"
+    );
+    assert!(
+        (extra_fast - extra_held).abs() < 0.01 * extra_fast + 1e-3,
+        "{extra_fast} vs {extra_held}"
+    );
 }

@@ -225,6 +225,13 @@ def _metrics(
     in_box = _rotate(inv, mid - traj["box_position"])
     grasp_slip = float(np.linalg.norm((in_box - in_box[0])[before_release], axis=1).max())
     thrust = traj["thrust"][flying]
+    target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
+    deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
+
+    def drift(phases: tuple[int, ...]) -> float:
+        sel = np.isin(phase, phases)
+        return float(deviation[sel].max()) if sel.any() else float("nan")
+
     abort = traj["abort_reason"]
     final = float(np.degrees(traj["box_angle"][-1]))
     grasp_lost = abort == "grasp lost" or grasp_slip > 0.02
@@ -248,9 +255,20 @@ def _metrics(
             (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
         ),
         "max_tilt_deg": max_tilt_deg(traj),
+        "takeoff_drift_m": drift((1, 2)),
+        "release_drift_m": drift((4, 5)),
         "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
         "sim_duration_s": float(t[-1]),
         "wall_time_s": wall,
         "real_time_factor": float(t[-1]) / wall,
         "seed": seed,
     }
+
+
+def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str, Any]]:
+    """Runs the mission once per seed (other arguments as :func:`run`); one metrics row each."""
+    rows = []
+    for seed in seeds:
+        m = run(seed=seed, **kwargs).metrics
+        rows.append({"seed": seed, **{k: v for k, v in m.items() if not isinstance(v, dict)}})
+    return rows

@@ -568,7 +568,12 @@ impl FlightController {
         self.signals[19] = 0.0;
         let sp = self.current_setpoint(s.time);
         let ee_force = sp.ee_force;
-        let wrench_changed = self.setpoint.as_ref().is_none_or(|old| old.ee_force != ee_force);
+        // A jump of the planned wrench (a contact made or lost) updates the feed-forward at
+        // once; gradual changes follow at the model refresh (the mocap rate).
+        let wrench_changed = self
+            .setpoint
+            .as_ref()
+            .is_none_or(|old| (0..2).any(|k| (old.ee_force[k] - ee_force[k]).amax() > 0.25));
         self.estimate_state(s, dt);
         self.update_model(&s.joint_angle, s.time, &ee_force, s.mocap_fresh);
         if wrench_changed {
