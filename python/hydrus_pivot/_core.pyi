@@ -481,6 +481,7 @@ class Sim:
         mission: dict[str, Any] | None = None,
         flight: FlightParams | None = None,
         record_every: int = 10,
+        box_model: BoxParams | None = None,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.
@@ -499,6 +500,11 @@ class Sim:
                 admittance_params, impedance_gains).
             flight: Flight parameters (default ``FlightParams.contact()``).
             record_every: Record every k-th physics step.
+            box_model: The box the controller believes (default: the world's box). It knows
+                where it grasps; the pivot edge it assumes lies ``length − grasp_from_end``
+                along the box and ``height / 2`` below the grasp point, so a wrong length or
+                height is a wrong pivot (the paper's grasp-point offset). ``plan`` should be
+                planned for the same box.
 
         Returns:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,

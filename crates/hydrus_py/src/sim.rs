@@ -360,7 +360,7 @@ impl PySim {
     }
 
     /// Runs the pivot mission (see `_core.pyi`).
-    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10))]
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None))]
     fn run_mission<'py>(
         &self,
         py: Python<'py>,
@@ -370,6 +370,7 @@ impl PySim {
         mission: Option<&Bound<'py, PyAny>>,
         flight: Option<PyRef<'py, PyFlightParams>>,
         record_every: usize,
+        box_model: Option<PyRef<'py, PyBoxParams>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         use hydrus_core::control::interaction::InteractionParams;
         use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
@@ -394,8 +395,14 @@ impl PySim {
             return Err(invalid("box", "None", "the mission needs a box in the world"));
         };
         let bs = world.box_state().expect("box exists");
-        let pivot =
-            bs.position + bs.orientation * Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0);
+        // The controller knows where it grasps (the true grasp point) and believes the box
+        // dimensions of `box_model`: the pivot edge it assumes lies `length − grasp_from_end`
+        // along the box and `height / 2` below that point.
+        let belief = box_model.map_or_else(|| b.clone(), |m| m.inner.clone());
+        let grasp_world = bs.position
+            + bs.orientation * Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0);
+        let grasp_box = [belief.length - belief.grasp_from_end, belief.height / 2.0];
+        let pivot = grasp_world - bs.orientation * Vector3::new(grasp_box[0], 0.0, grasp_box[1]);
         let (_, root_rot) = world.link_pose(0);
         let yaw = root_rot.euler_angles().2;
         let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
@@ -410,7 +417,6 @@ impl PySim {
             admittance: Some(params.admittance_params.clone()),
         };
         let inter = InteractionController::new(flight, &ip).map_err(to_py)?;
-        let grasp_box = [b.length - b.grasp_from_end, b.height / 2.0];
         let mut ctl = MissionController::new(inter, table, params, &q, yaw, pivot, grasp_box)
             .map_err(to_py)?;
         let steps = (max_duration / world.params().dt).round() as usize;

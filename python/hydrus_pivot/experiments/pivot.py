@@ -92,6 +92,7 @@ def run(
     compensation: bool = True,
     admittance: bool = True,
     squeeze_safety: float = 3.0,
+    box_model: _core.BoxParams | None = None,
     mission: dict[str, Any] | None = None,
     max_duration: float = 80.0,
     sim: _core.SimParams | None = None,
@@ -111,6 +112,10 @@ def run(
         admittance: Admittance during the pivot (the paper's ablation when off).
         squeeze_safety: Safety factor of the squeeze over |f_R| / (2 μ_ee). The plan's default
             1.5 leaves the grasp slipping under flight transients in simulation; 3 holds it.
+        box_model: The box the planner and the controller believe (default: the true box);
+            e.g. ``box.replace(length=1.11)`` puts the assumed pivot edge 3 cm off, the
+            modelling error the admittance is there for. The grasp shape closes on the true
+            box.
         mission: Overrides of the mission parameters (``MissionParams`` fields).
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (seed, downwash and noise arguments override).
@@ -125,7 +130,7 @@ def run(
     box = box or _core.BoxParams.paper()
     if mu is not None:
         box = box.replace(mu=float(mu))
-    plan = plan_pivot(box, squeeze_safety=squeeze_safety)
+    plan = plan_pivot(box_model or box, squeeze_safety=squeeze_safety)
     grasp = _choose_grasp(robot, box, plan)
     q = grasp["q"]
     model = _core.RobotModel(robot)
@@ -141,7 +146,7 @@ def run(
     }
     world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
     t0 = time.perf_counter()
-    traj = world.run_mission(max_duration, table, q, params, flight)
+    traj = world.run_mission(max_duration, table, q, params, flight, box_model=box_model)
     wall = time.perf_counter() - t0
     metrics = _metrics(traj, robot, box, wall, seed)
     inputs = {
@@ -153,6 +158,7 @@ def run(
         "compensation": compensation,
         "admittance": admittance,
         "squeeze_safety": squeeze_safety,
+        "box_model": box_model.to_dict() if box_model is not None else None,
         "mission": params,
         "max_duration": max_duration,
         "sim": sim.to_dict(),
@@ -256,7 +262,7 @@ def _metrics(
         ),
         "max_tilt_deg": max_tilt_deg(traj),
         "takeoff_drift_m": drift((1, 2)),
-        "release_drift_m": drift((4, 5)),
+        "release_drift_m": drift((4,)),
         "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
         "sim_duration_s": float(t[-1]),
         "wall_time_s": wall,
