@@ -15,5 +15,5 @@ pub mod params;
 pub mod planning;
 
 pub use error::{HydrusError, Result};
-pub use model::{Configuration, Infeasibility, RobotModel};
+pub use model::{Configuration, Infeasibility, Part, RobotModel};
 pub use params::{BoxParams, EndEffectorParams, LinkParams, RobotParams};

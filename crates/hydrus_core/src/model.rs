@@ -24,8 +24,29 @@ pub const SINGULAR_RATIO: f64 = 1e-7;
 /// lab's nominal q = π/2 typed as 1.5708 (or 1.571) is not rejected for being 4e-6 rad beyond it.
 pub const JOINT_LIMIT_TOLERANCE: f64 = 3.8e-4;
 
+/// A part of the robot named in a self-collision (`Copy`: no heap allocation per configuration).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// The rotor guard of link `i` (0-based; displayed 1-based as `rotor guard {i + 1}`).
+    RotorGuard(usize),
+    /// The end-effector sphere on the head link (link 1).
+    HeadEndEffector,
+    /// The end-effector sphere on the tail link (link n).
+    TailEndEffector,
+}
+
+impl fmt::Display for Part {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::RotorGuard(i) => write!(f, "rotor guard {}", i + 1),
+            Self::HeadEndEffector => write!(f, "head end effector"),
+            Self::TailEndEffector => write!(f, "tail end effector"),
+        }
+    }
+}
+
 /// Why a configuration cannot hover (the first reason found, checked in this order).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Infeasibility {
     /// Joint `joint` (0-based) at `value` rad is outside the joint limits.
     JointLimit {
@@ -36,10 +57,10 @@ pub enum Infeasibility {
     },
     /// Two parts overlap (rotor guards, end-effector spheres).
     SelfCollision {
-        /// First part, e.g. `rotor guard 1` (1-based link numbers).
-        a: String,
+        /// First part, e.g. `rotor guard 1` (1-based link numbers when displayed).
+        a: Part,
         /// Second part.
-        b: String,
+        b: Part,
     },
     /// The allocation matrix Q has (numerically) lost rank: rotors on a line.
     SingularAllocation,
@@ -445,31 +466,28 @@ impl RobotModel {
                     .norm();
                 if d < 2.0 * guard {
                     return Some(Infeasibility::SelfCollision {
-                        a: format!("rotor guard {}", i + 1),
-                        b: format!("rotor guard {}", j + 1),
+                        a: Part::RotorGuard(i),
+                        b: Part::RotorGuard(j),
                     });
                 }
             }
         }
         if let (Some(ee), Some(pos)) = (&p.end_effector, &c.ee_positions) {
-            let names = ["head end effector", "tail end effector"];
+            let names = [Part::HeadEndEffector, Part::TailEndEffector];
             let own = [0, n - 1];
             for k in 0..2 {
                 for i in (0..n).filter(|&i| i != own[k]) {
                     let d = (planar(&pos[k]) - planar(&c.rotor_positions_root[i])).norm();
                     if d < guard + ee.sphere_radius {
                         return Some(Infeasibility::SelfCollision {
-                            a: names[k].to_string(),
-                            b: format!("rotor guard {}", i + 1),
+                            a: names[k],
+                            b: Part::RotorGuard(i),
                         });
                     }
                 }
             }
             if (pos[0] - pos[1]).norm() < 2.0 * ee.sphere_radius {
-                return Some(Infeasibility::SelfCollision {
-                    a: names[0].to_string(),
-                    b: names[1].to_string(),
-                });
+                return Some(Infeasibility::SelfCollision { a: names[0], b: names[1] });
             }
         }
         None
@@ -479,6 +497,19 @@ impl RobotModel {
     /// and tail end-effector spheres; see [`JointStatics`] for the balance assumed.
     pub fn joint_torques(&self, q: &[f64], ee_forces: &[Vector3<f64>; 2]) -> Result<JointStatics> {
         statics::joint_torques(self, q, ee_forces)
+    }
+
+    /// Like [`RobotModel::joint_torques`] at an already evaluated configuration `c` (only its
+    /// geometry and allocation are used, not its external wrench), writing into `out` and
+    /// reusing its buffers: no heap allocation once `out` has held a result of this robot
+    /// (n ≤ 8).
+    pub fn joint_torques_into(
+        &self,
+        c: &Configuration,
+        ee_forces: &[Vector3<f64>; 2],
+        out: &mut JointStatics,
+    ) -> Result<()> {
+        statics::joint_torques_into(self, c, ee_forces, out)
     }
 }
 

@@ -2,7 +2,9 @@
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
-use super::{RobotModel, SINGULAR_RATIO, gram, rot_z};
+use smallvec::SmallVec;
+
+use super::{Configuration, RobotModel, SINGULAR_RATIO, gram, rot_z};
 use crate::error::{HydrusError, Result};
 
 /// Solves `Q F = w` for the hover thrust `F` (rows: roll, pitch, yaw torque, total thrust).
@@ -94,6 +96,24 @@ pub(crate) fn joint_torques(
     q: &[f64],
     ee_forces: &[Vector3<f64>; 2],
 ) -> Result<JointStatics> {
+    let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+    let mut out = JointStatics {
+        torque: Vec::with_capacity(q.len()),
+        hover_thrust: Vec::with_capacity(q.len() + 1),
+        tilt_force: Vector3::zeros(),
+    };
+    joint_torques_into(model, &c, ee_forces, &mut out)?;
+    Ok(out)
+}
+
+/// The body of [`joint_torques`] at an evaluated configuration; allocation-free for n ≤ 8 once
+/// `out` has held a result of this robot (the modified allocation lives on the stack).
+pub(crate) fn joint_torques_into(
+    model: &RobotModel,
+    c: &Configuration,
+    ee_forces: &[Vector3<f64>; 2],
+    out: &mut JointStatics,
+) -> Result<()> {
     for (k, f) in ee_forces.iter().enumerate() {
         if !f.iter().all(|x| x.is_finite()) {
             return Err(HydrusError::invalid(
@@ -103,7 +123,6 @@ pub(crate) fn joint_torques(
             ));
         }
     }
-    let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
     let Some(pos) = c.ee_positions else {
         return Err(HydrusError::invalid(
             "ee_forces",
@@ -112,6 +131,13 @@ pub(crate) fn joint_torques(
         ));
     };
     let n = model.n_links();
+    if c.n_links() != n || c.allocation.len() != n {
+        return Err(HydrusError::invalid(
+            "configuration",
+            format!("{} links", c.n_links()),
+            format!("was not evaluated with this {n}-link model"),
+        ));
+    }
     let g = model.params().gravity;
     let f_net = ee_forces[0] + ee_forces[1];
     let tau_root = (pos[0] - c.cog).cross(&ee_forces[0]) + (pos[1] - c.cog).cross(&ee_forces[1]);
@@ -126,7 +152,7 @@ pub(crate) fn joint_torques(
         )));
     }
     // Yaw row with the z-moment of each rotor's tilt component (linear in F_i).
-    let cols: Vec<Vector4<f64>> = c
+    let cols: SmallVec<[Vector4<f64>; 8]> = c
         .allocation
         .iter()
         .zip(&c.rotor_positions)
@@ -136,25 +162,26 @@ pub(crate) fn joint_torques(
         })
         .collect();
     let w = Vector4::new(-tau_c.x, -tau_c.y, -tau_c.z, total);
-    let mut thrust = Vec::with_capacity(n);
-    if solve_allocation(&cols, &w, &mut thrust) {
+    if solve_allocation(&cols, &w, &mut out.hover_thrust) {
         return Err(HydrusError::Infeasible("singular allocation".into()));
     }
+    let thrust = &out.hover_thrust;
     let f_xy = Vector3::new(f_net.x, f_net.y, 0.0);
-    let tilt: Vec<Vector3<f64>> = thrust.iter().map(|fi| -f_xy * (fi / total)).collect();
+    let tilt = |i: usize| -f_xy * (thrust[i] / total);
     let moment_z = |r: &Vector3<f64>, o: &Vector3<f64>, f: &Vector3<f64>| {
         let d = r - o;
         d.x * f.y - d.y * f.x
     };
-    let mut torque = Vec::with_capacity(n - 1);
+    out.torque.clear();
     for j in 0..n - 1 {
         let o = c.link_origins[j + 1];
         let mut m = moment_z(&pos[1], &o, &ee_forces[1]);
         for i in j + 1..n {
             m += model.rotor_drag(i) * thrust[i]
-                + moment_z(&c.rotor_positions_root[i], &o, &tilt[i]);
+                + moment_z(&c.rotor_positions_root[i], &o, &tilt(i));
         }
-        torque.push(-m);
+        out.torque.push(-m);
     }
-    Ok(JointStatics { torque, hover_thrust: thrust, tilt_force: -f_xy })
+    out.tilt_force = -f_xy;
+    Ok(())
 }
