@@ -1,5 +1,10 @@
-//! Offline planning: the pivot force plan (Sec. V) and, later, the grasp configuration (Sec. IV).
+//! Offline planning: the pivot force plan (Sec. V) and the grasp configuration (Sec. IV).
 
 pub mod force_plan;
+pub mod grasp_config;
 
 pub use force_plan::{PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot};
+pub use grasp_config::{
+    GraspCandidates, GraspLoad, GraspOptions, GraspReason, GraspResult, GraspWeights,
+    evaluate_grid, optimize_grasp,
+};

@@ -1,0 +1,547 @@
+//! The free-grid evaluator: hover thrust (3), its variance, the control authority mt(q),
+//! feasibility and the hover joint statics for a batch of joint vectors (millions), in parallel.
+//!
+//! Every row gives exactly what [`RobotModel::at`] gives at that joint vector without an external
+//! wrench (thrust within 1e-9 N): the same checks in the same order, the same closed-form
+//! authority. Work is split into chunks of rows (rayon `par_chunks`, one reused
+//! [`Configuration`] per worker through `try_for_each_init`), and nothing is allocated per row.
+//!
+//! For the quad (n = 4) a dedicated kernel runs four rows at a time in lanes the compiler can
+//! vectorise: a branch-free `sin_cos`, the kinematics reduced to the plane, and the allocation
+//! inverted through the null space of its two constant rows: with `Q = [A; K]`, where
+//! `A = [p_y; −p_x]` depends on q and `K = [c; 1]` does not, and `N` (4×2) an orthonormal basis of
+//! `ker K`, `K⁺` a right inverse of K, `G = (A N)⁻¹`:
+//! `Q⁻¹ = [N G,  (I − N G A) K⁺]` (one 2×2 inverse per row). Rows where this is not provably
+//! as well conditioned as the model requires (`‖Q‖_F ‖Q⁻¹‖_F ≥ 0.99 / SINGULAR_RATIO`; the
+//! Frobenius condition number bounds the 2-norm one from above), or with |q| ≥ 1e5, go through
+//! [`RobotModel::evaluate_into`] instead, so singularity decisions are the model's own. Other n
+//! use `evaluate_into` for every row (allocation-free for n ≤ 4; the n > 4 authority LP allocates).
+
+use nalgebra::{Matrix4, Vector3};
+use rayon::prelude::*;
+
+use super::fastmath::{SIN_COS_RANGE, sin_cos};
+use crate::error::{HydrusError, Result};
+use crate::model::{
+    Configuration, Infeasibility, JOINT_LIMIT_TOLERANCE, RobotModel, SINGULAR_RATIO,
+};
+
+/// Names of the grid reason codes ([`GridEvaluation::reason`]); code 0 (`""`) is feasible.
+pub const GRID_REASONS: [&str; 5] =
+    ["", "joint limit", "self-collision", "singular allocation", "thrust out of limits"];
+
+/// Reason code of a model infeasibility (index into [`GRID_REASONS`]).
+pub fn reason_code(r: Option<&Infeasibility>) -> u8 {
+    match r {
+        None => 0,
+        Some(Infeasibility::JointLimit { .. }) => 1,
+        Some(Infeasibility::SelfCollision { .. }) => 2,
+        Some(Infeasibility::SingularAllocation) => 3,
+        Some(Infeasibility::ThrustOutOfLimits { .. }) => 4,
+    }
+}
+
+/// Results of [`evaluate_grid`] for M joint vectors, row-major, SI units.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GridEvaluation {
+    /// Number of links n.
+    pub n_links: usize,
+    /// Hover thrust F = Q⁻¹ [0; M g] per rotor (eq. 3), N, M × n.
+    pub hover_thrust: Vec<f64>,
+    /// Population variance of the hover thrust, N², M.
+    pub thrust_variance: Vec<f64>,
+    /// Control authority mt(q) (roll, pitch, yaw), N·m, M × 3; zero when infeasible.
+    pub authority: Vec<f64>,
+    /// First reason the row cannot hover, as an index into [`GRID_REASONS`] (0: feasible), M.
+    pub reason: Vec<u8>,
+    /// Hover joint statics (rotor drag moments about the joint axes), N·m, M × (n − 1).
+    pub joint_torque: Vec<f64>,
+}
+
+impl GridEvaluation {
+    /// Number of rows M.
+    pub fn len(&self) -> usize {
+        self.reason.len()
+    }
+
+    /// `true` when there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.reason.is_empty()
+    }
+
+    /// Whether row `i` can hover.
+    pub fn is_feasible(&self, i: usize) -> bool {
+        self.reason[i] == 0
+    }
+}
+
+/// Rows per parallel task.
+const CHUNK: usize = 2048;
+/// Lanes of the quad kernel.
+const LANES: usize = 8;
+
+/// Evaluates the model at every row of `q_batch` (row-major, M × (n − 1) joint angles, rad).
+///
+/// Errors: [`HydrusError::InvalidParams`] naming `q_batch` for a length that is not a multiple
+/// of n − 1, or `q_batch[i, j]` for a non-finite value.
+pub fn evaluate_grid(model: &RobotModel, q_batch: &[f64]) -> Result<GridEvaluation> {
+    let mut out = GridEvaluation::default();
+    evaluate_grid_into(model, q_batch, &mut out)?;
+    Ok(out)
+}
+
+/// Resizes `v` to `len` zeros, lazily (fresh zeroed memory is faulted in by the workers).
+fn zeroed<T: Copy + Default>(v: &mut Vec<T>, len: usize) {
+    if v.len() != len {
+        *v = Vec::new();
+        v.resize(len, T::default());
+    }
+}
+
+/// Like [`evaluate_grid`], writing into `out` and reusing its buffers when the sizes match.
+pub fn evaluate_grid_into(
+    model: &RobotModel,
+    q_batch: &[f64],
+    out: &mut GridEvaluation,
+) -> Result<()> {
+    let n = model.n_links();
+    let nj = n - 1;
+    if q_batch.len() % nj != 0 {
+        return Err(HydrusError::invalid(
+            "q_batch",
+            format!("{} values", q_batch.len()),
+            format!("expected M rows of {nj} joint angles"),
+        ));
+    }
+    let rows = q_batch.len() / nj;
+    out.n_links = n;
+    // `vec![0.0; len]` maps zeroed pages that the workers fault in, in parallel.
+    let fresh = |len: usize| vec![0.0f64; len];
+    if out.hover_thrust.len() != rows * n {
+        out.hover_thrust = fresh(rows * n);
+    }
+    if out.thrust_variance.len() != rows {
+        out.thrust_variance = fresh(rows);
+    }
+    if out.authority.len() != rows * 3 {
+        out.authority = fresh(rows * 3);
+    }
+    if out.joint_torque.len() != rows * nj {
+        out.joint_torque = fresh(rows * nj);
+    }
+    zeroed(&mut out.reason, rows);
+    let quad = QuadKernel::new(model);
+    let chunks = q_batch
+        .par_chunks(CHUNK * nj)
+        .zip(out.hover_thrust.par_chunks_mut(CHUNK * n))
+        .zip(out.thrust_variance.par_chunks_mut(CHUNK))
+        .zip(out.authority.par_chunks_mut(CHUNK * 3))
+        .zip(out.reason.par_chunks_mut(CHUNK))
+        .zip(out.joint_torque.par_chunks_mut(CHUNK * nj))
+        .enumerate();
+    chunks.try_for_each_init(
+        Configuration::default,
+        |cfg, (k, (((((q, th), var), au), re), jt))| {
+            let mut rows = Rows { first: k * CHUNK, q, th, var, au, re, jt, n };
+            match &quad {
+                Some(kernel) => kernel.run(model, &mut rows, cfg),
+                None => (0..rows.re.len()).try_for_each(|r| generic_row(model, &mut rows, r, cfg)),
+            }
+        },
+    )
+}
+
+/// One chunk's input and output slices.
+struct Rows<'a> {
+    first: usize,
+    q: &'a [f64],
+    th: &'a mut [f64],
+    var: &'a mut [f64],
+    au: &'a mut [f64],
+    re: &'a mut [u8],
+    jt: &'a mut [f64],
+    n: usize,
+}
+
+/// Evaluates row `r` of the chunk with the full model.
+fn generic_row(
+    model: &RobotModel,
+    rows: &mut Rows<'_>,
+    r: usize,
+    cfg: &mut Configuration,
+) -> Result<()> {
+    let (n, nj) = (rows.n, rows.n - 1);
+    let q = &rows.q[r * nj..(r + 1) * nj];
+    if let Some(j) = q.iter().position(|v| !v.is_finite()) {
+        return Err(HydrusError::invalid(
+            format!("q_batch[{}, {j}]", rows.first + r),
+            q[j],
+            "must be finite",
+        ));
+    }
+    model.evaluate_into(q, Vector3::zeros(), Vector3::zeros(), cfg)?;
+    rows.th[r * n..(r + 1) * n].copy_from_slice(&cfg.hover_thrust);
+    rows.var[r] = cfg.thrust_variance;
+    rows.au[r * 3..(r + 1) * 3].copy_from_slice(&cfg.authority);
+    rows.re[r] = reason_code(cfg.infeasibility.as_ref());
+    rows.jt[r * nj..(r + 1) * nj].copy_from_slice(&cfg.joint_torque);
+    Ok(())
+}
+
+/// Constants of the quad kernel, derived once from the model.
+struct QuadKernel {
+    l: f64,
+    mass: [f64; 4],
+    com: [[f64; 2]; 4],
+    total_mass: f64,
+    mg: f64,
+    rotor: [[f64; 2]; 4],
+    drag: [f64; 4],
+    base: usize,
+    /// Head sphere (root frame, constant), tail sphere (link 4 frame), (guard + r)², (2r)².
+    ee: Option<([f64; 2], [f64; 2], f64, f64)>,
+    /// (2 · guard radius)².
+    guard2: f64,
+    jmin: f64,
+    jmax: f64,
+    fmin: f64,
+    fmax: f64,
+    /// Right inverse K⁺ of the constant rows K = [c; 1] (4×2).
+    kp: [[f64; 2]; 4],
+    /// Orthonormal basis N of ker K (4×2).
+    nb: [[f64; 2]; 4],
+    /// ‖K‖_F².
+    k_norm2: f64,
+}
+
+impl QuadKernel {
+    fn new(model: &RobotModel) -> Option<Self> {
+        if model.n_links() != 4 {
+            return None;
+        }
+        let p = model.params();
+        let c: [f64; 4] = std::array::from_fn(|i| model.rotor_drag(i));
+        // K Kᵀ = [[Σc², Σc], [Σc, 4]].
+        let (s2, s1) = (c.iter().map(|x| x * x).sum::<f64>(), c.iter().sum::<f64>());
+        let det = 4.0 * s2 - s1 * s1;
+        if det <= 1e-12 * (4.0 * s2).max(1e-300) {
+            return None; // equal drag on every rotor: Q is always singular
+        }
+        let inv = [[4.0 / det, -s1 / det], [-s1 / det, s2 / det]];
+        let kp =
+            std::array::from_fn(|i| [c[i] * inv[0][0] + inv[1][0], c[i] * inv[0][1] + inv[1][1]]);
+        // ker K: eigenvectors of KᵀK for its two zero eigenvalues.
+        let ktk = Matrix4::from_fn(|i, j| c[i] * c[j] + 1.0);
+        let eig = ktk.symmetric_eigen();
+        let mut idx = [0usize, 1, 2, 3];
+        idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let nb =
+            std::array::from_fn(|i| [eig.eigenvectors[(i, idx[0])], eig.eigenvectors[(i, idx[1])]]);
+        let ee = model.ee_local().map(|local| {
+            let ee = p.end_effector.as_ref().expect("ee_local implies end_effector");
+            let gr = p.rotor_guard_radius + ee.sphere_radius;
+            (
+                [local[0].x, local[0].y],
+                [local[1].x, local[1].y],
+                gr * gr,
+                (2.0 * ee.sphere_radius).powi(2),
+            )
+        });
+        let total_mass: f64 = (0..4).map(|i| model.body_mass(i)).sum();
+        Some(Self {
+            l: p.link_length,
+            mass: std::array::from_fn(|i| model.body_mass(i)),
+            com: std::array::from_fn(|i| [model.body_com(i).x, model.body_com(i).y]),
+            total_mass,
+            mg: total_mass * p.gravity,
+            rotor: std::array::from_fn(|i| [p.links[i].rotor[0], p.links[i].rotor[1]]),
+            drag: c,
+            base: p.baselink - 1,
+            ee,
+            guard2: (2.0 * p.rotor_guard_radius).powi(2),
+            jmin: p.joint_min - JOINT_LIMIT_TOLERANCE,
+            jmax: p.joint_max + JOINT_LIMIT_TOLERANCE,
+            fmin: p.thrust_min,
+            fmax: p.thrust_max,
+            kp,
+            nb,
+            k_norm2: s2 + 4.0,
+        })
+    }
+
+    /// Runs the chunk in blocks of [`LANES`] rows; the tail and the rare rows the kernel cannot
+    /// decide go through the model.
+    fn run(&self, model: &RobotModel, rows: &mut Rows<'_>, cfg: &mut Configuration) -> Result<()> {
+        let m = rows.re.len();
+        let mut r = 0;
+        while r + LANES <= m {
+            let q = &rows.q[r * 3..(r + LANES) * 3];
+            if q.iter().all(|v| v.abs() < SIN_COS_RANGE) {
+                let fallback = self.block(r, rows);
+                for (l, &f) in fallback.iter().enumerate() {
+                    if f {
+                        generic_row(model, rows, r + l, cfg)?;
+                    }
+                }
+            } else {
+                for l in 0..LANES {
+                    generic_row(model, rows, r + l, cfg)?;
+                }
+            }
+            r += LANES;
+        }
+        for t in r..m {
+            generic_row(model, rows, t, cfg)?;
+        }
+        Ok(())
+    }
+
+    /// Rows `r .. r + LANES`; returns which lanes must be recomputed by the model.
+    #[inline(always)]
+    fn block(&self, r: usize, rows: &mut Rows<'_>) -> [bool; LANES] {
+        const L: usize = LANES;
+        let q = &rows.q[r * 3..(r + L) * 3];
+        let lane = |f: &dyn Fn(usize) -> f64| -> [f64; L] { std::array::from_fn(f) };
+        let (q0, q1, q2) = (lane(&|l| q[3 * l]), lane(&|l| q[3 * l + 1]), lane(&|l| q[3 * l + 2]));
+        // Link yaws ψ_1 = 0, ψ_2 = q0, ψ_3 = q0 + q1, ψ_4 = q0 + q1 + q2 (the model's sums).
+        let mut cs = [[0.0; L]; 4];
+        let mut sn = [[0.0; L]; 4];
+        for l in 0..L {
+            let y2 = q0[l] + q1[l];
+            let y3 = y2 + q2[l];
+            cs[0][l] = 1.0;
+            sn[0][l] = 0.0;
+            (sn[1][l], cs[1][l]) = sin_cos(q0[l]);
+            (sn[2][l], cs[2][l]) = sin_cos(y2);
+            (sn[3][l], cs[3][l]) = sin_cos(y3);
+        }
+        let ll = self.l;
+        let mut ox = [[0.0; L]; 4];
+        let mut oy = [[0.0; L]; 4];
+        for i in 1..4 {
+            for l in 0..L {
+                ox[i][l] = ox[i - 1][l] + cs[i - 1][l] * ll;
+                oy[i][l] = oy[i - 1][l] + sn[i - 1][l] * ll;
+            }
+        }
+        // Body CoMs → CoG; rotor points (root frame).
+        let mut gx = [0.0; L];
+        let mut gy = [0.0; L];
+        let mut rx = [[0.0; L]; 4];
+        let mut ry = [[0.0; L]; 4];
+        for i in 0..4 {
+            let [cx, cy] = self.com[i];
+            let [px, py] = self.rotor[i];
+            for l in 0..L {
+                let (c, s) = (cs[i][l], sn[i][l]);
+                gx[l] += (ox[i][l] + (c * cx - s * cy)) * self.mass[i];
+                gy[l] += (oy[i][l] + (s * cx + c * cy)) * self.mass[i];
+                rx[i][l] = ox[i][l] + (c * px - s * py);
+                ry[i][l] = oy[i][l] + (s * px + c * py);
+            }
+        }
+        for l in 0..L {
+            gx[l] /= self.total_mass;
+            gy[l] /= self.total_mass;
+        }
+        // A = [p_y; −p_x] with p the rotor positions in frame C; AN and B = A K⁺.
+        let b = self.base;
+        let mut an = [[[0.0; L]; 2]; 2];
+        let mut bk = [[[0.0; L]; 2]; 2];
+        let mut qn2 = [self.k_norm2; L];
+        for i in 0..4 {
+            let (nb, kp) = (self.nb[i], self.kp[i]);
+            for l in 0..L {
+                let (dx, dy) = (rx[i][l] - gx[l], ry[i][l] - gy[l]);
+                let (cb, sb) = (cs[b][l], sn[b][l]);
+                let px = cb * dx + sb * dy;
+                let py = -sb * dx + cb * dy;
+                let a = [py, -px];
+                qn2[l] += px * px + py * py;
+                for rr in 0..2 {
+                    for c in 0..2 {
+                        an[rr][c][l] += a[rr] * nb[c];
+                        bk[rr][c][l] += a[rr] * kp[c];
+                    }
+                }
+            }
+        }
+        // Q⁻¹ = [N G, K⁺ − N G B], G = (A N)⁻¹.
+        let mut inv = [[[0.0; L]; 4]; 4];
+        let mut fallback = [false; L];
+        for l in 0..L {
+            let det = an[0][0][l] * an[1][1][l] - an[0][1][l] * an[1][0][l];
+            let g =
+                [[an[1][1][l] / det, -an[0][1][l] / det], [-an[1][0][l] / det, an[0][0][l] / det]];
+            let mut in2 = 0.0;
+            for i in 0..4 {
+                let nb = self.nb[i];
+                let ng = [nb[0] * g[0][0] + nb[1] * g[1][0], nb[0] * g[0][1] + nb[1] * g[1][1]];
+                let row = [
+                    ng[0],
+                    ng[1],
+                    self.kp[i][0] - (ng[0] * bk[0][0][l] + ng[1] * bk[1][0][l]),
+                    self.kp[i][1] - (ng[0] * bk[0][1][l] + ng[1] * bk[1][1][l]),
+                ];
+                for k in 0..4 {
+                    inv[i][k][l] = row[k];
+                    in2 += row[k] * row[k];
+                }
+            }
+            let limit = 0.99 / SINGULAR_RATIO;
+            fallback[l] = !(qn2[l] * in2 < limit * limit);
+        }
+        // Hover thrust, variance, feasibility, authority, joint statics; branch-free per lane
+        // (non-short-circuit `|`, selects) so that the loops stay vectorised.
+        let mut f = [[0.0; L]; 4];
+        for i in 0..4 {
+            for l in 0..L {
+                f[i][l] = inv[i][3][l] * self.mg;
+            }
+        }
+        let mut var = [0.0; L];
+        let mut bad = [0u8; L];
+        for l in 0..L {
+            let mean = (f[0][l] + f[1][l] + f[2][l] + f[3][l]) / 4.0;
+            let d = [f[0][l] - mean, f[1][l] - mean, f[2][l] - mean, f[3][l] - mean];
+            var[l] = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3]) / 4.0;
+            let out = |v: f64| (v < self.jmin) | (v > self.jmax);
+            let joint = out(q0[l]) | out(q1[l]) | out(q2[l]);
+            let d2 = |i: usize, j: usize| {
+                let (dx, dy) = (rx[i][l] - rx[j][l], ry[i][l] - ry[j][l]);
+                dx * dx + dy * dy
+            };
+            let g2 = self.guard2;
+            let mut collide = (d2(0, 2) < g2) | (d2(0, 3) < g2) | (d2(1, 3) < g2);
+            if let Some((head, tail, ge2, ee2)) = self.ee {
+                let (c, s) = (cs[3][l], sn[3][l]);
+                let tx = ox[3][l] + (c * tail[0] - s * tail[1]);
+                let ty = oy[3][l] + (s * tail[0] + c * tail[1]);
+                let dp = |x: f64, y: f64, i: usize| {
+                    let (dx, dy) = (x - rx[i][l], y - ry[i][l]);
+                    dx * dx + dy * dy
+                };
+                let (hx, hy) = (head[0], head[1]);
+                collide |= (dp(hx, hy, 1) < ge2) | (dp(hx, hy, 2) < ge2) | (dp(hx, hy, 3) < ge2);
+                collide |= (dp(tx, ty, 0) < ge2) | (dp(tx, ty, 1) < ge2) | (dp(tx, ty, 2) < ge2);
+                let (dx, dy) = (hx - tx, hy - ty);
+                collide |= dx * dx + dy * dy < ee2;
+            }
+            let out_f = |v: f64| (v < self.fmin) | (v > self.fmax);
+            let thrust = out_f(f[0][l]) | out_f(f[1][l]) | out_f(f[2][l]) | out_f(f[3][l]);
+            bad[l] = if joint {
+                1
+            } else if collide {
+                2
+            } else if thrust {
+                4
+            } else {
+                0
+            };
+        }
+        // Authority: per axis the rotor minimising margin_i / |Q⁻¹_ik| is found by
+        // cross-multiplication (no division), then one division; (1, 0) stands for +∞ and
+        // entries with |Q⁻¹_ik| ≤ 1e-15 are skipped, as in the model.
+        let mut margin = [[0.0; L]; 4];
+        for i in 0..4 {
+            for l in 0..L {
+                let v = f[i][l];
+                margin[i][l] = (self.fmax - v).min(v - self.fmin).max(0.0);
+            }
+        }
+        let mut auth = [[0.0; L]; 3];
+        for k in 0..3 {
+            for l in 0..L {
+                let (mut bm, mut bd) = (1.0, 0.0);
+                for i in 0..4 {
+                    let d = inv[i][k][l].abs();
+                    let d = if d > 1e-15 { d } else { 0.0 };
+                    let m = margin[i][l];
+                    let better = m * bd < bm * d;
+                    bm = if better { m } else { bm };
+                    bd = if better { d } else { bd };
+                }
+                auth[k][l] = if bad[l] == 0 { bm / bd } else { 0.0 };
+            }
+        }
+        for l in 0..L {
+            let t3 = self.drag[3] * f[3][l];
+            let t2 = self.drag[2] * f[2][l] + t3;
+            let t1 = self.drag[1] * f[1][l] + t2;
+            let row = r + l;
+            rows.th[row * 4..row * 4 + 4].copy_from_slice(&[f[0][l], f[1][l], f[2][l], f[3][l]]);
+            rows.var[row] = var[l];
+            rows.au[row * 3..row * 3 + 3].copy_from_slice(&[auth[0][l], auth[1][l], auth[2][l]]);
+            rows.re[row] = bad[l];
+            rows.jt[row * 3..row * 3 + 3].copy_from_slice(&[-t1, -t2, -t3]);
+        }
+        fallback
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed =
+            seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn check_against_model(params: RobotParams, rows: usize, span: f64) {
+        let model = RobotModel::new(params).unwrap();
+        let nj = model.n_links() - 1;
+        let mut seed = 7u64;
+        let mut q: Vec<f64> = (0..rows * nj).map(|_| (2.0 * lcg(&mut seed) - 1.0) * span).collect();
+        // A singular row (straight line) and rows exactly at the joint limits.
+        q[..nj].fill(0.0);
+        q[nj..2 * nj].fill(std::f64::consts::FRAC_PI_2);
+        let g = evaluate_grid(&model, &q).unwrap();
+        let n = model.n_links();
+        let mut kinds = [0usize; 5];
+        for r in 0..rows {
+            let c = model.at(&q[r * nj..(r + 1) * nj], Vector3::zeros(), Vector3::zeros()).unwrap();
+            let code = reason_code(c.infeasibility.as_ref());
+            assert_eq!(g.reason[r], code, "row {r}: {:?}", c.infeasibility);
+            kinds[code as usize] += 1;
+            for i in 0..n {
+                let (a, b) = (g.hover_thrust[r * n + i], c.hover_thrust[i]);
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "row {r} thrust {a} vs {b}");
+            }
+            let v = c.thrust_variance;
+            assert!((g.thrust_variance[r] - v).abs() <= 1e-9 * (1.0 + v), "row {r}");
+            for k in 0..3 {
+                let (a, b) = (g.authority[r * 3 + k], c.authority[k]);
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "row {r} authority {a} vs {b}");
+            }
+            for j in 0..nj {
+                let (a, b) = (g.joint_torque[r * nj + j], c.joint_torque[j]);
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "row {r} torque {a} vs {b}");
+            }
+        }
+        assert!(kinds[0] > 0 && kinds[1] > 0 && kinds[2] > 0 && kinds[3] > 0, "{kinds:?}");
+    }
+
+    #[test]
+    fn quad_kernel_agrees_with_the_model() {
+        check_against_model(RobotParams::default(), 20_003, 2.0);
+    }
+
+    #[test]
+    fn generic_path_agrees_with_the_model() {
+        check_against_model(RobotParams::hydrus(6, true).unwrap(), 503, 1.8);
+    }
+
+    #[test]
+    fn bad_batches_name_the_field() {
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let e = evaluate_grid(&model, &[1.0; 7]).unwrap_err().to_string();
+        assert!(e.contains("q_batch"), "{e}");
+        let mut q = vec![1.0; 3 * 10_000];
+        q[3 * 9_000 + 1] = f64::NAN;
+        let e = evaluate_grid(&model, &q).unwrap_err().to_string();
+        assert!(e.contains("q_batch[9000, 1]"), "{e}");
+    }
+}
