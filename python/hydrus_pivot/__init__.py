@@ -20,11 +20,14 @@ from ._core import (
 )
 from .errors import HydrusError, InfeasibleError, InvalidParamsError
 from .geometry import box_pose_on_edge
+from .grasp import GraspResult, GraspWeights, optimize_grasp
 from .planning import PivotPlan, PlannerWeights, plan_pivot
 
 __all__ = [
     "BoxParams",
     "Configuration",
+    "GraspResult",
+    "GraspWeights",
     "HydrusError",
     "InfeasibleError",
     "InvalidParamsError",
@@ -37,5 +40,6 @@ __all__ = [
     "__version__",
     "box_pose_on_edge",
     "errors",
+    "optimize_grasp",
     "plan_pivot",
 ]

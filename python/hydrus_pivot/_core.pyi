@@ -278,6 +278,27 @@ class RobotModel:
         Raises:
             InvalidParamsError: For a wrong shape or non-finite values (naming the argument).
         """
+    def evaluate_grid(self, q_batch: ArrayLike) -> dict[str, Any]:
+        """Evaluates the model at every row of a batch of joint vectors (the free-grid evaluator).
+
+        The same values as :meth:`at` without an external wrench, row by row (same checks in
+        the same order, same closed-form authority), computed in parallel in Rust with the GIL
+        released and no allocation per row; for the quad a vectorised kernel.
+
+        Args:
+            q_batch: Joint angles, rad, shape (M, n-1).
+
+        Returns:
+            ``hover_thrust`` (M, n) N (eq. 3), ``thrust_variance`` (M,) N², ``authority``
+            (M, 3) N·m (roll, pitch, yaw; 0 when infeasible), ``feasible`` (M,) bool,
+            ``reason_code`` (M,) uint8 indexing ``reason_names`` (``""``, ``"joint limit"``,
+            ``"self-collision"``, ``"singular allocation"``, ``"thrust out of limits"``) and
+            ``joint_torque`` (M, n-1) N·m (hover statics: the rotor drag moments).
+
+        Raises:
+            InvalidParamsError: For a wrong shape or a non-finite value (naming
+                ``q_batch[i, j]``).
+        """
     def link_bodies(self) -> list[dict[str, Any]]:
         """Per-link lumped bodies (end effectors merged in): ``mass`` kg, ``com`` (3,) m in the
         link frame, ``inertia`` (3, 3) kg·m² about the com in link axes."""
@@ -317,6 +338,45 @@ def plan_pivot(
     Raises:
         InvalidParamsError: Naming the field for a bad input.
         InfeasibleError: Naming θ when a step has no solution.
+    """
+
+def optimize_grasp(
+    model: RobotModel,
+    box_params: BoxParams,
+    angle: ArrayLike,
+    grasp_force: ArrayLike,
+    squeeze_force: ArrayLike,
+    load_case: str,
+    symmetric: bool,
+    resolution_deg: float,
+    weights: tuple[float, float, float, float],
+    thrust_margin: float,
+    beam_radius: float,
+    authority_combine: str,
+    reference_q: ArrayLike | None = None,
+) -> dict[str, Any]:
+    """The grasp optimizer as a dict of arrays; use :func:`hydrus_pivot.optimize_grasp`.
+
+    Args:
+        model: The robot model (with end effectors).
+        box_params: The box.
+        angle: Plan angles θ, rad, shape (N,).
+        grasp_force: Plan grasp forces f_R on the box (x, z), N, shape (N, 2).
+        squeeze_force: Plan squeeze force per end effector, N, shape (N,).
+        load_case: ``"worst"`` (largest |f_R|) or ``"all"`` (every step).
+        symmetric: Mirror-symmetric family (S = 0) or the asymmetric search.
+        resolution_deg: Grid step of the free joints, degrees.
+        weights: (λ_var, λ_mt, λ_sum, λ_τ).
+        thrust_margin: Thrust margin, N.
+        beam_radius: Half-width of links and arms for the box check, m.
+        authority_combine: ``"mean"`` or ``"min"``.
+        reference_q: Reference configuration of the authority scales, rad (None: 2π/n).
+
+    Releases the GIL while running.
+
+    Raises:
+        InvalidParamsError: Naming the field for a bad input.
+        InfeasibleError: With the count per reason when no candidate is feasible.
     """
 
 class SimParams:

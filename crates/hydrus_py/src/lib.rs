@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod conv;
 mod errors;
+mod grasp;
 mod model;
 mod params;
 mod planning;
@@ -22,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<model::PyConfiguration>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
     m.add_class::<sim::PySimParams>()?;
     m.add_class::<sim::PySim>()?;
     Ok(())

@@ -58,6 +58,14 @@ impl PyRobotModel {
         Ok(conv::to_array1(py, &s.torque))
     }
 
+    fn evaluate_grid<'py>(
+        &self,
+        py: Python<'py>,
+        q_batch: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        crate::grasp::evaluate_grid(&self.inner, py, q_batch)
+    }
+
     fn link_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
         (0..self.inner.n_links())
             .map(|i| {

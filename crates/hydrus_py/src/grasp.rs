@@ -1,0 +1,193 @@
+//! `optimize_grasp` and `RobotModel.evaluate_grid`: the grasp optimizer and the free-grid
+//! evaluator, returned as dicts of numpy arrays.
+
+use hydrus_core::RobotModel;
+use hydrus_core::planning::grasp_config::{
+    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights,
+    evaluate_grid as core_grid, optimize_grasp as core_optimize,
+};
+use numpy::{PyArray1, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::conv;
+use crate::errors::{invalid, to_py};
+use crate::model::PyRobotModel;
+use crate::params::PyBoxParams;
+
+/// A `(rows, cols)` array from row-major data (empty-safe).
+fn array2<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(conv::to_array2(py, rows, cols, data)?.into_any())
+}
+
+/// The free-grid evaluator behind `RobotModel.evaluate_grid` (GIL released while it runs).
+pub fn evaluate_grid<'py>(
+    model: &RobotModel,
+    py: Python<'py>,
+    q_batch: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = model.n_links();
+    let nj = n - 1;
+    let arr = conv::array(q_batch, "q_batch")?;
+    if arr.ndim() != 2 || arr.shape()[1] != nj {
+        return Err(invalid(
+            "q_batch",
+            format!("shape {:?}", arr.shape()),
+            &format!("expected shape (M, {nj})"),
+        ));
+    }
+    let rows = arr.shape()[0];
+    let q = arr.as_slice()?;
+    let g = py.detach(|| core_grid(model, q)).map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("hover_thrust", array2(py, rows, n, g.hover_thrust)?)?;
+    d.set_item("thrust_variance", PyArray1::from_vec(py, g.thrust_variance))?;
+    d.set_item("authority", array2(py, rows, 3, g.authority)?)?;
+    let feasible: Vec<bool> = g.reason.iter().map(|r| *r == 0).collect();
+    d.set_item("feasible", PyArray1::from_vec(py, feasible))?;
+    d.set_item("reason_code", PyArray1::from_vec(py, g.reason))?;
+    d.set_item("reason_names", GRID_REASONS.to_vec())?;
+    d.set_item("joint_torque", array2(py, rows, nj, g.joint_torque)?)?;
+    Ok(d)
+}
+
+/// Runs the optimizer; see `hydrus_pivot.grasp.optimize_grasp` for the documented API.
+#[pyfunction]
+#[pyo3(signature = (model, box_params, angle, grasp_force, squeeze_force, load_case, symmetric, resolution_deg, weights, thrust_margin, beam_radius, authority_combine, reference_q = None))]
+pub fn optimize_grasp<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, PyRobotModel>,
+    box_params: PyRef<'py, PyBoxParams>,
+    angle: &Bound<'py, PyAny>,
+    grasp_force: &Bound<'py, PyAny>,
+    squeeze_force: &Bound<'py, PyAny>,
+    load_case: &str,
+    symmetric: bool,
+    resolution_deg: f64,
+    weights: (f64, f64, f64, f64),
+    thrust_margin: f64,
+    beam_radius: f64,
+    authority_combine: &str,
+    reference_q: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (steps, f) = conv::matrix(grasp_force, "plan.grasp_force", None, 2)?;
+    let squeeze = conv::vector(squeeze_force, "plan.squeeze_force", steps)?;
+    let angle = conv::vector(angle, "plan.angle", steps)?;
+    let all: Vec<GraspLoad> = (0..steps)
+        .map(|k| GraspLoad {
+            angle: angle[k],
+            grasp_force: [f[2 * k], f[2 * k + 1]],
+            squeeze_force: squeeze[k],
+        })
+        .collect();
+    let loads = match load_case {
+        "worst" => {
+            let k = (0..steps)
+                .max_by(|&i, &j| {
+                    let m = |k: usize| f[2 * k].hypot(f[2 * k + 1]);
+                    m(i).total_cmp(&m(j)).then(j.cmp(&i))
+                })
+                .ok_or_else(|| invalid("plan", "0 steps", "the plan is empty"))?;
+            vec![all[k]]
+        }
+        "all" => all,
+        other => {
+            return Err(invalid("load_case", format!("{other:?}"), "must be \"worst\" or \"all\""));
+        }
+    };
+    let authority_combine = match authority_combine {
+        "mean" => AuthorityCombine::Mean,
+        "min" => AuthorityCombine::Min,
+        other => {
+            return Err(invalid(
+                "authority_combine",
+                format!("{other:?}"),
+                "must be \"mean\" or \"min\"",
+            ));
+        }
+    };
+    let nj = model.inner.n_links() - 1;
+    let reference_q = match reference_q {
+        Some(o) if !o.is_none() => Some(conv::vector(o, "reference_q", nj)?),
+        _ => None,
+    };
+    let opts = GraspOptions {
+        symmetric,
+        resolution_deg,
+        weights: GraspWeights {
+            thrust_var: weights.0,
+            authority: weights.1,
+            torque_sum: weights.2,
+            torque_var: weights.3,
+        },
+        thrust_margin,
+        beam_radius,
+        authority_combine,
+        reference_q,
+    };
+    let b = box_params.inner.clone();
+    let m = &model.inner;
+    let r = py.detach(|| core_optimize(m, &b, &loads, &opts)).map_err(to_py)?;
+    let c = r.candidates;
+    let k = c.len();
+    let n = nj + 1;
+    let d = PyDict::new(py);
+    d.set_item("best", r.best)?;
+    d.set_item("q", array2(py, k, nj, c.q)?)?;
+    let grid_point: Vec<i64> = c.grid_point.iter().map(|&g| g as i64).collect();
+    d.set_item("grid_point", PyArray1::from_vec(py, grid_point))?;
+    d.set_item("separation_error", PyArray1::from_vec(py, c.separation_error))?;
+    d.set_item("score", PyArray1::from_vec(py, c.score))?;
+    d.set_item("terms", array2(py, k, 4, c.terms.iter().flatten().copied().collect())?)?;
+    d.set_item("thrust_variance", PyArray1::from_vec(py, c.thrust_variance))?;
+    d.set_item("authority", array2(py, k, 3, c.authority.iter().flatten().copied().collect())?)?;
+    d.set_item("torque_sum", PyArray1::from_vec(py, c.torque_sum))?;
+    d.set_item("torque_variance", PyArray1::from_vec(py, c.torque_variance))?;
+    d.set_item("hover_thrust", array2(py, k, n, c.hover_thrust)?)?;
+    d.set_item("joint_torque", array2(py, k, nj, c.joint_torque)?)?;
+    d.set_item("cog_offset", PyArray1::from_vec(py, c.cog_offset))?;
+    let load_index: Vec<i64> = c.load_index.iter().map(|&g| g as i64).collect();
+    d.set_item("load_index", PyArray1::from_vec(py, load_index))?;
+    let reasons: Vec<&str> = c.reason.iter().map(|r| r.map_or("", |r| r.kind())).collect();
+    d.set_item("reason", reasons)?;
+    let s = PyDict::new(py);
+    s.set_item("thrust_var", r.scales.thrust_var)?;
+    s.set_item("authority", conv::to_array1(py, &r.scales.authority))?;
+    s.set_item("torque_sum", r.scales.torque_sum)?;
+    s.set_item("torque_var", r.scales.torque_var)?;
+    s.set_item("reference_q", conv::to_array1(py, &r.scales.reference_q))?;
+    d.set_item("scales", s)?;
+    match r.strip {
+        Some(st) => {
+            let sd = PyDict::new(py);
+            sd.set_item("x_near", st.x_near)?;
+            sd.set_item("x_far", st.x_far)?;
+            sd.set_item("half_width", st.half_width)?;
+            sd.set_item("link_height", st.link_height)?;
+            sd.set_item("theta_far", st.theta_far)?;
+            d.set_item("strip", sd)?;
+        }
+        None => d.set_item("strip", py.None())?,
+    }
+    d.set_item("free_joints", r.free_joints)?;
+    d.set_item("dependent_joints", r.dependent_joints)?;
+    let gv: Vec<Bound<'py, PyArray1<f64>>> =
+        r.grid_values.iter().map(|v| conv::to_array1(py, v)).collect();
+    d.set_item("grid_values", gv)?;
+    d.set_item("target_separation", r.target_separation)?;
+    let ld = PyDict::new(py);
+    ld.set_item("angle", PyArray1::from_vec(py, r.loads.iter().map(|l| l.angle).collect()))?;
+    let gf: Vec<f64> = r.loads.iter().flat_map(|l| l.grasp_force).collect();
+    ld.set_item("grasp_force", array2(py, r.loads.len(), 2, gf)?)?;
+    ld.set_item(
+        "squeeze_force",
+        PyArray1::from_vec(py, r.loads.iter().map(|l| l.squeeze_force).collect()),
+    )?;
+    d.set_item("loads", ld)?;
+    Ok(d)
+}
