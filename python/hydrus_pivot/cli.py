@@ -120,6 +120,50 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from .grasp import optimize_grasp
+    from .planning import plan_pivot
+    from .plots import plot_grasp
+    from .rundir import default_run_dir, run_dir
+
+    robot = _robot_from_args(args)
+    box = _box_from_args(args)
+    plan = plan_pivot(box)
+    result = optimize_grasp(
+        robot,
+        box,
+        plan,
+        symmetric=not args.asymmetric,
+        resolution_deg=args.resolution_deg,
+        thrust_margin=args.thrust_margin,
+        load_case="all" if args.every_step else "worst",
+    )
+    out = Path(args.out) if args.out else default_run_dir("optimize")
+    summary = result.summary()
+    with run_dir(out) as tmp:
+        _write_json(tmp / "grasp.json", {"inputs": result.inputs, **summary})
+        plot_grasp(result, tmp / "grasp.png")
+    b = summary["best"]
+    family = "asymmetric" if args.asymmetric else "symmetric (S = 0)"
+    print(
+        f"Grasp configuration: {family}, {args.resolution_deg} deg grid, "
+        f"{len(result)} candidates ({summary['counts']['feasible']} feasible)"
+    )
+    print(f"  best q           {_fmt(b['q_deg'], 2)} deg")
+    print(f"  hover thrust     {_fmt(b['hover_thrust_n'], 3)} N")
+    print(f"  joint torque     {_fmt(b['joint_torque_nm'], 3)} N m")
+    print(f"  authority        {_fmt(b['authority_nm'], 3)} N m (roll, pitch, yaw)")
+    t = b["terms"]
+    print(
+        f"  score J          {b['score']:.4f} = var {t['term_var']:.4f} - mt {t['term_mt']:.4f}"
+        f" + sum {t['term_sum']:.4f} + tau {t['term_tau']:.4f} (unweighted terms)"
+    )
+    others = ", ".join(f"{v} {k}" for k, v in summary["counts"].items() if k != "feasible")
+    print(f"  infeasible       {others or 'none'}")
+    print(f"wrote {out}/grasp.json, grasp.png")
+    return 0
+
+
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
     p.add_argument("--n-links", type=int, default=4, help="links of the HYDRUS preset (default 4)")
@@ -153,6 +197,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", metavar="DIR", help="run folder (default runs/plan-<time>)")
     p.set_defaults(handler=_cmd_plan)
+
+    p = sub.add_parser("optimize", help="the grasp configuration for the box (Sec. IV)")
+    p.add_argument(
+        "--asymmetric", action="store_true", help="search asymmetric configurations too"
+    )
+    p.add_argument(
+        "--resolution-deg", type=float, default=0.5, help="grid step of the free joints, deg"
+    )
+    p.add_argument("--thrust-margin", type=float, default=1.0, help="thrust margin, N")
+    p.add_argument(
+        "--every-step", action="store_true", help="score every plan step, not only the worst"
+    )
+    p.add_argument("--mu", type=float, help="box-ground friction coefficient (default 0.5)")
+    p.add_argument("--box-mass", type=float, help="box mass, kg (default 1.06)")
+    p.add_argument("--box", metavar="PATH", help="box parameters (TOML); default: the paper's")
+    _add_robot_flags(p)
+    p.add_argument("--out", metavar="DIR", help="run folder (default runs/optimize-<time>)")
+    p.set_defaults(handler=_cmd_optimize)
     return parser
 
 

@@ -12,9 +12,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 if TYPE_CHECKING:
+    from .grasp import GraspResult
     from .planning import PivotPlan
 
-__all__ = ["plot_plan"]
+__all__ = ["plot_grasp", "plot_plan"]
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -75,6 +76,112 @@ def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
             arrowprops={"arrowstyle": "->", "color": "grey"},
         )
     path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Start and end indices of the runs of True in a 1-D boolean array."""
+    padded = np.r_[False, mask, False].astype(int)
+    edges = np.flatnonzero(np.diff(padded))
+    return list(zip(edges[::2], edges[1::2] - 1, strict=True))
+
+
+def plot_grasp(result: GraspResult, path: str | Path) -> Path:
+    """The grasp landscape: score terms over the free joint(s), infeasible regions shaded.
+
+    One free joint (the symmetric quad): each weighted term and the total J versus the free
+    joint, one line per contact branch (the dependent joint has up to two roots), feasible
+    candidates solid, infeasible ones faint; grid values where no candidate is feasible are
+    shaded. Two free joints (the asymmetric quad): a heat map of the best feasible J at each
+    grid point (grey where none is feasible). Otherwise J versus the first free joint.
+
+    Args:
+        result: A :class:`~hydrus_pivot.grasp.GraspResult`.
+        path: Where to write the PNG.
+
+    Returns:
+        The path written.
+    """
+    c = result.candidates
+    w = result.inputs["weights"]
+    feasible = np.asarray(c["feasible"])
+    grid_point = np.asarray(c["grid_point"])
+    free = result.free_joints
+    q_deg = np.degrees(np.asarray(c["q"]))
+    best = result.best_index
+    title = (
+        f"Grasp landscape ({'symmetric' if result.inputs['symmetric'] else 'asymmetric'}, "
+        f"{result.inputs['resolution_deg']}°): best q = "
+        + ", ".join(f"{v:.1f}" for v in result.q_best_deg)
+        + f" deg, J = {result.score_best:.4f}"
+    )
+    path = Path(path)
+    if len(free) == 2:
+        gx, gy = (np.degrees(v) for v in result.grid_values)
+        score = np.where(feasible, np.asarray(c["score"]), np.inf)
+        best_at = np.full(len(gx) * len(gy), np.inf)
+        np.minimum.at(best_at, grid_point, score)
+        img = np.where(np.isfinite(best_at), best_at, np.nan).reshape(len(gx), len(gy))
+        fig, ax = plt.subplots(figsize=(7.5, 6), constrained_layout=True)
+        ax.set_facecolor("0.85")
+        mesh = ax.pcolormesh(gy, gx, img, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label="best feasible score J (lower is better)")
+        ax.plot(q_deg[best, free[1]], q_deg[best, free[0]], "r*", ms=14, label="best")
+        ax.set_xlabel(f"q{free[1] + 1} [deg]")
+        ax.set_ylabel(f"q{free[0] + 1} [deg]")
+        ax.set_title(title, fontsize=9)
+        ax.legend(loc="upper left", fontsize=8)
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
+    x = q_deg[:, free[0]] if free else np.zeros(len(feasible))
+    series = [
+        ("λ_var var(F_T)/s_var", w["thrust_var"] * np.asarray(c["term_var"])),
+        ("−λ_mt mt_n(q)", -w["authority"] * np.asarray(c["term_mt"])),
+        ("λ_sum τᵀτ/s_sum", w["torque_sum"] * np.asarray(c["term_sum"])),
+        ("λ_τ var(τ)/s_τ", w["torque_var"] * np.asarray(c["term_tau"])),
+        ("total J", np.asarray(c["score"])),
+    ]
+    # Branch of each candidate: its rank among the roots at the same grid point.
+    dep = result.dependent_joints[0]
+    order = np.lexsort((q_deg[:, dep], grid_point))
+    rank = np.zeros(len(grid_point), dtype=int)
+    for k in range(1, len(order)):
+        if grid_point[order[k]] == grid_point[order[k - 1]]:
+            rank[order[k]] = rank[order[k - 1]] + 1
+    points = np.unique(grid_point)
+    any_feasible = np.zeros(points.max() + 1 if len(points) else 1, dtype=bool)
+    np.logical_or.at(any_feasible, grid_point, feasible)
+    axis_x = np.full(any_feasible.shape, np.nan)
+    axis_x[grid_point] = x
+    fig, axes = plt.subplots(
+        len(series), 1, figsize=(8, 11), sharex=True, constrained_layout=True
+    )
+    for ax, (label, y) in zip(axes, series, strict=True):
+        for b in range(rank.max() + 1):
+            sel = np.flatnonzero(rank == b)
+            sel = sel[np.argsort(x[sel])]
+            yy = np.where(feasible[sel], y[sel], np.nan)
+            ax.plot(x[sel], yy, "-", color=f"C{b}", lw=1.5, label=f"branch {b + 1} feasible")
+            ax.plot(x[sel], y[sel], ":", color=f"C{b}", lw=0.8, alpha=0.5)
+        for i0, i1 in _runs(~any_feasible[points]):
+            half = float(result.inputs["resolution_deg"]) / 2
+            lo, hi = axis_x[points[i0]] - half, axis_x[points[i1]] + half
+            ax.axvspan(lo, hi, color="0.85", lw=0)
+        ax.plot(x[best], y[best], "r*", ms=12)
+        good = y[feasible & np.isfinite(y)]
+        if good.size:
+            # Scale to the feasible values; infeasible ones can be far off (near singularity).
+            lo, hi = float(good.min()), float(good.max())
+            pad = 0.5 * (hi - lo) + 0.05 * max(abs(lo), abs(hi), 1e-3)
+            ax.set_ylim(lo - pad, hi + pad)
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=7)
+    axes[0].set_title(title + "\n(shaded: no feasible candidate; dotted: infeasible)", fontsize=9)
+    axes[-1].set_xlabel(f"free joint q{free[0] + 1} [deg]" if free else "candidate")
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
