@@ -199,9 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=_cmd_plan)
 
     p = sub.add_parser("optimize", help="the grasp configuration for the box (Sec. IV)")
-    p.add_argument(
-        "--asymmetric", action="store_true", help="search asymmetric configurations too"
-    )
+    p.add_argument("--asymmetric", action="store_true", help="search asymmetric configurations too")
     p.add_argument(
         "--resolution-deg", type=float, default=0.5, help="grid step of the free joints, deg"
     )

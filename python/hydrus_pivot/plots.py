@@ -156,9 +156,7 @@ def plot_grasp(result: GraspResult, path: str | Path) -> Path:
     np.logical_or.at(any_feasible, grid_point, feasible)
     axis_x = np.full(any_feasible.shape, np.nan)
     axis_x[grid_point] = x
-    fig, axes = plt.subplots(
-        len(series), 1, figsize=(8, 11), sharex=True, constrained_layout=True
-    )
+    fig, axes = plt.subplots(len(series), 1, figsize=(8, 11), sharex=True, constrained_layout=True)
     for ax, (label, y) in zip(axes, series, strict=True):
         for b in range(rank.max() + 1):
             sel = np.flatnonzero(rank == b)

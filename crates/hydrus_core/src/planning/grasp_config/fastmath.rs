@@ -1,8 +1,12 @@
 //! A branch-free `sin_cos` for the grid kernel: the compiler can run it on several lanes at once
 //! (the libm call cannot be vectorised and costs more than the rest of a configuration).
 
-/// 2/π.
-const FRAC_2_PI: f64 = 6.366_197_723_675_813_824_33e-1;
+// The constants are fdlibm's published decimal values (`k_sin.c`, `k_cos.c`, `e_rem_pio2.c`);
+// they round to the intended doubles, so the extra digits are kept as the reference prints them.
+#![allow(clippy::excessive_precision)]
+
+use std::f64::consts::FRAC_2_PI;
+
 /// π/2 split in two (fdlibm's `pio2_1`, `pio2_1t`): the first 33 bits and the rest, so that
 /// `k · PIO2_HI` is exact for |k| < 2²⁰.
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;

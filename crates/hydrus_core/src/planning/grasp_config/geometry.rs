@@ -23,7 +23,8 @@ use crate::params::BoxParams;
 /// For the paper's box and the default arm height, `x_far = g = 0.05 m` (reached lying flat: the
 /// section's far end moves towards the grasp axis as the box turns up, because the link plane
 /// lies above the grasp point by more than g; at 90° the plane passes above the box) and
-/// `x_near ≈ -(L - g) - 0.004 m` (the top edge near the pivot swings out a little at small θ).
+/// `x_near ≈ -(L - g) - 0.006 m = -1.036 m` (the top edge near the pivot swings out a little at
+/// small θ).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoxStrip {
     /// Near end of the strip (towards the pivot edge), m; negative.

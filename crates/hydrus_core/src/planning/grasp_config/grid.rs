@@ -106,7 +106,7 @@ pub fn evaluate_grid_into(
 ) -> Result<()> {
     let n = model.n_links();
     let nj = n - 1;
-    if q_batch.len() % nj != 0 {
+    if !q_batch.len().is_multiple_of(nj) {
         return Err(HydrusError::invalid(
             "q_batch",
             format!("{} values", q_batch.len()),
@@ -389,7 +389,9 @@ impl QuadKernel {
                 }
             }
             let limit = 0.99 / SINGULAR_RATIO;
-            fallback[l] = !(qn2[l] * in2 < limit * limit);
+            // NaN (det = 0) must fall back too, hence not `>=`.
+            let cond = qn2[l] * in2;
+            fallback[l] = cond.is_nan() || cond >= limit * limit;
         }
         // Hover thrust, variance, feasibility, authority, joint statics; branch-free per lane
         // (non-short-circuit `|`, selects) so that the loops stay vectorised.
