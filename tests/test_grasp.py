@@ -386,6 +386,22 @@ def test_grid_evaluator_agrees_with_model_at(robot: hp.RobotParams, guard: float
         assert "self-collision" in kinds
 
 
+def test_grid_evaluator_reuses_out_arrays(model: hp.RobotModel) -> None:
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(-1.6, 1.6, size=(2, 5000, 3))
+    first = model.evaluate_grid(a)
+    ids = {k: id(v) for k, v in first.items()}
+    again = model.evaluate_grid(b, out=first)
+    assert again is first and all(id(again[k]) == ids[k] for k in ids)
+    fresh = model.evaluate_grid(b)
+    for key in ("hover_thrust", "thrust_variance", "authority", "joint_torque"):
+        np.testing.assert_array_equal(again[key], fresh[key])
+    np.testing.assert_array_equal(again["reason_code"], fresh["reason_code"])
+    np.testing.assert_array_equal(again["feasible"], fresh["feasible"])
+    with pytest.raises(hp.InvalidParamsError, match="hover_thrust"):
+        model.evaluate_grid(b[:10], out=first)
+
+
 def test_grid_evaluator_rejects_bad_batches(model: hp.RobotModel) -> None:
     with pytest.raises(hp.InvalidParamsError, match="q_batch"):
         model.evaluate_grid(np.zeros((10, 4)))

@@ -278,7 +278,9 @@ class RobotModel:
         Raises:
             InvalidParamsError: For a wrong shape or non-finite values (naming the argument).
         """
-    def evaluate_grid(self, q_batch: ArrayLike) -> dict[str, Any]:
+    def evaluate_grid(
+        self, q_batch: ArrayLike, out: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
         """Evaluates the model at every row of a batch of joint vectors (the free-grid evaluator).
 
         The same values as :meth:`at` without an external wrench, row by row (same checks in
@@ -287,6 +289,9 @@ class RobotModel:
 
         Args:
             q_batch: Joint angles, rad, shape (M, n-1).
+            out: A previous result for a batch of the same size whose arrays are overwritten
+                in place and returned (saves allocating, and faulting in, fresh memory when
+                sweeping batch after batch).
 
         Returns:
             ``hover_thrust`` (M, n) N (eq. 3), ``thrust_variance`` (M,) N², ``authority``
@@ -297,7 +302,7 @@ class RobotModel:
 
         Raises:
             InvalidParamsError: For a wrong shape or a non-finite value (naming
-                ``q_batch[i, j]``).
+                ``q_batch[i, j]``), or an ``out`` array of the wrong shape or type.
         """
     def link_bodies(self) -> list[dict[str, Any]]:
         """Per-link lumped bodies (end effectors merged in): ``mass`` kg, ``com`` (3,) m in the

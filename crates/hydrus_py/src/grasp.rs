@@ -3,10 +3,10 @@
 
 use hydrus_core::RobotModel;
 use hydrus_core::planning::grasp_config::{
-    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights,
-    evaluate_grid as core_grid, optimize_grasp as core_optimize,
+    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights, GridOutput,
+    evaluate_grid as core_grid, evaluate_grid_to, optimize_grasp as core_optimize,
 };
-use numpy::{PyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -25,11 +25,37 @@ fn array2<'py>(
     Ok(conv::to_array2(py, rows, cols, data)?.into_any())
 }
 
+/// A writable, C-contiguous array `out[key]` of `shape` and element type `T`.
+fn out_array<'py, T: numpy::Element>(
+    out: &Bound<'py, PyDict>,
+    key: &str,
+    shape: &[usize],
+) -> PyResult<numpy::PyReadwriteArrayDyn<'py, T>> {
+    let field = format!("out[{key:?}]");
+    let item = out.get_item(key)?.ok_or_else(|| invalid(&field, "missing", "is required"))?;
+    let arr = item.cast_into::<numpy::PyArrayDyn<T>>().map_err(|_| {
+        invalid(
+            &field,
+            "<array>",
+            &format!("must be a numpy array of {}", std::any::type_name::<T>()),
+        )
+    })?;
+    if arr.shape() != shape || !arr.is_c_contiguous() {
+        return Err(invalid(
+            &field,
+            format!("shape {:?}", arr.shape()),
+            &format!("expected a C-contiguous array of shape {shape:?}"),
+        ));
+    }
+    arr.try_readwrite().map_err(|e| invalid(&field, "<array>", &format!("not writable: {e}")))
+}
+
 /// The free-grid evaluator behind `RobotModel.evaluate_grid` (GIL released while it runs).
 pub fn evaluate_grid<'py>(
     model: &RobotModel,
     py: Python<'py>,
     q_batch: &Bound<'py, PyAny>,
+    out: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = model.n_links();
     let nj = n - 1;
@@ -43,6 +69,32 @@ pub fn evaluate_grid<'py>(
     }
     let rows = arr.shape()[0];
     let q = arr.as_slice()?;
+    if let Some(d) = out {
+        // Reuse the caller's arrays (e.g. the previous result): no fresh memory to fault in.
+        let mut th = out_array::<f64>(d, "hover_thrust", &[rows, n])?;
+        let mut var = out_array::<f64>(d, "thrust_variance", &[rows])?;
+        let mut au = out_array::<f64>(d, "authority", &[rows, 3])?;
+        let mut re = out_array::<u8>(d, "reason_code", &[rows])?;
+        let mut jt = out_array::<f64>(d, "joint_torque", &[rows, nj])?;
+        let mut fe = out_array::<bool>(d, "feasible", &[rows])?;
+        let slices = GridOutput {
+            hover_thrust: th.as_slice_mut()?,
+            thrust_variance: var.as_slice_mut()?,
+            authority: au.as_slice_mut()?,
+            reason: re.as_slice_mut()?,
+            joint_torque: jt.as_slice_mut()?,
+        };
+        let feasible = fe.as_slice_mut()?;
+        py.detach(|| {
+            evaluate_grid_to(model, q, slices)?;
+            Ok::<(), hydrus_core::HydrusError>(())
+        })
+        .map_err(to_py)?;
+        for (f, r) in feasible.iter_mut().zip(re.as_slice()?) {
+            *f = *r == 0;
+        }
+        return Ok(d.clone());
+    }
     let g = py.detach(|| core_grid(model, q)).map_err(to_py)?;
     let d = PyDict::new(py);
     d.set_item("hover_thrust", array2(py, rows, n, g.hover_thrust)?)?;

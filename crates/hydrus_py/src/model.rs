@@ -58,12 +58,14 @@ impl PyRobotModel {
         Ok(conv::to_array1(py, &s.torque))
     }
 
+    #[pyo3(signature = (q_batch, out = None))]
     fn evaluate_grid<'py>(
         &self,
         py: Python<'py>,
         q_batch: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, pyo3::types::PyDict>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        crate::grasp::evaluate_grid(&self.inner, py, q_batch)
+        crate::grasp::evaluate_grid(&self.inner, py, q_batch, out)
     }
 
     fn link_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {

@@ -66,7 +66,10 @@ pub use geometry::{
     BoxStrip, box_strip, dependent_arms, point_segment_distance, roots_bisect, separation,
     solve_single_joint, sphere_centres,
 };
-pub use grid::{GRID_REASONS, GridEvaluation, evaluate_grid, evaluate_grid_into, reason_code};
+pub use grid::{
+    GRID_REASONS, GridEvaluation, GridOutput, evaluate_grid, evaluate_grid_into, evaluate_grid_to,
+    reason_code,
+};
 
 use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;

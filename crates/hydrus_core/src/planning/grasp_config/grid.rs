@@ -105,7 +105,50 @@ pub fn evaluate_grid_into(
     out: &mut GridEvaluation,
 ) -> Result<()> {
     let n = model.n_links();
-    let nj = n - 1;
+    let rows = batch_rows(model, q_batch)?;
+    out.n_links = n;
+    // `vec![0.0; len]` maps zeroed pages that the workers fault in, in parallel.
+    let fresh = |v: &mut Vec<f64>, len: usize| {
+        if v.len() != len {
+            *v = vec![0.0f64; len];
+        }
+    };
+    fresh(&mut out.hover_thrust, rows * n);
+    fresh(&mut out.thrust_variance, rows);
+    fresh(&mut out.authority, rows * 3);
+    fresh(&mut out.joint_torque, rows * (n - 1));
+    zeroed(&mut out.reason, rows);
+    evaluate_grid_to(
+        model,
+        q_batch,
+        GridOutput {
+            hover_thrust: &mut out.hover_thrust,
+            thrust_variance: &mut out.thrust_variance,
+            authority: &mut out.authority,
+            reason: &mut out.reason,
+            joint_torque: &mut out.joint_torque,
+        },
+    )
+}
+
+/// Output slices of [`evaluate_grid_to`] (the layout of [`GridEvaluation`]).
+#[derive(Debug)]
+pub struct GridOutput<'a> {
+    /// Hover thrust, N, M × n.
+    pub hover_thrust: &'a mut [f64],
+    /// Thrust variance, N², M.
+    pub thrust_variance: &'a mut [f64],
+    /// Control authority, N·m, M × 3.
+    pub authority: &'a mut [f64],
+    /// Reason codes ([`GRID_REASONS`]), M.
+    pub reason: &'a mut [u8],
+    /// Hover joint statics, N·m, M × (n − 1).
+    pub joint_torque: &'a mut [f64],
+}
+
+/// Number of rows of a batch; errors if its length is not a multiple of n − 1.
+fn batch_rows(model: &RobotModel, q_batch: &[f64]) -> Result<usize> {
+    let nj = model.n_links() - 1;
     if !q_batch.len().is_multiple_of(nj) {
         return Err(HydrusError::invalid(
             "q_batch",
@@ -113,23 +156,31 @@ pub fn evaluate_grid_into(
             format!("expected M rows of {nj} joint angles"),
         ));
     }
-    let rows = q_batch.len() / nj;
-    out.n_links = n;
-    // `vec![0.0; len]` maps zeroed pages that the workers fault in, in parallel.
-    let fresh = |len: usize| vec![0.0f64; len];
-    if out.hover_thrust.len() != rows * n {
-        out.hover_thrust = fresh(rows * n);
+    Ok(q_batch.len() / nj)
+}
+
+/// Like [`evaluate_grid`], writing into caller-owned slices (e.g. arrays reused between
+/// batches, so that no fresh memory has to be faulted in). Errors name the slice whose length
+/// does not match the batch.
+pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>) -> Result<()> {
+    let n = model.n_links();
+    let nj = n - 1;
+    let rows = batch_rows(model, q_batch)?;
+    for (name, len, want) in [
+        ("out.hover_thrust", out.hover_thrust.len(), rows * n),
+        ("out.thrust_variance", out.thrust_variance.len(), rows),
+        ("out.authority", out.authority.len(), rows * 3),
+        ("out.reason_code", out.reason.len(), rows),
+        ("out.joint_torque", out.joint_torque.len(), rows * nj),
+    ] {
+        if len != want {
+            return Err(HydrusError::invalid(
+                name,
+                format!("{len} values"),
+                format!("expected {want} for {rows} rows"),
+            ));
+        }
     }
-    if out.thrust_variance.len() != rows {
-        out.thrust_variance = fresh(rows);
-    }
-    if out.authority.len() != rows * 3 {
-        out.authority = fresh(rows * 3);
-    }
-    if out.joint_torque.len() != rows * nj {
-        out.joint_torque = fresh(rows * nj);
-    }
-    zeroed(&mut out.reason, rows);
     let quad = QuadKernel::new(model);
     let chunks = q_batch
         .par_chunks(CHUNK * nj)
@@ -191,9 +242,8 @@ fn generic_row(
 /// Constants of the quad kernel, derived once from the model.
 struct QuadKernel {
     l: f64,
-    mass: [f64; 4],
-    com: [[f64; 2]; 4],
-    total_mass: f64,
+    /// CoG = Σ_i (a_i c_i − b_i s_i, a_i s_i + b_i c_i) over the link directions (c_i, s_i).
+    cog_coef: [[f64; 2]; 4],
     mg: f64,
     rotor: [[f64; 2]; 4],
     drag: [f64; 4],
@@ -248,11 +298,16 @@ impl QuadKernel {
             )
         });
         let total_mass: f64 = (0..4).map(|i| model.body_mass(i)).sum();
+        // Body i's CoM is Σ_{j<i} l e_j + R(ψ_i) com_i, so link direction e_j carries
+        // l Σ_{i>j} m_i + m_j com_j,x along itself and m_j com_j,y across.
+        let cog_coef = std::array::from_fn(|j| {
+            let beyond: f64 = (j + 1..4).map(|i| model.body_mass(i)).sum();
+            let (m, c) = (model.body_mass(j), model.body_com(j));
+            [(p.link_length * beyond + m * c.x) / total_mass, m * c.y / total_mass]
+        });
         Some(Self {
             l: p.link_length,
-            mass: std::array::from_fn(|i| model.body_mass(i)),
-            com: std::array::from_fn(|i| [model.body_com(i).x, model.body_com(i).y]),
-            total_mass,
+            cog_coef,
             mg: total_mass * p.gravity,
             rotor: std::array::from_fn(|i| [p.links[i].rotor[0], p.links[i].rotor[1]]),
             drag: c,
@@ -324,40 +379,35 @@ impl QuadKernel {
                 oy[i][l] = oy[i - 1][l] + sn[i - 1][l] * ll;
             }
         }
-        // Body CoMs → CoG; rotor points (root frame).
+        // CoG: linear in the link directions (coefficients precomputed); rotors (root frame).
         let mut gx = [0.0; L];
         let mut gy = [0.0; L];
         let mut rx = [[0.0; L]; 4];
         let mut ry = [[0.0; L]; 4];
         for i in 0..4 {
-            let [cx, cy] = self.com[i];
+            let [ga, gb] = self.cog_coef[i];
             let [px, py] = self.rotor[i];
             for l in 0..L {
                 let (c, s) = (cs[i][l], sn[i][l]);
-                gx[l] += (ox[i][l] + (c * cx - s * cy)) * self.mass[i];
-                gy[l] += (oy[i][l] + (s * cx + c * cy)) * self.mass[i];
+                gx[l] += ga * c - gb * s;
+                gy[l] += ga * s + gb * c;
                 rx[i][l] = ox[i][l] + (c * px - s * py);
                 ry[i][l] = oy[i][l] + (s * px + c * py);
             }
         }
-        for l in 0..L {
-            gx[l] /= self.total_mass;
-            gy[l] /= self.total_mass;
-        }
-        // A = [p_y; −p_x] with p the rotor positions in frame C; AN and B = A K⁺.
-        let b = self.base;
+        // In the root frame, A = [r_y; −r_x]. The CoG drops out of A N because 1ᵀN = 0 (the
+        // thrust row of K is all ones), and the frame C only turns the roll/pitch columns:
+        // A_C = R_cᵀ (A − J g 1ᵀ) with J g = (g_y, −g_x), so G_C = (A N)⁻¹ R_c and
+        // Q⁻¹[:, 2..4] = K⁺ − N (A N)⁻¹ (A K⁺ − J g e₂ᵀ) (1ᵀK⁺ = e₂ᵀ).
         let mut an = [[[0.0; L]; 2]; 2];
         let mut bk = [[[0.0; L]; 2]; 2];
         let mut qn2 = [self.k_norm2; L];
         for i in 0..4 {
             let (nb, kp) = (self.nb[i], self.kp[i]);
             for l in 0..L {
+                let a = [ry[i][l], -rx[i][l]];
                 let (dx, dy) = (rx[i][l] - gx[l], ry[i][l] - gy[l]);
-                let (cb, sb) = (cs[b][l], sn[b][l]);
-                let px = cb * dx + sb * dy;
-                let py = -sb * dx + cb * dy;
-                let a = [py, -px];
-                qn2[l] += px * px + py * py;
+                qn2[l] += dx * dx + dy * dy;
                 for rr in 0..2 {
                     for c in 0..2 {
                         an[rr][c][l] += a[rr] * nb[c];
@@ -366,22 +416,28 @@ impl QuadKernel {
                 }
             }
         }
-        // Q⁻¹ = [N G, K⁺ − N G B], G = (A N)⁻¹.
+        let b = self.base;
         let mut inv = [[[0.0; L]; 4]; 4];
         let mut fallback = [false; L];
         for l in 0..L {
             let det = an[0][0][l] * an[1][1][l] - an[0][1][l] * an[1][0][l];
             let g =
                 [[an[1][1][l] / det, -an[0][1][l] / det], [-an[1][0][l] / det, an[0][0][l] / det]];
+            let (cb, sb) = (cs[b][l], sn[b][l]);
+            let gc = [
+                [g[0][0] * cb + g[0][1] * sb, -g[0][0] * sb + g[0][1] * cb],
+                [g[1][0] * cb + g[1][1] * sb, -g[1][0] * sb + g[1][1] * cb],
+            ];
+            let bt = [bk[0][1][l] - gy[l], bk[1][1][l] + gx[l]];
             let mut in2 = 0.0;
             for i in 0..4 {
                 let nb = self.nb[i];
                 let ng = [nb[0] * g[0][0] + nb[1] * g[1][0], nb[0] * g[0][1] + nb[1] * g[1][1]];
                 let row = [
-                    ng[0],
-                    ng[1],
+                    nb[0] * gc[0][0] + nb[1] * gc[1][0],
+                    nb[0] * gc[0][1] + nb[1] * gc[1][1],
                     self.kp[i][0] - (ng[0] * bk[0][0][l] + ng[1] * bk[1][0][l]),
-                    self.kp[i][1] - (ng[0] * bk[0][1][l] + ng[1] * bk[1][1][l]),
+                    self.kp[i][1] - (ng[0] * bt[0] + ng[1] * bt[1]),
                 ];
                 for k in 0..4 {
                     inv[i][k][l] = row[k];

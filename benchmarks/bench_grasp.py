@@ -1,0 +1,198 @@
+"""The free-grid evaluator on 10⁶ configurations versus numpy, and the default grasp optimizer.
+
+Both sides compute the same thing for every joint vector of a random batch (within and beyond
+the joint limits): the quad's kinematics and CoG, the allocation Q in the CoG frame, hover
+thrust (3), its variance, feasibility (joint limits, self-collision, singular Q by the singular
+values, thrust limits; the same order as the model) and the closed-form control authority. The
+numpy version is vectorised over the batch (batched ``np.linalg.svd``/``inv``); it must agree
+with ours (checked below) before anything is timed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import numpy as np
+
+import hydrus_pivot as hp
+
+from common import Timing, table, timeit
+
+M = 1_000_000
+G = 9.80665
+
+
+class NumpyGrid:
+    """The model's hover quantities for a batch of joint vectors, in numpy."""
+
+    def __init__(self, robot: hp.RobotParams) -> None:
+        d = robot.to_dict()
+        self.d = d
+        self.l = d["link_length"]
+        links = d["links"]
+        self.n = len(links)
+        ee = d["end_effector"]
+        a, al = ee["arm_length"], ee["arm_angle"]
+        self.head = np.array([-a * math.cos(al), a * math.sin(al)])
+        self.tail = np.array([self.l + a * math.cos(al), a * math.sin(al)])
+        m = np.array([lk["mass"] for lk in links], dtype=float)
+        com = np.array([lk["com"] for lk in links], dtype=float)[:, :2]
+        for i, p in ((0, self.head), (self.n - 1, self.tail)):
+            total = m[i] + ee["mass"]
+            com[i] = (com[i] * m[i] + p * ee["mass"]) / total
+            m[i] = total
+        self.m, self.com, self.mass = m, com, m.sum()
+        self.rotor = np.array([lk["rotor"] for lk in links], dtype=float)[:, :2]
+        self.drag = np.array([lk["rotor_direction"] for lk in links]) * d["m_f_rate"]
+        self.base = d["baselink"] - 1
+        self.guard = d["rotor_guard_radius"]
+        self.r = ee["sphere_radius"]
+
+    def __call__(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        d, n = self.d, self.n
+        yaw = np.zeros((len(q), n))
+        yaw[:, 1:] = np.cumsum(q, axis=1)
+        c, s = np.cos(yaw), np.sin(yaw)
+        o = np.zeros((len(q), n, 2))
+        o[:, 1:, 0] = np.cumsum(c[:, :-1], axis=1) * self.l
+        o[:, 1:, 1] = np.cumsum(s[:, :-1], axis=1) * self.l
+
+        def point(p: np.ndarray) -> np.ndarray:  # p (n, 2) in the link frames
+            x = o[..., 0] + c * p[:, 0] - s * p[:, 1]
+            y = o[..., 1] + s * p[:, 0] + c * p[:, 1]
+            return np.stack([x, y], -1)
+
+        cog = np.einsum("kid,i->kd", point(self.com), self.m) / self.mass
+        rotor = point(self.rotor)
+        cb, sb = c[:, self.base, None], s[:, self.base, None]
+        dx, dy = rotor[..., 0] - cog[:, None, 0], rotor[..., 1] - cog[:, None, 1]
+        px, py = cb * dx + sb * dy, -sb * dx + cb * dy
+        q_mat = np.empty((len(q), 4, n))
+        q_mat[:, 0], q_mat[:, 1], q_mat[:, 2], q_mat[:, 3] = py, -px, self.drag, 1.0
+        sv = np.linalg.svd(q_mat, compute_uv=False)
+        singular = sv[:, -1] < 1e-7 * sv[:, 0]
+        safe = np.where(singular[:, None, None], np.eye(4), q_mat)
+        inv = np.linalg.inv(safe)
+        if singular.any():
+            inv[singular] = np.linalg.pinv(q_mat[singular], rcond=1e-7)
+        thrust = inv[:, :, 3] * (self.mass * G)
+        tol = 3.8e-4
+        joint = np.any((q < d["joint_min"] - tol) | (q > d["joint_max"] + tol), axis=1)
+        collide = np.zeros(len(q), dtype=bool)
+        for i in range(n):
+            for j in range(i + 2, n):
+                collide |= np.linalg.norm(rotor[:, i] - rotor[:, j], axis=-1) < 2 * self.guard
+        head = self.head
+        tail = o[:, -1] + np.stack(
+            [
+                c[:, -1] * self.tail[0] - s[:, -1] * self.tail[1],
+                s[:, -1] * self.tail[0] + c[:, -1] * self.tail[1],
+            ],
+            -1,
+        )
+        near = self.guard + self.r
+        for i in range(1, n):
+            collide |= np.linalg.norm(head - rotor[:, i], axis=-1) < near
+        for i in range(n - 1):
+            collide |= np.linalg.norm(tail - rotor[:, i], axis=-1) < near
+        collide |= np.linalg.norm(head - tail, axis=-1) < 2 * self.r
+        out_t = np.any((thrust < d["thrust_min"]) | (thrust > d["thrust_max"]), axis=1)
+        reason = np.select([joint, collide, singular, out_t], [1, 2, 3, 4], 0).astype(np.uint8)
+        margin = np.maximum(np.minimum(d["thrust_max"] - thrust, thrust - d["thrust_min"]), 0)
+        dk = np.abs(inv[:, :, :3])
+        with np.errstate(divide="ignore"):
+            ratio = np.where(dk > 1e-15, margin[:, :, None] / dk, np.inf)
+        authority = np.where((reason == 0)[:, None], ratio.min(axis=1), 0.0)
+        distal = np.cumsum((self.drag * thrust)[:, ::-1], axis=1)[:, ::-1]
+        return {
+            "hover_thrust": thrust,
+            "thrust_variance": thrust.var(axis=1),
+            "authority": authority,
+            "reason_code": reason,
+            "joint_torque": -distal[:, 1:],
+        }
+
+
+def main() -> str:
+    robot = hp.RobotParams.hydrus()
+    model = hp.RobotModel(robot)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-1.7, 1.7, size=(M, 3))
+    ref = NumpyGrid(robot)
+    ours = model.evaluate_grid(q)
+    theirs = ref(q)
+    same = ours["reason_code"] == theirs["reason_code"]
+    ok = ~(theirs["reason_code"] == 3)
+    # Relative error: rows near a singular Q have thrusts of 10³-10⁵ N (conditioning ~10⁷).
+    err = {
+        k: float((np.abs(ours[k][ok] - theirs[k][ok]) / (1 + np.abs(theirs[k][ok]))).max())
+        for k in ("hover_thrust", "thrust_variance", "authority", "joint_torque")
+    }
+    assert same.mean() > 1 - 1e-5, f"reasons differ in {int((~same).sum())} rows"
+    assert max(err.values()) < 1e-6, err
+    reused = model.evaluate_grid(q)
+    rows: list[Timing] = [
+        timeit("hydrus_pivot RobotModel.evaluate_grid (Rust)", lambda: model.evaluate_grid(q)),
+        timeit(
+            "hydrus_pivot evaluate_grid(q, out=previous) (arrays reused)",
+            lambda: model.evaluate_grid(q, out=reused),
+        ),
+        timeit("numpy, vectorised over the batch", lambda: ref(q), repeats=3, warmup=1),
+    ]
+    feasible = float(np.mean(ours["feasible"]))
+    grid = table(
+        f"Free-grid evaluation of {M:,} quad configurations",
+        rows,
+        unit="ns",
+        per=M,
+        per_name="configuration",
+    )
+    ratio = rows[2].median_s / rows[0].median_s
+    notes = (
+        f"\n\nOurs: {rows[0].median_s * 1e3:.1f} ms per 10⁶ configurations on "
+        f"{os.cpu_count()} cores (rayon) with fresh output arrays (about a third of it is the "
+        f"kernel faulting in 88 MB of new pages), {rows[1].median_s * 1e3:.1f} ms writing into "
+        f"reused ones; {ratio:.0f}x faster than numpy "
+        f"({rows[2].median_s * 1e3:.0f} ms). {feasible:.1%} of the batch can hover; "
+        f"reasons agree on {same.mean():.6%} of the rows, values to "
+        f"{max(err.values()):.1e} relative."
+    )
+    box = hp.BoxParams.paper()
+    plan = hp.plan_pivot(box)
+    opt_rows = [
+        timeit("optimize_grasp, symmetric, 0.5° (default)", lambda: hp.optimize_grasp(robot)),
+        timeit(
+            "optimize_grasp, every plan step (91)",
+            lambda: hp.optimize_grasp(robot, box, plan, load_case="all"),
+            repeats=5,
+            warmup=1,
+        ),
+        timeit(
+            "optimize_grasp, asymmetric, 0.5°",
+            lambda: hp.optimize_grasp(robot, box, plan, symmetric=False),
+            repeats=3,
+            warmup=1,
+        ),
+    ]
+    res = hp.optimize_grasp(robot, box, plan)
+    asym = hp.optimize_grasp(robot, box, plan, symmetric=False)
+    opt_notes = (
+        f"\n\nDefault call: {len(res)} candidates ({res.counts()['feasible']} feasible), best q = "
+        f"{np.round(res.q_best_deg, 2).tolist()} deg, J = {res.score_best:.4f}; asymmetric: "
+        f"{len(asym)} candidates, best q = {np.round(asym.q_best_deg, 2).tolist()} deg, "
+        f"J = {asym.score_best:.4f}. The default call includes the force plan (Clarabel)."
+    )
+    return (
+        grid
+        + notes
+        + "\n\n"
+        + table("Grasp optimizer (paper box)", opt_rows, unit="ms")
+        + opt_notes
+    )
+
+
+if __name__ == "__main__":
+    print(main())
+    sys.exit(0)
