@@ -61,5 +61,5 @@ fn every_feasible_candidate_is_in_equilibrium_under_the_worst_load() {
         checked += 1;
     }
     assert!(checked > 10, "{checked} feasible candidates");
-    assert!(c.reason.iter().any(|r| *r == Some(GraspReason::JointLimit)));
+    assert!(c.reason.contains(&Some(GraspReason::JointLimit)));
 }
