@@ -548,7 +548,7 @@ mod tests {
         (*seed >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    fn check_against_model(params: RobotParams, rows: usize, span: f64) {
+    fn check_against_model(params: RobotParams, rows: usize, span: f64, collisions: bool) {
         let model = RobotModel::new(params).unwrap();
         let nj = model.n_links() - 1;
         let mut seed = 7u64;
@@ -579,17 +579,23 @@ mod tests {
                 assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "row {r} torque {a} vs {b}");
             }
         }
-        assert!(kinds[0] > 0 && kinds[1] > 0 && kinds[2] > 0 && kinds[3] > 0, "{kinds:?}");
+        assert!(kinds[0] > 0 && kinds[1] > 0 && kinds[3] > 0, "{kinds:?}");
+        assert_eq!(kinds[2] > 0, collisions, "{kinds:?}");
     }
 
     #[test]
     fn quad_kernel_agrees_with_the_model() {
-        check_against_model(RobotParams::default(), 20_003, 2.0);
+        check_against_model(RobotParams::default(), 20_003, 2.0, true);
+    }
+
+    #[test]
+    fn quad_kernel_without_end_effectors_agrees_with_the_model() {
+        check_against_model(RobotParams::hydrus(4, false).unwrap(), 5_001, 1.8, false);
     }
 
     #[test]
     fn generic_path_agrees_with_the_model() {
-        check_against_model(RobotParams::hydrus(6, true).unwrap(), 503, 1.8);
+        check_against_model(RobotParams::hydrus(6, true).unwrap(), 503, 1.8, true);
     }
 
     #[test]
