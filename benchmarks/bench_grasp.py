@@ -152,9 +152,11 @@ def main() -> str:
     ratio = rows[2].median_s / rows[0].median_s
     notes = (
         f"\n\nOurs: {rows[0].median_s * 1e3:.1f} ms per 10⁶ configurations on "
-        f"{os.cpu_count()} cores (rayon) with fresh output arrays (about a third of it is the "
-        f"kernel faulting in 88 MB of new pages), {rows[1].median_s * 1e3:.1f} ms writing into "
-        f"reused ones; {ratio:.0f}x faster than numpy "
+        f"{os.cpu_count()} cores (rayon) with fresh output arrays (of which "
+        f"{1 - rows[1].median_s / rows[0].median_s:.0%} is the OS faulting in 88 MB of new "
+        f"pages), {rows[1].median_s * 1e3:.1f} ms writing into reused ones (`out=`, the "
+        f"kernel alone: {rows[1].median_s * 1e9 / M:.1f} ns per configuration); "
+        f"{ratio:.0f}x faster than numpy "
         f"({rows[2].median_s * 1e3:.0f} ms). {feasible:.1%} of the batch can hover; "
         f"reasons agree on {same.mean():.6%} of the rows, values to "
         f"{max(err.values()):.1e} relative."

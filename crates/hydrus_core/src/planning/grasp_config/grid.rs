@@ -6,8 +6,11 @@
 //! authority. Work is split into chunks of rows (rayon `par_chunks`, one reused
 //! [`Configuration`] per worker through `try_for_each_init`), and nothing is allocated per row.
 //!
-//! For the quad (n = 4) a dedicated kernel runs four rows at a time in lanes the compiler can
-//! vectorise: a branch-free `sin_cos`, the kinematics reduced to the plane, and the allocation
+//! For the quad (n = 4) a dedicated kernel runs eight rows at a time in lanes the compiler can
+//! vectorise, inlined (through `pulp`'s run-time dispatch, no `unsafe` here) into code built for
+//! the widest instructions the CPU has: AVX-512 or AVX2 + FMA where available, SSE2 otherwise
+//! (the results are the same: no fused or reordered arithmetic). It uses a branch-free
+//! `sin_cos`, the kinematics reduced to the plane, and the allocation
 //! inverted through the null space of its two constant rows: with `Q = [A; K]`, where
 //! `A = [p_y; −p_x]` depends on q and `K = [c; 1]` does not, and `N` (4×2) an orthonormal basis of
 //! `ker K`, `K⁺` a right inverse of K, `G = (A N)⁻¹`:
@@ -182,6 +185,7 @@ pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>
         }
     }
     let quad = QuadKernel::new(model);
+    let arch = pulp::Arch::new();
     let chunks = q_batch
         .par_chunks(CHUNK * nj)
         .zip(out.hover_thrust.par_chunks_mut(CHUNK * n))
@@ -195,7 +199,7 @@ pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>
         |cfg, (k, (((((q, th), var), au), re), jt))| {
             let mut rows = Rows { first: k * CHUNK, q, th, var, au, re, jt, n };
             match &quad {
-                Some(kernel) => kernel.run(model, &mut rows, cfg),
+                Some(kernel) => arch.dispatch(QuadJob { kernel, model, rows: &mut rows, cfg }),
                 None => (0..rows.re.len()).try_for_each(|r| generic_row(model, &mut rows, r, cfg)),
             }
         },
@@ -237,6 +241,25 @@ fn generic_row(
     rows.re[r] = reason_code(cfg.infeasibility.as_ref());
     rows.jt[r * nj..(r + 1) * nj].copy_from_slice(&cfg.joint_torque);
     Ok(())
+}
+
+/// One chunk for the quad kernel, run by `pulp` with the widest vector instructions the CPU
+/// has (AVX2 + FMA where available, detected at run time; SSE2 otherwise): the kernel is
+/// inlined into a function compiled for them, so its lane loops vectorise to that width.
+struct QuadJob<'a, 'b> {
+    kernel: &'a QuadKernel,
+    model: &'a RobotModel,
+    rows: &'a mut Rows<'b>,
+    cfg: &'a mut Configuration,
+}
+
+impl pulp::WithSimd for QuadJob<'_, '_> {
+    type Output = Result<()>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
+        self.kernel.run(self.model, self.rows, self.cfg)
+    }
 }
 
 /// Constants of the quad kernel, derived once from the model.
@@ -326,6 +349,7 @@ impl QuadKernel {
 
     /// Runs the chunk in blocks of [`LANES`] rows; the tail and the rare rows the kernel cannot
     /// decide go through the model.
+    #[inline(always)]
     fn run(&self, model: &RobotModel, rows: &mut Rows<'_>, cfg: &mut Configuration) -> Result<()> {
         let m = rows.re.len();
         let mut r = 0;
@@ -356,8 +380,9 @@ impl QuadKernel {
     fn block(&self, r: usize, rows: &mut Rows<'_>) -> [bool; LANES] {
         const L: usize = LANES;
         let q = &rows.q[r * 3..(r + L) * 3];
-        let lane = |f: &dyn Fn(usize) -> f64| -> [f64; L] { std::array::from_fn(f) };
-        let (q0, q1, q2) = (lane(&|l| q[3 * l]), lane(&|l| q[3 * l + 1]), lane(&|l| q[3 * l + 2]));
+        let q0: [f64; L] = std::array::from_fn(|l| q[3 * l]);
+        let q1: [f64; L] = std::array::from_fn(|l| q[3 * l + 1]);
+        let q2: [f64; L] = std::array::from_fn(|l| q[3 * l + 2]);
         // Link yaws ψ_1 = 0, ψ_2 = q0, ψ_3 = q0 + q1, ψ_4 = q0 + q1 + q2 (the model's sums).
         let mut cs = [[0.0; L]; 4];
         let mut sn = [[0.0; L]; 4];
