@@ -547,17 +547,28 @@ impl QuadKernel {
                 auth[k][l] = if bad[l] == 0 { bm / bd } else { 0.0 };
             }
         }
+        // Stores through fixed-size block slices (no per-element bounds checks).
+        let th: &mut [f64; 4 * L] = (&mut rows.th[r * 4..(r + L) * 4]).try_into().expect("block");
+        let var_out: &mut [f64; L] = (&mut rows.var[r..r + L]).try_into().expect("block");
+        let au: &mut [f64; 3 * L] = (&mut rows.au[r * 3..(r + L) * 3]).try_into().expect("block");
+        let re: &mut [u8; L] = (&mut rows.re[r..r + L]).try_into().expect("block");
+        let jt: &mut [f64; 3 * L] = (&mut rows.jt[r * 3..(r + L) * 3]).try_into().expect("block");
         for l in 0..L {
             let t3 = self.drag[3] * f[3][l];
             let t2 = self.drag[2] * f[2][l] + t3;
             let t1 = self.drag[1] * f[1][l] + t2;
-            let row = r + l;
-            rows.th[row * 4..row * 4 + 4].copy_from_slice(&[f[0][l], f[1][l], f[2][l], f[3][l]]);
-            rows.var[row] = var[l];
-            rows.au[row * 3..row * 3 + 3].copy_from_slice(&[auth[0][l], auth[1][l], auth[2][l]]);
-            rows.re[row] = bad[l];
-            rows.jt[row * 3..row * 3 + 3].copy_from_slice(&[-t1, -t2, -t3]);
+            for i in 0..4 {
+                th[4 * l + i] = f[i][l];
+            }
+            for k in 0..3 {
+                au[3 * l + k] = auth[k][l];
+            }
+            jt[3 * l] = -t1;
+            jt[3 * l + 1] = -t2;
+            jt[3 * l + 2] = -t3;
         }
+        *var_out = var;
+        *re = bad;
         fallback
     }
 }
