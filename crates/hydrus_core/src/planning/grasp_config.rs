@@ -15,7 +15,8 @@
 //! - asymmetric (`symmetric = false`, paper Fig. 4c): every joint but the middle one
 //!   (index ⌊(n−1)/2⌋) is gridded, the middle one is dependent.
 //!
-//! When the dependent joint occurs once (always for even n) it turns the tail half of the chain
+//! When the dependent joint occurs once (always in the asymmetric search; for even n in the
+//! symmetric one) it turns the tail half of the chain
 //! rigidly about itself, so D is `|P − R(q) T|` and the (up to two) roots are closed form
 //! ([`solve_single_joint`]); for a mirrored pair (odd n, symmetric) the roots are bracketed on
 //! a 0.25° sub-grid and bisected to 1e-13 rad. The dependent joint is searched over the whole
@@ -44,7 +45,13 @@
 //!
 //! **Feasibility** (first reason, in this order): joint limit, self-collision, box collision,
 //! singular allocation, thrust out of `[thrust_min + margin, thrust_max − margin]`, joint torque
-//! above the effort limit.
+//! above the effort limit (and `no contact solution` for grid points without a root).
+//!
+//! **Cost.** Each candidate is two or more [`RobotModel::evaluate_into`] calls, run in parallel
+//! (rayon `map_init`, one reused configuration per worker). For the quad the default symmetric
+//! search (722 candidates) takes a few ms, the asymmetric one (~2.5·10⁵) under a second; for
+//! n > 4 the model's authority is an LP per configuration (Clarabel, ~0.1 ms), so sweeps of the
+//! hexa are much slower.
 //!
 //! **Score** (smaller is better), each term dimensionless:
 //!
