@@ -481,6 +481,45 @@ def test_asymmetric_search_is_at_least_as_good(
     assert len(asym.grid_values) == 2
 
 
+def _min_clearance(ref: Reference, q: np.ndarray, box: hp.BoxParams, beam: float) -> float:
+    """Smallest (distance − radius) of links, arms and guards to the box's swept strip."""
+    x_near, x_far = box_section(box, -ref.ee_height)
+    hw = box.width / 2
+    kin = ref.kin(q)
+    head, tail, cog = kin["head"][0], kin["tail"][0], kin["cog"][0]
+    mid = (head + tail) / 2
+    u = (head - tail) / np.linalg.norm(head - tail)
+    e = np.array([-u[1], u[0]])
+    if (cog - mid) @ e < 0:
+        e = -e
+
+    def to_grasp(p: np.ndarray) -> np.ndarray:
+        return np.stack([(p - mid) @ e, (p - mid) @ u], -1)
+
+    o, end = kin["o"][0], kin["end"][0]
+    segs = [(o[i], end[i]) for i in range(4)] + [(o[0], head), (end[3], tail)]
+    clear = [segment_distance(to_grasp(a), to_grasp(b), x_near, x_far, hw) - beam for a, b in segs]
+    guards = strip_distance(to_grasp(kin["rotor"][0]), x_near, x_far, hw) - ref.guard
+    return float(min(*clear, *guards))
+
+
+def test_box_collision_verdicts_agree_with_sampled_distances(
+    robot: hp.RobotParams, paper_plan: hp.PivotPlan
+) -> None:
+    box = hp.BoxParams.paper()
+    res = optimize_grasp(robot, box, paper_plan, symmetric=False, resolution_deg=1.0)
+    reasons = res.candidates["reason"]
+    hits = [k for k, r in enumerate(reasons) if r == "box collision"]
+    clear = [k for k, r in enumerate(reasons) if r in ("", "thrust out of limits", "torque limit")]
+    assert len(hits) > 20 and len(clear) > 20
+    ref = Reference(robot)
+    rng = np.random.default_rng(5)
+    for k in rng.choice(hits, 20, replace=False):
+        assert _min_clearance(ref, res.candidates["q"][k], box, 0.02) < 1e-6
+    for k in rng.choice(clear, 20, replace=False):
+        assert _min_clearance(ref, res.candidates["q"][k], box, 0.02) > -1e-6
+
+
 def test_every_step_is_feasible_at_all_steps(robot: hp.RobotParams) -> None:
     box = hp.BoxParams.paper()
     plan = hp.plan_pivot(box, step_deg=5.0)
