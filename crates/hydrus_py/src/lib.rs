@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod control;
 mod conv;
 mod errors;
+mod grasp;
 mod model;
 mod params;
 mod planning;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<model::PyConfiguration>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
     m.add_class::<sim::PySimParams>()?;
     m.add_class::<sim::PySim>()?;
     m.add_class::<sim::PyFlightParams>()?;
