@@ -54,6 +54,7 @@ def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> Non
     names = sorted(p.name for p in out.iterdir())
     assert names == [
         "grasp.json",
+        "grasp.png",
         "metrics.json",
         "pivot.png",
         "plan.npz",
@@ -95,7 +96,7 @@ def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> Non
 
 
 def test_too_heavy_box_fails_before_take_off() -> None:
-    with pytest.raises(hp.InfeasibleError, match="cannot carry"):
+    with pytest.raises(hp.InfeasibleError, match="no feasible grasp configuration"):
         pivot.run(box=hp.BoxParams(mass=8.0))
     out = subprocess.run(
         [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--box-mass", "8"],

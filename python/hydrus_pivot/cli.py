@@ -247,6 +247,7 @@ def _cmd_pivot(args: argparse.Namespace) -> int:
     _print_table(
         f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
         [
+            ("grasp (optimizer)", f"q = {_fmt(result.extras['grasp']['q_deg'], 2)} deg"),  # type: ignore[attr-defined]
             ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
             (
                 "force error",
@@ -268,7 +269,10 @@ def _cmd_pivot(args: argparse.Namespace) -> int:
             ),
         ],
     )
-    print(f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, grasp.json")
+    print(
+        f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, "
+        "grasp.json, grasp.png"
+    )
     print(f"open the recording with: rerun {out}/run.rrd")
     return 0 if m["success"] else 3
 

@@ -1,9 +1,10 @@
 """The pivoting mission end to end (paper Sec. VII-C, Fig. 7).
 
-The robot starts on the ground already grasping the far end of the box lying flat, in the grasp
-configuration, squeezing with the force plan's squeeze; it takes off (the box starts turning),
-hovers, pivots the box upright with admittance control along the force plan, releases it and
-retreats. See :mod:`hydrus_core::control::mission` for the state machine.
+The robot starts on the ground already grasping the far end of the box lying flat, in the
+configuration chosen by the grasp optimizer (:func:`~hydrus_pivot.optimize_grasp`, feasible at
+every plan step), squeezing with the force plan's squeeze; it takes off (the box starts
+turning), hovers, pivots the box upright with admittance control along the force plan, releases
+it and retreats. See :mod:`hydrus_core::control::mission` for the state machine.
 
 Metrics: ``success`` (the mission completed, the box ends at ≥ 88°, the grasp held, no abort),
 ``final_box_angle_deg``, ``max_force_error_n`` / ``rms_force_error_n`` (|f̂ − f_d| while
@@ -17,17 +18,16 @@ pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoti
 from __future__ import annotations
 
 import json
-import math
 import time
 from typing import Any
 
 import numpy as np
 
 from .. import _core
-from ..errors import InfeasibleError
 from ..geometry import grasp_placement
+from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
-from .common import RunResult, grasp_shape, max_tilt_deg
+from .common import RunResult, max_tilt_deg
 
 __all__ = ["run"]
 
@@ -40,44 +40,18 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _choose_grasp(
     robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
-) -> dict[str, Any]:
-    """The grasp shape and its check against the plan's heaviest step."""
-    q = grasp_shape(robot, box.width)
+) -> tuple[GraspResult, dict[str, Any]]:
+    """The grasp optimizer's configuration (Sec. IV), feasible at every step of the plan."""
+    result = optimize_grasp(robot, box, plan, load_case="all")
+    q = result.q_best
     model = _core.RobotModel(robot)
-    c = model.at(q)
-    k = int(np.argmax(np.hypot(plan.grasp_force[:, 0], plan.grasp_force[:, 1])))
-    f = plan.grasp_force[k]
-    # The end effectors are pushed by −f_R in the box plane; as a wrench on the hovering robot.
-    pose = grasp_placement(model, q, box, float(plan.angle[k]))
-    yaw = 2 * math.atan2(pose[5], pose[6])
-    ee = c.ee_positions
-    assert ee is not None
-    rot = np.array(
-        [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
-    )
-    force_w = np.array([-f[0], 0.0, -f[1]])
-    arm_w = rot @ ((ee[0] + ee[1]) / 2 - c.cog)
-    torque_w = np.cross(arm_w, force_w)
-    to_c = np.array(
-        [
-            [math.cos(yaw + c.cog_yaw), -math.sin(yaw + c.cog_yaw), 0],
-            [math.sin(yaw + c.cog_yaw), math.cos(yaw + c.cog_yaw), 0],
-            [0, 0, 1],
-        ]
-    ).T
-    loaded = model.at(q, external_force=to_c @ force_w, external_torque=to_c @ torque_w)
-    if not loaded.is_feasible:
-        raise InfeasibleError(
-            f"the grasp at q = {np.round(q, 4).tolist()} rad cannot carry the plan's peak grasp "
-            f"force {np.round(f, 3).tolist()} N: {loaded.infeasible_reason}"
-        )
-    return {
+    summary = result.summary()
+    return result, {
         "q": q,
         "q_deg": np.degrees(q).tolist(),
-        "hover_thrust_n": c.hover_thrust.tolist(),
-        "loaded_hover_thrust_n": loaded.hover_thrust.tolist(),
-        "joint_torque_nm": model.joint_torques(q, np.zeros((2, 3))).tolist(),
-        "method": "symmetric shape solved for the box width (outer joints 1.35 rad)",
+        "hover_thrust_n": model.at(q).hover_thrust.tolist(),
+        "method": "optimize_grasp (symmetric, 0.5 deg grid, every plan step)",
+        **summary,
     }
 
 
@@ -124,14 +98,15 @@ def run(
 
     Raises:
         InvalidParamsError: For bad inputs.
-        InfeasibleError: Before take-off, when no force plan exists or the grasp cannot carry it.
+        InfeasibleError: Before take-off, when no force plan exists or no grasp configuration
+            carries it (with the count of candidates per reason).
     """
     robot = robot or _core.RobotParams.hydrus()
     box = box or _core.BoxParams.paper()
     if mu is not None:
         box = box.replace(mu=float(mu))
     plan = plan_pivot(box_model or box, squeeze_safety=squeeze_safety)
-    grasp = _choose_grasp(robot, box, plan)
+    grasp_result, grasp = _choose_grasp(robot, box, plan)
     q = grasp["q"]
     model = _core.RobotModel(robot)
     pose = grasp_placement(model, q, box)
@@ -174,6 +149,11 @@ def run(
     def write_grasp(path: Any) -> None:
         path.write_text(json.dumps({**grasp, "q": list(q)}, indent=2) + "\n")
 
+    def write_grasp_plot(path: Any) -> None:
+        from ..plots import plot_grasp
+
+        plot_grasp(grasp_result, path)
+
     def write_plot(path: Any) -> None:
         from ..plots import plot_pivot
 
@@ -191,6 +171,7 @@ def run(
         {
             "plan.npz": write_plan,
             "grasp.json": write_grasp,
+            "grasp.png": write_grasp_plot,
             "pivot.png": write_plot,
             "run.rrd": write_rrd,
         }
