@@ -142,3 +142,36 @@ def test_an_interrupted_save_leaves_no_complete_looking_folder(
     with pytest.raises(RuntimeError, match="interrupted"):
         broken.save(tmp_path / "run")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_without_compensation_take_off_and_release_drift_grow(default_run: RunResult) -> None:
+    # Paper Sec. III-B / VII-A: the LQI integral alone lags the contact wrench when the grasp
+    # state changes (take-off with the box, release).
+    m = default_run.metrics
+    ablated = pivot.run(seed=0, compensation=False).metrics
+    assert ablated["takeoff_drift_m"] > 2.0 * m["takeoff_drift_m"], (ablated, m)
+    assert ablated["release_drift_m"] > 2.0 * m["release_drift_m"], (ablated, m)
+
+
+def test_admittance_lowers_the_force_error_under_an_unexpected_push() -> None:
+    # Paper Sec. III-B / VI-B: the contact force varies in unexpected ways; the admittance
+    # yields to it where position control holds on. A 2 N push along +x on the box for 3 s.
+    push = [{"body": "box", "force": [2.0, 0.0, 0.0], "start": 10.0, "end": 13.0}]
+
+    def window_error(admittance: bool) -> float:
+        traj = pivot.run(seed=0, admittance=admittance, disturbances=push).trajectories
+        t, err = traj["mission"]["time"], traj["mission"]["ctrl_force_error"]
+        return float(np.nanmax(err[(t >= 10.0) & (t < 13.0)]))
+
+    compliant, stiff = window_error(True), window_error(False)
+    assert compliant < 0.9 * stiff, (compliant, stiff)
+
+
+def test_a_wrong_box_model_shifts_the_estimate_but_the_box_still_ends_upright() -> None:
+    # The controller believes the box 3 cm longer: its pivot edge is 3 cm off, so θ̂ is
+    # biased (by about atan(3 cm / 1 m) ≈ 1.7°) and the force error grows, but the admittance
+    # and joint impedance absorb the geometric conflict.
+    box = hp.BoxParams.paper()
+    m = pivot.run(seed=0, box_model=box.replace(length=box.length + 0.03)).metrics
+    assert m["success"] and m["pivot_slip_m"] <= 0.01, m
+    assert 0.8 <= m["max_theta_error_deg"] <= 2.5, m

@@ -67,6 +67,7 @@ def run(
     admittance: bool = True,
     squeeze_safety: float = 3.0,
     box_model: _core.BoxParams | None = None,
+    disturbances: list[dict[str, Any]] | None = None,
     mission: dict[str, Any] | None = None,
     max_duration: float = 80.0,
     sim: _core.SimParams | None = None,
@@ -90,6 +91,9 @@ def run(
             e.g. ``box.replace(length=1.11)`` puts the assumed pivot edge 3 cm off, the
             modelling error the admittance is there for. The grasp shape closes on the true
             box.
+        disturbances: Scripted external wrenches, each the keywords of
+            :meth:`Sim.add_disturbance` (e.g. ``{"body": "box", "force": [0, 2, 0], "start":
+            10, "end": 12}``: a 2 N gust across the box for 2 s).
         mission: Overrides of the mission parameters (``MissionParams`` fields).
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (seed, downwash and noise arguments override).
@@ -120,6 +124,8 @@ def run(
         "squeeze": plan.squeeze_force.tolist(),
     }
     world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
+    for d in disturbances or []:
+        world.add_disturbance(**d)
     t0 = time.perf_counter()
     traj = world.run_mission(max_duration, table, q, params, flight, box_model=box_model)
     wall = time.perf_counter() - t0
@@ -134,6 +140,10 @@ def run(
         "admittance": admittance,
         "squeeze_safety": squeeze_safety,
         "box_model": box_model.to_dict() if box_model is not None else None,
+        "disturbances": [
+            {k: (np.asarray(v).tolist() if not isinstance(v, str) else v) for k, v in d.items()}
+            for d in disturbances or []
+        ],
         "mission": params,
         "max_duration": max_duration,
         "sim": sim.to_dict(),

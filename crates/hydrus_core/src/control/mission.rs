@@ -161,11 +161,16 @@ impl Default for MissionParams {
             // The planned wrench is already cancelled by the contact-wrench compensation; a
             // measured-force feed-forward would also "cancel" the planned force before the
             // contact carries it (at take-off) and tilt the robot through the lever arm.
+            // Softer springs than the position loop and joint impedance put together leave the
+            // admittance room to settle the radial (internal) force: with K = (40, 60) N/m
+            // the 7–9 mm offset between the CoG estimate and the planned path cost 0.9 N of
+            // force error at the start and the end of the pivot, with (20, 30) N/m 0.6 N.
             admittance_params: AdmittanceParams {
                 axes: [true, true],
-                stiffness: [40.0, 60.0],
-                damping: [30.0, 40.0],
+                stiffness: [20.0, 30.0],
+                damping: [15.0, 20.0],
                 force_feedforward: false,
+                force_deadband: 0.2,
                 ..AdmittanceParams::default()
             },
             impedance_gains: [20.0, 3.0],
