@@ -227,7 +227,8 @@ pub struct InteractionController {
     ft_each: [LowPass3; 2],
     p_ref: Option<Vector3<f64>>,
     tau_d: Vec<f64>,
-    tau_key: Option<(Vec<f64>, f64)>,
+    /// `(q_d, τ at zero squeeze, τ per newton of squeeze)` for the last shape.
+    tau_key: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     last_time: Option<f64>,
     names: Vec<&'static str>,
     signals: Vec<f64>,
@@ -303,22 +304,34 @@ impl InteractionController {
     }
 
     /// τ_d at `q_d` for a squeeze of `squeeze` N (pushing the spheres apart is the object's
-    /// reaction), cached until either changes.
+    /// reaction). The squeeze is an internal force (no net wrench, so the rotor allocation does
+    /// not see it), hence τ is affine in it: the two statics solves are cached per shape and
+    /// the squeeze, which follows the plan every tick, only scales the second.
     fn static_torque(&mut self, q_d: &[f64], squeeze: f64) {
-        if self.tau_key.as_ref().is_some_and(|(q, s)| q.as_slice() == q_d && *s == squeeze) {
-            return;
+        if !self.tau_key.as_ref().is_some_and(|(q, _, _)| q.as_slice() == q_d) {
+            let model = self.flight.model();
+            let solve = |s: f64| {
+                model.at(q_d, Vector3::zeros(), Vector3::zeros()).ok().and_then(|c| {
+                    let p = c.ee_positions?;
+                    let u = (p[0] - p[1]).normalize();
+                    model.joint_torques(q_d, &[u * s, -u * s]).ok().map(|st| st.torque.to_vec())
+                })
+            };
+            match (solve(0.0), solve(1.0)) {
+                (Some(t0), Some(t1)) => {
+                    let per: Vec<f64> = t1.iter().zip(&t0).map(|(a, b)| a - b).collect();
+                    self.tau_key = Some((q_d.to_vec(), t0, per));
+                }
+                // A shape the statics cannot solve keeps the last τ_d.
+                _ => self.tau_key = Some((q_d.to_vec(), self.tau_d.clone(), vec![0.0; q_d.len()])),
+            }
         }
-        let model = self.flight.model();
-        let effort = model.params().joint_effort;
-        let tau = model.at(q_d, Vector3::zeros(), Vector3::zeros()).ok().and_then(|c| {
-            let p = c.ee_positions?;
-            let u = (p[0] - p[1]).normalize();
-            model.joint_torques(q_d, &[u * squeeze, -u * squeeze]).ok()
-        });
-        if let Some(st) = tau {
-            self.tau_d = st.torque.iter().map(|t| t.clamp(-effort, effort)).collect();
+        let effort = self.flight.model().params().joint_effort;
+        if let Some((_, t0, per)) = &self.tau_key {
+            for (j, tau) in self.tau_d.iter_mut().enumerate() {
+                *tau = (t0[j] + squeeze * per[j]).clamp(-effort, effort);
+            }
         }
-        self.tau_key = Some((q_d.to_vec(), squeeze));
     }
 }
 
@@ -434,6 +447,41 @@ mod tests {
         }
         let expected = 1.0 - (-1.0f64).exp();
         assert!((y.x / 2.0 - expected).abs() < 1e-12 && (y.z / -4.0 - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cached_static_torque_equals_the_direct_statics_at_any_squeeze() {
+        use crate::RobotModel;
+        use crate::control::flight::FlightParams;
+        use crate::control::reference::Reference;
+        use crate::params::RobotParams;
+        let q = vec![1.35, 1.4, 1.35];
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let flight = FlightController::new(
+            model.clone(),
+            FlightParams::default(),
+            Reference::hold([0.0, 0.0, 1.0], 0.0, q.clone()),
+            &q,
+        )
+        .unwrap();
+        let ip = InteractionParams {
+            impedance: Some(ImpedanceParams::diagonal(3, 20.0, 3.0)),
+            admittance: None,
+        };
+        let mut ctl = InteractionController::new(flight, &ip).unwrap();
+        let p = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().ee_positions.unwrap();
+        let u = (p[0] - p[1]).normalize();
+        for squeeze in [0.0, 2.5, 7.3, 0.4] {
+            ctl.static_torque(&q, squeeze);
+            let direct = model.joint_torques(&q, &[u * squeeze, -u * squeeze]).unwrap().torque;
+            for j in 0..3 {
+                assert!(
+                    (ctl.tau_d[j] - direct[j]).abs() < 1e-9,
+                    "{squeeze}: {:?} vs {direct:?}",
+                    ctl.tau_d
+                );
+            }
+        }
     }
 
     #[test]
