@@ -269,9 +269,9 @@ def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -
     ax = axes[2]
     _shade_phases(ax, t, phase, labels=False)
     ax.plot(t, np.degrees(traj["box_angle"]), color="C2", label="box angle (true)")
-    ax.plot(
-        t, np.degrees(traj["ctrl_theta_est"]), "--", color="C1", label="estimated from the robot"
-    )
+    # The estimate is the grasp point's angle about the pivot: meaningless once released.
+    held = np.where(phase.astype(int) <= 4, np.degrees(traj["ctrl_theta_est"]), np.nan)
+    ax.plot(t, held, "--", color="C1", label="estimated from the robot (until the release)")
     ax.set_ylabel("(c) box angle [deg]")
     ax.set_xlabel("time [s]")
     ax.legend(fontsize=7, loc="upper left")
