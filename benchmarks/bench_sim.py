@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 import hydrus_pivot as hp
+from hydrus_pivot.experiments.common import grasp_shape
 from hydrus_pivot.geometry import grasp_placement
 
 from common import Timing, table
@@ -29,16 +30,7 @@ STEPS = 5000
 def scene() -> tuple[hp.RobotParams, hp.BoxParams, list[float], np.ndarray, np.ndarray]:
     robot, box = hp.RobotParams.hydrus(), hp.BoxParams.paper()
     model = hp.RobotModel(robot)
-
-    def sep(b: float) -> float:
-        p = model.at([1.35, b, 1.35]).ee_positions
-        return float(np.linalg.norm(p[0] - p[1])) - (box.width + 0.06)
-
-    lo, hi = 0.9, 1.57
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if sep(lo) * sep(mid) <= 0 else (mid, hi)
-    q = [1.35, 0.5 * (lo + hi), 1.35]
+    q = grasp_shape(robot, box.width)
     pose = grasp_placement(model, q, box)
     thrust = 0.8 * model.at(q).hover_thrust
     return robot, box, q, pose, thrust

@@ -41,7 +41,7 @@ impl HydrusError {
 }
 
 /// Checks that `value` is finite; otherwise an error naming `field`.
-pub(crate) fn check_finite(field: &str, value: f64) -> Result<()> {
+pub fn check_finite(field: &str, value: f64) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
@@ -50,13 +50,33 @@ pub(crate) fn check_finite(field: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is finite and strictly positive.
-pub(crate) fn check_positive(field: &str, value: f64) -> Result<()> {
+pub fn check_positive(field: &str, value: f64) -> Result<()> {
     check_finite(field, value)?;
     if value > 0.0 { Ok(()) } else { Err(HydrusError::invalid(field, value, "must be > 0")) }
 }
 
 /// Checks that `value` is finite and non-negative.
-pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<()> {
+pub fn check_non_negative(field: &str, value: f64) -> Result<()> {
     check_finite(field, value)?;
     if value >= 0.0 { Ok(()) } else { Err(HydrusError::invalid(field, value, "must be >= 0")) }
+}
+
+/// Parses JSON into `T`; a bad field is named by its path (e.g. `links[1].com`).
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de).map_err(path_error)
+}
+
+/// Parses TOML into `T`; a bad field is named by its path.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
+    let de = toml::Deserializer::parse(text).map_err(|e| {
+        HydrusError::invalid("toml", "<document>", e.to_string().trim().to_string())
+    })?;
+    serde_path_to_error::deserialize(de).map_err(path_error)
+}
+
+fn path_error<E: Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
+    let path = e.path().to_string();
+    let field = if path.is_empty() || path == "." { "<document>".to_string() } else { path };
+    HydrusError::invalid(field, "<parsed>", e.inner().to_string().trim().to_string())
 }

@@ -8,7 +8,9 @@
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 
-use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
+use crate::error::{
+    HydrusError, Result, check_finite, check_non_negative, check_positive, parse_json, parse_toml,
+};
 
 /// Standard gravity used by the lab's model code, m/s².
 pub const GRAVITY: f64 = 9.80665;
@@ -310,8 +312,7 @@ impl RobotParams {
 
     /// Parses TOML and validates; errors name the field path (e.g. `links[1].com`).
     pub fn from_toml(text: &str) -> Result<Self> {
-        let de = toml::Deserializer::parse(text).map_err(|e| parse_error("toml", e))?;
-        let params: Self = serde_path_to_error::deserialize(de).map_err(path_error)?;
+        let params: Self = parse_toml(text)?;
         params.validate()?;
         Ok(params)
     }
@@ -323,8 +324,7 @@ impl RobotParams {
 
     /// Parses JSON (the Python dict path) and validates.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        let params: Self = serde_path_to_error::deserialize(&mut de).map_err(path_error)?;
+        let params: Self = parse_json(text)?;
         params.validate()?;
         Ok(params)
     }
@@ -385,8 +385,7 @@ impl BoxParams {
 
     /// Parses TOML and validates.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let de = toml::Deserializer::parse(text).map_err(|e| parse_error("toml", e))?;
-        let params: Self = serde_path_to_error::deserialize(de).map_err(path_error)?;
+        let params: Self = parse_toml(text)?;
         params.validate()?;
         Ok(params)
     }
@@ -398,8 +397,7 @@ impl BoxParams {
 
     /// Parses JSON and validates.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        let params: Self = serde_path_to_error::deserialize(&mut de).map_err(path_error)?;
+        let params: Self = parse_json(text)?;
         params.validate()?;
         Ok(params)
     }
@@ -417,16 +415,6 @@ fn inertia_is_positive_definite(i: &[f64; 6]) -> bool {
     let m2 = xx * yy - xy * xy;
     let m3 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
     m1 > 0.0 && m2 > 0.0 && m3 > 0.0
-}
-
-fn parse_error(format: &str, e: impl std::fmt::Display) -> HydrusError {
-    HydrusError::invalid(format, "<document>", e.to_string().trim().to_string())
-}
-
-fn path_error<E: std::fmt::Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
-    let path = e.path().to_string();
-    let field = if path.is_empty() || path == "." { "<document>".to_string() } else { path };
-    HydrusError::invalid(field, "<parsed>", e.inner().to_string().trim().to_string())
 }
 
 #[cfg(test)]

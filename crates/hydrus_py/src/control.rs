@@ -41,6 +41,28 @@ fn to_py_matrix<'py>(py: Python<'py>, m: &DMatrix<f64>) -> PyResult<Bound<'py, P
     Ok(conv::to_array2(py, m.nrows(), m.ncols(), data)?.into_any())
 }
 
+/// The CARE data `(A, B, Q, R, warm start)`, each checked against the shapes A fixes.
+#[allow(clippy::type_complexity)]
+fn care_args(
+    a: &Bound<'_, PyAny>,
+    b: &Bound<'_, PyAny>,
+    q: &Bound<'_, PyAny>,
+    r: &Bound<'_, PyAny>,
+    warm_start: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>)> {
+    let a = dmatrix(a, "a", None, None)?;
+    let n = a.nrows();
+    let b = dmatrix(b, "b", Some(n), None)?;
+    let m = b.ncols();
+    let q = dmatrix(q, "q", Some(n), Some(n))?;
+    let r = dmatrix(r, "r", Some(m), Some(m))?;
+    let warm = match warm_start {
+        Some(w) if !w.is_none() => Some(dmatrix(w, "warm_start", Some(m), Some(n))?),
+        _ => None,
+    };
+    Ok((a, b, q, r, warm))
+}
+
 /// Solves the continuous-time algebraic Riccati equation (see `_core.pyi`).
 #[pyfunction]
 #[pyo3(signature = (a, b, q, r, warm_start = None))]
@@ -52,16 +74,7 @@ pub fn solve_care<'py>(
     r: &Bound<'py, PyAny>,
     warm_start: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let a = dmatrix(a, "a", None, None)?;
-    let n = a.nrows();
-    let b = dmatrix(b, "b", Some(n), None)?;
-    let m = b.ncols();
-    let q = dmatrix(q, "q", Some(n), Some(n))?;
-    let r = dmatrix(r, "r", Some(m), Some(m))?;
-    let warm = match warm_start {
-        Some(w) if !w.is_none() => Some(dmatrix(w, "warm_start", Some(m), Some(n))?),
-        _ => None,
-    };
+    let (a, b, q, r, warm) = care_args(a, b, q, r, warm_start)?;
     let sol = py
         .detach(|| solve_care_with_options(&a, &b, &q, &r, warm.as_ref(), &CareOptions::default()))
         .map_err(|e| to_py(hydrus_core::HydrusError::Infeasible(format!("CARE: {e}"))))?;
@@ -85,7 +98,7 @@ pub fn lqi_design<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let weights: LqiWeights = match weights {
         Some(w) => {
-            let text: String = py.import("json")?.call_method1("dumps", (w,))?.extract()?;
+            let text = crate::params::dict_to_json(w)?;
             let w: LqiWeights = serde_json::from_str(&text)
                 .map_err(|e| invalid("weights", "<dict>", &e.to_string()))?;
             w.validate().map_err(to_py)?;
@@ -119,16 +132,7 @@ pub fn time_care(
     warm_start: Option<&Bound<'_, PyAny>>,
     repeats: usize,
 ) -> PyResult<f64> {
-    let a = dmatrix(a, "a", None, None)?;
-    let n = a.nrows();
-    let b = dmatrix(b, "b", Some(n), None)?;
-    let m = b.ncols();
-    let q = dmatrix(q, "q", Some(n), Some(n))?;
-    let r = dmatrix(r, "r", Some(m), Some(m))?;
-    let warm = match warm_start {
-        Some(w) if !w.is_none() => Some(dmatrix(w, "warm_start", Some(m), Some(n))?),
-        _ => None,
-    };
+    let (a, b, q, r, warm) = care_args(a, b, q, r, warm_start)?;
     if repeats == 0 {
         return Err(invalid("repeats", 0, "must be >= 1"));
     }

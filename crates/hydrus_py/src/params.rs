@@ -9,12 +9,28 @@ use pyo3::types::{PyDict, PyType};
 use crate::errors::to_py;
 
 /// Serialises a serde JSON string into a Python dict via the `json` module.
-fn json_to_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn json_to_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
     Ok(py.import("json")?.call_method1("loads", (text,))?.cast_into::<PyDict>()?)
 }
 
-fn dict_to_json(d: &Bound<'_, PyAny>) -> PyResult<String> {
+/// A Python object (dict, list, ...) as JSON text via the `json` module.
+pub(crate) fn dict_to_json(d: &Bound<'_, PyAny>) -> PyResult<String> {
     d.py().import("json")?.call_method1("dumps", (d,))?.extract()
+}
+
+/// Keyword arguments as JSON text (`{}` when there are none).
+pub(crate) fn kwargs_json(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<String> {
+    kwargs.map_or_else(|| Ok("{}".into()), |d| dict_to_json(d.as_any()))
+}
+
+/// Attribute access on a parameter class through its dict: `name` or an `AttributeError`.
+pub(crate) fn dict_field(d: &Bound<'_, PyDict>, class: &str, name: &str) -> PyResult<Py<PyAny>> {
+    match d.get_item(name)? {
+        Some(v) => Ok(v.unbind()),
+        None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+            "{class} has no field {name:?}"
+        ))),
+    }
 }
 
 /// `base` updated with `changes`; dict values are merged one level deep.

@@ -18,7 +18,9 @@ use pyo3::types::{PyDict, PyType};
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
-use crate::params::{PyBoxParams, PyRobotParams};
+use crate::params::{
+    PyBoxParams, PyRobotParams, dict_field, dict_to_json, json_to_dict, kwargs_json,
+};
 
 /// Simulation parameters (see `_core.pyi`).
 #[pyclass(name = "SimParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
@@ -27,19 +29,12 @@ pub struct PySimParams {
     pub inner: SimParams,
 }
 
-fn dict_json(d: Option<&Bound<'_, PyDict>>, py: Python<'_>) -> PyResult<String> {
-    match d {
-        Some(d) => py.import("json")?.call_method1("dumps", (d,))?.extract(),
-        None => Ok("{}".into()),
-    }
-}
-
 #[pymethods]
 impl PySimParams {
     #[new]
     #[pyo3(signature = (**kwargs))]
-    fn py_new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self { inner: SimParams::from_json(&dict_json(kwargs, py)?).map_err(to_py)? })
+    fn py_new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(Self { inner: SimParams::from_json(&kwargs_json(kwargs)?).map_err(to_py)? })
     }
 
     #[classmethod]
@@ -53,10 +48,7 @@ impl PySimParams {
     }
 
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        Ok(py
-            .import("json")?
-            .call_method1("loads", (self.inner.to_json(),))?
-            .cast_into::<PyDict>()?)
+        json_to_dict(py, &self.inner.to_json())
     }
 
     #[pyo3(signature = (**changes))]
@@ -65,16 +57,11 @@ impl PySimParams {
         if let Some(c) = changes {
             d.update(c.as_mapping())?;
         }
-        Ok(Self { inner: SimParams::from_json(&dict_json(Some(&d), py)?).map_err(to_py)? })
+        Ok(Self { inner: SimParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
     }
 
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        match self.to_dict(py)?.get_item(name)? {
-            Some(v) => Ok(v.unbind()),
-            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
-                "SimParams has no field {name:?}"
-            ))),
-        }
+        dict_field(&self.to_dict(py)?, "SimParams", name)
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
@@ -93,8 +80,8 @@ pub struct PyFlightParams {
 impl PyFlightParams {
     #[new]
     #[pyo3(signature = (**kwargs))]
-    fn py_new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self { inner: FlightParams::from_json(&dict_json(kwargs, py)?).map_err(to_py)? })
+    fn py_new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(Self { inner: FlightParams::from_json(&kwargs_json(kwargs)?).map_err(to_py)? })
     }
 
     #[classmethod]
@@ -103,10 +90,7 @@ impl PyFlightParams {
     }
 
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        Ok(py
-            .import("json")?
-            .call_method1("loads", (self.inner.to_json(),))?
-            .cast_into::<PyDict>()?)
+        json_to_dict(py, &self.inner.to_json())
     }
 
     #[pyo3(signature = (**changes))]
@@ -115,25 +99,16 @@ impl PyFlightParams {
         if let Some(c) = changes {
             d.update(c.as_mapping())?;
         }
-        Ok(Self { inner: FlightParams::from_json(&dict_json(Some(&d), py)?).map_err(to_py)? })
+        Ok(Self { inner: FlightParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
     }
 
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        match self.to_dict(py)?.get_item(name)? {
-            Some(v) => Ok(v.unbind()),
-            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
-                "FlightParams has no field {name:?}"
-            ))),
-        }
+        dict_field(&self.to_dict(py)?, "FlightParams", name)
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         Ok(format!("FlightParams({})", self.to_dict(py)?.repr()?))
     }
-}
-
-fn json_list(obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    obj.py().import("json")?.call_method1("dumps", (obj,))?.extract()
 }
 
 /// Parses `[{"time": .., "kind": "attach_payload", "mass": .., "radius": ..}, {"time": .., "kind": "release_payload"}]`.
@@ -317,7 +292,7 @@ impl PySim {
             return Err(invalid("duration", duration, "must be finite and > 0"));
         }
         let n = world.model().n_links();
-        let keys: Vec<Keyframe> = serde_json::from_str(&json_list(reference)?).map_err(|e| {
+        let keys: Vec<Keyframe> = serde_json::from_str(&dict_to_json(reference)?).map_err(|e| {
             invalid(
                 "reference",
                 "<list>",
@@ -342,7 +317,7 @@ impl PySim {
         let w: &mut SimWorld = &mut world;
         let (traj, gain_updates) = match interaction {
             Some(obj) if !obj.is_none() => {
-                let p = InteractionParams::from_json(&json_list(obj)?).map_err(to_py)?;
+                let p = InteractionParams::from_json(&dict_to_json(obj)?).map_err(to_py)?;
                 let mut ctl = InteractionController::new(flight, &p).map_err(to_py)?;
                 let traj =
                     py.detach(|| run(w, &mut ctl as &mut dyn Controller, steps, record_every));
@@ -380,7 +355,7 @@ impl PySim {
         }
         let n = world.model().n_links();
         let q = conv::vector(q_grasp, "q_grasp", n - 1)?;
-        let table: PivotTable = serde_json::from_str(&json_list(plan)?).map_err(|e| {
+        let table: PivotTable = serde_json::from_str(&dict_to_json(plan)?).map_err(|e| {
             invalid(
                 "plan",
                 "<dict>",
@@ -388,7 +363,9 @@ impl PySim {
             )
         })?;
         let params = match mission {
-            Some(m) if !m.is_none() => MissionParams::from_json(&json_list(m)?).map_err(to_py)?,
+            Some(m) if !m.is_none() => {
+                MissionParams::from_json(&dict_to_json(m)?).map_err(to_py)?
+            }
             _ => MissionParams::default(),
         };
         let Some(b) = world.box_params().cloned() else {

@@ -2,21 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use hydrus_core::error::{HydrusError, Result};
-
-fn finite(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() { Ok(()) } else { Err(HydrusError::invalid(field, v, "must be finite")) }
-}
-
-fn positive(field: &str, v: f64) -> Result<()> {
-    finite(field, v)?;
-    if v > 0.0 { Ok(()) } else { Err(HydrusError::invalid(field, v, "must be > 0")) }
-}
-
-fn non_negative(field: &str, v: f64) -> Result<()> {
-    finite(field, v)?;
-    if v >= 0.0 { Ok(()) } else { Err(HydrusError::invalid(field, v, "must be >= 0")) }
-}
+use hydrus_core::error::{
+    HydrusError, Result, check_non_negative as non_negative, check_positive as positive,
+    parse_json, parse_toml,
+};
 
 /// Everything about the simulated world that is not the robot or the box.
 ///
@@ -169,10 +158,7 @@ impl SimParams {
 
     /// Parses JSON (the Python keyword path) and validates; errors name the field.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        let p: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
-        })?;
+        let p: Self = parse_json(text)?;
         p.validate()?;
         Ok(p)
     }
@@ -184,11 +170,7 @@ impl SimParams {
 
     /// Parses TOML and validates.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let de = toml::Deserializer::parse(text)
-            .map_err(|e| HydrusError::invalid("toml", "<document>", e.to_string()))?;
-        let p: Self = serde_path_to_error::deserialize(de).map_err(|e| {
-            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
-        })?;
+        let p: Self = parse_toml(text)?;
         p.validate()?;
         Ok(p)
     }

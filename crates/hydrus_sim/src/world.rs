@@ -789,35 +789,28 @@ impl SimWorld {
         // Downwash on the box, re-evaluated at `aero_rate` and held in between (the jet moves
         // with the robot, far slower than the physics step).
         let every = ((1.0 / (p.aero_rate * dt)).round() as u64).max(1);
-        let fresh = self.step.is_multiple_of(every);
-        if fresh {
-            self.downwash = (Vector3::zeros(), Vector3::zeros());
-        }
-        if let (Some((bh, _)), false) = (self.box_handles, fresh) {
+        if let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) {
+            if self.step.is_multiple_of(every) {
+                let model = DownwashModel {
+                    radius: robot.rotor_radius,
+                    spread: p.jet_spread,
+                    air_density: p.air_density,
+                    drag_coefficient: p.box_drag_coefficient,
+                    gain: p.downwash_gain,
+                };
+                let rb = &self.world.bodies[bh];
+                let half = Vector3::new(b.length / 2.0, b.width / 2.0, b.height / 2.0);
+                self.downwash = model.box_load(
+                    &jets[..n_jets],
+                    &to_n(rb.translation()),
+                    &rot_to_n(*rb.rotation()),
+                    &half,
+                );
+            }
             let (f, tq) = self.downwash;
             let rb = &mut self.world.bodies[bh];
             rb.add_force(to_g(&f), true);
             rb.add_torque(to_g(&tq), true);
-        } else if let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) {
-            let model = DownwashModel {
-                radius: robot.rotor_radius,
-                spread: p.jet_spread,
-                air_density: p.air_density,
-                drag_coefficient: p.box_drag_coefficient,
-                gain: p.downwash_gain,
-            };
-            let rb = &self.world.bodies[bh];
-            let half = Vector3::new(b.length / 2.0, b.width / 2.0, b.height / 2.0);
-            let (f, tq) = model.box_load(
-                &jets[..n_jets],
-                &to_n(rb.translation()),
-                &rot_to_n(*rb.rotation()),
-                &half,
-            );
-            let rb = &mut self.world.bodies[bh];
-            rb.add_force(to_g(&f), true);
-            rb.add_torque(to_g(&tq), true);
-            self.downwash = (f, tq);
         }
         // Scripted disturbances.
         for d in &self.disturbances {

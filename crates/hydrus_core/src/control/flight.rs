@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::lqi::{LqiDesigner, LqiGains, LqiWeights};
 use crate::control::reference::{Reference, Setpoint};
 use crate::control::{Command, Controller, JointMode, Sensors};
-use crate::error::{HydrusError, Result};
+use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::model::{Configuration, RobotModel, rot_z};
 
 /// Parameters of the flight controller (defaults from the lab's configs where they exist).
@@ -97,23 +97,11 @@ impl FlightParams {
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         self.lqi.validate()?;
-        let pos = |f: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(HydrusError::invalid(f, v, "must be finite and > 0"))
-            }
-        };
+        let pos = check_positive;
         pos("gain_rate", self.gain_rate)?;
         pos("gain_recompute_threshold", self.gain_recompute_threshold)?;
         for (k, v) in self.xy_pid.iter().enumerate() {
-            if !(v.is_finite() && *v >= 0.0) {
-                return Err(HydrusError::invalid(
-                    format!("xy_pid[{k}]"),
-                    v,
-                    "must be finite and >= 0",
-                ));
-            }
+            check_non_negative(&format!("xy_pid[{k}]"), *v)?;
         }
         pos("xy_acc_limit", self.xy_acc_limit)?;
         pos("xy_integral_limit", self.xy_integral_limit)?;
@@ -121,22 +109,12 @@ impl FlightParams {
         pos("z_integral_limit", self.z_integral_limit)?;
         pos("attitude_integral_limit", self.attitude_integral_limit)?;
         pos("attitude_filter_time_constant", self.attitude_filter_time_constant)?;
-        if !self.integration_height.is_finite() {
-            return Err(HydrusError::invalid(
-                "integration_height",
-                self.integration_height,
-                "must be finite",
-            ));
-        }
-        Ok(())
+        check_finite("integration_height", self.integration_height)
     }
 
     /// Parses JSON and validates.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        let p: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
-        })?;
+        let p: Self = crate::error::parse_json(text)?;
         p.validate()?;
         Ok(p)
     }

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::flight::FlightController;
 use crate::control::{Command, Controller, JointMode, Sensors};
-use crate::error::{HydrusError, Result};
+use crate::error::{HydrusError, Result, check_non_negative, check_positive};
 
 /// Joint-impedance gains: stiffness and damping matrices ((n−1) × (n−1), row-major).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,45 +105,13 @@ impl Default for AdmittanceParams {
 
 impl AdmittanceParams {
     fn validate(&self) -> Result<()> {
-        for k in 0..2 {
-            let axis = ["x", "z"][k];
-            if !(self.stiffness[k].is_finite() && self.stiffness[k] >= 0.0) {
-                return Err(HydrusError::invalid(
-                    format!("admittance.stiffness[{axis}]"),
-                    self.stiffness[k],
-                    "must be finite and >= 0",
-                ));
-            }
-            if !(self.damping[k].is_finite() && self.damping[k] > 0.0) {
-                return Err(HydrusError::invalid(
-                    format!("admittance.damping[{axis}]"),
-                    self.damping[k],
-                    "must be finite and > 0",
-                ));
-            }
+        for (k, axis) in ["x", "z"].into_iter().enumerate() {
+            check_non_negative(&format!("admittance.stiffness[{axis}]"), self.stiffness[k])?;
+            check_positive(&format!("admittance.damping[{axis}]"), self.damping[k])?;
         }
-        if !(self.ft_time_constant.is_finite() && self.ft_time_constant >= 0.0) {
-            return Err(HydrusError::invalid(
-                "admittance.ft_time_constant",
-                self.ft_time_constant,
-                "must be >= 0",
-            ));
-        }
-        if !(self.force_deadband.is_finite() && self.force_deadband >= 0.0) {
-            return Err(HydrusError::invalid(
-                "admittance.force_deadband",
-                self.force_deadband,
-                "must be >= 0",
-            ));
-        }
-        if !(self.max_speed.is_finite() && self.max_speed > 0.0) {
-            return Err(HydrusError::invalid(
-                "admittance.max_speed",
-                self.max_speed,
-                "must be > 0",
-            ));
-        }
-        Ok(())
+        check_non_negative("admittance.ft_time_constant", self.ft_time_constant)?;
+        check_non_negative("admittance.force_deadband", self.force_deadband)?;
+        check_positive("admittance.max_speed", self.max_speed)
     }
 }
 
@@ -160,10 +128,7 @@ pub struct InteractionParams {
 impl InteractionParams {
     /// Parses JSON and validates against `n_joints`.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
-        })
+        crate::error::parse_json(text)
     }
 
     /// Serialises to JSON.

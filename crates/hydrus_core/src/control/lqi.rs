@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::control::care::{CareError, CareOptions, solve_care_with_options};
-use crate::error::{HydrusError, Result};
+use crate::error::{HydrusError, Result, check_positive};
 use crate::model::Configuration;
 
 /// LQI weights `(p, d, i)` per axis and the input weight.
@@ -54,19 +54,10 @@ impl LqiWeights {
             [("lqi.z", &self.z), ("lqi.roll_pitch", &self.roll_pitch), ("lqi.yaw", &self.yaw)]
         {
             for (k, v) in w.iter().enumerate() {
-                if !(v.is_finite() && *v > 0.0) {
-                    return Err(HydrusError::invalid(
-                        format!("{name}[{k}]"),
-                        v,
-                        "must be finite and > 0",
-                    ));
-                }
+                check_positive(&format!("{name}[{k}]"), *v)?;
             }
         }
-        if !(self.r.is_finite() && self.r > 0.0) {
-            return Err(HydrusError::invalid("lqi.r", self.r, "must be finite and > 0"));
-        }
-        Ok(())
+        check_positive("lqi.r", self.r)
     }
 }
 

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::interaction::{AdmittanceParams, ImpedanceParams, InteractionController};
 use crate::control::reference::Setpoint;
 use crate::control::{Command, Controller, JointMode, Sensors};
-use crate::error::{HydrusError, Result};
+use crate::error::{HydrusError, Result, check_non_negative, check_positive};
 use crate::model::RobotModel;
 
 /// A pivot plan as a lookup table over the box angle.
@@ -186,10 +186,7 @@ impl MissionParams {
 
     /// Parses JSON and validates.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        let p: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            HydrusError::invalid(e.path().to_string(), "<parsed>", e.inner().to_string())
-        })?;
+        let p: Self = crate::error::parse_json(text)?;
         p.validate()?;
         Ok(p)
     }
@@ -214,9 +211,7 @@ impl MissionParams {
             ("saturation_time", self.saturation_time),
         ];
         for (f, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(HydrusError::invalid(f, v, "must be finite and > 0"));
-            }
+            check_positive(f, v)?;
         }
         let non_negative = [
             ("ground_time", self.ground_time),
@@ -226,9 +221,7 @@ impl MissionParams {
             ("grasp_lost_fraction", self.grasp_lost_fraction),
         ];
         for (f, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(HydrusError::invalid(f, v, "must be finite and >= 0"));
-            }
+            check_non_negative(f, v)?;
         }
         if !(0.0..90.0).contains(&self.takeoff_angle_deg) {
             return Err(HydrusError::invalid(
@@ -555,11 +548,7 @@ impl Controller for MissionController {
                 let (_, _, squeeze) = self.table.at(0.0);
                 let here = self.hold.get_or_insert(self.inter.flight().estimate().cog);
                 let here = *here;
-                (
-                    self.setpoint(here, Vector3::zeros(), &self.q_grasp.clone(), None, squeeze),
-                    false,
-                    true,
-                )
+                (self.setpoint(here, Vector3::zeros(), &self.q_grasp, None, squeeze), false, true)
             }
             Phase::TakeOff => {
                 let start = self.hold.unwrap_or_else(|| self.cog_at(0.0));
@@ -575,13 +564,7 @@ impl Controller for MissionController {
                 }
                 let compliant = p.admittance && p.compliant_takeoff;
                 (
-                    self.setpoint(
-                        position,
-                        Vector3::zeros(),
-                        &self.q_grasp.clone(),
-                        Some(f_r),
-                        squeeze,
-                    ),
+                    self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze),
                     compliant,
                     true,
                 )
@@ -605,7 +588,7 @@ impl Controller for MissionController {
                     self.setpoint(
                         self.cog_at(self.theta_cmd),
                         Vector3::zeros(),
-                        &self.q_grasp.clone(),
+                        &self.q_grasp,
                         Some(f_r),
                         squeeze,
                     ),
@@ -634,7 +617,7 @@ impl Controller for MissionController {
                     self.setpoint(
                         self.cog_at(self.theta_cmd),
                         v,
-                        &self.q_grasp.clone(),
+                        &self.q_grasp,
                         Some(f_r),
                         squeeze,
                     ),
@@ -663,11 +646,7 @@ impl Controller for MissionController {
                 if self.phase == Phase::Retreat && elapsed >= p.retreat_time {
                     self.enter(Phase::Done, t);
                 }
-                (
-                    self.setpoint(position, Vector3::zeros(), &self.q_open.clone(), None, 0.0),
-                    false,
-                    false,
-                )
+                (self.setpoint(position, Vector3::zeros(), &self.q_open, None, 0.0), false, false)
             }
         };
         self.inter.admittance_enabled = admittance;
@@ -675,7 +654,8 @@ impl Controller for MissionController {
         if !impedance {
             cmd.joint_mode = JointMode::Position;
         }
-        self.inter.flight_mut().setpoint_override = Some(sp.clone());
+        let f_d = sp.ee_force[0] + sp.ee_force[1];
+        self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
         if self.phase == Phase::Ground {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
@@ -689,7 +669,6 @@ impl Controller for MissionController {
         }
         let n = self.inter.signal_names().len();
         self.signals[..n].copy_from_slice(self.inter.signals());
-        let f_d = sp.ee_force[0] + sp.ee_force[1];
         let err = if self.phase == Phase::Pivot {
             (self.inter.force_estimate() - f_d).norm()
         } else {
