@@ -121,6 +121,51 @@ class PyClarabelPlan:
         return out
 
 
+class PyClarabelReduced:
+    """The same QP with the force balance substituted (x = [f_R, ε]), as hydrus_pivot solves it.
+
+    Python Clarabel at the settings hydrus_pivot uses, except the tolerance: without a polish
+    the interior point needs 1e-12 to agree with the exact optimum to 1e-6 N.
+    """
+
+    def __init__(self) -> None:
+        p = np.zeros((3, 3))
+        p[:2, :2] = 2 * (WR + WD)
+        self.p = sp.triu(sp.csc_matrix(p)).tocsc()
+        p_r0 = GEOM[0][0]
+        a = np.array([[-p_r0[1], p_r0[0], 0], [-1, MU, 1], [1, MU, 1], [0, 0, -1.0]])
+        self.a = sp.csc_matrix(a)
+        self.idx = [
+            next(i for i in range(self.a.indptr[c], self.a.indptr[c + 1]) if self.a.indices[i] == 0)
+            for c in (0, 1)
+        ]
+        self.b = np.array([0, MU * MG, MU * MG, 0.0])
+        self.q = np.zeros(3)
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.presolve_enable = False
+        st.input_sparse_dropzeros = False
+        st.max_step_fraction = 0.999
+        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-12
+        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(3)]
+        self.solver = clarabel.DefaultSolver(self.p, self.q, self.a, self.b, cones, st)
+
+    def run(self) -> np.ndarray:
+        prev = np.zeros(2)
+        out = np.empty((len(ANGLES), 2))
+        data = self.a.data.copy()
+        for k, (p_r, p_g) in enumerate(GEOM):
+            data[self.idx[0]], data[self.idx[1]] = -p_r[1], p_r[0]
+            self.b[0] = p_g[0] * MG
+            self.q[:2] = -2 * WD @ prev
+            self.q[2] = -W.v_eps
+            self.solver.update(q=self.q, A=data, b=self.b)
+            sol = self.solver.solve()
+            prev = np.asarray(sol.x[:2])
+            out[k] = prev
+        return out
+
+
 def main() -> str:
     ours = plan_pivot(BOX)
     prob, par, x = make_cvxpy()
@@ -129,19 +174,25 @@ def main() -> str:
     ref = pyc.run()
     err_cvx = float(np.abs(cvx - ours.grasp_force).max())
     err_pyc = float(np.abs(ref - ours.grasp_force).max())
+    pyr = PyClarabelReduced()
+    err_pyr = float(np.abs(pyr.run() - ours.grasp_force).max())
     err_exact = float(np.abs(plan_pivot(BOX, solver="exact").grasp_force - ours.grasp_force).max())
-    assert err_pyc < 1e-6 and err_exact < 1e-6, (err_pyc, err_exact)
+    assert max(err_pyc, err_pyr, err_exact) < 1e-6, (err_pyc, err_pyr, err_exact)
     n = len(ANGLES)
     rows: list[Timing] = [
         timeit("hydrus_pivot (Rust Clarabel, from Python)", lambda: plan_pivot(BOX), repeats=200),
         timeit("hydrus_pivot solver='exact'", lambda: plan_pivot(BOX, solver="exact"), repeats=500),
         timeit("Python clarabel, built once + update", pyc.run, repeats=30),
+        timeit("Python clarabel, reduced form (as ours)", pyr.run, repeats=30),
         timeit("cvxpy (DPP) + OSQP", lambda: run_cvxpy(prob, par, x), repeats=5, warmup=1),
     ]
     iters = int(ours.iterations.sum())
     notes = (
         f"\n\n{n} QPs per plan; our Clarabel needs {iters} interior-point iterations in all. "
-        f"Max |f_R| difference to ours: Python clarabel {err_pyc:.1e} N, exact path "
+        f"Ours: Clarabel to 1e-4, then an exact active-set polish; the Python peers run to "
+        f"1e-12, the tolerance they need to agree to 1e-6 N. "
+        f"Max |f_R| difference to ours: Python clarabel {err_pyc:.1e} N (reduced form "
+        f"{err_pyr:.1e} N), exact path "
         f"{err_exact:.1e} N, cvxpy+OSQP {err_cvx:.1e} N (OSQP is first-order; eps 1e-9)."
     )
     return (

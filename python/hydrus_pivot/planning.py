@@ -165,9 +165,11 @@ def plan_pivot(
         mu_ee: End-effector-box friction coefficient used for the squeeze force.
         squeeze_safety: Safety factor on the squeeze force (>= 1).
         min_margin: Smallest acceptable friction residual ε, N.
-        solver: ``"clarabel"`` (interior point, the reference) or ``"exact"`` (the closed-form
-            solution of the same QP: the forces satisfying (7)-(8) form a line, on which the
-            cost is a convex quadratic plus V_ε |f_R,x|; about 50x faster, agrees to 1e-6).
+        solver: ``"clarabel"`` (interior point to 1e-4, then an active-set polish that solves
+            the KKT system of the active constraints exactly and checks every KKT condition; the
+            reference) or ``"exact"`` (the closed-form solution of the same QP: the forces
+            satisfying (7)-(8) form a line, on which the cost is a convex quadratic plus
+            V_ε |f_R,x|; about 10x faster). The two agree to rounding (1e-14 N).
 
     Returns:
         The plan; nothing partial is ever returned.

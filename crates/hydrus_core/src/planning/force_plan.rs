@@ -14,14 +14,24 @@
 //!
 //! is solved with Clarabel, sequentially: the optimum at θ_k is `f_R,prev` at θ_{k+1}. Here f_R is
 //! the total force the two end effectors apply to the box, f_e the ground's force on it, ε the
-//! friction residual, and `a × b = a_x b_z − a_z b_x`. The solver and its matrices are built once;
-//! each step only rewrites the moment row of A, its right-hand side and the linear cost.
+//! friction residual, and `a × b = a_x b_z − a_z b_x`.
+//!
+//! How it is solved: the force balance (7) is substituted (`f_e = (0, m g) − f_R`), leaving three
+//! variables (f_R, ε), the moment row as the one equality and three inequalities. The solver and
+//! its matrices are built once; each step only rewrites the moment row of A, its right-hand side
+//! and the linear cost. Clarabel runs to a loose tolerance (1e-4) that identifies the active
+//! inequalities; an active-set polish then solves that equality-constrained QP's KKT system
+//! exactly and accepts it only when every KKT condition holds (primal feasibility, non-negative
+//! multipliers), so the returned optimum is exact to rounding. A step no active set settles is
+//! solved again by a second Clarabel instance at 1e-12.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
     SolverStatus, ZeroConeT,
 };
+
+use nalgebra::{SMatrix, SVector};
 
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::params::{BoxParams, GRAVITY};
@@ -55,7 +65,8 @@ pub enum WarmStart {
 /// Which solver runs each step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlanSolver {
-    /// The interior-point solver Clarabel (the reference).
+    /// The interior-point solver Clarabel (the reference), followed by an active-set polish
+    /// that makes its solution exact (see the module docs).
     Clarabel,
     /// The exact solution of the same QP: with (7) and (8) the feasible forces form a line
     /// `f_R = f_0 + t d`; the cost is a convex quadratic in t plus `V_ε |f_R,x(t)|`, minimised
@@ -208,30 +219,56 @@ pub fn box_points(b: &BoxParams, grasp_from_end: f64, theta: f64) -> ([f64; 2], 
     (at(b.length - grasp_from_end, b.height / 2.0), at(b.length / 2.0, b.height / 2.0))
 }
 
-/// Variable order: x = [f_R,x, f_R,z, f_e,x, f_e,z, ε].
-const NV: usize = 5;
+/// Variable order of the solved QP: x = [f_R,x, f_R,z, ε]. The force balance (7) is
+/// substituted, `f_e = (0, m g) − f_R`, so the QP has three variables, the moment row (8) as its
+/// only equality and three inequalities: the two cone rows (9)–(10) and `ε ≥ ε_min`.
+const NV: usize = 3;
+/// Constraint rows: 0 moment (zero cone), 1–2 cone, 3 `ε ≥ ε_min` (non-negative cone).
+const NC: usize = 4;
+/// Size of the polishing KKT system: primal variables and one multiplier per row.
+const NK: usize = NV + NC;
+
+/// Loose interior-point tolerance: the polish below makes the solution exact, so the IPM only
+/// has to identify the active set.
+const IPM_TOL: f64 = 1e-4;
+/// Tolerance of the fallback solve when no active set passes the KKT check (as tight as the
+/// optimum next to the friction kink needs: 1e-10 leaves 3e-6 N, 1e-12 leaves 1e-8 N).
+const TIGHT_TOL: f64 = 1e-12;
 
 struct Qp {
     solver: DefaultSolver<f64>,
+    /// Built on first need: the same QP at [`TIGHT_TOL`], for steps the polish cannot settle.
+    tight: Option<DefaultSolver<f64>>,
+    p: CscMatrix<f64>,
     a_nz: Vec<f64>,
+    a_structure: (Vec<usize>, Vec<usize>),
     /// Indices in `a_nz` of the moment row's two coefficients (columns f_R,x and f_R,z).
     moment_idx: [usize; 2],
     b: Vec<f64>,
     q: Vec<f64>,
+    /// Dense copies for the polish: P, A (row-major), and the solution it produced.
+    p_dense: [[f64; NV]; NV],
+    a_dense: [[f64; NV]; NC],
+    x: [f64; NV],
+    /// Whether the last step needed the tight solver.
+    tight_used: bool,
+    /// Force scale for the KKT tolerances, N.
+    scale: f64,
 }
 
-fn settings() -> DefaultSettings<f64> {
-    // Tiny problem: no presolve or zero dropping (keeps the structure for in-place updates),
-    // tight tolerances: the optimum sits next to the kink f_e,x = 0 of the friction reward, where
-    // 1e-10 leaves errors of 3e-6 N and 1e-12 brings them to 1e-8 N.
+fn settings(tol: f64) -> DefaultSettings<f64> {
+    // Tiny problem: no presolve or zero dropping (keeps the structure for in-place updates), no
+    // iterative refinement (the polish supplies the accuracy), long steps.
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
-        .max_iter(60)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
+        .iterative_refinement_enable(tol < IPM_TOL)
+        .max_step_fraction(0.999)
+        .max_iter(80)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
         .build()
         .expect("valid settings")
 }
@@ -249,47 +286,66 @@ impl Qp {
         p_r0: [f64; 2],
     ) -> Result<Self> {
         let h = add(w_r, w_delta);
+        let h01 = (h[0][1] + h[1][0]) / 2.0;
         // Upper triangle of P = 2 (W_R + W_δ) on (f_R,x, f_R,z).
         let p = CscMatrix::new(
             NV,
             NV,
-            vec![0, 1, 3, 3, 3, 3],
+            vec![0, 1, 3, 3],
             vec![0, 0, 1],
-            vec![2.0 * h[0][0], 2.0 * (h[0][1] + h[1][0]) / 2.0, 2.0 * h[1][1]],
+            vec![2.0 * h[0][0], 2.0 * h01, 2.0 * h[1][1]],
         );
-        // Rows: 0–1 force balance (7), 2 moment (8), 3–4 cone (9)–(10), 5 ε ≥ ε_min.
-        // Column-major entries (row, value); the moment row's coefficients are updated per step.
-        let cols: [Vec<(usize, f64)>; NV] = [
-            vec![(0, 1.0), (2, -p_r0[1])],
-            vec![(1, 1.0), (2, p_r0[0])],
-            vec![(0, 1.0), (3, 1.0), (4, -1.0)],
-            vec![(1, 1.0), (3, -mu), (4, -mu)],
-            vec![(3, 1.0), (4, 1.0), (5, -1.0)],
-        ];
+        let p_dense = [[2.0 * h[0][0], 2.0 * h01, 0.0], [2.0 * h01, 2.0 * h[1][1], 0.0], [0.0; 3]];
+        // Clarabel's form A x + s = b, s ∈ K, with f_e = (−f_R,x, m g − f_R,z):
+        //   (8)   −p_R,z f_R,x + p_R,x f_R,z        = p_g,x m g
+        //   (9)   −f_e,x + μ f_e,z − ε ≥ 0   ⇔  −f_R,x + μ f_R,z + ε ≤ μ m g
+        //   (10)   f_e,x + μ f_e,z − ε ≥ 0   ⇔   f_R,x + μ f_R,z + ε ≤ μ m g
+        //   ε ≥ ε_min                        ⇔  −ε ≤ −ε_min
+        let mut a_dense =
+            [[-p_r0[1], p_r0[0], 0.0], [-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]];
         let mut colptr = vec![0];
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
         let mut moment_idx = [0; 2];
-        for (j, col) in cols.iter().enumerate() {
-            for &(r, v) in col {
-                if r == 2 {
-                    moment_idx[j] = rowval.len();
+        for j in 0..NV {
+            for (r, row) in a_dense.iter().enumerate() {
+                // Keep the moment row's entries even when zero: they are rewritten per step.
+                if row[j] != 0.0 || (r == 0 && j < 2) {
+                    if r == 0 {
+                        moment_idx[j] = rowval.len();
+                    }
+                    rowval.push(r);
+                    nzval.push(row[j]);
                 }
-                rowval.push(r);
-                nzval.push(v);
             }
             colptr.push(rowval.len());
         }
-        let a = CscMatrix::new(6, NV, colptr, rowval, nzval.clone());
-        let b = vec![0.0, mg, 0.0, 0.0, 0.0, -min_margin];
+        let a = CscMatrix::new(NC, NV, colptr.clone(), rowval.clone(), nzval.clone());
+        let b = vec![0.0, mu * mg, mu * mg, -min_margin];
         let q = vec![0.0; NV];
-        let cones = [ZeroConeT(3), NonnegativeConeT(3)];
-        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings())
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones(), settings(IPM_TOL))
             .map_err(|e| HydrusError::Numerical(format!("building the force QP: {e}")))?;
-        Ok(Self { solver, a_nz: nzval, moment_idx, b, q })
+        a_dense[0] = [0.0; NV];
+        Ok(Self {
+            solver,
+            tight: None,
+            p,
+            a_nz: nzval,
+            a_structure: (colptr, rowval),
+            moment_idx,
+            b,
+            q,
+            p_dense,
+            a_dense,
+            x: [0.0; NV],
+            tight_used: false,
+            scale: mg.max(1.0),
+        })
     }
 
-    /// Solves at grasp point `p_r`, CoM `p_g` with reference force `prev`.
+    /// Solves at grasp point `p_r`, CoM `p_g` with reference force `prev`; the solution is in
+    /// `self.x`, the interior-point solver's record in `self.solver.solution` (or the tight
+    /// solver's, see [`Qp::solution`]).
     fn solve(
         &mut self,
         p_r: [f64; 2],
@@ -302,18 +358,124 @@ impl Qp {
         // Moment row: p_R,x f_R,z − p_R,z f_R,x = p_g,x m g.
         self.a_nz[self.moment_idx[0]] = -p_r[1];
         self.a_nz[self.moment_idx[1]] = p_r[0];
-        self.b[2] = p_g[0] * mg;
+        self.a_dense[0] = [-p_r[1], p_r[0], 0.0];
+        self.b[0] = p_g[0] * mg;
         // Linear cost: −2 W_δ f_prev on f_R, −V_ε on ε.
         self.q[0] = -2.0 * (w_delta[0][0] * prev[0] + w_delta[0][1] * prev[1]);
         self.q[1] = -2.0 * (w_delta[1][0] * prev[0] + w_delta[1][1] * prev[1]);
-        self.q[4] = -v_eps;
+        self.q[2] = -v_eps;
+        self.tight_used = false;
         let s = &mut self.solver;
         s.update_A(&self.a_nz).map_err(|e| e.to_string())?;
         s.update_b(&self.b).map_err(|e| e.to_string())?;
         s.update_q(&self.q).map_err(|e| e.to_string())?;
         s.solve();
+        if !matches!(s.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            return Ok(());
+        }
+        if let Some(x) = self.polish() {
+            self.x = x;
+            return Ok(());
+        }
+        // No active set passes the KKT check (a degenerate vertex the loose solve could not
+        // resolve): solve again at the tight tolerance and keep that solution.
+        self.solve_tight()
+    }
+
+    /// Solves the current data with the tight solver (built on first use) and keeps its
+    /// solution.
+    fn solve_tight(&mut self) -> std::result::Result<(), String> {
+        if self.tight.is_none() {
+            let (colptr, rowval) = self.a_structure.clone();
+            let a = CscMatrix::new(NC, NV, colptr, rowval, self.a_nz.clone());
+            let t =
+                DefaultSolver::new(&self.p, &self.q, &a, &self.b, &cones(), settings(TIGHT_TOL))
+                    .map_err(|e| e.to_string())?;
+            self.tight = Some(t);
+        }
+        let t = self.tight.as_mut().expect("built above");
+        t.update_A(&self.a_nz).map_err(|e| e.to_string())?;
+        t.update_b(&self.b).map_err(|e| e.to_string())?;
+        t.update_q(&self.q).map_err(|e| e.to_string())?;
+        t.solve();
+        self.x = [t.solution.x[0], t.solution.x[1], t.solution.x[2]];
+        self.tight_used = true;
         Ok(())
     }
+
+    /// The interior-point record of the last solve (the tight solver's if it ran).
+    fn solution(&self) -> &clarabel::solver::DefaultSolution<f64> {
+        match (&self.tight, self.tight_used) {
+            (Some(t), true) => &t.solution,
+            _ => &self.solver.solution,
+        }
+    }
+
+    /// Active-set polish of the interior-point solution: guesses the active inequalities from
+    /// the slacks and multipliers (`z_i > s_i`), solves the KKT system of that equality-
+    /// constrained QP exactly, and accepts it only if it is primal feasible and its multipliers
+    /// are non-negative — then it satisfies every KKT condition and is the optimum of the convex
+    /// QP. The guess comes first; the other subsets of the three inequalities follow.
+    fn polish(&self) -> Option<[f64; NV]> {
+        let sol = &self.solver.solution;
+        let guess: u8 = (1..NC).filter(|&i| sol.z[i] > sol.s[i]).fold(0, |m, i| m | 1 << (i - 1));
+        let tol = 1e-9 * self.scale;
+        let order = std::iter::once(guess).chain((0..1u8 << (NC - 1)).filter(|&m| m != guess));
+        for mask in order {
+            let active = |i: usize| i == 0 || mask & (1 << (i - 1)) != 0;
+            let mut k = SMatrix::<f64, NK, NK>::zeros();
+            let mut rhs = SVector::<f64, NK>::zeros();
+            for r in 0..NV {
+                for c in 0..NV {
+                    k[(r, c)] = self.p_dense[r][c];
+                }
+                for i in 0..NC {
+                    k[(r, NV + i)] = self.a_dense[i][r];
+                }
+                rhs[r] = -self.q[r];
+            }
+            for i in 0..NC {
+                if active(i) {
+                    for c in 0..NV {
+                        k[(NV + i, c)] = self.a_dense[i][c];
+                    }
+                    rhs[NV + i] = self.b[i];
+                } else {
+                    k[(NV + i, NV + i)] = 1.0;
+                }
+            }
+            let Some(v) = k.lu().solve(&rhs) else { continue };
+            if !v.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let x = [v[0], v[1], v[2]];
+            let feasible = (0..NC).all(|i| {
+                let slack = self.b[i] - (0..NV).map(|c| self.a_dense[i][c] * x[c]).sum::<f64>();
+                if i == 0 {
+                    slack.abs() <= tol
+                } else if active(i) {
+                    v[NV + i] >= -tol && slack.abs() <= tol
+                } else {
+                    slack >= -tol
+                }
+            });
+            // Stationarity is solved for; a near-singular system shows in its residual.
+            let stationary = (0..NV).all(|r| {
+                let g = (0..NV).map(|c| self.p_dense[r][c] * x[c]).sum::<f64>()
+                    + self.q[r]
+                    + (0..NC).map(|i| self.a_dense[i][r] * v[NV + i]).sum::<f64>();
+                g.abs() <= tol
+            });
+            if feasible && stationary {
+                return Some(x);
+            }
+        }
+        None
+    }
+}
+
+fn cones() -> [clarabel::solver::SupportedConeT<f64>; 2] {
+    [ZeroConeT(1), NonnegativeConeT(NC - 1)]
 }
 
 /// Runs Alg. 1 for box `b` with options `opts`; nothing partial is returned on failure.
@@ -407,13 +569,13 @@ impl Stepper {
             Stepper::Clarabel(qp) => {
                 qp.solve(p_r, p_g, prev, &w.w_delta, w.v_eps, mg)
                     .map_err(HydrusError::Numerical)?;
-                check_status(&qp.solver, theta, opts)?;
-                let sol = &qp.solver.solution;
-                let x = &sol.x;
+                check_status(qp.solution(), theta, opts)?;
+                let sol = qp.solution();
+                let x = qp.x;
                 Ok(StepResult {
                     f_r: [x[0], x[1]],
-                    f_e: [x[2], x[3]],
-                    eps: x[4],
+                    f_e: [-x[0], mg - x[1]],
+                    eps: x[2],
                     iterations: sol.iterations,
                     status: format!("{:?}", sol.status),
                     solve_time: sol.solve_time,
@@ -522,8 +684,12 @@ fn margin_infeasible(theta: f64, opts: &PlanOptions) -> HydrusError {
     ))
 }
 
-fn check_status(s: &DefaultSolver<f64>, theta: f64, opts: &PlanOptions) -> Result<()> {
-    match s.solution.status {
+fn check_status(
+    s: &clarabel::solver::DefaultSolution<f64>,
+    theta: f64,
+    opts: &PlanOptions,
+) -> Result<()> {
+    match s.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             Err(margin_infeasible(theta, opts))
@@ -591,6 +757,56 @@ mod tests {
                     assert_abs_diff_eq!(a.ground_force[k][i], e.ground_force[k][i], epsilon = 1e-6);
                 }
                 assert_abs_diff_eq!(a.friction_residual[k], e.friction_residual[k], epsilon = 1e-6);
+            }
+        }
+    }
+
+    /// The polish settles every step of these plans from the loose interior-point solution
+    /// (no tight fallback), and the result is the exact optimum: it agrees with the closed form
+    /// to 1e-9 N where the tight interior-point solve reached 1e-8 N.
+    #[test]
+    fn polish_settles_every_step_exactly() {
+        for (mu, v, wd, margin, step) in [
+            (0.5, 1.0, 10.0, 0.0, 1.0),
+            (0.3, 2.0, 1.0, 0.0, 0.5),
+            (0.8, 0.5, 50.0, 0.5, 2.0),
+            (0.5, 1.0, 0.0, 1.0, 1.0),
+            (1.2, 1.0, 10.0, 0.0, 0.25),
+        ] {
+            let b = BoxParams { mu, ..BoxParams::paper() };
+            let weights = PlannerWeights {
+                v_eps: v,
+                w_delta: [[wd, 0.2 * wd], [0.2 * wd, 1.5 * wd]],
+                ..Default::default()
+            };
+            let opts = PlanOptions {
+                min_margin: margin,
+                step_deg: step,
+                weights,
+                ..PlanOptions::for_box(&b)
+            };
+            let mg = b.mass * opts.gravity;
+            let w = &opts.weights;
+            let (p_r0, _) = box_points(&b, opts.grasp_from_end, 0.0);
+            let mut qp = Qp::new(mu, &w.w_r, &w.w_delta, margin, mg, p_r0).unwrap();
+            let exact =
+                plan_pivot(&b, &PlanOptions { solver: PlanSolver::Exact, ..opts.clone() }).unwrap();
+            let mut prev = [0.0; 2];
+            for k in 0..exact.angle.len() {
+                let (p_r, p_g) = box_points(&b, opts.grasp_from_end, exact.angle[k]);
+                qp.solve(p_r, p_g, prev, &w.w_delta, w.v_eps, mg).unwrap();
+                assert!(!qp.tight_used, "μ {mu}: step {k} needed the tight solve");
+                for i in 0..2 {
+                    assert_abs_diff_eq!(qp.x[i], exact.grasp_force[k][i], epsilon = 1e-9);
+                }
+                assert_abs_diff_eq!(qp.x[2], exact.friction_residual[k], epsilon = 1e-9);
+                // The fallback (tight interior point, no polish) lands on the same optimum.
+                let polished = qp.x;
+                qp.solve_tight().unwrap();
+                for i in 0..NV {
+                    assert_abs_diff_eq!(qp.x[i], polished[i], epsilon = 1e-7);
+                }
+                prev = exact.grasp_force[k];
             }
         }
     }
