@@ -4,9 +4,9 @@
 use hydrus_core::RobotModel;
 use hydrus_core::planning::grasp_config::{
     AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights, GridOutput,
-    evaluate_grid as core_grid, evaluate_grid_to, optimize_grasp as core_optimize,
+    evaluate_grid_to, optimize_grasp as core_optimize,
 };
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -69,42 +69,39 @@ pub fn evaluate_grid<'py>(
     }
     let rows = arr.shape()[0];
     let q = arr.as_slice()?;
-    if let Some(d) = out {
-        // Reuse the caller's arrays (e.g. the previous result): no fresh memory to fault in.
-        let mut th = out_array::<f64>(d, "hover_thrust", &[rows, n])?;
-        let mut var = out_array::<f64>(d, "thrust_variance", &[rows])?;
-        let mut au = out_array::<f64>(d, "authority", &[rows, 3])?;
-        let mut re = out_array::<u8>(d, "reason_code", &[rows])?;
-        let mut jt = out_array::<f64>(d, "joint_torque", &[rows, nj])?;
-        let mut fe = out_array::<bool>(d, "feasible", &[rows])?;
-        let slices = GridOutput {
-            hover_thrust: th.as_slice_mut()?,
-            thrust_variance: var.as_slice_mut()?,
-            authority: au.as_slice_mut()?,
-            reason: re.as_slice_mut()?,
-            joint_torque: jt.as_slice_mut()?,
-        };
-        let feasible = fe.as_slice_mut()?;
-        py.detach(|| {
-            evaluate_grid_to(model, q, slices)?;
-            Ok::<(), hydrus_core::HydrusError>(())
-        })
-        .map_err(to_py)?;
-        for (f, r) in feasible.iter_mut().zip(re.as_slice()?) {
-            *f = *r == 0;
+    // Fresh results are numpy arrays (numpy asks the kernel for huge pages on large arrays,
+    // which the workers then fault in 512× less often than Rust's 4 KiB pages); `out` reuses
+    // the caller's arrays (e.g. the previous result) and faults in nothing.
+    let d = match out {
+        Some(d) => d.clone(),
+        None => {
+            let d = PyDict::new(py);
+            d.set_item("hover_thrust", PyArray2::<f64>::zeros(py, [rows, n], false))?;
+            d.set_item("thrust_variance", PyArray1::<f64>::zeros(py, rows, false))?;
+            d.set_item("authority", PyArray2::<f64>::zeros(py, [rows, 3], false))?;
+            d.set_item("feasible", PyArray1::<bool>::zeros(py, rows, false))?;
+            d.set_item("reason_code", PyArray1::<u8>::zeros(py, rows, false))?;
+            d.set_item("reason_names", GRID_REASONS.to_vec())?;
+            d.set_item("joint_torque", PyArray2::<f64>::zeros(py, [rows, nj], false))?;
+            d
         }
-        return Ok(d.clone());
-    }
-    let g = py.detach(|| core_grid(model, q)).map_err(to_py)?;
-    let d = PyDict::new(py);
-    d.set_item("hover_thrust", array2(py, rows, n, g.hover_thrust)?)?;
-    d.set_item("thrust_variance", PyArray1::from_vec(py, g.thrust_variance))?;
-    d.set_item("authority", array2(py, rows, 3, g.authority)?)?;
-    let feasible: Vec<bool> = g.reason.iter().map(|r| *r == 0).collect();
-    d.set_item("feasible", PyArray1::from_vec(py, feasible))?;
-    d.set_item("reason_code", PyArray1::from_vec(py, g.reason))?;
-    d.set_item("reason_names", GRID_REASONS.to_vec())?;
-    d.set_item("joint_torque", array2(py, rows, nj, g.joint_torque)?)?;
+    };
+    let mut th = out_array::<f64>(&d, "hover_thrust", &[rows, n])?;
+    let mut var = out_array::<f64>(&d, "thrust_variance", &[rows])?;
+    let mut au = out_array::<f64>(&d, "authority", &[rows, 3])?;
+    let mut re = out_array::<u8>(&d, "reason_code", &[rows])?;
+    let mut jt = out_array::<f64>(&d, "joint_torque", &[rows, nj])?;
+    let mut fe = out_array::<bool>(&d, "feasible", &[rows])?;
+    let slices = GridOutput {
+        hover_thrust: th.as_slice_mut()?,
+        thrust_variance: var.as_slice_mut()?,
+        authority: au.as_slice_mut()?,
+        reason: re.as_slice_mut()?,
+        feasible: fe.as_slice_mut()?,
+        joint_torque: jt.as_slice_mut()?,
+    };
+    py.detach(|| evaluate_grid_to(model, q, slices)).map_err(to_py)?;
+    drop((th, var, au, re, jt, fe));
     Ok(d)
 }
 

@@ -32,21 +32,42 @@ const C: [f64; 6] = [
     -1.135_964_755_778_819_482_65e-11,
 ];
 
+/// `a b + c`, fused (one rounding, one instruction) when `F` (the CPU has FMA), else two
+/// roundings: the kernels are instantiated for both so that no CPU pays for a software FMA.
+#[inline(always)]
+pub(crate) fn madd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F { a.mul_add(b, c) } else { a * b + c }
+}
+
+/// Whether this CPU fuses multiply–add in hardware (the choice of `F` in [`madd`]).
+pub(crate) fn has_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        cfg!(target_arch = "aarch64")
+    }
+}
+
 /// Largest |x| for which [`sin_cos`] is used; beyond it (or for NaN) callers fall back to libm.
 pub(crate) const SIN_COS_RANGE: f64 = 1.0e5;
 
 /// `(sin x, cos x)` for |x| < [`SIN_COS_RANGE`], within 2 ulp of libm: Cody–Waite reduction by
 /// π/2, fdlibm's polynomials on [−π/4, π/4], and the quadrant applied with bit masks.
 #[inline(always)]
-pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+pub(crate) fn sin_cos<const F: bool>(x: f64) -> (f64, f64) {
     let kf = x * FRAC_2_PI + MAGIC;
     let k = kf.to_bits();
     let kf = kf - MAGIC;
     let r = (x - kf * PIO2_HI) - kf * PIO2_LO;
     let z = r * r;
-    let s = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
-    let c = 1.0 - 0.5 * z
-        + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
+    let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
+    let ps = m(z, m(z, m(z, m(z, m(z, S[5], S[4]), S[3]), S[2]), S[1]), S[0]);
+    let pc = m(z, m(z, m(z, m(z, m(z, C[5], C[4]), C[3]), C[2]), C[1]), C[0]);
+    let s = m(r * z, ps, r);
+    let c = m(z * z, pc, 1.0 - 0.5 * z);
     // Quadrant k mod 4: 0 (s, c), 1 (c, −s), 2 (−s, −c), 3 (−c, s).
     let odd = (k & 1).wrapping_neg();
     let neg = (k & 2) << 62;
@@ -65,14 +86,16 @@ mod tests {
         let mut worst = 0.0f64;
         let mut x = -40.0;
         while x < 40.0 {
-            let (s, c) = sin_cos(x);
+            let (s, c) = sin_cos::<false>(x);
+            let (sf, cf) = sin_cos::<true>(x);
+            worst = worst.max((sf - s).abs()).max((cf - c).abs());
             let (s0, c0) = x.sin_cos();
             worst = worst.max((s - s0).abs()).max((c - c0).abs());
             x += 0.000_731;
         }
         assert!(worst < 4e-16, "{worst:e}");
         for x in [0.0, -0.0, std::f64::consts::FRAC_PI_2, -std::f64::consts::PI, 1e4 + 0.3] {
-            let (s, c) = sin_cos(x);
+            let (s, c) = sin_cos::<false>(x);
             assert!((s - x.sin()).abs() < 1e-12 && (c - x.cos()).abs() < 1e-12, "{x}");
         }
     }

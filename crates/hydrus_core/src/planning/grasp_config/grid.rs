@@ -8,8 +8,10 @@
 //!
 //! For the quad (n = 4) a dedicated kernel runs eight rows at a time in lanes the compiler can
 //! vectorise, inlined (through `pulp`'s run-time dispatch, no `unsafe` here) into code built for
-//! the widest instructions the CPU has: AVX-512 or AVX2 + FMA where available, SSE2 otherwise
-//! (the results are the same: no fused or reordered arithmetic). It uses a branch-free
+//! the widest instructions the CPU has: AVX-512 or AVX2 + FMA where available, SSE2 otherwise.
+//! Multiply–adds are fused where the CPU has FMA (a quarter of the kernel's time), so results
+//! differ between CPUs with and without FMA by rounding only (1e-16 relative; both are checked
+//! against the model). It uses a branch-free
 //! `sin_cos`, the kinematics reduced to the plane, and the allocation
 //! inverted through the null space of its two constant rows: with `Q = [A; K]`, where
 //! `A = [p_y; −p_x]` depends on q and `K = [c; 1]` does not, and `N` (4×2) an orthonormal basis of
@@ -23,7 +25,7 @@
 use nalgebra::{Matrix4, Vector3};
 use rayon::prelude::*;
 
-use super::fastmath::{SIN_COS_RANGE, sin_cos};
+use super::fastmath::{SIN_COS_RANGE, has_fma, madd, sin_cos};
 use crate::error::{HydrusError, Result};
 use crate::model::{
     Configuration, Infeasibility, JOINT_LIMIT_TOLERANCE, RobotModel, SINGULAR_RATIO,
@@ -57,6 +59,8 @@ pub struct GridEvaluation {
     pub authority: Vec<f64>,
     /// First reason the row cannot hover, as an index into [`GRID_REASONS`] (0: feasible), M.
     pub reason: Vec<u8>,
+    /// Whether the row can hover (`reason == 0`), M.
+    pub feasible: Vec<bool>,
     /// Hover joint statics (rotor drag moments about the joint axes), N·m, M × (n − 1).
     pub joint_torque: Vec<f64>,
 }
@@ -121,6 +125,7 @@ pub fn evaluate_grid_into(
     fresh(&mut out.authority, rows * 3);
     fresh(&mut out.joint_torque, rows * (n - 1));
     zeroed(&mut out.reason, rows);
+    zeroed(&mut out.feasible, rows);
     evaluate_grid_to(
         model,
         q_batch,
@@ -129,6 +134,7 @@ pub fn evaluate_grid_into(
             thrust_variance: &mut out.thrust_variance,
             authority: &mut out.authority,
             reason: &mut out.reason,
+            feasible: &mut out.feasible,
             joint_torque: &mut out.joint_torque,
         },
     )
@@ -145,6 +151,8 @@ pub struct GridOutput<'a> {
     pub authority: &'a mut [f64],
     /// Reason codes ([`GRID_REASONS`]), M.
     pub reason: &'a mut [u8],
+    /// Feasibility (`reason == 0`), M.
+    pub feasible: &'a mut [bool],
     /// Hover joint statics, N·m, M × (n − 1).
     pub joint_torque: &'a mut [f64],
 }
@@ -166,6 +174,12 @@ fn batch_rows(model: &RobotModel, q_batch: &[f64]) -> Result<usize> {
 /// batches, so that no fresh memory has to be faulted in). Errors name the slice whose length
 /// does not match the batch.
 pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>) -> Result<()> {
+    grid_with(model, q_batch, out, has_fma())
+}
+
+/// [`evaluate_grid_to`] with the quad kernel's multiply–adds fused (`fma`, needs hardware FMA
+/// to be fast) or not; the two differ by rounding only.
+fn grid_with(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>, fma: bool) -> Result<()> {
     let n = model.n_links();
     let nj = n - 1;
     let rows = batch_rows(model, q_batch)?;
@@ -174,6 +188,7 @@ pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>
         ("out.thrust_variance", out.thrust_variance.len(), rows),
         ("out.authority", out.authority.len(), rows * 3),
         ("out.reason_code", out.reason.len(), rows),
+        ("out.feasible", out.feasible.len(), rows),
         ("out.joint_torque", out.joint_torque.len(), rows * nj),
     ] {
         if len != want {
@@ -184,7 +199,7 @@ pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>
             ));
         }
     }
-    let quad = QuadKernel::new(model);
+    let quad = QuadKernel::new(model, fma);
     let arch = pulp::Arch::new();
     let chunks = q_batch
         .par_chunks(CHUNK * nj)
@@ -193,15 +208,22 @@ pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>
         .zip(out.authority.par_chunks_mut(CHUNK * 3))
         .zip(out.reason.par_chunks_mut(CHUNK))
         .zip(out.joint_torque.par_chunks_mut(CHUNK * nj))
+        .zip(out.feasible.par_chunks_mut(CHUNK))
         .enumerate();
     chunks.try_for_each_init(
         Configuration::default,
-        |cfg, (k, (((((q, th), var), au), re), jt))| {
+        |cfg, (k, ((((((q, th), var), au), re), jt), fe))| {
             let mut rows = Rows { first: k * CHUNK, q, th, var, au, re, jt, n };
             match &quad {
-                Some(kernel) => arch.dispatch(QuadJob { kernel, model, rows: &mut rows, cfg }),
-                None => (0..rows.re.len()).try_for_each(|r| generic_row(model, &mut rows, r, cfg)),
+                Some(kernel) => arch.dispatch(QuadJob { kernel, model, rows: &mut rows, cfg })?,
+                None => {
+                    (0..rows.re.len()).try_for_each(|r| generic_row(model, &mut rows, r, cfg))?
+                }
             }
+            for (f, r) in fe.iter_mut().zip(rows.re.iter()) {
+                *f = *r == 0;
+            }
+            Ok(())
         },
     )
 }
@@ -258,7 +280,11 @@ impl pulp::WithSimd for QuadJob<'_, '_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
-        self.kernel.run(self.model, self.rows, self.cfg)
+        if self.kernel.fma {
+            self.kernel.run::<true>(self.model, self.rows, self.cfg)
+        } else {
+            self.kernel.run::<false>(self.model, self.rows, self.cfg)
+        }
     }
 }
 
@@ -285,10 +311,12 @@ struct QuadKernel {
     nb: [[f64; 2]; 4],
     /// ‖K‖_F².
     k_norm2: f64,
+    /// Fused multiply–add in hardware ([`madd`]).
+    fma: bool,
 }
 
 impl QuadKernel {
-    fn new(model: &RobotModel) -> Option<Self> {
+    fn new(model: &RobotModel, fma: bool) -> Option<Self> {
         if model.n_links() != 4 {
             return None;
         }
@@ -344,19 +372,25 @@ impl QuadKernel {
             kp,
             nb,
             k_norm2: s2 + 4.0,
+            fma,
         })
     }
 
     /// Runs the chunk in blocks of [`LANES`] rows; the tail and the rare rows the kernel cannot
     /// decide go through the model.
     #[inline(always)]
-    fn run(&self, model: &RobotModel, rows: &mut Rows<'_>, cfg: &mut Configuration) -> Result<()> {
+    fn run<const F: bool>(
+        &self,
+        model: &RobotModel,
+        rows: &mut Rows<'_>,
+        cfg: &mut Configuration,
+    ) -> Result<()> {
         let m = rows.re.len();
         let mut r = 0;
         while r + LANES <= m {
             let q = &rows.q[r * 3..(r + LANES) * 3];
             if q.iter().all(|v| v.abs() < SIN_COS_RANGE) {
-                let fallback = self.block(r, rows);
+                let fallback = self.block::<F>(r, rows);
                 for (l, &f) in fallback.iter().enumerate() {
                     if f {
                         generic_row(model, rows, r + l, cfg)?;
@@ -377,8 +411,9 @@ impl QuadKernel {
 
     /// Rows `r .. r + LANES`; returns which lanes must be recomputed by the model.
     #[inline(always)]
-    fn block(&self, r: usize, rows: &mut Rows<'_>) -> [bool; LANES] {
+    fn block<const F: bool>(&self, r: usize, rows: &mut Rows<'_>) -> [bool; LANES] {
         const L: usize = LANES;
+        let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
         let q = &rows.q[r * 3..(r + L) * 3];
         let q0: [f64; L] = std::array::from_fn(|l| q[3 * l]);
         let q1: [f64; L] = std::array::from_fn(|l| q[3 * l + 1]);
@@ -391,17 +426,17 @@ impl QuadKernel {
             let y3 = y2 + q2[l];
             cs[0][l] = 1.0;
             sn[0][l] = 0.0;
-            (sn[1][l], cs[1][l]) = sin_cos(q0[l]);
-            (sn[2][l], cs[2][l]) = sin_cos(y2);
-            (sn[3][l], cs[3][l]) = sin_cos(y3);
+            (sn[1][l], cs[1][l]) = sin_cos::<F>(q0[l]);
+            (sn[2][l], cs[2][l]) = sin_cos::<F>(y2);
+            (sn[3][l], cs[3][l]) = sin_cos::<F>(y3);
         }
         let ll = self.l;
         let mut ox = [[0.0; L]; 4];
         let mut oy = [[0.0; L]; 4];
         for i in 1..4 {
             for l in 0..L {
-                ox[i][l] = ox[i - 1][l] + cs[i - 1][l] * ll;
-                oy[i][l] = oy[i - 1][l] + sn[i - 1][l] * ll;
+                ox[i][l] = m(cs[i - 1][l], ll, ox[i - 1][l]);
+                oy[i][l] = m(sn[i - 1][l], ll, oy[i - 1][l]);
             }
         }
         // CoG: linear in the link directions (coefficients precomputed); rotors (root frame).
@@ -414,10 +449,10 @@ impl QuadKernel {
             let [px, py] = self.rotor[i];
             for l in 0..L {
                 let (c, s) = (cs[i][l], sn[i][l]);
-                gx[l] += ga * c - gb * s;
-                gy[l] += ga * s + gb * c;
-                rx[i][l] = ox[i][l] + (c * px - s * py);
-                ry[i][l] = oy[i][l] + (s * px + c * py);
+                gx[l] = m(ga, c, m(-gb, s, gx[l]));
+                gy[l] = m(ga, s, m(gb, c, gy[l]));
+                rx[i][l] = m(c, px, m(-s, py, ox[i][l]));
+                ry[i][l] = m(s, px, m(c, py, oy[i][l]));
             }
         }
         // In the root frame, A = [r_y; −r_x]. The CoG drops out of A N because 1ᵀN = 0 (the
@@ -432,11 +467,11 @@ impl QuadKernel {
             for l in 0..L {
                 let a = [ry[i][l], -rx[i][l]];
                 let (dx, dy) = (rx[i][l] - gx[l], ry[i][l] - gy[l]);
-                qn2[l] += dx * dx + dy * dy;
+                qn2[l] = m(dx, dx, m(dy, dy, qn2[l]));
                 for rr in 0..2 {
                     for c in 0..2 {
-                        an[rr][c][l] += a[rr] * nb[c];
-                        bk[rr][c][l] += a[rr] * kp[c];
+                        an[rr][c][l] = m(a[rr], nb[c], an[rr][c][l]);
+                        bk[rr][c][l] = m(a[rr], kp[c], bk[rr][c][l]);
                     }
                 }
             }
@@ -445,28 +480,28 @@ impl QuadKernel {
         let mut inv = [[[0.0; L]; 4]; 4];
         let mut fallback = [false; L];
         for l in 0..L {
-            let det = an[0][0][l] * an[1][1][l] - an[0][1][l] * an[1][0][l];
+            let det = m(an[0][0][l], an[1][1][l], -(an[0][1][l] * an[1][0][l]));
             let g =
                 [[an[1][1][l] / det, -an[0][1][l] / det], [-an[1][0][l] / det, an[0][0][l] / det]];
             let (cb, sb) = (cs[b][l], sn[b][l]);
             let gc = [
-                [g[0][0] * cb + g[0][1] * sb, -g[0][0] * sb + g[0][1] * cb],
-                [g[1][0] * cb + g[1][1] * sb, -g[1][0] * sb + g[1][1] * cb],
+                [m(g[0][0], cb, g[0][1] * sb), m(-g[0][0], sb, g[0][1] * cb)],
+                [m(g[1][0], cb, g[1][1] * sb), m(-g[1][0], sb, g[1][1] * cb)],
             ];
             let bt = [bk[0][1][l] - gy[l], bk[1][1][l] + gx[l]];
             let mut in2 = 0.0;
             for i in 0..4 {
                 let nb = self.nb[i];
-                let ng = [nb[0] * g[0][0] + nb[1] * g[1][0], nb[0] * g[0][1] + nb[1] * g[1][1]];
+                let ng = [m(nb[0], g[0][0], nb[1] * g[1][0]), m(nb[0], g[0][1], nb[1] * g[1][1])];
                 let row = [
-                    nb[0] * gc[0][0] + nb[1] * gc[1][0],
-                    nb[0] * gc[0][1] + nb[1] * gc[1][1],
-                    self.kp[i][0] - (ng[0] * bk[0][0][l] + ng[1] * bk[1][0][l]),
-                    self.kp[i][1] - (ng[0] * bt[0] + ng[1] * bt[1]),
+                    m(nb[0], gc[0][0], nb[1] * gc[1][0]),
+                    m(nb[0], gc[0][1], nb[1] * gc[1][1]),
+                    self.kp[i][0] - m(ng[0], bk[0][0][l], ng[1] * bk[1][0][l]),
+                    self.kp[i][1] - m(ng[0], bt[0], ng[1] * bt[1]),
                 ];
                 for k in 0..4 {
                     inv[i][k][l] = row[k];
-                    in2 += row[k] * row[k];
+                    in2 = m(row[k], row[k], in2);
                 }
             }
             let limit = 0.99 / SINGULAR_RATIO;
@@ -487,28 +522,28 @@ impl QuadKernel {
         for l in 0..L {
             let mean = (f[0][l] + f[1][l] + f[2][l] + f[3][l]) / 4.0;
             let d = [f[0][l] - mean, f[1][l] - mean, f[2][l] - mean, f[3][l] - mean];
-            var[l] = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3]) / 4.0;
+            var[l] = m(d[0], d[0], m(d[1], d[1], m(d[2], d[2], d[3] * d[3]))) / 4.0;
             let out = |v: f64| (v < self.jmin) | (v > self.jmax);
             let joint = out(q0[l]) | out(q1[l]) | out(q2[l]);
             let d2 = |i: usize, j: usize| {
                 let (dx, dy) = (rx[i][l] - rx[j][l], ry[i][l] - ry[j][l]);
-                dx * dx + dy * dy
+                m(dx, dx, dy * dy)
             };
             let g2 = self.guard2;
             let mut collide = (d2(0, 2) < g2) | (d2(0, 3) < g2) | (d2(1, 3) < g2);
             if let Some((head, tail, ge2, ee2)) = self.ee {
                 let (c, s) = (cs[3][l], sn[3][l]);
-                let tx = ox[3][l] + (c * tail[0] - s * tail[1]);
-                let ty = oy[3][l] + (s * tail[0] + c * tail[1]);
+                let tx = m(c, tail[0], m(-s, tail[1], ox[3][l]));
+                let ty = m(s, tail[0], m(c, tail[1], oy[3][l]));
                 let dp = |x: f64, y: f64, i: usize| {
                     let (dx, dy) = (x - rx[i][l], y - ry[i][l]);
-                    dx * dx + dy * dy
+                    m(dx, dx, dy * dy)
                 };
                 let (hx, hy) = (head[0], head[1]);
                 collide |= (dp(hx, hy, 1) < ge2) | (dp(hx, hy, 2) < ge2) | (dp(hx, hy, 3) < ge2);
                 collide |= (dp(tx, ty, 0) < ge2) | (dp(tx, ty, 1) < ge2) | (dp(tx, ty, 2) < ge2);
                 let (dx, dy) = (hx - tx, hy - ty);
-                collide |= dx * dx + dy * dy < ee2;
+                collide |= m(dx, dx, dy * dy) < ee2;
             }
             let out_f = |v: f64| (v < self.fmin) | (v > self.fmax);
             let thrust = out_f(f[0][l]) | out_f(f[1][l]) | out_f(f[2][l]) | out_f(f[3][l]);
@@ -592,13 +627,33 @@ mod tests {
         // A singular row (straight line) and rows exactly at the joint limits.
         q[..nj].fill(0.0);
         q[nj..2 * nj].fill(std::f64::consts::FRAC_PI_2);
-        let g = evaluate_grid(&model, &q).unwrap();
         let n = model.n_links();
+        let mut g = GridEvaluation::default();
+        evaluate_grid_into(&model, &q, &mut g).unwrap();
+        // The unfused kernel (CPUs without FMA) agrees with the fused one to rounding.
+        let mut plain = g.clone();
+        let out = GridOutput {
+            hover_thrust: &mut plain.hover_thrust,
+            thrust_variance: &mut plain.thrust_variance,
+            authority: &mut plain.authority,
+            reason: &mut plain.reason,
+            feasible: &mut plain.feasible,
+            joint_torque: &mut plain.joint_torque,
+        };
+        grid_with(&model, &q, out, false).unwrap();
+        assert_eq!(plain.reason, g.reason);
+        for (a, b) in plain.hover_thrust.iter().zip(&g.hover_thrust) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        for (a, b) in plain.authority.iter().zip(&g.authority) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+        }
         let mut kinds = [0usize; 5];
         for r in 0..rows {
             let c = model.at(&q[r * nj..(r + 1) * nj], Vector3::zeros(), Vector3::zeros()).unwrap();
             let code = reason_code(c.infeasibility.as_ref());
             assert_eq!(g.reason[r], code, "row {r}: {:?}", c.infeasibility);
+            assert_eq!(g.feasible[r], code == 0, "row {r}");
             kinds[code as usize] += 1;
             for i in 0..n {
                 let (a, b) = (g.hover_thrust[r * n + i], c.hover_thrust[i]);
