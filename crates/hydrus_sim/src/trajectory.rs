@@ -32,11 +32,13 @@ impl Column {
 /// `box_quaternion` (4), `box_velocity`, `box_angular_velocity` (3), `box_angle`;
 /// `downwash_force`, `downwash_torque` (3); `mocap_position` (3), `mocap_quaternion` (4),
 /// `imu_gyro`, `imu_accel` (3), `encoder` (n − 1).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Trajectory {
     columns: Vec<Column>,
     rows: usize,
     has_box: bool,
+    /// Scratch row of `record`.
+    row: Vec<f64>,
 }
 
 /// Columns that exist only in a world with a box.
@@ -51,6 +53,13 @@ const BOX_COLUMNS: [&str; 9] = [
     "downwash_force",
     "downwash_torque",
 ];
+
+impl PartialEq for Trajectory {
+    fn eq(&self, other: &Self) -> bool {
+        // The scratch row is not part of the value.
+        self.columns == other.columns && self.rows == other.rows && self.has_box == other.has_box
+    }
+}
 
 impl Trajectory {
     /// An empty trajectory for a robot with `n` links (with or without a box).
@@ -104,7 +113,7 @@ impl Trajectory {
                 }
             })
             .collect();
-        Self { columns, rows: 0, has_box }
+        Self { columns, rows: 0, has_box, row: Vec::with_capacity(256) }
     }
 
     /// Adds one scalar column per name, prefixed `ctrl_` (controller signals).
@@ -141,6 +150,11 @@ impl Trajectory {
         &self.columns
     }
 
+    /// The columns, by value (hands the data over without a copy).
+    pub fn into_columns(self) -> Vec<Column> {
+        self.columns
+    }
+
     /// The column called `name`.
     pub fn column(&self, name: &str) -> Option<&Column> {
         self.columns.iter().find(|c| c.name == name)
@@ -148,21 +162,21 @@ impl Trajectory {
 
     /// Appends the world's current state as one row.
     pub fn record(&mut self, w: &SimWorld) {
+        // The row is assembled in a buffer kept between calls (no allocation per row), then
+        // split into the columns.
+        let mut row = std::mem::take(&mut self.row);
+        row.clear();
         let n = w.model().n_links();
-        let mut row: Vec<f64> = Vec::with_capacity(256);
         row.push(w.time());
-        let poses: Vec<_> = (0..n).map(|i| w.link_pose(i)).collect();
-        let twists: Vec<_> = (0..n).map(|i| w.link_twist(i)).collect();
-        poses.iter().for_each(|(p, _)| row.extend(p.iter()));
-        poses.iter().for_each(|(_, q)| row.extend(xyzw(q)));
-        twists.iter().for_each(|(v, _)| row.extend(v.iter()));
-        twists.iter().for_each(|(_, o)| row.extend(o.iter()));
+        (0..n).for_each(|i| row.extend(w.link_pose(i).0.iter()));
+        (0..n).for_each(|i| row.extend(xyzw(&w.link_pose(i).1)));
+        (0..n).for_each(|i| row.extend(w.link_twist(i).0.iter()));
+        (0..n).for_each(|i| row.extend(w.link_twist(i).1.iter()));
         let (_, com, vcom) = w.robot_com();
         row.extend(com.iter());
         row.extend(vcom.iter());
-        let (q, qd) = w.joint_state();
-        row.extend(&q);
-        row.extend(&qd);
+        row.extend(w.joint_states().map(|(q, _)| q));
+        row.extend(w.joint_states().map(|(_, qd)| qd));
         let (cmd, torque) = w.last_command();
         row.extend(torque);
         row.extend(cmd);
@@ -210,6 +224,7 @@ impl Trajectory {
             at += wdt;
         }
         assert_eq!(at, row.len(), "recorded row layout matches the columns");
+        self.row = row;
         self.rows += 1;
     }
 }

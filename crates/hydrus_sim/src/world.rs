@@ -182,6 +182,8 @@ pub struct SimWorld {
     thrust_cmd: Vec<f64>,
     downwash: (Vector3<f64>, Vector3<f64>),
     contacts: Contacts,
+    /// Scratch of `read_contacts`, kept to avoid an allocation per step.
+    contact_table: Vec<[Option<(Vector3<f64>, Vector3<f64>)>; 3]>,
     disturbances: Vec<Disturbance>,
     schedule: Vec<Scheduled>,
     payload: Option<Payload>,
@@ -366,6 +368,7 @@ impl SimWorld {
             thrust_cmd: vec![0.0; n],
             downwash: (Vector3::zeros(), Vector3::zeros()),
             contacts: Contacts::default(),
+            contact_table: Vec::new(),
             disturbances: Vec::new(),
             schedule: Vec::new(),
             payload: None,
@@ -650,23 +653,16 @@ impl SimWorld {
 
     /// Joint angles (rad) and rates (rad/s), ground truth.
     pub fn joint_state(&self) -> (Vec<f64>, Vec<f64>) {
-        let mut q = Vec::with_capacity(self.joints.len());
-        let mut qd = Vec::with_capacity(self.joints.len());
-        for (i, &j) in self.joints.iter().enumerate() {
-            let (a, b) = self.joint_angle_rate(i, j);
-            q.push(a);
-            qd.push(b);
-        }
-        (q, qd)
+        self.joint_states().unzip()
+    }
+
+    /// (angle, rate) of each joint, ground truth, without allocating.
+    pub fn joint_states(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.joints.iter().enumerate().map(|(i, &j)| self.joint_angle_rate(i, j))
     }
 
     fn joint_angle_rate(&self, i: usize, j: ImpulseJointHandle) -> (f64, f64) {
-        let joint = self.world.impulse_joints.get(j).expect("joint handles are never removed");
-        let b1 = &self.world.bodies[self.links[i]];
-        let b2 = &self.world.bodies[self.links[i + 1]];
-        let q = joint.data.as_revolute().expect("revolute").angle(b1.rotation(), b2.rotation());
-        let qd = (b2.angvel() - b1.angvel()).dot(*b1.rotation() * Vector::Z);
-        (q, qd)
+        joint_angle_rate(&self.world, &self.links, i, j)
     }
 
     /// Box centre, orientation, linear and angular velocity (world).
@@ -834,20 +830,17 @@ impl SimWorld {
         Ok(())
     }
 
-    /// Force (world) on collider `on` from its contacts with `other`, and the force-weighted
-    /// contact points (Σ |f| p, Σ |f|).
-    fn pair_force(
+    /// Force (world) on collider `on` (one of the pair's two) from the pair's contacts, its
+    /// torque about `on`'s centre, and the force-weighted contact points (Σ |f| p, Σ |f|).
+    fn pair_wrench(
         &self,
+        pair: &ContactPair,
         on: ColliderHandle,
-        other: ColliderHandle,
     ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
         let mut f = Vector::ZERO;
         let mut torque_about_on = Vector::ZERO;
         let mut wp = Vector::ZERO;
         let mut w = 0.0;
-        let Some(pair) = self.world.narrow_phase.contact_pair(on, other) else {
-            return (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), 0.0);
-        };
         let dt = self.params.dt;
         let sign = if pair.collider1 == on { 1.0 } else { -1.0 };
         let c_on = &self.world.colliders[on];
@@ -873,40 +866,97 @@ impl SimWorld {
         (to_n(f), to_n(torque_about_on), to_n(wp), w)
     }
 
+    /// Reads the contact forces of the last step in one pass over the narrow phase's touching
+    /// pairs (a dozen), instead of one pair lookup per collider combination (~30). The sums run
+    /// in the fixed order of the parts (ground, box, payload for a sphere; `robot_parts`, then
+    /// the spheres, for the ground force), not the contact graph's order, and a pair without
+    /// solver contacts contributes exactly zero either way, so the readout is bit-identical to
+    /// summing over every combination.
     fn read_contacts(&mut self) {
         let mut c = Contacts::default();
-        if let Some(s) = self.spheres {
-            let others = [
-                Some(self.ground),
-                self.box_handles.map(|(_, c)| c),
-                self.payload.as_ref().map(|p| p.collider),
-            ];
+        let ground = self.ground;
+        let box_c = self.box_handles.map(|(_, c)| c);
+        let payload_c = self.payload.as_ref().map(|p| p.collider);
+        let np = self.robot_parts.len();
+        // Per robot collider (parts, then the two spheres): the wrench on it from the ground,
+        // the box and the payload (index 0, 1, 2), or, for the box column of a part, the force
+        // on the box.
+        let mut table = std::mem::take(&mut self.contact_table);
+        table.clear();
+        table.resize(np + 2, [None; 3]);
+        if box_c.is_some() {
+            // No box–ground contact: no pivot point.
+            c.ground_point = Vector3::new(f64::NAN, f64::NAN, f64::NAN);
+        }
+        for pair in self.world.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let (a, b) = (pair.collider1, pair.collider2);
+            let target = |h: ColliderHandle| {
+                if h == ground {
+                    Some(0)
+                } else if Some(h) == box_c {
+                    Some(1)
+                } else if Some(h) == payload_c {
+                    Some(2)
+                } else {
+                    None
+                }
+            };
+            let (t, robot) = match (target(a), target(b)) {
+                (Some(0), Some(1)) | (Some(1), Some(0)) => {
+                    let bc = box_c.expect("a box pair");
+                    let (f, _, wp, w) = self.pair_wrench(pair, bc);
+                    c.ground_force = f;
+                    c.ground_point =
+                        if w > 0.0 { wp / w } else { Vector3::new(f64::NAN, f64::NAN, f64::NAN) };
+                    continue;
+                }
+                (Some(t), None) => (t, b),
+                (None, Some(t)) => (t, a),
+                _ => continue,
+            };
+            let Some(slot) = self.collider_slot(robot) else { continue };
+            let is_sphere = slot >= np;
+            let (f, tq, _, _) = if t == 1 && !is_sphere {
+                // `robot_box_force` is the force on the box.
+                self.pair_wrench(pair, box_c.expect("a box pair"))
+            } else {
+                self.pair_wrench(pair, robot)
+            };
+            table[slot][t] = Some((f, tq));
+        }
+        if self.spheres.is_some() {
             for k in 0..2 {
-                for o in others.into_iter().flatten() {
-                    let (f, t, _, _) = self.pair_force(s[k], o);
+                for (f, tq) in table[np + k].iter().flatten() {
                     c.ee_force[k] += f;
-                    c.ee_torque[k] += t;
+                    c.ee_torque[k] += tq;
                 }
             }
         }
-        if let Some((_, bc)) = self.box_handles {
-            let (f, _, wp, w) = self.pair_force(bc, self.ground);
-            c.ground_force = f;
-            c.ground_point =
-                if w > 0.0 { wp / w } else { Vector3::new(f64::NAN, f64::NAN, f64::NAN) };
-            for &part in &self.robot_parts {
-                c.robot_box_force += self.pair_force(bc, part).0;
+        for row in &table[..np] {
+            if let Some((f, _)) = row[1] {
+                c.robot_box_force += f;
             }
         }
-        for &part in &self.robot_parts {
-            c.robot_ground_force += self.pair_force(part, self.ground).0;
-        }
-        if let Some(s) = self.spheres {
-            for k in 0..2 {
-                c.robot_ground_force += self.pair_force(s[k], self.ground).0;
+        for row in &table[..np + 2] {
+            if let Some((f, _)) = row[0] {
+                c.robot_ground_force += f;
             }
         }
+        self.contact_table = table;
         self.contacts = c;
+    }
+
+    /// Index of a robot collider in `robot_parts`, or `robot_parts.len() + k` for sphere `k`.
+    fn collider_slot(&self, h: ColliderHandle) -> Option<usize> {
+        if let Some(s) = self.spheres {
+            if let Some(k) = s.iter().position(|x| *x == h) {
+                return Some(self.robot_parts.len() + k);
+            }
+        }
+        self.robot_parts.iter().position(|x| *x == h)
     }
 
     fn update_sensors(&mut self) {
@@ -918,7 +968,6 @@ impl SimWorld {
         let t = self.time();
         let fresh = self.mocap.update(self.step, t, &truth, p);
         let imu = self.imu.sample(&truth, self.model.params().gravity, p);
-        let (q, qd) = self.joint_state();
         let n = self.links.len();
         let mut ft = [Wrench::default(); 2];
         for k in 0..2 {
@@ -936,12 +985,30 @@ impl SimWorld {
         s.mocap_fresh = fresh;
         s.imu = imu;
         s.joint_angle.clear();
-        s.joint_angle.extend(q.iter().map(|a| encoder(*a, p.encoder_resolution)));
         s.joint_rate.clear();
-        s.joint_rate
-            .extend(qd.iter().map(|r| encoder(*r, if p.noise { RATE_RESOLUTION } else { 0.0 })));
+        let rate_resolution = if p.noise { RATE_RESOLUTION } else { 0.0 };
+        for (j, &h) in self.joints.iter().enumerate() {
+            let (q, qd) = joint_angle_rate(&self.world, &self.links, j, h);
+            s.joint_angle.push(encoder(q, p.encoder_resolution));
+            s.joint_rate.push(encoder(qd, rate_resolution));
+        }
         s.ft = ft;
     }
+}
+
+/// Angle and rate of joint `i` (handle `j`) between links `i` and `i + 1`.
+fn joint_angle_rate(
+    world: &PhysicsWorld,
+    links: &[RigidBodyHandle],
+    i: usize,
+    j: ImpulseJointHandle,
+) -> (f64, f64) {
+    let joint = world.impulse_joints.get(j).expect("joint handles are never removed");
+    let b1 = &world.bodies[links[i]];
+    let b2 = &world.bodies[links[i + 1]];
+    let q = joint.data.as_revolute().expect("revolute").angle(b1.rotation(), b2.rotation());
+    let qd = (b2.angvel() - b1.angvel()).dot(*b1.rotation() * Vector::Z);
+    (q, qd)
 }
 
 fn check_command(cmd: &Command, n: usize) -> Result<()> {
