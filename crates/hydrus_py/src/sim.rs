@@ -190,10 +190,11 @@ fn pose_arg(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vector3<f64>, Unit
 pub fn trajectory_dict<'py>(py: Python<'py>, t: Trajectory) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let rows = t.len();
-    for col in t.columns() {
+    for col in t.into_columns() {
         let mut shape = vec![rows];
         shape.extend(&col.shape);
-        let arr = PyArray1::from_slice(py, &col.data).reshape(shape)?;
+        // The column's buffer becomes the array's (no copy); the reshape is a view.
+        let arr = PyArray1::from_vec(py, col.data).reshape(shape)?;
         d.set_item(&col.name, arr)?;
     }
     Ok(d)
