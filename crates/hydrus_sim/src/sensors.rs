@@ -137,22 +137,26 @@ pub const RATE_RESOLUTION: f64 = 0.229 * std::f64::consts::TAU / 60.0;
 pub struct ForceTorque {
     noise: Noise,
     state: Option<Wrench>,
+    /// Low-pass blend factor per step (from `dt` and the time constant).
+    alpha: f64,
 }
 
 impl ForceTorque {
     /// FT sensor number `index` (0 head, 1 tail).
     pub fn new(p: &SimParams, index: u64) -> Self {
-        Self { noise: Noise::new(p.seed, 3 + index, p.noise), state: None }
+        let alpha =
+            if p.ft_time_constant > 0.0 { 1.0 - (-p.dt / p.ft_time_constant).exp() } else { 1.0 };
+        Self { noise: Noise::new(p.seed, 3 + index, p.noise), state: None, alpha }
     }
 
-    /// Filters the true contact wrench (sensor frame) and returns the reading.
+    /// Filters the true contact wrench (sensor frame) and returns the reading (`p` must be the
+    /// parameters the sensor was made with).
     pub fn update(&mut self, truth: &Wrench, p: &SimParams) -> Wrench {
         let raw = Wrench {
             force: truth.force + self.noise.vector(p.ft_force_noise),
             torque: truth.torque + self.noise.vector(p.ft_torque_noise),
         };
-        let alpha =
-            if p.ft_time_constant > 0.0 { 1.0 - (-p.dt / p.ft_time_constant).exp() } else { 1.0 };
+        let alpha = self.alpha;
         let y = match self.state {
             None => raw,
             Some(s) => Wrench {

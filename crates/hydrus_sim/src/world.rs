@@ -157,6 +157,8 @@ pub struct Contacts {
 }
 
 struct RotorState {
+    /// Per-step blend factor of the first-order lag.
+    alpha: f64,
     /// Lagged motor thrust before ground effect, N.
     motor: Vec<f64>,
     /// Thrust after ground effect, N.
@@ -360,6 +362,11 @@ impl SimWorld {
             ground,
             box_handles,
             rotors: RotorState {
+                alpha: if params.rotor_time_constant > 0.0 {
+                    1.0 - (-params.dt / params.rotor_time_constant).exp()
+                } else {
+                    1.0
+                },
                 motor: vec![0.0; n],
                 thrust: vec![0.0; n],
                 ground_factor: vec![1.0; n],
@@ -734,11 +741,7 @@ impl SimWorld {
         // Rotors: first-order lag, saturation, ground effect; thrust along the link z axis at
         // the rotor, drag moment c_i F_i about it. A non-positive command disarms the rotor: its
         // thrust decays to zero through the same lag instead of saturating at thrust_min.
-        let alpha = if p.rotor_time_constant > 0.0 {
-            1.0 - (-dt / p.rotor_time_constant).exp()
-        } else {
-            1.0
-        };
+        let alpha = self.rotors.alpha;
         let mut jets =
             [Jet { origin: Vector3::zeros(), direction: -Vector3::z(), thrust: 0.0 }; 16];
         let n_jets = n.min(jets.len());
