@@ -156,6 +156,9 @@ pub struct Contacts {
     pub robot_ground_force: Vector3<f64>,
 }
 
+/// Force and torque (world) on one collider from one contact partner.
+type PairWrench = (Vector3<f64>, Vector3<f64>);
+
 struct RotorState {
     /// Per-step blend factor of the first-order lag.
     alpha: f64,
@@ -185,7 +188,7 @@ pub struct SimWorld {
     downwash: (Vector3<f64>, Vector3<f64>),
     contacts: Contacts,
     /// Scratch of `read_contacts`, kept to avoid an allocation per step.
-    contact_table: Vec<[Option<(Vector3<f64>, Vector3<f64>)>; 3]>,
+    contact_table: Vec<[Option<PairWrench>; 3]>,
     disturbances: Vec<Disturbance>,
     schedule: Vec<Scheduled>,
     payload: Option<Payload>,
@@ -954,10 +957,10 @@ impl SimWorld {
 
     /// Index of a robot collider in `robot_parts`, or `robot_parts.len() + k` for sphere `k`.
     fn collider_slot(&self, h: ColliderHandle) -> Option<usize> {
-        if let Some(s) = self.spheres {
-            if let Some(k) = s.iter().position(|x| *x == h) {
-                return Some(self.robot_parts.len() + k);
-            }
+        if let Some(s) = self.spheres
+            && let Some(k) = s.iter().position(|x| *x == h)
+        {
+            return Some(self.robot_parts.len() + k);
         }
         self.robot_parts.iter().position(|x| *x == h)
     }
