@@ -50,7 +50,7 @@ class NumpyGrid:
         self.guard = d["rotor_guard_radius"]
         self.r = ee["sphere_radius"]
 
-    def __call__(self, q: np.ndarray) -> dict[str, np.ndarray]:
+    def __call__(self, q: np.ndarray, joint_torque: bool = True) -> dict[str, np.ndarray]:
         d, n = self.d, self.n
         yaw = np.zeros((len(q), n))
         yaw[:, 1:] = np.cumsum(q, axis=1)
@@ -105,14 +105,16 @@ class NumpyGrid:
         with np.errstate(divide="ignore"):
             ratio = np.where(dk > 1e-15, margin[:, :, None] / dk, np.inf)
         authority = np.where((reason == 0)[:, None], ratio.min(axis=1), 0.0)
-        distal = np.cumsum((self.drag * thrust)[:, ::-1], axis=1)[:, ::-1]
-        return {
+        out = {
             "hover_thrust": thrust,
             "thrust_variance": thrust.var(axis=1),
             "authority": authority,
             "reason_code": reason,
-            "joint_torque": -distal[:, 1:],
         }
+        if joint_torque:
+            distal = np.cumsum((self.drag * thrust)[:, ::-1], axis=1)[:, ::-1]
+            out["joint_torque"] = -distal[:, 1:]
+        return out
 
 
 def main() -> str:
@@ -133,6 +135,7 @@ def main() -> str:
     assert same.mean() > 1 - 1e-5, f"reasons differ in {int((~same).sum())} rows"
     assert max(err.values()) < 1e-6, err
     reused = model.evaluate_grid(q)
+    lean = model.evaluate_grid(q, joint_torque=False)
     rows: list[Timing] = [
         timeit("hydrus_pivot RobotModel.evaluate_grid (Rust)", lambda: model.evaluate_grid(q)),
         timeit(
@@ -141,10 +144,34 @@ def main() -> str:
         ),
         timeit("numpy, vectorised over the batch", lambda: ref(q), repeats=3, warmup=1),
     ]
+    # The benchmark quantities only: hover thrust, variance, authority, feasibility.
+    lean_rows: list[Timing] = [
+        timeit(
+            "hydrus_pivot evaluate_grid(q, joint_torque=False)",
+            lambda: model.evaluate_grid(q, joint_torque=False),
+        ),
+        timeit(
+            "hydrus_pivot evaluate_grid(q, out=previous, joint_torque=False)",
+            lambda: model.evaluate_grid(q, out=lean, joint_torque=False),
+        ),
+        timeit(
+            "numpy, the same four quantities",
+            lambda: ref(q, joint_torque=False),
+            repeats=3,
+            warmup=1,
+        ),
+    ]
     feasible = float(np.mean(ours["feasible"]))
     grid = table(
         f"Free-grid evaluation of {M:,} quad configurations",
         rows,
+        unit="ns",
+        per=M,
+        per_name="configuration",
+    )
+    grid_lean = table(
+        f"Hover thrust, variance, authority and feasibility only ({M:,} configurations)",
+        lean_rows,
         unit="ns",
         per=M,
         per_name="configuration",
@@ -159,7 +186,10 @@ def main() -> str:
         f"{ratio:.0f}x faster than numpy "
         f"({rows[2].median_s * 1e3:.0f} ms). {feasible:.1%} of the batch can hover; "
         f"reasons agree on {same.mean():.6%} of the rows, values to "
-        f"{max(err.values()):.1e} relative."
+        f"{max(err.values()):.1e} relative. Without the joint statics (the issue's four "
+        f"quantities): {lean_rows[1].median_s * 1e3:.1f} ms reused, "
+        f"{lean_rows[0].median_s * 1e3:.1f} ms fresh, "
+        f"{lean_rows[2].median_s / lean_rows[0].median_s:.0f}x faster than numpy."
     )
     box = hp.BoxParams.paper()
     plan = hp.plan_pivot(box)
@@ -188,6 +218,8 @@ def main() -> str:
     )
     return (
         grid
+        + "\n\n"
+        + grid_lean
         + notes
         + "\n\n"
         + table("Grasp optimizer (paper box)", opt_rows, unit="ms")

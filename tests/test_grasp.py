@@ -402,6 +402,20 @@ def test_grid_evaluator_reuses_out_arrays(model: hp.RobotModel) -> None:
         model.evaluate_grid(b[:10], out=first)
 
 
+def test_grid_evaluator_without_joint_statics(model: hp.RobotModel) -> None:
+    q = np.random.default_rng(4).uniform(-1.7, 1.7, size=(3001, 3))
+    full = model.evaluate_grid(q)
+    lean = model.evaluate_grid(q, joint_torque=False)
+    assert "joint_torque" not in lean
+    for key in ("hover_thrust", "thrust_variance", "authority", "reason_code", "feasible"):
+        np.testing.assert_array_equal(lean[key], full[key])
+    # Reversed rows land in other lanes (chunk tails go through the model): equal to rounding.
+    again = model.evaluate_grid(q[::-1].copy(), out=lean, joint_torque=False)
+    np.testing.assert_allclose(again["hover_thrust"], full["hover_thrust"][::-1], rtol=1e-12)
+    with pytest.raises(hp.InvalidParamsError, match="joint_torque"):
+        model.evaluate_grid(q, out=lean)
+
+
 def test_grid_evaluator_rejects_bad_batches(model: hp.RobotModel) -> None:
     with pytest.raises(hp.InvalidParamsError, match="q_batch"):
         model.evaluate_grid(np.zeros((10, 4)))

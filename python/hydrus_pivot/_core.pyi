@@ -279,7 +279,7 @@ class RobotModel:
             InvalidParamsError: For a wrong shape or non-finite values (naming the argument).
         """
     def evaluate_grid(
-        self, q_batch: ArrayLike, out: dict[str, Any] | None = None
+        self, q_batch: ArrayLike, out: dict[str, Any] | None = None, joint_torque: bool = True
     ) -> dict[str, Any]:
         """Evaluates the model at every row of a batch of joint vectors (the free-grid evaluator).
 
@@ -292,13 +292,16 @@ class RobotModel:
             out: A previous result for a batch of the same size whose arrays are overwritten
                 in place and returned (saves allocating, and faulting in, fresh memory when
                 sweeping batch after batch).
+            joint_torque: Whether to compute the hover joint statics; ``False`` leaves the key
+                out and skips their computation and a quarter of the memory written.
 
         Returns:
             ``hover_thrust`` (M, n) N (eq. 3), ``thrust_variance`` (M,) N², ``authority``
             (M, 3) N·m (roll, pitch, yaw; 0 when infeasible), ``feasible`` (M,) bool,
             ``reason_code`` (M,) uint8 indexing ``reason_names`` (``""``, ``"joint limit"``,
             ``"self-collision"``, ``"singular allocation"``, ``"thrust out of limits"``) and
-            ``joint_torque`` (M, n-1) N·m (hover statics: the rotor drag moments).
+            ``joint_torque`` (M, n-1) N·m (hover statics: the rotor drag moments; only with
+            ``joint_torque=True``).
 
         Raises:
             InvalidParamsError: For a wrong shape or a non-finite value (naming

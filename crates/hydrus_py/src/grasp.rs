@@ -3,10 +3,10 @@
 
 use hydrus_core::RobotModel;
 use hydrus_core::planning::grasp_config::{
-    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights, GridOutput,
-    evaluate_grid_to, optimize_grasp as core_optimize,
+    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights, GridEvaluation,
+    GridOutput, evaluate_grid_into, evaluate_grid_to, optimize_grasp as core_optimize,
 };
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -56,6 +56,7 @@ pub fn evaluate_grid<'py>(
     py: Python<'py>,
     q_batch: &Bound<'py, PyAny>,
     out: Option<&Bound<'py, PyDict>>,
+    joint_torque: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = model.n_links();
     let nj = n - 1;
@@ -69,28 +70,33 @@ pub fn evaluate_grid<'py>(
     }
     let rows = arr.shape()[0];
     let q = arr.as_slice()?;
-    // Fresh results are numpy arrays (numpy asks the kernel for huge pages on large arrays,
-    // which the workers then fault in 512× less often than Rust's 4 KiB pages); `out` reuses
-    // the caller's arrays (e.g. the previous result) and faults in nothing.
-    let d = match out {
-        Some(d) => d.clone(),
-        None => {
-            let d = PyDict::new(py);
-            d.set_item("hover_thrust", PyArray2::<f64>::zeros(py, [rows, n], false))?;
-            d.set_item("thrust_variance", PyArray1::<f64>::zeros(py, rows, false))?;
-            d.set_item("authority", PyArray2::<f64>::zeros(py, [rows, 3], false))?;
-            d.set_item("feasible", PyArray1::<bool>::zeros(py, rows, false))?;
-            d.set_item("reason_code", PyArray1::<u8>::zeros(py, rows, false))?;
-            d.set_item("reason_names", GRID_REASONS.to_vec())?;
-            d.set_item("joint_torque", PyArray2::<f64>::zeros(py, [rows, nj], false))?;
-            d
+    let Some(d) = out else {
+        let g = py
+            .detach(|| {
+                let mut g = GridEvaluation::default();
+                evaluate_grid_into(model, q, &mut g, joint_torque).map(|()| g)
+            })
+            .map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("hover_thrust", array2(py, rows, n, g.hover_thrust)?)?;
+        d.set_item("thrust_variance", PyArray1::from_vec(py, g.thrust_variance))?;
+        d.set_item("authority", array2(py, rows, 3, g.authority)?)?;
+        d.set_item("feasible", PyArray1::from_vec(py, g.feasible))?;
+        d.set_item("reason_code", PyArray1::from_vec(py, g.reason))?;
+        d.set_item("reason_names", GRID_REASONS.to_vec())?;
+        if joint_torque {
+            d.set_item("joint_torque", array2(py, rows, nj, g.joint_torque)?)?;
         }
+        return Ok(d);
     };
+    // Reuse the caller's arrays (e.g. the previous result): no fresh memory to fault in.
+    let d = d.clone();
     let mut th = out_array::<f64>(&d, "hover_thrust", &[rows, n])?;
     let mut var = out_array::<f64>(&d, "thrust_variance", &[rows])?;
     let mut au = out_array::<f64>(&d, "authority", &[rows, 3])?;
     let mut re = out_array::<u8>(&d, "reason_code", &[rows])?;
-    let mut jt = out_array::<f64>(&d, "joint_torque", &[rows, nj])?;
+    let mut jt =
+        if joint_torque { Some(out_array::<f64>(&d, "joint_torque", &[rows, nj])?) } else { None };
     let mut fe = out_array::<bool>(&d, "feasible", &[rows])?;
     let slices = GridOutput {
         hover_thrust: th.as_slice_mut()?,
@@ -98,7 +104,10 @@ pub fn evaluate_grid<'py>(
         authority: au.as_slice_mut()?,
         reason: re.as_slice_mut()?,
         feasible: fe.as_slice_mut()?,
-        joint_torque: jt.as_slice_mut()?,
+        joint_torque: match jt.as_mut() {
+            Some(a) => a.as_slice_mut()?,
+            None => &mut [],
+        },
     };
     py.detach(|| evaluate_grid_to(model, q, slices)).map_err(to_py)?;
     drop((th, var, au, re, jt, fe));

@@ -58,14 +58,15 @@ impl PyRobotModel {
         Ok(conv::to_array1(py, &s.torque))
     }
 
-    #[pyo3(signature = (q_batch, out = None))]
+    #[pyo3(signature = (q_batch, out = None, joint_torque = true))]
     fn evaluate_grid<'py>(
         &self,
         py: Python<'py>,
         q_batch: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, pyo3::types::PyDict>>,
+        joint_torque: bool,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        crate::grasp::evaluate_grid(&self.inner, py, q_batch, out)
+        crate::grasp::evaluate_grid(&self.inner, py, q_batch, out, joint_torque)
     }
 
     fn link_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {

@@ -61,7 +61,8 @@ pub struct GridEvaluation {
     pub reason: Vec<u8>,
     /// Whether the row can hover (`reason == 0`), M.
     pub feasible: Vec<bool>,
-    /// Hover joint statics (rotor drag moments about the joint axes), N·m, M × (n − 1).
+    /// Hover joint statics (rotor drag moments about the joint axes), N·m, M × (n − 1); empty
+    /// when not requested ([`evaluate_grid_into`] with `joint_torque = false`).
     pub joint_torque: Vec<f64>,
 }
 
@@ -93,7 +94,7 @@ const LANES: usize = 8;
 /// of n − 1, or `q_batch[i, j]` for a non-finite value.
 pub fn evaluate_grid(model: &RobotModel, q_batch: &[f64]) -> Result<GridEvaluation> {
     let mut out = GridEvaluation::default();
-    evaluate_grid_into(model, q_batch, &mut out)?;
+    evaluate_grid_into(model, q_batch, &mut out, true)?;
     Ok(out)
 }
 
@@ -105,11 +106,14 @@ fn zeroed<T: Copy + Default>(v: &mut Vec<T>, len: usize) {
     }
 }
 
-/// Like [`evaluate_grid`], writing into `out` and reusing its buffers when the sizes match.
+/// Like [`evaluate_grid`], writing into `out` and reusing its buffers when the sizes match;
+/// with `joint_torque = false` the joint statics are neither computed nor stored (a quarter of
+/// the bytes written, for sweeps that only need the hover quantities).
 pub fn evaluate_grid_into(
     model: &RobotModel,
     q_batch: &[f64],
     out: &mut GridEvaluation,
+    joint_torque: bool,
 ) -> Result<()> {
     let n = model.n_links();
     let rows = batch_rows(model, q_batch)?;
@@ -123,7 +127,7 @@ pub fn evaluate_grid_into(
     fresh(&mut out.hover_thrust, rows * n);
     fresh(&mut out.thrust_variance, rows);
     fresh(&mut out.authority, rows * 3);
-    fresh(&mut out.joint_torque, rows * (n - 1));
+    fresh(&mut out.joint_torque, if joint_torque { rows * (n - 1) } else { 0 });
     zeroed(&mut out.reason, rows);
     zeroed(&mut out.feasible, rows);
     evaluate_grid_to(
@@ -153,7 +157,7 @@ pub struct GridOutput<'a> {
     pub reason: &'a mut [u8],
     /// Feasibility (`reason == 0`), M.
     pub feasible: &'a mut [bool],
-    /// Hover joint statics, N·m, M × (n − 1).
+    /// Hover joint statics, N·m, M × (n − 1), or empty: not computed.
     pub joint_torque: &'a mut [f64],
 }
 
@@ -191,7 +195,7 @@ fn grid_with(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>, fma: bool
         ("out.feasible", out.feasible.len(), rows),
         ("out.joint_torque", out.joint_torque.len(), rows * nj),
     ] {
-        if len != want {
+        if len != want && !(name == "out.joint_torque" && len == 0) {
             return Err(HydrusError::invalid(
                 name,
                 format!("{len} values"),
@@ -200,6 +204,12 @@ fn grid_with(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>, fma: bool
         }
     }
     let quad = QuadKernel::new(model, fma);
+    // Joint statics per chunk, or an empty slice per chunk when they are not requested.
+    let jt_chunks: Vec<&mut [f64]> = if out.joint_torque.is_empty() {
+        (0..rows.div_ceil(CHUNK)).map(|_| &mut [][..]).collect()
+    } else {
+        out.joint_torque.chunks_mut(CHUNK * nj).collect()
+    };
     let arch = pulp::Arch::new();
     let chunks = q_batch
         .par_chunks(CHUNK * nj)
@@ -207,7 +217,7 @@ fn grid_with(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>, fma: bool
         .zip(out.thrust_variance.par_chunks_mut(CHUNK))
         .zip(out.authority.par_chunks_mut(CHUNK * 3))
         .zip(out.reason.par_chunks_mut(CHUNK))
-        .zip(out.joint_torque.par_chunks_mut(CHUNK * nj))
+        .zip(jt_chunks)
         .zip(out.feasible.par_chunks_mut(CHUNK))
         .enumerate();
     chunks.try_for_each_init(
@@ -261,7 +271,9 @@ fn generic_row(
     rows.var[r] = cfg.thrust_variance;
     rows.au[r * 3..(r + 1) * 3].copy_from_slice(&cfg.authority);
     rows.re[r] = reason_code(cfg.infeasibility.as_ref());
-    rows.jt[r * nj..(r + 1) * nj].copy_from_slice(&cfg.joint_torque);
+    if !rows.jt.is_empty() {
+        rows.jt[r * nj..(r + 1) * nj].copy_from_slice(&cfg.joint_torque);
+    }
     Ok(())
 }
 
@@ -587,20 +599,32 @@ impl QuadKernel {
         let var_out: &mut [f64; L] = (&mut rows.var[r..r + L]).try_into().expect("block");
         let au: &mut [f64; 3 * L] = (&mut rows.au[r * 3..(r + L) * 3]).try_into().expect("block");
         let re: &mut [u8; L] = (&mut rows.re[r..r + L]).try_into().expect("block");
-        let jt: &mut [f64; 3 * L] = (&mut rows.jt[r * 3..(r + L) * 3]).try_into().expect("block");
-        for l in 0..L {
-            let t3 = self.drag[3] * f[3][l];
-            let t2 = self.drag[2] * f[2][l] + t3;
-            let t1 = self.drag[1] * f[1][l] + t2;
-            for i in 0..4 {
-                th[4 * l + i] = f[i][l];
+        if rows.jt.is_empty() {
+            for l in 0..L {
+                for i in 0..4 {
+                    th[4 * l + i] = f[i][l];
+                }
+                for k in 0..3 {
+                    au[3 * l + k] = auth[k][l];
+                }
             }
-            for k in 0..3 {
-                au[3 * l + k] = auth[k][l];
+        } else {
+            let jt: &mut [f64; 3 * L] =
+                (&mut rows.jt[r * 3..(r + L) * 3]).try_into().expect("block");
+            for l in 0..L {
+                let t3 = self.drag[3] * f[3][l];
+                let t2 = self.drag[2] * f[2][l] + t3;
+                let t1 = self.drag[1] * f[1][l] + t2;
+                for i in 0..4 {
+                    th[4 * l + i] = f[i][l];
+                }
+                for k in 0..3 {
+                    au[3 * l + k] = auth[k][l];
+                }
+                jt[3 * l] = -t1;
+                jt[3 * l + 1] = -t2;
+                jt[3 * l + 2] = -t3;
             }
-            jt[3 * l] = -t1;
-            jt[3 * l + 1] = -t2;
-            jt[3 * l + 2] = -t3;
         }
         *var_out = var;
         *re = bad;
@@ -629,7 +653,7 @@ mod tests {
         q[nj..2 * nj].fill(std::f64::consts::FRAC_PI_2);
         let n = model.n_links();
         let mut g = GridEvaluation::default();
-        evaluate_grid_into(&model, &q, &mut g).unwrap();
+        evaluate_grid_into(&model, &q, &mut g, true).unwrap();
         // The unfused kernel (CPUs without FMA) agrees with the fused one to rounding.
         let mut plain = g.clone();
         let out = GridOutput {
@@ -642,6 +666,13 @@ mod tests {
         };
         grid_with(&model, &q, out, false).unwrap();
         assert_eq!(plain.reason, g.reason);
+        // Without the joint statics: the same hover quantities, no torques.
+        let mut lean = GridEvaluation::default();
+        evaluate_grid_into(&model, &q, &mut lean, false).unwrap();
+        assert!(lean.joint_torque.is_empty());
+        assert_eq!(lean.hover_thrust, g.hover_thrust);
+        assert_eq!(lean.authority, g.authority);
+        assert_eq!(lean.reason, g.reason);
         for (a, b) in plain.hover_thrust.iter().zip(&g.hover_thrust) {
             assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
         }
