@@ -19,7 +19,7 @@ $(PY):
 
 venv: $(PY)  ## create the virtual environment
 
-install: $(PY)  ## install the package (editable, `dist` profile: release + fat LTO) with its test extras
+install: $(PY)  ## install the package (editable, release build) with its test extras
 	$(PY) -m pip install --quiet "maturin>=1.9.4,<2"
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[test]'
 
