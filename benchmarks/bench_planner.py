@@ -72,83 +72,57 @@ def run_cvxpy(prob: cp.Problem, par: dict[str, cp.Parameter], x: cp.Variable) ->
 
 
 class PyClarabelPlan:
-    """The QP built once with the Python Clarabel package; q, A and b updated per step."""
+    """The QP built once with the Python Clarabel package; q, A and b updated per step.
 
-    def __init__(self) -> None:
-        p = np.zeros((5, 5))
-        p[:2, :2] = 2 * (WR + WD)
-        self.p = sp.triu(sp.csc_matrix(p)).tocsc()
-        p_r0 = GEOM[0][0]
-        self.a_dense = np.array(
-            [
-                [1, 0, 1, 0, 0],
-                [0, 1, 0, 1, 0],
-                [-p_r0[1], p_r0[0], 0, 0, 0],
-                [0, 0, 1, -MU, 1],
-                [0, 0, -1, -MU, 1],
-                [0, 0, 0, 0, -1.0],
-            ]
-        )
-        self.a = sp.csc_matrix(self.a_dense)
-        # Positions in A.data of the moment row's two entries (row 2, columns 0 and 1).
-        self.idx = [
-            next(i for i in range(self.a.indptr[c], self.a.indptr[c + 1]) if self.a.indices[i] == 2)
-            for c in (0, 1)
-        ]
-        self.b = np.array([0, MG, 0, 0, 0, 0.0])
-        self.q = np.zeros(5)
-        st = clarabel.DefaultSettings()
-        st.verbose = False
-        st.presolve_enable = False
-        st.input_sparse_dropzeros = False
-        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-12
-        cones = [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(3)]
-        self.solver = clarabel.DefaultSolver(self.p, self.q, self.a, self.b, cones, st)
-
-    def run(self) -> np.ndarray:
-        prev = np.zeros(2)
-        out = np.empty((len(ANGLES), 2))
-        data = self.a.data.copy()
-        for k, (p_r, p_g) in enumerate(GEOM):
-            data[self.idx[0]], data[self.idx[1]] = -p_r[1], p_r[0]
-            self.b[2] = p_g[0] * MG
-            self.q[:2] = -2 * WD @ prev
-            self.q[4] = -W.v_eps
-            self.solver.update(q=self.q, A=data, b=self.b)
-            sol = self.solver.solve()
-            prev = np.asarray(sol.x[:2])
-            out[k] = prev
-        return out
-
-
-class PyClarabelReduced:
-    """The same QP with the force balance substituted (x = [f_R, ε]), as hydrus_pivot solves it.
-
-    Python Clarabel at the settings hydrus_pivot uses, except the tolerance: without a polish
+    ``reduced=False``: the paper's form, x = [f_R, f_e, ε] with the force balance (7) as two
+    equality rows. ``reduced=True``: the force balance substituted (x = [f_R, ε]), as
+    hydrus_pivot solves it, at hydrus_pivot's settings except the tolerance: without a polish
     the interior point needs 1e-12 to agree with the exact optimum to 1e-6 N.
     """
 
-    def __init__(self) -> None:
-        p = np.zeros((3, 3))
-        p[:2, :2] = 2 * (WR + WD)
-        self.p = sp.triu(sp.csc_matrix(p)).tocsc()
+    def __init__(self, reduced: bool = False) -> None:
         p_r0 = GEOM[0][0]
-        a = np.array([[-p_r0[1], p_r0[0], 0], [-1, MU, 1], [1, MU, 1], [0, 0, -1.0]])
+        if reduced:
+            a = np.array([[-p_r0[1], p_r0[0], 0], [-1, MU, 1], [1, MU, 1], [0, 0, -1.0]])
+            self.b = np.array([0, MU * MG, MU * MG, 0.0])
+            self.moment_row, n_eq = 0, 1
+        else:
+            a = np.array(
+                [
+                    [1, 0, 1, 0, 0],
+                    [0, 1, 0, 1, 0],
+                    [-p_r0[1], p_r0[0], 0, 0, 0],
+                    [0, 0, 1, -MU, 1],
+                    [0, 0, -1, -MU, 1],
+                    [0, 0, 0, 0, -1.0],
+                ]
+            )
+            self.b = np.array([0, MG, 0, 0, 0, 0.0])
+            self.moment_row, n_eq = 2, 3
+        nv = a.shape[1]
+        p = np.zeros((nv, nv))
+        p[:2, :2] = 2 * (WR + WD)
         self.a = sp.csc_matrix(a)
+        # Positions in A.data of the moment row's two entries (columns f_R,x and f_R,z).
         self.idx = [
-            next(i for i in range(self.a.indptr[c], self.a.indptr[c + 1]) if self.a.indices[i] == 0)
+            next(
+                i
+                for i in range(self.a.indptr[c], self.a.indptr[c + 1])
+                if self.a.indices[i] == self.moment_row
+            )
             for c in (0, 1)
         ]
-        self.b = np.array([0, MU * MG, MU * MG, 0.0])
-        self.q = np.zeros(3)
+        self.q = np.zeros(nv)
         st = clarabel.DefaultSettings()
         st.verbose = False
         st.presolve_enable = False
         st.input_sparse_dropzeros = False
-        st.max_step_fraction = 0.999
+        if reduced:
+            st.max_step_fraction = 0.999
         st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-12
-        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(3)]
-        self.solver = clarabel.DefaultSolver(self.p, self.q, self.a, self.b, cones, st)
+        cones = [clarabel.ZeroConeT(n_eq), clarabel.NonnegativeConeT(a.shape[0] - n_eq)]
+        p_csc = sp.triu(sp.csc_matrix(p)).tocsc()
+        self.solver = clarabel.DefaultSolver(p_csc, self.q, self.a, self.b, cones, st)
 
     def run(self) -> np.ndarray:
         prev = np.zeros(2)
@@ -156,9 +130,9 @@ class PyClarabelReduced:
         data = self.a.data.copy()
         for k, (p_r, p_g) in enumerate(GEOM):
             data[self.idx[0]], data[self.idx[1]] = -p_r[1], p_r[0]
-            self.b[0] = p_g[0] * MG
+            self.b[self.moment_row] = p_g[0] * MG
             self.q[:2] = -2 * WD @ prev
-            self.q[2] = -W.v_eps
+            self.q[-1] = -W.v_eps
             self.solver.update(q=self.q, A=data, b=self.b)
             sol = self.solver.solve()
             prev = np.asarray(sol.x[:2])
@@ -174,7 +148,7 @@ def main() -> str:
     ref = pyc.run()
     err_cvx = float(np.abs(cvx - ours.grasp_force).max())
     err_pyc = float(np.abs(ref - ours.grasp_force).max())
-    pyr = PyClarabelReduced()
+    pyr = PyClarabelPlan(reduced=True)
     err_pyr = float(np.abs(pyr.run() - ours.grasp_force).max())
     err_exact = float(np.abs(plan_pivot(BOX, solver="exact").grasp_force - ours.grasp_force).max())
     assert max(err_pyc, err_pyr, err_exact) < 1e-6, (err_pyc, err_pyr, err_exact)

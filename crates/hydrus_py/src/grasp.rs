@@ -110,7 +110,6 @@ pub fn evaluate_grid<'py>(
         },
     };
     py.detach(|| evaluate_grid_to(model, q, slices)).map_err(to_py)?;
-    drop((th, var, au, re, jt, fe));
     Ok(d)
 }
 

@@ -301,8 +301,7 @@ impl Qp {
         //   (9)   −f_e,x + μ f_e,z − ε ≥ 0   ⇔  −f_R,x + μ f_R,z + ε ≤ μ m g
         //   (10)   f_e,x + μ f_e,z − ε ≥ 0   ⇔   f_R,x + μ f_R,z + ε ≤ μ m g
         //   ε ≥ ε_min                        ⇔  −ε ≤ −ε_min
-        let mut a_dense =
-            [[-p_r0[1], p_r0[0], 0.0], [-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]];
+        let a_dense = [[-p_r0[1], p_r0[0], 0.0], [-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]];
         let mut colptr = vec![0];
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
@@ -325,7 +324,6 @@ impl Qp {
         let q = vec![0.0; NV];
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones(), settings(IPM_TOL))
             .map_err(|e| HydrusError::Numerical(format!("building the force QP: {e}")))?;
-        a_dense[0] = [0.0; NV];
         Ok(Self {
             solver,
             tight: None,
@@ -366,10 +364,7 @@ impl Qp {
         self.q[2] = -v_eps;
         self.tight_used = false;
         let s = &mut self.solver;
-        s.update_A(&self.a_nz).map_err(|e| e.to_string())?;
-        s.update_b(&self.b).map_err(|e| e.to_string())?;
-        s.update_q(&self.q).map_err(|e| e.to_string())?;
-        s.solve();
+        load_and_solve(s, &self.a_nz, &self.b, &self.q)?;
         if !matches!(s.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
             return Ok(());
         }
@@ -394,10 +389,7 @@ impl Qp {
             self.tight = Some(t);
         }
         let t = self.tight.as_mut().expect("built above");
-        t.update_A(&self.a_nz).map_err(|e| e.to_string())?;
-        t.update_b(&self.b).map_err(|e| e.to_string())?;
-        t.update_q(&self.q).map_err(|e| e.to_string())?;
-        t.solve();
+        load_and_solve(t, &self.a_nz, &self.b, &self.q)?;
         self.x = [t.solution.x[0], t.solution.x[1], t.solution.x[2]];
         self.tight_used = true;
         Ok(())
@@ -472,6 +464,22 @@ impl Qp {
         }
         None
     }
+}
+
+/// Writes this step's A values, b and q into `s` in place and solves.
+// `&Vec`: Clarabel's update traits are implemented for vectors, not slices.
+#[allow(clippy::ptr_arg)]
+fn load_and_solve(
+    s: &mut DefaultSolver<f64>,
+    a_nz: &Vec<f64>,
+    b: &Vec<f64>,
+    q: &Vec<f64>,
+) -> std::result::Result<(), String> {
+    s.update_A(a_nz).map_err(|e| e.to_string())?;
+    s.update_b(b).map_err(|e| e.to_string())?;
+    s.update_q(q).map_err(|e| e.to_string())?;
+    s.solve();
+    Ok(())
 }
 
 fn cones() -> [clarabel::solver::SupportedConeT<f64>; 2] {
