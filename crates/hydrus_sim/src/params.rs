@@ -18,7 +18,9 @@ pub struct SimParams {
     pub dt: f64,
     /// Seed of every random source (sensor noise); the same seed gives bit-identical runs.
     pub seed: u64,
-    /// Rapier solver iterations (substeps) per step.
+    /// Rapier solver iterations (substeps) per step. One is the default: on the pivot scene a
+    /// second substep costs 18 % more time per step and changes no physics check; it brings the
+    /// largest joint-anchor separation of the impulse-jointed chain from 21 µm to 7 µm.
     pub solver_iterations: usize,
     /// Natural frequency of the contact softness, Hz (stiffer than rapier's 30 Hz default so
     /// the grasp penetrates ~0.1 mm at 20 N).
@@ -78,7 +80,7 @@ impl Default for SimParams {
         Self {
             dt: 0.001,
             seed: 0,
-            solver_iterations: 2,
+            solver_iterations: 1,
             contact_frequency: 200.0,
             contact_damping_ratio: 1.0,
             robot_friction: 0.5,
