@@ -184,6 +184,9 @@ pub struct SimWorld {
     box_handles: Option<(RigidBodyHandle, ColliderHandle)>,
     rotors: RotorState,
     joint_torque: Vec<f64>,
+    /// Ground-truth (angle, rate) of each joint at the current state, refreshed with the sensors
+    /// after every step (the servos, the encoders and the recording all read it).
+    joint_truth: Vec<(f64, f64)>,
     thrust_cmd: Vec<f64>,
     downwash: (Vector3<f64>, Vector3<f64>),
     contacts: Contacts,
@@ -375,6 +378,7 @@ impl SimWorld {
                 ground_factor: vec![1.0; n],
             },
             joint_torque: vec![0.0; n - 1],
+            joint_truth: vec![(0.0, 0.0); n - 1],
             thrust_cmd: vec![0.0; n],
             downwash: (Vector3::zeros(), Vector3::zeros()),
             contacts: Contacts::default(),
@@ -668,11 +672,7 @@ impl SimWorld {
 
     /// (angle, rate) of each joint, ground truth, without allocating.
     pub fn joint_states(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.joints.iter().enumerate().map(|(i, &j)| self.joint_angle_rate(i, j))
-    }
-
-    fn joint_angle_rate(&self, i: usize, j: ImpulseJointHandle) -> (f64, f64) {
-        joint_angle_rate(&self.world, &self.links, i, j)
+        self.joint_truth.iter().copied()
     }
 
     /// Box centre, orientation, linear and angular velocity (world).
@@ -777,7 +777,7 @@ impl SimWorld {
         }
         // Joint servos: torque on the child link about the parent's z, reaction on the parent.
         for j in 0..n - 1 {
-            let (q, qd) = self.joint_angle_rate(j, self.joints[j]);
+            let (q, qd) = self.joint_truth[j];
             let tau = match cmd.joint_mode {
                 JointMode::Position => p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd,
                 JointMode::Torque => cmd.joint_torque[j],
@@ -995,6 +995,7 @@ impl SimWorld {
         let rate_resolution = if p.noise { RATE_RESOLUTION } else { 0.0 };
         for (j, &h) in self.joints.iter().enumerate() {
             let (q, qd) = joint_angle_rate(&self.world, &self.links, j, h);
+            self.joint_truth[j] = (q, qd);
             s.joint_angle.push(encoder(q, p.encoder_resolution));
             s.joint_rate.push(encoder(qd, rate_resolution));
         }
