@@ -737,7 +737,16 @@ impl SimWorld {
         let p = &self.params;
         let robot = self.model.params();
         let dt = p.dt;
-        for (_, rb) in self.world.bodies.iter_mut() {
+        // Only the dynamic bodies carry forces; touching the fixed ground too (`iter_mut`) would
+        // have rapier re-register it with the islands every step.
+        let dynamic = self
+            .links
+            .iter()
+            .copied()
+            .chain(self.box_handles.map(|(h, _)| h))
+            .chain(self.payload.as_ref().map(|p| p.body));
+        for h in dynamic {
+            let rb = &mut self.world.bodies[h];
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
