@@ -1,19 +1,26 @@
 """One physics step of the pivot scene: hydrus_pivot versus MuJoCo and PyBullet.
 
 The scene: HYDRUS (4 links, 3 revolute joints, lumped masses from the model), standing on its
-five feet and squeezing the paper's box lying flat at its far end between the two end-effector
-spheres, rotors on at 80 % of hover, joint servos (PD, ±10 N·m), dt = 1 ms. The MuJoCo and
-PyBullet scenes are built here from the same numbers (masses, inertias, collision shapes,
-friction, contact pairs); rotor thrusts act along each link's z at the rotor, with the drag
-moment. hydrus_pivot's step also includes what the peers do not: rotor lag, downwash on the
-box, ground effect, sensors with noise and recording. MuJoCo runs inside ``mujoco.rollout``
-(C loop); PyBullet needs a Python call per step (as its users do).
+five feet with the paper's box lying flat at its far end between the two end-effector spheres
+(touching its side faces; the servos hold the grasp shape), rotors on at 80 % of hover, joint
+servos (PD, ±10 N·m), dt = 1 ms. The MuJoCo and PyBullet scenes are built here from the same
+numbers (masses, inertias, collision shapes, friction, contact pairs); rotor thrusts act along
+each link's z at the rotor, with the drag moment. hydrus_pivot's step also includes what the
+peers do not: rotor lag, downwash on the box, ground effect, sensors with noise and recording.
+MuJoCo runs inside ``mujoco.rollout`` (C loop); PyBullet needs a Python call per step (as its
+users do).
+
+Each simulator runs ``ROUNDS`` rounds of ``STEPS`` steps from the same warmed-up state, the
+rounds of the three interleaved so that a slow phase of a shared machine hits them alike; the
+table gives the median and the best round, the ratios come from the medians.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -25,6 +32,8 @@ from hydrus_pivot.geometry import grasp_placement
 from common import Timing, table
 
 STEPS = 5000
+ROUNDS = 7
+WARMUP = 200
 
 
 def scene() -> tuple[hp.RobotParams, hp.BoxParams, list[float], np.ndarray, np.ndarray]:
@@ -127,17 +136,23 @@ def mjcf(robot: hp.RobotParams, box: hp.BoxParams, q: list[float], pose: np.ndar
 </mujoco>"""
 
 
-def time_hydrus(robot, box, q, pose, thrust) -> float:  # type: ignore[no-untyped-def]
-    sim = hp.Sim(robot, box, hp.SimParams(), q0=q, robot_pose=pose)
-    sim.set_rotor_state(thrust)
+def time_hydrus(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ignore[no-untyped-def]
+    """A round: a fresh Sim, WARMUP steps untimed, then STEPS timed; seconds per step."""
     cmd = np.tile(thrust, (STEPS, 1))
-    sim.run_open_loop(cmd[:200], q)
-    t0 = time.perf_counter()
-    sim.run_open_loop(cmd, q)
-    return (time.perf_counter() - t0) / STEPS
+
+    def round_() -> float:
+        sim = hp.Sim(robot, box, hp.SimParams(), q0=q, robot_pose=pose)
+        sim.set_rotor_state(thrust)
+        sim.run_open_loop(cmd[:WARMUP], q)
+        t0 = time.perf_counter()
+        sim.run_open_loop(cmd, q)
+        return (time.perf_counter() - t0) / STEPS
+
+    return round_
 
 
-def time_mujoco(robot, box, q, pose, thrust) -> float:  # type: ignore[no-untyped-def]
+def time_mujoco(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ignore[no-untyped-def]
+    """A round: STEPS steps of ``rollout`` from the state after WARMUP steps; s per step."""
     from mujoco import rollout
 
     m = mujoco.MjModel.from_xml_string(mjcf(robot, box, q, pose))
@@ -145,12 +160,18 @@ def time_mujoco(robot, box, q, pose, thrust) -> float:  # type: ignore[no-untype
     mujoco.mj_forward(m, d)
     ctrl = np.tile(np.r_[thrust, 0.0, 0.0, 0.0], (STEPS, 1))
     ctrl[:, 4:] = 0.0  # position targets = initial joint angles (qpos0 offsets are 0)
-    state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    rollout.rollout(m, d, state, ctrl[:200])
-    t0 = time.perf_counter()
-    rollout.rollout(m, d, state, ctrl)
-    return (time.perf_counter() - t0) / STEPS
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    warm, _ = rollout.rollout(m, d, state, ctrl[:WARMUP])
+    start = warm[0, -1]
+
+    def round_() -> float:
+        t0 = time.perf_counter()
+        rollout.rollout(m, d, start, ctrl)
+        return (time.perf_counter() - t0) / STEPS
+
+    return round_
 
 
 def urdf(robot: hp.RobotParams, q: list[float]) -> str:
@@ -201,7 +222,9 @@ def urdf(robot: hp.RobotParams, q: list[float]) -> str:
     return "".join(parts)
 
 
-def time_pybullet(robot, box, q, pose, thrust) -> float | None:  # type: ignore[no-untyped-def]
+def time_pybullet(robot, box, q, pose, thrust) -> Callable[[], float] | None:  # type: ignore[no-untyped-def]
+    """A round: STEPS steps from the state saved after WARMUP steps; s per step. None without
+    PyBullet."""
     try:
         import pybullet as p
     except ImportError:
@@ -209,7 +232,7 @@ def time_pybullet(robot, box, q, pose, thrust) -> float | None:  # type: ignore[
     import os
     import tempfile
 
-    cid = p.connect(p.DIRECT)
+    p.connect(p.DIRECT)  # closed at exit: the rounds run interleaved with the others
     p.setGravity(0, 0, -9.80665)
     p.setTimeStep(0.001)
     plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE))
@@ -247,29 +270,42 @@ def time_pybullet(robot, box, q, pose, thrust) -> float | None:  # type: ignore[
             p.setJointMotorControl2(robot_id, k, p.TORQUE_CONTROL, force=tau)
         p.stepSimulation()
 
-    for _ in range(200):
+    for _ in range(WARMUP):
         step()
-    t0 = time.perf_counter()
-    for _ in range(STEPS):
-        step()
-    dt = (time.perf_counter() - t0) / STEPS
-    p.disconnect(cid)
-    return dt
+    start = p.saveState()
+
+    def round_() -> float:
+        p.restoreState(start)
+        t0 = time.perf_counter()
+        for _ in range(STEPS):
+            step()
+        return (time.perf_counter() - t0) / STEPS
+
+    return round_
 
 
 def main() -> str:
     args = scene()
-    rows = [Timing("hydrus_pivot Sim (rapier3d-f64, full step)", time_hydrus(*args), 0.0, STEPS)]
-    rows.append(Timing("MuJoCo (rollout, C loop)", time_mujoco(*args), 0.0, STEPS))
+    runners = [
+        ("hydrus_pivot Sim (rapier3d-f64, full step)", time_hydrus(*args)),
+        ("MuJoCo (rollout, C loop)", time_mujoco(*args)),
+    ]
     pb = time_pybullet(*args)
     if pb is not None:
-        rows.append(Timing("PyBullet (stepSimulation per step)", pb, 0.0, STEPS))
-    for r in rows:
-        r.best_s = r.median_s
+        runners.append(("PyBullet (stepSimulation per step)", pb))
+    samples: list[list[float]] = [[] for _ in runners]
+    for _ in range(ROUNDS):
+        for k, (_, run) in enumerate(runners):
+            samples[k].append(run())
+    rows = [
+        Timing(name, statistics.median(t), min(t), ROUNDS)
+        for (name, _), t in zip(runners, samples, strict=True)
+    ]
     sim10 = rows[0].median_s * 10_000
     return (
         table("One physics step of the grasped pivot scene (dt = 1 ms)", rows, unit="us")
-        + f"\n\nA 10 s open-loop run (10 000 steps) of hydrus_pivot: {sim10 * 1e3:.0f} ms."
+        + f"\n\n{ROUNDS} interleaved rounds of {STEPS} steps each. A 10 s open-loop run "
+        f"(10 000 steps) of hydrus_pivot at the median: {sim10 * 1e3:.0f} ms."
     )
 
 
