@@ -739,16 +739,12 @@ impl SimWorld {
         let dt = p.dt;
         // Only the dynamic bodies carry forces; touching the fixed ground too (`iter_mut`) would
         // have rapier re-register it with the islands every step.
-        let dynamic = self
-            .links
-            .iter()
-            .copied()
-            .chain(self.box_handles.map(|(h, _)| h))
-            .chain(self.payload.as_ref().map(|p| p.body));
-        for h in dynamic {
-            let rb = &mut self.world.bodies[h];
-            rb.reset_forces(false);
-            rb.reset_torques(false);
+        for b in (0..n).map(BodyRef::Link).chain([BodyRef::Box, BodyRef::Payload]) {
+            if let Some(h) = self.body_handle(b) {
+                let rb = &mut self.world.bodies[h];
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
         }
         // Rotors: first-order lag, saturation, ground effect; thrust along the link z axis at
         // the rotor, drag moment c_i F_i about it. A non-positive command disarms the rotor: its
