@@ -18,6 +18,8 @@ FloatArray = npt.NDArray[np.float64]
 __version__: str
 GRAVITY: float
 """Standard gravity used throughout (the lab's model code), m/s²."""
+PHASES: list[str]
+"""The pivot mission's phase names, indexed by the number logged in ``ctrl_phase``."""
 
 class RobotParams:
     """Parameters of a HYDRUS-type planar multilink robot (validated at construction).
@@ -72,6 +74,8 @@ class RobotParams:
     @property
     def n_joints(self) -> int:
         """Number of joints n - 1."""
+    def default_shape(self) -> list[float]:
+        """The regular-polygon shape: every joint at 2π/n rad, clamped into the joint limits."""
     @property
     def link_length(self) -> float:
         """Joint-to-joint link length, m."""

@@ -233,6 +233,13 @@ impl RobotParams {
         self.links.len().saturating_sub(1)
     }
 
+    /// The regular-polygon shape, every joint at 2π/n rad (the robot's rest shape and the
+    /// default wherever no joint vector is given), clamped into the joint limits.
+    pub fn default_shape(&self) -> Vec<f64> {
+        let q = (std::f64::consts::TAU / self.n_links() as f64).clamp(self.joint_min, self.joint_max);
+        vec![q; self.n_joints()]
+    }
+
     /// Checks every field; the error names the first offending field and its value.
     pub fn validate(&self) -> Result<()> {
         let n = self.links.len();

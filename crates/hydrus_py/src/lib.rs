@@ -19,6 +19,9 @@ mod sim;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("GRAVITY", hydrus_core::params::GRAVITY)?;
+    let phases: Vec<&str> =
+        hydrus_core::control::mission::Phase::ALL.iter().map(|p| p.name()).collect();
+    m.add("PHASES", phases)?;
     m.add_class::<params::PyRobotParams>()?;
     m.add_class::<params::PyBoxParams>()?;
     m.add_class::<model::PyRobotModel>()?;

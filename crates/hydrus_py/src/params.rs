@@ -113,6 +113,9 @@ impl PyRobotParams {
     fn n_joints(&self) -> usize {
         self.inner.n_joints()
     }
+    fn default_shape(&self) -> Vec<f64> {
+        self.inner.default_shape()
+    }
     #[getter]
     fn link_length(&self) -> f64 {
         self.inner.link_length

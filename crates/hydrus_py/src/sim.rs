@@ -230,7 +230,7 @@ impl PySim {
         let nj = r.n_joints();
         let q = match q0 {
             Some(o) if !o.is_none() => conv::vector(o, "q0", nj)?,
-            _ => vec![std::f64::consts::TAU / r.n_links() as f64; nj],
+            _ => r.default_shape(),
         };
         let (robot_position, robot_orientation) = match robot_pose {
             Some(o) if !o.is_none() => pose_arg(o, "robot_pose")?,

@@ -270,6 +270,18 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// Every phase in the order of its number (the value logged in `ctrl_phase`).
+    pub const ALL: [Phase; 8] = [
+        Self::Ground,
+        Self::TakeOff,
+        Self::Hover,
+        Self::Pivot,
+        Self::Release,
+        Self::Retreat,
+        Self::Done,
+        Self::Aborted,
+    ];
+
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted"]

@@ -684,7 +684,7 @@ pub fn reference_scales(
     let nj = n - 1;
     let q_ref: Vec<f64> = match reference_q {
         Some(q) => q.to_vec(),
-        None => vec![(std::f64::consts::TAU / n as f64).clamp(p.joint_min, p.joint_max); nj],
+        None => p.default_shape(),
     };
     let c = model.at(&q_ref, Vector3::zeros(), Vector3::zeros()).map_err(|e| match e {
         HydrusError::InvalidParams { value, reason, .. } => {
