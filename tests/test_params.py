@@ -113,3 +113,60 @@ def test_box_validation_names_the_field(kwargs: dict[str, float], field: str) ->
 def test_missing_file_is_an_os_error(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError):
         hp.RobotParams.from_toml(tmp_path / "nope.toml")
+
+
+PARAM_CLASSES = [
+    hp.RobotParams,
+    hp.BoxParams,
+    hp.SimParams,
+    hp.FlightParams,
+    hp.MissionParams,
+    hp.InteractionParams,
+]
+
+
+def test_nested_replace_changes_only_what_it_names() -> None:
+    # Regression: a one-level dict update reset lqi.roll_pitch to the free-flight default.
+    contact = hp.FlightParams.contact()
+    changed = contact.replace(lqi={"z": [10, 20, 10]})
+    assert changed.lqi["z"] == [10.0, 20.0, 10.0]
+    assert changed.lqi["roll_pitch"] == contact.lqi["roll_pitch"]
+    assert changed.lqi["roll_pitch"] != hp.FlightParams().lqi["roll_pitch"]
+    assert {k: v for k, v in changed.to_dict().items() if k != "lqi"} == {
+        k: v for k, v in contact.to_dict().items() if k != "lqi"
+    }
+    # Two levels down: the mission's admittance gains.
+    m = hp.MissionParams().replace(admittance_params={"stiffness": [5.0, 6.0]})
+    assert m.admittance_params["stiffness"] == [5.0, 6.0]
+    assert m.admittance_params["damping"] == hp.MissionParams().admittance_params["damping"]
+
+
+@pytest.mark.parametrize("cls", PARAM_CLASSES, ids=lambda c: c.__name__)
+def test_every_parameter_class_has_the_same_protocol(cls: Any, tmp_path: Path) -> None:
+    p = cls()
+    d = p.to_dict()
+    assert d, cls
+    # Attribute access, the repr and the dict all come from the same fields.
+    for key, value in d.items():
+        assert getattr(p, key) == value
+        assert f"{key}=" in repr(p)
+    assert repr(p).startswith(f"{cls.__name__}(")
+    with pytest.raises(AttributeError, match="no field"):
+        _ = p.no_such_field
+    # Round trips, and keyword construction equals replace on the default.
+    assert cls.from_dict(d) == p
+    path = tmp_path / "p.toml"
+    path.write_text(p.to_toml())
+    assert cls.from_toml(path) == p == cls.from_toml_str(p.to_toml())
+    assert cls(**d) == p.replace(**d) == p
+    with pytest.raises(hp.InvalidParamsError, match="no_such_field"):
+        cls(no_such_field=1)
+    with pytest.raises(hp.InvalidParamsError):
+        p.replace(**{next(iter(d)): "not a value"})
+
+
+def test_non_finite_values_are_refused_naming_the_field() -> None:
+    with pytest.raises(hp.InvalidParamsError, match="`mu` = NaN"):
+        hp.BoxParams(mu=math.nan)
+    with pytest.raises(hp.InvalidParamsError, match=r"lqi\.z\[1\]"):
+        hp.FlightParams().replace(lqi={"z": [1.0, math.inf, 1.0]})

@@ -224,3 +224,32 @@ def test_cli_plan_writes_the_run_folder(tmp_path: Path) -> None:
     assert bad.returncode == 1 and "step_deg" in bad.stderr
     # The failed run left the previous folder untouched and no partial folder behind.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_end_effector_friction_and_gravity_come_from_the_robot() -> None:
+    robot = hp.RobotParams.hydrus()
+    base = plan_pivot(BOX, robot=robot)
+    # The squeeze is |f_R| / (2 μ_ee) · safety: halving μ_ee doubles it, the forces stay.
+    slippery = plan_pivot(BOX, robot=robot.replace(end_effector={"friction": 0.5}))
+    np.testing.assert_allclose(slippery.squeeze_force, 2 * base.squeeze_force, rtol=1e-12)
+    np.testing.assert_array_equal(slippery.grasp_force, base.grasp_force)
+    # The force balance (7) holds with the robot's gravity, not a constant.
+    moon = plan_pivot(BOX, robot=robot.replace(gravity=1.62))
+    lift = moon.grasp_force[:, 1] + moon.ground_force[:, 1]
+    np.testing.assert_allclose(lift, BOX.mass * 1.62, rtol=1e-9)
+    assert moon.inputs["gravity"] == 1.62
+    with pytest.raises(hp.InvalidParamsError, match="robot.end_effector"):
+        plan_pivot(BOX, robot=robot.replace(end_effector=None))
+
+
+def test_compiled_plan_from_arrays_is_checked(plan: PivotPlan) -> None:
+    arrays = {name: getattr(plan, name) for name in PivotPlan._ARRAYS}
+    arrays["iterations"] = arrays["iterations"].tolist()
+    again = hp._core.PivotPlan(**arrays, status=plan.status)
+    assert again == plan.core
+    bad = {**arrays, "squeeze_force": arrays["squeeze_force"][:-1]}
+    with pytest.raises(hp.InvalidParamsError, match="squeeze_force"):
+        hp._core.PivotPlan(**bad, status=plan.status)
+    backwards = {**arrays, "angle": arrays["angle"][::-1].copy()}
+    with pytest.raises(hp.InvalidParamsError, match="increasing"):
+        hp._core.PivotPlan(**backwards, status=plan.status)

@@ -3,7 +3,7 @@
 A transformable multilink drone (4 links, 3 yaw joints, 4 rotors) grasps the far end of a long
 box lying on the ground and turns it upright about its other edge (Shi et al., ICRA 2020).
 
-Units are SI throughout (m, kg, s, N, rad); the world frame is z up; see DESIGN.md §3.
+Units are SI throughout (m, kg, s, N, rad); the world frame is z up; see docs/architecture.md §3.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from ._core import (
     BoxParams,
     Configuration,
     FlightParams,
+    InteractionParams,
+    MissionParams,
     RobotModel,
     RobotParams,
     Sim,
@@ -32,7 +34,9 @@ __all__ = [
     "GraspWeights",
     "HydrusError",
     "InfeasibleError",
+    "InteractionParams",
     "InvalidParamsError",
+    "MissionParams",
     "PivotPlan",
     "PlannerWeights",
     "RobotModel",

@@ -21,17 +21,86 @@ GRAVITY: float
 PHASES: list[str]
 """The pivot mission's phase names, indexed by the number logged in ``ctrl_phase``."""
 
-class RobotParams:
+class _Params:
+    """The protocol every parameter class shares (not a runtime class: each class has these).
+
+    Instances are immutable and validated at construction; fields read as attributes. Missing
+    fields take their defaults; unknown names, wrong types and out-of-range values raise
+    :class:`~hydrus_pivot.errors.InvalidParamsError` naming the field path (``lqi.z[1]``).
+    """
+
+    def __init__(self, **fields: Any) -> None:
+        """The defaults with ``fields`` replaced (as :meth:`replace` does)."""
+    def __eq__(self, other: object) -> bool: ...
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> Self:
+        """Loads and validates a TOML file (missing keys take their defaults).
+
+        Raises:
+            InvalidParamsError: Naming the field path for bad values, wrong array lengths or
+                unknown keys, or naming ``path`` when the file cannot be read.
+        """
+    @classmethod
+    def from_toml_str(cls, text: str) -> Self:
+        """Like :meth:`from_toml` but from TOML text."""
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Self:
+        """Builds from a dict with the TOML layout (the inverse of :meth:`to_dict`)."""
+    def to_toml(self) -> str:
+        """TOML text that round-trips through :meth:`from_toml_str`."""
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as plain Python values, in declaration order."""
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with the named fields replaced.
+
+        Nested dicts merge field by field: ``flight.replace(lqi={"z": [10, 20, 10]})`` changes
+        ``lqi.z`` and keeps ``lqi.roll_pitch``. Any other value (number, list, ``None``)
+        replaces the field whole, so ``robot.replace(end_effector=None)`` removes the end
+        effectors.
+        """
+
+class RobotParams(_Params):
     """Parameters of a HYDRUS-type planar multilink robot (validated at construction).
 
     The default is the lab's quad ``default_mode_201907`` (lumped per link exactly as the lab's
     model code lumps its URDF) plus the paper's two end effectors (assumed dimensions, see
-    DESIGN.md §4.1). Instances are immutable; use :meth:`replace` for a modified copy.
+    docs/physics.md §2). Example: ``robot.replace(thrust_max=18.0, end_effector={"arm_angle":
+    0.2})``.
     """
 
-    def __init__(self) -> None:
-        """The default quad with end effectors (same as ``RobotParams.hydrus()``)."""
-    def __eq__(self, other: object) -> bool: ...
+    link_length: float
+    """Joint-to-joint link length, m."""
+    links: list[dict[str, Any]]
+    """Per-link lumped bodies, head to tail: ``name``, ``mass`` kg, ``com`` m (link frame),
+    ``inertia`` ``[ixx, iyy, izz, ixy, ixz, iyz]`` kg·m², ``rotor`` m, ``rotor_direction`` ±1."""
+    m_f_rate: float
+    """Rotor drag-moment rate κ, m (yaw moment σ κ F per rotor)."""
+    gravity: float
+    """Gravitational acceleration, m/s²."""
+    thrust_min: float
+    """Minimum rotor thrust, N."""
+    thrust_max: float
+    """Maximum rotor thrust, N."""
+    joint_min: float
+    """Lower joint limit, rad."""
+    joint_max: float
+    """Upper joint limit, rad."""
+    joint_effort: float
+    """Joint servo effort limit, N·m."""
+    joint_velocity: float
+    """Joint servo velocity limit, rad/s."""
+    baselink: int
+    """Baselink as a 1-based link number (2: the flight controller's link)."""
+    rotor_guard_radius: float
+    """Radius of each rotor guard in the link plane, m."""
+    rotor_radius: float
+    """Propeller radius, m."""
+    leg_length: float
+    """Landing-leg length below the link plane, m."""
+    end_effector: dict[str, Any] | None
+    """The two end effectors (``arm_length`` m, ``arm_angle`` rad, ``height`` m,
+    ``sphere_radius`` m, ``mass`` kg, ``friction`` μ_ee), or None without them."""
+
     @classmethod
     def hydrus(cls, n_links: int = 4, end_effectors: bool = True) -> Self:
         """The HYDRUS preset with ``n_links`` links built from the lab's link modules.
@@ -43,31 +112,6 @@ class RobotParams:
         Raises:
             InvalidParamsError: If ``n_links < 3``.
         """
-    @classmethod
-    def from_toml(cls, path: str | PathLike[str]) -> Self:
-        """Loads and validates a TOML file (format of ``hydrus_pivot/data/hydrus_quad.toml``).
-
-        Raises:
-            InvalidParamsError: Naming the field path (e.g. ``links[1].com``) for bad values,
-                wrong array lengths or unknown keys.
-            OSError: If the file cannot be read.
-        """
-    @classmethod
-    def from_toml_str(cls, text: str) -> Self:
-        """Like :meth:`from_toml` but from TOML text."""
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Self:
-        """Builds from a dict with the TOML layout (the inverse of :meth:`to_dict`)."""
-    def to_toml(self) -> str:
-        """TOML text that round-trips through :meth:`from_toml_str`."""
-    def to_dict(self) -> dict[str, Any]:
-        """A plain dict with the TOML layout."""
-    def replace(self, **changes: Any) -> Self:
-        """A validated copy with top-level fields replaced (dict values merge one level deep).
-
-        Example: ``robot.replace(thrust_max=18.0, end_effector={"arm_angle": 0.2})``;
-        ``end_effector=None`` removes the end effectors.
-        """
     @property
     def n_links(self) -> int:
         """Number of links n."""
@@ -77,100 +121,34 @@ class RobotParams:
     def default_shape(self) -> list[float]:
         """The regular-polygon shape: every joint at 2π/n rad, clamped into the joint limits."""
     @property
-    def link_length(self) -> float:
-        """Joint-to-joint link length, m."""
-    @property
     def link_masses(self) -> list[float]:
         """Lumped link masses without end effectors, kg."""
-    @property
-    def thrust_min(self) -> float:
-        """Minimum rotor thrust, N."""
-    @property
-    def thrust_max(self) -> float:
-        """Maximum rotor thrust, N."""
-    @property
-    def joint_min(self) -> float:
-        """Lower joint limit, rad."""
-    @property
-    def joint_max(self) -> float:
-        """Upper joint limit, rad."""
-    @property
-    def joint_effort(self) -> float:
-        """Joint servo effort limit, N·m."""
-    @property
-    def gravity(self) -> float:
-        """Gravitational acceleration, m/s²."""
-    @property
-    def m_f_rate(self) -> float:
-        """Rotor drag-moment rate κ, m (yaw moment σ κ F per rotor)."""
-    @property
-    def baselink(self) -> int:
-        """Baselink as a 1-based link number (2: the flight controller's link)."""
     @property
     def has_end_effectors(self) -> bool:
         """Whether the two end effectors are fitted."""
 
-class BoxParams:
+class BoxParams(_Params):
     """The box to pivot: lying along +x with its pivot edge at x = 0 (validated).
 
-    Args:
-        length: Length along the box axis, m (the paper's 1.08 m "height" when upright).
-        width: Width across the two grasped side faces (y), m.
-        height: Thickness in the pivot plane (z when lying flat), m.
-        mass: Mass, kg (uniform density).
-        mu: Box-ground Coulomb friction coefficient.
-        grasp_from_end: Grasp point's distance from the far end along the axis, m.
-
-    Raises:
-        InvalidParamsError: Naming the field for non-finite or out-of-range values.
+    The default is the paper's box (:meth:`paper`); ``BoxParams(mass=1.3)`` changes one field.
     """
 
-    def __init__(
-        self,
-        length: float = 1.08,
-        width: float = 0.26,
-        height: float = 0.26,
-        mass: float = 1.06,
-        mu: float = 0.5,
-        grasp_from_end: float = 0.05,
-    ) -> None: ...
-    def __eq__(self, other: object) -> bool: ...
+    length: float
+    """Length along the box axis, m (the paper's "height" when upright)."""
+    width: float
+    """Width across the two grasped side faces (y), m."""
+    height: float
+    """Thickness in the pivot plane (z when lying flat), m."""
+    mass: float
+    """Mass, kg (uniform density: CoM at the geometric centre)."""
+    mu: float
+    """Box-ground Coulomb friction coefficient μ."""
+    grasp_from_end: float
+    """Grasp point's distance from the far end along the axis, m (at mid-thickness)."""
+
     @classmethod
     def paper(cls) -> Self:
-        """The paper's box: 1.08 x 0.26 x 0.26 m, 1.06 kg, μ = 0.5, grasped 0.05 m from the end."""
-    @classmethod
-    def from_toml(cls, path: str | PathLike[str]) -> Self:
-        """Loads and validates a TOML file (format of ``hydrus_pivot/data/box_paper.toml``)."""
-    @classmethod
-    def from_toml_str(cls, text: str) -> Self:
-        """Like :meth:`from_toml` but from TOML text."""
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Self:
-        """Builds from a dict with the TOML layout."""
-    def to_toml(self) -> str:
-        """TOML text."""
-    def to_dict(self) -> dict[str, Any]:
-        """A plain dict with the TOML layout."""
-    def replace(self, **changes: Any) -> Self:
-        """A validated copy with fields replaced."""
-    @property
-    def length(self) -> float:
-        """Length along the box axis, m."""
-    @property
-    def width(self) -> float:
-        """Width across the grasped faces, m."""
-    @property
-    def height(self) -> float:
-        """Thickness in the pivot plane, m."""
-    @property
-    def mass(self) -> float:
-        """Mass, kg."""
-    @property
-    def mu(self) -> float:
-        """Box-ground friction coefficient."""
-    @property
-    def grasp_from_end(self) -> float:
-        """Grasp point's distance from the far end, m."""
+        """The paper's box (Sec. VII-C); its values are the defaults."""
 
 class Configuration:
     """The model evaluated at one joint vector (immutable snapshot)."""
@@ -330,9 +308,9 @@ class RobotModel:
         """
 
 def plan_pivot(
+    robot: RobotParams,
     box_params: BoxParams,
     mu: float,
-    mu_ee: float,
     step_deg: float,
     grasp_from_end: float,
     v_eps: float,
@@ -342,13 +320,15 @@ def plan_pivot(
     squeeze_safety: float,
     min_margin: float,
     solver: str,
-) -> dict[str, Any]:
-    """The sequential force plan as a dict of arrays; use :func:`hydrus_pivot.plan_pivot`.
+) -> PivotPlan:
+    """The sequential force plan; use :func:`hydrus_pivot.plan_pivot`.
 
+    μ_ee (the squeeze) and gravity come from ``robot``, the values the simulator uses.
     Releases the GIL while solving.
 
     Raises:
-        InvalidParamsError: Naming the field for a bad input.
+        InvalidParamsError: Naming the field for a bad input (``robot.end_effector`` when the
+            robot has none).
         InfeasibleError: Naming θ when a step has no solution.
     """
 
@@ -391,63 +371,222 @@ def optimize_grasp(
         InfeasibleError: With the count per reason when no candidate is feasible.
     """
 
-class SimParams:
-    """Simulation parameters (validated; unknown keywords are rejected by name).
+class SimParams(_Params):
+    """Everything about the simulated world that is not the robot or the box.
 
-    Every field has a default (1 kHz physics, the lab's simulated sensor noise, a 20 ms rotor
-    lag, downwash and ground effect on); pass keywords to change them, e.g.
-    ``SimParams(dt=0.001, seed=0, downwash_gain=1.0, ground_effect=True)``. Fields (SI units):
-    ``dt`` s, ``seed``, ``solver_iterations``, ``contact_frequency`` Hz,
-    ``contact_damping_ratio``, ``robot_friction``, ``rotor_time_constant`` s, ``servo_kp``
-    N·m/rad, ``servo_kd`` N·m·s/rad, ``downwash_gain``, ``jet_spread``,
-    ``box_drag_coefficient``, ``air_density`` kg/m³, ``aero_rate`` Hz, ``ground_effect``,
-    ``ground_effect_min_height`` (× rotor radius), ``noise``, ``mocap_rate`` Hz,
-    ``mocap_position_noise`` m, ``mocap_attitude_noise`` rad, ``mocap_velocity_noise`` m/s,
-    ``mocap_angular_velocity_noise`` rad/s, ``gyro_noise`` rad/s, ``accel_noise`` m/s²,
-    ``encoder_resolution`` rad, ``ft_force_noise`` N, ``ft_torque_noise`` N·m,
-    ``ft_time_constant`` s.
-
-    Raises:
-        InvalidParamsError: Naming the field for a bad or unknown value.
+    Defaults: 1 kHz physics, the lab's simulated sensor noise, a 20 ms rotor lag, downwash and
+    ground effect on; e.g. ``SimParams(seed=3, downwash_gain=0.0)``.
     """
 
-    def __init__(self, **kwargs: Any) -> None: ...
-    def __eq__(self, other: object) -> bool: ...
-    def __getattr__(self, name: str) -> Any: ...
-    @classmethod
-    def from_toml(cls, path: str | PathLike[str]) -> Self:
-        """Loads and validates a TOML file with any subset of the fields."""
-    def to_toml(self) -> str:
-        """TOML text with every field."""
-    def to_dict(self) -> dict[str, Any]:
-        """Every field as a plain dict."""
-    def replace(self, **changes: Any) -> Self:
-        """A validated copy with fields replaced."""
+    dt: float
+    """Physics time step, s (<= 0.02)."""
+    seed: int
+    """Seed of every noise source."""
+    solver_iterations: int
+    """Rapier solver substeps per step (1..=64)."""
+    contact_frequency: float
+    """Contact constraint natural frequency, Hz."""
+    contact_damping_ratio: float
+    """Contact constraint damping ratio."""
+    robot_friction: float
+    """Friction coefficient of the robot's legs and links with the ground."""
+    rotor_time_constant: float
+    """First-order rotor thrust lag, s."""
+    servo_kp: float
+    """Joint servo stiffness, N·m/rad."""
+    servo_kd: float
+    """Joint servo damping, N·m·s/rad."""
+    downwash_gain: float
+    """Scale of the rotor downwash force on the box (0: off)."""
+    jet_spread: float
+    """Spreading rate of the downwash jet (radius growth per metre below the rotor)."""
+    box_drag_coefficient: float
+    """Drag coefficient of the box in the downwash."""
+    air_density: float
+    """Air density, kg/m³."""
+    aero_rate: float
+    """Rate at which downwash is recomputed, Hz."""
+    ground_effect: bool
+    """Ground-effect thrust gain near the ground on/off."""
+    ground_effect_min_height: float
+    """Height below which the ground-effect gain saturates, in rotor radii."""
+    noise: bool
+    """Sensor noise on/off."""
+    mocap_rate: float
+    """Motion-capture rate, Hz."""
+    mocap_position_noise: float
+    """Motion-capture position noise (standard deviation), m."""
+    mocap_attitude_noise: float
+    """Motion-capture attitude noise, rad."""
+    mocap_velocity_noise: float
+    """Motion-capture velocity noise, m/s."""
+    mocap_angular_velocity_noise: float
+    """Motion-capture angular-velocity noise, rad/s."""
+    gyro_noise: float
+    """Gyro noise, rad/s."""
+    accel_noise: float
+    """Accelerometer noise, m/s²."""
+    encoder_resolution: float
+    """Joint encoder resolution, rad."""
+    ft_force_noise: float
+    """FT sensor force noise, N."""
+    ft_torque_noise: float
+    """FT sensor torque noise, N·m."""
+    ft_time_constant: float
+    """FT sensor low-pass time constant, s."""
 
-class FlightParams:
-    """Flight-controller parameters (validated; unknown keywords rejected by name).
+class FlightParams(_Params):
+    """Flight-controller parameters (defaults from the lab's configs where they exist)."""
 
-    Fields: ``lqi`` (dict: ``z``, ``roll_pitch``, ``yaw`` each ``[p, d, i]``, ``r``; defaults
-    from the lab: z 10/10/20, rp 400/10/40, yaw 100/0.5/50, r 1), ``gain_rate`` Hz (15),
-    ``gain_recompute_threshold`` rad, ``xy_pid`` ``[p, i, d]`` (2.3, 0.02, 4.0),
-    ``xy_acc_limit`` m/s², ``xy_integral_limit`` m·s, ``tilt_limit`` rad,
-    ``z_integral_limit`` m·s, ``attitude_integral_limit`` rad·s, ``integration_height`` m,
-    ``attitude_filter_time_constant`` s, ``gyro_feedforward``, ``compensation`` (contact-wrench
-    compensation, Sec. III-B).
-    """
+    lqi: dict[str, Any]
+    """LQI weights: ``z``, ``roll_pitch``, ``yaw`` each ``[p, d, i]``, and the input weight ``r``."""
+    gain_rate: float
+    """LQI gain redesign rate, Hz."""
+    gain_recompute_threshold: float
+    """Joint change that triggers an immediate redesign, rad."""
+    xy_pid: list[float]
+    """x/y position PID gains ``[p, i, d]`` (1/s², 1/s³, 1/s)."""
+    xy_acc_limit: float
+    """Limit of the commanded horizontal acceleration, m/s²."""
+    xy_integral_limit: float
+    """Limit of the x/y integrators, m·s."""
+    tilt_limit: float
+    """Limit of the roll/pitch targets, rad."""
+    z_integral_limit: float
+    """Limit of the LQI z integrator, m·s."""
+    attitude_integral_limit: float
+    """Limit of the LQI attitude integrators, rad·s."""
+    integration_height: float
+    """Integrators run only while the CoG is above this height, m."""
+    attitude_filter_time_constant: float
+    """Time constant of the motion-capture correction of the gyro attitude, s."""
+    gyro_feedforward: bool
+    """Gyroscopic feed-forward ω × Iω."""
+    compensation: bool
+    """Contact-wrench compensation (Sec. III-B)."""
 
-    def __init__(self, **kwargs: Any) -> None: ...
-    def __eq__(self, other: object) -> bool: ...
-    def __getattr__(self, name: str) -> Any: ...
     @classmethod
     def contact(cls) -> Self:
         """Gains for contact work: roll/pitch LQI weights 4000/250/20 (p, d, i) and x/y PID
         3.0/0.2/6.0. The lab's free-flight weights leave a ~0.3 s attitude lag that lets a push
         carry the robot on and back by several cm; these keep it under 2 cm."""
-    def to_dict(self) -> dict[str, Any]:
-        """Every field as a plain dict."""
-    def replace(self, **changes: Any) -> Self:
-        """A validated copy with fields replaced."""
+
+class MissionParams(_Params):
+    """Pivot-mission parameters (angles in degrees where the name says so)."""
+
+    ground_time: float
+    """Time on the ground building the squeeze, s."""
+    takeoff_angle_deg: float
+    """Box angle reached by the take-off along the grasp-point arc, degrees."""
+    takeoff_time: float
+    """Take-off duration, s."""
+    hover_time: float
+    """Hover hold before the pivot, s."""
+    settle_force: float
+    """Force error under which the contact counts as settled, N."""
+    pivot_rate_deg: float
+    """Pivot rate, degrees/s."""
+    lookahead_deg: float
+    """Lead of the commanded angle over the estimate, degrees."""
+    end_angle_deg: float
+    """Box angle at which the pivot ends, degrees."""
+    release_time: float
+    """Duration of the grip opening, s."""
+    release_opening: float
+    """How far the grip opens, rad."""
+    retreat: list[float]
+    """Retreat displacement, m (x, y, z)."""
+    retreat_time: float
+    """Retreat duration, s."""
+    final_hover_time: float
+    """Hover after the retreat, s."""
+    phase_timeout: float
+    """Longest any phase may take, s."""
+    abort_tilt_deg: float
+    """Abort above this tilt, degrees."""
+    grasp_lost_fraction: float
+    """Grasp counts as lost when an FT force falls below this fraction of the squeeze..."""
+    grasp_lost_time: float
+    """...for this long, s."""
+    saturation_time: float
+    """Abort when a rotor stays at its thrust limit this long, s."""
+    admittance: bool
+    """Admittance during the pivot (off: position control only)."""
+    compliant_takeoff: bool
+    """Keep the admittance on during take-off and hover too."""
+    admittance_params: dict[str, Any]
+    """Admittance gains: ``axes`` [x, z], ``stiffness`` N/m, ``damping`` N·s/m,
+    ``ft_time_constant`` s, ``max_speed`` m/s, ``force_feedforward``, ``force_deadband`` N."""
+    impedance_gains: list[float]
+    """Joint-impedance stiffness and damping (diagonal), N·m/rad and N·m·s/rad."""
+    integration_margin: float
+    """The flight integrators start once the CoG is this far above its height on the ground, m."""
+
+class InteractionParams(_Params):
+    """Interaction-control parameters; either part may be None (off)."""
+
+    impedance: dict[str, Any] | None
+    """Joint impedance: ``stiffness`` and ``damping`` (n-1)x(n-1) matrices, N·m/rad, N·m·s/rad."""
+    admittance: dict[str, Any] | None
+    """Task-space admittance (fields as ``MissionParams.admittance_params``)."""
+
+class PivotPlan:
+    """The sequential force plan from :func:`plan_pivot`, one row per box angle (frozen).
+
+    :class:`hydrus_pivot.PivotPlan` wraps it with its inputs; :meth:`Sim.run_mission` takes
+    it as is. Built directly from arrays (e.g. read back from a file), it is checked: equal
+    lengths, finite values, strictly increasing angles.
+    """
+
+    def __init__(
+        self,
+        angle: ArrayLike,
+        grasp_force: ArrayLike,
+        ground_force: ArrayLike,
+        friction_residual: ArrayLike,
+        cone_margin: ArrayLike,
+        grasp_point: ArrayLike,
+        box_com: ArrayLike,
+        squeeze_force: ArrayLike,
+        iterations: list[int],
+        status: list[str],
+        solve_time: ArrayLike,
+    ) -> None: ...
+    def __eq__(self, other: object) -> bool: ...
+    def __len__(self) -> int: ...
+    @property
+    def angle(self) -> FloatArray:
+        """Box angle θ, rad, shape (N,)."""
+    @property
+    def grasp_force(self) -> FloatArray:
+        """Total grasp force f_R on the box (x, z), N, shape (N, 2)."""
+    @property
+    def ground_force(self) -> FloatArray:
+        """Ground force f_e on the box (x, z), N, shape (N, 2)."""
+    @property
+    def friction_residual(self) -> FloatArray:
+        """Friction residual ε, N, shape (N,)."""
+    @property
+    def cone_margin(self) -> FloatArray:
+        """Both friction-cone margins, N, shape (N, 2)."""
+    @property
+    def grasp_point(self) -> FloatArray:
+        """Grasp point p_R(θ), world x-z with the pivot edge at the origin, m, shape (N, 2)."""
+    @property
+    def box_com(self) -> FloatArray:
+        """Box centre of mass p_g(θ), world x-z, m, shape (N, 2)."""
+    @property
+    def squeeze_force(self) -> FloatArray:
+        """Squeeze per end effector, N, shape (N,)."""
+    @property
+    def iterations(self) -> npt.NDArray[np.int64]:
+        """Interior-point iterations per step, shape (N,)."""
+    @property
+    def status(self) -> list[str]:
+        """Solver status per step."""
+    @property
+    def solve_time(self) -> FloatArray:
+        """Solver time per step, s, shape (N,)."""
 
 class Sim:
     """The simulated world: ground, optional box, and the robot (rapier3d-f64, 1 kHz).
@@ -470,7 +609,7 @@ class Sim:
         self,
         robot: RobotParams,
         box_params: BoxParams | None = None,
-        sim: SimParams | None = None,
+        sim: SimParams | dict[str, Any] | None = None,
         q0: ArrayLike | None = None,
         robot_pose: ArrayLike | None = None,
         box_pose: ArrayLike | None = None,
@@ -505,10 +644,10 @@ class Sim:
         self,
         duration: float,
         reference: list[dict[str, Any]],
-        flight: FlightParams | None = None,
+        flight: FlightParams | dict[str, Any] | None = None,
         events: list[dict[str, Any]] | None = None,
         record_every: int = 10,
-        interaction: dict[str, Any] | None = None,
+        interaction: InteractionParams | dict[str, Any] | None = None,
     ) -> dict[str, FloatArray]:
         """Flies the robot with the flight controller for ``duration`` s (releases the GIL).
 
@@ -548,10 +687,10 @@ class Sim:
     def run_mission(
         self,
         max_duration: float,
-        plan: dict[str, Any],
+        plan: PivotPlan,
         q_grasp: ArrayLike,
-        mission: dict[str, Any] | None = None,
-        flight: FlightParams | None = None,
+        mission: MissionParams | dict[str, Any] | None = None,
+        flight: FlightParams | dict[str, Any] | None = None,
         record_every: int = 10,
         box_model: BoxParams | None = None,
     ) -> dict[str, Any]:
@@ -560,16 +699,10 @@ class Sim:
 
         Args:
             max_duration: Simulated time limit, s.
-            plan: ``{"angle": rad (N,), "grasp_force": (N, 2) N, "grasp_point": (N, 2) m,
-                "squeeze": (N,) N}`` — a :class:`~hydrus_pivot.PivotPlan`'s arrays.
+            plan: The force plan (``hydrus_pivot.PivotPlan.core``).
             q_grasp: The grasp shape, rad; the world must start with the robot grasping the
                 box lying flat (see ``geometry.grasp_placement``).
-            mission: Overrides of the mission parameters (ground_time, takeoff_angle_deg,
-                takeoff_time, hover_time, settle_force, pivot_rate_deg, lookahead_deg,
-                end_angle_deg, release_time, release_opening, retreat, retreat_time,
-                final_hover_time, phase_timeout, abort_tilt_deg, grasp_lost_fraction,
-                grasp_lost_time, saturation_time, admittance, compliant_takeoff,
-                admittance_params, impedance_gains).
+            mission: Mission parameters, or a dict of overrides of the defaults.
             flight: Flight parameters (default ``FlightParams.contact()``).
             record_every: Record every k-th physics step.
             box_model: The box the controller believes (default: the world's box). It knows

@@ -210,7 +210,7 @@ def optimize_grasp(
     """
     model = robot if isinstance(robot, _core.RobotModel) else _core.RobotModel(robot)
     box = box if box is not None else _core.BoxParams.paper()
-    plan = plan if plan is not None else plan_pivot(box)
+    plan = plan if plan is not None else plan_pivot(box, robot=model.params)
     weights = weights if weights is not None else GraspWeights()
     ref = None if reference_q is None else np.asarray(reference_q, dtype=np.float64)
     raw = _core.optimize_grasp(

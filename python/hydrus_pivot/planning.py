@@ -42,32 +42,16 @@ class PlannerWeights:
 class PivotPlan:
     """The sequential force plan, one row per box angle (ascending from 0 to 90°).
 
+    A view of the compiled plan (:class:`hydrus_pivot._core.PivotPlan`, which is what crosses
+    into the simulator) plus the inputs it was made with. Every array is float64 unless noted.
+
     Attributes:
-        angle: Box angle θ, rad, shape (N,).
-        grasp_force: Total force f_R of both end effectors on the box (x, z), N, (N, 2).
-        ground_force: Ground force f_e on the box (x, z), N, (N, 2).
-        friction_residual: ε, N, (N,).
-        cone_margin: (-f_e,x + μ f_e,z, f_e,x + μ f_e,z), N, (N, 2).
-        grasp_point: Grasp point p_R(θ) in the world x-z plane, m, (N, 2).
-        box_com: Box centre of mass p_g(θ), world x-z, m, (N, 2).
-        squeeze_force: Squeeze each end effector needs, |f_R| / (2 μ_ee) · safety, N, (N,).
-        iterations: Interior-point iterations per step, (N,).
-        status: Solver status per step.
-        solve_time: Solver time per step, s, (N,).
-        inputs: The box and every option the plan was made with (JSON-serialisable).
+        core: The compiled plan.
+        inputs: The robot's μ_ee and gravity, the box and every option the plan was made with
+            (JSON-serialisable).
     """
 
-    angle: FloatArray
-    grasp_force: FloatArray
-    ground_force: FloatArray
-    friction_residual: FloatArray
-    cone_margin: FloatArray
-    grasp_point: FloatArray
-    box_com: FloatArray
-    squeeze_force: FloatArray
-    iterations: npt.NDArray[np.int64]
-    status: list[str]
-    solve_time: FloatArray
+    core: _core.PivotPlan
     inputs: dict[str, Any] = field(default_factory=dict)
 
     _ARRAYS = (
@@ -84,12 +68,67 @@ class PivotPlan:
     )
 
     @property
+    def angle(self) -> FloatArray:
+        """Box angle θ, rad, shape (N,)."""
+        return self.core.angle
+
+    @property
+    def grasp_force(self) -> FloatArray:
+        """Total force f_R of both end effectors on the box (x, z), N, (N, 2)."""
+        return self.core.grasp_force
+
+    @property
+    def ground_force(self) -> FloatArray:
+        """Ground force f_e on the box (x, z), N, (N, 2)."""
+        return self.core.ground_force
+
+    @property
+    def friction_residual(self) -> FloatArray:
+        """Friction residual ε, N, (N,)."""
+        return self.core.friction_residual
+
+    @property
+    def cone_margin(self) -> FloatArray:
+        """(-f_e,x + μ f_e,z, f_e,x + μ f_e,z), N, (N, 2)."""
+        return self.core.cone_margin
+
+    @property
+    def grasp_point(self) -> FloatArray:
+        """Grasp point p_R(θ) in the world x-z plane (pivot edge at the origin), m, (N, 2)."""
+        return self.core.grasp_point
+
+    @property
+    def box_com(self) -> FloatArray:
+        """Box centre of mass p_g(θ), world x-z, m, (N, 2)."""
+        return self.core.box_com
+
+    @property
+    def squeeze_force(self) -> FloatArray:
+        """Squeeze each end effector needs, |f_R| / (2 μ_ee) · safety, N, (N,)."""
+        return self.core.squeeze_force
+
+    @property
+    def iterations(self) -> npt.NDArray[np.int64]:
+        """Interior-point iterations per step, (N,) int64."""
+        return self.core.iterations
+
+    @property
+    def status(self) -> list[str]:
+        """Solver status per step."""
+        return self.core.status
+
+    @property
+    def solve_time(self) -> FloatArray:
+        """Solver time per step, s, (N,)."""
+        return self.core.solve_time
+
+    @property
     def angle_deg(self) -> FloatArray:
         """Box angle θ, degrees, shape (N,)."""
         return np.degrees(self.angle)
 
     def __len__(self) -> int:
-        return int(self.angle.shape[0])
+        return len(self.core)
 
     def summary(self) -> dict[str, float]:
         """Peak forces, the minimum margin and where the profile turns (JSON-ready)."""
@@ -129,25 +168,23 @@ class PivotPlan:
 
     @classmethod
     def from_npz(cls, path: str | Path) -> PivotPlan:
-        """Reads a plan written by :meth:`to_npz`."""
+        """Reads a plan written by :meth:`to_npz` (its arrays are checked again)."""
         with np.load(Path(path), allow_pickle=False) as z:
             arrays = {name: np.array(z[name]) for name in cls._ARRAYS}
-            return cls(
-                **arrays,
-                status=[str(s) for s in z["status"]],
-                inputs=json.loads(str(z["inputs"])),
-            )
+            arrays["iterations"] = arrays["iterations"].astype(np.int64).tolist()
+            core = _core.PivotPlan(**arrays, status=[str(s) for s in z["status"]])
+            return cls(core=core, inputs=json.loads(str(z["inputs"])))
 
 
 def plan_pivot(
     box: _core.BoxParams | None = None,
     *,
+    robot: _core.RobotParams | None = None,
     mu: float | None = None,
     step_deg: float = 1.0,
     weights: PlannerWeights | None = None,
     grasp_from_end: float | None = None,
     warm_start: Literal["zero", "solve"] = "zero",
-    mu_ee: float = 1.0,
     squeeze_safety: float = 1.5,
     min_margin: float = 0.0,
     solver: Literal["clarabel", "exact"] = "clarabel",
@@ -156,13 +193,15 @@ def plan_pivot(
 
     Args:
         box: The box (default: the paper's).
+        robot: The robot that grasps it (default: the HYDRUS quad). The squeeze uses its
+            end-effector friction μ_ee and the statics its gravity, the values the simulator
+            uses; it must have end effectors.
         mu: Box-ground friction coefficient (default: ``box.mu``).
         step_deg: Angle step, degrees; must divide 90.
         weights: QP weights (default :class:`PlannerWeights`).
         grasp_from_end: Grasp point's distance from the far end, m (default: the box's).
         warm_start: ``"zero"``: the first step's reference force is 0 as Alg. 1 writes;
             ``"solve"``: it is the single-step optimum.
-        mu_ee: End-effector-box friction coefficient used for the squeeze force.
         squeeze_safety: Safety factor on the squeeze force (>= 1).
         min_margin: Smallest acceptable friction residual ε, N.
         solver: ``"clarabel"`` (interior point to 1e-4, then an active-set polish that solves
@@ -179,13 +218,14 @@ def plan_pivot(
         InfeasibleError: Naming θ and the reason when a step has no solution.
     """
     box = box if box is not None else _core.BoxParams.paper()
+    robot = robot if robot is not None else _core.RobotParams.hydrus()
     weights = weights if weights is not None else PlannerWeights()
     mu = box.mu if mu is None else float(mu)
     grasp_from_end = box.grasp_from_end if grasp_from_end is None else float(grasp_from_end)
-    raw = _core.plan_pivot(
+    core = _core.plan_pivot(
+        robot,
         box,
         mu,
-        float(mu_ee),
         float(step_deg),
         grasp_from_end,
         float(weights.v_eps),
@@ -199,7 +239,7 @@ def plan_pivot(
     inputs = {
         "box": box.to_dict(),
         "mu": mu,
-        "mu_ee": float(mu_ee),
+        "mu_ee": robot.end_effector["friction"] if robot.has_end_effectors else None,
         "step_deg": float(step_deg),
         "grasp_from_end": grasp_from_end,
         "weights": {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(weights).items()},
@@ -207,19 +247,6 @@ def plan_pivot(
         "squeeze_safety": float(squeeze_safety),
         "min_margin": float(min_margin),
         "solver": solver,
-        "gravity": _core.GRAVITY,
+        "gravity": robot.gravity,
     }
-    return PivotPlan(
-        angle=raw["angle"],
-        grasp_force=raw["grasp_force"],
-        ground_force=raw["ground_force"],
-        friction_residual=raw["friction_residual"],
-        cone_margin=raw["cone_margin"],
-        grasp_point=raw["grasp_point"],
-        box_com=raw["box_com"],
-        squeeze_force=raw["squeeze_force"],
-        iterations=raw["iterations"].astype(np.int64),
-        status=list(raw["status"]),
-        solve_time=raw["solve_time"],
-        inputs=inputs,
-    )
+    return PivotPlan(core=core, inputs=inputs)

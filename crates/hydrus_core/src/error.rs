@@ -75,7 +75,8 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
     serde_path_to_error::deserialize(de).map_err(path_error)
 }
 
-fn path_error<E: Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
+/// A deserialisation error at a field path, as [`HydrusError::InvalidParams`] naming the path.
+pub fn path_error<E: Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
     let path = e.path().to_string();
     let field = if path.is_empty() || path == "." { "<document>".to_string() } else { path };
     HydrusError::invalid(field, "<parsed>", e.inner().to_string().trim().to_string())

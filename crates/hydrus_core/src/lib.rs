@@ -16,4 +16,4 @@ pub mod planning;
 
 pub use error::{HydrusError, Result};
 pub use model::{Configuration, Infeasibility, Part, RobotModel};
-pub use params::{BoxParams, EndEffectorParams, LinkParams, RobotParams};
+pub use params::{BoxParams, EndEffectorParams, LinkParams, Params, RobotParams};

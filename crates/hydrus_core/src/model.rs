@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use std::fmt;
 
 use crate::error::{HydrusError, Result};
-use crate::params::RobotParams;
+use crate::params::{Params, RobotParams};
 
 mod authority;
 mod statics;

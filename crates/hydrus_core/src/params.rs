@@ -8,9 +8,10 @@
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 
-use crate::error::{
-    HydrusError, Result, check_finite, check_non_negative, check_positive, parse_json, parse_toml,
-};
+use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
+
+mod protocol;
+pub use protocol::{Params, merge};
 
 /// Standard gravity used by the lab's model code, m/s².
 pub const GRAVITY: f64 = 9.80665;
@@ -236,12 +237,16 @@ impl RobotParams {
     /// The regular-polygon shape, every joint at 2π/n rad (the robot's rest shape and the
     /// default wherever no joint vector is given), clamped into the joint limits.
     pub fn default_shape(&self) -> Vec<f64> {
-        let q = (std::f64::consts::TAU / self.n_links() as f64).clamp(self.joint_min, self.joint_max);
+        let q =
+            (std::f64::consts::TAU / self.n_links() as f64).clamp(self.joint_min, self.joint_max);
         vec![q; self.n_joints()]
     }
+}
 
-    /// Checks every field; the error names the first offending field and its value.
-    pub fn validate(&self) -> Result<()> {
+impl Params for RobotParams {
+    const NAME: &'static str = "RobotParams";
+
+    fn validate(&self) -> Result<()> {
         let n = self.links.len();
         if n < 3 {
             return Err(HydrusError::invalid("links", format!("{n} links"), "need at least 3"));
@@ -316,30 +321,6 @@ impl RobotParams {
         }
         Ok(())
     }
-
-    /// Parses TOML and validates; errors name the field path (e.g. `links[1].com`).
-    pub fn from_toml(text: &str) -> Result<Self> {
-        let params: Self = parse_toml(text)?;
-        params.validate()?;
-        Ok(params)
-    }
-
-    /// Serialises to TOML (round-trips through [`RobotParams::from_toml`]).
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("RobotParams serialises to TOML")
-    }
-
-    /// Parses JSON (the Python dict path) and validates.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let params: Self = parse_json(text)?;
-        params.validate()?;
-        Ok(params)
-    }
-
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("RobotParams serialises to JSON")
-    }
 }
 
 /// The box to pivot (paper Sec. VII-C), lying along +x with its pivot edge at x = 0.
@@ -371,9 +352,12 @@ impl BoxParams {
     pub fn paper() -> Self {
         Self { length: 1.08, width: 0.26, height: 0.26, mass: 1.06, mu: 0.5, grasp_from_end: 0.05 }
     }
+}
 
-    /// Checks every field; the error names the first offending field and its value.
-    pub fn validate(&self) -> Result<()> {
+impl Params for BoxParams {
+    const NAME: &'static str = "BoxParams";
+
+    fn validate(&self) -> Result<()> {
         check_positive("length", self.length)?;
         check_positive("width", self.width)?;
         check_positive("height", self.height)?;
@@ -388,30 +372,6 @@ impl BoxParams {
             ));
         }
         Ok(())
-    }
-
-    /// Parses TOML and validates.
-    pub fn from_toml(text: &str) -> Result<Self> {
-        let params: Self = parse_toml(text)?;
-        params.validate()?;
-        Ok(params)
-    }
-
-    /// Serialises to TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("BoxParams serialises to TOML")
-    }
-
-    /// Parses JSON and validates.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let params: Self = parse_json(text)?;
-        params.validate()?;
-        Ok(params)
-    }
-
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("BoxParams serialises to JSON")
     }
 }
 
@@ -435,11 +395,11 @@ mod tests {
             RobotParams::hydrus(6, true).unwrap(),
             RobotParams::hydrus(4, false).unwrap(),
         ] {
-            assert_eq!(RobotParams::from_toml(&p.to_toml()).unwrap(), p);
+            assert_eq!(RobotParams::from_toml(&p.to_toml().unwrap()).unwrap(), p);
             assert_eq!(RobotParams::from_json(&p.to_json()).unwrap(), p);
         }
         let b = BoxParams::paper();
-        assert_eq!(BoxParams::from_toml(&b.to_toml()).unwrap(), b);
+        assert_eq!(BoxParams::from_toml(&b.to_toml().unwrap()).unwrap(), b);
     }
 
     #[test]
@@ -473,7 +433,8 @@ mod tests {
 
     #[test]
     fn wrong_array_length_in_toml_names_the_path() {
-        let mut doc: toml::Table = toml::from_str(&RobotParams::default().to_toml()).unwrap();
+        let mut doc: toml::Table =
+            toml::from_str(&RobotParams::default().to_toml().unwrap()).unwrap();
         let link = doc["links"].as_array_mut().unwrap()[1].as_table_mut().unwrap();
         link.insert("com".into(), toml::Value::Array(vec![0.3.into(), 0.0.into()]));
         let e = RobotParams::from_toml(&toml::to_string(&doc).unwrap()).unwrap_err().to_string();

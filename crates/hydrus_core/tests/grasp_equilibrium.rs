@@ -17,7 +17,7 @@ use nalgebra::Vector3;
 fn every_feasible_candidate_is_in_equilibrium_under_the_worst_load() {
     let model = RobotModel::new(RobotParams::default()).unwrap();
     let b = BoxParams::paper();
-    let plan = plan_pivot(&b, &PlanOptions::for_box(&b)).unwrap();
+    let plan = plan_pivot(&b, &PlanOptions::new(&RobotParams::default(), &b).unwrap()).unwrap();
     let load = GraspLoad::worst(&plan).unwrap();
     let opts = GraspOptions { resolution_deg: 1.0, ..Default::default() };
     let r = optimize_grasp(&model, &b, &[load], &opts).unwrap();

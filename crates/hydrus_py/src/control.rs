@@ -98,8 +98,7 @@ pub fn lqi_design<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let weights: LqiWeights = match weights {
         Some(w) => {
-            let text = crate::params::dict_to_json(w)?;
-            let w: LqiWeights = serde_json::from_str(&text)
+            let w: LqiWeights = serde_json::from_value(conv::to_value(w.as_any(), "weights")?)
                 .map_err(|e| invalid("weights", "<dict>", &e.to_string()))?;
             w.validate().map_err(to_py)?;
             w

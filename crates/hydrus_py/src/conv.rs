@@ -111,3 +111,111 @@ pub fn vec3s<'py>(py: Python<'py>, v: &[Vector3<f64>]) -> PyResult<Bound<'py, Py
 pub fn mat3<'py>(py: Python<'py>, m: &Matrix3<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     to_array2(py, 3, 3, (0..9).map(|k| m[(k / 3, k % 3)]).collect())
 }
+
+/// A Python value (dict with str keys, list/tuple, bool, int, float, str, None, or anything with
+/// `tolist()`, such as numpy arrays and scalars) as a JSON value for the parameter protocol.
+///
+/// `field` is the dotted path so far, so a bad entry is named where it sits (`lqi.z[1]`).
+/// Non-finite numbers are refused here: JSON cannot carry them, and no parameter accepts them.
+pub fn to_value(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<serde_json::Value> {
+    use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+    use serde_json::Value;
+    let at = |k: &str| if field.is_empty() { k.to_string() } else { format!("{field}.{k}") };
+    if obj.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        if let Ok(v) = obj.extract::<i64>() {
+            return Ok(Value::from(v));
+        }
+        if let Ok(v) = obj.extract::<u64>() {
+            return Ok(Value::from(v));
+        }
+        return Err(invalid(field, short_repr(obj), "integer out of range"));
+    }
+    if let Ok(f) = obj.cast::<PyFloat>() {
+        let v = f.value();
+        return serde_json::Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| invalid(field, v, "must be finite"));
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(Value::String(s.to_str()?.to_owned()));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut map = serde_json::Map::new();
+        for (k, v) in d.iter() {
+            let key: String = k.extract().map_err(|_| {
+                invalid(field, short_repr(&k), "dictionary keys must be field names (str)")
+            })?;
+            let value = to_value(&v, &at(&key))?;
+            map.insert(key, value);
+        }
+        return Ok(Value::Object(map));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut out = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            out.push(to_value(&item?, &format!("{field}[{i}]"))?);
+        }
+        return Ok(Value::Array(out));
+    }
+    if obj.hasattr("tolist")? {
+        // numpy arrays and scalars: their Python equivalents, then as above.
+        return to_value(&obj.call_method0("tolist")?, field);
+    }
+    let kind = obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
+    Err(invalid(field, short_repr(obj), &format!("unsupported type {kind}")))
+}
+
+/// A JSON value as the Python equivalent (dict, list, float, int, bool, str, None).
+pub fn from_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use pyo3::IntoPyObjectExt;
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_bound_py_any(py)?,
+        Value::Number(n) => match (n.as_i64(), n.as_u64(), n.as_f64()) {
+            (Some(i), _, _) if !n.is_f64() => i.into_bound_py_any(py)?,
+            (_, Some(u), _) if !n.is_f64() => u.into_bound_py_any(py)?,
+            (_, _, Some(f)) => f.into_bound_py_any(py)?,
+            _ => py.None().into_bound(py),
+        },
+        Value::String(s) => s.into_bound_py_any(py)?,
+        Value::Array(a) => {
+            let items: Vec<Bound<'py, PyAny>> =
+                a.iter().map(|x| from_value(py, x)).collect::<PyResult<_>>()?;
+            pyo3::types::PyList::new(py, items)?.into_any()
+        }
+        Value::Object(m) => {
+            let d = pyo3::types::PyDict::new(py);
+            for (k, x) in m {
+                d.set_item(k, from_value(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// Python-literal text of a JSON value (`True`, `None`, `[0.1, 0.2]`), for `__repr__`.
+pub fn value_repr(v: &serde_json::Value) -> String {
+    use serde_json::Value;
+    match v {
+        Value::Null => "None".into(),
+        Value::Bool(true) => "True".into(),
+        Value::Bool(false) => "False".into(),
+        Value::Number(n) => n.to_string(),
+        Value::String(s) => format!("{s:?}"),
+        Value::Array(a) => format!("[{}]", a.iter().map(value_repr).collect::<Vec<_>>().join(", ")),
+        Value::Object(m) => format!(
+            "{{{}}}",
+            m.iter()
+                .map(|(k, x)| format!("{k:?}: {}", value_repr(x)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}

@@ -26,11 +26,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<params::PyBoxParams>()?;
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<model::PyConfiguration>()?;
+    m.add_class::<planning::PyPivotPlan>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
-    m.add_class::<sim::PySimParams>()?;
+    m.add_class::<params::PySimParams>()?;
+    m.add_class::<params::PyFlightParams>()?;
+    m.add_class::<params::PyMissionParams>()?;
+    m.add_class::<params::PyInteractionParams>()?;
     m.add_class::<sim::PySim>()?;
-    m.add_class::<sim::PyFlightParams>()?;
     m.add_function(wrap_pyfunction!(control::solve_care, m)?)?;
     m.add_function(wrap_pyfunction!(control::lqi_design, m)?)?;
     m.add_function(wrap_pyfunction!(control::time_care, m)?)?;

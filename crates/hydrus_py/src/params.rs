@@ -1,266 +1,216 @@
-//! `RobotParams` and `BoxParams` wrappers: construction, TOML/dict round trips, read-only fields.
+//! Every parameter type is exposed the same way, by [`param_class!`]: `__init__(**fields)`,
+//! `from_toml` / `from_toml_str` / `from_dict`, `to_toml` / `to_dict`, a `replace` that merges
+//! nested fields, attribute access to every field and a `__repr__` from the same serde walk.
+//! A new Rust field needs no edit here.
 
 use std::path::PathBuf;
 
+use hydrus_core::Params;
+use hydrus_core::control::flight::FlightParams;
+use hydrus_core::control::interaction::InteractionParams;
+use hydrus_core::control::mission::MissionParams;
 use hydrus_core::{BoxParams, RobotParams};
+use hydrus_sim::SimParams;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyType};
 
-use crate::errors::to_py;
+use crate::conv;
+use crate::errors::{invalid, to_py};
 
-/// Serialises a serde JSON string into a Python dict via the `json` module.
-pub(crate) fn json_to_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
-    Ok(py.import("json")?.call_method1("loads", (text,))?.cast_into::<PyDict>()?)
+/// Keyword arguments as a JSON map (empty when there are none).
+pub(crate) fn kwargs_value(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<serde_json::Value> {
+    kwargs.map_or_else(
+        || Ok(serde_json::Value::Object(Default::default())),
+        |d| conv::to_value(d.as_any(), ""),
+    )
 }
 
-/// A Python object (dict, list, ...) as JSON text via the `json` module.
-pub(crate) fn dict_to_json(d: &Bound<'_, PyAny>) -> PyResult<String> {
-    d.py().import("json")?.call_method1("dumps", (d,))?.extract()
-}
-
-/// Keyword arguments as JSON text (`{}` when there are none).
-pub(crate) fn kwargs_json(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<String> {
-    kwargs.map_or_else(|| Ok("{}".into()), |d| dict_to_json(d.as_any()))
-}
-
-/// Attribute access on a parameter class through its dict: `name` or an `AttributeError`.
-pub(crate) fn dict_field(d: &Bound<'_, PyDict>, class: &str, name: &str) -> PyResult<Py<PyAny>> {
-    match d.get_item(name)? {
-        Some(v) => Ok(v.unbind()),
-        None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
-            "{class} has no field {name:?}"
-        ))),
-    }
-}
-
-/// `base` updated with `changes`; dict values are merged one level deep.
-fn merged<'py>(
-    base: Bound<'py, PyDict>,
-    changes: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    if let Some(changes) = changes {
-        for (k, v) in changes.iter() {
-            let current = base.get_item(&k)?;
-            match (current.as_ref().and_then(|c| c.cast::<PyDict>().ok()), v.cast::<PyDict>()) {
-                (Some(cur), Ok(new)) => {
-                    let merged = cur.copy()?;
-                    merged.update(new.as_mapping())?;
-                    base.set_item(k, merged)?;
-                }
-                _ => base.set_item(k, v)?,
+/// The text of a TOML file; a missing or unreadable file is an `OSError` naming its path
+/// (`FileNotFoundError` for a missing one, as Python's `open` raises).
+pub(crate) fn read_text(path: &PathBuf) -> PyResult<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        let reason = e.to_string();
+        let strerror = reason.split(" (os error").next().unwrap_or(&reason).to_string();
+        match e.raw_os_error() {
+            // OSError(errno, strerror, filename) picks the subclass from errno.
+            Some(errno) => {
+                pyo3::exceptions::PyOSError::new_err((errno, strerror, path.display().to_string()))
             }
+            None => invalid("path", path.display(), &format!("cannot be read: {reason}")),
+        }
+    })
+}
+
+/// A parameter object from Python: an instance of the class, a dict of fields, or `None`
+/// (the default).
+pub(crate) fn params_arg<P: Params, W: ParamWrapper<P>>(
+    obj: Option<&Bound<'_, PyAny>>,
+    field: &str,
+    default: impl FnOnce() -> P,
+) -> PyResult<P> {
+    match obj {
+        None => Ok(default()),
+        Some(o) if o.is_none() => Ok(default()),
+        Some(o) => {
+            if let Ok(w) = o.cast::<W>() {
+                return Ok(w.borrow().inner().clone());
+            }
+            if o.cast::<PyDict>().is_ok() {
+                return default().replace(&conv::to_value(o, field)?).map_err(to_py);
+            }
+            Err(invalid(
+                field,
+                "<object>",
+                &format!("expected {} or a dict of its fields", P::NAME),
+            ))
         }
     }
-    Ok(base)
 }
 
-/// Robot parameters (see `_core.pyi`).
-#[pyclass(name = "RobotParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
-#[derive(Clone, PartialEq)]
-pub struct PyRobotParams {
-    pub inner: RobotParams,
+/// What [`param_class!`] gives every wrapper: access to the wrapped Rust value.
+pub(crate) trait ParamWrapper<P>: pyo3::PyClass {
+    /// The wrapped parameters.
+    fn inner(&self) -> &P;
 }
 
-#[pymethods]
-impl PyRobotParams {
-    /// The default quad with end effectors.
-    #[new]
-    fn py_new() -> Self {
-        Self { inner: RobotParams::default() }
-    }
+/// Declares the pyclass `$py` (Python name `$name`) wrapping the parameter type `$rust`, with
+/// the protocol methods and any extra `#[pymethods]` items (presets, derived properties).
+macro_rules! param_class {
+    ($py:ident, $rust:ty, $name:literal, { $($extra:tt)* }) => {
+        #[doc = concat!("`", $name, "` (see `_core.pyi`).")]
+        #[pyclass(name = $name, module = "hydrus_pivot._core", frozen, eq, from_py_object)]
+        #[derive(Clone, PartialEq)]
+        pub struct $py {
+            /// The wrapped parameters.
+            pub inner: $rust,
+        }
 
+        impl From<$rust> for $py {
+            fn from(inner: $rust) -> Self {
+                Self { inner }
+            }
+        }
+
+        impl ParamWrapper<$rust> for $py {
+            fn inner(&self) -> &$rust {
+                &self.inner
+            }
+        }
+
+        #[pymethods]
+        impl $py {
+            #[new]
+            #[pyo3(signature = (**fields))]
+            fn py_new(fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                let inner = <$rust>::default().replace(&kwargs_value(fields)?).map_err(to_py)?;
+                Ok(Self { inner })
+            }
+
+            #[classmethod]
+            fn from_toml(_cls: &Bound<'_, PyType>, path: PathBuf) -> PyResult<Self> {
+                let text = read_text(&path)?;
+                Ok(Self { inner: <$rust>::from_toml(&text).map_err(to_py)? })
+            }
+
+            #[classmethod]
+            fn from_toml_str(_cls: &Bound<'_, PyType>, text: &str) -> PyResult<Self> {
+                Ok(Self { inner: <$rust>::from_toml(text).map_err(to_py)? })
+            }
+
+            #[classmethod]
+            fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
+                let value = conv::to_value(d, "")?;
+                Ok(Self { inner: <$rust>::from_value(value).map_err(to_py)? })
+            }
+
+            fn to_toml(&self) -> PyResult<String> {
+                self.inner.to_toml().map_err(to_py)
+            }
+
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                conv::from_value(py, &self.inner.to_value())
+            }
+
+            #[pyo3(signature = (**changes))]
+            fn replace(&self, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                Ok(Self { inner: self.inner.replace(&kwargs_value(changes)?).map_err(to_py)? })
+            }
+
+            fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+                match self.inner.to_value().get(name) {
+                    Some(v) => conv::from_value(py, v),
+                    None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                        "{} has no field {name:?}",
+                        $name
+                    ))),
+                }
+            }
+
+            fn __repr__(&self) -> String {
+                let fields = match self.inner.to_value() {
+                    serde_json::Value::Object(m) => m
+                        .iter()
+                        .map(|(k, v)| format!("{k}={}", conv::value_repr(v)))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    other => conv::value_repr(&other),
+                };
+                format!("{}({fields})", $name)
+            }
+
+            $($extra)*
+        }
+    };
+}
+
+param_class!(PyRobotParams, RobotParams, "RobotParams", {
     #[classmethod]
     #[pyo3(signature = (n_links = 4, end_effectors = true))]
     fn hydrus(_cls: &Bound<'_, PyType>, n_links: usize, end_effectors: bool) -> PyResult<Self> {
         Ok(Self { inner: RobotParams::hydrus(n_links, end_effectors).map_err(to_py)? })
     }
 
-    #[classmethod]
-    fn from_toml(_cls: &Bound<'_, PyType>, path: PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)?;
-        Ok(Self { inner: RobotParams::from_toml(&text).map_err(to_py)? })
-    }
-
-    #[classmethod]
-    fn from_toml_str(_cls: &Bound<'_, PyType>, text: &str) -> PyResult<Self> {
-        Ok(Self { inner: RobotParams::from_toml(text).map_err(to_py)? })
-    }
-
-    #[classmethod]
-    fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Ok(Self { inner: RobotParams::from_json(&dict_to_json(d)?).map_err(to_py)? })
-    }
-
-    fn to_toml(&self) -> String {
-        self.inner.to_toml()
-    }
-
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        json_to_dict(py, &self.inner.to_json())
-    }
-
-    #[pyo3(signature = (**changes))]
-    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let d = merged(json_to_dict(py, &self.inner.to_json())?, changes)?;
-        Ok(Self { inner: RobotParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
-    }
-
     #[getter]
     fn n_links(&self) -> usize {
         self.inner.n_links()
     }
+
     #[getter]
     fn n_joints(&self) -> usize {
         self.inner.n_joints()
     }
+
     fn default_shape(&self) -> Vec<f64> {
         self.inner.default_shape()
     }
-    #[getter]
-    fn link_length(&self) -> f64 {
-        self.inner.link_length
-    }
+
     #[getter]
     fn link_masses(&self) -> Vec<f64> {
         self.inner.links.iter().map(|l| l.mass).collect()
     }
-    #[getter]
-    fn thrust_min(&self) -> f64 {
-        self.inner.thrust_min
-    }
-    #[getter]
-    fn thrust_max(&self) -> f64 {
-        self.inner.thrust_max
-    }
-    #[getter]
-    fn joint_min(&self) -> f64 {
-        self.inner.joint_min
-    }
-    #[getter]
-    fn joint_max(&self) -> f64 {
-        self.inner.joint_max
-    }
-    #[getter]
-    fn joint_effort(&self) -> f64 {
-        self.inner.joint_effort
-    }
-    #[getter]
-    fn gravity(&self) -> f64 {
-        self.inner.gravity
-    }
-    #[getter]
-    fn m_f_rate(&self) -> f64 {
-        self.inner.m_f_rate
-    }
-    #[getter]
-    fn baselink(&self) -> usize {
-        self.inner.baselink
-    }
+
     #[getter]
     fn has_end_effectors(&self) -> bool {
         self.inner.end_effector.is_some()
     }
+});
 
-    fn __repr__(&self) -> String {
-        format!(
-            "RobotParams(n_links={}, link_length={}, link_masses={:?}, end_effectors={})",
-            self.inner.n_links(),
-            self.inner.link_length,
-            self.link_masses(),
-            self.inner.end_effector.is_some()
-        )
-    }
-}
-
-/// Box parameters (see `_core.pyi`).
-#[pyclass(name = "BoxParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
-#[derive(Clone, PartialEq)]
-pub struct PyBoxParams {
-    pub inner: BoxParams,
-}
-
-#[pymethods]
-impl PyBoxParams {
-    #[new]
-    #[pyo3(signature = (length = 1.08, width = 0.26, height = 0.26, mass = 1.06, mu = 0.5, grasp_from_end = 0.05))]
-    fn py_new(
-        length: f64,
-        width: f64,
-        height: f64,
-        mass: f64,
-        mu: f64,
-        grasp_from_end: f64,
-    ) -> PyResult<Self> {
-        let inner = BoxParams { length, width, height, mass, mu, grasp_from_end };
-        inner.validate().map_err(to_py)?;
-        Ok(Self { inner })
-    }
-
+param_class!(PyBoxParams, BoxParams, "BoxParams", {
     #[classmethod]
     fn paper(_cls: &Bound<'_, PyType>) -> Self {
         Self { inner: BoxParams::paper() }
     }
+});
 
+param_class!(PySimParams, SimParams, "SimParams", {});
+
+param_class!(PyFlightParams, FlightParams, "FlightParams", {
     #[classmethod]
-    fn from_toml(_cls: &Bound<'_, PyType>, path: PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)?;
-        Ok(Self { inner: BoxParams::from_toml(&text).map_err(to_py)? })
+    fn contact(_cls: &Bound<'_, PyType>) -> Self {
+        Self { inner: FlightParams::contact() }
     }
+});
 
-    #[classmethod]
-    fn from_toml_str(_cls: &Bound<'_, PyType>, text: &str) -> PyResult<Self> {
-        Ok(Self { inner: BoxParams::from_toml(text).map_err(to_py)? })
-    }
+param_class!(PyMissionParams, MissionParams, "MissionParams", {});
 
-    #[classmethod]
-    fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Ok(Self { inner: BoxParams::from_json(&dict_to_json(d)?).map_err(to_py)? })
-    }
-
-    fn to_toml(&self) -> String {
-        self.inner.to_toml()
-    }
-
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        json_to_dict(py, &self.inner.to_json())
-    }
-
-    #[pyo3(signature = (**changes))]
-    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let d = merged(json_to_dict(py, &self.inner.to_json())?, changes)?;
-        Ok(Self { inner: BoxParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
-    }
-
-    #[getter]
-    fn length(&self) -> f64 {
-        self.inner.length
-    }
-    #[getter]
-    fn width(&self) -> f64 {
-        self.inner.width
-    }
-    #[getter]
-    fn height(&self) -> f64 {
-        self.inner.height
-    }
-    #[getter]
-    fn mass(&self) -> f64 {
-        self.inner.mass
-    }
-    #[getter]
-    fn mu(&self) -> f64 {
-        self.inner.mu
-    }
-    #[getter]
-    fn grasp_from_end(&self) -> f64 {
-        self.inner.grasp_from_end
-    }
-
-    fn __repr__(&self) -> String {
-        let b = &self.inner;
-        format!(
-            "BoxParams(length={}, width={}, height={}, mass={}, mu={}, grasp_from_end={})",
-            b.length, b.width, b.height, b.mass, b.mu, b.grasp_from_end
-        )
-    }
-}
+param_class!(PyInteractionParams, InteractionParams, "InteractionParams", {});

@@ -1,4 +1,4 @@
-//! `SimParams` and `Sim` wrappers: the simulated world, run from Python once per batch.
+//! The `Sim` wrapper: the simulated world, run from Python once per batch.
 
 use std::sync::Mutex;
 
@@ -6,110 +6,24 @@ use hydrus_core::RobotModel;
 use hydrus_core::control::Controller;
 use hydrus_core::control::flight::{FlightController, FlightParams};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
+use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::{
-    BodyRef, Disturbance, Event, InitialState, OpenLoop, Scheduled, SimParams, SimWorld,
-    Trajectory, run,
+    BodyRef, Disturbance, Event, InitialState, OpenLoop, PivotMission, Scheduled, SimParams,
+    SimWorld, Trajectory, run,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyType};
+use pyo3::types::PyDict;
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
 use crate::params::{
-    PyBoxParams, PyRobotParams, dict_field, dict_to_json, json_to_dict, kwargs_json,
+    PyBoxParams, PyFlightParams, PyInteractionParams, PyMissionParams, PyRobotParams, PySimParams,
+    params_arg,
 };
-
-/// Simulation parameters (see `_core.pyi`).
-#[pyclass(name = "SimParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
-#[derive(Clone, PartialEq)]
-pub struct PySimParams {
-    pub inner: SimParams,
-}
-
-#[pymethods]
-impl PySimParams {
-    #[new]
-    #[pyo3(signature = (**kwargs))]
-    fn py_new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self { inner: SimParams::from_json(&kwargs_json(kwargs)?).map_err(to_py)? })
-    }
-
-    #[classmethod]
-    fn from_toml(_cls: &Bound<'_, PyType>, path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)?;
-        Ok(Self { inner: SimParams::from_toml(&text).map_err(to_py)? })
-    }
-
-    fn to_toml(&self) -> String {
-        self.inner.to_toml()
-    }
-
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        json_to_dict(py, &self.inner.to_json())
-    }
-
-    #[pyo3(signature = (**changes))]
-    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let d = self.to_dict(py)?;
-        if let Some(c) = changes {
-            d.update(c.as_mapping())?;
-        }
-        Ok(Self { inner: SimParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
-    }
-
-    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        dict_field(&self.to_dict(py)?, "SimParams", name)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        Ok(format!("SimParams({})", self.to_dict(py)?.repr()?))
-    }
-}
-
-/// Flight-controller parameters (see `_core.pyi`).
-#[pyclass(name = "FlightParams", module = "hydrus_pivot._core", frozen, eq, from_py_object)]
-#[derive(Clone, PartialEq)]
-pub struct PyFlightParams {
-    pub inner: FlightParams,
-}
-
-#[pymethods]
-impl PyFlightParams {
-    #[new]
-    #[pyo3(signature = (**kwargs))]
-    fn py_new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self { inner: FlightParams::from_json(&kwargs_json(kwargs)?).map_err(to_py)? })
-    }
-
-    #[classmethod]
-    fn contact(_cls: &Bound<'_, PyType>) -> Self {
-        Self { inner: FlightParams::contact() }
-    }
-
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        json_to_dict(py, &self.inner.to_json())
-    }
-
-    #[pyo3(signature = (**changes))]
-    fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let d = self.to_dict(py)?;
-        if let Some(c) = changes {
-            d.update(c.as_mapping())?;
-        }
-        Ok(Self { inner: FlightParams::from_json(&dict_to_json(d.as_any())?).map_err(to_py)? })
-    }
-
-    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        dict_field(&self.to_dict(py)?, "FlightParams", name)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        Ok(format!("FlightParams({})", self.to_dict(py)?.repr()?))
-    }
-}
+use crate::planning::PyPivotPlan;
 
 /// Parses `[{"time": .., "kind": "attach_payload", "mass": .., "radius": ..}, {"time": .., "kind": "release_payload"}]`.
 fn events_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Scheduled>> {
@@ -221,7 +135,7 @@ impl PySim {
     fn py_new(
         robot: PyRef<'_, PyRobotParams>,
         box_params: Option<PyRef<'_, PyBoxParams>>,
-        sim: Option<PyRef<'_, PySimParams>>,
+        sim: Option<&Bound<'_, PyAny>>,
         q0: Option<&Bound<'_, PyAny>>,
         robot_pose: Option<&Bound<'_, PyAny>>,
         box_pose: Option<&Bound<'_, PyAny>>,
@@ -240,7 +154,7 @@ impl PySim {
             Some(o) if !o.is_none() => Some(pose_arg(o, "box_pose")?),
             _ => None,
         };
-        let params = sim.map(|s| s.inner.clone()).unwrap_or_default();
+        let params = params_arg::<_, PySimParams>(sim, "sim", SimParams::default)?;
         let init = InitialState { q, robot_position, robot_orientation, box_pose };
         let world = SimWorld::new(r, box_params.as_ref().map(|b| &b.inner), &params, &init)
             .map_err(to_py)?;
@@ -283,7 +197,7 @@ impl PySim {
         py: Python<'py>,
         duration: f64,
         reference: &Bound<'py, PyAny>,
-        flight: Option<PyRef<'py, PyFlightParams>>,
+        flight: Option<&Bound<'py, PyAny>>,
         events: Option<&Bound<'py, PyAny>>,
         record_every: usize,
         interaction: Option<&Bound<'py, PyAny>>,
@@ -293,7 +207,8 @@ impl PySim {
             return Err(invalid("duration", duration, "must be finite and > 0"));
         }
         let n = world.model().n_links();
-        let keys: Vec<Keyframe> = serde_json::from_str(&dict_to_json(reference)?).map_err(|e| {
+        let keys: Vec<Keyframe> = serde_json::from_value(conv::to_value(reference, "reference")?)
+            .map_err(|e| {
             invalid(
                 "reference",
                 "<list>",
@@ -310,7 +225,7 @@ impl PySim {
         for e in events {
             world.schedule(e).map_err(to_py)?;
         }
-        let params = flight.map(|f| f.inner.clone()).unwrap_or_default();
+        let params = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::default)?;
         let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
         let q0 = world.sensors().joint_angle.clone();
         let flight = FlightController::new(model, params, reference, &q0).map_err(to_py)?;
@@ -318,7 +233,11 @@ impl PySim {
         let w: &mut SimWorld = &mut world;
         let (traj, gain_updates) = match interaction {
             Some(obj) if !obj.is_none() => {
-                let p = InteractionParams::from_json(&dict_to_json(obj)?).map_err(to_py)?;
+                let p = params_arg::<InteractionParams, PyInteractionParams>(
+                    Some(obj),
+                    "interaction",
+                    InteractionParams::default,
+                )?;
                 let mut ctl = InteractionController::new(flight, &p).map_err(to_py)?;
                 let traj =
                     py.detach(|| run(w, &mut ctl as &mut dyn Controller, steps, record_every));
@@ -341,66 +260,23 @@ impl PySim {
         &self,
         py: Python<'py>,
         max_duration: f64,
-        plan: &Bound<'py, PyAny>,
+        plan: PyRef<'py, PyPivotPlan>,
         q_grasp: &Bound<'py, PyAny>,
         mission: Option<&Bound<'py, PyAny>>,
-        flight: Option<PyRef<'py, PyFlightParams>>,
+        flight: Option<&Bound<'py, PyAny>>,
         record_every: usize,
         box_model: Option<PyRef<'py, PyBoxParams>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        use hydrus_core::control::interaction::InteractionParams;
-        use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
         let mut world = self.world()?;
-        if !(max_duration.is_finite() && max_duration > 0.0) {
-            return Err(invalid("max_duration", max_duration, "must be finite and > 0"));
-        }
         let n = world.model().n_links();
-        let q = conv::vector(q_grasp, "q_grasp", n - 1)?;
-        let table: PivotTable = serde_json::from_str(&dict_to_json(plan)?).map_err(|e| {
-            invalid(
-                "plan",
-                "<dict>",
-                &format!("needs angle, grasp_force, grasp_point, squeeze: {e}"),
-            )
-        })?;
-        let params = match mission {
-            Some(m) if !m.is_none() => {
-                MissionParams::from_json(&dict_to_json(m)?).map_err(to_py)?
-            }
-            _ => MissionParams::default(),
-        };
-        let Some(b) = world.box_params().cloned() else {
-            return Err(invalid("box", "None", "the mission needs a box in the world"));
-        };
-        let bs = world.box_state().expect("box exists");
-        // The controller knows where it grasps (the true grasp point) and believes the box
-        // dimensions of `box_model`: the pivot edge it assumes lies `length − grasp_from_end`
-        // along the box and `height / 2` below that point.
-        let belief = box_model.map_or_else(|| b.clone(), |m| m.inner.clone());
-        let grasp_world = bs.position
-            + bs.orientation * Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0);
-        let grasp_box = [belief.length - belief.grasp_from_end, belief.height / 2.0];
-        let pivot = grasp_world - bs.orientation * Vector3::new(grasp_box[0], 0.0, grasp_box[1]);
-        let (_, root_rot) = world.link_pose(0);
-        let yaw = root_rot.euler_angles().2;
-        let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
-        let mut fp = flight.map(|f| f.inner.clone()).unwrap_or_else(FlightParams::contact);
-        let start_cog = world.robot_com().1;
-        fp.integration_height = fp.integration_height.max(start_cog.z + 0.03);
-        let q0 = world.sensors().joint_angle.clone();
-        let hold = Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, q.clone());
-        let flight = FlightController::new(model, fp, hold, &q0).map_err(to_py)?;
-        let ip = InteractionParams {
-            impedance: Some(params.impedance(n - 1)),
-            admittance: Some(params.admittance_params.clone()),
-        };
-        let inter = InteractionController::new(flight, &ip).map_err(to_py)?;
-        let mut ctl = MissionController::new(inter, table, params, &q, yaw, pivot, grasp_box)
-            .map_err(to_py)?;
-        let steps = (max_duration / world.params().dt).round() as usize;
+        let mut m = PivotMission::new(&plan.inner, conv::vector(q_grasp, "q_grasp", n - 1)?);
+        m.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
+        m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
+        m.box_model = box_model.map(|b| b.inner.clone());
         let w: &mut SimWorld = &mut world;
-        let traj = py.detach(|| run(w, &mut ctl, steps, record_every)).map_err(to_py)?;
-        let d = trajectory_dict(py, traj)?;
+        let run = py.detach(|| m.fly(w, max_duration, record_every)).map_err(to_py)?;
+        let ctl = run.controller;
+        let d = trajectory_dict(py, run.trajectory)?;
         let phases = PyDict::new(py);
         for (t, p) in ctl.transitions() {
             phases.set_item(p.name(), *t)?;

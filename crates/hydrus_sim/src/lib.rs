@@ -8,12 +8,14 @@
 
 pub mod aero;
 pub mod convert;
+pub mod mission;
 pub mod params;
 pub mod run;
 pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
+pub use mission::{MissionRun, PivotMission};
 pub use params::SimParams;
 pub use run::{OpenLoop, run};
 pub use trajectory::Trajectory;

@@ -4,8 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use hydrus_core::error::{
     HydrusError, Result, check_non_negative as non_negative, check_positive as positive,
-    parse_json, parse_toml,
 };
+use hydrus_core::params::Params;
 
 /// Everything about the simulated world that is not the robot or the box.
 ///
@@ -110,9 +110,10 @@ impl Default for SimParams {
     }
 }
 
-impl SimParams {
-    /// Checks every field; the error names the first offending field and its value.
-    pub fn validate(&self) -> Result<()> {
+impl Params for SimParams {
+    const NAME: &'static str = "SimParams";
+
+    fn validate(&self) -> Result<()> {
         positive("dt", self.dt)?;
         if self.dt > 0.02 {
             return Err(HydrusError::invalid(
@@ -156,29 +157,5 @@ impl SimParams {
             non_negative(f, v)?;
         }
         Ok(())
-    }
-
-    /// Parses JSON (the Python keyword path) and validates; errors name the field.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let p: Self = parse_json(text)?;
-        p.validate()?;
-        Ok(p)
-    }
-
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("SimParams serialises")
-    }
-
-    /// Parses TOML and validates.
-    pub fn from_toml(text: &str) -> Result<Self> {
-        let p: Self = parse_toml(text)?;
-        p.validate()?;
-        Ok(p)
-    }
-
-    /// Serialises to TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("SimParams serialises")
     }
 }

@@ -16,7 +16,7 @@ use rapier3d_f64::utils::OrthonormalBasis;
 use hydrus_core::control::{Command, JointMode, Sensors, Wrench};
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::model::rot_z;
-use hydrus_core::{BoxParams, RobotModel, RobotParams};
+use hydrus_core::{BoxParams, Params, RobotModel, RobotParams};
 
 use crate::aero::{DownwashModel, Jet, ground_effect_factor};
 use crate::convert::{mat_to_g, pose, rot_to_n, to_g, to_n};

@@ -64,7 +64,7 @@ fn hold(theta: f64, f: [f64; 2], mu: f64, seconds: f64) -> Outcome {
 #[test]
 fn planned_forces_hold_the_box_in_equilibrium() {
     let b = BoxParams::paper();
-    let plan = plan_pivot(&b, &PlanOptions::for_box(&b)).unwrap();
+    let plan = plan_pivot(&b, &PlanOptions::new(&RobotParams::default(), &b).unwrap()).unwrap();
     for deg in [10, 30, 60, 80] {
         let k = plan.angle.iter().position(|a| (a.to_degrees() - deg as f64).abs() < 1e-9).unwrap();
         let out = hold(plan.angle[k], plan.grasp_force[k], b.mu, 0.2);
@@ -85,7 +85,7 @@ fn planned_forces_hold_the_box_in_equilibrium() {
 #[test]
 fn a_weaker_force_lets_the_box_fall_back_and_low_friction_lets_it_slide() {
     let b = BoxParams::paper();
-    let plan = plan_pivot(&b, &PlanOptions::for_box(&b)).unwrap();
+    let plan = plan_pivot(&b, &PlanOptions::new(&RobotParams::default(), &b).unwrap()).unwrap();
     let k = 30;
     let f = plan.grasp_force[k];
     let weak = hold(plan.angle[k], [0.9 * f[0], 0.9 * f[1]], b.mu, 0.3);

@@ -109,7 +109,7 @@ def run(
     box = box or _core.BoxParams.paper()
     if mu is not None:
         box = box.replace(mu=float(mu))
-    plan = plan_pivot(box_model or box, squeeze_safety=squeeze_safety)
+    plan = plan_pivot(box_model or box, robot=robot, squeeze_safety=squeeze_safety)
     grasp_result, grasp = _choose_grasp(robot, box, plan)
     q = grasp["q"]
     model = _core.RobotModel(robot)
@@ -117,17 +117,11 @@ def run(
     sim = (sim or _core.SimParams()).replace(seed=seed, downwash_gain=downwash_gain, noise=noise)
     flight = (flight or _core.FlightParams.contact()).replace(compensation=compensation)
     params = {**(mission or {}), "admittance": admittance}
-    table = {
-        "angle": plan.angle.tolist(),
-        "grasp_force": plan.grasp_force.tolist(),
-        "grasp_point": plan.grasp_point.tolist(),
-        "squeeze": plan.squeeze_force.tolist(),
-    }
     world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
     for d in disturbances or []:
         world.add_disturbance(**d)
     t0 = time.perf_counter()
-    traj = world.run_mission(max_duration, table, q, params, flight, box_model=box_model)
+    traj = world.run_mission(max_duration, plan.core, q, params, flight, box_model=box_model)
     wall = time.perf_counter() - t0
     metrics = _metrics(traj, robot, box, wall, seed)
     inputs = {

@@ -22,6 +22,7 @@ use crate::control::reference::{Reference, Setpoint};
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::model::{Configuration, RobotModel, rot_z};
+use crate::params::Params;
 
 /// Parameters of the flight controller (defaults from the lab's configs where they exist).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -93,9 +94,12 @@ impl FlightParams {
             ..Self::default()
         }
     }
+}
 
-    /// Checks every field, naming the first bad one.
-    pub fn validate(&self) -> Result<()> {
+impl Params for FlightParams {
+    const NAME: &'static str = "FlightParams";
+
+    fn validate(&self) -> Result<()> {
         self.lqi.validate()?;
         let pos = check_positive;
         pos("gain_rate", self.gain_rate)?;
@@ -110,18 +114,6 @@ impl FlightParams {
         pos("attitude_integral_limit", self.attitude_integral_limit)?;
         pos("attitude_filter_time_constant", self.attitude_filter_time_constant)?;
         check_finite("integration_height", self.integration_height)
-    }
-
-    /// Parses JSON and validates.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let p: Self = crate::error::parse_json(text)?;
-        p.validate()?;
-        Ok(p)
-    }
-
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("FlightParams serialises")
     }
 }
 

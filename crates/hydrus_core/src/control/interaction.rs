@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::flight::FlightController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
+use crate::params::Params;
 
 /// Joint-impedance gains: stiffness and damping matrices ((n−1) × (n−1), row-major).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +40,14 @@ impl ImpedanceParams {
                 .collect()
         };
         Self { stiffness: diag(k), damping: diag(d) }
+    }
+
+    /// Checks the gains without a joint count: both square of the same size, finite, PSD.
+    fn validate_values(&self) -> Result<()> {
+        let n = self.stiffness.len();
+        Self::matrix("impedance.stiffness", &self.stiffness, n)?;
+        Self::matrix("impedance.damping", &self.damping, n)?;
+        Ok(())
     }
 
     fn matrix(field: &str, m: &[Vec<f64>], n: usize) -> Result<DMatrix<f64>> {
@@ -125,15 +134,19 @@ pub struct InteractionParams {
     pub admittance: Option<AdmittanceParams>,
 }
 
-impl InteractionParams {
-    /// Parses JSON and validates against `n_joints`.
-    pub fn from_json(text: &str) -> Result<Self> {
-        crate::error::parse_json(text)
-    }
+impl Params for InteractionParams {
+    const NAME: &'static str = "InteractionParams";
 
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("InteractionParams serialises")
+    /// Checks what does not depend on the robot; the impedance gains' length is checked
+    /// against the joint count when the controller is built.
+    fn validate(&self) -> Result<()> {
+        if let Some(a) = &self.admittance {
+            a.validate()?;
+        }
+        if let Some(i) = &self.impedance {
+            i.validate_values()?;
+        }
+        Ok(())
     }
 }
 

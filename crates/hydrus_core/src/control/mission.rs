@@ -24,6 +24,8 @@ use crate::control::reference::Setpoint;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
 use crate::model::RobotModel;
+use crate::params::Params;
+use crate::planning::PivotPlan;
 
 /// A pivot plan as a lookup table over the box angle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -36,6 +38,19 @@ pub struct PivotTable {
     pub grasp_point: Vec<[f64; 2]>,
     /// Squeeze per end effector, N.
     pub squeeze: Vec<f64>,
+}
+
+impl From<&PivotPlan> for PivotTable {
+    /// The mission's lookup table of a force plan: its angles, grasp forces, grasp points
+    /// (relative to the pivot edge, which the plan puts at the origin) and squeeze.
+    fn from(plan: &PivotPlan) -> Self {
+        Self {
+            angle: plan.angle.clone(),
+            grasp_force: plan.grasp_force.clone(),
+            grasp_point: plan.grasp_point.clone(),
+            squeeze: plan.squeeze_force.clone(),
+        }
+    }
 }
 
 impl PivotTable {
@@ -133,6 +148,9 @@ pub struct MissionParams {
     pub admittance_params: AdmittanceParams,
     /// Joint-impedance stiffness and damping (diagonal), N·m/rad and N·m·s/rad.
     pub impedance_gains: [f64; 2],
+    /// The flight controller's integrators start once the CoG is this far above its height on
+    /// the ground, m: after lift-off, so they do not wind up against the ground.
+    pub integration_margin: f64,
 }
 
 impl Default for MissionParams {
@@ -174,6 +192,7 @@ impl Default for MissionParams {
                 ..AdmittanceParams::default()
             },
             impedance_gains: [20.0, 3.0],
+            integration_margin: 0.03,
         }
     }
 }
@@ -183,21 +202,12 @@ impl MissionParams {
     pub fn impedance(&self, n_joints: usize) -> ImpedanceParams {
         ImpedanceParams::diagonal(n_joints, self.impedance_gains[0], self.impedance_gains[1])
     }
+}
 
-    /// Parses JSON and validates.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let p: Self = crate::error::parse_json(text)?;
-        p.validate()?;
-        Ok(p)
-    }
+impl Params for MissionParams {
+    const NAME: &'static str = "MissionParams";
 
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("MissionParams serialises")
-    }
-
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
+    fn validate(&self) -> Result<()> {
         let positive = [
             ("takeoff_time", self.takeoff_time),
             ("settle_force", self.settle_force),
@@ -219,6 +229,7 @@ impl MissionParams {
             ("release_opening", self.release_opening),
             ("final_hover_time", self.final_hover_time),
             ("grasp_lost_fraction", self.grasp_lost_fraction),
+            ("integration_margin", self.integration_margin),
         ];
         for (f, v) in non_negative {
             check_non_negative(f, v)?;

@@ -34,7 +34,7 @@ use clarabel::solver::{
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
-use crate::params::{BoxParams, GRAVITY};
+use crate::params::{BoxParams, Params, RobotParams};
 
 /// Weights of the QP (11). Costs are in newtons: `W_R`, `W_δ` in 1/N, `V_ε` dimensionless.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,20 +100,31 @@ pub struct PlanOptions {
 }
 
 impl PlanOptions {
-    /// The defaults for `b`: its μ and grasp point, μ_ee = 1, 1° steps, default weights.
-    pub fn for_box(b: &BoxParams) -> Self {
-        Self {
+    /// The defaults for `robot` grasping `b`: the box's μ and grasp point, the robot's
+    /// end-effector friction μ_ee and gravity (the values the simulator uses, so planner and
+    /// world cannot disagree), 1° steps, default weights.
+    ///
+    /// Errors when the robot has no end effectors (the squeeze needs their friction).
+    pub fn new(robot: &RobotParams, b: &BoxParams) -> Result<Self> {
+        let Some(ee) = &robot.end_effector else {
+            return Err(HydrusError::invalid(
+                "robot.end_effector",
+                "None",
+                "the force plan needs the end effectors' friction for the squeeze",
+            ));
+        };
+        Ok(Self {
             mu: b.mu,
-            mu_ee: 1.0,
+            mu_ee: ee.friction,
             step_deg: 1.0,
             grasp_from_end: b.grasp_from_end,
             weights: PlannerWeights::default(),
             warm_start: WarmStart::Zero,
             squeeze_safety: 1.5,
             min_margin: 0.0,
-            gravity: GRAVITY,
+            gravity: robot.gravity,
             solver: PlanSolver::Clarabel,
-        }
+        })
     }
 
     /// Number of steps `90 / step_deg + 1`; errors if the step does not divide 90°.
@@ -721,10 +732,10 @@ mod tests {
     #[test]
     fn every_step_satisfies_equilibrium_and_the_cone() {
         let b = BoxParams::paper();
-        let opts = PlanOptions::for_box(&b);
+        let opts = PlanOptions::new(&RobotParams::default(), &b).unwrap();
         let plan = plan_pivot(&b, &opts).unwrap();
         assert_eq!(plan.angle.len(), 91);
-        let mg = b.mass * GRAVITY;
+        let mg = b.mass * crate::params::GRAVITY;
         for k in 0..plan.angle.len() {
             let (fr, fe) = (plan.grasp_force[k], plan.ground_force[k]);
             assert_abs_diff_eq!(fr[0] + fe[0], 0.0, epsilon = 1e-9);
@@ -754,7 +765,7 @@ mod tests {
                     w_delta: [[wd, 0.2 * wd], [0.2 * wd, 1.5 * wd]],
                     ..Default::default()
                 },
-                ..PlanOptions::for_box(&b)
+                ..PlanOptions::new(&RobotParams::default(), &b).unwrap()
             };
             let a = plan_pivot(&b, &base).unwrap();
             let e =
@@ -791,7 +802,7 @@ mod tests {
                 min_margin: margin,
                 step_deg: step,
                 weights,
-                ..PlanOptions::for_box(&b)
+                ..PlanOptions::new(&RobotParams::default(), &b).unwrap()
             };
             let mg = b.mass * opts.gravity;
             let w = &opts.weights;
@@ -822,7 +833,10 @@ mod tests {
     #[test]
     fn impossible_margin_names_the_angle() {
         let b = BoxParams { mu: 0.05, ..BoxParams::paper() };
-        let opts = PlanOptions { min_margin: 3.0, ..PlanOptions::for_box(&b) };
+        let opts = PlanOptions {
+            min_margin: 3.0,
+            ..PlanOptions::new(&RobotParams::default(), &b).unwrap()
+        };
         let e = plan_pivot(&b, &opts).unwrap_err().to_string();
         assert!(e.contains("θ = 0.00°"), "{e}");
         let exact = PlanOptions { solver: PlanSolver::Exact, ..opts };
@@ -832,9 +846,11 @@ mod tests {
     #[test]
     fn step_must_divide_ninety() {
         let b = BoxParams::paper();
-        let opts = PlanOptions { step_deg: 7.0, ..PlanOptions::for_box(&b) };
+        let opts =
+            PlanOptions { step_deg: 7.0, ..PlanOptions::new(&RobotParams::default(), &b).unwrap() };
         assert!(plan_pivot(&b, &opts).unwrap_err().to_string().contains("step_deg"));
-        let opts = PlanOptions { step_deg: 2.5, ..PlanOptions::for_box(&b) };
+        let opts =
+            PlanOptions { step_deg: 2.5, ..PlanOptions::new(&RobotParams::default(), &b).unwrap() };
         assert_eq!(plan_pivot(&b, &opts).unwrap().angle.len(), 37);
     }
 }

@@ -85,7 +85,7 @@ use std::fmt;
 
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::model::{Configuration, Infeasibility, JointStatics, RobotModel, rot_z};
-use crate::params::BoxParams;
+use crate::params::{BoxParams, Params};
 use crate::planning::PivotPlan;
 
 /// Weights λ of the score J (dimensionless, ≥ 0).
@@ -939,7 +939,7 @@ mod tests {
     fn paper() -> (RobotModel, BoxParams, Vec<GraspLoad>) {
         let model = RobotModel::new(RobotParams::default()).unwrap();
         let b = BoxParams::paper();
-        let plan = plan_pivot(&b, &PlanOptions::for_box(&b)).unwrap();
+        let plan = plan_pivot(&b, &PlanOptions::new(&RobotParams::default(), &b).unwrap()).unwrap();
         (model, b, vec![GraspLoad::worst(&plan).unwrap()])
     }
 
@@ -996,7 +996,8 @@ mod tests {
     fn heavy_box_and_wide_box_are_infeasible() {
         let (model, _, _) = paper();
         let heavy = BoxParams { mass: 4.0, ..BoxParams::paper() };
-        let plan = plan_pivot(&heavy, &PlanOptions::for_box(&heavy)).unwrap();
+        let plan = plan_pivot(&heavy, &PlanOptions::new(&RobotParams::default(), &heavy).unwrap())
+            .unwrap();
         let loads = vec![GraspLoad::worst(&plan).unwrap()];
         let e = optimize_grasp(&model, &heavy, &loads, &GraspOptions::default()).unwrap_err();
         let msg = e.to_string();

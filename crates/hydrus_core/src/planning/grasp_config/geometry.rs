@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 
 use crate::error::{HydrusError, Result};
 use crate::model::RobotModel;
-use crate::params::BoxParams;
+use crate::params::{BoxParams, Params};
 
 /// The region the box occupies in the robot's link plane over the whole pivot, θ ∈ [0°, 90°].
 ///

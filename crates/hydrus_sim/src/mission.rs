@@ -1,0 +1,145 @@
+//! The pivot mission assembled from its parts (docs/architecture.md §4): the force plan, the
+//! grasp shape, the mission, flight and interaction parameters, and the box the controller
+//! believes, put together against a world that holds the robot at its grasp.
+//!
+//! This is the one place that knows how the parts fit: the Python binding hands them over and
+//! a Rust program (the `pivot_step` example, the `mission_flight` test) flies the same mission.
+
+use hydrus_core::control::flight::{FlightController, FlightParams};
+use hydrus_core::control::interaction::{InteractionController, InteractionParams};
+use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
+use hydrus_core::control::reference::Reference;
+use hydrus_core::error::{HydrusError, Result};
+use hydrus_core::planning::PivotPlan;
+use hydrus_core::{BoxParams, Params, RobotModel};
+use nalgebra::Vector3;
+
+use crate::run::run;
+use crate::trajectory::Trajectory;
+use crate::world::SimWorld;
+
+/// Everything the pivot mission needs besides the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PivotMission {
+    /// The force plan as the mission's lookup table over θ.
+    pub table: PivotTable,
+    /// Joint angles of the grasp, rad (the shape the robot holds through the pivot).
+    pub q_grasp: Vec<f64>,
+    /// Mission parameters (phase timing, admittance, abort limits).
+    pub params: MissionParams,
+    /// Flight-controller parameters (default [`FlightParams::contact`]).
+    pub flight: FlightParams,
+    /// The box the controller believes; `None`: the true box of the world.
+    pub box_model: Option<BoxParams>,
+}
+
+/// A flown mission: the recording and the controller's final state.
+pub struct MissionRun {
+    /// The recorded trajectory (world state and the controller's signals).
+    pub trajectory: Trajectory,
+    /// The mission controller after the run (phase, transitions, abort reason, gain updates).
+    pub controller: MissionController,
+}
+
+impl PivotMission {
+    /// The mission for `plan` grasped at `q_grasp`, with the default parameters.
+    pub fn new(plan: &PivotPlan, q_grasp: Vec<f64>) -> Self {
+        Self {
+            table: PivotTable::from(plan),
+            q_grasp,
+            params: MissionParams::default(),
+            flight: FlightParams::contact(),
+            box_model: None,
+        }
+    }
+
+    /// The mission controller for `world`, which must hold a box and the robot at its grasp.
+    ///
+    /// The controller knows where it grasps (the true grasp point on the box) and believes the
+    /// box dimensions of [`PivotMission::box_model`]: the pivot edge it assumes lies
+    /// `length − grasp_from_end` along the box and `height / 2` below that point.
+    pub fn controller(&self, world: &SimWorld) -> Result<MissionController> {
+        self.params.validate()?;
+        self.flight.validate()?;
+        if let Some(b) = &self.box_model {
+            b.validate().map_err(|e| prefixed("box_model", e))?;
+        }
+        let n = world.model().n_links();
+        if self.q_grasp.len() != n - 1 {
+            return Err(HydrusError::invalid(
+                "q_grasp",
+                format!("{} values", self.q_grasp.len()),
+                format!("expected {} joint angles", n - 1),
+            ));
+        }
+        let (Some(b), Some(bs)) = (world.box_params(), world.box_state()) else {
+            return Err(HydrusError::invalid(
+                "box",
+                "None",
+                "the mission needs a box in the world",
+            ));
+        };
+        let belief = self.box_model.as_ref().unwrap_or(b);
+        let grasp_world = bs.position
+            + bs.orientation * Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0);
+        let grasp_box = [belief.length - belief.grasp_from_end, belief.height / 2.0];
+        let pivot = grasp_world - bs.orientation * Vector3::new(grasp_box[0], 0.0, grasp_box[1]);
+        let (_, root_rot) = world.link_pose(0);
+        let yaw = root_rot.euler_angles().2;
+
+        let model = RobotModel::new(world.model().params().clone())?;
+        let mut fp = self.flight.clone();
+        let start_cog = world.robot_com().1;
+        fp.integration_height =
+            fp.integration_height.max(start_cog.z + self.params.integration_margin);
+        let q0 = world.sensors().joint_angle.clone();
+        let hold =
+            Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, self.q_grasp.clone());
+        let flight = FlightController::new(model, fp, hold, &q0)?;
+        let ip = InteractionParams {
+            impedance: Some(self.params.impedance(n - 1)),
+            admittance: Some(self.params.admittance_params.clone()),
+        };
+        let inter = InteractionController::new(flight, &ip)?;
+        MissionController::new(
+            inter,
+            self.table.clone(),
+            self.params.clone(),
+            &self.q_grasp,
+            yaw,
+            pivot,
+            grasp_box,
+        )
+    }
+
+    /// Flies the mission in `world` for at most `max_duration` s (it stops once the mission is
+    /// over), recording every `record_every`-th step.
+    pub fn fly(
+        &self,
+        world: &mut SimWorld,
+        max_duration: f64,
+        record_every: usize,
+    ) -> Result<MissionRun> {
+        if !(max_duration.is_finite() && max_duration > 0.0) {
+            return Err(HydrusError::invalid(
+                "max_duration",
+                max_duration,
+                "must be finite and > 0",
+            ));
+        }
+        let mut controller = self.controller(world)?;
+        let steps = (max_duration / world.params().dt).round() as usize;
+        let trajectory = run(world, &mut controller, steps, record_every)?;
+        Ok(MissionRun { trajectory, controller })
+    }
+}
+
+/// `e` with its field path under `prefix` (`box_model.length`).
+fn prefixed(prefix: &str, e: HydrusError) -> HydrusError {
+    match e {
+        HydrusError::InvalidParams { field, value, reason } => {
+            HydrusError::InvalidParams { field: format!("{prefix}.{field}"), value, reason }
+        }
+        other => other,
+    }
+}
