@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 import hydrus_pivot as hp
+from hydrus_pivot import _core
 from hydrus_pivot.experiments import RunResult, pivot
+from hydrus_pivot.experiments.common import in_phases, phase_index
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +44,7 @@ def test_mission_succeeds_for_other_seeds(seed: int) -> None:
 
 def test_box_angle_estimate_tracks_the_truth(default_run: RunResult) -> None:
     traj = default_run.trajectories["mission"]
-    pivoting = traj["ctrl_phase"] == 3
+    pivoting = in_phases(traj["ctrl_phase"], "pivot")
     err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
     assert pivoting.sum() > 500 and err.max() <= 2.0
 
@@ -93,6 +95,23 @@ def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> Non
         traj["time"][-1]
     )
     assert times[-1] == pytest.approx(default_run.metrics["sim_duration_s"], abs=1e-9)
+    # The phase is logged by name at each change, in the order the mission went through them.
+    logged = [
+        v[0]
+        for c in chunks
+        if c.entity_path == "/plots/phase" and "TextLog:text" in c.to_record_batch().schema.names
+        for v in c.to_record_batch().column("TextLog:text").to_pylist()
+    ]
+    assert logged == list(default_run.metrics["phase_times_s"])
+
+
+def test_phases_by_name() -> None:
+    assert [phase_index(name) for name in _core.PHASES] == list(range(len(_core.PHASES)))
+    assert _core.PHASES[phase_index("pivot")] == "pivot"
+    mask = in_phases(np.array([0.0, 1.0, 3.0, 4.0, 7.0]), "takeoff", "release")
+    assert mask.tolist() == [False, True, False, True, False]
+    with pytest.raises(hp.InvalidParamsError, match="invalid phase 'pivoting'"):
+        phase_index("pivoting")
 
 
 def test_too_heavy_box_fails_before_take_off() -> None:

@@ -12,6 +12,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
+from ._core import PHASES
+from .experiments.common import phase_index
+
 if TYPE_CHECKING:
     from .grasp import GraspResult
     from .planning import PivotPlan
@@ -216,13 +219,14 @@ def plot_admittance(result: object, cog: np.ndarray, path: str | Path) -> Path:
     return path
 
 
+#: Shading of the mission phases in :func:`plot_pivot`: phase name -> (legend label, colour).
 PHASE_COLORS = {
-    1: ("take-off", "#f2d7a6"),
-    2: ("hover", "#d8e8c8"),
-    3: ("admittance pivoting", "#cfe0f5"),
-    4: ("release", "#f0c8c8"),
-    5: ("retreat", "#e6e6e6"),
-    7: ("aborted", "#ff9a9a"),
+    "takeoff": ("take-off", "#f2d7a6"),
+    "hover": ("hover", "#d8e8c8"),
+    "pivot": ("admittance pivoting", "#cfe0f5"),
+    "release": ("release", "#f0c8c8"),
+    "retreat": ("retreat", "#e6e6e6"),
+    "aborted": ("aborted", "#ff9a9a"),
 }
 
 
@@ -233,8 +237,9 @@ def _shade_phases(ax: Axes, t: np.ndarray, phase: np.ndarray, labels: bool) -> N
     ends = np.r_[edges, len(p) - 1]
     seen = set()
     for a, b in zip(starts, ends, strict=True):
-        if p[a] in PHASE_COLORS:
-            name, color = PHASE_COLORS[p[a]]
+        key = PHASES[p[a]]
+        if key in PHASE_COLORS:
+            name, color = PHASE_COLORS[key]
             label = name if labels and name not in seen else None
             seen.add(name)
             ax.axvspan(t[a], t[b], color=color, alpha=0.6, lw=0, label=label)
@@ -270,7 +275,9 @@ def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -
     _shade_phases(ax, t, phase, labels=False)
     ax.plot(t, np.degrees(traj["box_angle"]), color="C2", label="box angle (true)")
     # The estimate is the grasp point's angle about the pivot: meaningless once released.
-    held = np.where(phase.astype(int) <= 4, np.degrees(traj["ctrl_theta_est"]), np.nan)
+    held = np.where(
+        phase.astype(int) <= phase_index("release"), np.degrees(traj["ctrl_theta_est"]), np.nan
+    )
     ax.plot(t, held, "--", color="C1", label="estimated from the robot (until the release)")
     ax.set_ylabel("(c) box angle [deg]")
     ax.set_xlabel("time [s]")

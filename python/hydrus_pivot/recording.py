@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._core import PHASES
+
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["PWM_CURVE", "record_pivot", "thrust_to_pwm"]
@@ -35,9 +37,6 @@ def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     u, w = q[..., :3], q[..., 3:4]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
-
-
-PHASES = ("ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted")
 
 
 def record_pivot(
@@ -78,6 +77,7 @@ def record_pivot(
                 rrb.TimeSeriesView(origin="/plots/force", name="end-effector force [N]"),
                 rrb.TimeSeriesView(origin="/plots/box_angle", name="box angle [deg]"),
                 rrb.TimeSeriesView(origin="/plots/cone_margin", name="friction-cone margin [N]"),
+                rrb.TextLogView(origin="/plots/phase", name="mission phase"),
             ),
             column_shares=[3, 2],
         )
@@ -201,7 +201,15 @@ def record_pivot(
     g = traj["ground_force"]
     margin = np.minimum(-g[:, 0] + mu * g[:, 2], g[:, 0] + mu * g[:, 2])
     columns("plots/cone_margin", rr.Scalars.columns(scalars=margin))
+    # The phase as its number (a step plot) and, at each change, as its name.
+    phase = np.asarray(traj["ctrl_phase"]).astype(int)
     columns("plots/phase", rr.Scalars.columns(scalars=traj["ctrl_phase"]))
+    change = np.r_[0, np.flatnonzero(np.diff(phase)) + 1]
+    rec.send_columns(
+        "plots/phase",
+        indexes=[rr.TimeColumn("sim_time", duration=t[change])],
+        columns=rr.TextLog.columns(text=[PHASES[k] for k in phase[change]]),
+    )
     rec.flush()
     rec.disconnect()
     return out

@@ -12,11 +12,37 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from ..errors import InfeasibleError
+from ..errors import InfeasibleError, InvalidParamsError
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["RunResult", "hover_start", "max_tilt_deg", "settle_time"]
+__all__ = [
+    "RunResult",
+    "hover_start",
+    "in_phases",
+    "max_tilt_deg",
+    "phase_index",
+    "settle_time",
+]
+
+
+def phase_index(name: str) -> int:
+    """The number logged in ``ctrl_phase`` for the mission phase ``name`` (``_core.PHASES``).
+
+    Raises:
+        InvalidParamsError: If ``name`` is not a phase of the mission.
+    """
+    try:
+        return _core.PHASES.index(name)
+    except ValueError:
+        raise InvalidParamsError(
+            f"invalid phase {name!r}: one of {', '.join(_core.PHASES)}"
+        ) from None
+
+
+def in_phases(phase: npt.ArrayLike, *names: str) -> npt.NDArray[np.bool_]:
+    """Mask of the samples of a logged ``ctrl_phase`` series that are in one of ``names``."""
+    return np.isin(np.asarray(phase).astype(int), [phase_index(n) for n in names])
 
 
 @dataclass

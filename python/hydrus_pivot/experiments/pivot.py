@@ -27,7 +27,7 @@ from .. import _core
 from ..geometry import grasp_placement
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
-from .common import RunResult, max_tilt_deg
+from .common import RunResult, in_phases, max_tilt_deg, phase_index
 
 __all__ = ["run"]
 
@@ -194,9 +194,9 @@ def _metrics(
 ) -> dict[str, Any]:
     t = traj["time"]
     phase = traj["ctrl_phase"].astype(int)
-    pivoting = phase == 3
-    flying = phase >= 1
-    before_release = phase <= 3
+    pivoting = in_phases(phase, "pivot")
+    flying = ~in_phases(phase, "ground")
+    before_release = phase < phase_index("release")
     err = traj["ctrl_force_error"][pivoting]
     th_err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
     # The pivot edge (box coordinates (0, 0)) and the grasp midpoint on the box.
@@ -225,8 +225,8 @@ def _metrics(
     target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
     deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
 
-    def drift(phases: tuple[int, ...]) -> float:
-        sel = np.isin(phase, phases)
+    def drift(*phases: str) -> float:
+        sel = in_phases(phase, *phases)
         return float(deviation[sel].max()) if sel.any() else float("nan")
 
     abort = traj["abort_reason"]
@@ -252,8 +252,8 @@ def _metrics(
             (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
         ),
         "max_tilt_deg": max_tilt_deg(traj),
-        "takeoff_drift_m": drift((1, 2)),
-        "release_drift_m": drift((4,)),
+        "takeoff_drift_m": drift("takeoff", "hover"),
+        "release_drift_m": drift("release"),
         "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
         "sim_duration_s": float(t[-1]),
         "wall_time_s": wall,
