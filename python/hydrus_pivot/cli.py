@@ -41,7 +41,7 @@ def _fmt(values: Any, digits: int = 4) -> str:
 def _cmd_model(args: argparse.Namespace) -> int:
     robot = _robot_from_args(args)
     model = _core.RobotModel(robot)
-    q = args.q if args.q is not None else [2 * np.pi / robot.n_links] * robot.n_joints
+    q = args.q if args.q is not None else robot.default_shape()
     c = model.at(q)
     summary = {
         "q_rad": c.q.tolist(),

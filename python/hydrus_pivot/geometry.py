@@ -1,4 +1,4 @@
-"""Geometry helpers in the conventions of DESIGN.md §3 (x-z pivot plane, quaternions xyzw)."""
+"""Geometry helpers: the x-z pivot plane, quaternions in [x, y, z, w] order."""
 
 from __future__ import annotations
 
@@ -10,7 +10,23 @@ import numpy.typing as npt
 from . import _core
 from .errors import InvalidParamsError
 
-__all__ = ["box_pose_on_edge", "grasp_placement"]
+__all__ = ["box_pose_on_edge", "grasp_placement", "rotate"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def rotate(q: npt.ArrayLike, v: npt.ArrayLike) -> FloatArray:
+    """Rotates vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4) in ``[x, y, z, w]`` order.
+
+    Shapes broadcast against each other (one quaternion for many vectors or the reverse);
+    ``v + 2w (u × v) + 2 u × (u × v)`` with ``u`` the vector part, so ``q`` must be normalised.
+    """
+    qa = np.asarray(q, dtype=np.float64)
+    va = np.asarray(v, dtype=np.float64)
+    u, w = qa[..., :3], qa[..., 3:4]
+    t = 2.0 * np.cross(u, va)
+    out: FloatArray = va + w * t + np.cross(u, t)
+    return out
 
 
 def box_pose_on_edge(

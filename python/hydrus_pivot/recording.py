@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._core import PHASES
+from .geometry import rotate
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -30,13 +31,6 @@ def thrust_to_pwm(thrust: npt.ArrayLike) -> FloatArray:
     f = np.asarray(thrust, dtype=np.float64)
     disc = c1 * c1 - 4.0 * c2 * 10.0 * (c0 - f)
     return (-c1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c2)
-
-
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4) in [x, y, z, w] order."""
-    u, w = q[..., :3], q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
 
 
 def record_pivot(
@@ -144,8 +138,8 @@ def record_pivot(
     lq, lp = traj["link_quaternion"], traj["link_position"]
     for i in range(n):
         rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
-        origin = lp[:, i] + _rotate(lq[:, i], np.broadcast_to(rotor, (len(t), 3)))
-        axis = _rotate(lq[:, i], np.broadcast_to([0.0, 0.0, 1.0], (len(t), 3)))
+        origin = lp[:, i] + rotate(lq[:, i], np.broadcast_to(rotor, (len(t), 3)))
+        axis = rotate(lq[:, i], np.broadcast_to([0.0, 0.0, 1.0], (len(t), 3)))
         columns(
             f"world/robot/thrust_{i + 1}",
             rr.Arrows3D.columns(origins=origin, vectors=axis * traj["thrust"][:, i : i + 1] * 0.02),
@@ -159,7 +153,7 @@ def record_pivot(
     ]
     for k, (link, p) in enumerate(local):
         name = ("head", "tail")[k]
-        pos = lp[:, link] + _rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
+        pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
         columns(f"world/robot/ee_{name}", rr.Points3D.columns(positions=pos))
         rec.log(
             f"world/robot/ee_{name}",

@@ -11,7 +11,6 @@ event (``drift_attach_m``, ``drift_release_m``), the settling time into a 1 cm b
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -51,7 +50,7 @@ def run(
         seed: Noise seed (both modes use the same).
         sim: Simulation parameters (the seed argument overrides its seed).
         flight: Flight-controller parameters (``compensation`` is set per mode).
-        q: Joint angles, rad (default 2π/n each).
+        q: Joint angles, rad (default ``robot.default_shape()``: 2π/n each, clamped).
 
     Raises:
         InvalidParamsError: For bad inputs; InfeasibleError if the shape cannot hover.
@@ -64,7 +63,7 @@ def run(
             f"invalid `attach_time` = {attach_time}: need 0 < attach_time < release_time "
             f"({release_time}) < duration ({duration})"
         )
-    q = list(q) if q is not None else [2 * math.pi / robot.n_links] * robot.n_joints
+    q = list(q) if q is not None else robot.default_shape()
     sim = (sim or _core.SimParams()).replace(seed=seed)
     flight = flight or _core.FlightParams()
     c, pose, cog = hover_start(robot, q, height)

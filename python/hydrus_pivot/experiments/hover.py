@@ -9,7 +9,6 @@ take-over transient (``rms_error_m``), the largest position error (``max_error_m
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -42,7 +41,7 @@ def run(
         InvalidParamsError: For bad inputs; InfeasibleError if a shape cannot hover.
     """
     robot = robot or _core.RobotParams.hydrus()
-    q = list(q) if q is not None else [2 * math.pi / robot.n_links] * robot.n_joints
+    q = list(q) if q is not None else robot.default_shape()
     if not (duration > settle >= 0):
         raise InvalidParamsError(f"invalid `duration` = {duration}: must exceed settle = {settle}")
     sim = (sim or _core.SimParams()).replace(seed=seed)

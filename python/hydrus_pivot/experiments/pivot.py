@@ -24,18 +24,12 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..geometry import grasp_placement
+from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
 from .common import RunResult, in_phases, max_tilt_deg, phase_index
 
 __all__ = ["run"]
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    u, w = q[..., :3], q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
 
 
 def _choose_grasp(
@@ -201,25 +195,25 @@ def _metrics(
     th_err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
     # The pivot edge (box coordinates (0, 0)) and the grasp midpoint on the box.
     half = np.array([box.length / 2, 0.0, box.height / 2])
-    edge = traj["box_position"] + _rotate(
+    edge = traj["box_position"] + rotate(
         traj["box_quaternion"], np.broadcast_to(-half, (len(t), 3))
     )
     slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
     ee = robot.to_dict()["end_effector"]
     ll = robot.link_length
     n = robot.n_links
-    head = traj["link_position"][:, 0] + _rotate(
+    head = traj["link_position"][:, 0] + rotate(
         traj["link_quaternion"][:, 0],
         np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
     )
-    tail = traj["link_position"][:, n - 1] + _rotate(
+    tail = traj["link_position"][:, n - 1] + rotate(
         traj["link_quaternion"][:, n - 1],
         np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
     )
     mid = (head + tail) / 2
     qb = traj["box_quaternion"]
     inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
-    in_box = _rotate(inv, mid - traj["box_position"])
+    in_box = rotate(inv, mid - traj["box_position"])
     grasp_slip = float(np.linalg.norm((in_box - in_box[0])[before_release], axis=1).max())
     thrust = traj["thrust"][flying]
     target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
