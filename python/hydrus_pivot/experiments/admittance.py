@@ -14,6 +14,7 @@ started over the last 0.5 s before the next push or the end of the run), ``max_t
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 from typing import Any
@@ -21,10 +22,11 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..commands import Command, Context, Flags, Report, default_of
 from ..errors import InvalidParamsError
 from .common import RunResult, grasp_shape, hover_start, max_tilt_deg
 
-__all__ = ["run"]
+__all__ = ["COMMAND", "run"]
 
 
 def _grasp_yaw(c: _core.Configuration) -> float:
@@ -197,3 +199,54 @@ def run(
 
     result.artifacts["admittance.png"] = plot
     return result
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--force",
+        type=float,
+        default=default_of(run, "force"),
+        help="push, N (default %(default)s)",
+    )
+
+
+def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    result = run(ctx.robot, seed=ctx.seed, force=args.force)
+    result.save(ctx.out)
+    return result
+
+
+def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
+    rows = []
+    for mode in ("admittance", "position"):
+        mm = result.metrics["modes"][mode]
+        v, fd, err = (
+            mm["steady_velocity_mps"],
+            mm["expected_velocity_mps"],
+            mm["velocity_error_ratio"],
+        )
+        moved, back, end = mm["displacement_m"], mm["return_m"], mm["final_offset_m"]
+        rows.append(
+            (
+                mode,
+                f"velocity {v:.3f} m/s (f/D {fd:.3f}, error {err * 100:.1f} %), "
+                f"moved {moved * 100:.1f} cm, returned {back * 100:.1f} cm, "
+                f"ends {end * 100:.1f} cm from start",
+            )
+        )
+    rows.append(("goal met", "yes" if result.metrics["goal_met"] else "no"))
+    return Report(
+        "Admittance in a cooperative task, K_x = 0 (paper Sec. VII-B)",
+        rows,
+        notes=[f"wrote {ctx.out}/metrics.json, trajectory.npz, admittance.png"],
+    )
+
+
+COMMAND: Command[RunResult] = Command(
+    "admittance",
+    "experiment B: a human pushes the held bar (K_x = 0)",
+    Flags.ROBOT | Flags.SEED | Flags.OUT,
+    _arguments,
+    _run,
+    _summary,
+)

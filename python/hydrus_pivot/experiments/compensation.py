@@ -11,16 +11,18 @@ event (``drift_attach_m``, ``drift_release_m``), the settling time into a 1 cm b
 
 from __future__ import annotations
 
+import argparse
 import time
 from typing import Any
 
 import numpy as np
 
 from .. import _core
+from ..commands import Command, Context, Flags, Report, default_of
 from ..errors import InvalidParamsError
 from .common import RunResult, hover_start, max_tilt_deg, settle_time
 
-__all__ = ["run"]
+__all__ = ["COMMAND", "run"]
 
 
 def run(
@@ -145,3 +147,55 @@ def run(
 
     result.artifacts["compensation.png"] = plot
     return result
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--payload-mass",
+        type=float,
+        default=default_of(run, "payload_mass"),
+        help="bar mass, kg (default %(default)s)",
+    )
+
+
+def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    result = run(ctx.robot, seed=ctx.seed, payload_mass=args.payload_mass)
+    result.save(ctx.out)
+    return result
+
+
+def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
+    m = result.metrics
+    rows = []
+    for mode in ("compensated", "uncompensated"):
+        mm = m["modes"][mode]
+        rows.append(
+            (
+                mode,
+                f"drift {mm['drift_attach_m'] * 100:6.2f} cm at grasp, "
+                f"{mm['drift_release_m'] * 100:6.2f} cm at release; "
+                f"max tilt {mm['max_tilt_deg']:.1f} deg",
+            )
+        )
+    rows.append(
+        (
+            "drift ratio",
+            f"{m['drift_ratio_attach']:.3f} (grasp), {m['drift_ratio_release']:.3f} (release)",
+        )
+    )
+    rows.append(("goal met", "yes" if m["goal_met"] else "no"))
+    return Report(
+        "Contact-wrench compensation (paper Sec. VII-A)",
+        rows,
+        notes=[f"wrote {ctx.out}/metrics.json, trajectory.npz, compensation.png"],
+    )
+
+
+COMMAND: Command[RunResult] = Command(
+    "compensation",
+    "experiment A: grasp/release with and without compensation",
+    Flags.ROBOT | Flags.SEED | Flags.OUT,
+    _arguments,
+    _run,
+    _summary,
+)

@@ -9,16 +9,18 @@ take-over transient (``rms_error_m``), the largest position error (``max_error_m
 
 from __future__ import annotations
 
+import argparse
 import time
 from typing import Any
 
 import numpy as np
 
 from .. import _core
+from ..commands import Command, Context, Flags, Report, default_of
 from ..errors import InvalidParamsError
 from .common import RunResult, hover_start, max_tilt_deg
 
-__all__ = ["run"]
+__all__ = ["COMMAND", "run"]
 
 
 def run(
@@ -103,3 +105,59 @@ def run(
 
     result.artifacts["hover.png"] = plot
     return result
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--q", type=float, nargs="+", metavar="RAD", help="joint angles, rad")
+    p.add_argument("--transform", type=float, nargs="+", metavar="RAD", help="shape to morph to")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=default_of(run, "duration"),
+        help="seconds (default %(default)s)",
+    )
+    p.add_argument(
+        "--height",
+        type=float,
+        default=default_of(run, "height"),
+        help="hover height, m (default %(default)s)",
+    )
+
+
+def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    result = run(
+        ctx.robot,
+        q=args.q,
+        height=args.height,
+        duration=args.duration,
+        transform_to=args.transform,
+        seed=ctx.seed,
+    )
+    result.save(ctx.out)
+    return result
+
+
+def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
+    m = result.metrics
+    return Report(
+        f"Hover for {args.duration} s"
+        + (f", transforming to {args.transform}" if args.transform else ""),
+        [
+            ("position RMS error", f"{m['rms_error_m'] * 100:.2f} cm"),
+            ("max position error", f"{m['max_error_m'] * 100:.2f} cm"),
+            ("max tilt", f"{m['max_tilt_deg']:.2f} deg"),
+            ("saturated samples", str(m["saturated_samples"])),
+            ("real-time factor", f"{m['real_time_factor']:.0f}x"),
+        ],
+        notes=[f"wrote {ctx.out}/metrics.json, trajectory.npz, hover.png"],
+    )
+
+
+COMMAND: Command[RunResult] = Command(
+    "hover",
+    "hover with the shape-aware LQI (optionally transforming)",
+    Flags.ROBOT | Flags.SEED | Flags.OUT,
+    _arguments,
+    _run,
+    _summary,
+)

@@ -17,6 +17,7 @@ pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoti
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from typing import Any
@@ -24,12 +25,13 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..commands import Command, Context, Flags, Report, default_of, fmt_array
 from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
 from .common import RunResult, in_phases, max_tilt_deg, phase_index
 
-__all__ = ["run"]
+__all__ = ["COMMAND", "run", "sweep"]
 
 
 def _choose_grasp(
@@ -263,3 +265,82 @@ def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str,
         m = run(seed=seed, **kwargs).metrics
         rows.append({"seed": seed, **{k: v for k, v in m.items() if not isinstance(v, dict)}})
     return rows
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--downwash-gain",
+        type=float,
+        default=default_of(run, "downwash_gain"),
+        help="rotor downwash on the box (default %(default)s)",
+    )
+    p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument(
+        "--no-compensation", action="store_true", help="ablation: no wrench compensation"
+    )
+    p.add_argument("--no-admittance", action="store_true", help="ablation: position control only")
+    p.add_argument("--spawn", action="store_true", help="stream the recording to a Rerun viewer")
+
+
+def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    result = run(
+        ctx.robot,
+        ctx.box,
+        seed=ctx.seed,
+        downwash_gain=args.downwash_gain,
+        noise=not args.no_noise,
+        compensation=not args.no_compensation,
+        admittance=not args.no_admittance,
+        spawn=args.spawn,
+    )
+    result.save(ctx.out)
+    return result
+
+
+def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
+    m, box, out = result.metrics, ctx.box, ctx.out
+    phases = ", ".join(f"{k} {v:.1f}" for k, v in m["phase_times_s"].items())
+    verdict = "SUCCESS" if m["success"] else f"FAILED ({m['abort_reason'] or 'goal not reached'})"
+    size = f"{box.length} x {box.width} x {box.height} m"
+    grasp_q = result.extras["grasp"]["q_deg"]  # type: ignore[attr-defined]
+    return Report(
+        f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
+        [
+            ("grasp (optimizer)", f"q = {fmt_array(grasp_q, 2)} deg"),
+            ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
+            (
+                "force error",
+                f"max {m['max_force_error_n']:.2f} N, rms {m['rms_force_error_n']:.2f} N",
+            ),
+            ("box angle estimate", f"max error {m['max_theta_error_deg']:.2f} deg"),
+            ("pivot-edge slip", f"{m['pivot_slip_m'] * 1000:.2f} mm"),
+            (
+                "grasp slip",
+                f"{m['grasp_slip_m'] * 1000:.2f} mm (lost: {'yes' if m['grasp_lost'] else 'no'})",
+            ),
+            ("rotor thrust", f"{m['min_thrust_n']:.2f} .. {m['max_thrust_n']:.2f} N"),
+            ("max tilt", f"{m['max_tilt_deg']:.2f} deg"),
+            ("phases (s)", phases),
+            (
+                "simulated / wall",
+                f"{m['sim_duration_s']:.1f} s / {m['wall_time_s']:.2f} s "
+                f"({m['real_time_factor']:.0f}x real time)",
+            ),
+        ],
+        notes=[
+            f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, "
+            "grasp.json, grasp.png",
+            f"open the recording with: rerun {out}/run.rrd",
+        ],
+        exit_code=0 if m["success"] else 3,
+    )
+
+
+COMMAND: Command[RunResult] = Command(
+    "pivot",
+    "the pivoting mission end to end (Sec. VII-C, Fig. 7)",
+    Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
+    _arguments,
+    _run,
+    _summary,
+)
