@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from ._core import PHASES
-from .experiments.common import phase_index
+from .experiments.common import RunResult, phase_index
 
 if TYPE_CHECKING:
     from .grasp import GraspResult
@@ -105,21 +105,20 @@ def _events(ax: Axes, times: list[float], labels: list[str]) -> None:
         )
 
 
-def plot_compensation(result: object, cog: np.ndarray, path: str | Path) -> Path:
+def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     """Experiment A: position error and rotor thrust versus time, both modes, events marked."""
-    res = result  # RunResult; typed loosely to keep plots free of experiment imports
-    inputs = res.inputs  # type: ignore[attr-defined]
+    inputs = result.inputs
     events = [inputs["attach_time"], inputs["release_time"]]
     labels = [f"grasp {inputs['payload_mass']} kg bar", "release"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
     colors = {"compensated": "C0", "uncompensated": "C3"}
-    for mode, traj in res.trajectories.items():  # type: ignore[attr-defined]
+    for mode, traj in result.trajectories.items():
         t = traj["time"]
         d = traj["robot_position"] - cog
         axes[0].plot(t, np.linalg.norm(d, axis=1) * 100, color=colors[mode], label=mode)
         axes[1].plot(t, d[:, 2] * 100, color=colors[mode], label=f"{mode}: z")
     for i, style in enumerate(["-", "--", "-.", ":"]):
-        for mode, traj in res.trajectories.items():  # type: ignore[attr-defined]
+        for mode, traj in result.trajectories.items():
             if i < traj["thrust"].shape[1]:
                 axes[2].plot(
                     traj["time"],
@@ -133,7 +132,7 @@ def plot_compensation(result: object, cog: np.ndarray, path: str | Path) -> Path
     axes[1].set_ylabel("height error [cm]")
     axes[2].set_ylabel("rotor thrust [N]")
     axes[2].set_xlabel("time [s]")
-    m = res.metrics["modes"]  # type: ignore[attr-defined]
+    m = result.metrics["modes"]
     axes[0].set_title(
         "Contact-wrench compensation: drift after grasp "
         f"{m['compensated']['drift_attach_m'] * 100:.1f} cm vs "
@@ -149,9 +148,9 @@ def plot_compensation(result: object, cog: np.ndarray, path: str | Path) -> Path
     return path
 
 
-def plot_hover(result: object, cog: np.ndarray, path: str | Path) -> Path:
+def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     """Hover: position error per axis, tilt and rotor thrust versus time."""
-    traj = result.trajectories["hover"]  # type: ignore[attr-defined]
+    traj = result.trajectories["hover"]
     t = traj["time"]
     d = (traj["robot_position"] - cog) * 100
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
@@ -166,7 +165,7 @@ def plot_hover(result: object, cog: np.ndarray, path: str | Path) -> Path:
         axes[2].plot(t, traj["thrust"][:, i], label=f"rotor {i + 1}")
     axes[2].set_ylabel("rotor thrust [N]")
     axes[2].set_xlabel("time [s]")
-    m = result.metrics  # type: ignore[attr-defined]
+    m = result.metrics
     axes[0].set_title(
         f"Hover: RMS error {m['rms_error_m'] * 100:.2f} cm, max tilt {m['max_tilt_deg']:.1f} deg"
     )
@@ -179,12 +178,12 @@ def plot_hover(result: object, cog: np.ndarray, path: str | Path) -> Path:
     return path
 
 
-def plot_admittance(result: object, cog: np.ndarray, path: str | Path) -> Path:
+def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     """Experiment B: position, velocity and measured force along x versus time, both modes."""
-    inputs = result.inputs  # type: ignore[attr-defined]
+    inputs = result.inputs
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
     colors = {"admittance": "C0", "position": "C3"}
-    for mode, traj in result.trajectories.items():  # type: ignore[attr-defined]
+    for mode, traj in result.trajectories.items():
         t = traj["time"]
         axes[0].plot(
             t, (traj["robot_position"][:, 0] - cog[0]) * 100, color=colors[mode], label=mode
@@ -201,7 +200,7 @@ def plot_admittance(result: object, cog: np.ndarray, path: str | Path) -> Path:
     axes[1].set_ylabel("x velocity [m/s]")
     axes[2].set_ylabel("force on the robot, x [N]")
     axes[2].set_xlabel("time [s] (shaded: the human pushes the bar)")
-    m = result.metrics["modes"]  # type: ignore[attr-defined]
+    m = result.metrics["modes"]
     axes[0].set_title(
         f"Admittance (K_x = 0, D_x = {inputs['damping']} N s/m): velocity error "
         f"{m['admittance']['velocity_error_ratio'] * 100:.0f} %, return "

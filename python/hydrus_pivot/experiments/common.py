@@ -6,7 +6,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -14,9 +14,13 @@ import numpy.typing as npt
 from .. import _core
 from ..errors import InfeasibleError, InvalidParamsError
 
+if TYPE_CHECKING:
+    from ..planning import PivotPlan
+
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
+    "GraspSummary",
     "RunResult",
     "hover_start",
     "in_phases",
@@ -45,6 +49,24 @@ def in_phases(phase: npt.ArrayLike, *names: str) -> npt.NDArray[np.bool_]:
     return np.isin(np.asarray(phase).astype(int), [phase_index(n) for n in names])
 
 
+class GraspSummary(TypedDict):
+    """The grasp configuration a mission flew with, as chosen by the grasp optimizer.
+
+    Attributes:
+        q: Joint angles, rad.
+        q_deg: The same, degrees.
+        hover_thrust_n: Rotor thrusts hovering in that shape, N.
+        method: How it was chosen (optimizer settings).
+        optimizer: :meth:`GraspResult.summary() <hydrus_pivot.grasp.GraspResult.summary>`.
+    """
+
+    q: FloatArray
+    q_deg: list[float]
+    hover_thrust_n: list[float]
+    method: str
+    optimizer: dict[str, Any]
+
+
 @dataclass
 class RunResult:
     """What an experiment returns.
@@ -55,6 +77,8 @@ class RunResult:
         trajectories: Per run mode, the recorded arrays (``Sim.run_flight`` output).
         inputs: Every input the experiment was run with (JSON-ready).
         artifacts: Extra files to write on save: name -> callable(path).
+        grasp: The grasp configuration flown (experiments that grasp by the optimizer).
+        plan: The force plan followed (the pivot mission).
     """
 
     name: str
@@ -62,6 +86,8 @@ class RunResult:
     trajectories: dict[str, dict[str, FloatArray]]
     inputs: dict[str, Any] = field(default_factory=dict)
     artifacts: dict[str, Any] = field(default_factory=dict)
+    grasp: GraspSummary | None = None
+    plan: PivotPlan | None = None
 
     def save(self, out: str | Path) -> Path:
         """Writes ``metrics.json``, ``trajectory.npz`` and the artifacts (plots) atomically."""

@@ -29,25 +29,24 @@ from ..commands import Command, Context, Flags, Report, default_of, fmt_array
 from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
-from .common import RunResult, in_phases, max_tilt_deg, phase_index
+from .common import GraspSummary, RunResult, in_phases, max_tilt_deg, phase_index
 
 __all__ = ["COMMAND", "run", "sweep"]
 
 
 def _choose_grasp(
     robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
-) -> tuple[GraspResult, dict[str, Any]]:
+) -> tuple[GraspResult, GraspSummary]:
     """The grasp optimizer's configuration (Sec. IV), feasible at every step of the plan."""
     result = optimize_grasp(robot, box, plan, load_case="all")
     q = result.q_best
     model = _core.RobotModel(robot)
-    summary = result.summary()
     return result, {
         "q": q,
         "q_deg": np.degrees(q).tolist(),
         "hover_thrust_n": model.at(q).hover_thrust.tolist(),
         "method": "optimize_grasp (symmetric, 0.5 deg grid, every plan step)",
-        **summary,
+        "optimizer": result.summary(),
     }
 
 
@@ -146,14 +145,15 @@ def run(
         "flight": flight.to_dict(),
     }
     arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
-    result = RunResult("pivot", metrics, {"mission": arrays}, inputs)
-    result.extras = {"plan": plan, "grasp": grasp}  # type: ignore[attr-defined]
+    result = RunResult("pivot", metrics, {"mission": arrays}, inputs, grasp=grasp, plan=plan)
 
     def write_plan(path: Any) -> None:
         plan.to_npz(path)
 
     def write_grasp(path: Any) -> None:
-        path.write_text(json.dumps({**grasp, "q": list(q)}, indent=2) + "\n")
+        flat = {k: v for k, v in grasp.items() if k != "optimizer"}
+        data = {**flat, **grasp["optimizer"], "q": list(q)}
+        path.write_text(json.dumps(data, indent=2) + "\n")
 
     def write_grasp_plot(path: Any) -> None:
         from ..plots import plot_grasp
@@ -302,7 +302,8 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
     phases = ", ".join(f"{k} {v:.1f}" for k, v in m["phase_times_s"].items())
     verdict = "SUCCESS" if m["success"] else f"FAILED ({m['abort_reason'] or 'goal not reached'})"
     size = f"{box.length} x {box.width} x {box.height} m"
-    grasp_q = result.extras["grasp"]["q_deg"]  # type: ignore[attr-defined]
+    assert result.grasp is not None  # run() always sets it
+    grasp_q = result.grasp["q_deg"]
     return Report(
         f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
         [
