@@ -20,6 +20,21 @@ from .commands import Command, Context, Flags, Report, registry
 from .errors import HydrusError
 from .rundir import default_run_dir
 
+#: The exit codes, as ``hydrus-pivot --help`` lists them.
+EXIT_CODES = """\
+exit codes:
+  0  success
+  1  error: invalid parameters (a value out of range, a bad parameter file, e.g.
+     --mu -0.2), an infeasible request (no force plan, no grasp configuration), a
+     file that cannot be read or written; one line "hydrus-pivot: error: ..." on
+     stderr, no run folder written. An unexpected failure (a bug) also exits 1,
+     with a traceback.
+  2  bad command line: an unknown command or flag, a missing value or one of the
+     wrong type (e.g. --mu lots); the usage and the offending flag on stderr
+  3  pivot only: the mission ran but failed (aborted, the box not upright or the
+     grasp lost); the report is printed and the run folder written
+"""
+
 
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     preset = _core.RobotParams.hydrus()
@@ -105,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hydrus-pivot",
         description="Aerial pivoting with the HYDRUS multilink drone: model, plan, simulate.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_core.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -124,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``hydrus-pivot``; returns the exit code.
+    """Entry point of ``hydrus-pivot``; returns the exit code (:data:`EXIT_CODES`).
 
     Bad command lines exit through argparse (``SystemExit(2)``).
     """
