@@ -1,10 +1,15 @@
-"""Shared fixtures: the default robots and models."""
+"""Shared fixtures: the default robots and models, the command line run in-process."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
 import hydrus_pivot as hp
+from hydrus_pivot.cli import main
 
 
 @pytest.fixture(scope="session")
@@ -20,3 +25,35 @@ def model(robot: hp.RobotParams) -> hp.RobotModel:
 @pytest.fixture(scope="session")
 def bare_model() -> hp.RobotModel:
     return hp.RobotModel(hp.RobotParams.hydrus(end_effectors=False))
+
+
+@dataclass(frozen=True)
+class CliRun:
+    """One ``hydrus-pivot`` invocation: its exit code and what it printed."""
+
+    code: int
+    out: str
+    err: str
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliRun]:
+    """Runs ``hydrus_pivot.cli.main(argv)``; argparse's exits (bad flags, ``--help``) become
+    exit codes like in a shell."""
+
+    def run(*argv: str) -> CliRun:
+        capsys.readouterr()
+        try:
+            code = main(list(argv))
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else 1
+        captured = capsys.readouterr()
+        return CliRun(code, captured.out, captured.err)
+
+    return run
+
+
+@pytest.fixture
+def out_dir(tmp_path: Path) -> Path:
+    """A run folder that does not exist yet, in a fresh temporary directory."""
+    return tmp_path / "run"

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import json
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hydrus_pivot as hp
+from conftest import CliRun
 from hydrus_pivot import _core
+from hydrus_pivot.commands import Context, fmt_array
 from hydrus_pivot.experiments import RunResult, pivot
 from hydrus_pivot.experiments.common import in_phases, phase_index
 
@@ -114,35 +117,29 @@ def test_phases_by_name() -> None:
         phase_index("pivoting")
 
 
-def test_too_heavy_box_fails_before_take_off() -> None:
+def test_too_heavy_box_fails_before_take_off(run_cli: Callable[..., CliRun], out_dir: Path) -> None:
     with pytest.raises(hp.InfeasibleError, match="no feasible grasp configuration"):
         pivot.run(box=hp.BoxParams(mass=8.0))
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--box-mass", "8"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 1
-    lines = out.stderr.strip().splitlines()
+    r = run_cli("pivot", "--box-mass", "8", "--out", str(out_dir))
+    assert r.code == 1 and r.out == ""
+    lines = r.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:")
+    assert not out_dir.exists()
 
 
-def test_bad_flag_value_names_itself() -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "lots"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 2 and "--mu" in out.stderr
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "-0.2"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 1 and "mu" in out.stderr
+def test_the_pivot_command_exits_three_when_the_mission_fails(default_run: RunResult) -> None:
+    ctx = Context(hp.RobotParams.hydrus(), hp.BoxParams.paper(), 0, Path("runs/x"))
+    args = argparse.Namespace()
+    ok = pivot.COMMAND.summary(default_run, args, ctx)
+    assert ok.exit_code == 0 and ok.title.endswith(": SUCCESS")
+    assert default_run.grasp is not None and default_run.plan is not None
+    q_deg = default_run.grasp["q_deg"]
+    np.testing.assert_allclose(q_deg, np.degrees(default_run.grasp["q"]))
+    assert ok.rows[0] == ("grasp (optimizer)", f"q = {fmt_array(q_deg, 2)} deg")
+    lost = {**default_run.metrics, "success": False, "abort_reason": "grasp lost"}
+    failed = pivot.COMMAND.summary(dataclasses.replace(default_run, metrics=lost), args, ctx)
+    assert failed.exit_code == 3 and failed.title.endswith(": FAILED (grasp lost)")
+    assert failed.rows == ok.rows
 
 
 def test_an_interrupted_save_leaves_no_complete_looking_folder(
