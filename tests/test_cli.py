@@ -5,16 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import pkgutil
 import subprocess
 import sys
 from collections.abc import Callable
+from importlib import import_module
 from pathlib import Path
 
 import pytest
 
 import hydrus_pivot as hp
 from conftest import CliRun
-from hydrus_pivot import commands
+from hydrus_pivot import experiments
 from hydrus_pivot.cli import EXIT_CODES, build_parser
 from hydrus_pivot.commands import Command, Flags, registry
 
@@ -115,14 +117,20 @@ def test_admittance_command(run_cli: RunCli, out_dir: Path) -> None:
     assert json.loads((out_dir / "metrics.json").read_text())["goal_met"] is True
 
 
-def test_every_command_is_registered_once() -> None:
-    names = [c.name for c in registry()]
-    assert names == ["model", "plan", "optimize", "admittance", "compensation", "hover", "pivot"]
-    from hydrus_pivot.experiments import admittance, compensation, hover, pivot
-
-    for module in (admittance, compensation, hover, pivot):
-        assert module.COMMAND in registry()
-    assert commands.MODEL.flags == Flags.ROBOT
+def test_every_experiment_module_is_a_registered_command() -> None:
+    # What makes a new experiment one new file: its module's COMMAND is found by itself.
+    found = registry()
+    names = [c.name for c in found]
+    assert names[:3] == ["model", "plan", "optimize"] and len(set(names)) == len(names)
+    modules = {
+        m.name: import_module(f"hydrus_pivot.experiments.{m.name}")
+        for m in pkgutil.iter_modules(experiments.__path__)
+    }
+    runnable = [name for name, module in modules.items() if hasattr(module, "run")]
+    assert {"admittance", "compensation", "hover", "pivot"} <= set(runnable)
+    for name in runnable:
+        assert modules[name].COMMAND in found and modules[name].COMMAND.name == name
+    assert names[3:] == sorted(runnable)
 
 
 def _subparser(command: Command[object]) -> argparse.ArgumentParser:

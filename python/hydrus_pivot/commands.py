@@ -47,7 +47,6 @@ R = TypeVar("R")
 class Flags(enum.Flag):
     """The shared flag groups a command can take (defined in :mod:`hydrus_pivot.cli`)."""
 
-    NONE = 0
     #: ``--robot PATH``, ``--n-links N``, ``--no-end-effectors``.
     ROBOT = enum.auto()
     #: ``--box PATH``, ``--box-mass KG``, ``--mu MU``.

@@ -108,7 +108,13 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--q", type=float, nargs="+", metavar="RAD", help="joint angles, rad")
+    p.add_argument(
+        "--q",
+        type=float,
+        nargs="+",
+        metavar="RAD",
+        help="joint angles, rad (default: the robot's default shape)",
+    )
     p.add_argument("--transform", type=float, nargs="+", metavar="RAD", help="shape to morph to")
     p.add_argument(
         "--duration",
