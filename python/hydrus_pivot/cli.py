@@ -24,11 +24,11 @@ from .rundir import default_run_dir
 EXIT_CODES = """\
 exit codes:
   0  success
-  1  error: invalid parameters (a value out of range, a bad parameter file, e.g.
-     --mu -0.2), an infeasible request (no force plan, no grasp configuration), a
-     file that cannot be read or written; one line "hydrus-pivot: error: ..." on
-     stderr, no run folder written. An unexpected failure (a bug) also exits 1,
-     with a traceback.
+  1  error: invalid parameters (a value out of range such as --mu -0.2, a bad
+     parameter file), an infeasible request (no force plan, no grasp
+     configuration), a file that cannot be read or written; one line
+     "hydrus-pivot: error: ..." on stderr, no run folder written. An unexpected
+     failure (a bug) also exits 1, with a traceback.
   2  bad command line: an unknown command or flag, a missing value or one of the
      wrong type (e.g. --mu lots); the usage and the offending flag on stderr
   3  pivot only: the mission ran but failed (aborted, the box not upright or the
