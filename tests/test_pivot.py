@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import json
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hydrus_pivot as hp
+from conftest import CliRun
+from hydrus_pivot import _core
+from hydrus_pivot.commands import Context, fmt_array
 from hydrus_pivot.experiments import RunResult, pivot
+from hydrus_pivot.experiments.common import in_phases, phase_index
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +47,7 @@ def test_mission_succeeds_for_other_seeds(seed: int) -> None:
 
 def test_box_angle_estimate_tracks_the_truth(default_run: RunResult) -> None:
     traj = default_run.trajectories["mission"]
-    pivoting = traj["ctrl_phase"] == 3
+    pivoting = in_phases(traj["ctrl_phase"], "pivot")
     err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
     assert pivoting.sum() > 500 and err.max() <= 2.0
 
@@ -93,37 +98,48 @@ def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> Non
         traj["time"][-1]
     )
     assert times[-1] == pytest.approx(default_run.metrics["sim_duration_s"], abs=1e-9)
+    # The phase is logged by name at each change, in the order the mission went through them.
+    logged = [
+        v[0]
+        for c in chunks
+        if c.entity_path == "/plots/phase" and "TextLog:text" in c.to_record_batch().schema.names
+        for v in c.to_record_batch().column("TextLog:text").to_pylist()
+    ]
+    assert logged == list(default_run.metrics["phase_times_s"])
 
 
-def test_too_heavy_box_fails_before_take_off() -> None:
+def test_phases_by_name() -> None:
+    assert [phase_index(name) for name in _core.PHASES] == list(range(len(_core.PHASES)))
+    assert _core.PHASES[phase_index("pivot")] == "pivot"
+    mask = in_phases(np.array([0.0, 1.0, 3.0, 4.0, 7.0]), "takeoff", "release")
+    assert mask.tolist() == [False, True, False, True, False]
+    with pytest.raises(hp.InvalidParamsError, match="invalid phase 'pivoting'"):
+        phase_index("pivoting")
+
+
+def test_too_heavy_box_fails_before_take_off(run_cli: Callable[..., CliRun], out_dir: Path) -> None:
     with pytest.raises(hp.InfeasibleError, match="no feasible grasp configuration"):
         pivot.run(box=hp.BoxParams(mass=8.0))
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--box-mass", "8"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 1
-    lines = out.stderr.strip().splitlines()
+    r = run_cli("pivot", "--box-mass", "8", "--out", str(out_dir))
+    assert r.code == 1 and r.out == ""
+    lines = r.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:")
+    assert not out_dir.exists()
 
 
-def test_bad_flag_value_names_itself() -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "lots"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 2 and "--mu" in out.stderr
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "pivot", "--mu", "-0.2"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert out.returncode == 1 and "mu" in out.stderr
+def test_the_pivot_command_exits_three_when_the_mission_fails(default_run: RunResult) -> None:
+    ctx = Context(hp.RobotParams.hydrus(), hp.BoxParams.paper(), 0, Path("runs/x"))
+    args = argparse.Namespace()
+    ok = pivot.COMMAND.summary(default_run, args, ctx)
+    assert ok.exit_code == 0 and ok.title.endswith(": SUCCESS")
+    assert default_run.grasp is not None and default_run.plan is not None
+    q_deg = default_run.grasp["q_deg"]
+    np.testing.assert_allclose(q_deg, np.degrees(default_run.grasp["q"]))
+    assert ok.rows[0] == ("grasp (optimizer)", f"q = {fmt_array(q_deg, 2)} deg")
+    lost = {**default_run.metrics, "success": False, "abort_reason": "grasp lost"}
+    failed = pivot.COMMAND.summary(dataclasses.replace(default_run, metrics=lost), args, ctx)
+    assert failed.exit_code == 3 and failed.title.endswith(": FAILED (grasp lost)")
+    assert failed.rows == ok.rows
 
 
 def test_an_interrupted_save_leaves_no_complete_looking_folder(

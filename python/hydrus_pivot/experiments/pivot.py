@@ -17,6 +17,7 @@ pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoti
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from typing import Any
@@ -24,34 +25,28 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..geometry import grasp_placement
+from ..commands import Command, Context, Flags, Report, default_of, fmt_array
+from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
-from .common import RunResult, max_tilt_deg
+from .common import GraspSummary, RunResult, in_phases, max_tilt_deg, phase_index
 
-__all__ = ["run"]
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    u, w = q[..., :3], q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+__all__ = ["COMMAND", "run", "sweep"]
 
 
 def _choose_grasp(
     robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
-) -> tuple[GraspResult, dict[str, Any]]:
+) -> tuple[GraspResult, GraspSummary]:
     """The grasp optimizer's configuration (Sec. IV), feasible at every step of the plan."""
     result = optimize_grasp(robot, box, plan, load_case="all")
     q = result.q_best
     model = _core.RobotModel(robot)
-    summary = result.summary()
     return result, {
         "q": q,
         "q_deg": np.degrees(q).tolist(),
         "hover_thrust_n": model.at(q).hover_thrust.tolist(),
         "method": "optimize_grasp (symmetric, 0.5 deg grid, every plan step)",
-        **summary,
+        "optimizer": result.summary(),
     }
 
 
@@ -144,14 +139,15 @@ def run(
         "flight": flight.to_dict(),
     }
     arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
-    result = RunResult("pivot", metrics, {"mission": arrays}, inputs)
-    result.extras = {"plan": plan, "grasp": grasp}  # type: ignore[attr-defined]
+    result = RunResult("pivot", metrics, {"mission": arrays}, inputs, grasp=grasp, plan=plan)
 
     def write_plan(path: Any) -> None:
         plan.to_npz(path)
 
     def write_grasp(path: Any) -> None:
-        path.write_text(json.dumps({**grasp, "q": list(q)}, indent=2) + "\n")
+        flat = {k: v for k, v in grasp.items() if k != "optimizer"}
+        data = {**flat, **grasp["optimizer"], "q": list(q)}
+        path.write_text(json.dumps(data, indent=2) + "\n")
 
     def write_grasp_plot(path: Any) -> None:
         from ..plots import plot_grasp
@@ -188,39 +184,39 @@ def _metrics(
 ) -> dict[str, Any]:
     t = traj["time"]
     phase = traj["ctrl_phase"].astype(int)
-    pivoting = phase == 3
-    flying = phase >= 1
-    before_release = phase <= 3
+    pivoting = in_phases(phase, "pivot")
+    flying = ~in_phases(phase, "ground")
+    before_release = phase < phase_index("release")
     err = traj["ctrl_force_error"][pivoting]
     th_err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
     # The pivot edge (box coordinates (0, 0)) and the grasp midpoint on the box.
     half = np.array([box.length / 2, 0.0, box.height / 2])
-    edge = traj["box_position"] + _rotate(
+    edge = traj["box_position"] + rotate(
         traj["box_quaternion"], np.broadcast_to(-half, (len(t), 3))
     )
     slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
     ee = robot.to_dict()["end_effector"]
     ll = robot.link_length
     n = robot.n_links
-    head = traj["link_position"][:, 0] + _rotate(
+    head = traj["link_position"][:, 0] + rotate(
         traj["link_quaternion"][:, 0],
         np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
     )
-    tail = traj["link_position"][:, n - 1] + _rotate(
+    tail = traj["link_position"][:, n - 1] + rotate(
         traj["link_quaternion"][:, n - 1],
         np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
     )
     mid = (head + tail) / 2
     qb = traj["box_quaternion"]
     inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
-    in_box = _rotate(inv, mid - traj["box_position"])
+    in_box = rotate(inv, mid - traj["box_position"])
     grasp_slip = float(np.linalg.norm((in_box - in_box[0])[before_release], axis=1).max())
     thrust = traj["thrust"][flying]
     target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
     deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
 
-    def drift(phases: tuple[int, ...]) -> float:
-        sel = np.isin(phase, phases)
+    def drift(*phases: str) -> float:
+        sel = in_phases(phase, *phases)
         return float(deviation[sel].max()) if sel.any() else float("nan")
 
     abort = traj["abort_reason"]
@@ -246,8 +242,8 @@ def _metrics(
             (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
         ),
         "max_tilt_deg": max_tilt_deg(traj),
-        "takeoff_drift_m": drift((1, 2)),
-        "release_drift_m": drift((4,)),
+        "takeoff_drift_m": drift("takeoff", "hover"),
+        "release_drift_m": drift("release"),
         "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
         "sim_duration_s": float(t[-1]),
         "wall_time_s": wall,
@@ -263,3 +259,83 @@ def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str,
         m = run(seed=seed, **kwargs).metrics
         rows.append({"seed": seed, **{k: v for k, v in m.items() if not isinstance(v, dict)}})
     return rows
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--downwash-gain",
+        type=float,
+        default=default_of(run, "downwash_gain"),
+        help="rotor downwash on the box (default %(default)s)",
+    )
+    p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument(
+        "--no-compensation", action="store_true", help="ablation: no wrench compensation"
+    )
+    p.add_argument("--no-admittance", action="store_true", help="ablation: position control only")
+    p.add_argument("--spawn", action="store_true", help="stream the recording to a Rerun viewer")
+
+
+def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    result = run(
+        ctx.robot,
+        ctx.box,
+        seed=ctx.seed,
+        downwash_gain=args.downwash_gain,
+        noise=not args.no_noise,
+        compensation=not args.no_compensation,
+        admittance=not args.no_admittance,
+        spawn=args.spawn,
+    )
+    result.save(ctx.out)
+    return result
+
+
+def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
+    m, box, out = result.metrics, ctx.box, ctx.out
+    phases = ", ".join(f"{k} {v:.1f}" for k, v in m["phase_times_s"].items())
+    verdict = "SUCCESS" if m["success"] else f"FAILED ({m['abort_reason'] or 'goal not reached'})"
+    size = f"{box.length} x {box.width} x {box.height} m"
+    assert result.grasp is not None  # run() always sets it
+    grasp_q = result.grasp["q_deg"]
+    return Report(
+        f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
+        [
+            ("grasp (optimizer)", f"q = {fmt_array(grasp_q, 2)} deg"),
+            ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
+            (
+                "force error",
+                f"max {m['max_force_error_n']:.2f} N, rms {m['rms_force_error_n']:.2f} N",
+            ),
+            ("box angle estimate", f"max error {m['max_theta_error_deg']:.2f} deg"),
+            ("pivot-edge slip", f"{m['pivot_slip_m'] * 1000:.2f} mm"),
+            (
+                "grasp slip",
+                f"{m['grasp_slip_m'] * 1000:.2f} mm (lost: {'yes' if m['grasp_lost'] else 'no'})",
+            ),
+            ("rotor thrust", f"{m['min_thrust_n']:.2f} .. {m['max_thrust_n']:.2f} N"),
+            ("max tilt", f"{m['max_tilt_deg']:.2f} deg"),
+            ("phases (s)", phases),
+            (
+                "simulated / wall",
+                f"{m['sim_duration_s']:.1f} s / {m['wall_time_s']:.2f} s "
+                f"({m['real_time_factor']:.0f}x real time)",
+            ),
+        ],
+        notes=[
+            f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, "
+            "grasp.json, grasp.png",
+            f"open the recording with: rerun {out}/run.rrd",
+        ],
+        exit_code=0 if m["success"] else 3,
+    )
+
+
+COMMAND: Command[RunResult] = Command(
+    "pivot",
+    "the pivoting mission end to end (Sec. VII-C, Fig. 7)",
+    Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
+    _arguments,
+    _run,
+    _summary,
+)
