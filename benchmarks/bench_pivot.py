@@ -38,7 +38,8 @@ def main() -> str:
     every = round((traj["time"][1] - traj["time"][0]) / dt)  # the mission records every k-th step
 
     robot, box = hp.RobotParams.hydrus(), hp.BoxParams.paper()
-    q = runs[0].extras["grasp"]["q"]  # type: ignore[attr-defined]
+    assert runs[0].grasp is not None, "the pivot run records its grasp"
+    q = runs[0].grasp["q"]
     pose = grasp_placement(hp.RobotModel(robot), q, box)
     thrust = np.repeat(traj["thrust_cmd"], every, axis=0)[:steps]
     joints = np.repeat(traj["joint_angle"], every, axis=0)[:steps]

@@ -25,7 +25,7 @@ def test_shipped_toml_files_equal_the_presets() -> None:
 
 
 def test_lab_link_table_is_the_default() -> None:
-    # HYDRUS_MASS.md table (b): lumped link masses of default_mode_201907.
+    # docs/physics.md §2.2: lumped link masses of default_mode_201907.
     masses = hp.RobotParams.hydrus().link_masses
     assert masses == pytest.approx([1.04512, 0.69665, 0.88773, 1.0951], abs=1e-9)
 

@@ -238,7 +238,7 @@ def test_end_effector_friction_and_gravity_come_from_the_robot() -> None:
     lift = moon.grasp_force[:, 1] + moon.ground_force[:, 1]
     np.testing.assert_allclose(lift, BOX.mass * 1.62, rtol=1e-9)
     assert moon.inputs["gravity"] == 1.62
-    with pytest.raises(hp.InvalidParamsError, match="robot.end_effector"):
+    with pytest.raises(hp.InvalidParamsError, match=r"robot\.end_effector"):
         plan_pivot(BOX, robot=robot.replace(end_effector=None))
 
 

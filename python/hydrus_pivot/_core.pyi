@@ -439,7 +439,7 @@ class FlightParams(_Params):
     """Flight-controller parameters (defaults from the lab's configs where they exist)."""
 
     lqi: dict[str, Any]
-    """LQI weights: ``z``, ``roll_pitch``, ``yaw`` each ``[p, d, i]``, and the input weight ``r``."""
+    """LQI weights: ``z``, ``roll_pitch``, ``yaw`` each ``[p, d, i]``; input weight ``r``."""
     gain_rate: float
     """LQI gain redesign rate, Hz."""
     gain_recompute_threshold: float

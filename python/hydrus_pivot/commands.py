@@ -240,7 +240,7 @@ def _plan_run(args: argparse.Namespace, ctx: Context) -> PivotPlan:
     from .plots import plot_plan
     from .rundir import run_dir
 
-    plan = plan_pivot(ctx.box, step_deg=args.step_deg, warm_start=args.warm_start)
+    plan = plan_pivot(ctx.box, robot=ctx.robot, step_deg=args.step_deg, warm_start=args.warm_start)
     with run_dir(ctx.out) as tmp:
         plan.to_npz(tmp / "plan.npz")
         write_json(tmp / "plan.json", {"inputs": plan.inputs, "summary": plan.summary()})
@@ -310,7 +310,7 @@ def _optimize_run(args: argparse.Namespace, ctx: Context) -> GraspResult:
     from .plots import plot_grasp
     from .rundir import run_dir
 
-    plan = plan_pivot(ctx.box)
+    plan = plan_pivot(ctx.box, robot=ctx.robot)
     result = optimize_grasp(
         ctx.robot,
         ctx.box,

@@ -170,8 +170,8 @@ class PivotPlan:
     def from_npz(cls, path: str | Path) -> PivotPlan:
         """Reads a plan written by :meth:`to_npz` (its arrays are checked again)."""
         with np.load(Path(path), allow_pickle=False) as z:
-            arrays = {name: np.array(z[name]) for name in cls._ARRAYS}
-            arrays["iterations"] = arrays["iterations"].astype(np.int64).tolist()
+            arrays: dict[str, Any] = {name: np.array(z[name]) for name in cls._ARRAYS}
+            arrays["iterations"] = [int(i) for i in arrays["iterations"]]
             core = _core.PivotPlan(**arrays, status=[str(s) for s in z["status"]])
             return cls(core=core, inputs=json.loads(str(z["inputs"])))
 
@@ -239,7 +239,7 @@ def plan_pivot(
     inputs = {
         "box": box.to_dict(),
         "mu": mu,
-        "mu_ee": robot.end_effector["friction"] if robot.has_end_effectors else None,
+        "mu_ee": (robot.end_effector or {}).get("friction"),
         "step_deg": float(step_deg),
         "grasp_from_end": grasp_from_end,
         "weights": {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(weights).items()},

@@ -1,8 +1,8 @@
 //! Robot and box parameters: typed, validated, serde-(de)serialisable (TOML and JSON).
 //!
 //! The defaults are the lab's HYDRUS quad `default_mode_201907` (every inertial element of its
-//! URDF lumped per link, `HYDRUS_MASS.md` table (e)) plus the paper's two end effectors as
-//! assumed in DESIGN.md §4.1. The same values ship as `python/hydrus_pivot/data/*.toml`; a test
+//! URDF lumped per link, docs/physics.md §2.2) plus the paper's two end effectors as
+//! assumed in docs/physics.md §2.4. The same values ship as `python/hydrus_pivot/data/*.toml`; a test
 //! checks that both agree.
 
 use serde::{Deserialize, Serialize};
@@ -36,7 +36,7 @@ pub struct LinkParams {
 
 /// The end effectors on the head and tail links (same on both, mirrored).
 ///
-/// The paper gives no dimensions; these are documented assumptions (DESIGN.md §4.1): a rigid arm
+/// The paper gives no dimensions; these are documented assumptions (docs/physics.md §2.4): a rigid arm
 /// from the free end of the head (tail) link, carrying a 6-axis FT sensor and a soft sphere at
 /// its tip. The head arm points along `(-cos a, sin a)` in link 1's frame from its origin, the tail
 /// arm along `(cos a, sin a)` in link n's frame from its far end, where `a = arm_angle`; positive
@@ -110,7 +110,7 @@ pub struct RobotParams {
     pub end_effector: Option<EndEffectorParams>,
 }
 
-/// Link modules of the lab's `default_mode_201907` quad, lumped per link (`HYDRUS_MASS.md` (e)).
+/// Link modules of the lab's `default_mode_201907` quad, lumped per link (docs/physics.md §2.2).
 fn lab_link(index: usize) -> LinkParams {
     let (name, mass, com, inertia, dir) = match index {
         1 => (

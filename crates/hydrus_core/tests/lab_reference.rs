@@ -1,5 +1,5 @@
-//! The default robot, end effectors removed, reproduces the lab's numbers (HYDRUS_MASS.md (d),
-//! HYDRUS_REFERENCE.md §1, §3) at the three reference configurations.
+//! The default robot, end effectors removed, reproduces the lab's numbers (docs/physics.md §2.3,
+//! docs/physics.md §2.1, §2.3) at the three reference configurations.
 //!
 //! Tolerances: the reference tables print 4–5 significant digits, so masses and inertias are
 //! compared to half a unit of the last printed digit (plus the rounding of the lumped table);
@@ -110,7 +110,7 @@ fn fc_metrics_match_the_lab_definitions() {
     let c = m.at(&[FRAC_PI_2; 3], Vector3::zeros(), Vector3::zeros()).unwrap();
     assert_abs_diff_eq!(c.fc_t_min, 0.6699, epsilon = 5e-4);
     assert_abs_diff_eq!(c.fc_rp_min, 5.8945, epsilon = 5e-4);
-    // HYDRUS_REFERENCE.md §3: at q = (π/4)×3, fc_rp_min = 7.26 and fc_t_min = 0.48.
+    // docs/physics.md §2.3: at q = (π/4)×3, fc_rp_min = 7.26 and fc_t_min = 0.48.
     let c = m.at(&[std::f64::consts::FRAC_PI_4; 3], Vector3::zeros(), Vector3::zeros()).unwrap();
     assert_abs_diff_eq!(c.fc_rp_min, 7.26, epsilon = 5e-3);
     assert_abs_diff_eq!(c.fc_t_min, 0.48, epsilon = 5e-3);
@@ -118,7 +118,7 @@ fn fc_metrics_match_the_lab_definitions() {
 
 #[test]
 fn hover_joint_statics_match_the_lab() {
-    // HYDRUS_REFERENCE.md §3: at q = π/2 only the drag moments act: τ ≈ [0.159, 0.007, 0.163].
+    // docs/physics.md §2.3: at q = π/2 only the drag moments act: τ ≈ [0.159, 0.007, 0.163].
     let c = bare().at(&[FRAC_PI_2; 3], Vector3::zeros(), Vector3::zeros()).unwrap();
     for (t, r) in c.joint_torque.iter().zip([0.159, 0.007, 0.163]) {
         assert_abs_diff_eq!(*t, r, epsilon = 5e-4);
@@ -127,7 +127,7 @@ fn hover_joint_statics_match_the_lab() {
 
 #[test]
 fn straight_line_is_singular_and_matches_the_lab_pseudo_inverse() {
-    // HYDRUS_MASS.md (d), side note: at q = 0 the repo's pinv gives [9.0731, 9.0731, 9.1898, 9.1898].
+    // docs/physics.md §2.3, side note: at q = 0 the repo's pinv gives [9.0731, 9.0731, 9.1898, 9.1898].
     let c = bare().at(&[0.0; 3], Vector3::zeros(), Vector3::zeros()).unwrap();
     assert_eq!(c.infeasibility.as_ref().map(|r| r.kind()), Some("singular allocation"));
     assert!(c.hover_thrust.iter().all(|f| f.is_finite()));

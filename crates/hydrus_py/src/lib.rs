@@ -1,7 +1,7 @@
 //! `hydrus_pivot._core`: the compiled half of the `hydrus_pivot` Python package.
 //!
-//! This crate only converts types and errors; every computation lives in `hydrus_core` (and
-//! later `hydrus_sim`). Python-facing docs are in `python/hydrus_pivot/_core.pyi`.
+//! This crate only converts types and errors; every computation lives in `hydrus_core` and
+//! `hydrus_sim`. Python-facing docs are in `python/hydrus_pivot/_core.pyi`.
 
 use pyo3::prelude::*;
 

@@ -1,7 +1,7 @@
 //! Aerodynamics the planner does not model: rotor downwash on the box and ground effect.
 //!
 //! **Downwash** (a momentum-conserving round turbulent jet below each rotor,
-//! `PEERS_AND_MODELS.md` §4): with hover-induced velocity `v_h = √(T / (2ρA))`, `A = πR²`, the
+//! docs/physics.md §6): with hover-induced velocity `v_h = √(T / (2ρA))`, `A = πR²`, the
 //! axial velocity at distance `s` downstream of the rotor plane and `r` from its axis is
 //!
 //! ```text

@@ -9,7 +9,7 @@ use hydrus_core::params::Params;
 
 /// Everything about the simulated world that is not the robot or the box.
 ///
-/// Defaults: 1 kHz physics, the lab's simulated sensor noise (`HYDRUS_REFERENCE.md` §5), a
+/// Defaults: 1 kHz physics, the lab's simulated sensor noise (docs/physics.md §7), a
 /// 20 ms rotor lag, downwash and ground effect on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

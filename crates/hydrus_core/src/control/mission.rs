@@ -1,4 +1,4 @@
-//! The pivot mission (DESIGN.md §4.4, paper Sec. VII-C): a state machine around the interaction
+//! The pivot mission (docs/physics.md §8.6, paper Sec. VII-C): a state machine around the interaction
 //! controller that takes off with the box end grasped, pivots it upright along the force plan
 //! with admittance, releases it and retreats.
 //!

@@ -1,6 +1,6 @@
 //! The sequential grasp-force QP of the paper's Sec. V: equations (7)–(11) and Alg. 1.
 //!
-//! The quasi-static 2-D pivot problem in the x–z plane (DESIGN.md §3): the box lies along +x with
+//! The quasi-static 2-D pivot problem in the x–z plane (docs/architecture.md §3): the box lies along +x with
 //! its pivot edge at the origin; at box angle θ a point with box coordinates (a, b) is at
 //! `x = a cosθ − b sinθ, z = a sinθ + b cosθ`. At every θ_k (0 … 90°, fixed step) the QP
 //!
