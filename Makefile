@@ -23,10 +23,9 @@ install: $(PY)  ## install the package (editable, release build) with its test e
 	$(PY) -m pip install --quiet "maturin>=1.9.4,<2"
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[test]'
 
-install-dev: install  ## also install the lint tools
-	$(PY) -m pip install --quiet -e '.[test,dev]' --no-build-isolation
+install-dev: install  ## the same environment (the lint tools are in the test extras)
 
-test: install test-rust test-python  ## the full test suite (Rust crates, then pytest)
+test: install lint test-rust test-python  ## lint, then the full test suite (Rust crates, then pytest)
 
 test-rust:  ## cargo tests of the pure crates (no Python needed)
 	$(CARGO) test --release --workspace --exclude hydrus_py
@@ -34,17 +33,18 @@ test-rust:  ## cargo tests of the pure crates (no Python needed)
 test-python:  ## pytest against the installed package
 	$(PY) -m pytest
 
-lint: install-dev  ## rustfmt, clippy, ruff (check + format), mypy on the stubs
+lint: install  ## rustfmt, clippy, ruff (check + format), mypy strict, stubtest of _core.pyi
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
-	$(VENV)/bin/ruff check python tests benchmarks
-	$(VENV)/bin/ruff format --check python tests benchmarks
+	$(VENV)/bin/ruff check python tests benchmarks examples
+	$(VENV)/bin/ruff format --check python tests benchmarks examples
 	$(VENV)/bin/mypy
+	$(PY) -m mypy.stubtest hydrus_pivot._core --allowlist tests/stubtest_allowlist.txt
 
-fmt: install-dev  ## format Rust and Python sources
+fmt: install  ## format Rust and Python sources
 	$(CARGO) fmt --all
-	$(VENV)/bin/ruff check --fix python tests benchmarks
-	$(VENV)/bin/ruff format python tests benchmarks
+	$(VENV)/bin/ruff check --fix python tests benchmarks examples
+	$(VENV)/bin/ruff format python tests benchmarks examples
 
 bench: install  ## side-by-side benchmarks against the peers (numpy, SciPy, cvxpy, MuJoCo, ...)
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[test,bench]'

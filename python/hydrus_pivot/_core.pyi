@@ -6,7 +6,7 @@ frame); inertia, rotor positions, the allocation and external wrenches are in th
 """
 
 from os import PathLike
-from typing import Any, Self
+from typing import Any, Self, final
 
 import numpy as np
 import numpy.typing as npt
@@ -31,7 +31,7 @@ class _Params:
 
     def __init__(self, **fields: Any) -> None:
         """The defaults with ``fields`` replaced (as :meth:`replace` does)."""
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
     @classmethod
     def from_toml(cls, path: str | PathLike[str]) -> Self:
         """Loads and validates a TOML file (missing keys take their defaults).
@@ -59,6 +59,7 @@ class _Params:
         effectors.
         """
 
+@final
 class RobotParams(_Params):
     """Parameters of a HYDRUS-type planar multilink robot (validated at construction).
 
@@ -127,6 +128,7 @@ class RobotParams(_Params):
     def has_end_effectors(self) -> bool:
         """Whether the two end effectors are fitted."""
 
+@final
 class BoxParams(_Params):
     """The box to pivot: lying along +x with its pivot edge at x = 0 (validated).
 
@@ -150,6 +152,7 @@ class BoxParams(_Params):
     def paper(cls) -> Self:
         """The paper's box (Sec. VII-C); its values are the defaults."""
 
+@final
 class Configuration:
     """The model evaluated at one joint vector (immutable snapshot)."""
 
@@ -234,10 +237,11 @@ class Configuration:
     def joint_torque(self) -> FloatArray:
         """Static joint torques holding the shape in hover (drag moments), N·m, shape (n-1,)."""
 
+@final
 class RobotModel:
     """The configuration-dependent rigid-body model of a robot (eq. (3)-(6) inputs)."""
 
-    def __init__(self, robot: RobotParams) -> None: ...
+    def __new__(cls, robot: RobotParams) -> Self: ...
     @property
     def params(self) -> RobotParams:
         """The parameters the model was built from."""
@@ -371,6 +375,7 @@ def optimize_grasp(
         InfeasibleError: With the count per reason when no candidate is feasible.
     """
 
+@final
 class SimParams(_Params):
     """Everything about the simulated world that is not the robot or the box.
 
@@ -435,6 +440,7 @@ class SimParams(_Params):
     ft_time_constant: float
     """FT sensor low-pass time constant, s."""
 
+@final
 class FlightParams(_Params):
     """Flight-controller parameters (defaults from the lab's configs where they exist)."""
 
@@ -471,6 +477,7 @@ class FlightParams(_Params):
         3.0/0.2/6.0. The lab's free-flight weights leave a ~0.3 s attitude lag that lets a push
         carry the robot on and back by several cm; these keep it under 2 cm."""
 
+@final
 class MissionParams(_Params):
     """Pivot-mission parameters (angles in degrees where the name says so)."""
 
@@ -522,6 +529,7 @@ class MissionParams(_Params):
     integration_margin: float
     """The flight integrators start once the CoG is this far above its height on the ground, m."""
 
+@final
 class InteractionParams(_Params):
     """Interaction-control parameters; either part may be None (off)."""
 
@@ -530,6 +538,7 @@ class InteractionParams(_Params):
     admittance: dict[str, Any] | None
     """Task-space admittance (fields as ``MissionParams.admittance_params``)."""
 
+@final
 class PivotPlan:
     """The sequential force plan from :func:`plan_pivot`, one row per box angle (frozen).
 
@@ -538,8 +547,8 @@ class PivotPlan:
     lengths, finite values, strictly increasing angles.
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         angle: ArrayLike,
         grasp_force: ArrayLike,
         ground_force: ArrayLike,
@@ -551,8 +560,8 @@ class PivotPlan:
         iterations: list[int],
         status: list[str],
         solve_time: ArrayLike,
-    ) -> None: ...
-    def __eq__(self, other: object) -> bool: ...
+    ) -> Self: ...
+    def __eq__(self, value: object, /) -> bool: ...
     def __len__(self) -> int: ...
     @property
     def angle(self) -> FloatArray:
@@ -588,6 +597,7 @@ class PivotPlan:
     def solve_time(self) -> FloatArray:
         """Solver time per step, s, shape (N,)."""
 
+@final
 class Sim:
     """The simulated world: ground, optional box, and the robot (rapier3d-f64, 1 kHz).
 
@@ -605,15 +615,15 @@ class Sim:
         InvalidParamsError: For bad parameters or shapes, or bodies overlapping at the start.
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         robot: RobotParams,
         box_params: BoxParams | None = None,
         sim: SimParams | dict[str, Any] | None = None,
         q0: ArrayLike | None = None,
         robot_pose: ArrayLike | None = None,
         box_pose: ArrayLike | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def time(self) -> float:
         """Simulated time, s."""
