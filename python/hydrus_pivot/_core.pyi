@@ -323,6 +323,7 @@ def plan_pivot(
     warm_start: str,
     squeeze_safety: float,
     min_margin: float,
+    min_normal: float,
     solver: str,
 ) -> PivotPlan:
     """The sequential force plan; use :func:`hydrus_pivot.plan_pivot`.

@@ -187,6 +187,7 @@ def plan_pivot(
     warm_start: Literal["zero", "solve"] = "zero",
     squeeze_safety: float = 1.5,
     min_margin: float = 0.0,
+    min_normal: float = 0.0,
     solver: Literal["clarabel", "exact"] = "clarabel",
 ) -> PivotPlan:
     """Plans the grasp force over the pivot, θ from 0° to 90° (Alg. 1).
@@ -204,6 +205,9 @@ def plan_pivot(
             ``"solve"``: it is the single-step optimum.
         squeeze_safety: Safety factor on the squeeze force (>= 1).
         min_margin: Smallest acceptable friction residual ε, N.
+        min_normal: Smallest acceptable ground normal force on the box, N. The ground only
+            pushes: every plan has a normal force ≥ 0 whatever μ is, so at μ = 0 (no friction)
+            the pivot is refused at the angle where the ground would have to pull.
         solver: ``"clarabel"`` (interior point to 1e-4, then an active-set polish that solves
             the KKT system of the active constraints exactly and checks every KKT condition; the
             reference) or ``"exact"`` (the closed-form solution of the same QP: the forces
@@ -234,6 +238,7 @@ def plan_pivot(
         warm_start,
         float(squeeze_safety),
         float(min_margin),
+        float(min_normal),
         solver,
     )
     inputs = {
@@ -246,6 +251,7 @@ def plan_pivot(
         "warm_start": warm_start,
         "squeeze_safety": float(squeeze_safety),
         "min_margin": float(min_margin),
+        "min_normal": float(min_normal),
         "solver": solver,
         "gravity": robot.gravity,
     }

@@ -139,7 +139,7 @@ impl PyPivotPlan {
 
 /// Runs the planner; see `hydrus_pivot.planning.plan_pivot` for the documented API.
 #[pyfunction]
-#[pyo3(signature = (robot, box_params, mu, step_deg, grasp_from_end, v_eps, w_r, w_delta, warm_start, squeeze_safety, min_margin, solver))]
+#[pyo3(signature = (robot, box_params, mu, step_deg, grasp_from_end, v_eps, w_r, w_delta, warm_start, squeeze_safety, min_margin, min_normal, solver))]
 pub fn plan_pivot(
     py: Python<'_>,
     robot: PyRef<'_, PyRobotParams>,
@@ -153,6 +153,7 @@ pub fn plan_pivot(
     warm_start: &str,
     squeeze_safety: f64,
     min_margin: f64,
+    min_normal: f64,
     solver: &str,
 ) -> PyResult<PyPivotPlan> {
     let solver = match solver {
@@ -190,6 +191,7 @@ pub fn plan_pivot(
         warm_start,
         squeeze_safety,
         min_margin,
+        min_normal,
         solver,
         ..PlanOptions::new(&robot.inner, &b).map_err(to_py)?
     };

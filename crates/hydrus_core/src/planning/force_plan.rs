@@ -10,11 +10,15 @@
 //!      p_R × f_R + p_e × f_e = p_g × (0, m g),  p_e = 0      (8)
 //!      −f_e,x + μ f_e,z ≥ ε,  f_e,x + μ f_e,z ≥ ε            (9)–(10)
 //!      ε ≥ ε_min (≥ 0)
+//!      f_e,z ≥ N_min (≥ 0)
 //! ```
 //!
 //! is solved with Clarabel, sequentially: the optimum at θ_k is `f_R,prev` at θ_{k+1}. Here f_R is
 //! the total force the two end effectors apply to the box, f_e the ground's force on it, ε the
-//! friction residual, and `a × b = a_x b_z − a_z b_x`.
+//! friction residual, and `a × b = a_x b_z − a_z b_x`. The last row keeps the ground unilateral:
+//! it can push on the box, never pull. With μ > 0 the cone rows already imply `f_e,z ≥ ε / μ ≥
+//! 0`; with μ = 0 they do not, and without the row a frictionless plan would have the ground pull
+//! the box down.
 //!
 //! How it is solved: the force balance (7) is substituted (`f_e = (0, m g) − f_R`), leaving three
 //! variables (f_R, ε), the moment row as the one equality and three inequalities. The solver and
@@ -93,6 +97,9 @@ pub struct PlanOptions {
     pub squeeze_safety: f64,
     /// Smallest acceptable friction residual ε_min, N (default 0).
     pub min_margin: f64,
+    /// Smallest acceptable ground normal force N_min on the box, N (default 0: the ground
+    /// pushes, never pulls).
+    pub min_normal: f64,
     /// Gravitational acceleration, m/s².
     pub gravity: f64,
     /// The per-step solver.
@@ -122,6 +129,7 @@ impl PlanOptions {
             warm_start: WarmStart::Zero,
             squeeze_safety: 1.5,
             min_margin: 0.0,
+            min_normal: 0.0,
             gravity: robot.gravity,
             solver: PlanSolver::Clarabel,
         })
@@ -169,6 +177,7 @@ impl PlanOptions {
             ));
         }
         check_non_negative("min_margin", self.min_margin)?;
+        check_non_negative("min_normal", self.min_normal)?;
         check_positive("gravity", self.gravity)?;
         Ok(())
     }
@@ -232,10 +241,12 @@ pub fn box_points(b: &BoxParams, grasp_from_end: f64, theta: f64) -> ([f64; 2], 
 
 /// Variable order of the solved QP: x = [f_R,x, f_R,z, ε]. The force balance (7) is
 /// substituted, `f_e = (0, m g) − f_R`, so the QP has three variables, the moment row (8) as its
-/// only equality and three inequalities: the two cone rows (9)–(10) and `ε ≥ ε_min`.
+/// only equality and four inequalities: the two cone rows (9)–(10), `ε ≥ ε_min` and
+/// `f_e,z ≥ N_min`.
 const NV: usize = 3;
-/// Constraint rows: 0 moment (zero cone), 1–2 cone, 3 `ε ≥ ε_min` (non-negative cone).
-const NC: usize = 4;
+/// Constraint rows: 0 moment (zero cone), 1–2 cone, 3 `ε ≥ ε_min`, 4 `f_e,z ≥ N_min`
+/// (non-negative cone).
+const NC: usize = 5;
 /// Size of the polishing KKT system: primal variables and one multiplier per row.
 const NK: usize = NV + NC;
 
@@ -293,9 +304,14 @@ impl Qp {
         w_r: &[[f64; 2]; 2],
         w_delta: &[[f64; 2]; 2],
         min_margin: f64,
+        min_normal: f64,
         mg: f64,
         p_r0: [f64; 2],
     ) -> Result<Self> {
+        // With μ > 0 the cone rows imply f_e,z ≥ ε / μ ≥ ε_min / μ: the normal row can only
+        // bind when μ = 0 or N_min > ε_min / μ. Otherwise it is left empty (0 ≤ 1), which keeps
+        // the interior-point iterates those of the three-row problem.
+        let normal_binds = mu == 0.0 || min_normal * mu > min_margin;
         let h = add(w_r, w_delta);
         let h01 = (h[0][1] + h[1][0]) / 2.0;
         // Upper triangle of P = 2 (W_R + W_δ) on (f_R,x, f_R,z).
@@ -312,7 +328,14 @@ impl Qp {
         //   (9)   −f_e,x + μ f_e,z − ε ≥ 0   ⇔  −f_R,x + μ f_R,z + ε ≤ μ m g
         //   (10)   f_e,x + μ f_e,z − ε ≥ 0   ⇔   f_R,x + μ f_R,z + ε ≤ μ m g
         //   ε ≥ ε_min                        ⇔  −ε ≤ −ε_min
-        let a_dense = [[-p_r0[1], p_r0[0], 0.0], [-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]];
+        //   f_e,z ≥ N_min                    ⇔  f_R,z ≤ m g − N_min
+        let a_dense = [
+            [-p_r0[1], p_r0[0], 0.0],
+            [-1.0, mu, 1.0],
+            [1.0, mu, 1.0],
+            [0.0, 0.0, -1.0],
+            [0.0, if normal_binds { 1.0 } else { 0.0 }, 0.0],
+        ];
         let mut colptr = vec![0];
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
@@ -331,7 +354,13 @@ impl Qp {
             colptr.push(rowval.len());
         }
         let a = CscMatrix::new(NC, NV, colptr.clone(), rowval.clone(), nzval.clone());
-        let b = vec![0.0, mu * mg, mu * mg, -min_margin];
+        let b = vec![
+            0.0,
+            mu * mg,
+            mu * mg,
+            -min_margin,
+            if normal_binds { mg - min_normal } else { 1.0 },
+        ];
         let q = vec![0.0; NV];
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones(), settings(IPM_TOL))
             .map_err(|e| HydrusError::Numerical(format!("building the force QP: {e}")))?;
@@ -515,6 +544,7 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
             &w.w_r,
             &w.w_delta,
             opts.min_margin,
+            opts.min_normal,
             mg,
             p_r0,
         )?)),
@@ -528,6 +558,7 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
                 &w.w_r,
                 &zero,
                 opts.min_margin,
+                opts.min_normal,
                 mg,
                 p_r0,
             )?)),
@@ -600,23 +631,23 @@ impl Stepper {
                     solve_time: sol.solve_time,
                 })
             }
-            Stepper::Exact => exact_step(p_r, p_g, prev, w, opts.mu, opts.min_margin, mg)
+            Stepper::Exact => exact_step(p_r, p_g, prev, w, opts, mg)
                 .ok_or_else(|| margin_infeasible(theta, opts)),
         }
     }
 }
 
-/// Closed-form solution of one step (see [`PlanSolver::Exact`]); `None` if `ε ≥ ε_min` is
-/// impossible at this angle.
+/// Closed-form solution of one step (see [`PlanSolver::Exact`]); `None` if `ε ≥ ε_min` and
+/// `f_e,z ≥ N_min` cannot both hold at this angle.
 fn exact_step(
     p_r: [f64; 2],
     p_g: [f64; 2],
     prev: [f64; 2],
     w: &PlannerWeights,
-    mu: f64,
-    min_margin: f64,
+    opts: &PlanOptions,
     mg: f64,
 ) -> Option<StepResult> {
+    let mu = opts.mu;
     // (8): a · f = c with a = (−p_R,z, p_R,x); particular solution f0 and direction d ⟂ a.
     let a = [-p_r[1], p_r[0]];
     let a2 = a[0] * a[0] + a[1] * a[1];
@@ -656,7 +687,7 @@ fn exact_step(
     };
     // ε(t) = μ (m g − f_z(t)) − |f_x(t)| is concave: {ε ≥ ε_min} is an interval [lo, hi].
     let eps_of = |t: f64| mu * (mg - (f0[1] + t * d[1])) - fx(t).abs();
-    let (lo, hi) = concave_superlevel(d, f0, mu, mg, min_margin)?;
+    let (lo, hi) = feasible_interval(d, f0, mu, mg, opts.min_margin, opts.min_normal)?;
     let t = t_star.clamp(lo, hi);
     let f_r = [f0[0] + t * d[0], f0[1] + t * d[1]];
     Some(StepResult {
@@ -669,22 +700,31 @@ fn exact_step(
     })
 }
 
-/// The interval of t where `μ (m g − f_z) − |f_x| ≥ e` for the line f = f0 + t d.
-fn concave_superlevel(d: [f64; 2], f0: [f64; 2], mu: f64, mg: f64, e: f64) -> Option<(f64, f64)> {
-    // ε(t) = min(g1(t), g2(t)) with g1 = μ(mg − f_z) − f_x, g2 = μ(mg − f_z) + f_x (affine).
-    let g = |sx: f64| (mu * (mg - f0[1]) - sx * f0[0], -mu * d[1] - sx * d[0]);
+/// The interval of t where `μ (m g − f_z) − |f_x| ≥ e` and `m g − f_z ≥ n` for the line
+/// f = f0 + t d.
+fn feasible_interval(
+    d: [f64; 2],
+    f0: [f64; 2],
+    mu: f64,
+    mg: f64,
+    e: f64,
+    n: f64,
+) -> Option<(f64, f64)> {
+    // ε(t) = min(g1(t), g2(t)) with g1 = μ(mg − f_z) − f_x, g2 = μ(mg − f_z) + f_x (affine);
+    // the ground normal m g − f_z(t) is affine too. Each row reads c0 + c1 t ≥ bound.
+    let g = |sx: f64| (mu * (mg - f0[1]) - sx * f0[0], -mu * d[1] - sx * d[0], e);
+    let normal = (mg - f0[1], -d[1], n);
     let mut lo = f64::NEG_INFINITY;
     let mut hi = f64::INFINITY;
-    for (c0, c1) in [g(1.0), g(-1.0)] {
-        // c0 + c1 t ≥ e
+    for (c0, c1, bound) in [g(1.0), g(-1.0), normal] {
         if c1.abs() < 1e-15 {
-            if c0 < e {
+            if c0 < bound {
                 return None;
             }
         } else if c1 > 0.0 {
-            lo = lo.max((e - c0) / c1);
+            lo = lo.max((bound - c0) / c1);
         } else {
-            hi = hi.min((e - c0) / c1);
+            hi = hi.min((bound - c0) / c1);
         }
     }
     if lo > hi + 1e-12 {
@@ -695,11 +735,13 @@ fn concave_superlevel(d: [f64; 2], f0: [f64; 2], mu: f64, mg: f64, e: f64) -> Op
 
 fn margin_infeasible(theta: f64, opts: &PlanOptions) -> HydrusError {
     HydrusError::Infeasible(format!(
-        "no force plan at θ = {:.2}°: the ground contact cannot stay in the friction cone \
-         with margin ε ≥ {} N (μ = {} too small for the requested margin)",
+        "no force plan at θ = {:.2}°: no grasp force keeps the ground contact inside the \
+         friction cone (μ = {}) with margin ε ≥ {} N and a ground normal force ≥ {} N (the \
+         ground can only push)",
         theta.to_degrees(),
+        opts.mu,
         opts.min_margin,
-        opts.mu
+        opts.min_normal
     ))
 }
 
@@ -807,7 +849,7 @@ mod tests {
             let mg = b.mass * opts.gravity;
             let w = &opts.weights;
             let (p_r0, _) = box_points(&b, opts.grasp_from_end, 0.0);
-            let mut qp = Qp::new(mu, &w.w_r, &w.w_delta, margin, mg, p_r0).unwrap();
+            let mut qp = Qp::new(mu, &w.w_r, &w.w_delta, margin, 0.0, mg, p_r0).unwrap();
             let exact =
                 plan_pivot(&b, &PlanOptions { solver: PlanSolver::Exact, ..opts.clone() }).unwrap();
             let mut prev = [0.0; 2];
@@ -841,6 +883,57 @@ mod tests {
         assert!(e.contains("θ = 0.00°"), "{e}");
         let exact = PlanOptions { solver: PlanSolver::Exact, ..opts };
         assert_eq!(plan_pivot(&b, &exact).unwrap_err().to_string(), e);
+    }
+
+    /// Regression: at μ = 0 the plan used to come back "Solved" with the ground pulling the box
+    /// down (−177 N at 83°). The ground only pushes: a frictionless pivot is refused at the first
+    /// angle where the moment balance would need a pull, by both solvers alike, and every step
+    /// before it (and every step of any plan) has a non-negative normal force.
+    #[test]
+    fn frictionless_ground_never_pulls() {
+        let b = BoxParams { mu: 0.0, ..BoxParams::paper() };
+        let opts = PlanOptions::new(&RobotParams::default(), &b).unwrap();
+        let e = plan_pivot(&b, &opts).unwrap_err();
+        assert!(matches!(e, HydrusError::Infeasible(_)), "{e}");
+        let exact = PlanOptions { solver: PlanSolver::Exact, ..opts.clone() };
+        assert_eq!(plan_pivot(&b, &exact).unwrap_err(), e);
+        // Where it fails: with no friction f_R,x = 0, so (8) gives f_R,z = m g p_g,x / p_R,x and
+        // the ground normal m g − f_R,z turns negative once p_g,x / p_R,x > 1.
+        let first_pull = (0..=90)
+            .map(|d| f64::from(d).to_radians())
+            .find(|&th| {
+                let (p_r, p_g) = box_points(&b, b.grasp_from_end, th);
+                p_g[0] / p_r[0] > 1.0 || p_r[0] <= 0.0
+            })
+            .unwrap();
+        assert!(e.to_string().contains(&format!("θ = {:.2}°", first_pull.to_degrees())), "{e}");
+        // A demanded normal force: both solvers agree, and a plan that exists keeps it on
+        // every step. Some demand in the sweep must bind (a step sits on it) and succeed.
+        let b = BoxParams { mu: 0.5, ..BoxParams::paper() };
+        let mut bound = false;
+        for min_normal in [1.0, 5.1, 5.3, 5.5, 5.7, 5.9, 6.5] {
+            let clarabel = PlanOptions {
+                min_normal,
+                ..PlanOptions::new(&RobotParams::default(), &b).unwrap()
+            };
+            let exact = PlanOptions { solver: PlanSolver::Exact, ..clarabel.clone() };
+            match (plan_pivot(&b, &clarabel), plan_pivot(&b, &exact)) {
+                (Ok(p), Ok(q)) => {
+                    for k in 0..p.angle.len() {
+                        assert!(p.ground_force[k][1] >= min_normal - 1e-9);
+                        assert_abs_diff_eq!(
+                            p.ground_force[k][1],
+                            q.ground_force[k][1],
+                            epsilon = 1e-8
+                        );
+                    }
+                    bound |= p.ground_force.iter().any(|f| (f[1] - min_normal).abs() < 1e-8);
+                }
+                (Err(e), Err(f)) => assert_eq!(e, f),
+                (p, q) => panic!("N_min {min_normal}: {:?} vs {:?}", p.err(), q.err()),
+            }
+        }
+        assert!(bound, "no demand in the sweep bound a step");
     }
 
     #[test]
