@@ -1,0 +1,171 @@
+//! The actuators: rotors (first-order lag, saturation, ground effect, drag moment) and joint
+//! servos (built-in PD or commanded torque), and the check of the command that drives them.
+
+use rapier3d_f64::prelude::*;
+
+use hydrus_core::control::{Command, JointMode};
+use hydrus_core::error::{HydrusError, Result};
+
+use super::SimWorld;
+use crate::aero::{Jet, ground_effect_factor};
+use crate::convert::to_n;
+use crate::params::SimParams;
+
+/// Rotors whose jets the downwash model sums: the first 16 (HYDRUS-type robots have far fewer).
+const MAX_JETS: usize = 16;
+
+/// State of the rotors between steps.
+pub(super) struct RotorState {
+    /// Per-step blend factor of the first-order lag.
+    alpha: f64,
+    /// Lagged motor thrust before ground effect, N.
+    motor: Vec<f64>,
+    /// Thrust after ground effect, N.
+    thrust: Vec<f64>,
+    /// Ground-effect factor.
+    ground_factor: Vec<f64>,
+    /// The rotors' jets of the last step (the first [`MAX_JETS`]), for the downwash.
+    pub(super) jets: Vec<Jet>,
+}
+
+impl RotorState {
+    /// `n` rotors at rest, with the lag of `params.rotor_time_constant` at `params.dt`.
+    pub(super) fn new(n: usize, params: &SimParams) -> Self {
+        let idle = Jet {
+            origin: nalgebra::Vector3::zeros(),
+            direction: -nalgebra::Vector3::z(),
+            thrust: 0.0,
+        };
+        Self {
+            alpha: if params.rotor_time_constant > 0.0 {
+                1.0 - (-params.dt / params.rotor_time_constant).exp()
+            } else {
+                1.0
+            },
+            motor: vec![0.0; n],
+            thrust: vec![0.0; n],
+            ground_factor: vec![1.0; n],
+            jets: vec![idle; n.min(MAX_JETS)],
+        }
+    }
+}
+
+impl SimWorld {
+    /// Rotors stage: first-order lag, saturation, ground effect; thrust along the link z axis at
+    /// the rotor, drag moment c_i F_i about it. A non-positive command disarms the rotor: its
+    /// thrust decays to zero through the same lag instead of saturating at `thrust_min`.
+    pub(super) fn drive_rotors(&mut self, cmd: &Command) {
+        let p = &self.params;
+        let robot = self.model.params();
+        let alpha = self.rotors.alpha;
+        for i in 0..self.links.len() {
+            self.thrust_cmd[i] = cmd.thrust[i];
+            let armed = cmd.thrust[i] > 0.0;
+            let m = &mut self.rotors.motor[i];
+            *m += alpha * (cmd.thrust[i].max(0.0) - *m);
+            let motor =
+                if armed { m.clamp(robot.thrust_min, robot.thrust_max) } else { m.max(0.0) };
+            let rb = &self.world.bodies[self.links[i]];
+            let rot = *rb.rotation();
+            let axis = rot * Vector::Z;
+            let at = *rb.position() * Vector::from(robot.links[i].rotor);
+            let factor = if p.ground_effect {
+                ground_effect_factor(at.z, robot.rotor_radius, p.ground_effect_min_height)
+            } else {
+                1.0
+            };
+            let thrust = motor * factor;
+            self.rotors.thrust[i] = thrust;
+            self.rotors.ground_factor[i] = factor;
+            if let Some(jet) = self.rotors.jets.get_mut(i) {
+                *jet = Jet { origin: to_n(at), direction: -to_n(axis), thrust };
+            }
+            let drag = self.model.rotor_drag(i) * motor;
+            let rb = &mut self.world.bodies[self.links[i]];
+            rb.add_force_at_point(axis * thrust, at, true);
+            rb.add_torque(axis * drag, true);
+        }
+    }
+
+    /// Servos stage: the joint torque (PD on the target or the commanded torque, clamped to the
+    /// effort limit) on the child link about the parent's z, its reaction on the parent.
+    pub(super) fn drive_servos(&mut self, cmd: &Command) {
+        let p = &self.params;
+        let robot = self.model.params();
+        for j in 0..self.joints.len() {
+            let (q, qd) = self.joint_truth[j];
+            let tau = match cmd.joint_mode {
+                JointMode::Position => p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd,
+                JointMode::Torque => cmd.joint_torque[j],
+            }
+            .clamp(-robot.joint_effort, robot.joint_effort);
+            self.joint_torque[j] = tau;
+            let axis = *self.world.bodies[self.links[j]].rotation() * Vector::Z;
+            self.world.bodies[self.links[j]].add_torque(-axis * tau, true);
+            self.world.bodies[self.links[j + 1]].add_torque(axis * tau, true);
+        }
+    }
+
+    /// Rotor thrust after lag, saturation and ground effect (N), and the ground-effect factors.
+    pub fn rotor_thrust(&self) -> (&[f64], &[f64]) {
+        (&self.rotors.thrust, &self.rotors.ground_factor)
+    }
+
+    /// Sets the rotors' lagged thrust state (N), e.g. to start already spun up at hover.
+    pub fn set_rotor_state(&mut self, thrust: &[f64]) -> Result<()> {
+        let n = self.links.len();
+        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
+            return Err(HydrusError::invalid(
+                "rotor_state",
+                format!("{thrust:?}"),
+                format!("expected {n} finite values >= 0"),
+            ));
+        }
+        self.rotors.motor.copy_from_slice(thrust);
+        Ok(())
+    }
+
+    /// The last thrust command (N) and applied joint torques (N·m).
+    pub fn last_command(&self) -> (&[f64], &[f64]) {
+        (&self.thrust_cmd, &self.joint_torque)
+    }
+}
+
+/// Errors unless `cmd` has `n` finite thrusts and `n − 1` finite joint values for its mode.
+pub(super) fn check_command(cmd: &Command, n: usize) -> Result<()> {
+    if cmd.thrust.len() != n {
+        return Err(HydrusError::invalid(
+            "thrust",
+            format!("{} values", cmd.thrust.len()),
+            format!("expected {n}"),
+        ));
+    }
+    let (target, torque) = (&cmd.joint_target, &cmd.joint_torque);
+    match cmd.joint_mode {
+        JointMode::Position if target.len() != n - 1 => {
+            return Err(HydrusError::invalid(
+                "joint_target",
+                format!("{} values", target.len()),
+                format!("expected {}", n - 1),
+            ));
+        }
+        JointMode::Torque if torque.len() != n - 1 => {
+            return Err(HydrusError::invalid(
+                "joint_torque",
+                format!("{} values", torque.len()),
+                format!("expected {}", n - 1),
+            ));
+        }
+        _ => {}
+    }
+    let values = cmd.thrust.iter().chain(match cmd.joint_mode {
+        JointMode::Position => target.iter(),
+        JointMode::Torque => torque.iter(),
+    });
+    for v in values {
+        if !v.is_finite() {
+            return Err(HydrusError::invalid("command", v, "must be finite"));
+        }
+    }
+    Ok(())
+}
