@@ -467,6 +467,147 @@ impl MissionController {
         }
     }
 
+    /// Time since the current phase began, s.
+    fn elapsed(&self, t: f64) -> f64 {
+        t - self.phase_start
+    }
+
+    /// Whether the admittance and the joint impedance run in `phase` (the phase the update
+    /// started in, not one it switched to).
+    fn modes(&self, phase: Phase) -> (bool, bool) {
+        let p = &self.params;
+        match phase {
+            Phase::Ground => (false, true),
+            Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
+            Phase::Pivot => (p.admittance, true),
+            Phase::Release | Phase::Retreat | Phase::Done | Phase::Aborted => (false, false),
+        }
+    }
+
+    /// Ground: rotors idle, holding where the robot stands while the joint impedance builds
+    /// the squeeze of θ = 0; ends after `ground_time`.
+    fn ground(&mut self, t: f64) -> Setpoint {
+        if self.elapsed(t) >= self.params.ground_time {
+            self.enter(Phase::TakeOff, t);
+        }
+        let (_, _, squeeze) = self.table.at(0.0);
+        let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
+        self.setpoint(here, Vector3::zeros(), &self.q_grasp, None, squeeze)
+    }
+
+    /// Take-off: the commanded box angle rises smoothly to `takeoff_angle_deg` along the
+    /// grasp-point arc, with the planned force; ends after `takeoff_time`.
+    fn takeoff(&mut self, t: f64) -> Setpoint {
+        let elapsed = self.elapsed(t);
+        let start = self.hold.unwrap_or_else(|| self.cog_at(0.0));
+        let s = smoothstep(elapsed / self.params.takeoff_time);
+        self.theta_cmd = self.params.takeoff_angle_deg.to_radians() * s;
+        // Along the arc, blending out the offset between where the robot stood (on its legs,
+        // with the contact softness) and the arc's start.
+        let position = self.cog_at(self.theta_cmd) + (start - self.cog_at(0.0)) * (1.0 - s);
+        let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+        if elapsed >= self.params.takeoff_time {
+            self.enter(Phase::Hover, t);
+        }
+        self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Hover: holds the take-off angle's set point; ends after `hover_time` once the contact
+    /// force has stayed within `settle_force` for 0.5 s.
+    fn hover(&mut self, t: f64) -> Setpoint {
+        let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+        // Settled: the contact force stays within `settle_force` of its value at the start of
+        // a 0.5 s window (under position control it need not match the plan yet; the
+        // admittance brings it there).
+        let f = self.inter.force_estimate();
+        match self.settled_since {
+            Some((_, f0)) if (f - f0).norm() < self.params.settle_force => {}
+            _ => self.settled_since = Some((t, f)),
+        }
+        if self.elapsed(t) >= self.params.hover_time
+            && self.settled_since.is_some_and(|(t0, _)| t - t0 > 0.5)
+        {
+            self.enter(Phase::Pivot, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Pivot: θ_cmd advances at `pivot_rate_deg` (at most `lookahead_deg` ahead of θ̂) along
+    /// the plan, with the planned force at θ̂; ends when θ̂ reaches `end_angle_deg`.
+    fn pivot(&mut self, t: f64, dt: f64) -> Setpoint {
+        let p = &self.params;
+        let rate = p.pivot_rate_deg.to_radians();
+        let cap = self.theta_est + p.lookahead_deg.to_radians();
+        let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
+        let moving = next > self.theta_cmd;
+        self.theta_cmd = self.theta_cmd.max(next);
+        let (f_r, _, squeeze) =
+            self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+        let v = if moving {
+            (self.cog_at(self.theta_cmd + 1e-3) - self.cog_at(self.theta_cmd)) / 1e-3 * rate
+        } else {
+            Vector3::zeros()
+        };
+        if self.theta_est >= self.params.end_angle_deg.to_radians() {
+            self.hold = Some(self.cog_at(self.theta_cmd));
+            self.enter(Phase::Release, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Release: opens the grip while holding position; ends after `release_time`.
+    fn release(&mut self, t: f64) -> Setpoint {
+        let sp = self.open_grip(t);
+        if self.elapsed(t) >= self.params.release_time {
+            self.enter(Phase::Retreat, t);
+        }
+        sp
+    }
+
+    /// Retreat: moves by `retreat` along a smooth ramp with the grip open; ends after
+    /// `retreat_time`.
+    fn retreat(&mut self, t: f64) -> Setpoint {
+        let elapsed = self.elapsed(t);
+        let sp = self.retreated(smoothstep(elapsed / self.params.retreat_time));
+        if elapsed >= self.params.retreat_time {
+            self.enter(Phase::Done, t);
+        }
+        sp
+    }
+
+    /// Done: hovers at the end of the retreat; the mission is finished once this phase has
+    /// lasted `final_hover_time` (at least 1 s).
+    fn done(&self) -> Setpoint {
+        self.retreated(1.0)
+    }
+
+    /// Aborted: opens the grip as the release does and holds where the abort happened; the
+    /// mission is finished once this phase has lasted `final_hover_time` (at least 1 s).
+    fn aborted(&mut self, t: f64) -> Setpoint {
+        self.open_grip(t)
+    }
+
+    /// Set point of the release and the abort: holding position (where the phase began unless
+    /// a hold was set) with the joints blended from the grasp to the open shape over
+    /// `release_time`, no force and no squeeze.
+    fn open_grip(&mut self, t: f64) -> Setpoint {
+        let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
+        let s = smoothstep(self.elapsed(t) / self.params.release_time);
+        let q: Vec<f64> =
+            self.q_grasp.iter().zip(&self.q_open).map(|(a, b)| a + (b - a) * s).collect();
+        self.setpoint(here, Vector3::zeros(), &q, None, 0.0)
+    }
+
+    /// Set point of the retreat and after it: fraction `s` of the way from the hold position
+    /// to the hold plus `retreat`, the grip open.
+    fn retreated(&self, s: f64) -> Setpoint {
+        let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
+        let position = here + Vector3::from(self.params.retreat) * s;
+        self.setpoint(position, Vector3::zeros(), &self.q_open, None, 0.0)
+    }
+
     fn check_abort(&mut self, s: &Sensors, cmd: &Command) -> Option<AbortReason> {
         let t = s.time;
         let (roll, pitch, _) = self.inter.flight().estimate().attitude.euler_angles();
@@ -548,119 +689,18 @@ impl Controller for MissionController {
         let dt = self.last_time.map_or(0.001, |t0| (t - t0).max(1e-6));
         self.last_time = Some(t);
         self.theta_est = self.estimate_theta();
-        let p = self.params.clone();
-        let elapsed = t - self.phase_start;
-        let takeoff = p.takeoff_angle_deg.to_radians();
-        // Phase logic and set point.
-        let (sp, admittance, impedance) = match self.phase {
-            Phase::Ground => {
-                if elapsed >= p.ground_time {
-                    self.enter(Phase::TakeOff, t);
-                }
-                let (_, _, squeeze) = self.table.at(0.0);
-                let here = self.hold.get_or_insert(self.inter.flight().estimate().cog);
-                let here = *here;
-                (self.setpoint(here, Vector3::zeros(), &self.q_grasp, None, squeeze), false, true)
-            }
-            Phase::TakeOff => {
-                let start = self.hold.unwrap_or_else(|| self.cog_at(0.0));
-                let s_ = smoothstep(elapsed / p.takeoff_time);
-                self.theta_cmd = takeoff * s_;
-                // Along the arc, blending out the offset between where the robot stood (on its
-                // legs, with the contact softness) and the arc's start.
-                let position =
-                    self.cog_at(self.theta_cmd) + (start - self.cog_at(0.0)) * (1.0 - s_);
-                let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
-                if elapsed >= p.takeoff_time {
-                    self.enter(Phase::Hover, t);
-                }
-                let compliant = p.admittance && p.compliant_takeoff;
-                (
-                    self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze),
-                    compliant,
-                    true,
-                )
-            }
-            Phase::Hover => {
-                let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
-                // Settled: the contact force stays within `settle_force` of its value at the
-                // start of a 0.5 s window (under position control it need not match the plan
-                // yet; the admittance brings it there).
-                let f = self.inter.force_estimate();
-                match self.settled_since {
-                    Some((_, f0)) if (f - f0).norm() < p.settle_force => {}
-                    _ => self.settled_since = Some((t, f)),
-                }
-                if elapsed >= p.hover_time && self.settled_since.is_some_and(|(t0, _)| t - t0 > 0.5)
-                {
-                    self.enter(Phase::Pivot, t);
-                }
-                let compliant = p.admittance && p.compliant_takeoff;
-                (
-                    self.setpoint(
-                        self.cog_at(self.theta_cmd),
-                        Vector3::zeros(),
-                        &self.q_grasp,
-                        Some(f_r),
-                        squeeze,
-                    ),
-                    compliant,
-                    true,
-                )
-            }
-            Phase::Pivot => {
-                let rate = p.pivot_rate_deg.to_radians();
-                let cap = self.theta_est + p.lookahead_deg.to_radians();
-                let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
-                let moving = next > self.theta_cmd;
-                self.theta_cmd = self.theta_cmd.max(next);
-                let (f_r, _, squeeze) =
-                    self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
-                let v = if moving {
-                    (self.cog_at(self.theta_cmd + 1e-3) - self.cog_at(self.theta_cmd)) / 1e-3 * rate
-                } else {
-                    Vector3::zeros()
-                };
-                if self.theta_est >= p.end_angle_deg.to_radians() {
-                    self.hold = Some(self.cog_at(self.theta_cmd));
-                    self.enter(Phase::Release, t);
-                }
-                (
-                    self.setpoint(
-                        self.cog_at(self.theta_cmd),
-                        v,
-                        &self.q_grasp,
-                        Some(f_r),
-                        squeeze,
-                    ),
-                    p.admittance,
-                    true,
-                )
-            }
-            Phase::Release | Phase::Aborted => {
-                let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
-                let s_ = smoothstep(elapsed / p.release_time);
-                let q: Vec<f64> =
-                    self.q_grasp.iter().zip(&self.q_open).map(|(a, b)| a + (b - a) * s_).collect();
-                if self.phase == Phase::Release && elapsed >= p.release_time {
-                    self.enter(Phase::Retreat, t);
-                }
-                (self.setpoint(here, Vector3::zeros(), &q, None, 0.0), false, false)
-            }
-            Phase::Retreat | Phase::Done => {
-                let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
-                let s_ = if self.phase == Phase::Done {
-                    1.0
-                } else {
-                    smoothstep(elapsed / p.retreat_time)
-                };
-                let position = here + Vector3::from(p.retreat) * s_;
-                if self.phase == Phase::Retreat && elapsed >= p.retreat_time {
-                    self.enter(Phase::Done, t);
-                }
-                (self.setpoint(position, Vector3::zeros(), &self.q_open, None, 0.0), false, false)
-            }
+        let phase = self.phase;
+        let sp = match phase {
+            Phase::Ground => self.ground(t),
+            Phase::TakeOff => self.takeoff(t),
+            Phase::Hover => self.hover(t),
+            Phase::Pivot => self.pivot(t, dt),
+            Phase::Release => self.release(t),
+            Phase::Retreat => self.retreat(t),
+            Phase::Done => self.done(),
+            Phase::Aborted => self.aborted(t),
         };
+        let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;
         self.inter.impedance_enabled = impedance;
         if !impedance {
