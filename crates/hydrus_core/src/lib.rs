@@ -10,6 +10,7 @@
 
 pub mod control;
 pub mod error;
+pub mod linalg;
 pub mod model;
 pub mod params;
 pub mod planning;

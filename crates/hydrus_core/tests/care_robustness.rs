@@ -4,9 +4,8 @@
 mod care_common;
 
 use care_common::*;
-use hydrus_core::control::care::{
-    CareError, Method, care_residual, solve_care, solve_lyapunov, spectral_abscissa,
-};
+use hydrus_core::control::care::{CareError, Method, care_residual, solve_care, solve_lyapunov};
+use hydrus_core::linalg::spectral_abscissa;
 use nalgebra::DMatrix;
 
 fn verify(

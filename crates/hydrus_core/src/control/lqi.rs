@@ -168,7 +168,7 @@ impl LqiDesigner {
         let sol =
             solve_care_with_options(&a, &b, &q, &r, warm, &opts).map_err(|e| care_error(e, c))?;
         let closed = &a - &b * &sol.k;
-        let abscissa = crate::control::care::spectral_abscissa(&closed).unwrap_or(f64::NAN);
+        let abscissa = crate::linalg::spectral_abscissa(&closed).unwrap_or(f64::NAN);
         self.last = Some(sol.k.clone());
         Ok(LqiGains {
             k: sol.k,
