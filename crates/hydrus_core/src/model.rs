@@ -1,6 +1,7 @@
 //! The configuration-dependent rigid-body model of a planar multilink aerial robot
-//! (DESIGN.md §4.1): kinematics, mass properties, allocation, hover thrust (3), feasibility,
-//! control authority, the lab's fc metrics, end-effector Jacobians and joint statics (5).
+//! (`docs/physics.md`): kinematics, mass properties, allocation, hover thrust (3), feasibility,
+//! control authority, the lab's fc metrics, end-effector Jacobians and joint statics (5), and
+//! the batch evaluator of all that over a joint grid ([`grid`]).
 //!
 //! Frames: positions of parts (link origins, CoG, end effectors) are given in the root frame,
 //! which is link 1's frame; dynamic quantities (inertia, rotor positions, allocation, external
@@ -13,8 +14,11 @@ use crate::error::{HydrusError, Result};
 use crate::params::RobotParams;
 
 mod authority;
+mod fastmath;
+pub mod grid;
 mod statics;
 
+pub use grid::{GRID_REASONS, GridEvaluation, GridOutput, reason_code};
 pub use statics::JointStatics;
 
 /// Relative singular-value threshold below which the allocation is reported singular.

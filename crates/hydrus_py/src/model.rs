@@ -1,12 +1,15 @@
-//! `RobotModel` and `Configuration` wrappers.
+//! `RobotModel` and `Configuration` wrappers, and the free-grid evaluator behind
+//! `RobotModel.evaluate_grid` (a dict of numpy arrays).
 
+use hydrus_core::model::{GRID_REASONS, GridEvaluation, GridOutput};
 use hydrus_core::{Configuration, RobotModel};
 use nalgebra::Vector3;
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::conv;
-use crate::errors::to_py;
+use crate::errors::{invalid, to_py};
 use crate::params::PyRobotParams;
 
 /// The robot model (see `_core.pyi`).
@@ -63,10 +66,10 @@ impl PyRobotModel {
         &self,
         py: Python<'py>,
         q_batch: &Bound<'py, PyAny>,
-        out: Option<&Bound<'py, pyo3::types::PyDict>>,
+        out: Option<&Bound<'py, PyDict>>,
         joint_torque: bool,
-    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        crate::grasp::evaluate_grid(&self.inner, py, q_batch, out, joint_torque)
+    ) -> PyResult<Bound<'py, PyDict>> {
+        evaluate_grid(&self.inner, py, q_batch, out, joint_torque)
     }
 
     fn link_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
@@ -84,6 +87,94 @@ impl PyRobotModel {
     fn __repr__(&self) -> String {
         format!("RobotModel(n_links={})", self.inner.n_links())
     }
+}
+
+/// A writable, C-contiguous array `out[key]` of `shape` and element type `T`.
+fn out_array<'py, T: numpy::Element>(
+    out: &Bound<'py, PyDict>,
+    key: &str,
+    shape: &[usize],
+) -> PyResult<numpy::PyReadwriteArrayDyn<'py, T>> {
+    let field = format!("out[{key:?}]");
+    let item = out.get_item(key)?.ok_or_else(|| invalid(&field, "missing", "is required"))?;
+    let arr = item.cast_into::<numpy::PyArrayDyn<T>>().map_err(|_| {
+        invalid(
+            &field,
+            "<array>",
+            &format!("must be a numpy array of {}", std::any::type_name::<T>()),
+        )
+    })?;
+    if arr.shape() != shape || !arr.is_c_contiguous() {
+        return Err(invalid(
+            &field,
+            format!("shape {:?}", arr.shape()),
+            &format!("expected a C-contiguous array of shape {shape:?}"),
+        ));
+    }
+    arr.try_readwrite().map_err(|e| invalid(&field, "<array>", &format!("not writable: {e}")))
+}
+
+/// The free-grid evaluator behind `RobotModel.evaluate_grid` (GIL released while it runs).
+fn evaluate_grid<'py>(
+    model: &RobotModel,
+    py: Python<'py>,
+    q_batch: &Bound<'py, PyAny>,
+    out: Option<&Bound<'py, PyDict>>,
+    joint_torque: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = model.n_links();
+    let nj = n - 1;
+    let arr = conv::array(q_batch, "q_batch")?;
+    if arr.ndim() != 2 || arr.shape()[1] != nj {
+        return Err(invalid(
+            "q_batch",
+            format!("shape {:?}", arr.shape()),
+            &format!("expected shape (M, {nj})"),
+        ));
+    }
+    let rows = arr.shape()[0];
+    let q = arr.as_slice()?;
+    let Some(d) = out else {
+        let g = py
+            .detach(|| {
+                let mut g = GridEvaluation::default();
+                model.evaluate_grid_into(q, &mut g, joint_torque).map(|()| g)
+            })
+            .map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("hover_thrust", conv::to_array2(py, rows, n, g.hover_thrust)?)?;
+        d.set_item("thrust_variance", PyArray1::from_vec(py, g.thrust_variance))?;
+        d.set_item("authority", conv::to_array2(py, rows, 3, g.authority)?)?;
+        d.set_item("feasible", PyArray1::from_vec(py, g.feasible))?;
+        d.set_item("reason_code", PyArray1::from_vec(py, g.reason))?;
+        d.set_item("reason_names", GRID_REASONS.to_vec())?;
+        if joint_torque {
+            d.set_item("joint_torque", conv::to_array2(py, rows, nj, g.joint_torque)?)?;
+        }
+        return Ok(d);
+    };
+    // Reuse the caller's arrays (e.g. the previous result): no fresh memory to fault in.
+    let d = d.clone();
+    let mut th = out_array::<f64>(&d, "hover_thrust", &[rows, n])?;
+    let mut var = out_array::<f64>(&d, "thrust_variance", &[rows])?;
+    let mut au = out_array::<f64>(&d, "authority", &[rows, 3])?;
+    let mut re = out_array::<u8>(&d, "reason_code", &[rows])?;
+    let mut jt =
+        if joint_torque { Some(out_array::<f64>(&d, "joint_torque", &[rows, nj])?) } else { None };
+    let mut fe = out_array::<bool>(&d, "feasible", &[rows])?;
+    let slices = GridOutput {
+        hover_thrust: th.as_slice_mut()?,
+        thrust_variance: var.as_slice_mut()?,
+        authority: au.as_slice_mut()?,
+        reason: re.as_slice_mut()?,
+        feasible: fe.as_slice_mut()?,
+        joint_torque: match jt.as_mut() {
+            Some(a) => a.as_slice_mut()?,
+            None => &mut [],
+        },
+    };
+    py.detach(|| model.evaluate_grid_to(q, slices)).map_err(to_py)?;
+    Ok(d)
 }
 
 /// The model evaluated at one joint vector (see `_core.pyi`).

@@ -65,17 +65,11 @@
 //!         left out (yaw comes only from drag moments, ~10× smaller than roll and pitch).
 //! ```
 
-mod fastmath;
 mod geometry;
-mod grid;
 
 pub use geometry::{
     BoxStrip, box_strip, dependent_arms, point_segment_distance, roots_bisect, separation,
     solve_single_joint, sphere_centres,
-};
-pub use grid::{
-    GRID_REASONS, GridEvaluation, GridOutput, evaluate_grid, evaluate_grid_into, evaluate_grid_to,
-    reason_code,
 };
 
 use nalgebra::{Vector2, Vector3};

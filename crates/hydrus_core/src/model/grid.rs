@@ -46,7 +46,7 @@ pub fn reason_code(r: Option<&Infeasibility>) -> u8 {
     }
 }
 
-/// Results of [`evaluate_grid`] for M joint vectors, row-major, SI units.
+/// Results of [`RobotModel::evaluate_grid`] for M joint vectors, row-major, SI units.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct GridEvaluation {
     /// Number of links n.
@@ -62,7 +62,7 @@ pub struct GridEvaluation {
     /// Whether the row can hover (`reason == 0`), M.
     pub feasible: Vec<bool>,
     /// Hover joint statics (rotor drag moments about the joint axes), N·m, M × (n − 1); empty
-    /// when not requested ([`evaluate_grid_into`] with `joint_torque = false`).
+    /// when not requested ([`RobotModel::evaluate_grid_into`] with `joint_torque = false`).
     pub joint_torque: Vec<f64>,
 }
 
@@ -88,14 +88,60 @@ const CHUNK: usize = 2048;
 /// Lanes of the quad kernel.
 const LANES: usize = 8;
 
-/// Evaluates the model at every row of `q_batch` (row-major, M × (n − 1) joint angles, rad).
-///
-/// Errors: [`HydrusError::InvalidParams`] naming `q_batch` for a length that is not a multiple
-/// of n − 1, or `q_batch[i, j]` for a non-finite value.
-pub fn evaluate_grid(model: &RobotModel, q_batch: &[f64]) -> Result<GridEvaluation> {
-    let mut out = GridEvaluation::default();
-    evaluate_grid_into(model, q_batch, &mut out, true)?;
-    Ok(out)
+impl RobotModel {
+    /// Evaluates the model at every row of `q_batch` (row-major, M × (n − 1) joint angles, rad).
+    ///
+    /// Errors: [`HydrusError::InvalidParams`] naming `q_batch` for a length that is not a
+    /// multiple of n − 1, or `q_batch[i, j]` for a non-finite value.
+    pub fn evaluate_grid(&self, q_batch: &[f64]) -> Result<GridEvaluation> {
+        let mut out = GridEvaluation::default();
+        self.evaluate_grid_into(q_batch, &mut out, true)?;
+        Ok(out)
+    }
+
+    /// Like [`RobotModel::evaluate_grid`], writing into `out` and reusing its buffers when the
+    /// sizes match; with `joint_torque = false` the joint statics are neither computed nor
+    /// stored (a quarter of the bytes written, for sweeps that only need the hover quantities).
+    pub fn evaluate_grid_into(
+        &self,
+        q_batch: &[f64],
+        out: &mut GridEvaluation,
+        joint_torque: bool,
+    ) -> Result<()> {
+        let n = self.n_links();
+        let rows = batch_rows(self, q_batch)?;
+        out.n_links = n;
+        // `vec![0.0; len]` maps zeroed pages that the workers fault in, in parallel.
+        let fresh = |v: &mut Vec<f64>, len: usize| {
+            if v.len() != len {
+                *v = vec![0.0f64; len];
+            }
+        };
+        fresh(&mut out.hover_thrust, rows * n);
+        fresh(&mut out.thrust_variance, rows);
+        fresh(&mut out.authority, rows * 3);
+        fresh(&mut out.joint_torque, if joint_torque { rows * (n - 1) } else { 0 });
+        zeroed(&mut out.reason, rows);
+        zeroed(&mut out.feasible, rows);
+        self.evaluate_grid_to(
+            q_batch,
+            GridOutput {
+                hover_thrust: &mut out.hover_thrust,
+                thrust_variance: &mut out.thrust_variance,
+                authority: &mut out.authority,
+                reason: &mut out.reason,
+                feasible: &mut out.feasible,
+                joint_torque: &mut out.joint_torque,
+            },
+        )
+    }
+
+    /// Like [`RobotModel::evaluate_grid`], writing into caller-owned slices (e.g. arrays reused
+    /// between batches, so that no fresh memory has to be faulted in). Errors name the slice
+    /// whose length does not match the batch.
+    pub fn evaluate_grid_to(&self, q_batch: &[f64], out: GridOutput<'_>) -> Result<()> {
+        grid_with(self, q_batch, out, has_fma())
+    }
 }
 
 /// Resizes `v` to `len` zeros, lazily (fresh zeroed memory is faulted in by the workers).
@@ -106,45 +152,7 @@ fn zeroed<T: Copy + Default>(v: &mut Vec<T>, len: usize) {
     }
 }
 
-/// Like [`evaluate_grid`], writing into `out` and reusing its buffers when the sizes match;
-/// with `joint_torque = false` the joint statics are neither computed nor stored (a quarter of
-/// the bytes written, for sweeps that only need the hover quantities).
-pub fn evaluate_grid_into(
-    model: &RobotModel,
-    q_batch: &[f64],
-    out: &mut GridEvaluation,
-    joint_torque: bool,
-) -> Result<()> {
-    let n = model.n_links();
-    let rows = batch_rows(model, q_batch)?;
-    out.n_links = n;
-    // `vec![0.0; len]` maps zeroed pages that the workers fault in, in parallel.
-    let fresh = |v: &mut Vec<f64>, len: usize| {
-        if v.len() != len {
-            *v = vec![0.0f64; len];
-        }
-    };
-    fresh(&mut out.hover_thrust, rows * n);
-    fresh(&mut out.thrust_variance, rows);
-    fresh(&mut out.authority, rows * 3);
-    fresh(&mut out.joint_torque, if joint_torque { rows * (n - 1) } else { 0 });
-    zeroed(&mut out.reason, rows);
-    zeroed(&mut out.feasible, rows);
-    evaluate_grid_to(
-        model,
-        q_batch,
-        GridOutput {
-            hover_thrust: &mut out.hover_thrust,
-            thrust_variance: &mut out.thrust_variance,
-            authority: &mut out.authority,
-            reason: &mut out.reason,
-            feasible: &mut out.feasible,
-            joint_torque: &mut out.joint_torque,
-        },
-    )
-}
-
-/// Output slices of [`evaluate_grid_to`] (the layout of [`GridEvaluation`]).
+/// Output slices of [`RobotModel::evaluate_grid_to`] (the layout of [`GridEvaluation`]).
 #[derive(Debug)]
 pub struct GridOutput<'a> {
     /// Hover thrust, N, M × n.
@@ -174,14 +182,7 @@ fn batch_rows(model: &RobotModel, q_batch: &[f64]) -> Result<usize> {
     Ok(q_batch.len() / nj)
 }
 
-/// Like [`evaluate_grid`], writing into caller-owned slices (e.g. arrays reused between
-/// batches, so that no fresh memory has to be faulted in). Errors name the slice whose length
-/// does not match the batch.
-pub fn evaluate_grid_to(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>) -> Result<()> {
-    grid_with(model, q_batch, out, has_fma())
-}
-
-/// [`evaluate_grid_to`] with the quad kernel's multiply–adds fused (`fma`, needs hardware FMA
+/// [`RobotModel::evaluate_grid_to`] with the quad kernel's multiply–adds fused (`fma`, needs hardware FMA
 /// to be fast) or not; the two differ by rounding only.
 fn grid_with(model: &RobotModel, q_batch: &[f64], out: GridOutput<'_>, fma: bool) -> Result<()> {
     let n = model.n_links();
@@ -653,7 +654,7 @@ mod tests {
         q[nj..2 * nj].fill(std::f64::consts::FRAC_PI_2);
         let n = model.n_links();
         let mut g = GridEvaluation::default();
-        evaluate_grid_into(&model, &q, &mut g, true).unwrap();
+        model.evaluate_grid_into(&q, &mut g, true).unwrap();
         // The unfused kernel (CPUs without FMA) agrees with the fused one to rounding.
         let mut plain = g.clone();
         let out = GridOutput {
@@ -668,7 +669,7 @@ mod tests {
         assert_eq!(plain.reason, g.reason);
         // Without the joint statics: the same hover quantities, no torques.
         let mut lean = GridEvaluation::default();
-        evaluate_grid_into(&model, &q, &mut lean, false).unwrap();
+        model.evaluate_grid_into(&q, &mut lean, false).unwrap();
         assert!(lean.joint_torque.is_empty());
         assert_eq!(lean.hover_thrust, g.hover_thrust);
         assert_eq!(lean.authority, g.authority);
@@ -723,11 +724,11 @@ mod tests {
     #[test]
     fn bad_batches_name_the_field() {
         let model = RobotModel::new(RobotParams::default()).unwrap();
-        let e = evaluate_grid(&model, &[1.0; 7]).unwrap_err().to_string();
+        let e = model.evaluate_grid(&[1.0; 7]).unwrap_err().to_string();
         assert!(e.contains("q_batch"), "{e}");
         let mut q = vec![1.0; 3 * 10_000];
         q[3 * 9_000 + 1] = f64::NAN;
-        let e = evaluate_grid(&model, &q).unwrap_err().to_string();
+        let e = model.evaluate_grid(&q).unwrap_err().to_string();
         assert!(e.contains("q_batch[9000, 1]"), "{e}");
     }
 }
