@@ -52,15 +52,7 @@ pub fn optimize_grasp<'py>(
         })
         .collect();
     let loads = match load_case {
-        "worst" => {
-            let k = (0..steps)
-                .max_by(|&i, &j| {
-                    let m = |k: usize| f[2 * k].hypot(f[2 * k + 1]);
-                    m(i).total_cmp(&m(j)).then(j.cmp(&i))
-                })
-                .ok_or_else(|| invalid("plan", "0 steps", "the plan is empty"))?;
-            vec![all[k]]
-        }
+        "worst" => vec![GraspLoad::worst_of(&all).map_err(to_py)?],
         "all" => all,
         other => {
             return Err(invalid("load_case", format!("{other:?}"), "must be \"worst\" or \"all\""));

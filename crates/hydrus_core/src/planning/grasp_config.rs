@@ -160,15 +160,24 @@ pub struct GraspLoad {
 }
 
 impl GraspLoad {
-    /// The plan's worst step (largest |f_R|; the first of equal ones).
+    /// The plan's worst step (largest |f_R|; the first of equal ones): [`GraspLoad::worst_of`]
+    /// over [`GraspLoad::every_step`].
     pub fn worst(plan: &PivotPlan) -> Result<Self> {
-        let k = (0..plan.grasp_force.len())
+        Self::worst_of(&Self::every_step(plan))
+    }
+
+    /// The worst of `loads`, the one with the largest |f_R| (N; the first of equal ones), e.g.
+    /// the worst step of a plan given as its list of steps.
+    ///
+    /// Errors: [`HydrusError::InvalidParams`] naming `plan` when `loads` is empty.
+    pub fn worst_of(loads: &[GraspLoad]) -> Result<Self> {
+        let k = (0..loads.len())
             .max_by(|&i, &j| {
-                let n = |k: usize| plan.grasp_force[k][0].hypot(plan.grasp_force[k][1]);
+                let n = |k: usize| loads[k].grasp_force[0].hypot(loads[k].grasp_force[1]);
                 n(i).total_cmp(&n(j)).then(j.cmp(&i))
             })
             .ok_or_else(|| HydrusError::invalid("plan", "0 steps", "the plan is empty"))?;
-        Ok(Self::step(plan, k))
+        Ok(loads[k])
     }
 
     /// Every step of the plan.
@@ -929,6 +938,31 @@ mod tests {
     use super::*;
     use crate::params::RobotParams;
     use crate::planning::{PlanOptions, plan_pivot};
+
+    #[test]
+    fn worst_load_is_the_largest_grasp_force_first_of_equal_ones() {
+        let load = |angle: f64, fx: f64, fz: f64| GraspLoad {
+            angle,
+            grasp_force: [fx, fz],
+            squeeze_force: 1.0,
+        };
+        // |f_R| = 5, 6, 6, 2: the second load is the first of the two largest.
+        let loads =
+            [load(0.0, 3.0, 4.0), load(0.1, 0.0, -6.0), load(0.2, 6.0, 0.0), load(0.3, 2.0, 0.0)];
+        assert_eq!(GraspLoad::worst_of(&loads).unwrap(), loads[1]);
+        assert_eq!(GraspLoad::worst_of(&loads[2..]).unwrap(), loads[2]);
+        let e = GraspLoad::worst_of(&[]).unwrap_err().to_string();
+        assert!(e.contains("`plan`"), "{e}");
+        // The plan's worst step is the worst of its steps, and no step has a larger |f_R|.
+        let b = BoxParams::paper();
+        let plan = plan_pivot(&b, &PlanOptions::for_box(&b)).unwrap();
+        let steps = GraspLoad::every_step(&plan);
+        let worst = GraspLoad::worst(&plan).unwrap();
+        assert_eq!(worst, GraspLoad::worst_of(&steps).unwrap());
+        let norm = |l: &GraspLoad| l.grasp_force[0].hypot(l.grasp_force[1]);
+        assert!(steps.iter().all(|l| norm(l) <= norm(&worst)));
+        assert!(steps.iter().any(|l| norm(l) < norm(&worst)));
+    }
 
     fn paper() -> (RobotModel, BoxParams, Vec<GraspLoad>) {
         let model = RobotModel::new(RobotParams::default()).unwrap();
