@@ -623,3 +623,50 @@ def test_optimize_command_fails_with_one_line(tmp_path: Path) -> None:
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:")
     assert "thrust out of limits" in lines[0]
     assert not out.exists()
+
+
+def _placement_reference(
+    model: hp.RobotModel, q: list[float], box: hp.BoxParams, theta: float
+) -> np.ndarray:
+    """The grasp placement rule in numpy, from the model's sphere centres and CoG."""
+    c = model.at(q)
+    p = c.ee_positions
+    assert p is not None
+    mid = (p[0] + p[1]) / 2
+    e = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
+    yaw = math.pi / 2 - math.atan2(e[1], e[0])
+
+    def rz(y: float) -> np.ndarray:
+        return np.array(
+            [[math.cos(y), -math.sin(y), 0.0], [math.sin(y), math.cos(y), 0.0], [0.0, 0.0, 1.0]]
+        )
+
+    if (rz(yaw) @ (c.cog - mid))[0] < 0:
+        yaw += math.pi
+    a, b = box.length - box.grasp_from_end, box.height / 2
+    grasp = np.array(
+        [a * math.cos(theta) - b * math.sin(theta), 0.0, a * math.sin(theta) + b * math.cos(theta)]
+    )
+    pos = grasp - rz(yaw) @ mid
+    return np.array([*pos, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+
+
+@pytest.mark.parametrize("q", [[1.2, 1.5, 1.2], [-1.2, -1.5, -1.2], [0.9, 1.7, 1.3]])
+@pytest.mark.parametrize("theta", [0.0, 0.4, math.pi / 2])
+def test_grasp_placement_matches_the_numpy_rule(
+    model: hp.RobotModel, q: list[float], theta: float
+) -> None:
+    box = hp.BoxParams.paper()
+    pose = hp.geometry.grasp_placement(model, q, box, theta)
+    assert pose.shape == (7,)
+    np.testing.assert_allclose(pose, _placement_reference(model, q, box, theta), rtol=0, atol=1e-12)
+    ref = _placement_reference(model, q, box, 0.0)
+    yaw = hp._core.grasp_yaw(model, q)
+    assert abs(math.sin(yaw / 2) - ref[5]) <= 1e-12 and abs(math.cos(yaw / 2) - ref[6]) <= 1e-12
+
+
+def test_grasp_placement_needs_end_effectors(bare_model: hp.RobotModel) -> None:
+    with pytest.raises(hp.InvalidParamsError, match=r"`robot\.end_effector`"):
+        hp.geometry.grasp_placement(bare_model, [1.2, 1.5, 1.2], hp.BoxParams.paper())
+    with pytest.raises(hp.InvalidParamsError, match=r"`robot\.end_effector`"):
+        hp._core.grasp_yaw(bare_model, [1.2, 1.5, 1.2])

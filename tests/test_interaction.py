@@ -27,7 +27,7 @@ def hold_bar(
     robot = hp.RobotParams.hydrus()
     q = grasp_shape(robot, 0.26)
     c, _, _ = hover_start(robot, q, 1.0)
-    yaw = admittance._grasp_yaw(c)
+    yaw = admittance._grasp_yaw(robot, q)
     rot = np.array(
         [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
     )

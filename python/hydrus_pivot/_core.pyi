@@ -391,6 +391,42 @@ def optimize_grasp(
         InfeasibleError: With the count per reason when no candidate is feasible.
     """
 
+def grasp_placement(
+    model: RobotModel, q: ArrayLike, box: BoxParams, theta: float = 0.0
+) -> FloatArray:
+    """Root pose that puts the two end-effector spheres on the box's side faces at the grasp.
+
+    The sphere midpoint goes to the grasp point p_R(θ) (mid-thickness, ``grasp_from_end`` from
+    the far end, box pivoting about the origin), the line between the spheres along world y
+    (yaw from :func:`grasp_yaw`: the robot's CoG on the +x side), the robot level.
+
+    Args:
+        model: The robot model (with end effectors).
+        q: Joint angles, rad, shape (n - 1,).
+        box: The box.
+        theta: Box angle θ, rad.
+
+    Returns:
+        ``[x, y, z, qx, qy, qz, qw]`` of the root (link 1) frame: position m (world), then the
+        orientation quaternion (xyzw, a pure yaw).
+
+    Raises:
+        InvalidParamsError: If the robot has no end effectors (naming ``robot.end_effector``) or
+            for a bad ``q``.
+    """
+
+def grasp_yaw(model: RobotModel, q: ArrayLike) -> float:
+    """Root yaw of the grasp, rad: the sphere line along world y, the CoG on the +x side.
+
+    Args:
+        model: The robot model (with end effectors).
+        q: Joint angles, rad, shape (n - 1,).
+
+    Raises:
+        InvalidParamsError: If the robot has no end effectors (naming ``robot.end_effector``) or
+            for a bad ``q``.
+    """
+
 class SimParams:
     """Simulation parameters (validated; unknown keywords are rejected by name).
 

@@ -8,7 +8,6 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from .errors import InvalidParamsError
 
 __all__ = ["box_pose_on_edge", "grasp_placement"]
 
@@ -53,23 +52,4 @@ def grasp_placement(
     Raises:
         InvalidParamsError: If the robot has no end effectors.
     """
-    c = model.at(q)
-    if c.ee_positions is None:
-        raise InvalidParamsError(
-            "invalid `robot.end_effector` = None: grasping needs end effectors"
-        )
-    p = c.ee_positions
-    mid = (p[0] + p[1]) / 2
-    e = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
-    yaw = math.pi / 2 - math.atan2(e[1], e[0])
-
-    def rot(y: float) -> npt.NDArray[np.float64]:
-        return np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-
-    if (rot(yaw) @ (c.cog - mid))[0] < 0:
-        yaw += math.pi
-    ct, st = math.cos(theta), math.sin(theta)
-    a, b = box.length - box.grasp_from_end, box.height / 2
-    grasp = np.array([a * ct - b * st, 0.0, a * st + b * ct])
-    pos = grasp - rot(yaw) @ mid
-    return np.array([*pos, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+    return _core.grasp_placement(model, q, box, theta)

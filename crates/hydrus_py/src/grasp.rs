@@ -1,7 +1,9 @@
-//! `optimize_grasp`: the grasp optimizer, its candidates returned as a dict of numpy arrays.
+//! `optimize_grasp`: the grasp optimizer, its candidates returned as a dict of numpy arrays;
+//! `grasp_placement` and `grasp_yaw`: the root pose of the grasp.
 
 use hydrus_core::planning::grasp_config::{
-    AuthorityCombine, GraspLoad, GraspOptions, GraspWeights, optimize_grasp as core_optimize,
+    AuthorityCombine, GraspLoad, GraspOptions, GraspWeights, grasp_placement as core_placement,
+    grasp_yaw as core_yaw, optimize_grasp as core_optimize,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -20,6 +22,28 @@ fn array2<'py>(
     data: Vec<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     Ok(conv::to_array2(py, rows, cols, data)?.into_any())
+}
+
+/// The root (link 1) pose of the grasp as `[x, y, z, qx, qy, qz, qw]` (m; quaternion xyzw).
+#[pyfunction]
+#[pyo3(signature = (model, q, r#box, theta = 0.0))]
+pub fn grasp_placement<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, PyRobotModel>,
+    q: &Bound<'py, PyAny>,
+    r#box: PyRef<'py, PyBoxParams>,
+    theta: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = conv::vector(q, "q", model.inner.n_links() - 1)?;
+    let (p, r) = core_placement(&model.inner, &q, &r#box.inner, theta).map_err(to_py)?;
+    Ok(conv::to_array1(py, &[p.x, p.y, p.z, r.i, r.j, r.k, r.w]))
+}
+
+/// The root yaw of the grasp, rad.
+#[pyfunction]
+pub fn grasp_yaw(model: PyRef<'_, PyRobotModel>, q: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let q = conv::vector(q, "q", model.inner.n_links() - 1)?;
+    core_yaw(&model.inner, &q).map_err(to_py)
 }
 
 /// Runs the optimizer; see `hydrus_pivot.grasp.optimize_grasp` for the documented API.

@@ -28,6 +28,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyConfiguration>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp::grasp_placement, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp::grasp_yaw, m)?)?;
     m.add_class::<sim::PySimParams>()?;
     m.add_class::<sim::PySim>()?;
     m.add_class::<sim::PyFlightParams>()?;

@@ -27,17 +27,9 @@ from .common import RunResult, grasp_shape, hover_start, max_tilt_deg
 __all__ = ["run"]
 
 
-def _grasp_yaw(c: _core.Configuration) -> float:
-    """Root yaw putting the sphere line along world y with the CoG on the +x side."""
-    p = c.ee_positions
-    assert p is not None
-    mid = (p[0] + p[1]) / 2
-    e = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
-    yaw = math.pi / 2 - math.atan2(e[1], e[0])
-    arm = c.cog - mid
-    if math.cos(yaw) * arm[0] - math.sin(yaw) * arm[1] < 0:
-        yaw += math.pi
-    return yaw
+def _grasp_yaw(robot: _core.RobotParams, q: list[float]) -> float:
+    """Root yaw putting the sphere line along world y with the CoG on the +x side, rad."""
+    return _core.grasp_yaw(_core.RobotModel(robot), q)
 
 
 def run(
@@ -80,7 +72,7 @@ def run(
     # CoG on the +x side of the bar, so that a push along x acts along the lever arm from the
     # CoG to the bar and does not ask for yaw torque (HYDRUS has little: ~0.5 N·m).
     c, _, _ = hover_start(robot, q, height)
-    yaw = _grasp_yaw(c)
+    yaw = _grasp_yaw(robot, q)
     rot = np.array(
         [[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
     )

@@ -5,7 +5,7 @@
 //! sphere radius), so that with the line between them perpendicular to the box axis and the box
 //! centred between them both spheres touch the side faces at the grasp point. The robot's yaw
 //! is free, so it is chosen to make the sphere line perpendicular to the box axis (as
-//! `geometry.grasp_placement` does in Python): the separation is then the only contact
+//! [`grasp_placement`] does): the separation is then the only contact
 //! constraint, and the sphere midpoint is the grasp point. One joint is *dependent* and solved
 //! for, the others are gridded:
 //!
@@ -66,11 +66,13 @@
 //! ```
 
 mod geometry;
+mod placement;
 
 pub use geometry::{
     BoxStrip, box_strip, dependent_arms, point_segment_distance, roots_bisect, separation,
     solve_single_joint, sphere_centres,
 };
+pub use placement::{grasp_placement, grasp_yaw};
 
 use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;
