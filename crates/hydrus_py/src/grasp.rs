@@ -1,12 +1,11 @@
-//! `optimize_grasp` and `RobotModel.evaluate_grid`: the grasp optimizer and the free-grid
-//! evaluator, returned as dicts of numpy arrays.
+//! `optimize_grasp`: the grasp optimizer, its candidates returned as a dict of numpy arrays;
+//! `grasp_placement` and `grasp_yaw`: the root pose of the grasp.
 
-use hydrus_core::RobotModel;
 use hydrus_core::planning::grasp_config::{
-    AuthorityCombine, GRID_REASONS, GraspLoad, GraspOptions, GraspWeights, GridEvaluation,
-    GridOutput, evaluate_grid_into, evaluate_grid_to, optimize_grasp as core_optimize,
+    AuthorityCombine, GraspLoad, GraspOptions, GraspWeights, grasp_placement as core_placement,
+    grasp_yaw as core_yaw, optimize_grasp as core_optimize,
 };
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -25,92 +24,26 @@ fn array2<'py>(
     Ok(conv::to_array2(py, rows, cols, data)?.into_any())
 }
 
-/// A writable, C-contiguous array `out[key]` of `shape` and element type `T`.
-fn out_array<'py, T: numpy::Element>(
-    out: &Bound<'py, PyDict>,
-    key: &str,
-    shape: &[usize],
-) -> PyResult<numpy::PyReadwriteArrayDyn<'py, T>> {
-    let field = format!("out[{key:?}]");
-    let item = out.get_item(key)?.ok_or_else(|| invalid(&field, "missing", "is required"))?;
-    let arr = item.cast_into::<numpy::PyArrayDyn<T>>().map_err(|_| {
-        invalid(
-            &field,
-            "<array>",
-            &format!("must be a numpy array of {}", std::any::type_name::<T>()),
-        )
-    })?;
-    if arr.shape() != shape || !arr.is_c_contiguous() {
-        return Err(invalid(
-            &field,
-            format!("shape {:?}", arr.shape()),
-            &format!("expected a C-contiguous array of shape {shape:?}"),
-        ));
-    }
-    arr.try_readwrite().map_err(|e| invalid(&field, "<array>", &format!("not writable: {e}")))
+/// The root (link 1) pose of the grasp as `[x, y, z, qx, qy, qz, qw]` (m; quaternion xyzw).
+#[pyfunction]
+#[pyo3(signature = (model, q, r#box, theta = 0.0))]
+pub fn grasp_placement<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, PyRobotModel>,
+    q: &Bound<'py, PyAny>,
+    r#box: PyRef<'py, PyBoxParams>,
+    theta: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = conv::vector(q, "q", model.inner.n_links() - 1)?;
+    let (p, r) = core_placement(&model.inner, &q, &r#box.inner, theta).map_err(to_py)?;
+    Ok(conv::to_array1(py, &[p.x, p.y, p.z, r.i, r.j, r.k, r.w]))
 }
 
-/// The free-grid evaluator behind `RobotModel.evaluate_grid` (GIL released while it runs).
-pub fn evaluate_grid<'py>(
-    model: &RobotModel,
-    py: Python<'py>,
-    q_batch: &Bound<'py, PyAny>,
-    out: Option<&Bound<'py, PyDict>>,
-    joint_torque: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let n = model.n_links();
-    let nj = n - 1;
-    let arr = conv::array(q_batch, "q_batch")?;
-    if arr.ndim() != 2 || arr.shape()[1] != nj {
-        return Err(invalid(
-            "q_batch",
-            format!("shape {:?}", arr.shape()),
-            &format!("expected shape (M, {nj})"),
-        ));
-    }
-    let rows = arr.shape()[0];
-    let q = arr.as_slice()?;
-    let Some(d) = out else {
-        let g = py
-            .detach(|| {
-                let mut g = GridEvaluation::default();
-                evaluate_grid_into(model, q, &mut g, joint_torque).map(|()| g)
-            })
-            .map_err(to_py)?;
-        let d = PyDict::new(py);
-        d.set_item("hover_thrust", array2(py, rows, n, g.hover_thrust)?)?;
-        d.set_item("thrust_variance", PyArray1::from_vec(py, g.thrust_variance))?;
-        d.set_item("authority", array2(py, rows, 3, g.authority)?)?;
-        d.set_item("feasible", PyArray1::from_vec(py, g.feasible))?;
-        d.set_item("reason_code", PyArray1::from_vec(py, g.reason))?;
-        d.set_item("reason_names", GRID_REASONS.to_vec())?;
-        if joint_torque {
-            d.set_item("joint_torque", array2(py, rows, nj, g.joint_torque)?)?;
-        }
-        return Ok(d);
-    };
-    // Reuse the caller's arrays (e.g. the previous result): no fresh memory to fault in.
-    let d = d.clone();
-    let mut th = out_array::<f64>(&d, "hover_thrust", &[rows, n])?;
-    let mut var = out_array::<f64>(&d, "thrust_variance", &[rows])?;
-    let mut au = out_array::<f64>(&d, "authority", &[rows, 3])?;
-    let mut re = out_array::<u8>(&d, "reason_code", &[rows])?;
-    let mut jt =
-        if joint_torque { Some(out_array::<f64>(&d, "joint_torque", &[rows, nj])?) } else { None };
-    let mut fe = out_array::<bool>(&d, "feasible", &[rows])?;
-    let slices = GridOutput {
-        hover_thrust: th.as_slice_mut()?,
-        thrust_variance: var.as_slice_mut()?,
-        authority: au.as_slice_mut()?,
-        reason: re.as_slice_mut()?,
-        feasible: fe.as_slice_mut()?,
-        joint_torque: match jt.as_mut() {
-            Some(a) => a.as_slice_mut()?,
-            None => &mut [],
-        },
-    };
-    py.detach(|| evaluate_grid_to(model, q, slices)).map_err(to_py)?;
-    Ok(d)
+/// The root yaw of the grasp, rad.
+#[pyfunction]
+pub fn grasp_yaw(model: PyRef<'_, PyRobotModel>, q: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let q = conv::vector(q, "q", model.inner.n_links() - 1)?;
+    core_yaw(&model.inner, &q).map_err(to_py)
 }
 
 /// Runs the optimizer; see `hydrus_pivot.grasp.optimize_grasp` for the documented API.
@@ -143,15 +76,7 @@ pub fn optimize_grasp<'py>(
         })
         .collect();
     let loads = match load_case {
-        "worst" => {
-            let k = (0..steps)
-                .max_by(|&i, &j| {
-                    let m = |k: usize| f[2 * k].hypot(f[2 * k + 1]);
-                    m(i).total_cmp(&m(j)).then(j.cmp(&i))
-                })
-                .ok_or_else(|| invalid("plan", "0 steps", "the plan is empty"))?;
-            vec![all[k]]
-        }
+        "worst" => vec![GraspLoad::worst_of(&all).map_err(to_py)?],
         "all" => all,
         other => {
             return Err(invalid("load_case", format!("{other:?}"), "must be \"worst\" or \"all\""));

@@ -1,4 +1,4 @@
-//! The LQI design of the real HYDRUS (`HYDRUS_REFERENCE.md` §2, the 4-axis variant).
+//! The LQI design of the real HYDRUS (docs/physics.md §8.1, the 4-axis variant).
 //!
 //! States (12): `x = [z, ż, φ, φ̇, θ, θ̇, ψ, ψ̇, ∫z, ∫φ, ∫θ, ∫ψ]` where `z, φ, θ, ψ` are the errors
 //! `measured − target` of the CoG height and the CoG-frame roll, pitch, yaw, and the integrator
@@ -168,7 +168,7 @@ impl LqiDesigner {
         let sol =
             solve_care_with_options(&a, &b, &q, &r, warm, &opts).map_err(|e| care_error(e, c))?;
         let closed = &a - &b * &sol.k;
-        let abscissa = crate::control::care::spectral_abscissa(&closed).unwrap_or(f64::NAN);
+        let abscissa = crate::linalg::spectral_abscissa(&closed).unwrap_or(f64::NAN);
         self.last = Some(sol.k.clone());
         Ok(LqiGains {
             k: sol.k,

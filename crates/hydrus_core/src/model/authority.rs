@@ -120,7 +120,7 @@ fn torque_vectors(cols: &[Vector4<f64>]) -> impl Iterator<Item = nalgebra::Vecto
     cols.iter().map(|c| nalgebra::Vector3::new(c[0], c[1], c[2]))
 }
 
-/// fc_t_min (HYDRUS_REFERENCE.md §3): distance from the origin to the nearest face of the torque
+/// fc_t_min (docs/physics.md §2.3): distance from the origin to the nearest face of the torque
 /// zonotope `{Σ λ_k v_k, 0 ≤ λ ≤ f_max}` over ordered rotor pairs, N·m.
 pub(crate) fn fc_t_min(cols: &[Vector4<f64>], fmax: f64) -> f64 {
     let v: smallvec::SmallVec<[nalgebra::Vector3<f64>; 8]> = torque_vectors(cols).collect();
@@ -146,7 +146,7 @@ pub(crate) fn fc_t_min(cols: &[Vector4<f64>], fmax: f64) -> f64 {
     if best.is_finite() { best } else { 0.0 }
 }
 
-/// fc_rp_min (HYDRUS_REFERENCE.md §3): the 2-D roll/pitch version with `v_z = 0`, N·m.
+/// fc_rp_min (docs/physics.md §2.3): the 2-D roll/pitch version with `v_z = 0`, N·m.
 pub(crate) fn fc_rp_min(cols: &[Vector4<f64>], fmax: f64) -> f64 {
     let n = cols.len();
     let mut best = f64::INFINITY;
