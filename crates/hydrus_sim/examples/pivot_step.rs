@@ -1,4 +1,9 @@
-//! The benchmarks/bench_sim.py pivot scene stepped open loop in Rust (for profiling).
+//! The pivot scene stepped open loop in Rust (for profiling and bit-identity checks).
+//!
+//! The robot stands at the pivot mission's grasp of the paper's box: the grasp optimizer's
+//! shape over every step of the force plan (squeeze safety 3, as `hydrus-pivot pivot`), placed
+//! by `grasp_placement`, rotors spun up to 80 % of the hover thrust at that shape, so the
+//! squeeze and the ground contacts are all loaded. Nothing here is a number copied from Python.
 //!
 //! `cargo run --release -p hydrus_sim --example pivot_step -- [steps] [repeats]`; prints the
 //! best µs/step over the repeats, a hash of the whole recorded trajectory and the final state's
@@ -6,56 +11,43 @@
 
 use std::time::Instant;
 
-use hydrus_core::{BoxParams, RobotParams};
-use hydrus_sim::{InitialState, OpenLoop, SimParams, SimWorld, run};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
+use hydrus_core::planning::{PlanOptions, plan_pivot};
+use hydrus_core::{BoxParams, RobotModel, RobotParams};
+use hydrus_sim::{OpenLoop, SimParams, SimWorld, grasp_world, run};
+use nalgebra::Vector3;
 
-// From bench_sim.scene(): grasp_shape(robot, box.width), grasp_placement(...), 0.8 × hover.
-/// Joint angles of the grasp shape.
-pub const Q: [f64; 3] = [1.35, 1.3525921795515305, 1.35];
-/// Root pose [x, y, z, qx, qy, qz, qw].
-pub const POSE: [f64; 7] = [
-    1.119804128901558,
-    -0.20399111765154884,
-    0.19,
-    0.0,
-    0.0,
-    0.22578608347772716,
-    -0.974176906166323,
-];
-/// Rotor thrusts, N (80 % of hover).
-pub const THRUST: [f64; 4] =
-    [9.112243966277061, 6.29463695274166, 6.439533869722933, 9.257140883258344];
-
-/// The scene, rotors spun up.
-pub fn world() -> SimWorld {
+/// The scene: (world with the rotors spun up, grasp shape q in rad, rotor thrusts in N).
+pub fn world() -> (SimWorld, Vec<f64>, Vec<f64>) {
     let robot = RobotParams::hydrus(4, true).unwrap();
     let b = BoxParams::paper();
-    let init = InitialState {
-        q: Q.to_vec(),
-        robot_position: Vector3::new(POSE[0], POSE[1], POSE[2]),
-        robot_orientation: UnitQuaternion::from_quaternion(Quaternion::new(
-            POSE[6], POSE[3], POSE[4], POSE[5],
-        )),
-        box_pose: None,
-    };
-    let mut w = SimWorld::new(&robot, Some(&b), &SimParams::default(), &init).unwrap();
-    w.set_rotor_state(&THRUST).unwrap();
-    w
+    let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
+    let plan = plan_pivot(&b, &opts).unwrap();
+    let model = RobotModel::new(robot.clone()).unwrap();
+    let loads = GraspLoad::every_step(&plan);
+    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
+    let nj = robot.n_joints();
+    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let hover = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
+    let thrust: Vec<f64> = hover.iter().map(|f| 0.8 * f).collect();
+    let mut w = grasp_world(&robot, &b, &SimParams::default(), &q).unwrap();
+    w.set_rotor_state(&thrust).unwrap();
+    (w, q, thrust)
 }
 
 fn main() {
     let args: Vec<usize> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
     let steps = args.first().copied().unwrap_or(10_000);
     let repeats = args.get(1).copied().unwrap_or(5);
-    let thrust: Vec<f64> = THRUST.iter().copied().cycle().take(steps * 4).collect();
-    let target: Vec<f64> = Q.iter().copied().cycle().take(steps * 3).collect();
+    let (_, q, hover) = world();
+    let thrust: Vec<f64> = hover.iter().copied().cycle().take(steps * hover.len()).collect();
+    let target: Vec<f64> = q.iter().copied().cycle().take(steps * q.len()).collect();
     let mut best = f64::INFINITY;
     let mut checksum = String::new();
     for _ in 0..repeats {
-        let mut w = world();
+        let (mut w, _, _) = world();
         let t0 = Instant::now();
-        let mut ctl = OpenLoop::new(&thrust, &target, 4).unwrap();
+        let mut ctl = OpenLoop::new(&thrust, &target, hover.len()).unwrap();
         let traj = run(&mut w, &mut ctl, steps, 1).unwrap();
         best = best.min(t0.elapsed().as_secs_f64() / steps as f64);
         let b = w.box_state().unwrap();

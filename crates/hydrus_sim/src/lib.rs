@@ -15,7 +15,7 @@ pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
-pub use mission::{MissionRun, PivotMission};
+pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
 pub use run::{OpenLoop, run};
 pub use trajectory::Trajectory;

@@ -11,12 +11,30 @@ use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::PivotPlan;
-use hydrus_core::{BoxParams, Params, RobotModel};
+use hydrus_core::planning::grasp_config::grasp_placement;
+use hydrus_core::{BoxParams, Params, RobotModel, RobotParams};
 use nalgebra::Vector3;
 
+use crate::params::SimParams;
 use crate::run::run;
 use crate::trajectory::Trajectory;
-use crate::world::SimWorld;
+use crate::world::{InitialState, SimWorld};
+
+/// The world at the mission's start: the box lying flat with its pivot edge at the origin and
+/// the robot standing level at its grasp, shape `q_grasp`, both spheres on the box's side faces
+/// at the grasp point ([`grasp_placement`]).
+pub fn grasp_world(
+    robot: &RobotParams,
+    b: &BoxParams,
+    sim: &SimParams,
+    q_grasp: &[f64],
+) -> Result<SimWorld> {
+    let model = RobotModel::new(robot.clone())?;
+    let (robot_position, robot_orientation) = grasp_placement(&model, q_grasp, b, 0.0)?;
+    let init =
+        InitialState { q: q_grasp.to_vec(), robot_position, robot_orientation, box_pose: None };
+    SimWorld::new(robot, Some(b), sim, &init)
+}
 
 /// Everything the pivot mission needs besides the world.
 #[derive(Debug, Clone, PartialEq)]
