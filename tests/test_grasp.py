@@ -2,9 +2,9 @@
 
 The numpy reference below is written from the math (docs/physics.md §2.5 and §9.2, and the
 module docs of ``hydrus_core::planning::grasp_config``), not by calling the library's scorer:
-kinematics from the parameters, the contact constraint by dense sampling and bisection, the box section by
-clipping the turned rectangle, distances by dense sampling, Q inverted by numpy, the joint
-statics by summing moments.
+kinematics from the parameters, the contact constraint by dense sampling and bisection, the box
+section by clipping the turned rectangle, distances by dense sampling, Q inverted by numpy, the
+joint statics by summing moments.
 """
 
 from __future__ import annotations
