@@ -5,6 +5,7 @@ frame); inertia, rotor positions, the allocation and external wrenches are in th
 (origin at the centre of mass, axes of the baselink). Arrays are float64 numpy arrays.
 """
 
+from collections.abc import Callable
 from os import PathLike
 from typing import Any, Self, final
 
@@ -351,6 +352,7 @@ def optimize_grasp(
     beam_radius: float,
     authority_combine: str,
     reference_q: ArrayLike | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> dict[str, Any]:
     """The grasp optimizer as a dict of arrays; use :func:`hydrus_pivot.optimize_grasp`.
 
@@ -638,6 +640,11 @@ class PivotPlan:
 class Sim:
     """The simulated world: ground, optional box, and the robot (rapier3d-f64, 1 kHz).
 
+    The ``run_*`` methods run in Rust on a worker thread with the GIL released. Every 100 ms
+    the calling thread checks for signals (Ctrl-C stops the run: ``KeyboardInterrupt``, the
+    world left where the run stopped, no trajectory returned) and calls ``progress(done,
+    total)`` (physics steps) if given (see :mod:`hydrus_pivot.progress`).
+
     Args:
         robot: Robot parameters.
         box_params: The box; None for a world without one. It lies flat with its pivot edge at
@@ -668,7 +675,11 @@ class Sim:
     def steps(self) -> int:
         """Physics steps taken."""
     def run_open_loop(
-        self, thrust_cmd: ArrayLike, joint_target: ArrayLike, record_every: int = 1
+        self,
+        thrust_cmd: ArrayLike,
+        joint_target: ArrayLike,
+        record_every: int = 1,
+        progress: Callable[[int, int], object] | None = None,
     ) -> dict[str, FloatArray]:
         """Runs one physics step per row of commands, entirely in Rust (releases the GIL).
 
@@ -695,6 +706,7 @@ class Sim:
         events: list[dict[str, Any]] | None = None,
         record_every: int = 10,
         interaction: InteractionParams | dict[str, Any] | None = None,
+        progress: Callable[[int, int], object] | None = None,
     ) -> dict[str, FloatArray]:
         """Flies the robot with the flight controller for ``duration`` s (releases the GIL).
 
@@ -740,6 +752,7 @@ class Sim:
         flight: FlightParams | dict[str, Any] | None = None,
         record_every: int = 10,
         box_model: BoxParams | None = None,
+        progress: Callable[[int, int], object] | None = None,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.

@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from . import _core
 from .planning import PivotPlan, plan_pivot
+from .progress import progress_bar
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -213,26 +214,28 @@ def optimize_grasp(
     plan = plan if plan is not None else plan_pivot(box, robot=model.params)
     weights = weights if weights is not None else GraspWeights()
     ref = None if reference_q is None else np.asarray(reference_q, dtype=np.float64)
-    raw = _core.optimize_grasp(
-        model,
-        box,
-        plan.angle,
-        plan.grasp_force,
-        plan.squeeze_force,
-        load_case,
-        bool(symmetric),
-        float(resolution_deg),
-        (
-            float(weights.thrust_var),
-            float(weights.authority),
-            float(weights.torque_sum),
-            float(weights.torque_var),
-        ),
-        float(thrust_margin),
-        float(beam_radius),
-        authority_combine,
-        ref,
-    )
+    with progress_bar("grasp search", unit="candidate") as progress:
+        raw = _core.optimize_grasp(
+            model,
+            box,
+            plan.angle,
+            plan.grasp_force,
+            plan.squeeze_force,
+            load_case,
+            bool(symmetric),
+            float(resolution_deg),
+            (
+                float(weights.thrust_var),
+                float(weights.authority),
+                float(weights.torque_sum),
+                float(weights.torque_var),
+            ),
+            float(thrust_margin),
+            float(beam_radius),
+            authority_combine,
+            ref,
+            progress,
+        )
     terms = raw["terms"]
     candidates: dict[str, Any] = {
         "q": raw["q"],

@@ -24,6 +24,10 @@ pub enum HydrusError {
     /// A numerical routine failed (solver breakdown); never silently turned into NaN.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// The caller cancelled a long computation (see [`crate::progress::Progress`]); nothing
+    /// partial is returned.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Result alias used throughout the crate.

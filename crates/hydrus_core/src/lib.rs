@@ -16,7 +16,9 @@ pub mod linalg;
 pub mod model;
 pub mod params;
 pub mod planning;
+pub mod progress;
 
 pub use error::{HydrusError, Result};
 pub use model::{Configuration, Infeasibility, Part, RobotModel};
 pub use params::{BoxParams, EndEffectorParams, LinkParams, Params, RobotParams};
+pub use progress::Progress;

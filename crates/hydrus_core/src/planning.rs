@@ -6,5 +6,5 @@ pub mod grasp_config;
 pub use force_plan::{PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot};
 pub use grasp_config::{
     GraspCandidates, GraspLoad, GraspOptions, GraspReason, GraspResult, GraspWeights,
-    optimize_grasp,
+    optimize_grasp, optimize_grasp_with,
 };

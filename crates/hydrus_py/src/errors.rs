@@ -18,6 +18,7 @@ pub fn to_py(e: HydrusError) -> PyErr {
         HydrusError::InvalidParams { .. } => py::InvalidParamsError::new_err(msg),
         HydrusError::Infeasible(_) => py::InfeasibleError::new_err(msg),
         HydrusError::Numerical(_) => py::HydrusError::new_err(msg),
+        HydrusError::Interrupted => pyo3::exceptions::PyKeyboardInterrupt::new_err(msg),
     }
 }
 

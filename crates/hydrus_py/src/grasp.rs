@@ -3,7 +3,7 @@
 
 use hydrus_core::planning::grasp_config::{
     AuthorityCombine, GraspLoad, GraspOptions, GraspWeights, grasp_placement as core_placement,
-    grasp_yaw as core_yaw, optimize_grasp as core_optimize,
+    grasp_yaw as core_yaw, optimize_grasp_with,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -11,6 +11,7 @@ use pyo3::types::PyDict;
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
+use crate::interrupt::watched;
 use crate::model::PyRobotModel;
 use crate::params::PyBoxParams;
 
@@ -48,7 +49,7 @@ pub fn grasp_yaw(model: PyRef<'_, PyRobotModel>, q: &Bound<'_, PyAny>) -> PyResu
 
 /// Runs the optimizer; see `hydrus_pivot.grasp.optimize_grasp` for the documented API.
 #[pyfunction]
-#[pyo3(signature = (model, box_params, angle, grasp_force, squeeze_force, load_case, symmetric, resolution_deg, weights, thrust_margin, beam_radius, authority_combine, reference_q = None))]
+#[pyo3(signature = (model, box_params, angle, grasp_force, squeeze_force, load_case, symmetric, resolution_deg, weights, thrust_margin, beam_radius, authority_combine, reference_q = None, progress = None))]
 pub fn optimize_grasp<'py>(
     py: Python<'py>,
     model: PyRef<'py, PyRobotModel>,
@@ -64,6 +65,7 @@ pub fn optimize_grasp<'py>(
     beam_radius: f64,
     authority_combine: &str,
     reference_q: Option<&Bound<'py, PyAny>>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (steps, f) = conv::matrix(grasp_force, "plan.grasp_force", None, 2)?;
     let squeeze = conv::vector(squeeze_force, "plan.squeeze_force", steps)?;
@@ -114,7 +116,7 @@ pub fn optimize_grasp<'py>(
     };
     let b = box_params.inner.clone();
     let m = &model.inner;
-    let r = py.detach(|| core_optimize(m, &b, &loads, &opts)).map_err(to_py)?;
+    let r = watched(py, progress, |p| optimize_grasp_with(m, &b, &loads, &opts, p))?;
     let c = r.candidates;
     let k = c.len();
     let n = nj + 1;

@@ -9,6 +9,7 @@ mod control;
 mod conv;
 mod errors;
 mod grasp;
+mod interrupt;
 mod model;
 mod params;
 mod planning;

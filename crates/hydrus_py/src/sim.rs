@@ -10,7 +10,7 @@ use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::{
     BodyRef, Disturbance, Event, InitialState, OpenLoop, PivotMission, Scheduled, SimParams,
-    SimWorld, Trajectory, run,
+    SimWorld, Trajectory, run_with,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
@@ -19,6 +19,7 @@ use pyo3::types::PyDict;
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
+use crate::interrupt::watched;
 use crate::params::{
     PyBoxParams, PyFlightParams, PyInteractionParams, PyMissionParams, PyRobotParams, PySimParams,
     params_arg,
@@ -161,13 +162,14 @@ impl PySim {
         Ok(Self { inner: Mutex::new(world) })
     }
 
-    #[pyo3(signature = (thrust_cmd, joint_target, record_every = 1))]
+    #[pyo3(signature = (thrust_cmd, joint_target, record_every = 1, progress = None))]
     fn run_open_loop<'py>(
         &self,
         py: Python<'py>,
         thrust_cmd: &Bound<'py, PyAny>,
         joint_target: &Bound<'py, PyAny>,
         record_every: usize,
+        progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut world = self.world()?;
         let n = world.model().n_links();
@@ -182,16 +184,14 @@ impl PySim {
             }
         };
         let w: &mut SimWorld = &mut world;
-        let traj = py
-            .detach(|| {
-                let mut ctl = OpenLoop::new(&thrust, &target, n)?;
-                run(w, &mut ctl, steps, record_every)
-            })
-            .map_err(to_py)?;
+        let traj = watched(py, progress, |p| {
+            let mut ctl = OpenLoop::new(&thrust, &target, n)?;
+            run_with(w, &mut ctl, steps, record_every, p)
+        })?;
         trajectory_dict(py, traj)
     }
 
-    #[pyo3(signature = (duration, reference, flight = None, events = None, record_every = 10, interaction = None))]
+    #[pyo3(signature = (duration, reference, flight = None, events = None, record_every = 10, interaction = None, progress = None))]
     fn run_flight<'py>(
         &self,
         py: Python<'py>,
@@ -201,6 +201,7 @@ impl PySim {
         events: Option<&Bound<'py, PyAny>>,
         record_every: usize,
         interaction: Option<&Bound<'py, PyAny>>,
+        progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut world = self.world()?;
         if !(duration.is_finite() && duration > 0.0) {
@@ -239,23 +240,25 @@ impl PySim {
                     InteractionParams::default,
                 )?;
                 let mut ctl = InteractionController::new(flight, &p).map_err(to_py)?;
-                let traj =
-                    py.detach(|| run(w, &mut ctl as &mut dyn Controller, steps, record_every));
+                let traj = watched(py, progress, |p| {
+                    run_with(w, &mut ctl as &mut dyn Controller, steps, record_every, p)
+                })?;
                 (traj, ctl.flight().gain_updates().to_vec())
             }
             _ => {
                 let mut ctl = flight;
-                let traj = py.detach(|| run(w, &mut ctl, steps, record_every));
+                let traj =
+                    watched(py, progress, |p| run_with(w, &mut ctl, steps, record_every, p))?;
                 (traj, ctl.gain_updates().to_vec())
             }
         };
-        let d = trajectory_dict(py, traj.map_err(to_py)?)?;
+        let d = trajectory_dict(py, traj)?;
         d.set_item("gain_updates", conv::to_array1(py, &gain_updates))?;
         Ok(d)
     }
 
     /// Runs the pivot mission (see `_core.pyi`).
-    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None))]
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None))]
     fn run_mission<'py>(
         &self,
         py: Python<'py>,
@@ -266,6 +269,7 @@ impl PySim {
         flight: Option<&Bound<'py, PyAny>>,
         record_every: usize,
         box_model: Option<PyRef<'py, PyBoxParams>>,
+        progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut world = self.world()?;
         let n = world.model().n_links();
@@ -274,7 +278,7 @@ impl PySim {
         m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
         m.box_model = box_model.map(|b| b.inner.clone());
         let w: &mut SimWorld = &mut world;
-        let run = py.detach(|| m.fly(w, max_duration, record_every)).map_err(to_py)?;
+        let run = watched(py, progress, |p| m.fly_with(w, max_duration, record_every, p))?;
         let ctl = run.controller;
         let d = trajectory_dict(py, run.trajectory)?;
         let phases = PyDict::new(py);

@@ -12,11 +12,11 @@ use hydrus_core::control::reference::Reference;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::PivotPlan;
 use hydrus_core::planning::grasp_config::grasp_placement;
-use hydrus_core::{BoxParams, Params, RobotModel, RobotParams};
+use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::Vector3;
 
 use crate::params::SimParams;
-use crate::run::run;
+use crate::run::run_with;
 use crate::trajectory::Trajectory;
 use crate::world::{InitialState, SimWorld};
 
@@ -138,6 +138,18 @@ impl PivotMission {
         max_duration: f64,
         record_every: usize,
     ) -> Result<MissionRun> {
+        self.fly_with(world, max_duration, record_every, &Progress::new())
+    }
+
+    /// [`PivotMission::fly`] counting physics steps in `progress` and stopping with
+    /// [`HydrusError::Interrupted`] once it is cancelled.
+    pub fn fly_with(
+        &self,
+        world: &mut SimWorld,
+        max_duration: f64,
+        record_every: usize,
+        progress: &Progress,
+    ) -> Result<MissionRun> {
         if !(max_duration.is_finite() && max_duration > 0.0) {
             return Err(HydrusError::invalid(
                 "max_duration",
@@ -147,7 +159,7 @@ impl PivotMission {
         }
         let mut controller = self.controller(world)?;
         let steps = (max_duration / world.params().dt).round() as usize;
-        let trajectory = run(world, &mut controller, steps, record_every)?;
+        let trajectory = run_with(world, &mut controller, steps, record_every, progress)?;
         Ok(MissionRun { trajectory, controller })
     }
 }

@@ -1,5 +1,6 @@
 //! The run loop: the world and a controller stepped together inside Rust.
 
+use hydrus_core::Progress;
 use hydrus_core::control::{Command, Controller, Sensors};
 use hydrus_core::error::{HydrusError, Result};
 
@@ -62,9 +63,22 @@ pub fn run(
     steps: usize,
     record_every: usize,
 ) -> Result<Trajectory> {
+    run_with(world, controller, steps, record_every, &Progress::new())
+}
+
+/// [`run`] counting each physics step in `progress` and stopping with
+/// [`HydrusError::Interrupted`] (and no trajectory) once it is cancelled.
+pub fn run_with(
+    world: &mut SimWorld,
+    controller: &mut dyn Controller,
+    steps: usize,
+    record_every: usize,
+    progress: &Progress,
+) -> Result<Trajectory> {
     if record_every == 0 {
         return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
     }
+    progress.expect(steps as u64);
     let n = world.model().n_links();
     let (q, _) = world.joint_state();
     let mut cmd = Command::new(n, &q);
@@ -72,6 +86,7 @@ pub fn run(
     let names = controller.signal_names().to_vec();
     traj.add_signal_columns(&names);
     for k in 0..steps {
+        progress.check()?;
         controller.update(world.sensors(), &mut cmd);
         world.step(&cmd)?;
         let done = controller.finished();
@@ -79,6 +94,7 @@ pub fn run(
             traj.record(world);
             traj.record_signals(controller.signals());
         }
+        progress.advance(1);
         if done {
             break;
         }

@@ -18,6 +18,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, default_of
 from ..errors import InvalidParamsError
+from ..progress import progress_bar
 from .common import RunResult, hover_start, max_tilt_deg
 
 __all__ = ["COMMAND", "run"]
@@ -68,7 +69,8 @@ def run(
     world = _core.Sim(robot, None, sim, q0=q, robot_pose=pose)
     world.set_rotor_state(c.hover_thrust)
     t0 = time.perf_counter()
-    traj = world.run_flight(duration, keys, flight or _core.FlightParams())
+    with progress_bar("hover") as progress:
+        traj = world.run_flight(duration, keys, flight or _core.FlightParams(), progress=progress)
     wall = time.perf_counter() - t0
     t = traj["time"]
     err = np.linalg.norm(traj["robot_position"] - cog, axis=1)

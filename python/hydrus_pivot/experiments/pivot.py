@@ -29,6 +29,7 @@ from ..commands import Command, Context, Flags, Report, default_of, fmt_array
 from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
+from ..progress import progress_bar
 from .common import GraspSummary, RunResult, in_phases, max_tilt_deg, phase_index
 
 __all__ = ["COMMAND", "run", "sweep"]
@@ -116,7 +117,10 @@ def run(
     for d in disturbances or []:
         world.add_disturbance(**d)
     t0 = time.perf_counter()
-    traj = world.run_mission(max_duration, plan.core, q, params, flight, box_model=box_model)
+    with progress_bar("pivot mission") as progress:
+        traj = world.run_mission(
+            max_duration, plan.core, q, params, flight, box_model=box_model, progress=progress
+        )
     wall = time.perf_counter() - t0
     metrics = _metrics(traj, robot, box, wall, seed)
     inputs = {

@@ -76,6 +76,8 @@ pub use placement::{grasp_placement, grasp_yaw};
 
 use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;
+
+use crate::progress::Progress;
 use smallvec::SmallVec;
 use std::fmt;
 
@@ -790,6 +792,18 @@ pub fn optimize_grasp(
     loads: &[GraspLoad],
     opts: &GraspOptions,
 ) -> Result<GraspResult> {
+    optimize_grasp_with(model, b, loads, opts, &Progress::new())
+}
+
+/// [`optimize_grasp`] reporting its progress (grid points solved, then candidates scored) to
+/// `progress` and stopping with [`HydrusError::Interrupted`] once it is cancelled.
+pub fn optimize_grasp_with(
+    model: &RobotModel,
+    b: &BoxParams,
+    loads: &[GraspLoad],
+    opts: &GraspOptions,
+    progress: &Progress,
+) -> Result<GraspResult> {
     validate(model, b, loads, opts)?;
     let p = model.params();
     let ee = p.end_effector.as_ref().expect("validated");
@@ -829,15 +843,21 @@ pub fn optimize_grasp(
         }
         out.extend(tmp.into_iter().rev());
     };
+    progress.expect(points as u64);
     let solutions: Vec<(usize, SmallVec<[f64; 16]>, usize, f64)> = (0..points)
         .into_par_iter()
         .map(|k| {
+            if progress.is_cancelled() {
+                return (k, SmallVec::new(), 0, 0.0);
+            }
             let mut vals = SmallVec::new();
             values_of(k, &mut vals);
             let (qs, count, reach) = contact_solutions(model, &layout, &vals, target);
+            progress.advance(1);
             (k, qs, count, reach)
         })
         .collect();
+    progress.check()?;
     let reach = solutions.iter().map(|s| s.3).fold(0.0, f64::max);
     if solutions.iter().all(|s| s.2 == 0) {
         return Err(HydrusError::Infeasible(format!(
@@ -869,15 +889,19 @@ pub fn optimize_grasp(
     drop(solutions);
 
     let ctx = Ctx { model, strip, loads, scales: &scales, opts };
+    progress.expect(has_root.len() as u64);
     let rows: Vec<Row> = q_all
         .par_chunks(nj)
         .zip(has_root.par_iter())
         .map_init(Scratch::default, |s, (q, ok)| {
-            if *ok {
+            progress.check()?;
+            let row = if *ok {
                 ctx.evaluate(q, s)
             } else {
                 Ok(Row::empty(n, Some(GraspReason::NoContactSolution)))
-            }
+            };
+            progress.advance(1);
+            row
         })
         .collect::<Result<_>>()?;
 
