@@ -170,3 +170,55 @@ def test_non_finite_values_are_refused_naming_the_field() -> None:
         hp.BoxParams(mu=math.nan)
     with pytest.raises(hp.InvalidParamsError, match=r"lqi\.z\[1\]"):
         hp.FlightParams().replace(lqi={"z": [1.0, math.inf, 1.0]})
+
+
+def _docs_ranges() -> dict[str, dict[str, tuple[float, float, str]]]:
+    """The tables of docs/physics.md §10, by class."""
+    text = (Path(__file__).parents[1] / "docs" / "physics.md").read_text()
+    section = text[text.index("## §10 Parameter ranges") :]
+    tables: dict[str, dict[str, tuple[float, float, str]]] = {}
+    current = ""
+    for line in section.splitlines():
+        if line.startswith("### `"):
+            current = line.strip("#` ")
+            tables[current] = {}
+        elif current and line.startswith("| `"):
+            field, lo, hi, unit = (c.strip() for c in line.strip("|").split("|"))
+            num = {"π": math.pi, "-π": -math.pi}
+            tables[current][field.strip("`")] = (
+                num.get(lo) or float(lo),
+                num.get(hi) or float(hi),
+                unit,
+            )
+    return tables
+
+
+def test_documented_ranges_are_the_enforced_ones() -> None:
+    docs = _docs_ranges()
+    assert set(docs) == {cls.__name__ for cls in PARAM_CLASSES}
+    for cls in PARAM_CLASSES:
+        assert docs[cls.__name__] == cls.ranges(), cls.__name__
+
+
+@pytest.mark.parametrize("cls", PARAM_CLASSES, ids=lambda c: c.__name__)
+def test_values_outside_a_range_are_refused_with_the_range(cls: Any) -> None:
+    for field, (lo, hi, _unit) in cls.ranges().items():
+        if "[" in field:
+            continue
+        *parents, leaf = field.split(".")
+        for bad in (lo - abs(lo) - 1.0, hi + abs(hi) + 1.0):
+            change: Any = {leaf: bad}
+            for key in reversed(parents):
+                change = {key: change}
+            with pytest.raises(hp.InvalidParamsError, match=rf"`{field}` .* must be in \["):
+                cls().replace(**change)
+
+
+def test_physical_objects_need_complete_files(tmp_path: Path) -> None:
+    path = tmp_path / "box.toml"
+    path.write_text("length = 1.2\n")
+    with pytest.raises(hp.InvalidParamsError, match="missing: width, height, mass"):
+        hp.BoxParams.from_toml(path)
+    with pytest.raises(hp.InvalidParamsError, match="missing"):
+        hp.BoxParams.from_dict({"length": 1.2})
+    assert hp.SimParams.from_toml_str("seed = 3\n").seed == 3

@@ -47,6 +47,13 @@ class _Params:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Self:
         """Builds from a dict with the TOML layout (the inverse of :meth:`to_dict`)."""
+    @classmethod
+    def ranges(cls) -> dict[str, tuple[float, float, str]]:
+        """The physical range of each numeric field: ``{path: (lo, hi, unit)}``.
+
+        ``[*]`` in a path stands for every element of an array. Values outside are refused with
+        the range in the message; the table is also in docs/physics.md §10.
+        """
     def to_toml(self) -> str:
         """TOML text that round-trips through :meth:`from_toml_str`."""
     def to_dict(self) -> dict[str, Any]:

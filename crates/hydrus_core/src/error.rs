@@ -9,11 +9,11 @@ use std::fmt::Display;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HydrusError {
     /// Bad input: a parameter or argument that is non-finite, out of range or badly shaped.
-    #[error("invalid `{field}` = {value}: {reason}")]
+    #[error("invalid `{field}`{}: {reason}", shown(value))]
     InvalidParams {
         /// Dotted path of the offending field, e.g. `links[1].mass`.
         field: String,
-        /// The offending value as text.
+        /// The offending value as text (empty when the reason already shows it).
         value: String,
         /// What is wrong with it.
         reason: String,
@@ -28,6 +28,11 @@ pub enum HydrusError {
     /// partial is returned.
     #[error("interrupted")]
     Interrupted,
+}
+
+/// ` = value`, or nothing for an empty value.
+fn shown(value: &str) -> String {
+    if value.is_empty() { String::new() } else { format!(" = {value}") }
 }
 
 /// Result alias used throughout the crate.
@@ -83,5 +88,54 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
 pub fn path_error<E: Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
     let path = e.path().to_string();
     let field = if path.is_empty() || path == "." { "<document>".to_string() } else { path };
-    HydrusError::invalid(field, "<parsed>", e.inner().to_string().trim().to_string())
+    HydrusError::invalid(field, "", plain_serde_reason(&e.inner().to_string()))
+}
+
+/// serde's message in the words of the parameter docs: the offending value stays, the Rust
+/// type names and the JSON position (always line 1 of a generated document) go.
+fn plain_serde_reason(msg: &str) -> String {
+    let mut m = msg.trim().to_string();
+    // serde_json appends " at line L column C"; TOML's positions ("at line L, column C" and a
+    // caret drawing) point into the user's file and stay.
+    if let Some(i) = m.rfind(" at line ") {
+        let mut words = m[i + " at line ".len()..].split(' ');
+        let numeric = |w: Option<&str>| w.is_some_and(|w| w.chars().all(|c| c.is_ascii_digit()));
+        if numeric(words.next()) && words.next() == Some("column") && numeric(words.next()) {
+            m.truncate(i);
+        }
+    }
+    for (rust, plain) in [
+        ("expected f64", "expected a number"),
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected usize", "expected a whole number >= 0"),
+        ("expected u32", "expected a whole number >= 0"),
+        ("expected a boolean", "expected true or false"),
+    ] {
+        m = m.replace(rust, plain);
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct P {
+        seed: u64,
+        mu: f64,
+    }
+
+    #[test]
+    fn parse_errors_name_the_field_without_the_json_layer() {
+        let e = parse_json::<P>(r#"{"seed": -5, "mu": 0.5}"#).unwrap_err().to_string();
+        assert_eq!(e, "invalid `seed`: invalid value: integer `-5`, expected a whole number >= 0");
+        let e = parse_json::<P>(r#"{"seed": 1, "mu": "x"}"#).unwrap_err().to_string();
+        assert_eq!(e, "invalid `mu`: invalid type: string \"x\", expected a number");
+        // TOML keeps its position and caret: they point into the user's file.
+        let e = parse_toml::<P>("seed = 1\nmu = \"x\"\n").unwrap_err().to_string();
+        assert!(e.starts_with("invalid `mu`: "), "{e}");
+        assert!(e.contains("line 2"), "{e}");
+    }
 }

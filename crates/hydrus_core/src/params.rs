@@ -11,7 +11,9 @@ use std::f64::consts::FRAC_PI_2;
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 
 mod protocol;
-pub use protocol::{Params, merge};
+pub use protocol::{FieldRange, Params, merge, range};
+
+use std::f64::consts::PI;
 
 /// Standard gravity used by the lab's model code, m/s².
 pub const GRAVITY: f64 = 9.80665;
@@ -245,8 +247,35 @@ impl RobotParams {
 
 impl Params for RobotParams {
     const NAME: &'static str = "RobotParams";
+    const COMPLETE_DOCUMENTS: bool = true;
+    const OPTIONAL_PARTS: &'static [&'static str] = &["end_effector"];
+    const RANGES: &'static [FieldRange] = &[
+        range("link_length", 0.05, 3.0, "m"),
+        range("links[*].mass", 0.001, 50.0, "kg"),
+        range("links[*].com[*]", -5.0, 5.0, "m"),
+        range("links[*].inertia[*]", -100.0, 100.0, "kg m^2"),
+        range("links[*].rotor[*]", -5.0, 5.0, "m"),
+        range("m_f_rate", -1.0, 1.0, "m"),
+        range("gravity", 0.1, 50.0, "m/s^2"),
+        range("thrust_min", 0.0, 1000.0, "N"),
+        range("thrust_max", 0.01, 1000.0, "N"),
+        range("joint_min", -PI, PI, "rad"),
+        range("joint_max", -PI, PI, "rad"),
+        range("joint_effort", 0.01, 1000.0, "N m"),
+        range("joint_velocity", 0.01, 100.0, "rad/s"),
+        range("rotor_guard_radius", 0.01, 2.0, "m"),
+        range("rotor_radius", 0.01, 2.0, "m"),
+        range("leg_length", 0.001, 2.0, "m"),
+        range("end_effector.arm_length", 0.0, 2.0, "m"),
+        range("end_effector.arm_angle", -PI, PI, "rad"),
+        range("end_effector.height", -1.0, 1.0, "m"),
+        range("end_effector.sphere_radius", 0.001, 0.5, "m"),
+        range("end_effector.mass", 0.0, 10.0, "kg"),
+        range("end_effector.friction", 0.01, 5.0, "1"),
+    ];
 
     fn validate(&self) -> Result<()> {
+        self.check_ranges()?;
         let n = self.links.len();
         if n < 3 {
             return Err(HydrusError::invalid("links", format!("{n} links"), "need at least 3"));
@@ -356,8 +385,18 @@ impl BoxParams {
 
 impl Params for BoxParams {
     const NAME: &'static str = "BoxParams";
+    const COMPLETE_DOCUMENTS: bool = true;
+    const RANGES: &'static [FieldRange] = &[
+        range("length", 0.05, 10.0, "m"),
+        range("width", 0.02, 5.0, "m"),
+        range("height", 0.02, 5.0, "m"),
+        range("mass", 0.01, 50.0, "kg"),
+        range("mu", 0.0, 3.0, "1"),
+        range("grasp_from_end", 0.001, 10.0, "m"),
+    ];
 
     fn validate(&self) -> Result<()> {
+        self.check_ranges()?;
         check_positive("length", self.length)?;
         check_positive("width", self.width)?;
         check_positive("height", self.height)?;

@@ -123,6 +123,15 @@ macro_rules! param_class {
                 Ok(Self { inner: <$rust>::from_value(value).map_err(to_py)? })
             }
 
+            #[classmethod]
+            fn ranges<'py>(_cls: &Bound<'py, PyType>) -> PyResult<Bound<'py, PyDict>> {
+                let d = PyDict::new(_cls.py());
+                for r in <$rust>::RANGES {
+                    d.set_item(r.field, (r.lo, r.hi, r.unit))?;
+                }
+                Ok(d)
+            }
+
             fn to_toml(&self) -> PyResult<String> {
                 self.inner.to_toml().map_err(to_py)
             }

@@ -69,3 +69,75 @@ fn bad_replacements_name_the_field() {
     let e = SimParams::default().replace(&json!([1, 2])).unwrap_err();
     assert!(e.to_string().contains("map of field names"), "{e}");
 }
+
+/// `{"a": {"b": v}}` for the path `a.b`.
+fn nested(path: &str, v: f64) -> serde_json::Value {
+    path.rsplit('.').fold(json!(v), |inner, key| json!({ key: inner }))
+}
+
+/// Every plain (array-free) field of `RANGES` refuses a value just outside each end of its
+/// range, with the field and the range in the message, and accepts both ends.
+fn ranges_are_enforced<P: Params>(p: P) {
+    for r in P::RANGES.iter().filter(|r| !r.field.contains('[')) {
+        let outside = [r.lo - (r.lo.abs() * 0.5 + 1.0), r.hi + (r.hi.abs() * 0.5 + 1.0)];
+        for v in outside {
+            let e = p.replace(&nested(r.field, v)).unwrap_err();
+            match &e {
+                HydrusError::InvalidParams { field, reason, .. } => {
+                    assert_eq!(field, r.field, "{}: {e}", P::NAME);
+                    assert!(reason.contains(&format!("[{}, {}]", r.lo, r.hi)), "{e}");
+                }
+                other => panic!("{}.{}: {other}", P::NAME, r.field),
+            }
+        }
+        // The ends themselves pass the range check (other rules may still refuse them).
+        for v in [r.lo, r.hi] {
+            if let Err(HydrusError::InvalidParams { reason, .. }) = p.replace(&nested(r.field, v)) {
+                assert!(
+                    !reason.starts_with("must be in ["),
+                    "{}.{} = {v}: {reason}",
+                    P::NAME,
+                    r.field
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn physical_ranges_are_enforced_with_the_range_in_the_message() {
+    ranges_are_enforced(RobotParams::default());
+    ranges_are_enforced(BoxParams::default());
+    ranges_are_enforced(SimParams::default());
+    ranges_are_enforced(FlightParams::default());
+    ranges_are_enforced(MissionParams::default());
+    let e = SimParams::default().replace(&json!({"downwash_gain": 1e9})).unwrap_err();
+    assert_eq!(e.to_string(), "invalid `downwash_gain` = 1000000000: must be in [0, 10]");
+    let e = BoxParams::default().replace(&json!({"width": 1e-9})).unwrap_err();
+    assert!(e.to_string().contains("must be in [0.02, 5] m"), "{e}");
+    // Array elements are named by index.
+    let e = FlightParams::default().replace(&json!({"xy_pid": [1.0, -2.0, 1.0]})).unwrap_err();
+    assert!(e.to_string().starts_with("invalid `xy_pid[1]` = -2: must be in [0, 1000]"), "{e}");
+}
+
+/// A robot or box document must give every field (a box file with only its length used to be
+/// completed with the paper's mass and friction without a word); settings may give any subset.
+#[test]
+fn physical_objects_need_complete_documents() {
+    let e = BoxParams::from_toml("length = 1.2\n").unwrap_err().to_string();
+    assert!(e.contains("missing: width, height, mass, mu, grasp_from_end"), "{e}");
+    let e = BoxParams::from_value(json!({"length": 1.2, "width": 0.3})).unwrap_err().to_string();
+    assert!(e.starts_with("invalid `height`: missing from the BoxParams document"), "{e}");
+    // The robot's end effectors are optional: leaving the table out removes them.
+    let mut doc = RobotParams::default().to_value();
+    doc.as_object_mut().unwrap().remove("end_effector");
+    assert!(RobotParams::from_value(doc.clone()).unwrap().end_effector.is_none());
+    doc.as_object_mut().unwrap().remove("gravity");
+    let e = RobotParams::from_value(doc).unwrap_err().to_string();
+    assert!(e.contains("missing: gravity"), "{e}");
+    // Settings are overrides of their defaults.
+    let s = SimParams::from_toml("seed = 7\n").unwrap();
+    assert_eq!(s, SimParams { seed: 7, ..SimParams::default() });
+    // Keyword-style changes are not documents: they replace fields of a complete base.
+    assert_eq!(BoxParams::default().replace(&json!({"mass": 2.0})).unwrap().mass, 2.0);
+}

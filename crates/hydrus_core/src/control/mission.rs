@@ -24,7 +24,7 @@ use crate::control::reference::Setpoint;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
 use crate::model::RobotModel;
-use crate::params::Params;
+use crate::params::{FieldRange, Params, range};
 use crate::planning::PivotPlan;
 
 /// A pivot plan as a lookup table over the box angle.
@@ -206,8 +206,36 @@ impl MissionParams {
 
 impl Params for MissionParams {
     const NAME: &'static str = "MissionParams";
+    const RANGES: &'static [FieldRange] = &[
+        range("ground_time", 0.0, 60.0, "s"),
+        range("takeoff_angle_deg", 0.0, 45.0, "deg"),
+        range("takeoff_time", 0.1, 60.0, "s"),
+        range("hover_time", 0.0, 60.0, "s"),
+        range("settle_force", 0.01, 50.0, "N"),
+        range("pivot_rate_deg", 0.1, 90.0, "deg/s"),
+        range("lookahead_deg", 0.01, 45.0, "deg"),
+        range("end_angle_deg", 1.0, 90.0, "deg"),
+        range("release_time", 0.01, 60.0, "s"),
+        range("release_opening", 0.0, 1.5, "rad"),
+        range("retreat[*]", -5.0, 5.0, "m"),
+        range("retreat_time", 0.1, 60.0, "s"),
+        range("final_hover_time", 0.0, 60.0, "s"),
+        range("phase_timeout", 0.1, 3600.0, "s"),
+        range("abort_tilt_deg", 1.0, 90.0, "deg"),
+        range("grasp_lost_fraction", 0.0, 1.0, "1"),
+        range("grasp_lost_time", 0.001, 60.0, "s"),
+        range("saturation_time", 0.001, 60.0, "s"),
+        range("admittance_params.stiffness[*]", 0.0, 1e4, "N/m"),
+        range("admittance_params.damping[*]", 0.01, 1e4, "N s/m"),
+        range("admittance_params.ft_time_constant", 0.0, 1.0, "s"),
+        range("admittance_params.max_speed", 0.001, 5.0, "m/s"),
+        range("admittance_params.force_deadband", 0.0, 50.0, "N"),
+        range("impedance_gains[*]", 0.0, 1e4, "N m/rad, N m s/rad"),
+        range("integration_margin", 0.0, 1.0, "m"),
+    ];
 
     fn validate(&self) -> Result<()> {
+        self.check_ranges()?;
         let positive = [
             ("takeoff_time", self.takeoff_time),
             ("settle_force", self.settle_force),

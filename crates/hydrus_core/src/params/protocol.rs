@@ -12,6 +12,30 @@ use serde_json::Value;
 
 use crate::error::{HydrusError, Result, parse_json, parse_toml, path_error};
 
+/// The physical range of one numeric field: values outside `[lo, hi]` are refused.
+///
+/// The ranges are generous (they bound what the models are meant for, not what the paper
+/// used) and are listed, with their units, in docs/physics.md §10 (a test keeps that table and
+/// these in step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldRange {
+    /// Dotted path of the field; `[*]` stands for every element of an array (`xy_pid[*]`),
+    /// and a path under an optional part (`end_effector.mass`) is checked when the part is
+    /// there.
+    pub field: &'static str,
+    /// Smallest allowed value.
+    pub lo: f64,
+    /// Largest allowed value.
+    pub hi: f64,
+    /// Unit, as written in the docs (`m`, `kg`, `N`, `1` for dimensionless).
+    pub unit: &'static str,
+}
+
+/// `FieldRange { field, lo, hi, unit }`, shorter.
+pub const fn range(field: &'static str, lo: f64, hi: f64, unit: &'static str) -> FieldRange {
+    FieldRange { field, lo, hi, unit }
+}
+
 /// A typed, validated parameter set (robot, box, simulator, controller, mission).
 pub trait Params:
     Serialize + DeserializeOwned + Default + Clone + PartialEq + std::fmt::Debug
@@ -19,12 +43,73 @@ pub trait Params:
     /// The type's name as users see it (the Python class name), for messages.
     const NAME: &'static str;
 
+    /// The physical range of each numeric field (checked by [`Params::check_ranges`]).
+    const RANGES: &'static [FieldRange] = &[];
+
+    /// Whether a document (TOML file, JSON, dict) must give every field. True for the robot
+    /// and the box: a file describing a physical object that left out its mass would otherwise
+    /// silently get the paper's. Settings (simulator, controllers, mission) are overrides of
+    /// their defaults and may give any subset.
+    const COMPLETE_DOCUMENTS: bool = false;
+
+    /// Optional parts a complete document may leave out (absent means "none": the robot's
+    /// `end_effector`).
+    const OPTIONAL_PARTS: &'static [&'static str] = &[];
+
+    /// With [`Params::COMPLETE_DOCUMENTS`], an error listing every field `doc` leaves out.
+    fn check_complete(doc: &Value) -> Result<()> {
+        if !Self::COMPLETE_DOCUMENTS {
+            return Ok(());
+        }
+        let mut missing = Vec::new();
+        missing_fields(&Self::default().to_value(), doc, "", Self::OPTIONAL_PARTS, &mut missing);
+        if missing.is_empty() {
+            return Ok(());
+        }
+        Err(HydrusError::invalid(
+            missing[0].clone(),
+            "",
+            format!(
+                "missing from the {} document ({} must give every field; missing: {})",
+                Self::NAME,
+                Self::NAME,
+                missing.join(", ")
+            ),
+        ))
+    }
+
+    /// Checks every field of [`Params::RANGES`]: finite and inside its range, or an error
+    /// naming the field, the value and the range with its unit.
+    fn check_ranges(&self) -> Result<()> {
+        let value = self.to_value();
+        for r in Self::RANGES {
+            let mut found = Vec::new();
+            lookup(&value, r.field, String::new(), &mut found);
+            for (path, v) in found {
+                let Some(x) = v.as_f64() else { continue };
+                if !(x >= r.lo && x <= r.hi) {
+                    let unit = if r.unit == "1" { String::new() } else { format!(" {}", r.unit) };
+                    return Err(HydrusError::invalid(
+                        path,
+                        x,
+                        format!("must be in [{}, {}]{unit}", r.lo, r.hi),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every field; the error names the first offending field, its value and the rule.
     fn validate(&self) -> Result<()>;
 
     /// Parses TOML and validates; errors name the field path (e.g. `links[1].com`).
     fn from_toml(text: &str) -> Result<Self> {
         let p: Self = parse_toml(text)?;
+        if Self::COMPLETE_DOCUMENTS {
+            let doc: toml::Table = parse_toml(text)?;
+            Self::check_complete(&serde_json::to_value(doc).unwrap_or(Value::Null))?;
+        }
         p.validate()?;
         Ok(p)
     }
@@ -37,9 +122,8 @@ pub trait Params:
 
     /// Parses JSON and validates.
     fn from_json(text: &str) -> Result<Self> {
-        let p: Self = parse_json(text)?;
-        p.validate()?;
-        Ok(p)
+        let doc: Value = parse_json(text)?;
+        Self::from_value(doc)
     }
 
     /// Serialises to JSON.
@@ -55,6 +139,7 @@ pub trait Params:
 
     /// Builds from a JSON value and validates; missing fields take their defaults.
     fn from_value(value: Value) -> Result<Self> {
+        Self::check_complete(&value)?;
         let p: Self = serde_path_to_error::deserialize(value).map_err(path_error)?;
         p.validate()?;
         Ok(p)
@@ -79,6 +164,46 @@ pub trait Params:
     }
 }
 
+/// The values at `path` in `v` (several for `[*]`), with their concrete paths; none when an
+/// optional part on the way is `null` or absent.
+fn lookup<'a>(v: &'a Value, path: &str, at: String, out: &mut Vec<(String, &'a Value)>) {
+    if path.is_empty() {
+        out.push((at, v));
+        return;
+    }
+    let (head, rest) = path.split_once('.').unwrap_or((path, ""));
+    let key = head.trim_end_matches("[*]");
+    let depth = (head.len() - key.len()) / "[*]".len();
+    let Some(child) = v.get(key) else { return };
+    let here = if at.is_empty() { key.to_string() } else { format!("{at}.{key}") };
+    each_element(child, depth, here, &mut |item, at| lookup(item, rest, at, out));
+}
+
+/// Paths of the map fields of `full` that `doc` lacks (recursing into maps both have; the
+/// elements of arrays are the types' own business: serde requires their fields).
+fn missing_fields(full: &Value, doc: &Value, at: &str, optional: &[&str], out: &mut Vec<String>) {
+    let (Value::Object(f), Value::Object(d)) = (full, doc) else { return };
+    for (k, v) in f {
+        let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
+        match d.get(k) {
+            None if optional.contains(&path.as_str()) => {}
+            None => out.push(path),
+            Some(dv) => missing_fields(v, dv, &path, optional, out),
+        }
+    }
+}
+
+/// Calls `f` on every element `depth` array levels down in `v` (on `v` itself for depth 0).
+fn each_element<'a>(v: &'a Value, depth: usize, at: String, f: &mut dyn FnMut(&'a Value, String)) {
+    if depth == 0 {
+        f(v, at);
+    } else if let Some(items) = v.as_array() {
+        for (i, item) in items.iter().enumerate() {
+            each_element(item, depth - 1, format!("{at}[{i}]"), f);
+        }
+    }
+}
+
 /// Merges `changes` into `base`: maps recursively, everything else replaced whole.
 pub fn merge(base: &mut Value, changes: &Value) {
     match (base, changes) {
@@ -100,6 +225,21 @@ pub fn merge(base: &mut Value, changes: &Value) {
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn lookup_walks_arrays_and_skips_absent_parts() {
+        let v = json!({"a": [[1, 2], [3]], "b": null, "c": {"d": 4}});
+        let mut out = Vec::new();
+        lookup(&v, "a[*][*]", String::new(), &mut out);
+        let paths: Vec<_> = out.iter().map(|(p, x)| (p.as_str(), x.as_i64().unwrap())).collect();
+        assert_eq!(paths, [("a[0][0]", 1), ("a[0][1]", 2), ("a[1][0]", 3)]);
+        out.clear();
+        lookup(&v, "b.e", String::new(), &mut out);
+        lookup(&v, "z", String::new(), &mut out);
+        assert!(out.is_empty());
+        lookup(&v, "c.d", String::new(), &mut out);
+        assert_eq!(out[0].0, "c.d");
+    }
 
     #[test]
     fn merge_keeps_sibling_fields_of_a_nested_map() {
