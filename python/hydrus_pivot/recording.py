@@ -1,15 +1,22 @@
 """Rerun recordings of runs: the 3-D scene under ``world/``, time series under ``plots/``.
 
 Everything is written in columns (one ``send_columns`` call per entity and signal) on the
-``sim_time`` timeline, with a default blueprint: the 3-D view next to the time-series views.
+``sim_time`` timeline in integer nanoseconds (each sample time rounded to the nearest ns, so
+samples on the recording grid, every 10 ms by default, stay exactly on it), with a default
+blueprint: the 3-D view over the mission phase by name, next to the time-series views.
 Open a recording with ``rerun run.rrd`` (the viewer ships with ``rerun-sdk``).
+
+The mission phase (:data:`PHASES`) is logged three ways: ``plots/phase`` holds its index as a
+step plot (its view's title lists index and name) and a text log of the names at each change;
+``plots/phase_name`` holds the name as a text document, so the view under the scene shows the
+phase at the time cursor.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -17,9 +24,12 @@ import numpy.typing as npt
 from ._core import PHASES
 from .geometry import rotate
 
+if TYPE_CHECKING:
+    import rerun.blueprint as rrb
+
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["PWM_CURVE", "record_pivot", "thrust_to_pwm"]
+__all__ = ["PWM_CURVE", "blueprint", "record_pivot", "sim_time_ns", "thrust_to_pwm"]
 
 #: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
 PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
@@ -31,6 +41,53 @@ def thrust_to_pwm(thrust: npt.ArrayLike) -> FloatArray:
     f = np.asarray(thrust, dtype=np.float64)
     disc = c1 * c1 - 4.0 * c2 * 10.0 * (c0 - f)
     return (-c1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c2)
+
+
+def sim_time_ns(time: npt.ArrayLike) -> npt.NDArray[np.timedelta64]:
+    """Sample times in seconds as integer nanoseconds (rounded to the nearest ns).
+
+    The simulator's times are sums of float steps (2.049999999… s for 2.05 s); rerun truncates
+    float seconds to ns, which would put such samples 1 ns off the recording grid.
+    """
+    t = np.asarray(time, dtype=np.float64)
+    return np.round(t * 1e9).astype(np.int64).astype("timedelta64[ns]")
+
+
+def phase_legend() -> str:
+    """``"0 ground, 1 takeoff, …"``: the index of each mission phase and its name."""
+    return ", ".join(f"{i} {name}" for i, name in enumerate(PHASES))
+
+
+def blueprint() -> rrb.Blueprint:
+    """The default layout: the 3-D scene over the current phase and the phase changes, left;
+    thrust, PWM, force, box angle, cone margin and the phase index over time, right."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="/world", name="scene"),
+                rrb.Horizontal(
+                    rrb.TextDocumentView(origin="/plots/phase_name", name="mission phase (now)"),
+                    rrb.TextLogView(origin="/plots/phase", name="mission phase changes"),
+                ),
+                row_shares=[5, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/thrust", name="rotor thrust [N]"),
+                rrb.TimeSeriesView(origin="/plots/pwm", name="PWM duty [%]"),
+                rrb.TimeSeriesView(origin="/plots/force", name="end-effector force [N]"),
+                rrb.TimeSeriesView(origin="/plots/box_angle", name="box angle [deg]"),
+                rrb.TimeSeriesView(origin="/plots/cone_margin", name="friction-cone margin [N]"),
+                rrb.TimeSeriesView(
+                    origin="/plots/phase",
+                    name=f"mission phase ({phase_legend()})",
+                    axis_y=rrb.ScalarAxis(range=(-0.5, len(PHASES) - 0.5)),
+                ),
+            ),
+            column_shares=[3, 2],
+        )
+    )
 
 
 def record_pivot(
@@ -58,24 +115,10 @@ def record_pivot(
         The path written, or None when streaming.
     """
     import rerun as rr
-    import rerun.blueprint as rrb
 
     t = np.asarray(traj["time"], dtype=np.float64)
     n = len(robot["links"])
-    bp = rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="scene"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/plots/thrust", name="rotor thrust [N]"),
-                rrb.TimeSeriesView(origin="/plots/pwm", name="PWM duty [%]"),
-                rrb.TimeSeriesView(origin="/plots/force", name="end-effector force [N]"),
-                rrb.TimeSeriesView(origin="/plots/box_angle", name="box angle [deg]"),
-                rrb.TimeSeriesView(origin="/plots/cone_margin", name="friction-cone margin [N]"),
-                rrb.TextLogView(origin="/plots/phase", name="mission phase"),
-            ),
-            column_shares=[3, 2],
-        )
-    )
+    bp = blueprint()
     rec = rr.RecordingStream("hydrus_pivot", recording_id=recording_id)
     if spawn:
         rec.spawn(default_blueprint=bp)
@@ -84,7 +127,8 @@ def record_pivot(
         assert path is not None
         out = Path(path)
         rec.save(str(out), default_blueprint=bp)
-    idx = [rr.TimeColumn("sim_time", duration=t)]
+    t_ns = sim_time_ns(t)
+    idx = [rr.TimeColumn("sim_time", duration=t_ns)]
 
     def columns(entity: str, cols: Any) -> None:
         rec.send_columns(entity, indexes=idx, columns=cols)
@@ -195,14 +239,23 @@ def record_pivot(
     g = traj["ground_force"]
     margin = np.minimum(-g[:, 0] + mu * g[:, 2], g[:, 0] + mu * g[:, 2])
     columns("plots/cone_margin", rr.Scalars.columns(scalars=margin))
-    # The phase as its number (a step plot) and, at each change, as its name.
+    # The phase as its index (a step plot), and by name at each change: a text log entry and
+    # the text document that the view under the scene shows at the time cursor.
     phase = np.asarray(traj["ctrl_phase"]).astype(int)
-    columns("plots/phase", rr.Scalars.columns(scalars=traj["ctrl_phase"]))
-    change = np.r_[0, np.flatnonzero(np.diff(phase)) + 1]
-    rec.send_columns(
+    rec.log(
         "plots/phase",
-        indexes=[rr.TimeColumn("sim_time", duration=t[change])],
-        columns=rr.TextLog.columns(text=[PHASES[k] for k in phase[change]]),
+        rr.SeriesLines(names="phase index", interpolation_mode="StepAfter"),
+        static=True,
+    )
+    columns("plots/phase", rr.Scalars.columns(scalars=phase.astype(np.float64)))
+    change = np.r_[0, np.flatnonzero(np.diff(phase)) + 1]
+    names = [PHASES[k] for k in phase[change]]
+    at_change = [rr.TimeColumn("sim_time", duration=t_ns[change])]
+    rec.send_columns("plots/phase", indexes=at_change, columns=rr.TextLog.columns(text=names))
+    rec.send_columns(
+        "plots/phase_name",
+        indexes=at_change,
+        columns=rr.TextDocument.columns(text=names, media_type=["text/plain"] * len(names)),
     )
     rec.flush()
     rec.disconnect()
