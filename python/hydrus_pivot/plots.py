@@ -11,6 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from ._core import PHASES
 from .experiments.common import RunResult, phase_index
@@ -20,6 +23,8 @@ if TYPE_CHECKING:
     from .planning import PivotPlan
 
 __all__ = [
+    "grasp_figure",
+    "pivot_figure",
     "plot_admittance",
     "plot_compensation",
     "plot_grasp",
@@ -244,32 +249,93 @@ def _shade_phases(ax: Axes, t: np.ndarray, phase: np.ndarray, labels: bool) -> N
             ax.axvspan(t[a], t[b], color=color, alpha=0.6, lw=0, label=label)
 
 
-def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
-    """The paper's Fig. 7 for a run: (a) rotor thrust and PWM, (b) end-effector force and its
-    deviation from the planner's target, (c) box angle true and estimated; phases shaded."""
+#: Line style of each rotor in :func:`plot_pivot` (linestyle, marker): mirror-symmetric grasps
+#: give rotors 1 and 4, and 2 and 3, nearly equal thrust, so colour alone would hide two lines.
+ROTOR_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"), ((0, (5, 1, 1, 1)), "v"))
+
+
+def _legend_above(
+    ax: Axes, ncol: int, handles: list[Line2D] | None = None, title: str | None = None
+) -> None:
+    """The axis's legend in a row just above it, outside the data area."""
+    if handles is None:
+        handles = [h for h in ax.get_lines() if not str(h.get_label()).startswith("_")]
+    ax.legend(
+        handles=handles,
+        loc="lower left",
+        bbox_to_anchor=(0.0, 1.01, 1.0, 0.0),
+        ncol=ncol,
+        fontsize=7,
+        title=title,
+        title_fontsize=7,
+        alignment="left",
+        borderaxespad=0.0,
+        frameon=False,
+    )
+
+
+def _overlapping_rotors(thrust: np.ndarray, tol: float = 0.02) -> str | None:
+    """Names the rotor pairs whose thrusts lie on top of each other (mean |difference| below
+    ``tol`` of the mean thrust), e.g. the mirror pairs of a symmetric grasp; None if none."""
+    scale = float(np.mean(np.abs(thrust))) if thrust.size else 0.0
+    pairs = []
+    n = thrust.shape[1]
+    for i in range(n):
+        for j in range(i + 1, n):
+            diff = float(np.mean(np.abs(thrust[:, i] - thrust[:, j])))
+            if scale > 0 and diff < tol * scale:
+                pairs.append(f"rotors {i + 1} & {j + 1} {diff:.2f} N")
+    if not pairs:
+        return None
+    return "lines on top of each other (mean |difference|): " + ", ".join(pairs)
+
+
+def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
+    """The figure of :func:`plot_pivot`, laid out but not saved (the caller closes it).
+
+    Every legend is outside the axes: the phases' below the panels, each panel's just above it.
+    Each rotor has its own colour, line style and marker (markers staggered between rotors), so
+    rotors with equal thrust remain distinguishable.
+    """
     from .recording import thrust_to_pwm
 
     t, phase = traj["time"], traj["ctrl_phase"]
-    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 11), sharex=True, layout="constrained")
     ax = axes[0]
     _shade_phases(ax, t, phase, labels=True)
-    for i in range(traj["thrust"].shape[1]):
-        ax.plot(t, traj["thrust"][:, i], lw=1.0, label=f"rotor {i + 1}")
+    phase_handles, phase_labels = ax.get_legend_handles_labels()
+    thrust = traj["thrust"]
+    every = max(len(t) // 14, 1)
+    for i in range(thrust.shape[1]):
+        ls, marker = ROTOR_STYLES[i % len(ROTOR_STYLES)]
+        ax.plot(
+            t,
+            thrust[:, i],
+            color=f"C{i}",
+            ls=ls,
+            lw=1.1,
+            marker=marker,
+            ms=5,
+            mfc="none",
+            markevery=(i * every // max(thrust.shape[1], 1), every),
+            label=f"rotor {i + 1}",
+        )
     ax.set_ylabel("(a) rotor thrust [N]")
     lo, hi = ax.get_ylim()
     ax2 = ax.twinx()
     ax2.set_ylim(float(thrust_to_pwm(max(lo, 0.0))), float(thrust_to_pwm(hi)))
     ax2.set_ylabel("PWM duty [%] (lab's curve, 25.2 V)")
-    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    rotors = ax.get_lines()
+    _legend_above(ax, ncol=len(rotors), handles=rotors, title=_overlapping_rotors(thrust))
     ax = axes[1]
     _shade_phases(ax, t, phase, labels=False)
     for axis, color in (("x", "C0"), ("z", "C3")):
-        ax.plot(t, traj[f"ctrl_f_hat_{axis}"], color=color, label=f"measured f_{axis}")
-        ax.plot(t, traj[f"ctrl_f_plan_{axis}"], "--", color=color, label=f"planned f_{axis}")
+        ax.plot(t, traj[f"ctrl_f_hat_{axis}"], color=color, label=f"measured $f_{axis}$")
+        ax.plot(t, traj[f"ctrl_f_plan_{axis}"], "--", color=color, label=f"planned $f_{axis}$")
     err = traj["ctrl_force_error"]
-    ax.plot(t, err, color="k", lw=0.9, label="|f̂ − f_d| (pivoting)")
+    ax.plot(t, err, color="k", lw=0.9, label=r"$|\hat f - f_d|$ (pivoting)")
     ax.set_ylabel("(b) force on the end effectors [N]")
-    ax.legend(fontsize=7, ncol=3, loc="lower left")
+    _legend_above(ax, ncol=5)
     ax = axes[2]
     _shade_phases(ax, t, phase, labels=False)
     ax.plot(t, np.degrees(traj["box_angle"]), color="C2", label="box angle (true)")
@@ -280,11 +346,37 @@ def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -
     ax.plot(t, held, "--", color="C1", label="estimated from the robot (until the release)")
     ax.set_ylabel("(c) box angle [deg]")
     ax.set_xlabel("time [s]")
-    ax.legend(fontsize=7, loc="upper left")
+    _legend_above(ax, ncol=2)
     for a in axes:
         a.grid(alpha=0.3)
+    fig.legend(
+        phase_handles,
+        phase_labels,
+        loc="outside lower center",
+        ncol=len(phase_labels),
+        fontsize=8,
+        title="mission phase (shading)",
+        title_fontsize=8,
+        frameon=False,
+    )
     if title:
-        axes[0].set_title(title)
+        fig.suptitle(title)
+    return fig
+
+
+def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
+    """The paper's Fig. 7 for a run: (a) rotor thrust and PWM, (b) end-effector force and its
+    deviation from the planner's target, (c) box angle true and estimated; phases shaded.
+
+    Args:
+        traj: The mission trajectory (``Sim.run_mission`` output).
+        path: Where to write the PNG.
+        title: The figure's title.
+
+    Returns:
+        The path written.
+    """
+    fig = pivot_figure(traj, title)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -298,22 +390,57 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2] - 1, strict=True))
 
 
-def plot_grasp(result: GraspResult, path: str | Path) -> Path:
-    """The grasp landscape: score terms over the free joint(s), infeasible regions shaded.
+def _fit_ylim(ax: Axes, y_all: np.ndarray, y_feasible: np.ndarray) -> tuple[float, float]:
+    """Sets the axis's y range from the data: every feasible value and the infeasible ones up to
+    their 1st and 99th percentiles (the rest, near singular configurations, are clipped to the
+    frame); a log scale when positive values span more than a decade. Returns the limits."""
+    finite = y_all[np.isfinite(y_all)]
+    good = y_feasible[np.isfinite(y_feasible)]
+    if finite.size == 0:
+        return ax.get_ylim()
+    lo, hi = (float(v) for v in np.percentile(finite, [1.0, 99.0]))
+    if good.size:
+        lo, hi = min(lo, float(good.min())), max(hi, float(good.max()))
+    if lo > 0 and hi / lo > 10:
+        ax.set_yscale("log")
+        lo, hi = lo / 1.15, hi * 1.15
+    else:
+        pad = 0.06 * (hi - lo) + 0.02 * max(abs(lo), abs(hi), 1e-3)
+        lo, hi = lo - pad, hi + pad
+    ax.set_ylim(lo, hi)
+    return lo, hi
 
-    One free joint (the symmetric quad): each weighted term and the total J versus the free
-    joint, one line per contact branch (the dependent joint has up to two roots), feasible
-    candidates solid, infeasible ones faint; grid values where no candidate is feasible are
-    shaded. Two free joints (the asymmetric quad): a heat map of the best feasible J at each
-    grid point (grey where none is feasible). Otherwise J versus the first free joint.
 
-    Args:
-        result: A :class:`~hydrus_pivot.grasp.GraspResult`.
-        path: Where to write the PNG.
+#: The grasp score's terms as plotted by :func:`plot_grasp`: (key, sign, words, mathtext).
+GRASP_TERMS = (
+    ("term_var", 1.0, "thrust spread", r"$\lambda_{var}\,\mathrm{var}(F_T)/s_{var}$"),
+    ("term_mt", -1.0, "control authority (a reward)", r"$-\lambda_{mt}\,mt_n(q)$"),
+    ("term_sum", 1.0, "joint torque load", r"$\lambda_{sum}\,\tau^{\top}\tau/s_{sum}$"),
+    ("term_tau", 1.0, "joint torque spread", r"$\lambda_{\tau}\,\mathrm{var}(\tau)/s_{\tau}$"),
+)
 
-    Returns:
-        The path written.
-    """
+#: Weight of each term in ``GraspResult.inputs["weights"]``.
+_TERM_WEIGHTS = {
+    "term_var": "thrust_var",
+    "term_mt": "authority",
+    "term_sum": "torque_sum",
+    "term_tau": "torque_var",
+}
+
+
+def _branch_rank(dep_q: np.ndarray, grid_point: np.ndarray) -> np.ndarray:
+    """Branch of each candidate: its rank by the dependent joint among the roots at its grid
+    point (0 for the smaller root of D = 0, 1 for the larger)."""
+    order = np.lexsort((dep_q, grid_point))
+    rank = np.zeros(len(grid_point), dtype=int)
+    for k in range(1, len(order)):
+        if grid_point[order[k]] == grid_point[order[k - 1]]:
+            rank[order[k]] = rank[order[k - 1]] + 1
+    return rank
+
+
+def grasp_figure(result: GraspResult) -> Figure:
+    """The figure of :func:`plot_grasp`, laid out but not saved (the caller closes it)."""
     c = result.candidates
     w = result.inputs["weights"]
     feasible = np.asarray(c["feasible"])
@@ -323,73 +450,119 @@ def plot_grasp(result: GraspResult, path: str | Path) -> Path:
     best = result.best_index
     title = (
         f"Grasp landscape ({'symmetric' if result.inputs['symmetric'] else 'asymmetric'}, "
-        f"{result.inputs['resolution_deg']}°): best q = "
+        f"{result.inputs['resolution_deg']}° grid): best q = ("
         + ", ".join(f"{v:.1f}" for v in result.q_best_deg)
-        + f" deg, J = {result.score_best:.4f}"
+        + f") deg, score J = {result.score_best:.4f} (lower is better)"
     )
-    path = Path(path)
     if len(free) == 2:
         gx, gy = (np.degrees(v) for v in result.grid_values)
         score = np.where(feasible, np.asarray(c["score"]), np.inf)
         best_at = np.full(len(gx) * len(gy), np.inf)
         np.minimum.at(best_at, grid_point, score)
         img = np.where(np.isfinite(best_at), best_at, np.nan).reshape(len(gx), len(gy))
-        fig, ax = plt.subplots(figsize=(7.5, 6), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(7.5, 6), layout="constrained")
         ax.set_facecolor("0.85")
         mesh = ax.pcolormesh(gy, gx, img, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label="best feasible score J (lower is better)")
+        fig.colorbar(mesh, ax=ax, label="best feasible score J (lower is better; grey: none)")
         ax.plot(q_deg[best, free[1]], q_deg[best, free[0]], "r*", ms=14, label="best")
         ax.set_xlabel(f"q{free[1] + 1} [deg]")
         ax.set_ylabel(f"q{free[0] + 1} [deg]")
         ax.set_title(title, fontsize=9)
         ax.legend(loc="upper left", fontsize=8)
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        return path
+        return fig
     x = q_deg[:, free[0]] if free else np.zeros(len(feasible))
-    series = [
-        ("λ_var var(F_T)/s_var", w["thrust_var"] * np.asarray(c["term_var"])),
-        ("−λ_mt mt_n(q)", -w["authority"] * np.asarray(c["term_mt"])),
-        ("λ_sum τᵀτ/s_sum", w["torque_sum"] * np.asarray(c["term_sum"])),
-        ("λ_τ var(τ)/s_τ", w["torque_var"] * np.asarray(c["term_tau"])),
-        ("total J", np.asarray(c["score"])),
-    ]
-    # Branch of each candidate: its rank among the roots at the same grid point.
+    # Infeasible candidates carry no control authority (reported as 0): their reward, and so
+    # their J, are not values of the landscape and are left out.
+    has_authority = feasible | np.any(np.asarray(c["authority"]) > 0, axis=1)
+    series = []
+    for key, sign, words, tex in GRASP_TERMS:
+        y = sign * w[_TERM_WEIGHTS[key]] * np.asarray(c[key], dtype=np.float64)
+        series.append(
+            (f"{words}\n{tex}", y if key != "term_mt" else np.where(has_authority, y, np.nan))
+        )
+    score = np.where(has_authority, np.asarray(c["score"], dtype=np.float64), np.nan)
+    series.append(("total score $J$\n(sum of the above)", score))
     dep = result.dependent_joints[0]
-    order = np.lexsort((q_deg[:, dep], grid_point))
-    rank = np.zeros(len(grid_point), dtype=int)
-    for k in range(1, len(order)):
-        if grid_point[order[k]] == grid_point[order[k - 1]]:
-            rank[order[k]] = rank[order[k - 1]] + 1
+    rank = _branch_rank(q_deg[:, dep], grid_point)
     points = np.unique(grid_point)
     any_feasible = np.zeros(points.max() + 1 if len(points) else 1, dtype=bool)
     np.logical_or.at(any_feasible, grid_point, feasible)
     axis_x = np.full(any_feasible.shape, np.nan)
     axis_x[grid_point] = x
-    fig, axes = plt.subplots(len(series), 1, figsize=(8, 11), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(len(series), 1, figsize=(8, 12), sharex=True, layout="constrained")
+    dep_name = f"q{dep + 1}"
+    which = ("smaller", "larger")
     for ax, (label, y) in zip(axes, series, strict=True):
+        lo, hi = _fit_ylim(ax, y, y[feasible])
+        shown = np.clip(y, lo, hi)
         for b in range(rank.max() + 1):
             sel = np.flatnonzero(rank == b)
             sel = sel[np.argsort(x[sel])]
-            yy = np.where(feasible[sel], y[sel], np.nan)
-            ax.plot(x[sel], yy, "-", color=f"C{b}", lw=1.5, label=f"branch {b + 1} feasible")
-            ax.plot(x[sel], y[sel], ":", color=f"C{b}", lw=0.8, alpha=0.5)
+            yy = np.where(feasible[sel], shown[sel], np.nan)
+            root = which[b] if b < len(which) else f"root {b + 1}"
+            ax.plot(
+                x[sel],
+                yy,
+                "-",
+                color=f"C{b}",
+                lw=1.6,
+                label=f"branch {b + 1}: the {root} {dep_name} solving D = 0, feasible",
+            )
+            ax.plot(x[sel], shown[sel], ":", color=f"C{b}", lw=0.8, alpha=0.6)
         for i0, i1 in _runs(~any_feasible[points]):
             half = float(result.inputs["resolution_deg"]) / 2
-            lo, hi = axis_x[points[i0]] - half, axis_x[points[i1]] + half
-            ax.axvspan(lo, hi, color="0.85", lw=0)
-        ax.plot(x[best], y[best], "r*", ms=12)
-        good = y[feasible & np.isfinite(y)]
-        if good.size:
-            # Scale to the feasible values; infeasible ones can be far off (near singularity).
-            lo, hi = float(good.min()), float(good.max())
-            pad = 0.5 * (hi - lo) + 0.05 * max(abs(lo), abs(hi), 1e-3)
-            ax.set_ylim(lo - pad, hi + pad)
+            ax.axvspan(axis_x[points[i0]] - half, axis_x[points[i1]] + half, color="0.88", lw=0)
+        ax.plot(x[best], shown[best], "r*", ms=12, label="best candidate")
         ax.set_ylabel(label, fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=7)
-    axes[0].set_title(title + "\n(shaded: no feasible candidate; dotted: infeasible)", fontsize=9)
+    handles = axes[0].get_lines()
+    extra = [
+        Line2D([], [], ls=":", color="0.4", label="same branch, infeasible"),
+        Patch(color="0.88", label="no feasible candidate"),
+    ]
+    fig.legend(
+        handles=[h for h in handles if not h.get_label().startswith("_")] + extra,
+        loc="outside lower center",
+        ncol=2,
+        fontsize=8,
+        title=(
+            f"Each free joint value has up to two configurations: the two roots {dep_name} of "
+            f"the contact constraint D = 0\n(end-effector spheres {result.target_separation:.3f}"
+            " m apart, touching both side faces of the box). Infeasible values beyond the "
+            "axes are clipped to the frame;\ninfeasible candidates have no control authority, "
+            "so neither it nor J is drawn for them."
+        ),
+        title_fontsize=8,
+        frameon=False,
+    )
+    fig.suptitle(title, fontsize=10)
     axes[-1].set_xlabel(f"free joint q{free[0] + 1} [deg]" if free else "candidate")
+    return fig
+
+
+def plot_grasp(result: GraspResult, path: str | Path) -> Path:
+    """The grasp landscape: score terms over the free joint(s), infeasible regions shaded.
+
+    One free joint (the symmetric quad): each weighted term and the total J versus the free
+    joint, one line per contact branch (the dependent joint has up to two roots of D = 0;
+    branch 1 is the smaller root, branch 2 the larger), feasible candidates solid, infeasible
+    ones dotted; grid values where no candidate is feasible are shaded. The y ranges fit the
+    feasible values and most infeasible ones (a log scale where they span more than a decade);
+    the few beyond, near singular configurations, are clipped to the frame. Infeasible
+    candidates have no control authority (reported as 0), so that reward and J are drawn for
+    feasible ones only. Two free joints
+    (the asymmetric quad): a heat map of the best feasible J at each grid point (grey where
+    none is feasible). Otherwise J versus the first free joint.
+
+    Args:
+        result: A :class:`~hydrus_pivot.grasp.GraspResult`.
+        path: Where to write the PNG.
+
+    Returns:
+        The path written.
+    """
+    fig = grasp_figure(result)
+    path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
