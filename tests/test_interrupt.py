@@ -20,7 +20,7 @@ def _hover_world() -> tuple[hp.Sim, list[dict[str, object]]]:
     c = hp.RobotModel(robot).at(q)
     world = hp.Sim(robot, None, q0=q, robot_pose=[0.0, 0.0, 1.0])
     world.set_rotor_state(c.hover_thrust)
-    cog = (np.asarray(c.cog) + [0.0, 0.0, 1.0]).tolist()
+    cog = (np.asarray(c.cog) + np.array([0.0, 0.0, 1.0])).tolist()
     return world, [{"time": 0.0, "position": cog, "yaw": 0.0, "joints": q}]
 
 
