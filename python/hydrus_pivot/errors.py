@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["HydrusError", "InfeasibleError", "InvalidParamsError"]
+__all__ = ["HydrusError", "InfeasibleError", "InvalidParamsError", "OutputError"]
 
 
 class HydrusError(Exception):
@@ -18,3 +18,11 @@ class InvalidParamsError(HydrusError, ValueError):
 
 class InfeasibleError(HydrusError):
     """A well-posed request without a solution: no force plan, no grasp, thrust saturation."""
+
+
+class OutputError(HydrusError, OSError):
+    """A run folder that cannot be used: it holds files (and overwriting was not asked for), it
+    is the current folder or a file, or it cannot be created or written.
+
+    The message names the folder as it was given. Raised before anything is run or written.
+    """

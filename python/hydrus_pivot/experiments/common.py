@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypedDict
@@ -55,14 +55,16 @@ class GraspSummary(TypedDict):
     Attributes:
         q: Joint angles, rad.
         q_deg: The same, degrees.
-        hover_thrust_n: Rotor thrusts hovering in that shape, N.
+        bare_hover_thrust_n: Rotor thrusts of the robot alone hovering in that shape (no box),
+            N. The thrusts under the box's load are the optimizer's
+            ``best["loaded_hover_thrust_n"]``.
         method: How it was chosen (optimizer settings).
         optimizer: :meth:`GraspResult.summary() <hydrus_pivot.grasp.GraspResult.summary>`.
     """
 
     q: FloatArray
     q_deg: list[float]
-    hover_thrust_n: list[float]
+    bare_hover_thrust_n: list[float]
     method: str
     optimizer: dict[str, Any]
 
@@ -73,12 +75,16 @@ class RunResult:
 
     Attributes:
         name: Experiment name (the CLI subcommand).
-        metrics: JSON-ready metrics (SI units unless the key ends in ``_deg``).
+        metrics: JSON-ready metrics (SI units unless the key ends in ``_deg``). A metric that
+            has no finite value (e.g. a settling time when it never settled) is NaN or inf
+            here and ``null`` in ``metrics.json``; each experiment documents what that means.
         trajectories: Per run mode, the recorded arrays (``Sim.run_flight`` output).
         inputs: Every input the experiment was run with (JSON-ready).
         artifacts: Extra files to write on save: name -> callable(path).
         grasp: The grasp configuration flown (experiments that grasp by the optimizer).
         plan: The force plan followed (the pivot mission).
+        after_save: Called with the run folder once :meth:`save` has written it (e.g. the
+            pivot's ``spawn``: stream the recording to a viewer, the run already on disk).
     """
 
     name: str
@@ -88,16 +94,32 @@ class RunResult:
     artifacts: dict[str, Any] = field(default_factory=dict)
     grasp: GraspSummary | None = None
     plan: PivotPlan | None = None
+    after_save: list[Callable[[Path], None]] = field(default_factory=list)
 
-    def save(self, out: str | Path) -> Path:
-        """Writes ``metrics.json``, ``trajectory.npz`` and the artifacts (plots) atomically."""
+    def save(self, out: str | Path, *, overwrite: bool = False) -> Path:
+        """Writes ``metrics.json`` (strict JSON), ``trajectory.npz`` and the artifacts (plots).
+
+        The files appear in ``out`` only once all are written
+        (:func:`~hydrus_pivot.rundir.run_dir`).
+
+        Args:
+            out: The run folder; created if missing.
+            overwrite: Write into an existing folder that holds files, replacing only the
+                files of this run (every other file stays).
+
+        Returns:
+            ``out``.
+
+        Raises:
+            OutputError: If ``out`` holds files and ``overwrite`` is false, or cannot be
+                written; nothing is written then.
+        """
+        from ..commands import write_json
         from ..rundir import run_dir
 
         out = Path(out)
-        with run_dir(out) as tmp:
-            (tmp / "metrics.json").write_text(
-                json.dumps({**self.metrics, "inputs": self.inputs}, indent=2) + "\n"
-            )
+        with run_dir(out, overwrite=overwrite) as tmp:
+            write_json(tmp / "metrics.json", {**self.metrics, "inputs": self.inputs})
             flat = {
                 f"{mode}/{key}": value
                 for mode, traj in self.trajectories.items()
@@ -106,6 +128,8 @@ class RunResult:
             np.savez_compressed(tmp / "trajectory.npz", allow_pickle=False, **flat)
             for name, write in self.artifacts.items():
                 write(tmp / name)
+        for hook in self.after_save:
+            hook(out)
         return out
 
 
@@ -131,7 +155,11 @@ def max_tilt_deg(traj: dict[str, FloatArray], link: int = 1) -> float:
 
 
 def settle_time(t: FloatArray, err: FloatArray, t0: float, window: float, band: float) -> float:
-    """Time after ``t0`` until ``err`` stays within ``band`` for the rest of the window, s."""
+    """Time after ``t0`` until ``err`` stays within ``band`` for the rest of the window, s.
+
+    ``inf`` (``null`` in ``metrics.json``) when it is still outside the band at the window's end:
+    it never settled.
+    """
     m = (t >= t0) & (t < t0 + window)
     tt, ee = t[m], err[m]
     outside = np.nonzero(ee > band)[0]
