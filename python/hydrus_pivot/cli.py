@@ -3,48 +3,73 @@
 Each subcommand is declared where it is implemented (:mod:`hydrus_pivot.commands` for
 ``model``, ``plan`` and ``optimize``; ``COMMAND`` in each experiment module); this module adds
 the shared flag groups it asks for, resolves them into a :class:`~hydrus_pivot.commands.Context`,
-runs it and prints its :class:`~hydrus_pivot.commands.Report`.
+checks the run folder, runs it and prints its :class:`~hydrus_pivot.commands.Report`, and turns
+every way it can end into one exit code (:data:`EXIT_CODES`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from . import _core
-from .commands import Command, Context, Flags, Report, registry
-from .errors import HydrusError
-from .rundir import default_run_dir
+from .commands import Command, Context, Flags, Report, add_number, json_safe, registry
+from .errors import HydrusError, InvalidParamsError, OutputError
+from .rundir import check_out_dir, default_run_dir
+
+#: Exit code of a run stopped by Ctrl-C (SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
 
 #: The exit codes, as ``hydrus-pivot --help`` lists them.
 EXIT_CODES = """\
 exit codes:
   0  success
-  1  error: invalid parameters (a value out of range such as --mu -0.2, a bad
-     parameter file), an infeasible request (no force plan, no grasp
-     configuration), a file that cannot be read or written; one line
-     "hydrus-pivot: error: ..." on stderr, no run folder written. An unexpected
-     failure (a bug) also exits 1, with a traceback.
-  2  bad command line: an unknown command or flag, a missing value or one of the
-     wrong type (e.g. --mu lots); the usage and the offending flag on stderr
+  1  error: an infeasible request (no force plan, no grasp configuration, a
+     shape that cannot hover), a file that cannot be read, a failure at run
+     time; one line "hydrus-pivot: error: ..." on stderr, no run folder written.
+     An unexpected failure (a bug) also exits 1, with a traceback.
+  2  bad input: an unknown command or flag, a missing value, a value of the
+     wrong type, not finite or out of range (--mu nan, --seed -5, --mu lots),
+     invalid parameters (from a flag or a parameter file), a run folder that
+     cannot be used (--out holding files without --overwrite, --out ., a
+     folder that cannot be created); checked before anything runs, the
+     offending flag or file named on stderr, nothing written
   3  pivot only: the mission ran but failed (aborted, the box not upright or the
      grasp lost); the report is printed and the run folder written
+  130  interrupted (Ctrl-C): one line "hydrus-pivot: interrupted" on stderr;
+     nothing of the run is left in the run folder
 """
+
+#: Parameter fields whose flag is not named after them (flag dest -> field).
+_FIELD_OF_FLAG = {"box_mass": "mass", "transform": "transform_to"}
+
+#: Sanity range of the box mass flag, kg.
+BOX_MASS_RANGE = (0.0, 100.0)
+#: Sanity range of the box-ground friction flag.
+MU_RANGE = (0.0, 10.0)
+#: Range of ``--n-links`` (the HYDRUS preset needs at least 3 links).
+N_LINKS_RANGE = (3, 16)
 
 
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     preset = _core.RobotParams.hydrus()
     g = p.add_argument_group("robot")
     g.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
-    g.add_argument(
+    add_number(
+        g,
         "--n-links",
-        type=int,
+        "links of the HYDRUS preset",
+        lo=N_LINKS_RANGE[0],
+        hi=N_LINKS_RANGE[1],
+        integer=True,
         default=preset.n_links,
-        help="links of the HYDRUS preset (default %(default)s)",
     )
     g.add_argument("--no-end-effectors", action="store_true", help="remove the two end effectors")
 
@@ -53,18 +78,46 @@ def _add_box_flags(p: argparse.ArgumentParser) -> None:
     paper = _core.BoxParams.paper()
     g = p.add_argument_group("box")
     g.add_argument("--box", metavar="PATH", help="box parameters (TOML); default: the paper's")
-    g.add_argument("--box-mass", type=float, help=f"box mass, kg (default {paper.mass})")
-    g.add_argument("--mu", type=float, help=f"box-ground friction coefficient (default {paper.mu})")
-
-
-def _add_seed_flag(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--seed", type=int, default=_core.SimParams().seed, help="noise seed (default %(default)s)"
+    add_number(
+        g,
+        "--box-mass",
+        "box mass",
+        unit="kg",
+        lo=BOX_MASS_RANGE[0],
+        hi=BOX_MASS_RANGE[1],
+        lo_open=True,
+        default_text=f"the box's, the paper's {paper.mass}",
+    )
+    add_number(
+        g,
+        "--mu",
+        "box-ground friction coefficient, dimensionless",
+        lo=MU_RANGE[0],
+        hi=MU_RANGE[1],
+        default_text=f"the box's, the paper's {paper.mu}",
     )
 
 
-def _add_out_flag(p: argparse.ArgumentParser, command: str) -> None:
-    p.add_argument("--out", metavar="DIR", help=f"run folder (default runs/{command}-<time>)")
+def _add_seed_flag(p: argparse.ArgumentParser) -> None:
+    add_number(
+        p, "--seed", "noise seed", lo=0, hi=2**64 - 1, integer=True, default=_core.SimParams().seed
+    )
+
+
+def _add_out_flags(p: argparse.ArgumentParser, command: str) -> None:
+    g = p.add_argument_group("output")
+    g.add_argument(
+        "--out",
+        metavar="DIR",
+        help=f"run folder (default runs/{command}-<time>-<pid>); refused if it holds files, "
+        "unless --overwrite",
+    )
+    g.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="write into an existing --out that holds files: replace the files this command "
+        "writes, keep every other file",
+    )
 
 
 def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
@@ -99,13 +152,14 @@ def _context(args: argparse.Namespace, command: Command[Any]) -> Context:
         box=_box_from_args(args),
         seed=getattr(args, "seed", _core.SimParams().seed),
         out=Path(out) if out else default_run_dir(command.name),
+        overwrite=getattr(args, "overwrite", False),
     )
 
 
 def print_report(report: Report) -> None:
-    """Prints a command's report: JSON, or the title, the aligned rows and the notes."""
+    """Prints a command's report: strict JSON, or the title, the aligned rows and the notes."""
     if report.json is not None:
-        print(json.dumps(report.json, indent=2))
+        print(json.dumps(json_safe(report.json), indent=2, allow_nan=False))
         return
     print(report.title)
     width = report.label_width or max(len(label) for label, _ in report.rows) + 2
@@ -113,6 +167,10 @@ def print_report(report: Report) -> None:
         print(f"  {label.ljust(width)}{value}")
     for line in report.notes:
         print(line)
+
+
+def _description(command: Command[Any]) -> str:
+    return textwrap.fill(command.description or command.help, 88)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,35 +184,85 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_core.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in registry():
-        p = sub.add_parser(command.name, help=command.help, description=command.help)
+        p = sub.add_parser(
+            command.name,
+            help=command.help,
+            description=_description(command),
+            epilog=EXIT_CODES,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         command.add_arguments(p)
         if Flags.SEED in command.flags:
             _add_seed_flag(p)
         if Flags.OUT in command.flags:
-            _add_out_flag(p, command.name)
+            _add_out_flags(p, command.name)
         if Flags.ROBOT in command.flags:
             _add_robot_flags(p)
         if Flags.BOX in command.flags:
             _add_box_flags(p)
-        p.set_defaults(command_spec=command)
+        p.set_defaults(command_spec=command, command_parser=p)
     return parser
+
+
+def _naming_the_flag(message: str, parser: argparse.ArgumentParser, argv: Sequence[str]) -> str:
+    """``message`` prefixed with the flag given on the command line whose field it names.
+
+    Parameter errors name the field (``invalid `n_links` = 2: ...``); the user typed a flag.
+    """
+    fields = re.findall(r"`([^`]+)`", message)
+    if not fields:
+        return message
+    field = re.sub(r"\[\d+\]$", "", fields[0].rsplit(".", 1)[-1])
+    for action in parser._actions:
+        if field not in (action.dest, _FIELD_OF_FLAG.get(action.dest)):
+            continue
+        for option in action.option_strings:
+            if any(tok == option or tok.startswith(option + "=") for tok in argv):
+                return f"{option}: {message}"
+    return message
+
+
+def _run(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(argv)
+    command: Command[Any] = args.command_spec
+    try:
+        ctx = _context(args, command)
+        if Flags.OUT in command.flags:
+            check_out_dir(ctx.out, overwrite=ctx.overwrite)
+        report = command.summary(command.run(args, ctx), args, ctx)
+    except OutputError as e:
+        print(f"hydrus-pivot: error: {e}", file=sys.stderr)
+        return 2
+    except InvalidParamsError as e:
+        message = _naming_the_flag(str(e), args.command_parser, argv)
+        print(f"hydrus-pivot: error: {message}", file=sys.stderr)
+        return 2
+    except (HydrusError, OSError) as e:
+        print(f"hydrus-pivot: error: {e}", file=sys.stderr)
+        return 1
+    print_report(report)
+    sys.stdout.flush()
+    return report.exit_code
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hydrus-pivot``; returns the exit code (:data:`EXIT_CODES`).
 
-    Bad command lines exit through argparse (``SystemExit(2)``).
+    Bad command lines exit through argparse (``SystemExit(2)``). Ctrl-C prints one line and
+    returns 130; a closed standard output (``hydrus-pivot model | head -1``) ends quietly.
     """
-    args = build_parser().parse_args(argv)
-    command: Command[Any] = args.command_spec
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        ctx = _context(args, command)
-        report = command.summary(command.run(args, ctx), args, ctx)
-    except (HydrusError, OSError) as e:
-        print(f"hydrus-pivot: error: {e}", file=sys.stderr)
-        return 1
-    print_report(report)
-    return report.exit_code
+        return _run(argv)
+    except KeyboardInterrupt:
+        print("hydrus-pivot: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head -1`): not an error. Point stdout at /dev/null so
+        # that the interpreter's final flush does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

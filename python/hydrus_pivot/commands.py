@@ -16,6 +16,7 @@ import enum
 import importlib
 import inspect
 import json
+import math
 import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,8 +36,11 @@ __all__ = [
     "Context",
     "Flags",
     "Report",
+    "add_number",
     "default_of",
     "fmt_array",
+    "json_safe",
+    "number",
     "registry",
     "write_json",
 ]
@@ -53,7 +57,7 @@ class Flags(enum.Flag):
     BOX = enum.auto()
     #: ``--seed N``: the noise seed.
     SEED = enum.auto()
-    #: ``--out DIR``: the run folder.
+    #: ``--out DIR`` and ``--overwrite``: the run folder.
     OUT = enum.auto()
 
 
@@ -65,13 +69,17 @@ class Context:
         robot: The robot (``--robot`` / ``--n-links`` / ``--no-end-effectors``).
         box: The box (``--box`` / ``--box-mass`` / ``--mu``).
         seed: The noise seed (``--seed``).
-        out: The run folder (``--out``, default ``runs/<command>-<time>``).
+        out: The run folder (``--out``, default ``runs/<command>-<time>-<pid>``), checked
+            before the run (:func:`~hydrus_pivot.rundir.check_out_dir`).
+        overwrite: ``--overwrite``: write into an existing non-empty ``out``, replacing only
+            the files the command writes.
     """
 
     robot: _core.RobotParams
     box: _core.BoxParams
     seed: int
     out: Path
+    overwrite: bool = False
 
 
 @dataclass
@@ -102,6 +110,8 @@ class Command(Generic[R]):
     Attributes:
         name: The subcommand (and the prefix of its default run folder).
         help: One line for ``hydrus-pivot --help``.
+        description: What ``hydrus-pivot <name> --help`` prints above the flags: what the
+            command does and the files it writes.
         flags: The shared flag groups it takes.
         add_arguments: Adds its own flags to its subparser.
         run: Runs it from the parsed arguments and the context; writes the run folder.
@@ -114,6 +124,7 @@ class Command(Generic[R]):
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace, Context], R]
     summary: Callable[[R, argparse.Namespace, Context], Report]
+    description: str = ""
 
 
 def default_of(fn: Callable[..., Any], name: str) -> Any:
@@ -121,14 +132,119 @@ def default_of(fn: Callable[..., Any], name: str) -> Any:
     return inspect.signature(fn).parameters[name].default
 
 
+def _bound(x: float) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
+def number(
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    integer: bool = False,
+) -> Callable[[str], float]:
+    """An argparse ``type=``: a finite number (an integer with ``integer``) in [lo, hi].
+
+    ``lo_open`` makes the lower bound exclusive (``lo < x``). NaN, inf, a value out of range and
+    text that is no number are refused at parse time: argparse prints the flag, the value and
+    the rule, and exits 2.
+    """
+    rule = _range_text(lo, hi, lo_open=lo_open)
+
+    def parse(text: str) -> float:
+        try:
+            value: float = int(text) if integer else float(text)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind} ({rule})") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not finite ({rule})")
+        low_ok = lo is None or (value > lo if lo_open else value >= lo)
+        if not low_ok or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range ({rule})")
+        return value
+
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def _range_text(lo: float | None, hi: float | None, *, lo_open: bool = False) -> str:
+    """``"0 < x <= 10"``, ``"x >= 0"``, ...: the rule of :func:`number`, for the help."""
+    low = "" if lo is None else f"{_bound(lo)} {'<' if lo_open else '<='} "
+    high = "" if hi is None else f" <= {_bound(hi)}"
+    if not low and not high:
+        return "finite"
+    return f"{low}x{high}"
+
+
+def add_number(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup,
+    flag: str,
+    help: str,
+    *,
+    unit: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    integer: bool = False,
+    fn: Callable[..., Any] | None = None,
+    param: str | None = None,
+    default: Any = None,
+    default_text: str | None = None,
+    nargs: str | None = None,
+    metavar: str | None = None,
+) -> None:
+    """Adds a numeric flag whose help ends in its unit, its default and its range.
+
+    The default is ``fn``'s default for the parameter named like the flag (``--step-deg`` ->
+    ``step_deg``, or ``param``) when ``fn`` is given, else ``default``; ``default_text`` says it
+    in words where the value is not a number (e.g. "the box's"). The help reads
+    ``"<help>, <unit> (default X; lo <= x <= hi)"``.
+    """
+    if fn is not None:
+        default = default_of(fn, param or flag.lstrip("-").replace("-", "_"))
+    shown = default_text if default_text is not None else "%(default)s"
+    unit_text = f", {unit}" if unit else ""
+    rule = _range_text(lo, hi, lo_open=lo_open)
+    p.add_argument(
+        flag,
+        type=number(lo, hi, lo_open=lo_open, integer=integer),
+        default=default,
+        nargs=nargs,
+        metavar=metavar or ("N" if integer else "X"),
+        help=f"{help}{unit_text} (default {shown}; {rule})",
+    )
+
+
 def fmt_array(values: Any, digits: int = 4) -> str:
     """An array printed with ``digits`` decimals, small values as 0."""
     return np.array2string(np.asarray(values, dtype=float), precision=digits, suppress_small=True)
 
 
+def json_safe(data: Any) -> Any:
+    """``data`` with every non-finite float (NaN, ±inf) replaced by None, numpy scalars and
+    arrays as Python numbers and lists: what strict JSON (RFC 8259) can hold.
+
+    Where a metric can be non-finite, its documentation says what ``null`` means.
+    """
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [json_safe(v) for v in data]
+    if isinstance(data, np.ndarray):
+        return json_safe(data.tolist())
+    if isinstance(data, (bool, np.bool_)):
+        return bool(data)
+    if isinstance(data, (int, np.integer)):
+        return int(data)
+    if isinstance(data, (float, np.floating)):
+        return float(data) if math.isfinite(data) else None
+    return data
+
+
 def write_json(path: Path, data: Any) -> None:
-    """``data`` as indented JSON (NaN allowed) with a final newline."""
-    path.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
+    """``data`` as strict, indented JSON with a final newline (non-finite numbers as null)."""
+    path.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
 def registry() -> list[Command[Any]]:
@@ -147,16 +263,23 @@ def registry() -> list[Command[Any]]:
 
 # --- model -------------------------------------------------------------------------------------
 
+#: Joint angles are given in radians within one turn either way (the joint limits are tighter).
+JOINT_RANGE = (-2 * math.pi, 2 * math.pi)
+
 
 def _model_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    add_number(
+        p,
         "--q",
-        type=float,
+        "joint angles, one per joint",
+        unit="rad",
+        lo=JOINT_RANGE[0],
+        hi=JOINT_RANGE[1],
         nargs="+",
         metavar="RAD",
-        help="joint angles, rad (default: the robot's default shape, 2π/n each, clamped)",
+        default_text="the robot's default shape, 2π/n each, clamped",
     )
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--json", action="store_true", help="print strict JSON instead of a table")
 
 
 def _model_run(args: argparse.Namespace, ctx: Context) -> _core.Configuration:
@@ -212,7 +335,36 @@ MODEL: Command[_core.Configuration] = Command(
     _model_arguments,
     _model_run,
     _model_summary,
+    description=(
+        "The robot model at one joint configuration: total mass, CoG and inertia, the hover "
+        "thrust of each rotor (eq. 3), the control authority, the fc metrics, the joint torques "
+        "and whether it can hover. Prints a table (or JSON with --json); writes no files."
+    ),
 )
+
+
+# --- shared by plan, optimize and pivot --------------------------------------------------------
+
+
+def squeeze_safety_default() -> float:
+    """The squeeze safety factor the pivot mission uses, the default of every command's
+    ``--squeeze-safety`` (one answer: ``plan`` and ``optimize`` plan what ``pivot`` flies)."""
+    from .experiments import pivot
+
+    return float(default_of(pivot.run, "squeeze_safety"))
+
+
+def add_squeeze_safety(p: argparse.ArgumentParser) -> None:
+    """``--squeeze-safety``: the factor of the planned squeeze over |f_R| / (2 μ_ee)."""
+    add_number(
+        p,
+        "--squeeze-safety",
+        "safety factor of each end effector's squeeze over |f_R| / (2 μ_ee), dimensionless; "
+        "the default is the pivot mission's",
+        lo=1.0,
+        hi=100.0,
+        default=squeeze_safety_default(),
+    )
 
 
 # --- plan --------------------------------------------------------------------------------------
@@ -221,18 +373,24 @@ MODEL: Command[_core.Configuration] = Command(
 def _plan_arguments(p: argparse.ArgumentParser) -> None:
     from .planning import plan_pivot
 
-    p.add_argument(
+    add_number(
+        p,
         "--step-deg",
-        type=float,
-        default=default_of(plan_pivot, "step_deg"),
-        help="angle step, deg (must divide 90; default %(default)s)",
+        "angle step (must divide 90)",
+        unit="deg",
+        lo=0,
+        hi=90,
+        lo_open=True,
+        fn=plan_pivot,
     )
     p.add_argument(
         "--warm-start",
         choices=["zero", "solve"],
         default=default_of(plan_pivot, "warm_start"),
-        help="first-step reference (default %(default)s)",
+        help="first-step reference force: zero (as Alg. 1 writes) or the single-step optimum "
+        "(default %(default)s)",
     )
+    add_squeeze_safety(p)
 
 
 def _plan_run(args: argparse.Namespace, ctx: Context) -> PivotPlan:
@@ -240,8 +398,14 @@ def _plan_run(args: argparse.Namespace, ctx: Context) -> PivotPlan:
     from .plots import plot_plan
     from .rundir import run_dir
 
-    plan = plan_pivot(ctx.box, robot=ctx.robot, step_deg=args.step_deg, warm_start=args.warm_start)
-    with run_dir(ctx.out) as tmp:
+    plan = plan_pivot(
+        ctx.box,
+        robot=ctx.robot,
+        step_deg=args.step_deg,
+        warm_start=args.warm_start,
+        squeeze_safety=args.squeeze_safety,
+    )
+    with run_dir(ctx.out, overwrite=ctx.overwrite) as tmp:
         plan.to_npz(tmp / "plan.npz")
         write_json(tmp / "plan.json", {"inputs": plan.inputs, "summary": plan.summary()})
         plot_plan(plan, tmp / "plan.png")
@@ -273,10 +437,16 @@ def _plan_summary(plan: PivotPlan, args: argparse.Namespace, ctx: Context) -> Re
 PLAN: Command[PivotPlan] = Command(
     "plan",
     "the sequential grasp-force plan over the pivot (Sec. V)",
-    Flags.BOX | Flags.OUT,
+    Flags.ROBOT | Flags.BOX | Flags.OUT,
     _plan_arguments,
     _plan_run,
     _plan_summary,
+    description=(
+        "The sequential grasp-force QP over the pivot (Sec. V, Alg. 1): the force of the end "
+        "effectors on the box and the ground's force at every box angle from 0 to 90 deg, for "
+        "the robot that grasps it. Writes plan.npz (every array and the inputs), plan.json "
+        "(the inputs and the summary: peak forces, margins) and plan.png."
+    ),
 )
 
 
@@ -284,24 +454,37 @@ PLAN: Command[PivotPlan] = Command(
 
 
 def _optimize_arguments(p: argparse.ArgumentParser) -> None:
+    from .experiments import pivot
     from .grasp import optimize_grasp
 
     p.add_argument("--asymmetric", action="store_true", help="search asymmetric configurations too")
-    p.add_argument(
+    add_number(
+        p,
         "--resolution-deg",
-        type=float,
-        default=default_of(optimize_grasp, "resolution_deg"),
-        help="grid step of the free joints, deg (default %(default)s)",
+        "grid step of the free joints",
+        unit="deg",
+        lo=0,
+        hi=90,
+        lo_open=True,
+        fn=optimize_grasp,
     )
-    p.add_argument(
+    add_number(
+        p,
         "--thrust-margin",
-        type=float,
-        default=default_of(optimize_grasp, "thrust_margin"),
-        help="thrust margin, N (default %(default)s)",
+        "every rotor this far inside its thrust limits",
+        unit="N",
+        lo=0,
+        hi=100,
+        fn=optimize_grasp,
     )
     p.add_argument(
-        "--every-step", action="store_true", help="score every plan step, not only the worst"
+        "--load-case",
+        choices=["all", "worst"],
+        default=pivot.GRASP_LOAD_CASE,
+        help="feasible at every plan step (all, as the pivot mission asks) or only under the "
+        "largest |f_R| (worst) (default %(default)s)",
     )
+    add_squeeze_safety(p)
 
 
 def _optimize_run(args: argparse.Namespace, ctx: Context) -> GraspResult:
@@ -310,7 +493,7 @@ def _optimize_run(args: argparse.Namespace, ctx: Context) -> GraspResult:
     from .plots import plot_grasp
     from .rundir import run_dir
 
-    plan = plan_pivot(ctx.box, robot=ctx.robot)
+    plan = plan_pivot(ctx.box, robot=ctx.robot, squeeze_safety=args.squeeze_safety)
     result = optimize_grasp(
         ctx.robot,
         ctx.box,
@@ -318,12 +501,29 @@ def _optimize_run(args: argparse.Namespace, ctx: Context) -> GraspResult:
         symmetric=not args.asymmetric,
         resolution_deg=args.resolution_deg,
         thrust_margin=args.thrust_margin,
-        load_case="all" if args.every_step else "worst",
+        load_case=args.load_case,
     )
-    with run_dir(ctx.out) as tmp:
-        write_json(tmp / "grasp.json", {"inputs": result.inputs, **result.summary()})
+    with run_dir(ctx.out, overwrite=ctx.overwrite) as tmp:
+        write_json(tmp / "grasp.json", grasp_json(result, ctx.robot))
         plot_grasp(result, tmp / "grasp.png")
     return result
+
+
+def grasp_json(result: GraspResult, robot: _core.RobotParams) -> dict[str, Any]:
+    """What ``grasp.json`` holds: the inputs, the optimizer's summary and the bare robot's hover
+    thrust in the chosen shape.
+
+    Two hover thrusts, named apart: ``bare_hover_thrust_n`` is the robot alone in the chosen
+    shape (no box); ``best.loaded_hover_thrust_n`` is the robot carrying its grasp force at the
+    plan step ``best.load_angle_deg`` (also under ``best.hover_thrust_n``, the same values).
+    """
+    return {
+        "inputs": result.inputs,
+        "q_rad": result.q_best.tolist(),
+        "q_deg": result.q_best_deg.tolist(),
+        "bare_hover_thrust_n": _core.RobotModel(robot).at(result.q_best).hover_thrust.tolist(),
+        **result.summary(),
+    }
 
 
 def _optimize_summary(result: GraspResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -336,7 +536,11 @@ def _optimize_summary(result: GraspResult, args: argparse.Namespace, ctx: Contex
         f"{len(result)} candidates ({summary['counts']['feasible']} feasible)",
         [
             ("best q", f"{fmt_array(b['q_deg'], 2)} deg"),
-            ("hover thrust", f"{fmt_array(b['hover_thrust_n'], 3)} N"),
+            (
+                "hover thrust",
+                f"{fmt_array(b['loaded_hover_thrust_n'], 3)} N "
+                f"(loaded, at {b['load_angle_deg']:.0f} deg)",
+            ),
             ("joint torque", f"{fmt_array(b['joint_torque_nm'], 3)} N m"),
             ("authority", f"{fmt_array(b['authority_nm'], 3)} N m (roll, pitch, yaw)"),
             (
@@ -358,4 +562,12 @@ OPTIMIZE: Command[GraspResult] = Command(
     _optimize_arguments,
     _optimize_run,
     _optimize_summary,
+    description=(
+        "The grasp configuration optimizer (Sec. IV): on a grid of joint angles whose end "
+        "effectors touch the box's sides, the feasible shape with the best score J (thrust "
+        "variance, control authority, joint torques) under the force plan. With the defaults "
+        "it answers the configuration `hydrus-pivot pivot` flies. Writes grasp.json (the best "
+        "candidate, the counts per infeasibility reason, the scales, the inputs) and grasp.png "
+        "(the score landscape)."
+    ),
 )

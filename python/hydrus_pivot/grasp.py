@@ -125,7 +125,13 @@ class GraspResult:
         return out
 
     def best(self) -> dict[str, Any]:
-        """The best candidate's values (JSON-ready): q, thrusts, torques, each term."""
+        """The best candidate's values (JSON-ready): q, thrusts, torques, each term.
+
+        The thrusts, torques and authority are under the load of the plan step at
+        ``load_angle_deg`` (the robot carrying its grasp force on the box):
+        ``loaded_hover_thrust_n`` (also ``hover_thrust_n``, the same values) is not the bare
+        robot's hover thrust in that shape (``RobotModel(robot).at(q_rad).hover_thrust``).
+        """
         c, k = self.candidates, self.best_index
         w = self.inputs.get("weights", asdict(GraspWeights()))
         return {
@@ -139,6 +145,7 @@ class GraspResult:
                 "sum": w["torque_sum"] * float(c["term_sum"][k]),
                 "tau": w["torque_var"] * float(c["term_tau"][k]),
             },
+            "loaded_hover_thrust_n": c["hover_thrust"][k].tolist(),
             "hover_thrust_n": c["hover_thrust"][k].tolist(),
             "thrust_variance_n2": float(c["thrust_variance"][k]),
             "authority_nm": c["authority"][k].tolist(),

@@ -131,7 +131,11 @@ class PivotPlan:
         return len(self.core)
 
     def summary(self) -> dict[str, float]:
-        """Peak forces, the minimum margin and where the profile turns (JSON-ready)."""
+        """Peak forces, the minimum margin and where the profile turns (JSON-ready).
+
+        ``com_over_pivot_angle_deg`` is NaN (``null`` in ``plan.json``) when the box's centre of
+        mass never passes over the pivot edge within the plan.
+        """
         mg = float(self.inputs["box"]["mass"]) * float(self.inputs["gravity"])
         norm = np.hypot(self.grasp_force[:, 0], self.grasp_force[:, 1])
         k_peak = int(np.argmax(norm))
@@ -163,7 +167,7 @@ class PivotPlan:
             Path(path),
             **arrays,
             status=np.array(self.status),
-            inputs=np.array(json.dumps(self.inputs)),
+            inputs=np.array(json.dumps(self.inputs, allow_nan=False)),
         )
 
     @classmethod

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..commands import Command, Context, Flags, Report, default_of
+from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 from .common import RunResult, grasp_shape, hover_start, max_tilt_deg
 
@@ -194,17 +194,21 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    add_number(
+        p,
         "--force",
-        type=float,
-        default=default_of(run, "force"),
-        help="push, N (default %(default)s)",
+        "the human's push on the bar, each way",
+        unit="N",
+        lo=0,
+        hi=100,
+        lo_open=True,
+        fn=run,
     )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     result = run(ctx.robot, seed=ctx.seed, force=args.force)
-    result.save(ctx.out)
+    result.save(ctx.out, overwrite=ctx.overwrite)
     return result
 
 
@@ -241,4 +245,11 @@ COMMAND: Command[RunResult] = Command(
     _arguments,
     _run,
     _summary,
+    description=(
+        "Experiment B (Sec. VII-B): the robot hovers holding a light bar; a scripted human "
+        "pushes it along +x for 3 s at 2 s, then along -x at 9 s; once with admittance control "
+        "(K_x = 0) and once with position control only. Writes metrics.json (per mode the "
+        "steady velocity against f/D, m/s; how far it moved, returned and ends from its start, "
+        "m; max tilt, deg), trajectory.npz and admittance.png."
+    ),
 )

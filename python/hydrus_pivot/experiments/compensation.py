@@ -6,7 +6,8 @@ go. The run is done twice: with compensation the controller is told the bar's we
 effectors at the event (as the force planner would tell it a contact force), without it only the
 integrators react. Metrics per mode: the largest position deviation in the ``window`` after each
 event (``drift_attach_m``, ``drift_release_m``), the settling time into a 1 cm band
-(``settle_attach_s``, ``settle_release_s``) and the largest tilt; plus the drift ratios.
+(``settle_attach_s``, ``settle_release_s``; inf in the metrics, ``null`` in ``metrics.json``:
+never settled within the window) and the largest tilt; plus the drift ratios.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..commands import Command, Context, Flags, Report, default_of
+from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 from .common import RunResult, hover_start, max_tilt_deg, settle_time
 
@@ -150,17 +151,21 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    add_number(
+        p,
         "--payload-mass",
-        type=float,
-        default=default_of(run, "payload_mass"),
-        help="bar mass, kg (default %(default)s)",
+        "mass of the bar grasped in flight",
+        unit="kg",
+        lo=0,
+        hi=10,
+        lo_open=True,
+        fn=run,
     )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     result = run(ctx.robot, seed=ctx.seed, payload_mass=args.payload_mass)
-    result.save(ctx.out)
+    result.save(ctx.out, overwrite=ctx.overwrite)
     return result
 
 
@@ -198,4 +203,11 @@ COMMAND: Command[RunResult] = Command(
     _arguments,
     _run,
     _summary,
+    description=(
+        "Experiment A (Sec. VII-A): the robot hovers, a bar is grasped between its end "
+        "effectors at 5 s and released at 15 s, once with contact-wrench compensation and once "
+        "without. Writes metrics.json (per mode the drift after each event, m, and the settling "
+        "time into 1 cm, s, null if it never settled; the drift ratios), trajectory.npz and "
+        "compensation.png."
+    ),
 )

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..commands import Command, Context, Flags, Report, default_of
+from ..commands import JOINT_RANGE, Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 from .common import RunResult, hover_start, max_tilt_deg
 
@@ -108,25 +108,39 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    lo, hi = JOINT_RANGE
+    add_number(
+        p,
         "--q",
-        type=float,
+        "joint angles to hover in, one per joint",
+        unit="rad",
+        lo=lo,
+        hi=hi,
         nargs="+",
         metavar="RAD",
-        help="joint angles, rad (default: the robot's default shape)",
+        default_text="the robot's default shape",
     )
-    p.add_argument("--transform", type=float, nargs="+", metavar="RAD", help="shape to morph to")
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=default_of(run, "duration"),
-        help="seconds (default %(default)s)",
+    add_number(
+        p,
+        "--transform",
+        "joint angles to morph to in flight, one per joint",
+        unit="rad",
+        lo=lo,
+        hi=hi,
+        nargs="+",
+        metavar="RAD",
+        default_text="none: no transformation",
     )
-    p.add_argument(
+    add_number(p, "--duration", "simulated time", unit="s", lo=0, hi=3600, lo_open=True, fn=run)
+    add_number(
+        p,
         "--height",
-        type=float,
-        default=default_of(run, "height"),
-        help="hover height, m (default %(default)s)",
+        "hover height of the root frame",
+        unit="m",
+        lo=0,
+        hi=100,
+        lo_open=True,
+        fn=run,
     )
 
 
@@ -139,7 +153,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         transform_to=args.transform,
         seed=ctx.seed,
     )
-    result.save(ctx.out)
+    result.save(ctx.out, overwrite=ctx.overwrite)
     return result
 
 
@@ -166,4 +180,10 @@ COMMAND: Command[RunResult] = Command(
     _arguments,
     _run,
     _summary,
+    description=(
+        "Hover at a height with the shape-aware LQI, optionally morphing to another shape in "
+        "flight (--transform, from 2 s over 5 s). Writes metrics.json (position RMS and max "
+        "error after the first second, m; max tilt, deg; saturated samples), trajectory.npz "
+        "and hover.png."
+    ),
 )

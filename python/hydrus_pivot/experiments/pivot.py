@@ -11,40 +11,65 @@ Metrics: ``success`` (the mission completed, the box ends at ≥ 88°, the grasp
 pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoting),
 ``pivot_slip_m`` (travel of the pivot edge on the ground until the release), ``grasp_slip_m``
 (travel of the grasp point on the box), ``grasp_lost``, ``max_thrust_n``, ``min_thrust_n``
-(after the ground phase), ``saturated``, ``max_tilt_deg``, ``phase_times_s``,
-``sim_duration_s``, ``wall_time_s``, ``real_time_factor``, ``seed`` and the inputs.
+(after the ground phase), ``saturated``, ``max_tilt_deg``, ``takeoff_drift_m`` /
+``release_drift_m`` (largest distance from the position target during take-off and hover / the
+release), ``phase_times_s``, ``sim_duration_s``, ``wall_time_s``, ``real_time_factor``, ``seed``
+and the inputs.
+
+A metric of a phase the mission never reached has no value: NaN in :attr:`RunResult.metrics`,
+``null`` in ``metrics.json``. ``max_force_error_n``, ``rms_force_error_n`` and
+``max_theta_error_deg`` are null when the mission ended (aborted) before the pivot,
+``takeoff_drift_m`` before the take-off and ``release_drift_m`` before the release;
+``pivot_slip_m`` and ``grasp_slip_m`` when it aborted at its first sample, ``max_thrust_n`` and
+``min_thrust_n`` when it never left the ground.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
+import sys
 import time
-from typing import Any
+import warnings
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
 from .. import _core
-from ..commands import Command, Context, Flags, Report, default_of, fmt_array
+from ..commands import (
+    Command,
+    Context,
+    Flags,
+    Report,
+    add_number,
+    fmt_array,
+    grasp_json,
+    write_json,
+)
 from ..geometry import grasp_placement, rotate
 from ..grasp import GraspResult, optimize_grasp
 from ..planning import PivotPlan, plan_pivot
 from .common import GraspSummary, RunResult, in_phases, max_tilt_deg, phase_index
 
-__all__ = ["COMMAND", "run", "sweep"]
+__all__ = ["COMMAND", "GRASP_LOAD_CASE", "run", "stream_to_viewer", "sweep"]
+
+#: The plan steps the mission's grasp must carry: every one (``hydrus-pivot optimize`` defaults
+#: to the same, so that it answers the configuration the mission flies).
+GRASP_LOAD_CASE: Literal["all", "worst"] = "all"
 
 
 def _choose_grasp(
     robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
 ) -> tuple[GraspResult, GraspSummary]:
     """The grasp optimizer's configuration (Sec. IV), feasible at every step of the plan."""
-    result = optimize_grasp(robot, box, plan, load_case="all")
+    result = optimize_grasp(robot, box, plan, load_case=GRASP_LOAD_CASE)
     q = result.q_best
     model = _core.RobotModel(robot)
     return result, {
         "q": q,
         "q_deg": np.degrees(q).tolist(),
-        "hover_thrust_n": model.at(q).hover_thrust.tolist(),
+        "bare_hover_thrust_n": model.at(q).hover_thrust.tolist(),
         "method": "optimize_grasp (symmetric, 0.5 deg grid, every plan step)",
         "optimizer": result.summary(),
     }
@@ -93,7 +118,9 @@ def run(
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (seed, downwash and noise arguments override).
         flight: Flight parameters (default ``FlightParams.contact()``; ``compensation`` set).
-        spawn: Stream the recording to a spawned Rerun viewer when saving.
+        spawn: Once :meth:`RunResult.save` has written the run (``run.rrd`` included), also
+            stream the recording to a spawned Rerun viewer; when no viewer can be reached this
+            is a ``RuntimeWarning``, the run folder is written all the same.
 
     Raises:
         InvalidParamsError: For bad inputs.
@@ -145,9 +172,7 @@ def run(
         plan.to_npz(path)
 
     def write_grasp(path: Any) -> None:
-        flat = {k: v for k, v in grasp.items() if k != "optimizer"}
-        data = {**flat, **grasp["optimizer"], "q": list(q)}
-        path.write_text(json.dumps(data, indent=2) + "\n")
+        write_json(path, {"method": grasp["method"], **grasp_json(grasp_result, robot)})
 
     def write_grasp_plot(path: Any) -> None:
         from ..plots import plot_grasp
@@ -165,7 +190,7 @@ def run(
     def write_rrd(path: Any) -> None:
         from ..recording import record_pivot
 
-        record_pivot(path, arrays, robot.to_dict(), box.to_dict(), plan.grasp_point, spawn=spawn)
+        record_pivot(path, arrays, robot.to_dict(), box.to_dict(), plan.grasp_point)
 
     result.artifacts.update(
         {
@@ -176,7 +201,48 @@ def run(
             "run.rrd": write_rrd,
         }
     )
+    if spawn:
+
+        def stream(out: Path) -> None:
+            problem = stream_to_viewer(result)
+            if problem is not None:
+                warnings.warn(
+                    f"not streamed to a viewer ({problem}); open {out / 'run.rrd'} instead",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+
+        result.after_save.append(stream)
     return result
+
+
+def stream_to_viewer(result: RunResult) -> str | None:
+    """Streams a pivot run's recording to a spawned Rerun viewer.
+
+    Returns:
+        None when streamed, else why not, in one line (no display, no viewer executable, the
+        viewer not reachable). Nothing is raised: the run is saved before this is tried.
+    """
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return "no display: neither DISPLAY nor WAYLAND_DISPLAY is set"
+    from ..recording import record_pivot
+
+    assert result.plan is not None  # a pivot run always has its plan
+    try:
+        record_pivot(
+            None,
+            result.trajectories["mission"],
+            result.inputs["robot"],
+            result.inputs["box"],
+            result.plan.grasp_point,
+            spawn=True,
+        )
+    except Exception as e:  # the viewer is optional: any failure to reach it is a warning
+        lines = str(e).strip().splitlines()
+        return lines[0] if lines else type(e).__name__
+    return None
 
 
 def _metrics(
@@ -195,6 +261,7 @@ def _metrics(
         traj["box_quaternion"], np.broadcast_to(-half, (len(t), 3))
     )
     slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
+    nan = float("nan")
     ee = robot.to_dict()["end_effector"]
     ll = robot.link_length
     n = robot.n_links
@@ -210,7 +277,8 @@ def _metrics(
     qb = traj["box_quaternion"]
     inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
     in_box = rotate(inv, mid - traj["box_position"])
-    grasp_slip = float(np.linalg.norm((in_box - in_box[0])[before_release], axis=1).max())
+    moved = np.linalg.norm((in_box - in_box[0])[before_release], axis=1)
+    grasp_slip = float(moved.max()) if moved.size else nan
     thrust = traj["thrust"][flying]
     target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
     deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
@@ -233,11 +301,11 @@ def _metrics(
         "max_force_error_n": float(np.nanmax(err)) if err.size else float("nan"),
         "rms_force_error_n": float(np.sqrt(np.nanmean(err**2))) if err.size else float("nan"),
         "max_theta_error_deg": float(th_err.max()) if th_err.size else float("nan"),
-        "pivot_slip_m": float(slip.max()),
+        "pivot_slip_m": float(slip.max()) if slip.size else nan,
         "grasp_slip_m": grasp_slip,
         "grasp_lost": bool(grasp_lost),
-        "max_thrust_n": float(thrust.max()),
-        "min_thrust_n": float(thrust.min()),
+        "max_thrust_n": float(thrust.max()) if thrust.size else nan,
+        "min_thrust_n": float(thrust.min()) if thrust.size else nan,
         "saturated": bool(
             (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
         ),
@@ -262,18 +330,28 @@ def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str,
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    from ..commands import add_squeeze_safety
+
+    add_number(
+        p,
         "--downwash-gain",
-        type=float,
-        default=default_of(run, "downwash_gain"),
-        help="rotor downwash on the box (default %(default)s)",
+        "scale of the rotor downwash force on the box (0 off, 1 the model's), dimensionless",
+        lo=0,
+        hi=10,
+        fn=run,
     )
+    add_squeeze_safety(p)
     p.add_argument("--no-noise", action="store_true", help="ideal sensors")
     p.add_argument(
         "--no-compensation", action="store_true", help="ablation: no wrench compensation"
     )
     p.add_argument("--no-admittance", action="store_true", help="ablation: position control only")
-    p.add_argument("--spawn", action="store_true", help="stream the recording to a Rerun viewer")
+    p.add_argument(
+        "--spawn",
+        action="store_true",
+        help="after writing the run folder, also stream the recording to a spawned Rerun "
+        "viewer (no viewer: a one-line warning, the exit code unchanged)",
+    )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
@@ -285,9 +363,17 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         noise=not args.no_noise,
         compensation=not args.no_compensation,
         admittance=not args.no_admittance,
-        spawn=args.spawn,
+        squeeze_safety=args.squeeze_safety,
     )
-    result.save(ctx.out)
+    result.save(ctx.out, overwrite=ctx.overwrite)
+    if args.spawn:
+        problem = stream_to_viewer(result)
+        if problem is not None:
+            print(
+                f"hydrus-pivot: warning: not streamed to a viewer ({problem}); "
+                f"open {ctx.out / 'run.rrd'} instead",
+                file=sys.stderr,
+            )
     return result
 
 
@@ -338,4 +424,13 @@ COMMAND: Command[RunResult] = Command(
     _arguments,
     _run,
     _summary,
+    description=(
+        "The pivoting mission end to end (Sec. VII-C, Fig. 7): plans the grasp force, chooses "
+        "the grasp configuration (as `hydrus-pivot optimize` does with the same flags), then "
+        "flies it in the simulator: on the ground grasping the box lying flat, take-off, hover, "
+        "the pivot with admittance control, release, retreat. Writes metrics.json (success, "
+        "final box angle, force error, slips, thrust range, tilt, phase times; null where a "
+        "phase was never reached), run.rrd (the Rerun recording), pivot.png, trajectory.npz, "
+        "plan.npz, grasp.json and grasp.png. Exits 3 when the mission ran but failed."
+    ),
 )
