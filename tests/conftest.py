@@ -57,3 +57,47 @@ def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliRun]:
 def out_dir(tmp_path: Path) -> Path:
     """A run folder that does not exist yet, in a fresh temporary directory."""
     return tmp_path / "run"
+
+
+@dataclass(frozen=True)
+class CommandRuns:
+    """Every command that writes files, run once in-process with short settings."""
+
+    root: Path
+    #: Command name -> its run folder.
+    dirs: dict[str, Path]
+    #: Command name -> (exit code, stdout, stderr).
+    results: dict[str, CliRun]
+
+
+#: The command lines of :func:`command_runs` (short where the command allows it). The pivot
+#: runs with ``--spawn`` and no display: it must still write its folder, and warn.
+COMMAND_LINES: dict[str, list[str]] = {
+    "plan": ["plan"],
+    "optimize": ["optimize"],
+    "hover": ["hover", "--duration", "2"],
+    "compensation": ["compensation"],
+    "admittance": ["admittance"],
+    "pivot": ["pivot", "--spawn"],
+}
+
+
+@pytest.fixture(scope="session")
+def command_runs(tmp_path_factory: pytest.TempPathFactory) -> CommandRuns:
+    """Runs each command of :data:`COMMAND_LINES` once (session-wide: several tests read the
+    folders they write)."""
+    import contextlib
+    import io
+
+    root = tmp_path_factory.mktemp("commands")
+    dirs, results = {}, {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.delenv("DISPLAY", raising=False)
+        mp.delenv("WAYLAND_DISPLAY", raising=False)
+        for name, argv in COMMAND_LINES.items():
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = main([*argv, "--out", str(root / name)])
+            dirs[name] = root / name
+            results[name] = CliRun(code, out.getvalue(), err.getvalue())
+    return CommandRuns(root, dirs, results)

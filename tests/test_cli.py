@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import pkgutil
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -15,7 +17,7 @@ from pathlib import Path
 import pytest
 
 import hydrus_pivot as hp
-from conftest import CliRun
+from conftest import CliRun, CommandRuns
 from hydrus_pivot import experiments
 from hydrus_pivot.cli import EXIT_CODES, build_parser
 from hydrus_pivot.commands import Command, Flags, registry
@@ -50,14 +52,17 @@ def test_model_defaults_to_the_robots_default_shape(run_cli: RunCli) -> None:
     assert json.loads(r.out)["q_rad"] == hp.RobotParams.hydrus().default_shape()
 
 
-def test_the_module_runs_as_a_program_with_the_exit_code() -> None:
+def test_the_module_runs_as_a_program_with_the_exit_code(out_dir: Path) -> None:
+    # μ = 0: the ground would have to pull on the box, so there is no force plan (exit 1).
     out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "model", "--n-links", "2"],
+        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--mu", "0", "--out", str(out_dir)],
         capture_output=True,
         text=True,
         check=False,
     )
-    assert out.returncode == 1 and out.stderr.startswith("hydrus-pivot: error:")
+    assert out.returncode == 1, out.stderr
+    assert out.stderr.startswith("hydrus-pivot: error:") and len(out.stderr.splitlines()) == 1
+    assert not out_dir.exists()
 
 
 @pytest.mark.parametrize(
@@ -80,41 +85,105 @@ def test_bad_flag_value_names_itself(
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["model", "--n-links", "2"], "n_links"),
-        (["model", "--q", "1.0", "1.0"], "expected shape (3,)"),
-        (["pivot", "--mu", "-0.2"], "mu"),
+        (["model", "--q", "1.0", "1.0"], "--q: invalid `q`"),
+        (["hover", "--q", "1.0", "1.0"], "--q: invalid `q`"),
+        (["plan", "--step-deg", "7"], "--step-deg: "),
     ],
 )
-def test_invalid_params_exit_one_line(
+def test_invalid_params_exit_two_naming_the_flag(
     run_cli: RunCli, out_dir: Path, argv: list[str], message: str
 ) -> None:
-    r = run_cli(*argv, *(["--out", str(out_dir)] if argv[0] == "pivot" else []))
-    assert r.code == 1
+    # Values that pass the flag's own check but not the parameters' rules: the parameter
+    # layer's error, with the flag the user typed in front.
+    r = run_cli(*argv, *(["--out", str(out_dir)] if argv[0] != "model" else []))
+    assert r.code == 2, r.err
     lines = r.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:") and message in lines[0]
+    assert not out_dir.exists() and r.out == ""
+
+
+def test_a_bad_parameter_file_exits_two_naming_the_field(run_cli: RunCli, tmp_path: Path) -> None:
+    box = tmp_path / "box.toml"
+    box.write_text("mass = -1.0\n")
+    r = run_cli("plan", "--box", str(box), "--out", str(tmp_path / "run"))
+    assert r.code == 2, r.err
+    assert len(r.err.strip().splitlines()) == 1 and "mass" in r.err
+    assert not (tmp_path / "run").exists()
+
+
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    return build_parser()
+
+
+def _subparser(command: Command[object]) -> argparse.ArgumentParser:
+    sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
+    parser: argparse.ArgumentParser = sub.choices[command.name]
+    return parser
+
+
+def _numeric_flags() -> list[tuple[str, str, argparse.Action]]:
+    """(command, flag, action) of every numeric flag of every command."""
+    found = []
+    for command in registry():
+        for action in _subparser(command)._actions:
+            if getattr(action.type, "__name__", "") in ("number", "integer"):
+                found.append((command.name, action.option_strings[0], action))
+    return found
+
+
+#: The values every numeric flag must refuse, by case.
+BAD_VALUES = {"nan": "nan", "inf": "inf", "negative": "-1", "huge": "1e300", "type": "abc"}
+
+#: Cases where the value is legitimately allowed: (flag, case) -> why.
+ALLOWED = {
+    ("--q", "negative"): "a joint angle may be negative",
+    ("--transform", "negative"): "a joint angle may be negative",
+}
+
+
+def test_every_number_flag_is_checked_at_parse_time() -> None:
+    # A plain float/int type lets NaN, inf and any range through to the parameter layer.
+    for command in registry():
+        for action in _subparser(command)._actions:
+            assert action.type not in (float, int), (command.name, action.option_strings)
+    assert len(_numeric_flags()) >= 20
+
+
+@pytest.mark.parametrize("case", list(BAD_VALUES))
+@pytest.mark.parametrize(
+    ("command", "flag"), [(c, f) for c, f, _ in _numeric_flags()], ids=lambda x: str(x)
+)
+def test_bad_numbers_exit_two_naming_the_flag(
+    run_cli: RunCli, out_dir: Path, command: str, flag: str, case: str
+) -> None:
+    if (flag, case) in ALLOWED:
+        pytest.skip(ALLOWED[flag, case])
+    value = BAD_VALUES[case]
+    r = run_cli(
+        command, f"{flag}={value}", *(["--out", str(out_dir)] if command != "model" else [])
+    )
+    assert r.code == 2, (r.out, r.err)
+    assert f"argument {flag}: '{value}'" in r.err and r.out == ""
     assert not out_dir.exists()
 
 
-def test_hover_and_compensation_commands(run_cli: RunCli, tmp_path: Path) -> None:
-    r = run_cli("hover", "--duration", "2", "--out", str(tmp_path / "h"))
+def test_hover_and_compensation_commands(command_runs: CommandRuns) -> None:
+    r, h = command_runs.results["hover"], command_runs.dirs["hover"]
     assert r.code == 0, r.err
-    assert sorted(p.name for p in (tmp_path / "h").iterdir()) == [
-        "hover.png",
-        "metrics.json",
-        "trajectory.npz",
-    ]
-    assert r.out.startswith("Hover for 2.0 s\n") and f"wrote {tmp_path / 'h'}/" in r.out
-    r = run_cli("compensation", "--out", str(tmp_path / "c"))
+    assert sorted(p.name for p in h.iterdir()) == ["hover.png", "metrics.json", "trajectory.npz"]
+    assert r.out.startswith("Hover for 2.0 s\n") and f"wrote {h}/" in r.out
+    r, c = command_runs.results["compensation"], command_runs.dirs["compensation"]
     assert r.code == 0, r.err
-    summary = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    summary = json.loads((c / "metrics.json").read_text())
     assert summary["goal_met"] is True and "drift ratio" in r.out
 
 
-def test_admittance_command(run_cli: RunCli, out_dir: Path) -> None:
-    r = run_cli("admittance", "--out", str(out_dir))
+def test_admittance_command(command_runs: CommandRuns) -> None:
+    r, out = command_runs.results["admittance"], command_runs.dirs["admittance"]
     assert r.code == 0, r.err
-    assert (out_dir / "admittance.png").exists()
-    assert json.loads((out_dir / "metrics.json").read_text())["goal_met"] is True
+    assert (out / "admittance.png").exists()
+    assert json.loads((out / "metrics.json").read_text())["goal_met"] is True
 
 
 def test_every_experiment_module_is_a_registered_command() -> None:
@@ -133,12 +202,6 @@ def test_every_experiment_module_is_a_registered_command() -> None:
     assert names[3:] == sorted(runnable)
 
 
-def _subparser(command: Command[object]) -> argparse.ArgumentParser:
-    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    parser: argparse.ArgumentParser = sub.choices[command.name]
-    return parser
-
-
 @pytest.mark.parametrize("command", registry(), ids=lambda c: c.name)
 def test_every_command_help_lists_its_flags_with_defaults(
     run_cli: RunCli, command: Command[object]
@@ -146,7 +209,10 @@ def test_every_command_help_lists_its_flags_with_defaults(
     r = run_cli(command.name, "--help")
     assert r.code == 0, r.err
     text = " ".join(r.out.split())  # argparse wraps long help lines
-    assert command.help in text
+    # What the command does and what it writes.
+    assert command.description and " ".join(command.description.split()) in text
+    assert "Writes " in command.description or "writes no files" in command.description
+    assert EXIT_CODES.splitlines()[0] in r.out
     flags = [a for a in _subparser(command)._actions if a.dest != "help"]
     assert flags
     for action in flags:
@@ -154,15 +220,21 @@ def test_every_command_help_lists_its_flags_with_defaults(
             assert option in text, option
         if action.default not in (None, False):
             assert f"default {action.default}" in text, action.option_strings
+    for _, flag, action in (f for f in _numeric_flags() if f[0] == command.name):
+        # Every real-valued flag says its unit (or that it has none), its default and range.
+        help_text = " ".join((action.help or "").split())
+        assert "(default " in help_text and " <= " in help_text.split("(default ")[1], flag
+        if action.type.__name__ == "number":  # type: ignore[union-attr]
+            assert re.search(r", (kg|N|m|s|deg|rad|dimensionless)[ ;,(]", help_text), flag
     # The shared groups' defaults come from the parameter objects.
     if Flags.BOX in command.flags:
         paper = hp.BoxParams.paper()
-        assert f"box mass, kg (default {paper.mass})" in text
-        assert f"friction coefficient (default {paper.mu})" in text
+        assert f"box mass, kg (default the box's, the paper's {paper.mass};" in text
+        assert f"dimensionless (default the box's, the paper's {paper.mu};" in text
     if Flags.ROBOT in command.flags:
-        assert f"(default {hp.RobotParams.hydrus().n_links})" in text
+        assert f"(default {hp.RobotParams.hydrus().n_links};" in text
     if Flags.OUT in command.flags:
-        assert f"runs/{command.name}-<time>" in text
+        assert f"runs/{command.name}-<time>" in text and "--overwrite" in text
 
 
 def test_top_level_help_lists_the_commands_and_the_exit_codes(run_cli: RunCli) -> None:
@@ -171,5 +243,5 @@ def test_top_level_help_lists_the_commands_and_the_exit_codes(run_cli: RunCli) -
     for command in registry():
         assert command.name in r.out
     assert EXIT_CODES in r.out
-    for code in "0123":
+    for code in ("0", "1", "2", "3", "130"):
         assert f"\n  {code}  " in EXIT_CODES
