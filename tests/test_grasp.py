@@ -602,7 +602,8 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_optimize_command_writes_json_and_png(tmp_path: Path, best: hp.GraspResult) -> None:
     out = tmp_path / "run"
-    res = _run("optimize", "--out", str(out))
+    # The fixture's question: the paper plan's worst step at the planner's squeeze safety.
+    res = _run("optimize", "--squeeze-safety", "1.5", "--load-case", "worst", "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert "best q" in res.stdout
     data = json.loads((out / "grasp.json").read_text())

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -60,3 +63,39 @@ def test_an_exception_in_the_callback_stops_the_run() -> None:
     with pytest.raises(RuntimeError, match="stop here"):
         world.run_flight(30.0, keys, progress=boom)
     assert world.time < 30.0
+
+
+def test_sigint_to_a_long_cli_hover_exits_130_within_a_second(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "hydrus_pivot.cli",
+            "hover",
+            "--duration",
+            "1000",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        time.sleep(4.0)  # interpreter start-up, imports and well into the flight
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        t0 = time.perf_counter()
+        stdout, stderr = proc.communicate(timeout=30)
+        elapsed = time.perf_counter() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"
+    assert stderr.strip().splitlines() == ["hydrus-pivot: interrupted"], stderr
+    assert "Traceback" not in stderr and stdout == ""
+    # Nothing that looks like a finished run is left behind.
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == []

@@ -215,13 +215,17 @@ def test_cli_plan_writes_the_run_folder(tmp_path: Path) -> None:
     assert meta["inputs"]["mu"] == 0.6
     assert meta["summary"]["peak_lift_force_n"] > 0
     assert "peak lift" in res.stdout
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    argv = ["plan", "--step-deg", "7", "--out", str(out), "--overwrite"]
     bad = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--step-deg", "7", "--out", str(out)],
+        [sys.executable, "-m", "hydrus_pivot.cli", *argv],
         capture_output=True,
         text=True,
         check=False,
     )
-    assert bad.returncode == 1 and "step_deg" in bad.stderr
+    # A bad input (7 does not divide 90) is exit 2, before anything is written.
+    assert bad.returncode == 2 and "step_deg" in bad.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     # The failed run left the previous folder untouched and no partial folder behind.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
