@@ -104,11 +104,15 @@ def test_invalid_params_exit_two_naming_the_flag(
 
 def test_a_bad_parameter_file_exits_two_naming_the_field(run_cli: RunCli, tmp_path: Path) -> None:
     box = tmp_path / "box.toml"
-    box.write_text("mass = -1.0\n")
+    box.write_text(hp.BoxParams.paper().to_toml().replace("mass = 1.06", "mass = -1.0"))
     r = run_cli("plan", "--box", str(box), "--out", str(tmp_path / "run"))
     assert r.code == 2, r.err
-    assert len(r.err.strip().splitlines()) == 1 and "mass" in r.err
+    assert len(r.err.strip().splitlines()) == 1 and "`mass` = -1" in r.err
     assert not (tmp_path / "run").exists()
+    # A file that leaves fields out is refused too, naming them (not completed silently).
+    box.write_text("mass = 1.2\n")
+    r = run_cli("plan", "--box", str(box), "--out", str(tmp_path / "run"))
+    assert r.code == 2 and "missing: length, width, height, mu, grasp_from_end" in r.err
 
 
 @functools.cache

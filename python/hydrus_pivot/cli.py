@@ -50,10 +50,10 @@ exit codes:
 #: Parameter fields whose flag is not named after them (flag dest -> field).
 _FIELD_OF_FLAG = {"box_mass": "mass", "transform": "transform_to"}
 
-#: Sanity range of the box mass flag, kg.
-BOX_MASS_RANGE = (0.0, 100.0)
-#: Sanity range of the box-ground friction flag.
-MU_RANGE = (0.0, 10.0)
+#: Range of the box mass flag, kg: the parameter's own (docs/physics.md §10).
+BOX_MASS_RANGE = _core.BoxParams.ranges()["mass"][:2]
+#: Range of the box-ground friction flag: the parameter's own.
+MU_RANGE = _core.BoxParams.ranges()["mu"][:2]
 #: Range of ``--n-links`` (the HYDRUS preset needs at least 3 links).
 N_LINKS_RANGE = (3, 16)
 

@@ -340,8 +340,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         p,
         "--downwash-gain",
         "scale of the rotor downwash force on the box (0 off, 1 the model's), dimensionless",
-        lo=0,
-        hi=10,
+        lo=_core.SimParams.ranges()["downwash_gain"][0],
+        hi=_core.SimParams.ranges()["downwash_gain"][1],
         fn=run,
     )
     add_squeeze_safety(p)
