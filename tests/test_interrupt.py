@@ -99,3 +99,31 @@ def test_sigint_to_a_long_cli_hover_exits_130_within_a_second(tmp_path: Path) ->
     # Nothing that looks like a finished run is left behind.
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == []
+
+
+def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    from hydrus_pivot import progress
+
+    piped = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", piped)
+    with progress.progress_bar("quiet") as cb:
+        assert cb is None
+    assert piped.getvalue() == ""
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty = Terminal()
+    monkeypatch.setattr(sys, "stderr", tty)
+    monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    with progress.progress_bar("flight") as cb:
+        assert cb is not None
+        cb(500, 1000)
+        cb(1000, 1000)
+    assert "flight" in tty.getvalue() and "1.00k/1.00k" in tty.getvalue()
+    monkeypatch.setenv("HYDRUS_PIVOT_PROGRESS", "0")
+    with progress.progress_bar("silenced") as cb:
+        assert cb is None
