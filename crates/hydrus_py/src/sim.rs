@@ -2,15 +2,13 @@
 
 use std::sync::Mutex;
 
-use hydrus_core::RobotModel;
-use hydrus_core::control::Controller;
-use hydrus_core::control::flight::{FlightController, FlightParams};
-use hydrus_core::control::interaction::{InteractionController, InteractionParams};
+use hydrus_core::control::flight::FlightParams;
+use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::{
     BodyRef, Disturbance, Event, InitialState, OpenLoop, PivotMission, Scheduled, SimParams,
-    SimWorld, Trajectory, run_with,
+    SimWorld, Trajectory, fly_with, run_with,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
@@ -204,9 +202,6 @@ impl PySim {
         progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut world = self.world()?;
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(invalid("duration", duration, "must be finite and > 0"));
-        }
         let n = world.model().n_links();
         let keys: Vec<Keyframe> = serde_json::from_value(conv::to_value(reference, "reference")?)
             .map_err(|e| {
@@ -223,35 +218,19 @@ impl PySim {
             Some(e) if !e.is_none() => events_arg(e)?,
             _ => Vec::new(),
         };
-        for e in events {
-            world.schedule(e).map_err(to_py)?;
-        }
         let params = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::default)?;
-        let model = RobotModel::new(world.model().params().clone()).map_err(to_py)?;
-        let q0 = world.sensors().joint_angle.clone();
-        let flight = FlightController::new(model, params, reference, &q0).map_err(to_py)?;
-        let steps = (duration / world.params().dt).round() as usize;
-        let w: &mut SimWorld = &mut world;
-        let (traj, gain_updates) = match interaction {
-            Some(obj) if !obj.is_none() => {
-                let p = params_arg::<InteractionParams, PyInteractionParams>(
-                    Some(obj),
-                    "interaction",
-                    InteractionParams::default,
-                )?;
-                let mut ctl = InteractionController::new(flight, &p).map_err(to_py)?;
-                let traj = watched(py, progress, |p| {
-                    run_with(w, &mut ctl as &mut dyn Controller, steps, record_every, p)
-                })?;
-                (traj, ctl.flight().gain_updates().to_vec())
-            }
-            _ => {
-                let mut ctl = flight;
-                let traj =
-                    watched(py, progress, |p| run_with(w, &mut ctl, steps, record_every, p))?;
-                (traj, ctl.gain_updates().to_vec())
-            }
+        let interaction = match interaction {
+            Some(obj) if !obj.is_none() => Some(params_arg::<_, PyInteractionParams>(
+                Some(obj),
+                "interaction",
+                InteractionParams::default,
+            )?),
+            _ => None,
         };
+        let w: &mut SimWorld = &mut world;
+        let (traj, gain_updates) = watched(py, progress, |p| {
+            fly_with(w, reference, params, interaction.as_ref(), events, duration, record_every, p)
+        })?;
         let d = trajectory_dict(py, traj)?;
         d.set_item("gain_updates", conv::to_array1(py, &gain_updates))?;
         Ok(d)

@@ -17,7 +17,7 @@ pub mod world;
 
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
-pub use run::{OpenLoop, run, run_with};
+pub use run::{OpenLoop, fly_with, run, run_with};
 pub use trajectory::Trajectory;
 pub use world::{
     BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Scheduled, SimWorld,

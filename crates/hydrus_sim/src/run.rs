@@ -1,11 +1,14 @@
 //! The run loop: the world and a controller stepped together inside Rust.
 
-use hydrus_core::Progress;
+use hydrus_core::control::flight::{FlightController, FlightParams};
+use hydrus_core::control::interaction::{InteractionController, InteractionParams};
+use hydrus_core::control::reference::Reference;
 use hydrus_core::control::{Command, Controller, Sensors};
 use hydrus_core::error::{HydrusError, Result};
+use hydrus_core::{Progress, RobotModel};
 
 use crate::trajectory::Trajectory;
-use crate::world::SimWorld;
+use crate::world::{Scheduled, SimWorld};
 
 /// Replays per-step thrust commands and joint targets (row-major `T × n` and `T × (n − 1)`).
 #[derive(Debug, Clone)]
@@ -100,4 +103,45 @@ pub fn run_with(
         }
     }
     Ok(traj)
+}
+
+/// A flight with the flight controller on `reference` for `duration` s, optionally under the
+/// interaction controller (joint impedance, task-space admittance), with `events` scheduled:
+/// the controllers built against `world` (its robot, its encoders' angles) and run there.
+/// Returns the trajectory and the times of the LQI gain updates, s. Every input is checked
+/// before the world is touched.
+pub fn fly_with(
+    world: &mut SimWorld,
+    reference: Reference,
+    params: FlightParams,
+    interaction: Option<&InteractionParams>,
+    events: Vec<Scheduled>,
+    duration: f64,
+    record_every: usize,
+    progress: &Progress,
+) -> Result<(Trajectory, Vec<f64>)> {
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(HydrusError::invalid("duration", duration, "must be finite and > 0"));
+    }
+    if record_every == 0 {
+        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
+    }
+    let model = RobotModel::new(world.model().params().clone())?;
+    let q0 = world.sensors().joint_angle.clone();
+    let flight = FlightController::new(model, params, reference, &q0)?;
+    let steps = (duration / world.params().dt).round() as usize;
+    let (plain, interacting) = match interaction {
+        Some(p) => (None, Some(InteractionController::new(flight, p)?)),
+        None => (Some(flight), None),
+    };
+    for e in events {
+        world.schedule(e)?;
+    }
+    if let Some(mut ctl) = interacting {
+        let traj = run_with(world, &mut ctl, steps, record_every, progress)?;
+        return Ok((traj, ctl.flight().gain_updates().to_vec()));
+    }
+    let mut ctl = plain.expect("one of the two controllers is built");
+    let traj = run_with(world, &mut ctl, steps, record_every, progress)?;
+    Ok((traj, ctl.gain_updates().to_vec()))
 }
