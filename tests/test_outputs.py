@@ -85,9 +85,9 @@ def test_compensation_writes_null_for_never_settled(command_runs: CommandRuns) -
 
 
 def test_a_failed_mission_writes_strict_json_with_nulls(tmp_path: Path) -> None:
-    # An abort at the first sign of tilt ends the mission before the pivot: every pivot metric
-    # is NaN in Python and null in the file.
-    result = pivot.run(mission={"abort_tilt_deg": 0.01}, max_duration=10.0)
+    # A phase timeout shorter than the ground phase aborts the mission before the pivot: every
+    # pivot metric is NaN in Python and null in the file.
+    result = pivot.run(mission={"phase_timeout": 0.2}, max_duration=10.0)
     m = result.metrics
     assert m["success"] is False and m["abort_reason"]
     assert np.isnan(m["max_force_error_n"])
