@@ -28,9 +28,24 @@ pub fn array<'py>(obj: &Bound<'py, PyAny>, field: &str) -> PyResult<PyReadonlyAr
     Ok(arr.readonly())
 }
 
-fn short_repr(obj: &Bound<'_, PyAny>) -> String {
+/// `repr(obj)` cut to at most 60 characters (whole characters: a repr may hold any Unicode).
+pub fn short_repr(obj: &Bound<'_, PyAny>) -> String {
     let r = obj.repr().map(|s| s.to_string()).unwrap_or_else(|_| "<object>".into());
-    if r.len() > 60 { format!("{}...", &r[..57]) } else { r }
+    if r.chars().count() > 60 {
+        format!("{}...", r.chars().take(57).collect::<String>())
+    } else {
+        r
+    }
+}
+
+/// A `bool` (or `numpy.bool_`) argument `field`; anything else is refused, naming `field`.
+pub fn flag(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<bool> {
+    obj.extract::<bool>().map_err(|_| invalid(field, short_repr(obj), "must be True or False"))
+}
+
+/// A `str` argument `field` (for option names such as `"mean"`).
+pub fn string(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
+    obj.extract::<String>().map_err(|_| invalid(field, short_repr(obj), "must be a str"))
 }
 
 /// A vector of exactly `len` finite values.

@@ -52,19 +52,26 @@ pub fn grasp_yaw(model: PyRef<'_, PyRobotModel>, q: &Bound<'_, PyAny>) -> PyResu
 pub fn optimize_grasp<'py>(
     py: Python<'py>,
     model: PyRef<'py, PyRobotModel>,
-    box_params: PyRef<'py, PyBoxParams>,
+    box_params: &Bound<'py, PyAny>,
     angle: &Bound<'py, PyAny>,
     grasp_force: &Bound<'py, PyAny>,
     squeeze_force: &Bound<'py, PyAny>,
-    load_case: &str,
+    load_case: &Bound<'py, PyAny>,
     symmetric: bool,
     resolution_deg: f64,
     weights: (f64, f64, f64, f64),
     thrust_margin: f64,
     beam_radius: f64,
-    authority_combine: &str,
+    authority_combine: &Bound<'py, PyAny>,
     reference_q: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // The box and the option names are taken as any object so that a wrong type is an
+    // `InvalidParamsError` naming the argument, not pyo3's bare `TypeError`.
+    let box_params = box_params
+        .cast::<PyBoxParams>()
+        .map_err(|_| invalid("box", conv::short_repr(box_params), "expected BoxParams"))?;
+    let load_case = conv::string(load_case, "load_case")?;
+    let authority_combine = conv::string(authority_combine, "authority_combine")?;
     let (steps, f) = conv::matrix(grasp_force, "plan.grasp_force", None, 2)?;
     let squeeze = conv::vector(squeeze_force, "plan.squeeze_force", steps)?;
     let angle = conv::vector(angle, "plan.angle", steps)?;
@@ -75,14 +82,14 @@ pub fn optimize_grasp<'py>(
             squeeze_force: squeeze[k],
         })
         .collect();
-    let loads = match load_case {
+    let loads = match load_case.as_str() {
         "worst" => vec![GraspLoad::worst_of(&all).map_err(to_py)?],
         "all" => all,
         other => {
             return Err(invalid("load_case", format!("{other:?}"), "must be \"worst\" or \"all\""));
         }
     };
-    let authority_combine = match authority_combine {
+    let authority_combine = match authority_combine.as_str() {
         "mean" => AuthorityCombine::Mean,
         "min" => AuthorityCombine::Min,
         other => {
@@ -112,7 +119,7 @@ pub fn optimize_grasp<'py>(
         authority_combine,
         reference_q,
     };
-    let b = box_params.inner.clone();
+    let b = box_params.get().inner.clone();
     let m = &model.inner;
     let r = py.detach(|| core_optimize(m, &b, &loads, &opts)).map_err(to_py)?;
     let c = r.candidates;

@@ -21,8 +21,11 @@ pub struct PyRobotModel {
 #[pymethods]
 impl PyRobotModel {
     #[new]
-    fn py_new(robot: PyRef<'_, PyRobotParams>) -> PyResult<Self> {
-        Ok(Self { inner: RobotModel::new(robot.inner.clone()).map_err(to_py)? })
+    fn py_new(robot: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let robot = robot
+            .cast::<PyRobotParams>()
+            .map_err(|_| invalid("robot", conv::short_repr(robot), "expected RobotParams"))?;
+        Ok(Self { inner: RobotModel::new(robot.get().inner.clone()).map_err(to_py)? })
     }
 
     #[getter]
@@ -61,14 +64,23 @@ impl PyRobotModel {
         Ok(conv::to_array1(py, &s.torque))
     }
 
-    #[pyo3(signature = (q_batch, out = None, joint_torque = true))]
+    // `joint_torque` is taken as any object so that a non-bool is an `InvalidParamsError`
+    // naming it (pyo3's own extraction raises a bare `TypeError`); left out, it is `True`.
+    #[pyo3(signature = (q_batch, out = None, joint_torque = None))]
     fn evaluate_grid<'py>(
         &self,
         py: Python<'py>,
         q_batch: &Bound<'py, PyAny>,
-        out: Option<&Bound<'py, PyDict>>,
-        joint_torque: bool,
+        out: Option<&Bound<'py, PyAny>>,
+        joint_torque: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let joint_torque = joint_torque.map_or(Ok(true), |j| conv::flag(j, "joint_torque"))?;
+        let out = match out {
+            Some(o) if !o.is_none() => Some(o.cast::<PyDict>().map_err(|_| {
+                invalid("out", conv::short_repr(o), "expected a previous result (dict) or None")
+            })?),
+            _ => None,
+        };
         evaluate_grid(&self.inner, py, q_batch, out, joint_torque)
     }
 
