@@ -66,7 +66,10 @@ impl PyRobotModel {
 
     // `joint_torque` is taken as any object so that a non-bool is an `InvalidParamsError`
     // naming it (pyo3's own extraction raises a bare `TypeError`); left out, it is `True`.
-    #[pyo3(signature = (q_batch, out = None, joint_torque = None))]
+    #[pyo3(
+        signature = (q_batch, out = None, joint_torque = None),
+        text_signature = "($self, q_batch, out=None, joint_torque=True)"
+    )]
     fn evaluate_grid<'py>(
         &self,
         py: Python<'py>,
