@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import hydrus_pivot as hp
 from hydrus_pivot.cli import main
+
+# Hypothesis profiles: "ci" (the default) draws the same examples on every run, so `make test`
+# is reproducible and a failure is seen again; "explore" draws new ones each run
+# (`HYPOTHESIS_PROFILE=explore pytest tests/test_properties.py`) to search further.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")
