@@ -633,6 +633,15 @@ def test_model_evaluate_grid_bad_out(name: str, data: st.DataObject) -> None:
         assert np.array_equal(r["hover_thrust"], good["hover_thrust"])
 
 
+def test_model_at_long_non_ascii_repr() -> None:
+    """A bad value whose repr is cut inside a multi-byte character (it used to panic)."""
+    q = {"é" * 40: 1.0}  # byte 57 of its repr is the second byte of an "é"
+    with pytest.raises(UnicodeDecodeError):
+        repr(q).encode()[:57].decode()
+    r = call(MODELS["quad"].at, q, fields=("q",))
+    assert isinstance(r, hp.InvalidParamsError)
+
+
 @settings(FAST, max_examples=60)
 @given(robot=st.one_of(JUNK, st.just(hp.BoxParams()), st.just(hp.SimParams())))
 def test_model_from_wrong_type(robot: Any) -> None:
