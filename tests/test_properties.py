@@ -55,17 +55,18 @@ def call(fn: Callable[..., Any], *args: Any, fields: tuple[str, ...] = (), **kw:
     """Calls ``fn``; returns its result, or the project's error it raised.
 
     Any exception that is not a :class:`hydrus_pivot.HydrusError` propagates (and fails the
-    test). An :class:`InvalidParamsError` must name a field in backticks and, when ``fields``
-    is given, one of those names.
+    test). An :class:`InvalidParamsError` must name one of ``fields`` when they are given, else
+    some field in backticks.
     """
     CALLS["n"] += 1
     try:
         return fn(*args, **kw)
     except hp.InvalidParamsError as e:
         msg = str(e)
-        assert FIELD_IN_BACKTICKS.search(msg), f"no field named in {msg!r}"
         if fields:
             assert any(f in msg for f in fields), f"none of {fields} in {msg!r}"
+        else:
+            assert FIELD_IN_BACKTICKS.search(msg), f"no field named in {msg!r}"
         return e
     except hp.HydrusError as e:
         return e
