@@ -111,12 +111,12 @@ class RobotParams(_Params):
     ``sphere_radius`` m, ``mass`` kg, ``friction`` μ_ee), or None without them."""
 
     @classmethod
-    def hydrus(cls, n_links: int = 4, end_effectors: bool = True) -> Self:
+    def hydrus(cls, n_links: int | None = None, end_effectors: bool | None = None) -> Self:
         """The HYDRUS preset with ``n_links`` links built from the lab's link modules.
 
         Args:
-            n_links: Number of links (>= 3); 4 is the lab's quad, 6 the hexa preset.
-            end_effectors: Fit the two end effectors (arm, FT sensor, soft sphere).
+            n_links: Number of links (>= 3; None: 4, the lab's quad); 6 is the hexa preset.
+            end_effectors: Fit the two end effectors (arm, FT sensor, soft sphere; None: True).
 
         Raises:
             InvalidParamsError: If ``n_links < 3``.
@@ -653,7 +653,7 @@ class Sim:
     total)`` (physics steps) if given (see :mod:`hydrus_pivot.progress`).
 
     Args:
-        robot: Robot parameters.
+        robot: Robot parameters, or a dict of changes to the default (None: the default quad).
         box_params: The box; None for a world without one. It lies flat with its pivot edge at
             the origin unless ``box_pose`` is given.
         sim: Simulation parameters (default ``SimParams()``).
@@ -668,7 +668,7 @@ class Sim:
 
     def __new__(
         cls,
-        robot: RobotParams,
+        robot: RobotParams | dict[str, Any] | None = None,
         box_params: BoxParams | None = None,
         sim: SimParams | dict[str, Any] | None = None,
         q0: ArrayLike | None = None,

@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .errors import as_choice, as_float_array, as_number, expect_type
 from .planning import PivotPlan, plan_pivot
 from .progress import progress_bar
 
@@ -220,7 +221,11 @@ def optimize_grasp(
     box = box if box is not None else _core.BoxParams.paper()
     plan = plan if plan is not None else plan_pivot(box, robot=model.params)
     weights = weights if weights is not None else GraspWeights()
-    ref = None if reference_q is None else np.asarray(reference_q, dtype=np.float64)
+    ref = None if reference_q is None else as_float_array("reference_q", reference_q)
+    expect_type("box", box, _core.BoxParams)
+    expect_type("weights", weights, GraspWeights)
+    as_choice("load_case", load_case, ("worst", "all"))
+    as_choice("authority_combine", authority_combine, ("mean", "min"))
     with progress_bar("grasp search", unit="candidate") as progress:
         raw = _core.optimize_grasp(
             model,
@@ -230,15 +235,15 @@ def optimize_grasp(
             plan.squeeze_force,
             load_case,
             bool(symmetric),
-            float(resolution_deg),
+            as_number("resolution_deg", resolution_deg),
             (
-                float(weights.thrust_var),
-                float(weights.authority),
-                float(weights.torque_sum),
-                float(weights.torque_var),
+                as_number("weights.thrust_var", weights.thrust_var),
+                as_number("weights.authority", weights.authority),
+                as_number("weights.torque_sum", weights.torque_sum),
+                as_number("weights.torque_var", weights.torque_var),
             ),
-            float(thrust_margin),
-            float(beam_radius),
+            as_number("thrust_margin", thrust_margin),
+            as_number("beam_radius", beam_radius),
             authority_combine,
             ref,
             progress,

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .errors import as_choice, as_float_array, as_number, expect_type
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -228,21 +229,28 @@ def plan_pivot(
     box = box if box is not None else _core.BoxParams.paper()
     robot = robot if robot is not None else _core.RobotParams.hydrus()
     weights = weights if weights is not None else PlannerWeights()
-    mu = box.mu if mu is None else float(mu)
-    grasp_from_end = box.grasp_from_end if grasp_from_end is None else float(grasp_from_end)
+    expect_type("box", box, _core.BoxParams)
+    expect_type("robot", robot, _core.RobotParams)
+    expect_type("weights", weights, PlannerWeights)
+    mu = box.mu if mu is None else as_number("mu", mu)
+    if grasp_from_end is None:
+        grasp_from_end = box.grasp_from_end
+    grasp_from_end = as_number("grasp_from_end", grasp_from_end)
+    as_choice("warm_start", warm_start, ("zero", "solve"))
+    as_choice("solver", solver, ("clarabel", "exact"))
     core = _core.plan_pivot(
         robot,
         box,
         mu,
-        float(step_deg),
+        as_number("step_deg", step_deg),
         grasp_from_end,
-        float(weights.v_eps),
-        np.asarray(weights.w_r, dtype=np.float64),
-        np.asarray(weights.w_delta, dtype=np.float64),
+        as_number("weights.v_eps", weights.v_eps),
+        as_float_array("weights.w_r", weights.w_r),
+        as_float_array("weights.w_delta", weights.w_delta),
         warm_start,
-        float(squeeze_safety),
-        float(min_margin),
-        float(min_normal),
+        as_number("squeeze_safety", squeeze_safety),
+        as_number("min_margin", min_margin),
+        as_number("min_normal", min_normal),
         solver,
     )
     inputs = {

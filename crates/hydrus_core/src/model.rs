@@ -176,6 +176,11 @@ impl Configuration {
     }
 }
 
+/// Largest joint angle the model evaluates, rad (2π): a joint turns less than a full turn either
+/// way (the limits of HYDRUS are ±π/2); beyond, angles are refused rather than summed into
+/// overflow (a 1e300 rad joint used to stall the allocation's SVD).
+pub const JOINT_ANGLE_LIMIT: f64 = std::f64::consts::TAU;
+
 /// The robot model: parameters plus the per-link lumped bodies derived from them.
 #[derive(Debug, Clone)]
 pub struct RobotModel {
@@ -285,6 +290,13 @@ impl RobotModel {
         for (j, v) in q.iter().enumerate() {
             if !v.is_finite() {
                 return Err(HydrusError::invalid(format!("q[{j}]"), v, "must be finite"));
+            }
+            if v.abs() > JOINT_ANGLE_LIMIT {
+                return Err(HydrusError::invalid(
+                    format!("q[{j}]"),
+                    v,
+                    format!("must be within ±{JOINT_ANGLE_LIMIT} rad (2π)"),
+                ));
             }
         }
         Ok(())

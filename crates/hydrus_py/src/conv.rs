@@ -234,3 +234,30 @@ pub fn value_repr(v: &serde_json::Value) -> String {
         ),
     }
 }
+
+/// A whole number >= 0 (not a bool, not a float), or an error naming `field`.
+pub fn count(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<usize> {
+    use pyo3::types::{PyBool, PyInt};
+    if obj.is_instance_of::<PyBool>() || !obj.is_instance_of::<PyInt>() {
+        return Err(invalid(field, short_repr(obj), "must be a whole number"));
+    }
+    obj.extract::<usize>()
+        .map_err(|_| invalid(field, short_repr(obj), "must be a whole number >= 0"))
+}
+
+/// A `str` as Rust text, or an error naming `field` (also for lone surrogates, which UTF-8
+/// cannot carry).
+pub fn text(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
+    let s = obj
+        .cast::<pyo3::types::PyString>()
+        .map_err(|_| invalid(field, short_repr(obj), "must be a str"))?;
+    s.to_str()
+        .map(str::to_owned)
+        .map_err(|_| invalid(field, short_repr(obj), "must be valid Unicode (no lone surrogates)"))
+}
+
+/// A file system path (`str` or `os.PathLike`), or an error naming `field`.
+pub fn path(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<std::path::PathBuf> {
+    obj.extract::<std::path::PathBuf>()
+        .map_err(|_| invalid(field, short_repr(obj), "must be a path (str or os.PathLike)"))
+}

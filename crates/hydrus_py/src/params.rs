@@ -107,14 +107,15 @@ macro_rules! param_class {
             }
 
             #[classmethod]
-            fn from_toml(_cls: &Bound<'_, PyType>, path: PathBuf) -> PyResult<Self> {
-                let text = read_text(&path)?;
+            fn from_toml(_cls: &Bound<'_, PyType>, path: &Bound<'_, PyAny>) -> PyResult<Self> {
+                let text = read_text(&conv::path(path, "path")?)?;
                 Ok(Self { inner: <$rust>::from_toml(&text).map_err(to_py)? })
             }
 
             #[classmethod]
-            fn from_toml_str(_cls: &Bound<'_, PyType>, text: &str) -> PyResult<Self> {
-                Ok(Self { inner: <$rust>::from_toml(text).map_err(to_py)? })
+            fn from_toml_str(_cls: &Bound<'_, PyType>, text: &Bound<'_, PyAny>) -> PyResult<Self> {
+                let text = conv::text(text, "text")?;
+                Ok(Self { inner: <$rust>::from_toml(&text).map_err(to_py)? })
             }
 
             #[classmethod]
@@ -174,9 +175,15 @@ macro_rules! param_class {
 
 param_class!(PyRobotParams, RobotParams, "RobotParams", {
     #[classmethod]
-    #[pyo3(signature = (n_links = 4, end_effectors = true))]
-    fn hydrus(_cls: &Bound<'_, PyType>, n_links: usize, end_effectors: bool) -> PyResult<Self> {
-        Ok(Self { inner: RobotParams::hydrus(n_links, end_effectors).map_err(to_py)? })
+    #[pyo3(signature = (n_links = None, end_effectors = None))]
+    fn hydrus(
+        _cls: &Bound<'_, PyType>,
+        n_links: Option<&Bound<'_, PyAny>>,
+        end_effectors: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let n = n_links.map_or(Ok(4), |o| conv::count(o, "n_links"))?;
+        let ee = end_effectors.map_or(Ok(true), |o| conv::flag(o, "end_effectors"))?;
+        Ok(Self { inner: RobotParams::hydrus(n, ee).map_err(to_py)? })
     }
 
     #[getter]

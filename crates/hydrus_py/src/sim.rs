@@ -2,6 +2,7 @@
 
 use std::sync::Mutex;
 
+use hydrus_core::RobotParams;
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
@@ -70,6 +71,14 @@ fn events_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Scheduled>> {
     Ok(out)
 }
 
+/// `record_every` as a step count (>= 1), named in the error otherwise.
+fn record_every_arg(k: i64) -> PyResult<usize> {
+    usize::try_from(k)
+        .ok()
+        .filter(|&k| k >= 1)
+        .ok_or_else(|| invalid("record_every", k, "must be a whole number >= 1"))
+}
+
 /// A pose argument: `(3,)` position or `(7,)` position + quaternion `[x, y, z, w]`.
 fn pose_arg(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vector3<f64>, UnitQuaternion<f64>)> {
     let a = conv::array(obj, field)?;
@@ -130,16 +139,17 @@ impl PySim {
 #[pymethods]
 impl PySim {
     #[new]
-    #[pyo3(signature = (robot, box_params = None, sim = None, q0 = None, robot_pose = None, box_pose = None))]
+    #[pyo3(signature = (robot = None, box_params = None, sim = None, q0 = None, robot_pose = None, box_pose = None))]
     fn py_new(
-        robot: PyRef<'_, PyRobotParams>,
+        robot: Option<&Bound<'_, PyAny>>,
         box_params: Option<PyRef<'_, PyBoxParams>>,
         sim: Option<&Bound<'_, PyAny>>,
         q0: Option<&Bound<'_, PyAny>>,
         robot_pose: Option<&Bound<'_, PyAny>>,
         box_pose: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let r = &robot.inner;
+        let robot = params_arg::<_, PyRobotParams>(robot, "robot", RobotParams::default)?;
+        let r = &robot;
         let nj = r.n_joints();
         let q = match q0 {
             Some(o) if !o.is_none() => conv::vector(o, "q0", nj)?,
@@ -166,9 +176,10 @@ impl PySim {
         py: Python<'py>,
         thrust_cmd: &Bound<'py, PyAny>,
         joint_target: &Bound<'py, PyAny>,
-        record_every: usize,
+        record_every: i64,
         progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let every = record_every_arg(record_every)?;
         let mut world = self.world()?;
         let n = world.model().n_links();
         let (steps, thrust) = conv::matrix(thrust_cmd, "thrust_cmd", None, n)?;
@@ -184,7 +195,7 @@ impl PySim {
         let w: &mut SimWorld = &mut world;
         let traj = watched(py, progress, |p| {
             let mut ctl = OpenLoop::new(&thrust, &target, n)?;
-            run_with(w, &mut ctl, steps, record_every, p)
+            run_with(w, &mut ctl, steps, every, p)
         })?;
         trajectory_dict(py, traj)
     }
@@ -197,10 +208,11 @@ impl PySim {
         reference: &Bound<'py, PyAny>,
         flight: Option<&Bound<'py, PyAny>>,
         events: Option<&Bound<'py, PyAny>>,
-        record_every: usize,
+        record_every: i64,
         interaction: Option<&Bound<'py, PyAny>>,
         progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let every = record_every_arg(record_every)?;
         let mut world = self.world()?;
         let n = world.model().n_links();
         let keys: Vec<Keyframe> = serde_json::from_value(conv::to_value(reference, "reference")?)
@@ -229,7 +241,7 @@ impl PySim {
         };
         let w: &mut SimWorld = &mut world;
         let (traj, gain_updates) = watched(py, progress, |p| {
-            fly_with(w, reference, params, interaction.as_ref(), events, duration, record_every, p)
+            fly_with(w, reference, params, interaction.as_ref(), events, duration, every, p)
         })?;
         let d = trajectory_dict(py, traj)?;
         d.set_item("gain_updates", conv::to_array1(py, &gain_updates))?;
@@ -246,10 +258,11 @@ impl PySim {
         q_grasp: &Bound<'py, PyAny>,
         mission: Option<&Bound<'py, PyAny>>,
         flight: Option<&Bound<'py, PyAny>>,
-        record_every: usize,
+        record_every: i64,
         box_model: Option<PyRef<'py, PyBoxParams>>,
         progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let every = record_every_arg(record_every)?;
         let mut world = self.world()?;
         let n = world.model().n_links();
         let mut m = PivotMission::new(&plan.inner, conv::vector(q_grasp, "q_grasp", n - 1)?);
@@ -257,7 +270,7 @@ impl PySim {
         m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
         m.box_model = box_model.map(|b| b.inner.clone());
         let w: &mut SimWorld = &mut world;
-        let run = watched(py, progress, |p| m.fly_with(w, max_duration, record_every, p))?;
+        let run = watched(py, progress, |p| m.fly_with(w, max_duration, every, p))?;
         let ctl = run.controller;
         let d = trajectory_dict(py, run.trajectory)?;
         let phases = PyDict::new(py);

@@ -141,3 +141,21 @@ fn physical_objects_need_complete_documents() {
     // Keyword-style changes are not documents: they replace fields of a complete base.
     assert_eq!(BoxParams::default().replace(&json!({"mass": 2.0})).unwrap().mass, 2.0);
 }
+
+/// A settings file overrides the defaults field by field, nested tables included: a partial
+/// `[admittance_params]` used to be completed from the admittance type's own defaults instead of
+/// the mission's. TOML's `nan` is refused, naming the field.
+#[test]
+fn settings_files_override_nested_defaults_and_refuse_nan() {
+    let m = MissionParams::from_toml("[admittance_params]\nmax_speed = 0.3\n").unwrap();
+    let d = MissionParams::default();
+    assert_eq!(m.admittance_params.max_speed, 0.3);
+    assert_eq!(m.admittance_params.stiffness, d.admittance_params.stiffness);
+    assert_eq!(m.admittance_params.damping, d.admittance_params.damping);
+    assert_eq!(m, d.replace(&json!({"admittance_params": {"max_speed": 0.3}})).unwrap());
+    let e = MissionParams::from_toml("[admittance_params]\nft_time_constant = nan\n").unwrap_err();
+    assert!(e.to_string().contains("admittance_params.ft_time_constant"), "{e}");
+    let e = InteractionParams::from_value(json!({"impedance": {"stiffness": [], "damping": []}}))
+        .unwrap_err();
+    assert!(e.to_string().contains("impedance.stiffness"), "{e}");
+}

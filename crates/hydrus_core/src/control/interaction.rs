@@ -45,6 +45,13 @@ impl ImpedanceParams {
     /// Checks the gains without a joint count: both square of the same size, finite, PSD.
     fn validate_values(&self) -> Result<()> {
         let n = self.stiffness.len();
+        if n == 0 {
+            return Err(HydrusError::invalid(
+                "impedance.stiffness",
+                "[]",
+                "needs one row per joint (at least one)",
+            ));
+        }
         Self::matrix("impedance.stiffness", &self.stiffness, n)?;
         Self::matrix("impedance.damping", &self.damping, n)?;
         Ok(())

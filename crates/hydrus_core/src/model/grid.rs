@@ -25,6 +25,8 @@
 use nalgebra::{Matrix4, Vector3};
 use rayon::prelude::*;
 
+use super::JOINT_ANGLE_LIMIT;
+
 use super::fastmath::{SIN_COS_RANGE, has_fma, madd, sin_cos};
 use crate::error::{HydrusError, Result};
 use crate::model::{
@@ -177,6 +179,14 @@ fn batch_rows(model: &RobotModel, q_batch: &[f64]) -> Result<usize> {
             "q_batch",
             format!("{} values", q_batch.len()),
             format!("expected M rows of {nj} joint angles"),
+        ));
+    }
+    // Refused up front, for the quad kernel and the generic path alike.
+    if let Some(k) = q_batch.iter().position(|v| !v.is_finite() || v.abs() > JOINT_ANGLE_LIMIT) {
+        return Err(HydrusError::invalid(
+            format!("q_batch[{}, {}]", k / nj, k % nj),
+            q_batch[k],
+            format!("must be finite and within ±{JOINT_ANGLE_LIMIT} rad (2π)"),
         ));
     }
     Ok(q_batch.len() / nj)

@@ -78,6 +78,11 @@ pub trait Params:
         ))
     }
 
+    /// The range of `field` (as written in [`Params::RANGES`]).
+    fn range_of(field: &str) -> Option<FieldRange> {
+        Self::RANGES.iter().find(|r| r.field == field).copied()
+    }
+
     /// Checks every field of [`Params::RANGES`]: finite and inside its range, or an error
     /// naming the field, the value and the range with its unit.
     fn check_ranges(&self) -> Result<()> {
@@ -86,6 +91,10 @@ pub trait Params:
             let mut found = Vec::new();
             lookup(&value, r.field, String::new(), &mut found);
             for (path, v) in found {
+                // JSON has no NaN or infinity: a non-finite number serialises to null.
+                if v.is_null() {
+                    return Err(HydrusError::invalid(path, "NaN or inf", "must be finite"));
+                }
                 let Some(x) = v.as_f64() else { continue };
                 if !(x >= r.lo && x <= r.hi) {
                     let unit = if r.unit == "1" { String::new() } else { format!(" {}", r.unit) };
@@ -105,11 +114,18 @@ pub trait Params:
 
     /// Parses TOML and validates; errors name the field path (e.g. `links[1].com`).
     fn from_toml(text: &str) -> Result<Self> {
-        let p: Self = parse_toml(text)?;
-        if Self::COMPLETE_DOCUMENTS {
-            let doc: toml::Table = parse_toml(text)?;
-            Self::check_complete(&serde_json::to_value(doc).unwrap_or(Value::Null))?;
+        let doc: toml::Table = parse_toml(text)?;
+        let value = serde_json::to_value(doc).map_err(|e| {
+            HydrusError::invalid("toml", "<document>", format!("not representable: {e}"))
+        })?;
+        if !Self::COMPLETE_DOCUMENTS {
+            // Overrides of the defaults, nested tables included (see `from_value`).
+            return Self::from_value(value);
         }
+        // Parsed from the text itself, so a bad value's error keeps its line and caret; unknown
+        // and mistyped keys are reported before missing ones.
+        let p: Self = parse_toml(text)?;
+        Self::check_complete(&value)?;
         p.validate()?;
         Ok(p)
     }
@@ -138,9 +154,20 @@ pub trait Params:
     }
 
     /// Builds from a JSON value and validates; missing fields take their defaults.
+    ///
+    /// A settings document (not [`Params::COMPLETE_DOCUMENTS`]) overrides the type's defaults
+    /// field by field, nested tables included: a partial `[admittance_params]` keeps the
+    /// mission's own admittance defaults for the fields it leaves out, as `replace` does.
     fn from_value(value: Value) -> Result<Self> {
-        Self::check_complete(&value)?;
-        let p: Self = serde_path_to_error::deserialize(value).map_err(path_error)?;
+        let p: Self = if Self::COMPLETE_DOCUMENTS || !value.is_object() {
+            let p = serde_path_to_error::deserialize(value.clone()).map_err(path_error)?;
+            Self::check_complete(&value)?;
+            p
+        } else {
+            let mut base = Self::default().to_value();
+            merge(&mut base, &value);
+            serde_path_to_error::deserialize(base).map_err(path_error)?
+        };
         p.validate()?;
         Ok(p)
     }

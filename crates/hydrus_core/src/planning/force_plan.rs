@@ -148,6 +148,15 @@ impl PlanOptions {
     fn validate(&self, b: &BoxParams) -> Result<()> {
         b.validate()?;
         check_non_negative("mu", self.mu)?;
+        if let Some(r) = BoxParams::range_of("mu")
+            && self.mu > r.hi
+        {
+            return Err(HydrusError::invalid(
+                "mu",
+                self.mu,
+                format!("must be in [{}, {}]", r.lo, r.hi),
+            ));
+        }
         check_positive("mu_ee", self.mu_ee)?;
         self.n_steps()?;
         check_finite("grasp_from_end", self.grasp_from_end)?;
@@ -250,6 +259,10 @@ const NC: usize = 5;
 /// Size of the polishing KKT system: primal variables and one multiplier per row.
 const NK: usize = NV + NC;
 
+/// Below this μ the normal row is in the QP even without a demanded normal force (see
+/// [`Qp::new`]).
+const MU_IMPLIES_NORMAL: f64 = 0.05;
+
 /// Loose interior-point tolerance: the polish below makes the solution exact, so the IPM only
 /// has to identify the active set.
 const IPM_TOL: f64 = 1e-4;
@@ -309,9 +322,11 @@ impl Qp {
         p_r0: [f64; 2],
     ) -> Result<Self> {
         // With μ > 0 the cone rows imply f_e,z ≥ ε / μ ≥ ε_min / μ: the normal row can only
-        // bind when μ = 0 or N_min > ε_min / μ. Otherwise it is left empty (0 ≤ 1), which keeps
-        // the interior-point iterates those of the three-row problem.
-        let normal_binds = mu == 0.0 || min_normal * mu > min_margin;
+        // bind when N_min > ε_min / μ, or when μ is so small that the cone rows' tolerance
+        // (1e-9 of the box weight) divided by μ is no bound at all. Otherwise it is left empty
+        // (0 ≤ 1), which keeps the interior-point iterates those of the three-row problem; every
+        // step is checked against N_min after the solve all the same.
+        let normal_binds = mu < MU_IMPLIES_NORMAL || min_normal * mu > min_margin;
         let h = add(w_r, w_delta);
         let h01 = (h[0][1] + h[1][0]) / 2.0;
         // Upper triangle of P = 2 (W_R + W_δ) on (f_R,x, f_R,z).
@@ -573,6 +588,10 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
         let (p_r, p_g) = box_points(b, opts.grasp_from_end, theta);
         let st = stepper.step(p_r, p_g, prev, w, opts, mg, theta)?;
         let (f_r, f_e) = (st.f_r, st.f_e);
+        // The ground only pushes, whatever the solver's tolerances let through.
+        if f_e[1] < opts.min_normal - 1e-9 * mg.max(1.0) {
+            return Err(margin_infeasible(theta, opts));
+        }
         prev = f_r;
         plan.angle.push(theta);
         plan.grasp_force.push(f_r);
