@@ -43,11 +43,6 @@ pub fn flag(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<bool> {
     obj.extract::<bool>().map_err(|_| invalid(field, short_repr(obj), "must be True or False"))
 }
 
-/// A `str` argument `field` (for option names such as `"mean"`).
-pub fn string(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
-    obj.extract::<String>().map_err(|_| invalid(field, short_repr(obj), "must be a str"))
-}
-
 /// A vector of exactly `len` finite values.
 pub fn vector(obj: &Bound<'_, PyAny>, field: &str, len: usize) -> PyResult<Vec<f64>> {
     let a = array(obj, field)?;
@@ -245,8 +240,8 @@ pub fn count(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<usize> {
         .map_err(|_| invalid(field, short_repr(obj), "must be a whole number >= 0"))
 }
 
-/// A `str` as Rust text, or an error naming `field` (also for lone surrogates, which UTF-8
-/// cannot carry).
+/// A `str` argument `field` (TOML text, option names such as `"mean"`) as Rust text, or an
+/// error naming `field` (also for lone surrogates, which UTF-8 cannot carry).
 pub fn text(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
     let s = obj
         .cast::<pyo3::types::PyString>()

@@ -72,8 +72,8 @@ pub fn optimize_grasp<'py>(
     let box_params = box_params
         .cast::<PyBoxParams>()
         .map_err(|_| invalid("box", conv::short_repr(box_params), "expected BoxParams"))?;
-    let load_case = conv::string(load_case, "load_case")?;
-    let authority_combine = conv::string(authority_combine, "authority_combine")?;
+    let load_case = conv::text(load_case, "load_case")?;
+    let authority_combine = conv::text(authority_combine, "authority_combine")?;
     let (steps, f) = conv::matrix(grasp_force, "plan.grasp_force", None, 2)?;
     let squeeze = conv::vector(squeeze_force, "plan.squeeze_force", steps)?;
     let angle = conv::vector(angle, "plan.angle", steps)?;
