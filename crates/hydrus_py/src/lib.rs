@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod control;
 mod conv;
+mod env;
 mod errors;
 mod grasp;
 mod interrupt;
@@ -37,6 +38,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<params::PyMissionParams>()?;
     m.add_class::<params::PyInteractionParams>()?;
     m.add_class::<sim::PySim>()?;
+    m.add_class::<env::PyPivotStepper>()?;
+    m.add_function(wrap_pyfunction!(env::step_batch, m)?)?;
     m.add_function(wrap_pyfunction!(control::solve_care, m)?)?;
     m.add_function(wrap_pyfunction!(control::lqi_design, m)?)?;
     m.add_function(wrap_pyfunction!(control::time_care, m)?)?;

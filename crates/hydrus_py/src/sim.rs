@@ -122,6 +122,47 @@ pub fn trajectory_dict<'py>(py: Python<'py>, t: Trajectory) -> PyResult<Bound<'p
     Ok(d)
 }
 
+/// The keywords of `Sim.add_disturbance` as a [`Disturbance`] (see `_core.pyi`).
+pub(crate) fn disturbance_arg(
+    body: &Bound<'_, PyAny>,
+    force: &Bound<'_, PyAny>,
+    torque: Option<&Bound<'_, PyAny>>,
+    point: Option<&Bound<'_, PyAny>>,
+    start: f64,
+    end: f64,
+) -> PyResult<Disturbance> {
+    let body = if let Ok(s) = body.extract::<String>() {
+        match s.as_str() {
+            "box" => BodyRef::Box,
+            "payload" => BodyRef::Payload,
+            other => {
+                return Err(invalid(
+                    "body",
+                    format!("{other:?}"),
+                    "expected \"box\", \"payload\" or a link index",
+                ));
+            }
+        }
+    } else {
+        BodyRef::Link(
+            body.extract::<usize>()
+                .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
+        )
+    };
+    let point = match point {
+        Some(p) if !p.is_none() => Some(Vector3::from_column_slice(&conv::vector(p, "point", 3)?)),
+        _ => None,
+    };
+    Ok(Disturbance {
+        body,
+        force: Vector3::from_column_slice(&conv::vector(force, "force", 3)?),
+        torque: conv::vec3_or_zero(torque, "torque")?,
+        point,
+        start,
+        end,
+    })
+}
+
 /// The simulated world (see `_core.pyi`).
 #[pyclass(name = "Sim", module = "hydrus_pivot._core")]
 pub struct PySim {
@@ -129,6 +170,13 @@ pub struct PySim {
 }
 
 impl PySim {
+    /// The world, taken out of the wrapper.
+    pub(crate) fn into_world(self) -> PyResult<SimWorld> {
+        self.inner.into_inner().map_err(|_| {
+            pyo3::exceptions::PyRuntimeError::new_err("the simulator panicked earlier")
+        })
+    }
+
     fn world(&self) -> PyResult<std::sync::MutexGuard<'_, SimWorld>> {
         self.inner.lock().map_err(|_| {
             pyo3::exceptions::PyRuntimeError::new_err("the simulator panicked earlier")
@@ -140,7 +188,7 @@ impl PySim {
 impl PySim {
     #[new]
     #[pyo3(signature = (robot = None, box_params = None, sim = None, q0 = None, robot_pose = None, box_pose = None))]
-    fn py_new(
+    pub(crate) fn py_new(
         robot: Option<&Bound<'_, PyAny>>,
         box_params: Option<PyRef<'_, PyBoxParams>>,
         sim: Option<&Bound<'_, PyAny>>,
@@ -301,38 +349,7 @@ impl PySim {
         start: f64,
         end: f64,
     ) -> PyResult<()> {
-        let body = if let Ok(s) = body.extract::<String>() {
-            match s.as_str() {
-                "box" => BodyRef::Box,
-                "payload" => BodyRef::Payload,
-                other => {
-                    return Err(invalid(
-                        "body",
-                        format!("{other:?}"),
-                        "expected \"box\", \"payload\" or a link index",
-                    ));
-                }
-            }
-        } else {
-            BodyRef::Link(
-                body.extract::<usize>()
-                    .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
-            )
-        };
-        let point = match point {
-            Some(p) if !p.is_none() => {
-                Some(Vector3::from_column_slice(&conv::vector(p, "point", 3)?))
-            }
-            _ => None,
-        };
-        let d = Disturbance {
-            body,
-            force: Vector3::from_column_slice(&conv::vector(force, "force", 3)?),
-            torque: conv::vec3_or_zero(torque, "torque")?,
-            point,
-            start,
-            end,
-        };
+        let d = disturbance_arg(body, force, torque, point, start, end)?;
         self.world()?.add_disturbance(d).map_err(to_py)
     }
 

@@ -8,6 +8,7 @@
 
 pub mod aero;
 pub mod convert;
+pub mod env;
 pub mod mission;
 pub mod params;
 pub mod run;
@@ -15,9 +16,10 @@ pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
+pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
-pub use run::{OpenLoop, fly_with, run, run_with};
+pub use run::{OpenLoop, fly_with, run, run_with, tick};
 pub use trajectory::Trajectory;
 pub use world::{
     BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Scheduled, SimWorld,

@@ -58,6 +58,18 @@ impl Controller for OpenLoop<'_> {
     }
 }
 
+/// One tick of the loop: `controller` reads the sensors and writes `cmd` (kept between ticks),
+/// `world` steps with it. Returns whether the controller is finished.
+pub fn tick(
+    world: &mut SimWorld,
+    controller: &mut dyn Controller,
+    cmd: &mut Command,
+) -> Result<bool> {
+    controller.update(world.sensors(), cmd);
+    world.step(cmd)?;
+    Ok(controller.finished())
+}
+
 /// Steps `world` up to `steps` times with `controller` (stopping early once the controller is
 /// finished), recording every `record_every`-th step and the last one.
 pub fn run(
@@ -90,9 +102,7 @@ pub fn run_with(
     traj.add_signal_columns(&names);
     for k in 0..steps {
         progress.check()?;
-        controller.update(world.sensors(), &mut cmd);
-        world.step(&cmd)?;
-        let done = controller.finished();
+        let done = tick(world, controller, &mut cmd)?;
         if (k + 1) % record_every == 0 || done {
             traj.record(world);
             traj.record_signals(controller.signals());

@@ -385,6 +385,7 @@ pub struct MissionController {
     last_time: Option<f64>,
     names: Vec<&'static str>,
     signals: Vec<f64>,
+    residual: Residual,
 }
 
 impl MissionController {
@@ -443,6 +444,7 @@ impl MissionController {
             last_time: None,
             names,
             signals,
+            residual: Residual::default(),
         })
     }
 
@@ -739,6 +741,7 @@ impl Controller for MissionController {
             Phase::Done => self.done(),
             Phase::Aborted => self.aborted(t),
         };
+        let sp = self.residual.apply(phase, sp);
         let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;
         self.inter.impedance_enabled = impedance;
@@ -789,5 +792,79 @@ impl Controller for MissionController {
             && self
                 .last_time
                 .is_some_and(|t| t - self.phase_start >= self.params.final_hover_time.max(1.0))
+    }
+}
+
+/// An external correction of the mission's set point while it carries the box (take-off, hover,
+/// pivot), e.g. a learned policy's action; the default (all zero, no override) leaves the
+/// mission exactly as it is. Ground, release, retreat and abort are never changed.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Residual {
+    /// Offset of the CoG position set point (the admittance's `p_d`) in world x and z, m.
+    pub position: [f64; 2],
+    /// Offset of the planned force on the box `f_R` in world x and z, N (the force target on
+    /// the robot, `f_d = −f_R`, moves by minus this, half on each end effector).
+    pub force: [f64; 2],
+    /// Replaces the set point's CoG position (world, m), yaw (rad) and joint targets (rad, n − 1)
+    /// with zero velocity; the offsets above then act on it.
+    pub setpoint: Option<(Vector3<f64>, f64, Vec<f64>)>,
+}
+
+impl Residual {
+    /// `sp` corrected in `phase` (the phase the update started in).
+    fn apply(&self, phase: Phase, mut sp: Setpoint) -> Setpoint {
+        if *self == Self::default()
+            || !matches!(phase, Phase::TakeOff | Phase::Hover | Phase::Pivot)
+        {
+            return sp;
+        }
+        if let Some((p, yaw, q)) = &self.setpoint
+            && q.len() == sp.joints.len()
+        {
+            sp.position = *p;
+            sp.velocity = Vector3::zeros();
+            sp.yaw = *yaw;
+            sp.joints.copy_from_slice(q);
+        }
+        sp.position.x += self.position[0];
+        sp.position.z += self.position[1];
+        for f in &mut sp.ee_force {
+            f.x -= self.force[0] / 2.0;
+            f.z -= self.force[1] / 2.0;
+        }
+        sp
+    }
+}
+
+impl MissionController {
+    /// Sets the correction applied from the next update on (see [`Residual`]); every value must
+    /// be finite and the joint targets one per joint, else nothing changes and the error names
+    /// the field.
+    pub fn set_residual(&mut self, residual: Residual) -> Result<()> {
+        let (p, yaw, q) = match &residual.setpoint {
+            Some((p, yaw, q)) => (p.as_slice(), *yaw, q.as_slice()),
+            None => (&[][..], 0.0, &[][..]),
+        };
+        if q.len() != self.q_grasp.len() && residual.setpoint.is_some() {
+            return Err(HydrusError::invalid(
+                "residual.joints",
+                format!("{} values", q.len()),
+                format!("expected {} joint targets", self.q_grasp.len()),
+            ));
+        }
+        let fields = [
+            ("residual.position", &residual.position[..]),
+            ("residual.force", &residual.force[..]),
+            ("residual.setpoint_position", p),
+            ("residual.yaw", &[yaw][..]),
+            ("residual.joints", q),
+        ];
+        for (name, v) in fields {
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(HydrusError::invalid(name, x, "must be finite"));
+            }
+        }
+        self.residual = residual;
+        Ok(())
     }
 }
