@@ -127,6 +127,21 @@ def _check_rrd(m: dict[str, Any], out: Path) -> None:
     assert (out / "box_angle.png").is_file() and (out / "run" / "run.rrd").is_file()
 
 
+def _check_rl(m: dict[str, Any], out: Path) -> None:
+    import json
+
+    assert int(m["episodes"]) >= 1
+    # The model-based controller pivots every seed; uniform residual noise does worse.
+    assert float(m["b_ok"]) == 1.0
+    assert float(m["r_ok"]) <= float(m["b_ok"])
+    assert float(m["r_ret"]) < float(m["b_ret"])
+    # A success earns the progress (10 per 89°: at most 90°) and the bonus (10) less the
+    # tracking costs, which stay below the bonus.
+    assert 10.0 < float(m["b_ret"]) <= 10.0 * 90.0 / 89.0 + 10.0 + 1e-6
+    rows = json.loads((out / "returns.json").read_text())
+    assert len(rows["baseline"]) == len(rows["random"]) == int(m["episodes"])
+
+
 @dataclass(frozen=True)
 class Example:
     """A summary-line pattern (named groups) and the checks on its values."""
@@ -170,6 +185,12 @@ EXAMPLES: dict[str, Example] = {
         rf"peak_lift_n=(?P<lift>{NUM}) box_weight_n=(?P<weight>{NUM}) "
         rf"peak_squeeze_n=(?P<squeeze>{NUM}) min_cone_margin_n=(?P<margin>{NUM})",
         _check_plan,
+    ),
+    "rl_random_and_baseline.py": Example(
+        rf"rl_random_and_baseline: episodes=(?P<episodes>\d+) baseline_return=(?P<b_ret>{NUM}) "
+        rf"baseline_success=(?P<b_ok>{NUM}) random_return=(?P<r_ret>{NUM}) "
+        rf"random_success=(?P<r_ok>{NUM})",
+        _check_rl,
     ),
     "read_rrd.py": Example(
         rf"read_rrd: entity=/plots/box_angle/true samples=(?P<samples>\d+) "

@@ -807,6 +807,143 @@ class Sim:
     def state(self) -> dict[str, FloatArray]:
         """A snapshot of the current state with the trajectory's keys (no time axis)."""
 
+@final
+class PivotStepper:
+    """The pivot mission as a steppable environment (the Rust half of ``HydrusPivot-v0``).
+
+    Holds a world built as :class:`Sim` builds it (the robot at its grasp ``q_grasp``, posed by
+    ``robot_pose``) and the mission controller ``Sim.run_mission`` flies; :meth:`step` runs
+    ``substeps`` physics steps in one call with the GIL released. With no residual the state
+    after call ``k`` is the state ``run_mission`` records at step ``k · substeps`` with
+    ``record_every=substeps``, bit for bit.
+
+    Args:
+        robot: Robot parameters, or a dict of changes to the default.
+        box_params: The true box (flat, pivot edge at the origin).
+        plan: The force plan (of the believed box).
+        q_grasp: Joint angles of the grasp, rad, (n-1,).
+        sim: Simulation parameters.
+        robot_pose: Root frame pose at the grasp, (3,) or (7,) as for :class:`Sim`.
+        mission: Mission parameters or a dict of overrides.
+        flight: Flight parameters (default ``FlightParams.contact()``).
+        box_model: The box the controller believes (default the true box).
+        substeps: Physics steps per :meth:`step` (>= 1).
+        record: Record the state after every :meth:`step` (see :meth:`recording`).
+
+    Raises:
+        InvalidParamsError: For bad parameters or shapes (nothing is built).
+    """
+
+    def __new__(
+        cls,
+        robot: RobotParams | dict[str, Any],
+        box_params: BoxParams,
+        plan: PivotPlan,
+        q_grasp: ArrayLike,
+        sim: SimParams | dict[str, Any] | None = None,
+        robot_pose: ArrayLike | None = None,
+        mission: MissionParams | dict[str, Any] | None = None,
+        flight: FlightParams | dict[str, Any] | None = None,
+        box_model: BoxParams | None = None,
+        substeps: int = 10,
+        record: bool = False,
+    ) -> Self: ...
+    @staticmethod
+    def observation_layout(n_links: int) -> list[tuple[str, int]]:
+        """The observation's entries (name, width) in order: the robot's own estimates.
+
+        ``time`` (s); ``mocap_position`` (m), ``mocap_quaternion`` (``[x, y, z, w]``),
+        ``mocap_velocity`` (m/s, world), ``mocap_angular_velocity`` (rad/s, baselink) of the
+        latest motion-capture sample; ``imu_gyro`` (rad/s), ``imu_accel`` (m/s²);
+        ``joint_angle`` (encoders, rad); ``ft_head``, ``ft_tail`` (filtered FT forces, sensor
+        frame, N); ``force_estimate`` (the admittance's contact force on the robot, world, N);
+        ``theta_est``, ``theta_cmd`` (rad); ``plan_force`` (the plan's f_R at θ̂, world x and z,
+        N), ``plan_point`` (p_R at θ̂, m), ``plan_squeeze`` (N); ``phase`` (one-hot over
+        :data:`PHASES`).
+        """
+    @staticmethod
+    def truth_layout(n_links: int) -> list[tuple[str, int]]:
+        """The true state's entries (name, width) in order.
+
+        ``box_angle`` (rad), ``box_angular_velocity`` (rad/s), ``box_position`` (m),
+        ``pivot_edge`` (the pivot edge's centre, world, m), ``robot_com`` (m), ``tilt`` (the
+        baselink's tilt, rad), ``ground_force`` (ground on box, N), ``cone_margin`` (μ f_n − |f_t|
+        of it, N), ``ee_force`` (on the two spheres, N, 2 × 3), ``thrust`` (N, n),
+        ``plan_force_error`` (|f̂ − f_d| against the plan at θ̂, N), ``force_error`` (the
+        mission's logged error, NaN outside the pivot), ``phase``, ``abort_reason`` (numbers).
+        """
+    def add_disturbance(
+        self,
+        body: str | int,
+        force: ArrayLike,
+        torque: ArrayLike | None = None,
+        point: ArrayLike | None = None,
+        start: float = 0.0,
+        end: float = ...,
+    ) -> None:
+        """A scripted external wrench, as :meth:`Sim.add_disturbance`."""
+    def step(
+        self, residual: ArrayLike | None = None, setpoint: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray, int]:
+        """Runs up to ``substeps`` physics steps (fewer once the mission is finished; none
+        after it), GIL released.
+
+        Args:
+            residual: ``[dx, dz, dfx, dfz]``: offsets of the CoG set point in world x and z, m,
+                and of the planned force on the box in world x and z, N, while the robot carries
+                the box (take-off, hover, pivot). None: zero.
+            setpoint: ``[x, y, z, yaw, q_1 … q_{n-1}]`` replacing the set point's CoG position
+                (m), yaw (rad) and joint targets (rad) in those phases. None: the mission's.
+
+        Returns:
+            (observation, truth, physics steps run), laid out by :meth:`observation_layout` and
+            :meth:`truth_layout`.
+
+        Raises:
+            InvalidParamsError: For a wrong shape or a non-finite value (nothing is run).
+        """
+    def observe(self) -> tuple[FloatArray, FloatArray]:
+        """The current (observation, truth), as :meth:`step` returns them."""
+    def recording(self) -> dict[str, Any] | None:
+        """The states recorded since the last call (the trajectory keys of
+        ``Sim.run_mission``, with ``phase_times``, ``abort_reason`` and ``final_phase``), or
+        None when not recording."""
+    @property
+    def finished(self) -> bool:
+        """Whether the mission is over (done or aborted, after its final hover)."""
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+    @property
+    def substeps(self) -> int:
+        """Physics steps per :meth:`step`."""
+    @property
+    def phase(self) -> str:
+        """The mission's current phase (one of :data:`PHASES`)."""
+    @property
+    def abort_reason(self) -> str | None:
+        """Why the mission aborted, if it did."""
+
+def step_batch(
+    steppers: list[PivotStepper],
+    residuals: ArrayLike | None = None,
+    setpoints: ArrayLike | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Steps every stepper once in one call, in parallel over the worlds (GIL released); each
+    as its own :meth:`PivotStepper.step` would.
+
+    Args:
+        steppers: The worlds (each at most once).
+        residuals: (N, 4) residuals, or None.
+        setpoints: (N, 4 + n - 1) set points, or None.
+
+    Returns:
+        (observations (N, ·), truths (N, ·), physics steps run (N,)).
+
+    Raises:
+        InvalidParamsError: For wrong shapes, non-finite values or a stepper listed twice.
+    """
+
 def solve_care(
     a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, warm_start: ArrayLike | None = None
 ) -> dict[str, Any]:

@@ -1,0 +1,441 @@
+"""``HydrusPivot-v0``: aerial pivoting of a box with HYDRUS as a Gymnasium environment.
+
+The physics (1 kHz) and the model-based pivot controller run in Rust; each env step crosses
+into Rust once (:class:`hydrus_pivot._core.PivotStepper`) and runs ``1 / (control_rate · dt)``
+physics steps there. The episode is the pivot mission of ``hydrus-pivot pivot``: on the ground
+grasping the box lying flat, take-off, hover, the pivot, the release. With a zero residual the
+env flies exactly :func:`hydrus_pivot.experiments.pivot.run` of the same seed.
+
+Ending: ``terminated`` on success (the mission released the box, i.e. entered its retreat —
+with ``full_mission`` once it is done — with the true box angle ≥ ``success_angle_deg``) or on a
+failure: the mission aborted (grasp lost, tilt, thrust saturation, phase timeout), the pivot
+edge slid more than ``slide_limit`` on the ground, or the box was released short of the angle.
+``truncated`` at ``time_limit`` (simulated seconds). ``info`` holds the true state (the entries
+of :func:`~hydrus_pivot.envs.spaces.truth_layout`), ``phase``, ``abort_reason``, ``success``,
+``failure`` (why, or None) and the episode's randomised ``factors``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from ..errors import InfeasibleError, InvalidParamsError, as_choice, as_number
+from ..geometry import grasp_placement
+from ..grasp import optimize_grasp
+from ..planning import PivotPlan, plan_pivot
+from .randomisation import Episode, check_ranges, draw
+from .reward import RewardWeights, step_reward
+from .spaces import (
+    RESIDUAL_SCALE,
+    action_space,
+    observation_layout,
+    observation_space,
+    setpoint_bounds,
+    truth_layout,
+)
+
+__all__ = ["HydrusPivotEnv", "Task", "task_for"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Mission phases by number (``_core.PHASES``): carrying the box, released, aborted.
+_CARRYING = (1, 2, 3)
+_RETREAT, _DONE, _ABORTED = 5, 6, 7
+
+
+@dataclass(frozen=True)
+class Task:
+    """The plan and grasp a box is flown with (as ``pivot.run`` chooses them)."""
+
+    plan: PivotPlan
+    """The force plan (for the believed box)."""
+    q: FloatArray
+    """The grasp optimizer's joint angles, rad."""
+    pose: FloatArray
+    """The root frame's pose at the grasp, ``[x, y, z, qx, qy, qz, qw]``."""
+
+
+_TASKS: OrderedDict[str, Task] = OrderedDict()
+_TASK_CACHE_SIZE = 64
+
+
+def task_for(
+    robot: _core.RobotParams,
+    box: _core.BoxParams,
+    box_model: _core.BoxParams | None,
+    squeeze_safety: float,
+) -> Task:
+    """The plan for the believed box and the optimizer's grasp on the true one, exactly as
+    :func:`~hydrus_pivot.experiments.pivot.run` makes them; cached per (robot, box, belief,
+    safety), so a reset with the same box does not optimise again.
+
+    Raises:
+        InfeasibleError: No plan or no grasp for this box.
+    """
+    from ..experiments.pivot import GRASP_LOAD_CASE
+
+    key = json.dumps(
+        [
+            robot.to_dict(),
+            box.to_dict(),
+            box_model.to_dict() if box_model else None,
+            squeeze_safety,
+        ],
+        sort_keys=True,
+    )
+    if key in _TASKS:
+        _TASKS.move_to_end(key)
+        return _TASKS[key]
+    plan = plan_pivot(box_model or box, robot=robot, squeeze_safety=squeeze_safety)
+    q = optimize_grasp(robot, box, plan, load_case=GRASP_LOAD_CASE).q_best
+    pose = grasp_placement(_core.RobotModel(robot), q, box)
+    task = Task(plan, np.asarray(q, dtype=np.float64), np.asarray(pose, dtype=np.float64))
+    _TASKS[key] = task
+    if len(_TASKS) > _TASK_CACHE_SIZE:
+        _TASKS.popitem(last=False)
+    return task
+
+
+class HydrusPivotEnv(gym.Env[Any, Any]):
+    """Aerial pivoting with HYDRUS (see the module docs and the README's "Learning" section).
+
+    Args:
+        action_mode: ``"residual"`` (default: a normalised residual on the model-based
+            controller, zero = the controller unchanged) or ``"setpoint"`` (the CoG position,
+            yaw and joint targets; see :mod:`hydrus_pivot.envs.spaces`).
+        control_rate: Env steps per simulated second, Hz (default 100; ``1 / (rate · dt)`` must
+            be a whole number of physics steps).
+        observation_mode: ``"flat"`` (a float32 ``Box``) or ``"dict"``.
+        time_limit: Simulated seconds after which the episode is truncated.
+        robot: Robot parameters (default the HYDRUS quad with end effectors).
+        box: The nominal box (default the paper's).
+        sim: Simulation parameters (the seed is set per episode).
+        mission: Mission parameter overrides (``MissionParams`` fields).
+        flight: Flight parameters (default ``FlightParams.contact()``).
+        squeeze_safety: The force plan's squeeze safety factor (``pivot.run``'s default 3).
+        randomize: Domain-randomisation ranges, ``{factor: (lo, hi)}`` (see
+            :mod:`hydrus_pivot.envs.randomisation`); ``reset(options={"randomize": …})``
+            replaces them for one episode.
+        reward: Reward weights (see :mod:`hydrus_pivot.envs.reward`).
+        full_mission: End a successful episode when the mission is done (after the retreat and
+            the final hover, as ``pivot.run`` does) instead of at the release.
+        success_angle_deg: True box angle the release must reach for a success, degrees.
+        slide_limit: Travel of the pivot edge on the ground that ends the episode, m.
+        residual_scale: Scale of the residual action (default
+            :data:`~hydrus_pivot.envs.spaces.RESIDUAL_SCALE`).
+        render_mode: None or ``"rerun"``: record every env step and write the episode's Rerun
+            recording (the entity layout of ``run.rrd``) when it ends or :meth:`render` is
+            called.
+        rerun_path: Where ``"rerun"`` writes (episode ``k`` to ``<stem>_<k>.rrd``); None streams
+            to a spawned viewer.
+
+    Raises:
+        InvalidParamsError: For any bad argument, naming it, before anything runs.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rerun"], "render_fps": 100}  # noqa: RUF012
+
+    def __init__(
+        self,
+        action_mode: str = "residual",
+        control_rate: float = 100.0,
+        observation_mode: str = "flat",
+        time_limit: float = 40.0,
+        robot: _core.RobotParams | None = None,
+        box: _core.BoxParams | None = None,
+        sim: _core.SimParams | None = None,
+        mission: dict[str, Any] | None = None,
+        flight: _core.FlightParams | None = None,
+        squeeze_safety: float = 3.0,
+        randomize: dict[str, tuple[float, float]] | None = None,
+        reward: RewardWeights | None = None,
+        full_mission: bool = False,
+        success_angle_deg: float = 88.0,
+        slide_limit: float = 0.05,
+        residual_scale: tuple[float, float, float, float] = RESIDUAL_SCALE,
+        render_mode: str | None = None,
+        rerun_path: str | Path | None = None,
+    ) -> None:
+        self.action_mode = as_choice("action_mode", action_mode, ("residual", "setpoint"))
+        self.observation_mode = as_choice("observation_mode", observation_mode, ("flat", "dict"))
+        if render_mode is not None:
+            as_choice("render_mode", render_mode, ("rerun",))
+        self.render_mode = render_mode
+        self.robot = robot or _core.RobotParams.hydrus()
+        self.box = box or _core.BoxParams.paper()
+        self.sim = sim or _core.SimParams()
+        self.mission = _core.MissionParams().replace(**(mission or {}))
+        self.flight = flight or _core.FlightParams.contact()
+        rate = as_number("control_rate", control_rate)
+        substeps = round(1.0 / (rate * self.sim.dt)) if rate > 0 and math.isfinite(rate) else 0
+        if substeps < 1 or abs(substeps * rate * self.sim.dt - 1.0) > 1e-9:
+            raise InvalidParamsError(
+                f"invalid `control_rate` = {control_rate!r}: must be > 0 and divide the physics "
+                f"rate {1.0 / self.sim.dt:g} Hz into a whole number of steps"
+            )
+        self.control_rate, self.substeps = rate, substeps
+        self.time_limit = _positive("time_limit", time_limit)
+        self.squeeze_safety = _positive("squeeze_safety", squeeze_safety)
+        self.success_angle = math.radians(_positive("success_angle_deg", success_angle_deg))
+        self.slide_limit = _positive("slide_limit", slide_limit)
+        self.full_mission = bool(full_mission)
+        self.randomize = check_ranges(randomize)
+        self.weights = reward or RewardWeights()
+        scale = as_float_array_checked("residual_scale", residual_scale, 4)
+        self.residual_scale = scale
+        self.rerun_path = Path(rerun_path) if rerun_path is not None else None
+        self.observation_space = observation_space(self.robot, self.observation_mode)
+        self._flat_space = observation_space(self.robot, "flat")
+        self.action_space = action_space(self.robot, self.action_mode)
+        self._sp_lo, self._sp_hi = setpoint_bounds(self.robot)
+        self._obs_layout = observation_layout(self.robot)
+        self._truth_slices = _slices(truth_layout(self.robot))
+        self._theta_end = math.radians(self.mission.end_angle_deg)
+        self._stepper: _core.PivotStepper | None = None
+        self._episode: Episode | None = None
+        self._episodes = 0
+        self._chunks: list[dict[str, Any]] = []
+        self._done = False
+
+    # -- episode --------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Starts an episode: draws the randomised factors, builds the world at the grasp.
+
+        Args:
+            seed: Seeds the env's generator; the episode's sensor noise then uses this seed
+                (so ``reset(seed=s)`` with a zero residual flies ``pivot.run(seed=s)``). Without
+                it, the noise seed is drawn from the generator.
+            options: ``{"randomize": ranges}`` (this episode's ranges instead of the
+                constructor's), ``{"box": BoxParams}`` (this episode's nominal box).
+
+        Raises:
+            InvalidParamsError: For bad options.
+            InfeasibleError: When no drawn box in 10 draws has a plan and a grasp.
+        """
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"randomize", "box"}
+        if unknown:
+            raise InvalidParamsError(
+                f"invalid `options` keys {sorted(unknown)}: known are 'randomize' and 'box'"
+            )
+        ranges = (
+            check_ranges(options["randomize"], "options.randomize")
+            if "randomize" in options
+            else self.randomize
+        )
+        box = options.get("box", self.box)
+        if not isinstance(box, _core.BoxParams):
+            raise InvalidParamsError(f"invalid `options.box` = {box!r}: expected BoxParams")
+        noise_seed = seed if seed is not None else int(self.np_random.integers(0, 2**62))
+        sim = self.sim.replace(seed=noise_seed)
+        for attempt in range(10):
+            episode = draw(ranges, self.np_random, box, sim)
+            try:
+                task = task_for(self.robot, episode.box, episode.box_model, self.squeeze_safety)
+                break
+            except InfeasibleError:
+                if not ranges or attempt == 9:
+                    raise
+        self._episode, self._task = episode, task
+        stepper = _core.PivotStepper(
+            self.robot,
+            episode.box,
+            task.plan.core,
+            task.q,
+            sim=episode.sim,
+            robot_pose=task.pose,
+            mission=self.mission,
+            flight=self.flight,
+            box_model=episode.box_model,
+            substeps=self.substeps,
+            record=self.render_mode == "rerun",
+        )
+        for push in episode.pushes:
+            stepper.add_disturbance(**push)
+        self._stepper = stepper
+        self._chunks = []
+        self._done = False
+        self._episodes += 1
+        obs, truth = stepper.observe()
+        self._edge0 = truth[self._truth_slices["pivot_edge"]][:2].copy()
+        self._edge = self._edge0
+        self._theta = float(truth[self._truth_slices["box_angle"]][0])
+        return self._observation(obs), self._info(truth, None, False)
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """One env step: ``substeps`` physics steps in Rust with this action (clipped to
+        [-1, 1]); returns observation, reward, terminated, truncated, info."""
+        stepper = self._require()
+        residual, setpoint = self._action_args(action)
+        obs, truth, _ = stepper.step(residual, setpoint)
+        return self._finish(obs, truth)
+
+    def render(self) -> None:
+        """With ``render_mode="rerun"``: writes (or streams) the episode recorded so far."""
+        if self.render_mode != "rerun" or self._stepper is None:
+            return None
+        from ..recording import record_pivot
+
+        chunk = self._stepper.recording()
+        if chunk is not None and len(chunk["time"]):
+            self._chunks.append(chunk)
+        if not self._chunks:
+            return None
+        traj = {
+            k: np.concatenate([c[k] for c in self._chunks])
+            for k, v in self._chunks[0].items()
+            if isinstance(v, np.ndarray)
+        }
+        self._chunks = [traj]
+        assert self._episode is not None
+        path = None
+        if self.rerun_path is not None:
+            stem, suffix = self.rerun_path.stem, self.rerun_path.suffix or ".rrd"
+            path = self.rerun_path.with_name(f"{stem}_{self._episodes}{suffix}")
+            path.parent.mkdir(parents=True, exist_ok=True)
+        record_pivot(
+            path,
+            traj,
+            self.robot.to_dict(),
+            self._episode.box.to_dict(),
+            self._task.plan.grasp_point,
+            spawn=path is None,
+            recording_id=f"episode_{self._episodes}",
+        )
+        return None
+
+    # -- pieces shared with the vector env ------------------------------------------------
+
+    def _require(self) -> _core.PivotStepper:
+        if self._stepper is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        return self._stepper
+
+    def _action_args(self, action: Any) -> tuple[FloatArray | None, FloatArray | None]:
+        """The stepper's (residual, set point) for a normalised action."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise InvalidParamsError(
+                f"invalid `action` of shape {np.shape(action)}: expected {self.action_space.shape}"
+            )
+        if not np.isfinite(a).all():
+            raise InvalidParamsError(f"invalid `action` = {a.tolist()}: must be finite")
+        a = np.clip(a, -1.0, 1.0)
+        if self.action_mode == "residual":
+            return a * self.residual_scale, None
+        return None, self._sp_lo + (a + 1.0) / 2.0 * (self._sp_hi - self._sp_lo)
+
+    def _finish(
+        self, obs: FloatArray, truth: FloatArray
+    ) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Reward, ending and info of the state after a step."""
+        s = self._truth_slices
+        stepper = self._require()
+        phase = int(truth[s["phase"]][0])
+        theta = float(truth[s["box_angle"]][0])
+        edge = truth[s["pivot_edge"]][:2]
+        slide = float(np.hypot(*(edge - self._edge)))
+        slid = float(np.hypot(*(edge - self._edge0))) > self.slide_limit
+        released = (
+            phase == _DONE and stepper.finished if self.full_mission else phase in (_RETREAT, _DONE)
+        )
+        success = released and theta >= self.success_angle and not slid
+        failure: str | None = None
+        if phase == _ABORTED:
+            failure = stepper.abort_reason or "aborted"
+        elif slid:
+            failure = "box slid"
+        elif released and not success:
+            failure = "released short of the angle"
+        terminated = success or failure is not None
+        truncated = not terminated and (stepper.time >= self.time_limit - 1e-9 or stepper.finished)
+        ground = truth[s["ground_force"]]
+        reward = step_reward(
+            self.weights,
+            dt=1.0 / self.control_rate,
+            theta=theta,
+            theta_before=self._theta,
+            theta_end=self._theta_end,
+            carrying=phase in _CARRYING,
+            force_error=float(truth[s["plan_force_error"]][0]),
+            cone_margin=float(truth[s["cone_margin"]][0]),
+            normal_force=float(ground[2]),
+            mu=self._episode.box.mu if self._episode else 0.0,
+            slide=slide,
+            tilt=float(truth[s["tilt"]][0]),
+            tilt_abort=math.radians(self.mission.abort_tilt_deg),
+            success=success,
+            failure=failure is not None,
+        )
+        self._theta, self._edge = theta, edge
+        info = self._info(truth, failure, success)
+        if (terminated or truncated) and not self._done:
+            self._done = True
+            if self.render_mode == "rerun":
+                self.render()
+        return self._observation(obs), reward, terminated, truncated, info
+
+    def _observation(self, obs: FloatArray) -> Any:
+        space = self._flat_space
+        assert isinstance(space, gym.spaces.Box)
+        flat = np.clip(obs, space.low, space.high).astype(np.float32)
+        if self.observation_mode == "flat":
+            return flat
+        out, at = {}, 0
+        for name, w in self._obs_layout:
+            out[name] = flat[at : at + w]
+            at += w
+        return out
+
+    def _info(self, truth: FloatArray, failure: str | None, success: bool) -> dict[str, Any]:
+        info: dict[str, Any] = {k: truth[sl] for k, sl in self._truth_slices.items()}
+        err = float(truth[self._truth_slices["force_error"]][0])
+        info["force_error"] = err if math.isfinite(err) else None  # None outside the pivot
+        phase = int(truth[self._truth_slices["phase"]][0])
+        info["phase"] = _core.PHASES[phase]
+        stepper = self._stepper
+        info["abort_reason"] = stepper.abort_reason if stepper and phase == _ABORTED else None
+        info["success"] = success
+        info["failure"] = failure
+        info["sim_time"] = stepper.time if stepper else 0.0
+        info["factors"] = dict(self._episode.factors) if self._episode else {}
+        return info
+
+
+def _slices(layout: list[tuple[str, int]]) -> dict[str, slice]:
+    out, at = {}, 0
+    for name, w in layout:
+        out[name] = slice(at, at + w)
+        at += w
+    return out
+
+
+def _positive(field: str, value: object) -> float:
+    v = as_number(field, value)
+    if not (math.isfinite(v) and v > 0):
+        raise InvalidParamsError(f"invalid `{field}` = {value!r}: must be finite and > 0")
+    return v
+
+
+def as_float_array_checked(field: str, value: object, n: int) -> FloatArray:
+    """``value`` as ``n`` finite non-negative floats, or an error naming ``field``."""
+    from ..errors import as_float_array
+
+    a = as_float_array(field, value)
+    if a.shape != (n,) or not np.isfinite(a).all() or (a < 0).any():
+        raise InvalidParamsError(f"invalid `{field}` = {value!r}: must be {n} finite numbers >= 0")
+    return np.asarray(a, dtype=np.float64)

@@ -1,0 +1,135 @@
+"""The native vector env of ``HydrusPivot-v0``: N worlds stepped in one Rust call.
+
+:func:`hydrus_pivot._core.step_batch` steps every world once, in parallel over the worlds
+(rayon, the GIL released), each exactly as its own :class:`~hydrus_pivot.envs.HydrusPivotEnv`
+would: the same seeds give the same episodes as the ``"sync"`` vector env. Autoreset is
+Gymnasium's default, next-step: the step after an episode ended resets that env (reward 0, not
+terminated, not truncated) and returns its first observation.
+
+``gymnasium.make_vec("HydrusPivot-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+builds it; every keyword is passed to each :class:`~hydrus_pivot.envs.HydrusPivotEnv`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium.vector.utils import batch_space
+
+from .. import _core
+from ..errors import InvalidParamsError
+from .pivot_env import HydrusPivotEnv
+
+__all__ = ["HydrusPivotVectorEnv"]
+
+
+class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
+    """``num_envs`` copies of :class:`~hydrus_pivot.envs.HydrusPivotEnv` stepped in one call.
+
+    Args:
+        num_envs: Number of worlds (≥ 1).
+        **kwargs: The keywords of :class:`~hydrus_pivot.envs.HydrusPivotEnv` (``render_mode``
+            excepted), the same for every world.
+
+    Raises:
+        InvalidParamsError: For a bad count or bad keywords.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}  # noqa: RUF012
+
+    def __init__(self, num_envs: int = 2, **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise InvalidParamsError(f"invalid `num_envs` = {num_envs!r}: must be an int >= 1")
+        if kwargs.get("render_mode") is not None:
+            raise InvalidParamsError(
+                "invalid `render_mode` for the native vector env: render a single env instead"
+            )
+        kwargs.pop("render_mode", None)
+        self.envs = [HydrusPivotEnv(**kwargs) for _ in range(num_envs)]
+        self.num_envs = num_envs
+        first = self.envs[0]
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(first.observation_space, num_envs)
+        self.action_space = batch_space(first.action_space, num_envs)
+        self.render_mode = None
+        self._ended = np.zeros(num_envs, dtype=bool)
+        self._residual_mode = first.action_mode == "residual"
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Resets every world; ``seed`` an int (world ``i`` gets ``seed + i``) or one per world."""
+        if seed is None or isinstance(seed, int):
+            seeds: list[int | None] = (
+                [None] * self.num_envs if seed is None else [seed + i for i in range(self.num_envs)]
+            )
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise InvalidParamsError(
+                    f"invalid `seed`: {len(seeds)} seeds for {self.num_envs} envs"
+                )
+        observations: list[Any] = []
+        infos: dict[str, Any] = {}
+        for i, (env, s) in enumerate(zip(self.envs, seeds, strict=True)):
+            obs, info = env.reset(seed=s, options=options)
+            observations.append(obs)
+            infos = self._add_info(infos, info, i)
+        self._ended[:] = False
+        return self._stack(observations), infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[Any, npt.NDArray[Any], npt.NDArray[Any], npt.NDArray[Any], dict[str, Any]]:
+        """Steps every world once (one Rust call for all that are not being reset)."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != self.action_space.shape:
+            raise InvalidParamsError(
+                f"invalid `actions` of shape {actions.shape}: expected {self.action_space.shape}"
+            )
+        live = [i for i in range(self.num_envs) if not self._ended[i]]
+        steppers, residuals, setpoints = [], [], []
+        for i in live:
+            env = self.envs[i]
+            r, sp = env._action_args(actions[i])
+            steppers.append(env._require())
+            residuals.append(r)
+            setpoints.append(sp)
+        results: dict[int, tuple[Any, float, bool, bool, dict[str, Any]]] = {}
+        if live:
+            obs, truth, _ = _core.step_batch(
+                steppers,
+                residuals=np.array(residuals) if self._residual_mode else None,
+                setpoints=None if self._residual_mode else np.array(setpoints),
+            )
+            for k, i in enumerate(live):
+                results[i] = self.envs[i]._finish(obs[k], truth[k])
+        observations: list[Any] = []
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        infos: dict[str, Any] = {}
+        for i, env in enumerate(self.envs):
+            if i in results:
+                o, reward, term, trunc, info = results[i]
+                rewards[i], terminated[i], truncated[i] = reward, term, trunc
+            else:
+                o, info = env.reset()
+            observations.append(o)
+            infos = self._add_info(infos, info, i)
+        self._ended = terminated | truncated
+        return self._stack(observations), rewards, terminated, truncated, infos
+
+    def _stack(self, observations: list[Any]) -> Any:
+        if isinstance(observations[0], dict):
+            return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
+        return np.stack(observations)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Drops the worlds."""
+        for env in self.envs:
+            env.close()
