@@ -200,6 +200,14 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._sp_lo, self._sp_hi = setpoint_bounds(self.robot)
         self._obs_layout = observation_layout(self.robot)
         self._truth_slices = _slices(truth_layout(self.robot))
+        self._truth_at = {k: sl.start for k, sl in self._truth_slices.items()}
+        flat = self._flat_space
+        assert isinstance(flat, gym.spaces.Box)
+        self._obs_low = flat.low.astype(np.float64)
+        self._obs_high = flat.high.astype(np.float64)
+        self._dt = 1.0 / self.control_rate
+        self._tilt_abort = math.radians(self.mission.abort_tilt_deg)
+        self._mu = self.box.mu
         self._theta_end = math.radians(self.mission.end_angle_deg)
         self._stepper: _core.PivotStepper | None = None
         self._episode: Episode | None = None
@@ -271,10 +279,13 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._done = False
         self._episodes += 1
         obs, truth = stepper.observe()
-        self._edge0 = truth[self._truth_slices["pivot_edge"]][:2].copy()
+        v = truth.tolist()
+        at = self._truth_at
+        self._edge0 = (v[at["pivot_edge"]], v[at["pivot_edge"] + 1])
         self._edge = self._edge0
-        self._theta = float(truth[self._truth_slices["box_angle"]][0])
-        return self._observation(obs), self._info(truth, None, False)
+        self._theta = v[at["box_angle"]]
+        self._mu = episode.box.mu
+        return self._observation(obs), self._info(truth, v, None, False, float(obs[0]))
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """One env step: ``substeps`` physics steps in Rust with this action (clipped to
@@ -334,7 +345,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             )
         if not np.isfinite(a).all():
             raise InvalidParamsError(f"invalid `action` = {a.tolist()}: must be finite")
-        a = np.clip(a, -1.0, 1.0)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         if self.action_mode == "residual":
             return a * self.residual_scale, None
         return None, self._sp_lo + (a + 1.0) / 2.0 * (self._sp_hi - self._sp_lo)
@@ -343,16 +354,16 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self, obs: FloatArray, truth: FloatArray
     ) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Reward, ending and info of the state after a step."""
-        s = self._truth_slices
         stepper = self._require()
-        phase = int(truth[s["phase"]][0])
-        theta = float(truth[s["box_angle"]][0])
-        edge = truth[s["pivot_edge"]][:2]
-        slide = float(np.hypot(*(edge - self._edge)))
-        slid = float(np.hypot(*(edge - self._edge0))) > self.slide_limit
-        released = (
-            phase == _DONE and stepper.finished if self.full_mission else phase in (_RETREAT, _DONE)
-        )
+        v = truth.tolist()  # scalars as Python floats: cheaper to index than the array
+        at = self._truth_at
+        phase = int(v[at["phase"]])
+        theta = v[at["box_angle"]]
+        edge = (v[at["pivot_edge"]], v[at["pivot_edge"] + 1])
+        slide = math.hypot(edge[0] - self._edge[0], edge[1] - self._edge[1])
+        slid = math.hypot(edge[0] - self._edge0[0], edge[1] - self._edge0[1]) > self.slide_limit
+        finished = stepper.finished
+        released = phase == _DONE and finished if self.full_mission else phase in (_RETREAT, _DONE)
         success = released and theta >= self.success_angle and not slid
         failure: str | None = None
         if phase == _ABORTED:
@@ -362,27 +373,27 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         elif released and not success:
             failure = "released short of the angle"
         terminated = success or failure is not None
-        truncated = not terminated and (stepper.time >= self.time_limit - 1e-9 or stepper.finished)
-        ground = truth[s["ground_force"]]
+        time = float(obs[0])
+        truncated = not terminated and (time >= self.time_limit - 1e-9 or finished)
         reward = step_reward(
             self.weights,
-            dt=1.0 / self.control_rate,
+            dt=self._dt,
             theta=theta,
             theta_before=self._theta,
             theta_end=self._theta_end,
             carrying=phase in _CARRYING,
-            force_error=float(truth[s["plan_force_error"]][0]),
-            cone_margin=float(truth[s["cone_margin"]][0]),
-            normal_force=float(ground[2]),
-            mu=self._episode.box.mu if self._episode else 0.0,
+            force_error=v[at["plan_force_error"]],
+            cone_margin=v[at["cone_margin"]],
+            normal_force=v[at["ground_force"] + 2],
+            mu=self._mu,
             slide=slide,
-            tilt=float(truth[s["tilt"]][0]),
-            tilt_abort=math.radians(self.mission.abort_tilt_deg),
+            tilt=v[at["tilt"]],
+            tilt_abort=self._tilt_abort,
             success=success,
             failure=failure is not None,
         )
         self._theta, self._edge = theta, edge
-        info = self._info(truth, failure, success)
+        info = self._info(truth, v, failure, success, time)
         if (terminated or truncated) and not self._done:
             self._done = True
             if self.render_mode == "rerun":
@@ -390,9 +401,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         return self._observation(obs), reward, terminated, truncated, info
 
     def _observation(self, obs: FloatArray) -> Any:
-        space = self._flat_space
-        assert isinstance(space, gym.spaces.Box)
-        flat = np.clip(obs, space.low, space.high).astype(np.float32)
+        flat = np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
         if self.observation_mode == "flat":
             return flat
         out, at = {}, 0
@@ -401,17 +410,24 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             at += w
         return out
 
-    def _info(self, truth: FloatArray, failure: str | None, success: bool) -> dict[str, Any]:
+    def _info(
+        self,
+        truth: FloatArray,
+        v: list[float],
+        failure: str | None,
+        success: bool,
+        time: float,
+    ) -> dict[str, Any]:
         info: dict[str, Any] = {k: truth[sl] for k, sl in self._truth_slices.items()}
-        err = float(truth[self._truth_slices["force_error"]][0])
+        err = v[self._truth_at["force_error"]]
         info["force_error"] = err if math.isfinite(err) else None  # None outside the pivot
-        phase = int(truth[self._truth_slices["phase"]][0])
+        phase = int(v[self._truth_at["phase"]])
         info["phase"] = _core.PHASES[phase]
         stepper = self._stepper
         info["abort_reason"] = stepper.abort_reason if stepper and phase == _ABORTED else None
         info["success"] = success
         info["failure"] = failure
-        info["sim_time"] = stepper.time if stepper else 0.0
+        info["sim_time"] = time
         info["factors"] = dict(self._episode.factors) if self._episode else {}
         return info
 

@@ -1,0 +1,147 @@
+"""Env steps per second of ``HydrusPivot-v0`` at 100 Hz control (10 physics steps per env step).
+
+Rows, each over the same stretch of the default mission (zero residual, seed 0, from the
+ground through take-off and hover into the pivot, so contacts are active throughout):
+
+- the Rust stepper alone (``PivotStepper.step``: one crossing per env step, no Python env);
+- the single env (``gymnasium.make``: the stepper, reward, ending, info, the env checker's
+  passive wrapper);
+- the sync and async vector envs with 2 workers, and the native batched env
+  (``vector_entry_point``: both worlds in one Rust call, rayon over the worlds), as env steps
+  per second summed over the worlds;
+- the physics and controller cost of one tick, from a ``Sim.run_mission`` of the same mission
+  (what bounds every row: an env step is 10 ticks);
+- gym-pybullet-drones' ``HoverAviary`` step, if it is installed.
+
+Each row gives the env steps per second and the real-time factor (simulated seconds per wall
+second). The goal is ≥ 5,000 env steps/s for a single env (≥ 50× real time).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import hydrus_pivot as hp
+import hydrus_pivot.envs
+from hydrus_pivot.experiments import pivot
+
+STEPS = 800  # env steps per repeat: 8 s simulated
+REPEATS = 3
+RATE = 100.0  # Hz
+
+
+def _rate(fn: Any, steps: int) -> tuple[float, float]:
+    """Best of REPEATS of ``steps`` calls of ``fn()``'s step function (a fresh reset each
+    time): env steps per wall second and per CPU second of this process (all its threads; the
+    async workers' processes are not counted)."""
+    best, best_cpu = 0.0, 0.0
+    for _ in range(REPEATS):
+        step = fn()
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(steps):
+            step()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        best, best_cpu = max(best, steps / wall), max(best_cpu, steps / max(cpu, 1e-9))
+    return best, best_cpu
+
+
+def _stepper() -> Any:
+    env = hydrus_pivot.envs.HydrusPivotEnv()
+    env.reset(seed=0)
+    stepper = env._require()
+    return stepper.step
+
+
+def _single() -> Any:
+    env = gym.make("HydrusPivot-v0")
+    env.reset(seed=0)
+    zero = np.zeros(4, dtype=np.float32)
+    return lambda: env.step(zero)
+
+
+def _vector(mode: str) -> Any:
+    vec = gym.make_vec("HydrusPivot-v0", num_envs=2, vectorization_mode=mode)
+    vec.reset(seed=0)
+    zero = np.zeros((2, 4), dtype=np.float32)
+    return lambda: vec.step(zero)
+
+
+def _hover_aviary() -> tuple[float, float] | None:
+    try:
+        from gym_pybullet_drones.envs.HoverAviary import HoverAviary  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    env = HoverAviary()
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape)
+
+    def fresh() -> Any:
+        env.reset(seed=0)
+        return lambda: env.step(action)
+
+    rates = _rate(fresh, 200)
+    env.close()
+    return rates
+
+
+def main() -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    rows: list[tuple[str, tuple[float, float], bool]] = [
+        ("Rust stepper alone (PivotStepper.step)", _rate(_stepper, STEPS), True),
+        ("single env (gymnasium.make)", _rate(_single, STEPS), True),
+    ]
+    for mode, name in (
+        ("sync", "sync vector env, 2 envs"),
+        ("async", "async vector env, 2 workers"),
+        ("vector_entry_point", "native batched env, 2 worlds per Rust call"),
+    ):
+        wall, cpu = _rate(lambda m=mode: _vector(m), STEPS // 2)
+        rows.append((name, (2 * wall, 2 * cpu), mode != "async"))
+    run = pivot.run(seed=0)
+    ticks = run.metrics["sim_duration_s"] / hp.SimParams().dt
+    tick_us = run.metrics["wall_time_s"] / ticks * 1e6
+    per_call = 1e6 / (10 * tick_us)
+    rows.append(
+        ("whole mission in one Rust call (Sim.run_mission), per 10 ticks", (per_call, 0.0), False)
+    )
+    hover = _hover_aviary()
+    lines = [
+        "### HydrusPivot-v0 env steps per second (100 Hz control, 10 physics steps each)",
+        "",
+        "| implementation | env steps/s | µs per env step | × real time | env steps per CPU s |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, (rate, cpu), has_cpu in rows:
+        per_cpu = f"{cpu:,.0f}" if has_cpu else "n/a"
+        lines.append(f"| {name} | {rate:,.0f} | {1e6 / rate:.0f} | {rate / RATE:.1f} | {per_cpu} |")
+    if hover is None:
+        lines.append(
+            "| gym-pybullet-drones HoverAviary | not installed (`pip install "
+            "gym-pybullet-drones` finds no distribution here) | | | |"
+        )
+    else:
+        # HoverAviary's default control rate is 30 Hz.
+        rate, cpu = hover
+        lines.append(
+            f"| gym-pybullet-drones HoverAviary (30 Hz control) | {rate:,.0f} | "
+            f"{1e6 / rate:.0f} | {rate / 30.0:.1f} | {cpu:,.0f} |"
+        )
+    lines += [
+        "",
+        f"One physics tick (rapier step, sensors, mission controller, recording) costs "
+        f"{tick_us:.0f} µs over the whole mission: 10 ticks, {10 * tick_us:.0f} µs, are the "
+        "floor of an env step. The stepper rows cover the first 8 s (ground, take-off, hover, "
+        f"the pivot's start). Load average at the start: {load:.1f} on {os.cpu_count()} cores "
+        "(wall rates on a shared machine are lower bounds; the CPU-second column is this "
+        "process's own cost). Goal: ≥ 5,000 env steps/s (≥ 50× real time) for a single env.",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(main())
