@@ -1,7 +1,7 @@
 """Env steps per second of ``HydrusPivot-v0`` at 100 Hz control (10 physics steps per env step).
 
-Rows, each over the same stretch of the default mission (zero residual, seed 0, from the
-ground through take-off and hover into the pivot, so contacts are active throughout):
+Rows, each over one whole baseline episode of the default mission (zero residual, seed 0: the
+ground phase, take-off, hover, the pivot and the release, 2,350 env steps = 23.5 s simulated):
 
 - the Rust stepper alone (``PivotStepper.step``: one crossing per env step, no Python env);
 - the single env (``gymnasium.make``: the stepper, reward, ending, info, the env checker's
@@ -30,7 +30,7 @@ import hydrus_pivot as hp
 import hydrus_pivot.envs
 from hydrus_pivot.experiments import pivot
 
-STEPS = 800  # env steps per repeat: 8 s simulated
+STEPS = 2350  # env steps per repeat: the baseline episode, 23.5 s simulated
 REPEATS = 3
 RATE = 100.0  # Hz
 
@@ -100,7 +100,7 @@ def main() -> str:
         ("async", "async vector env, 2 workers"),
         ("vector_entry_point", "native batched env, 2 worlds per Rust call"),
     ):
-        wall, cpu = _rate(lambda m=mode: _vector(m), STEPS // 2)
+        wall, cpu = _rate(lambda m=mode: _vector(m), STEPS)
         rows.append((name, (2 * wall, 2 * cpu), mode != "async"))
     run = pivot.run(seed=0)
     ticks = run.metrics["sim_duration_s"] / hp.SimParams().dt
@@ -135,8 +135,8 @@ def main() -> str:
         "",
         f"One physics tick (rapier step, sensors, mission controller, recording) costs "
         f"{tick_us:.0f} µs over the whole mission: 10 ticks, {10 * tick_us:.0f} µs, are the "
-        "floor of an env step. The stepper rows cover the first 8 s (ground, take-off, hover, "
-        f"the pivot's start). Load average at the start: {load:.1f} on {os.cpu_count()} cores "
+        "floor of an env step (the mission run also records every 10th step). "
+        f"Load average at the start: {load:.1f} on {os.cpu_count()} cores "
         "(wall rates on a shared machine are lower bounds; the CPU-second column is this "
         "process's own cost). Goal: ≥ 5,000 env steps/s (≥ 50× real time) for a single env.",
     ]
