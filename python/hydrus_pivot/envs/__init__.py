@@ -9,6 +9,11 @@ the id; the ``gymnasium.envs`` entry point does so for ``gymnasium.make`` alone.
 
 from __future__ import annotations
 
+try:
+    import gymnasium as _gymnasium  # noqa: F401
+except ImportError as e:  # the optional dependency: say how to get it
+    raise ImportError("hydrus_pivot.envs needs gymnasium: pip install 'hydrus-pivot[rl]'") from e
+
 from .pivot_env import HydrusPivotEnv, Task, task_for
 from .randomisation import FACTORS
 from .registration import ENV_ID, register_envs
