@@ -11,7 +11,10 @@ ground phase, take-off, hover, the pivot and the release, 2,350 env steps = 23.5
   per second summed over the worlds;
 - the physics and controller cost of one tick, from a ``Sim.run_mission`` of the same mission
   (what bounds every row: an env step is 10 ticks);
-- gym-pybullet-drones' ``HoverAviary`` step, if it is installed.
+- gym-pybullet-drones' ``HoverAviary`` step (one Crazyflie, PyBullet at 240 Hz, 30 Hz
+  control: 8 physics steps per env step, no contact), if it is installed. It is not on PyPI
+  (``pip install gym-pybullet-drones`` finds no distribution); it installs from its GitHub
+  repository (``pip install git+https://github.com/utiasDSL/gym-pybullet-drones``).
 
 Each row gives the env steps per second and the real-time factor (simulated seconds per wall
 second). The goal is ≥ 5,000 env steps/s for a single env (≥ 50× real time).
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -76,7 +80,9 @@ def _hover_aviary() -> tuple[float, float] | None:
         from gym_pybullet_drones.envs.HoverAviary import HoverAviary  # type: ignore[import-not-found]
     except ImportError:
         return None
-    env = HoverAviary()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # its float64 Box bounds warn
+        env = HoverAviary()
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape)
 
@@ -121,8 +127,8 @@ def main() -> str:
         lines.append(f"| {name} | {rate:,.0f} | {1e6 / rate:.0f} | {rate / RATE:.1f} | {per_cpu} |")
     if hover is None:
         lines.append(
-            "| gym-pybullet-drones HoverAviary | not installed (`pip install "
-            "gym-pybullet-drones` finds no distribution here) | | | |"
+            "| gym-pybullet-drones HoverAviary | not installed (not on PyPI: install it from "
+            "its GitHub repository) | | | |"
         )
     else:
         # HoverAviary's default control rate is 30 Hz.
