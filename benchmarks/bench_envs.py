@@ -35,7 +35,7 @@ import hydrus_pivot.envs
 from hydrus_pivot.experiments import pivot
 
 STEPS = 2350  # env steps per repeat: the baseline episode, 23.5 s simulated
-REPEATS = 3
+REPEATS = 5
 RATE = 100.0  # Hz
 
 
