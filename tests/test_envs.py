@@ -64,6 +64,39 @@ def test_observation_holds_no_true_state_and_info_does() -> None:
     assert phase.sum() == 1.0 and hp._core.PHASES[int(np.argmax(phase))] == info["phase"]
 
 
+def _fly_setpoint(rise: float) -> tuple[float, float, dict[str, Any]]:
+    """Box angle and CoG rise (true) after 3.5 s holding the grasp set point raised by ``rise``."""
+    env = HydrusPivotEnv(action_mode="setpoint")
+    env.reset(seed=0)
+    target = env.grasp_setpoint()
+    z0 = target[2]
+    target[2] += rise
+    action = env.setpoint_action(target)
+    for _ in range(350):  # ground 0.5 s, then the take-off
+        _, _, term, trunc, info = env.step(action)
+        assert not (term or trunc), info["failure"]
+    return math.degrees(float(info["box_angle"][0])), float(info["robot_com"][2]) - z0, info
+
+
+def test_setpoint_mode_follows_the_commanded_set_point() -> None:
+    """Holding the ground set point keeps the box flat, where the mission alone would have
+    turned it to its 8° take-off angle by now; a set point 10 cm higher lifts the grasped end
+    (and the box turns about its edge)."""
+    flat, rise, _ = _fly_setpoint(0.0)
+    assert abs(flat) < 1.0 and abs(rise) < 0.02
+    env = HydrusPivotEnv()
+    env.reset(seed=0)
+    for _ in range(350):
+        _, _, _, _, mission = env.step(np.zeros(4))
+    assert math.degrees(float(mission["box_angle"][0])) > 5.0
+    lifted, rise, _ = _fly_setpoint(0.10)
+    assert lifted > 3.0 and rise > 0.05
+    env = HydrusPivotEnv(action_mode="setpoint")
+    env.reset(seed=0)
+    with pytest.raises(hp.InvalidParamsError, match="setpoint"):
+        env.setpoint_action([0.0, 0.0])
+
+
 def test_same_seed_and_actions_give_identical_episodes() -> None:
     def rollout(seed: int) -> tuple[np.ndarray, np.ndarray]:
         env = HydrusPivotEnv(randomize={"box_mu": (0.4, 0.6), "noise_scale": (0.5, 1.5)})

@@ -285,6 +285,10 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._edge = self._edge0
         self._theta = v[at["box_angle"]]
         self._mu = episode.box.mu
+        com = truth[self._truth_slices["robot_com"]]
+        model = _core.RobotModel(self.robot)
+        yaw = _core.grasp_yaw(model, task.q) + model.at(task.q).cog_yaw
+        self._grasp_setpoint = np.concatenate([com, [yaw], task.q])
         return self._observation(obs), self._info(truth, v, None, False, float(obs[0]))
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -294,6 +298,29 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         residual, setpoint = self._action_args(action)
         obs, truth, _ = stepper.step(residual, setpoint)
         return self._finish(obs, truth)
+
+    def grasp_setpoint(self) -> FloatArray:
+        """The episode's start as a set point, ``[x, y, z, yaw, q_1 … q_{n−1}]``: the CoG where
+        the robot stands at its grasp (world, m), the CoG frame's yaw (rad) and the grasp's
+        joint angles (rad); e.g. raise ``z`` and pass it to :meth:`setpoint_action`."""
+        self._require()
+        return self._grasp_setpoint.copy()
+
+    def setpoint_action(self, setpoint: Any) -> npt.NDArray[np.float32]:
+        """The normalised ``"setpoint"`` action for a physical set point ``[x, y, z, yaw, q…]``
+        (m, rad; the inverse of the action's mapping, clipped to [-1, 1]).
+
+        Raises:
+            InvalidParamsError: For a wrong length or a non-finite value.
+        """
+        sp = np.asarray(setpoint, dtype=np.float64).reshape(-1)
+        if sp.shape != self._sp_lo.shape or not np.isfinite(sp).all():
+            raise InvalidParamsError(
+                f"invalid `setpoint` = {np.asarray(setpoint).tolist()}: expected "
+                f"{self._sp_lo.size} finite values [x, y, z, yaw, q...]"
+            )
+        a = 2.0 * (sp - self._sp_lo) / (self._sp_hi - self._sp_lo) - 1.0
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def render(self) -> None:
         """With ``render_mode="rerun"``: writes (or streams) the episode recorded so far."""
