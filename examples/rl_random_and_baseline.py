@@ -38,7 +38,7 @@ def rollout(env: gym.Env, seed: int, policy: Callable[[], np.ndarray]) -> tuple[
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
-    parser.add_argument("--episodes", type=int, default=3, help="episodes per policy")
+    parser.add_argument("--episodes", type=int, default=2, help="episodes per policy")
     args = parser.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))
     out.mkdir(parents=True, exist_ok=True)
