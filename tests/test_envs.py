@@ -211,6 +211,8 @@ def test_randomisation_draws_inside_the_ranges() -> None:
         ({"control_rate": 300.0}, "control_rate"),
         ({"time_limit": -1.0}, "time_limit"),
         ({"residual_scale": (1.0, 1.0, -1.0, 1.0)}, "residual_scale"),
+        ({"box": {"mass": 0.5}}, "box"),
+        ({"mission": {"pivot_rate_deg": -1.0}}, "pivot_rate_deg"),
     ],
 )
 def test_bad_arguments_are_clear_errors_at_construction(

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from ..errors import InfeasibleError, InvalidParamsError, as_choice, as_number
+from ..errors import InfeasibleError, InvalidParamsError, as_choice, as_number, expect_type
 from ..geometry import grasp_placement
 from ..grasp import optimize_grasp
 from ..planning import PivotPlan, plan_pivot
@@ -171,6 +171,15 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         if render_mode is not None:
             as_choice("render_mode", render_mode, ("rerun",))
         self.render_mode = render_mode
+        for field, value, cls in (
+            ("robot", robot, _core.RobotParams),
+            ("box", box, _core.BoxParams),
+            ("sim", sim, _core.SimParams),
+            ("flight", flight, _core.FlightParams),
+            ("reward", reward, RewardWeights),
+        ):
+            if value is not None:
+                expect_type(field, value, cls)
         self.robot = robot or _core.RobotParams.hydrus()
         self.box = box or _core.BoxParams.paper()
         self.sim = sim or _core.SimParams()
@@ -208,6 +217,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._dt = 1.0 / self.control_rate
         self._tilt_abort = math.radians(self.mission.abort_tilt_deg)
         self._mu = self.box.mu
+        self._model = _core.RobotModel(self.robot)
         self._theta_end = math.radians(self.mission.end_angle_deg)
         self._stepper: _core.PivotStepper | None = None
         self._episode: Episode | None = None
@@ -286,8 +296,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._theta = v[at["box_angle"]]
         self._mu = episode.box.mu
         com = truth[self._truth_slices["robot_com"]]
-        model = _core.RobotModel(self.robot)
-        yaw = _core.grasp_yaw(model, task.q) + model.at(task.q).cog_yaw
+        yaw = _core.grasp_yaw(self._model, task.q) + self._model.at(task.q).cog_yaw
         self._grasp_setpoint = np.concatenate([com, [yaw], task.q])
         return self._observation(obs), self._info(truth, v, None, False, float(obs[0]))
 
