@@ -7,6 +7,9 @@ use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
+use hydrus_sim::convert::xyzw;
+use hydrus_sim::probe::{BoxHold, hold_box};
+use hydrus_sim::world::ShapeReadback;
 use hydrus_sim::{
     BodyRef, Disturbance, Event, InitialState, OpenLoop, PivotMission, Scheduled, SimParams,
     SimWorld, Trajectory, fly_with, run_with,
@@ -106,6 +109,25 @@ fn pose_arg(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vector3<f64>, Unit
         UnitQuaternion::identity()
     };
     Ok((p, q))
+}
+
+/// A body argument: `"box"`, `"payload"` or a link index (0-based).
+fn body_arg(body: &Bound<'_, PyAny>) -> PyResult<BodyRef> {
+    if let Ok(s) = body.extract::<String>() {
+        return match s.as_str() {
+            "box" => Ok(BodyRef::Box),
+            "payload" => Ok(BodyRef::Payload),
+            other => Err(invalid(
+                "body",
+                format!("{other:?}"),
+                "expected \"box\", \"payload\" or a link index",
+            )),
+        };
+    }
+    Ok(BodyRef::Link(
+        body.extract::<usize>()
+            .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
+    ))
 }
 
 /// Converts a trajectory to a dict of `(T, *shape)` float64 arrays.
@@ -301,24 +323,7 @@ impl PySim {
         start: f64,
         end: f64,
     ) -> PyResult<()> {
-        let body = if let Ok(s) = body.extract::<String>() {
-            match s.as_str() {
-                "box" => BodyRef::Box,
-                "payload" => BodyRef::Payload,
-                other => {
-                    return Err(invalid(
-                        "body",
-                        format!("{other:?}"),
-                        "expected \"box\", \"payload\" or a link index",
-                    ));
-                }
-            }
-        } else {
-            BodyRef::Link(
-                body.extract::<usize>()
-                    .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
-            )
-        };
+        let body = body_arg(body)?;
         let point = match point {
             Some(p) if !p.is_none() => {
                 Some(Vector3::from_column_slice(&conv::vector(p, "point", 3)?))
@@ -357,5 +362,94 @@ impl PySim {
     #[getter]
     fn steps(&self) -> PyResult<u64> {
         Ok(self.world()?.steps())
+    }
+
+    /// Holds the box at an angle with a feedback force at its grasp point (see `_core.pyi`).
+    #[pyo3(signature = (angle, radial_force, gains, steps, initial_tangential = 0.0, record_every = 1, progress = None))]
+    fn hold_box<'py>(
+        &self,
+        py: Python<'py>,
+        angle: f64,
+        radial_force: f64,
+        gains: &Bound<'py, PyAny>,
+        steps: i64,
+        initial_tangential: f64,
+        record_every: i64,
+        progress: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let every = record_every_arg(record_every)?;
+        let steps = usize::try_from(steps)
+            .ok()
+            .filter(|&k| k >= 1)
+            .ok_or_else(|| invalid("steps", steps, "must be a whole number >= 1"))?;
+        let g = conv::vector(gains, "gains", 3)?;
+        let hold = BoxHold { angle, radial_force, gains: [g[0], g[1], g[2]], initial_tangential };
+        let mut world = self.world()?;
+        let w: &mut SimWorld = &mut world;
+        let traj = watched(py, progress, |p| hold_box(w, &hold, steps, every, p))?;
+        trajectory_dict(py, traj)
+    }
+
+    /// The mass properties the engine holds for a body (see `_core.pyi`).
+    fn mass_properties<'py>(
+        &self,
+        py: Python<'py>,
+        body: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let b = body_arg(body)?;
+        let world = self.world()?;
+        if let BodyRef::Link(i) = b
+            && i >= world.model().n_links()
+        {
+            return Err(invalid("body", i, "no such link"));
+        }
+        let m = world
+            .mass_readback(b)
+            .ok_or_else(|| invalid("body", format!("{b:?}"), "the world has no such body"))?;
+        let d = PyDict::new(py);
+        d.set_item("mass", m.mass)?;
+        d.set_item("com", conv::to_array1(py, m.com.as_slice()))?;
+        d.set_item("inertia", conv::mat3(py, &m.inertia)?)?;
+        Ok(d)
+    }
+    /// The world's colliders as the engine holds them (see `_core.pyi`).
+    fn colliders<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let world = self.world()?;
+        let mut out = Vec::new();
+        for c in world.collider_readback() {
+            let d = PyDict::new(py);
+            match c.body {
+                None => d.set_item("body", "ground")?,
+                Some(BodyRef::Box) => d.set_item("body", "box")?,
+                Some(BodyRef::Payload) => d.set_item("body", "payload")?,
+                Some(BodyRef::Link(i)) => d.set_item("body", i)?,
+            }
+            d.set_item("end_effector", c.end_effector)?;
+            match c.shape {
+                ShapeReadback::Ball { radius } => {
+                    d.set_item("shape", "ball")?;
+                    d.set_item("radius", radius)?;
+                }
+                ShapeReadback::Capsule { a, b, radius } => {
+                    d.set_item("shape", "capsule")?;
+                    d.set_item("segment", conv::vec3s(py, &[a, b])?)?;
+                    d.set_item("radius", radius)?;
+                }
+                ShapeReadback::Cylinder { half_height, radius } => {
+                    d.set_item("shape", "cylinder")?;
+                    d.set_item("half_height", half_height)?;
+                    d.set_item("radius", radius)?;
+                }
+                ShapeReadback::Cuboid { half_extents } => {
+                    d.set_item("shape", "cuboid")?;
+                    d.set_item("half_extents", conv::to_array1(py, half_extents.as_slice()))?;
+                }
+            }
+            d.set_item("position", conv::to_array1(py, c.position.as_slice()))?;
+            d.set_item("quaternion", conv::to_array1(py, &xyzw(&c.orientation)))?;
+            d.set_item("friction", c.friction)?;
+            out.push(d);
+        }
+        Ok(out)
     }
 }

@@ -10,6 +10,7 @@ pub mod aero;
 pub mod convert;
 pub mod mission;
 pub mod params;
+pub mod probe;
 pub mod run;
 pub mod sensors;
 pub mod trajectory;

@@ -26,6 +26,7 @@ mod build;
 mod contacts;
 mod events;
 mod loads;
+mod probe;
 mod sensors;
 
 use nalgebra::{UnitQuaternion, Vector3};
@@ -45,6 +46,7 @@ use contacts::PairWrench;
 use events::Payload;
 pub use events::{Event, Scheduled};
 pub use loads::Disturbance;
+pub use probe::{ColliderReadback, MassReadback, ShapeReadback};
 
 /// Where the robot and the box start.
 #[derive(Debug, Clone, PartialEq)]
