@@ -806,6 +806,58 @@ class Sim:
         """
     def state(self) -> dict[str, FloatArray]:
         """A snapshot of the current state with the trajectory's keys (no time axis)."""
+    def hold_box(
+        self,
+        angle: float,
+        radial_force: float,
+        gains: ArrayLike,
+        steps: int,
+        initial_tangential: float = 0.0,
+        record_every: int = 1,
+        progress: Callable[[int, int], object] | None = None,
+    ) -> dict[str, FloatArray]:
+        """Holds the box on its pivot edge at ``angle`` by a force at its grasp point, in Rust
+        (releases the GIL); the robot's rotors are off and its joints hold their angles.
+
+        The force has a fixed radial part along the line from the pivot edge to the grasp
+        point and a tangential part (perpendicular, positive lifting) from a PID on the angle
+        error, updated every physics step (``hydrus_sim::probe``).
+
+        Args:
+            angle: Box angle to hold, rad, in [0, π).
+            radial_force: Radial part, N (positive away from the edge).
+            gains: PID gains (proportional N/rad, integral N/(rad·s), derivative N·s/rad).
+            steps: Physics steps.
+            initial_tangential: Tangential part at the start, N (the integrator's start).
+            record_every: Record every k-th step.
+
+        Returns:
+            The trajectory (as :meth:`run_open_loop`) plus ``ctrl_hold_radial``,
+            ``ctrl_hold_tangential``, ``ctrl_hold_force_x``, ``ctrl_hold_force_z`` (N) and
+            ``ctrl_hold_angle_error`` (rad).
+
+        Raises:
+            InvalidParamsError: For a world without a box or a bad value (nothing is run).
+        """
+    def mass_properties(self, body: str | int) -> dict[str, Any]:
+        """The mass properties the engine holds for ``"box"``, ``"payload"`` or link ``i``:
+        ``mass`` kg, ``com`` (3,) m in the body frame, ``inertia`` (3, 3) kg·m² about the com in
+        body axes.
+
+        Raises:
+            InvalidParamsError: For a body the world does not have.
+        """
+    def colliders(self) -> list[dict[str, Any]]:
+        """Every collider as the engine holds it: the ground, the box, the robot's parts (in
+        insertion order) and the end-effector spheres.
+
+        Each is a dict: ``body`` (``"ground"``, ``"box"`` or a link index), ``end_effector``
+        (bool), ``shape`` (``"ball"`` with ``radius``; ``"capsule"`` with ``segment`` (2, 3)
+        and ``radius``; ``"cylinder"`` along its y axis with ``half_height`` and ``radius``;
+        ``"cuboid"`` with ``half_extents`` (3,)), ``position`` (3,) and ``quaternion``
+        ``[x, y, z, w]`` in the body frame (the world for the ground), m, and ``friction`` (its
+        own coefficient; a pair's is the product).
+        """
 
 def solve_care(
     a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, warm_start: ArrayLike | None = None

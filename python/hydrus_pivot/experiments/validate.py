@@ -33,8 +33,7 @@ def _summary(
 ) -> Report:
     v, files = result
     rows = [
-        (c.title, f"{sum(r.passed for r in c.rows)}/{len(c.rows)} "
-         f"{'pass' if c.passed else 'FAIL'}")
+        (c.title, f"{sum(r.passed for r in c.rows)}/{len(c.rows)} {'pass' if c.passed else 'FAIL'}")
         for c in v.checks
     ]
     rows.append(("MuJoCo", v.mujoco_version or "not installed (pip install .[validate])"))

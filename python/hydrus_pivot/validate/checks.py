@@ -14,6 +14,7 @@ Every scene is built twice from one :class:`Setup`: hydrus_pivot's world with
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,7 +36,7 @@ FloatArray = npt.NDArray[np.float64]
 def mujoco_module() -> Any | None:
     """The ``mujoco`` package, or None when it is not installed."""
     try:
-        import mujoco
+        import mujoco  # type: ignore[import-untyped,unused-ignore]
     except ImportError:
         return None
     return mujoco
@@ -204,9 +205,7 @@ def _ours_hold(
     edge0 = _edge_point(box, tr["box_position"][0], tr["box_quaternion"][0])
     edge1 = _edge_point(box, tr["box_position"][-1], tr["box_quaternion"][-1])
     return _Hold(
-        hold=np.array(
-            [tr["ctrl_hold_force_x"][last].mean(), tr["ctrl_hold_force_z"][last].mean()]
-        ),
+        hold=np.array([tr["ctrl_hold_force_x"][last].mean(), tr["ctrl_hold_force_z"][last].mean()]),
         ground=tr["ground_force"][last][:, [0, 2]].mean(axis=0),
         point=tr["ground_point"][last][:, [0, 2]].mean(axis=0),
         drift=float(edge1[0] - edge0[0]),
@@ -297,6 +296,17 @@ def _mj_hold(
 PIVOT_SHIFT = 1e-4
 
 
+def _moment(h: _Hold, com: FloatArray, grasp: FloatArray, weight: float) -> float:
+    """Net moment (N·m, θ-positive) about the measured contact point of the holding force at
+    ``grasp`` and the weight at ``com`` (x, z, m)."""
+    rg, rr = com - h.point, grasp - h.point
+    return float((rr[1] * h.hold[0] - rr[0] * h.hold[1]) + rg[0] * weight)
+
+
+def _val(h: _Hold | None, f: Callable[[_Hold], float]) -> float | None:
+    return None if h is None else f(h)
+
+
 def check_pivot_statics(s: Setup, quick: bool) -> Check:
     """1. Quasi-static pivot: the box held at θ by a force at the grasp point."""
     mj = s.mujoco()
@@ -320,8 +330,12 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         # The plan's grasp force at θ fixes the radial part; (8) then fixes the rest.
         i = int(np.argmin(np.abs(plan_theta - deg)))
         f_plan = np.asarray(plan.grasp_force)[i]
-        e_r = np.array([math.cos(th + math.atan2(box.height / 2, box.length - box.grasp_from_end)),
-                        math.sin(th + math.atan2(box.height / 2, box.length - box.grasp_from_end))])
+        e_r = np.array(
+            [
+                math.cos(th + math.atan2(box.height / 2, box.length - box.grasp_from_end)),
+                math.sin(th + math.atan2(box.height / 2, box.length - box.grasp_from_end)),
+            ]
+        )
         radial = float(f_plan @ e_r)
         st = cf.pivot_statics(box, th, radial, s.robot.gravity)
         ours = _ours_hold(s, th, radial, steps, window, st.tangential)
@@ -333,28 +347,57 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
             ]
         )
         grasp = lever * np.array([e_r[0], e_r[1]])
-
-        def moment(h: _Hold) -> float:
-            """Net moment (N·m, about y, θ-positive) about the measured contact point."""
-            rg, rr = com - h.point, grasp - h.point
-            return float((rr[1] * h.hold[0] - rr[0] * h.hold[1]) - (-rg[0] * mg))
-
-        def val(h: _Hold | None, f: Callable[[_Hold], float]) -> float | None:
-            return None if h is None else f(h)
+        moment = functools.partial(_moment, com=com, grasp=grasp, weight=mg)
 
         rows += [
-            Row(f"θ = {deg}°: holding force f_R,x", "N", float(st.hold[0]),
-                val(mjr, lambda h: float(h.hold[0])), float(ours.hold[0]), tol_f),
-            Row(f"θ = {deg}°: holding force f_R,z", "N", float(st.hold[1]),
-                val(mjr, lambda h: float(h.hold[1])), float(ours.hold[1]), tol_f),
-            Row(f"θ = {deg}°: ground friction f_e,x", "N", float(st.ground[0]),
-                val(mjr, lambda h: float(h.ground[0])), float(ours.ground[0]), tol_f),
-            Row(f"θ = {deg}°: ground normal f_e,z", "N", float(st.ground[1]),
-                val(mjr, lambda h: float(h.ground[1])), float(ours.ground[1]), tol_f),
-            Row(f"θ = {deg}°: moment about the contact point", "N·m", 0.0,
-                val(mjr, moment), moment(ours), tol_m),
-            Row(f"θ = {deg}°: eq. (7)–(8) vs the force plan, |f_R − f_plan|", "N", 0.0, None,
-                float(np.linalg.norm(st.hold - f_plan)), tol_f),
+            Row(
+                f"θ = {deg}°: holding force f_R,x",
+                "N",
+                float(st.hold[0]),
+                _val(mjr, lambda h: float(h.hold[0])),
+                float(ours.hold[0]),
+                tol_f,
+            ),
+            Row(
+                f"θ = {deg}°: holding force f_R,z",
+                "N",
+                float(st.hold[1]),
+                _val(mjr, lambda h: float(h.hold[1])),
+                float(ours.hold[1]),
+                tol_f,
+            ),
+            Row(
+                f"θ = {deg}°: ground friction f_e,x",
+                "N",
+                float(st.ground[0]),
+                _val(mjr, lambda h: float(h.ground[0])),
+                float(ours.ground[0]),
+                tol_f,
+            ),
+            Row(
+                f"θ = {deg}°: ground normal f_e,z",
+                "N",
+                float(st.ground[1]),
+                _val(mjr, lambda h: float(h.ground[1])),
+                float(ours.ground[1]),
+                tol_f,
+            ),
+            Row(
+                f"θ = {deg}°: moment about the contact point",
+                "N·m",
+                0.0,
+                _val(mjr, moment),
+                moment(ours),
+                tol_m,
+            ),
+            Row(
+                f"θ = {deg}°: eq. (7)–(8) vs the force plan, |f_R − f_plan|",
+                "N",
+                0.0,
+                None,
+                float(np.linalg.norm(st.hold - f_plan)),
+                tol_f,
+            ),
         ]
         series["theta"].append(deg)
         series["closed_x"].append(float(st.hold[0]))
@@ -417,7 +460,9 @@ def check_sliding_onset(s: Setup, quick: bool) -> Check:
                 s.our_box.replace(mu=s.our_box.mu * mu / s.box.mu),
                 s.use_mujoco,
             )
-            drifts["ours"].append(abs(_ours_hold(sub, th, radial, steps, window, st.tangential).drift))
+            drifts["ours"].append(
+                abs(_ours_hold(sub, th, radial, steps, window, st.tangential).drift)
+            )
             if mj:
                 drifts["mujoco"].append(
                     abs(_mj_hold(mj, sub, th, radial, steps, window, st.tangential).drift)
@@ -473,8 +518,9 @@ def _fall_pose(box: _core.BoxParams, theta: float) -> FloatArray:
         return box_pose_on_edge(box, theta)
     c, sn = math.cos(theta), math.sin(theta)
     a, b = box.length / 2, -box.height / 2  # the centre relative to the edge (0, H)
-    return np.array([a * c - b * sn, 0.0, a * sn + b * c, 0.0, -math.sin(theta / 2), 0.0,
-                     math.cos(theta / 2)])
+    return np.array(
+        [a * c - b * sn, 0.0, a * sn + b * c, 0.0, -math.sin(theta / 2), 0.0, math.cos(theta / 2)]
+    )
 
 
 def _planar(quat: FloatArray) -> FloatArray:
@@ -484,6 +530,21 @@ def _planar(quat: FloatArray) -> FloatArray:
     return out
 
 
+def _impact(t: FloatArray, th: FloatArray, rising: bool) -> float:
+    """First time θ reaches upright (π/2) from below (``rising``) or above; NaN if never."""
+    hit = (th >= math.pi / 2) if rising else (th <= math.pi / 2)
+    return float(t[np.argmax(hit)]) if hit.any() else math.nan
+
+
+def _max_dev(
+    t: FloatArray, th: FloatArray, t_hit: float, t_c: FloatArray, th_c: FloatArray
+) -> float:
+    """Largest |θ − θ_closed| before the closed-form impact ``t_hit``, deg."""
+    before = t < t_hit
+    ref = np.interp(t[before], t_c, th_c)
+    return float(np.degrees(np.max(np.abs(th[before] - ref))))
+
+
 def check_tipping(s: Setup, quick: bool) -> Check:
     """3. Tipping without the robot: the box released on its edge near upright."""
     mj = s.mujoco()
@@ -491,21 +552,17 @@ def check_tipping(s: Setup, quick: bool) -> Check:
     starts = [80] if quick else [80, 100]
     duration = 0.7
     dt = s.sim.dt
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     rows: list[Row] = []
-    curves = []
+    curves: list[dict[str, Any]] = []
     for deg in starts:
         th0 = math.radians(deg)
         t_c, th_c, reaction = cf.edge_fall(box, th0, duration, gravity=s.robot.gravity)
-        upright = math.pi / 2
-
-        def impact(t: FloatArray, th: FloatArray) -> float:
-            hit = (th >= upright) if th0 < upright else (th <= upright)
-            return float(t[np.argmax(hit)]) if hit.any() else math.nan
-
+        impact = functools.partial(_impact, rising=th0 < math.pi / 2)
         t_hit = impact(t_c, th_c)
-        world = _core.Sim(s.robot, s.our_box, s.sim, robot_pose=s.far_robot,
-                          box_pose=_fall_pose(s.our_box, th0))
+        world = _core.Sim(
+            s.robot, s.our_box, s.sim, robot_pose=s.far_robot, box_pose=_fall_pose(s.our_box, th0)
+        )
         n = s.robot.n_links
         tr = world.run_open_loop(np.zeros((steps, n)), s.robot.default_shape())
         t_o = tr["time"]
@@ -520,27 +577,43 @@ def check_tipping(s: Setup, quick: bool) -> Check:
             th_m = np.array(out)
             t_m = t_o
 
-        def max_dev(t: FloatArray, th: FloatArray) -> float:
-            """Largest |θ − θ_closed| before the closed-form impact, deg."""
-            before = t < t_hit
-            ref = np.interp(t[before], t_c, th_c)
-            return float(np.degrees(np.max(np.abs(th[before] - ref))))
+        max_dev = functools.partial(_max_dev, t_hit=t_hit, t_c=t_c, th_c=th_c)
 
         # A time shift of two steps at the fall's fastest rate before impact.
         rate = float(np.max(np.abs(np.gradient(th_c, t_c)[t_c < t_hit])))
         tol_angle = math.degrees(rate * 2 * dt)
         rows += [
-            Row(f"from {deg}°: time to upright (θ = 90°)", "s", t_hit,
+            Row(
+                f"from {deg}°: time to upright (θ = 90°)",
+                "s",
+                t_hit,
                 impact(t_m, th_m) if th_m is not None and t_m is not None else None,
-                impact(t_o, th_o), 2 * dt),
-            Row(f"from {deg}°: largest |θ − θ_closed| before impact", "°", 0.0,
+                impact(t_o, th_o),
+                2 * dt,
+            ),
+            Row(
+                f"from {deg}°: largest |θ − θ_closed| before impact",
+                "°",
+                0.0,
                 max_dev(t_m, th_m) if th_m is not None and t_m is not None else None,
-                max_dev(t_o, th_o), tol_angle),
+                max_dev(t_o, th_o),
+                tol_angle,
+            ),
         ]
         demand = float(np.max(np.abs(reaction[:, 0]) / reaction[:, 1]))
-        curves.append({"theta0": deg, "t_closed": t_c, "closed": th_c, "t": t_o, "ours": th_o,
-                       "mujoco": th_m, "demand": demand, "t_hit": t_hit})
-    dem = max(c["demand"] for c in curves)
+        curves.append(
+            {
+                "theta0": deg,
+                "t_closed": t_c,
+                "closed": th_c,
+                "t": t_o,
+                "ours": th_o,
+                "mujoco": th_m,
+                "demand": demand,
+                "t_hit": t_hit,
+            }
+        )
+    dem = max(float(c["demand"]) for c in curves)
     method = (
         f"The box alone is released from rest on an edge of its end face at "
         f"{', '.join(f'{d}°' for d in starts)}. The CoM stands above the pivot edge at "
@@ -569,13 +642,14 @@ def check_tipping(s: Setup, quick: bool) -> Check:
 # ----------------------------------------------------------------------------- free flight
 
 
-def _flight_inputs(s: Setup, duration: float, dt: float) -> tuple[list[float], FloatArray,
-                                                                   FloatArray, FloatArray]:
+def _flight_inputs(
+    s: Setup, duration: float, dt: float
+) -> tuple[list[float], FloatArray, FloatArray, FloatArray]:
     """Start shape, start pose, and per-step thrust (T, n) and joint targets (T, n − 1)."""
     robot = s.robot
     q0 = robot.default_shape()
     c = _core.RobotModel(robot).at(q0)
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     t = np.arange(steps) * dt
     hover = np.asarray(c.hover_thrust)
     n = robot.n_links
@@ -595,8 +669,12 @@ def _ours_flight(s: Setup, duration: float, dt: float) -> dict[str, FloatArray]:
     world = _core.Sim(s.robot, None, sim, q0=q0, robot_pose=pose)
     world.set_rotor_state(thrust[0])
     tr = world.run_open_loop(thrust, target)
-    return {"t": tr["time"], "com": tr["robot_position"], "quat": tr["link_quaternion"][:, 0],
-            "q": tr["joint_angle"]}
+    return {
+        "t": tr["time"],
+        "com": tr["robot_position"],
+        "quat": tr["link_quaternion"][:, 0],
+        "q": tr["joint_angle"],
+    }
 
 
 def _mj_flight(mj: Any, s: Setup, duration: float, dt: float) -> dict[str, FloatArray]:
@@ -607,8 +685,7 @@ def _mj_flight(mj: Any, s: Setup, duration: float, dt: float) -> dict[str, Float
     n = s.robot.n_links
     d.act[:n] = thrust[0]
     root = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "link0")
-    hinges = [m.jnt_qposadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, f"j{j}")]
-              for j in range(n - 1)]
+    hinges = [m.jnt_qposadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, f"j{j}")] for j in range(n - 1)]
     com, quat, q = [], [], []
     for k in range(len(thrust)):
         d.ctrl[:n] = thrust[k]
@@ -620,8 +697,12 @@ def _mj_flight(mj: Any, s: Setup, duration: float, dt: float) -> dict[str, Float
         w, x, y, z = d.xquat[root]
         quat.append([x, y, z, w])
         q.append(d.qpos[hinges].copy())
-    return {"t": (np.arange(len(thrust)) + 1) * dt, "com": np.array(com),
-            "quat": np.array(quat), "q": np.array(q)}
+    return {
+        "t": (np.arange(len(thrust)) + 1) * dt,
+        "com": np.array(com),
+        "quat": np.array(quat),
+        "q": np.array(q),
+    }
 
 
 def _angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -651,8 +732,11 @@ def check_free_flight(s: Setup, quick: bool) -> Check:
     ours_fine = _ours_flight(s, duration, dt / 2)
     # First-order integrators: err(dt) ≈ 2 |x(dt) − x(dt/2)| (Richardson).
     e_ours = [2 * v for v in _flight_diff(ours, ours_fine)]
-    names = [("CoM position", "mm", 1e3), ("root attitude", "°", 180 / math.pi),
-             ("joint angles", "°", 180 / math.pi)]
+    names = [
+        ("CoM position", "mm", 1e3),
+        ("root attitude", "°", 180 / math.pi),
+        ("joint angles", "°", 180 / math.pi),
+    ]
     rows: list[Row] = []
     series: dict[str, Any] = {"ours": ours}
     if mj:
@@ -664,12 +748,28 @@ def check_free_flight(s: Setup, quick: bool) -> Check:
         for (name, unit, k), dv, eo, em in zip(names, diff, e_ours, e_mj, strict=True):
             # No closed form: MuJoCo is the reference; the tolerance is both engines'
             # estimated integration error (floor: 1 µm / 1 µrad).
-            rows.append(Row(f"largest {name} difference over {duration:g} s", unit, None,
-                            0.0, dv * k, max(eo + em, 1e-6) * k))
+            rows.append(
+                Row(
+                    f"largest {name} difference over {duration:g} s",
+                    unit,
+                    None,
+                    0.0,
+                    dv * k,
+                    max(eo + em, 1e-6) * k,
+                )
+            )
     else:
         for (name, unit, k), eo in zip(names, e_ours, strict=True):
-            rows.append(Row(f"{name}: integration error estimate over {duration:g} s", unit,
-                            None, None, eo * k, math.inf))
+            rows.append(
+                Row(
+                    f"{name}: integration error estimate over {duration:g} s",
+                    unit,
+                    None,
+                    None,
+                    eo * k,
+                    math.inf,
+                )
+            )
     method = (
         "The robot (rest shape, 3 m up, no contacts, ground effect off: MuJoCo has none) gets "
         "the same open-loop commands in both engines for 1 s: thrusts 2 % above hover with "
@@ -722,7 +822,8 @@ def _momentum_wrench(
 
     def wrench(lam: FloatArray) -> FloatArray:
         dt, p, h = step(lam)
-        return np.r_[p[2], h] / dt
+        out: FloatArray = np.r_[p[2], h] / dt
+        return out
 
     w0 = wrench(lam0)
     a = np.stack([(wrench(lam0 + delta * e) - w0) / delta for e in np.eye(len(lam0))], axis=1)
@@ -771,8 +872,10 @@ def _mj_step(mj: Any, s: Setup, robot: _core.RobotParams, q: list[float]) -> Cal
         mj.mj_forward(m, d)
         mj.mj_subtreeVel(m, d)
         mass = float(m.body_subtreemass[root])
-        return m.opt.timestep, mass * np.array(d.subtree_linvel[root]), np.array(
-            d.subtree_angmom[root]
+        return (
+            m.opt.timestep,
+            mass * np.array(d.subtree_linvel[root]),
+            np.array(d.subtree_angmom[root]),
         )
 
     return step
@@ -793,10 +896,26 @@ def check_hover_statics(s: Setup, quick: bool) -> Check:
         mjr = _momentum_wrench(_mj_step(mj, s, robot, ql), lam) if mj else None
         label = "(" + ", ".join(f"{x:.3g}" for x in q) + ")"
         for i in range(robot.n_links):
-            rows.append(Row(f"q = {label}: rotor {i + 1} thrust", "N", float(lam[i]),
-                            None if mjr is None else float(mjr[i]), float(ours[i]), tol))
-        rows.append(Row(f"q = {label}: eq. (3) vs the lab's numbers, max |Δλ|", "N", 0.0, None,
-                        float(np.max(np.abs(lam - np.array(LAB_HOVER[q])))), tol))
+            rows.append(
+                Row(
+                    f"q = {label}: rotor {i + 1} thrust",
+                    "N",
+                    float(lam[i]),
+                    None if mjr is None else float(mjr[i]),
+                    float(ours[i]),
+                    tol,
+                )
+            )
+        rows.append(
+            Row(
+                f"q = {label}: eq. (3) vs the lab's numbers, max |Δλ|",
+                "N",
+                0.0,
+                None,
+                float(np.max(np.abs(lam - np.array(LAB_HOVER[q])))),
+                tol,
+            )
+        )
     method = (
         "The robot without end effectors (the lab's model) floats at rest 3 m up in each lab "
         "reference shape. In each engine the thrusts that hold it are measured, not assumed: "
@@ -808,16 +927,24 @@ def check_hover_statics(s: Setup, quick: bool) -> Check:
         "values (physics.md §2.3). Tolerance: 1 mN, the lab-reference tolerance of the model "
         "(its values are printed to 0.1 mN)."
     )
-    return Check("hover_statics", "5. Hover statics at the lab's reference shapes", method,
-                 rows, _mujoco_status(mj))
+    return Check(
+        "hover_statics",
+        "5. Hover statics at the lab's reference shapes",
+        method,
+        rows,
+        _mujoco_status(mj),
+    )
 
 
 # ----------------------------------------------------------------------------- aerodynamics
 
 
 def _downwash_integral(
-    sim: _core.SimParams, robot: _core.RobotParams, box: _core.BoxParams,
-    centre: FloatArray, jets: list[tuple[FloatArray, FloatArray, float]],
+    sim: _core.SimParams,
+    robot: _core.RobotParams,
+    box: _core.BoxParams,
+    centre: FloatArray,
+    jets: list[tuple[FloatArray, FloatArray, float]],
     cells: tuple[int, int, int] = (60, 60, 60),
 ) -> FloatArray:
     """The downwash force (N, world) on an axis-aligned box by a midpoint integral of
@@ -861,9 +988,11 @@ def check_aero(s: Setup, quick: bool) -> Check:
     # Ground effect: the robot level at several heights, one step at hover thrust.
     # The rotors stand 0.203 m above the ground when the robot stands, so the clipped range
     # (h < 0.5 R = 0.089 m) is reached with a larger clip ratio (the last case).
-    cases = [(0.21, None), (0.5, None)] if quick else [
-        (0.21, None), (0.25, None), (0.3, None), (0.5, None), (1.0, None), (0.21, 1.5)
-    ]
+    cases = (
+        [(0.21, None), (0.5, None)]
+        if quick
+        else [(0.21, None), (0.25, None), (0.3, None), (0.5, None), (1.0, None), (0.21, 1.5)]
+    )
     q = robot.default_shape()
     lam = np.asarray(_core.RobotModel(robot).at(q).hover_thrust)
     sim = s.sim.replace(rotor_time_constant=0.0)
@@ -900,8 +1029,16 @@ def check_aero(s: Setup, quick: bool) -> Check:
         closed_f = -float(_downwash_integral(sim, robot, box, centre, jets, PATCHES)[2])
         fine = -float(_downwash_integral(sim, robot, box, centre, jets)[2])
         ours_f = -float(st["downwash_force"][2])
-        rows.append(Row(f"downwash load on the box, rotors {hz:g} m above it (−f_z)", "N",
-                        closed_f, None, ours_f, 1e-3 * closed_f))
+        rows.append(
+            Row(
+                f"downwash load on the box, rotors {hz:g} m above it (−f_z)",
+                "N",
+                closed_f,
+                None,
+                ours_f,
+                1e-3 * closed_f,
+            )
+        )
         notes.append(
             f"Rotors {hz:g} m above the box: the documented {PATCHES[0]} × {PATCHES[1]} × "
             f"{PATCHES[2]} patches give {closed_f:.4f} N, a 60 × 60-cell integral of the same "
@@ -913,8 +1050,7 @@ def check_aero(s: Setup, quick: bool) -> Check:
     hh = np.linspace(0.05, max(ge_series["h"]), 300)
     ge_series["curve_h"] = hh
     ge_series["curve"] = [
-        cf.cheeseman_bennett(float(x), robot.rotor_radius, sim.ground_effect_min_height)
-        for x in hh
+        cf.cheeseman_bennett(float(x), robot.rotor_radius, sim.ground_effect_min_height) for x in hh
     ]
     method = (
         "hydrus_pivot's aerodynamics against their formulas (physics.md §6); MuJoCo has "
@@ -929,9 +1065,16 @@ def check_aero(s: Setup, quick: bool) -> Check:
         "(the jets move by less than 1 µm in the step). The patches' quadrature error against "
         "the converged integral is measured in the notes."
     )
-    return Check("aero", "7. Downwash load and ground effect (hydrus_pivot only)", method, rows,
-                 "cannot take part: MuJoCo models neither downwash nor ground effect",
-                 notes=notes, series=ge_series, plot=_plot_aero)
+    return Check(
+        "aero",
+        "7. Downwash load and ground effect (hydrus_pivot only)",
+        method,
+        rows,
+        "cannot take part: MuJoCo models neither downwash nor ground effect",
+        notes=notes,
+        series=ge_series,
+        plot=_plot_aero,
+    )
 
 
 # ----------------------------------------------------------------------------- plots
@@ -959,10 +1102,21 @@ def _plot_statics(c: Check, path: Any) -> None:
     s = c.series
     fig, (ax,) = _axes()
     for comp, colour in (("x", "C0"), ("z", "C1")):
-        ax.plot(s["theta"], s[f"closed_{comp}"], "-", color=colour,
-                label=f"f_R,{comp} closed form (7)–(8)")
-        ax.plot(s["theta"], s[f"ours_{comp}"], "o", color=colour, mfc="none",
-                label=f"f_R,{comp} hydrus_pivot")
+        ax.plot(
+            s["theta"],
+            s[f"closed_{comp}"],
+            "-",
+            color=colour,
+            label=f"f_R,{comp} closed form (7)–(8)",
+        )
+        ax.plot(
+            s["theta"],
+            s[f"ours_{comp}"],
+            "o",
+            color=colour,
+            mfc="none",
+            label=f"f_R,{comp} hydrus_pivot",
+        )
         ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
     ax.set_xlabel("box angle θ [deg]")
     ax.set_ylabel("holding force [N]")
@@ -976,11 +1130,21 @@ def _plot_sliding(c: Check, path: Any) -> None:
     s = c.series
     fig, (ax,) = _axes()
     for k, cv in enumerate(s["curves"]):
-        ax.semilogy(s["factors"], np.maximum(np.array(cv["ours"]) * 1e3, 1e-6), "o-",
-                    color=f"C{k}", label=f"θ = {cv['theta']}° hydrus_pivot")
+        ax.semilogy(
+            s["factors"],
+            np.maximum(np.array(cv["ours"]) * 1e3, 1e-6),
+            "o-",
+            color=f"C{k}",
+            label=f"θ = {cv['theta']}° hydrus_pivot",
+        )
         if cv["mujoco"]:
-            ax.semilogy(s["factors"], np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6), "x--",
-                        color=f"C{k}", label=f"θ = {cv['theta']}° MuJoCo")
+            ax.semilogy(
+                s["factors"],
+                np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6),
+                "x--",
+                color=f"C{k}",
+                label=f"θ = {cv['theta']}° MuJoCo",
+            )
     ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
     ax.set_xlabel("μ / (|f_e,x| / f_e,z)")
     ax.set_ylabel("pivot drift [mm]")
@@ -993,13 +1157,25 @@ def _plot_sliding(c: Check, path: Any) -> None:
 def _plot_tipping(c: Check, path: Any) -> None:
     fig, (ax,) = _axes()
     for k, cv in enumerate(c.series["curves"]):
-        ax.plot(cv["t_closed"], np.degrees(cv["closed"]), "-", color=f"C{k}",
-                label=f"from {cv['theta0']}°: rigid edge ODE")
-        ax.plot(cv["t"][::10], np.degrees(cv["ours"][::10]), "o", mfc="none", color=f"C{k}",
-                label="hydrus_pivot")
+        ax.plot(
+            cv["t_closed"],
+            np.degrees(cv["closed"]),
+            "-",
+            color=f"C{k}",
+            label=f"from {cv['theta0']}°: rigid edge ODE",
+        )
+        ax.plot(
+            cv["t"][::10],
+            np.degrees(cv["ours"][::10]),
+            "o",
+            mfc="none",
+            color=f"C{k}",
+            label="hydrus_pivot",
+        )
         if cv["mujoco"] is not None:
-            ax.plot(cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}",
-                    label="MuJoCo")
+            ax.plot(
+                cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}", label="MuJoCo"
+            )
     ax.axhline(90, color="k", lw=0.8)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("box angle θ [deg]")
@@ -1013,18 +1189,29 @@ def _plot_flight(c: Check, path: Any) -> None:
     fig, axes = _axes(3, width=4.5)
     ours, mjr = c.series["ours"], c.series.get("mujoco")
     for k, lab in enumerate("xyz"):
-        axes[0].plot(ours["t"], ours["com"][:, k] - ours["com"][0, k], color=f"C{k}",
-                     label=f"{lab} hydrus_pivot")
+        axes[0].plot(
+            ours["t"],
+            ours["com"][:, k] - ours["com"][0, k],
+            color=f"C{k}",
+            label=f"{lab} hydrus_pivot",
+        )
         if mjr is not None:
-            axes[0].plot(mjr["t"], mjr["com"][:, k] - mjr["com"][0, k], "--", color=f"C{k}",
-                         label=f"{lab} MuJoCo")
+            axes[0].plot(
+                mjr["t"],
+                mjr["com"][:, k] - mjr["com"][0, k],
+                "--",
+                color=f"C{k}",
+                label=f"{lab} MuJoCo",
+            )
     axes[0].set_ylabel("CoM displacement [m]")
     q0 = ours["quat"][0]
-    axes[1].plot(ours["t"], np.degrees(_angle_between(ours["quat"], q0[None, :])),
-                 label="hydrus_pivot")
+    axes[1].plot(
+        ours["t"], np.degrees(_angle_between(ours["quat"], q0[None, :])), label="hydrus_pivot"
+    )
     if mjr is not None:
-        axes[1].plot(mjr["t"], np.degrees(_angle_between(mjr["quat"], q0[None, :])), "--",
-                     label="MuJoCo")
+        axes[1].plot(
+            mjr["t"], np.degrees(_angle_between(mjr["quat"], q0[None, :])), "--", label="MuJoCo"
+        )
     axes[1].set_ylabel("root attitude change [deg]")
     for j in range(ours["q"].shape[1]):
         axes[2].plot(ours["t"], np.degrees(ours["q"][:, j]), color=f"C{j}", label=f"q{j + 1}")

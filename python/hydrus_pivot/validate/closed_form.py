@@ -94,7 +94,8 @@ def radial_force_for_ratio(
     base = pivot_statics(box, theta, 0.0, gravity)
     e_r, _, _ = _directions(box, theta)
     fx0, fn0 = base.ground
-    # f_e,x = fx0 − f_r e_rx, f_e,z = fn0 − f_r e_rz; solve ±(fx0 − f_r e_rx) = ratio (fn0 − f_r e_rz).
+    # f_e,x = fx0 − f_r e_rx and f_e,z = fn0 − f_r e_rz;
+    # solve ±(fx0 − f_r e_rx) = ratio (fn0 − f_r e_rz).
     roots = []
     for sign in (1.0, -1.0):
         den = sign * e_r[0] - ratio * e_r[1]
@@ -138,7 +139,7 @@ def edge_fall(
     def acc(th: float) -> float:
         return k * math.cos(math.pi - th + beta) if mirror else -k * math.cos(th + beta)
 
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     t = np.arange(steps + 1) * dt
     th = np.empty(steps + 1)
     w = np.empty(steps + 1)
@@ -161,8 +162,9 @@ def edge_fall(
     az = rho * (np.cos(phi) * ddphi - np.sin(phi) * dphi**2)
     if mirror:
         ax = -ax
-    reaction = np.stack([ax / gravity, az / gravity + 1.0], axis=1)
-    return t, th, reaction
+    reaction: FloatArray = np.stack([ax / gravity, az / gravity + 1.0], axis=1)
+    times: FloatArray = t.astype(np.float64)
+    return times, th, reaction
 
 
 def cheeseman_bennett(height: float, radius: float, min_height_ratio: float) -> float:

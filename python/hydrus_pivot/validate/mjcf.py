@@ -113,8 +113,7 @@ def _geom(c: dict[str, Any], name: str) -> str:
     if c["shape"] == "capsule":
         a, b = (pos + _rotate(quat, p) for p in c["segment"])
         return (
-            f'<geom {common} type="capsule" fromto="{_vec(a)} {_vec(b)}" '
-            f'size="{c["radius"]!r}"/>'
+            f'<geom {common} type="capsule" fromto="{_vec(a)} {_vec(b)}" size="{c["radius"]!r}"/>'
         )
     if c["shape"] == "cylinder":
         q = _qmul(quat, _Z_TO_Y)

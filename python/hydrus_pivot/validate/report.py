@@ -169,5 +169,3 @@ def write(v: Validation, out: str | Path, *, overwrite: bool = False) -> list[st
                 c.plot(c, tmp / f"{c.key}.png")
                 names.append(f"{c.key}.png")
     return names
-
-
