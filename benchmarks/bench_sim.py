@@ -3,10 +3,12 @@
 The scene: HYDRUS (4 links, 3 revolute joints, lumped masses from the model), standing on its
 five feet with the paper's box lying flat at its far end between the two end-effector spheres
 (touching its side faces; the servos hold the grasp shape), rotors on at 80 % of hover, joint
-servos (PD, ±10 N·m), dt = 1 ms. The MuJoCo and PyBullet scenes are built here from the same
-numbers (masses, inertias, collision shapes, friction, contact pairs); rotor thrusts act along
-each link's z at the rotor, with the drag moment. hydrus_pivot's step also includes what the
-peers do not: rotor lag, downwash on the box, ground effect, sensors with noise and recording.
+servos (PD, ±10 N·m), dt = 1 ms. The MuJoCo scene is ``hydrus_pivot.validate.world_mjcf`` of
+the same world (masses, inertias, collision shapes, friction pairs, rotor lag, servos: read from
+the world itself, the model the validation report checks); the PyBullet scene is built here from
+the same numbers. Rotor thrusts act along each link's z at the rotor, with the drag moment.
+hydrus_pivot's step also includes what the peers do not: downwash on the box, ground effect,
+sensors with noise and recording (and, against PyBullet, the rotor lag).
 MuJoCo runs inside ``mujoco.rollout`` (C loop); PyBullet needs a Python call per step (as its
 users do).
 
@@ -28,6 +30,7 @@ import numpy as np
 import hydrus_pivot as hp
 from hydrus_pivot.experiments.common import grasp_shape
 from hydrus_pivot.geometry import grasp_placement
+from hydrus_pivot.validate import world_mjcf
 
 from common import Timing, table
 
@@ -43,97 +46,6 @@ def scene() -> tuple[hp.RobotParams, hp.BoxParams, list[float], np.ndarray, np.n
     pose = grasp_placement(model, q, box)
     thrust = 0.8 * model.at(q).hover_thrust
     return robot, box, q, pose, thrust
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of [w, x, y, z] quaternions."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def mjcf(robot: hp.RobotParams, box: hp.BoxParams, q: list[float], pose: np.ndarray) -> str:
-    bodies = hp.RobotModel(robot).link_bodies()
-    d = robot.to_dict()
-    ee = d["end_effector"]
-    n, ll = robot.n_links, robot.link_length
-    kappa = robot.m_f_rate
-
-    def inertial(i: int) -> str:
-        b = bodies[i]
-        m = b["inertia"]
-        full = f"{m[0, 0]} {m[1, 1]} {m[2, 2]} {m[0, 1]} {m[0, 2]} {m[1, 2]}"
-        com = " ".join(map(str, b["com"]))
-        return f'<inertial pos="{com}" mass="{b["mass"]}" fullinertia="{full}"/>'
-
-    def geoms(i: int) -> str:
-        rotor = d["links"][i]["rotor"]
-        out = [
-            f'<geom type="capsule" fromto="0.015 0 0 {ll - 0.015} 0 0" size="0.015" '
-            f'contype="2" conaffinity="1" mass="0"/>',
-            f'<geom type="cylinder" pos="{rotor[0]} {rotor[1]} {rotor[2]}" size="0.2 0.01" '
-            f'contype="2" conaffinity="1" mass="0"/>',
-            f'<site name="rotor{i}" pos="{rotor[0]} {rotor[1]} {rotor[2]}"/>',
-        ]
-        feet = [0.04116 if i == 0 else 0.0] + ([ll - 0.04116] if i == n - 1 else [])
-        out += [
-            f'<geom type="sphere" pos="{x} 0 {-d["leg_length"] + 0.01}" size="0.01" '
-            f'contype="2" conaffinity="1" mass="0" friction="{0.5 * box.mu}"/>'
-            for x in feet
-        ]
-        if i in (0, n - 1):
-            c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
-            x = -ee["arm_length"] * c if i == 0 else ll + ee["arm_length"] * c
-            out.append(
-                f'<geom type="sphere" pos="{x} {ee["arm_length"] * s} {ee["height"]}" '
-                f'size="{ee["sphere_radius"]}" contype="2" conaffinity="1" mass="0" '
-                f'friction="{ee["friction"]}"/>'
-            )
-        return "\n".join(out)
-
-    chain = ""
-    for i in reversed(range(n)):
-        joint = "<freejoint/>" if i == 0 else '<joint type="hinge" axis="0 0 1"/>'
-        if i == 0:
-            pos = " ".join(map(str, pose[:3]))
-            qw = [pose[6], pose[3], pose[4], pose[5]]
-        else:
-            pos = f"{ll} 0 0"
-            a = q[i - 1]
-            qw = [math.cos(a / 2), 0, 0, math.sin(a / 2)]
-        quat = " ".join(map(str, qw))
-        chain = f'<body pos="{pos}" quat="{quat}">{joint}{inertial(i)}{geoms(i)}{chain}</body>'
-    sigma = [lk["rotor_direction"] for lk in d["links"]]
-    acts = "".join(
-        f'<motor site="rotor{i}" gear="0 0 1 0 0 {kappa * sigma[i]}"/>' for i in range(n)
-    )
-    acts += "".join(
-        f'<position joint="{j}" kp="40" kv="5" forcerange="-10 10" forcelimited="true"/>'
-        for j in [f"j{k}" for k in range(n - 1)]
-    )
-    # Name the hinges for the position actuators.
-    for k in range(n - 1):
-        chain = chain.replace('<joint type="hinge"', f'<joint name="j{k}" type="hinge"', 1)
-    return f"""<mujoco>
-  <option timestep="0.001" gravity="0 0 -9.80665" cone="elliptic" integrator="Euler"/>
-  <worldbody>
-    <geom type="plane" size="50 50 0.1" friction="{box.mu}" contype="1" conaffinity="3"/>
-    <body pos="{box.length / 2} 0 {box.height / 2}">
-      <freejoint/>
-      <geom type="box" size="{box.length / 2} {box.width / 2} {box.height / 2}" mass="{box.mass}"
-            friction="1" contype="1" conaffinity="2"/>
-    </body>
-    {chain}
-  </worldbody>
-  <actuator>{acts}</actuator>
-</mujoco>"""
 
 
 def time_hydrus(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ignore[no-untyped-def]
@@ -155,11 +67,11 @@ def time_mujoco(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ig
     """A round: STEPS steps of ``rollout`` from the state after WARMUP steps; s per step."""
     from mujoco import rollout
 
-    m = mujoco.MjModel.from_xml_string(mjcf(robot, box, q, pose))
+    m = mujoco.MjModel.from_xml_string(world_mjcf(robot, box, hp.SimParams(), q=q, robot_pose=pose))
     d = mujoco.MjData(m)
+    d.act[: robot.n_links] = thrust  # the rotors spun up, as ``set_rotor_state`` does
     mujoco.mj_forward(m, d)
-    ctrl = np.tile(np.r_[thrust, 0.0, 0.0, 0.0], (STEPS, 1))
-    ctrl[:, 4:] = 0.0  # position targets = initial joint angles (qpos0 offsets are 0)
+    ctrl = np.tile(np.r_[thrust, q], (STEPS, 1))  # thrusts, then the servos' joint targets
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.zeros(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state, spec)
