@@ -44,16 +44,18 @@ def test_quick_validation_passes_and_writes_the_report(quick_report: tuple[int, 
         "tipping",
         "free_flight",
         "hover_statics",
+        "grasp_friction",
         "aero",
     }
-    for key in ("pivot_statics", "sliding_onset", "tipping", "free_flight", "hover_statics"):
+    engines = ("pivot_statics", "sliding_onset", "tipping", "free_flight", "hover_statics")
+    for key in (*engines, "grasp_friction"):
         rows = data["checks"][key]["rows"]
         assert rows and data["checks"][key]["mujoco"] == "ran"
         # MuJoCo took part in every row that has no closed form of hydrus_pivot only.
         assert any(r["mujoco"] is not None for r in rows), key
     text = (out / "validation.md").read_text()
     assert "| quantity | unit | closed form | MuJoCo | hydrus_pivot |" in text
-    for png in ("pivot_statics", "sliding_onset", "tipping", "free_flight", "aero"):
+    for png in ("pivot_statics", "sliding_onset", "tipping", "free_flight", "grasp_friction"):
         assert (out / f"{png}.png").stat().st_size > 10_000
         assert f"]({png}.png)" in text
 

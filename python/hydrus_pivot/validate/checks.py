@@ -936,6 +936,185 @@ def check_hover_statics(s: Setup, quick: bool) -> Check:
     )
 
 
+# ----------------------------------------------------------------------------- grasp
+
+
+@dataclass(frozen=True)
+class _GraspScene:
+    """The robot standing (frictionless feet) with its spheres on the faces of a small free
+    box held off the ground, all three joints commanded closed to squeeze it."""
+
+    robot: _core.RobotParams
+    box: _core.BoxParams
+    sim: _core.SimParams
+    q: list[float]
+    target: list[float]
+    pose: FloatArray
+    box_pose: FloatArray
+
+
+#: When the load is applied and the run ends, s.
+GRASP_LOAD_AT, GRASP_END = 0.4, 1.0
+#: A box that drops more than this after the load slips, m (it falls 30 mm to the ground).
+GRASP_SLIP = 1e-3
+
+
+def _grasp_scene(s: Setup, box: _core.BoxParams) -> _GraspScene:
+    from ..experiments.common import grasp_shape
+    from ..geometry import grasp_placement
+
+    robot = s.robot
+    paper = _core.BoxParams.paper().replace(width=box.width)
+    q = grasp_shape(robot, box.width)
+    model = _core.RobotModel(robot)
+    pose = grasp_placement(model, q, paper)
+    ee = np.asarray(model.at(q).ee_positions)
+    centre = pose[:3] + rotate(pose[3:], 0.5 * (ee[0] + ee[1]))
+    # Frictionless feet: the squeeze is internal to the robot, not spent on the legs' friction.
+    sim = s.sim.replace(robot_friction=0.0)
+    return _GraspScene(
+        robot, box, sim, q, [a + 0.15 for a in q], pose, np.r_[centre, 0.0, 0.0, 0.0, 1.0]
+    )
+
+
+def _ours_grasp(g: _GraspScene, load: float) -> tuple[float, float]:
+    """hydrus_pivot: (mean squeeze before the load, N; the box's drop after it, m)."""
+    world = _core.Sim(g.robot, g.box, g.sim, q0=g.q, robot_pose=g.pose, box_pose=g.box_pose)
+    if load > 0:
+        world.add_disturbance("box", [0.0, 0.0, -load], start=GRASP_LOAD_AT)
+    steps = round(GRASP_END / g.sim.dt)
+    tr = world.run_open_loop(np.zeros((steps, g.robot.n_links)), g.target)
+    t, z = tr["time"], tr["box_position"][:, 2]
+    pre = (t > GRASP_LOAD_AT - 0.1) & (t < GRASP_LOAD_AT)
+    squeeze = float(np.abs(tr["ee_force"][pre][:, :, 1]).mean())
+    return squeeze, float(z[t < GRASP_LOAD_AT][-1] - z[-1])
+
+
+def _mj_grasp(mj: Any, g: _GraspScene, load: float) -> tuple[float, float]:
+    """MuJoCo: (mean squeeze before the load, N; the box's drop after it, m)."""
+    xml = world_mjcf(g.robot, g.box, g.sim, q=g.q, robot_pose=g.pose, box_pose=g.box_pose)
+    m = mj.MjModel.from_xml_string(xml)
+    d = mj.MjData(m)
+    n = g.robot.n_links
+    d.ctrl[n:] = g.target
+    box_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "box")
+    body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "box")
+    spheres = {mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"l{i}_ee") for i in (0, n - 1)}
+    steps = round(GRASP_END / g.sim.dt)
+    out = np.zeros(6)
+    squeeze: list[float] = []
+    z_load = math.nan
+    for k in range(steps):
+        t = k * g.sim.dt
+        if t >= GRASP_LOAD_AT:
+            d.xfrc_applied[body, 2] = -load
+        mj.mj_step(m, d)
+        if GRASP_LOAD_AT - 0.1 < t < GRASP_LOAD_AT:
+            total = 0.0
+            for i in range(d.ncon):
+                c = d.contact[i]
+                if box_geom in (c.geom1, c.geom2) and {c.geom1, c.geom2} & spheres:
+                    mj.mj_contactForce(m, d, i, out)
+                    total += float(out[0])  # the normal force, along the contact normal
+            squeeze.append(total / 2)
+        if k + 1 == round(GRASP_LOAD_AT / g.sim.dt):
+            z_load = float(d.xpos[body, 2])
+    return float(np.mean(squeeze)), z_load - float(d.xpos[body, 2])
+
+
+def check_grasp_friction(s: Setup, quick: bool) -> Check:
+    """6. Grasp by friction: the load at which a squeezed free box slips."""
+    mj = s.mujoco()
+    ee = s.robot.to_dict()["end_effector"]
+    mu_ee = float(ee["friction"])
+    factors = [0.95, 1.05] if quick else [0.9, 0.95, 0.98, 1.02, 1.05, 1.1]
+    box = _core.BoxParams(
+        length=0.3, width=s.box.width, height=0.2, mass=0.5, mu=s.box.mu, grasp_from_end=0.15
+    )
+    ours_box = box.replace(mass=box.mass * s.our_box.mass / s.box.mass)
+    weight = box.mass * s.robot.gravity
+    rows: list[Row] = []
+    series: dict[str, Any] = {"factors": factors}
+    engines: list[tuple[str, Callable[[float], tuple[float, float]]]] = [
+        ("ours", functools.partial(_ours_grasp, _grasp_scene(s, ours_box)))
+    ]
+    if mj:
+        engines.append(("mujoco", functools.partial(_mj_grasp, mj, _grasp_scene(s, box))))
+    onsets: dict[str, float] = {}
+    squeezes: dict[str, float] = {}
+    for name, run in engines:
+        f_n, _ = run(0.0)
+        squeezes[name] = f_n
+        drops = []
+        for f in factors:
+            # The extra downward load that makes the box's weight plus it f × 2 μ_ee f_n.
+            _, drop = run(max(f * 2 * mu_ee * f_n - weight, 0.0))
+            drops.append(drop)
+        series[name] = drops
+        slips = [f for f, x in zip(factors, drops, strict=True) if x > GRASP_SLIP]
+        holds = [f for f, x in zip(factors, drops, strict=True) if x <= GRASP_SLIP]
+        ok = slips and holds and min(slips) > max(holds)
+        onsets[name] = 0.5 * (min(slips) + max(holds)) if ok else math.nan
+    gap = min(abs(f - 1) for f in factors)
+    rows.append(
+        Row(
+            "load at which the box slips / (2 μ_ee f_n)",
+            "",
+            1.0,
+            onsets.get("mujoco"),
+            onsets["ours"],
+            gap,
+        )
+    )
+    notes = [
+        f"Squeeze f_n per sphere before the load: hydrus_pivot {squeezes['ours']:.3f} N"
+        + (f", MuJoCo {squeezes['mujoco']:.3f} N" if "mujoco" in squeezes else "")
+        + f"; the box's weight {weight:.3f} N."
+    ]
+    method = (
+        f"The robot stands (feet frictionless, so the squeeze stays inside it) with its two "
+        f"spheres on the faces of a free {box.length:g} × {box.width:g} × {box.height:g} m, "
+        f"{box.mass:g} kg box held 3 cm off the ground, its CoM on the line between the "
+        "contacts; the three joint targets are 0.15 rad closed, and the servo PD squeezes. "
+        f"Each engine's squeeze f_n (the mean sphere normal force over the 0.1 s before the "
+        f"load) is measured; from {GRASP_LOAD_AT:g} s a downward force makes the total load "
+        f"W = f × 2 μ_ee f_n, swept at f = {', '.join(f'{x:g}' for x in factors)}. Closed form: "
+        f"the box holds while W ≤ 2 μ_ee f_n (μ_ee = {mu_ee:g}, two point contacts without "
+        f"torsional friction). A box that drops more than {GRASP_SLIP * 1e3:g} mm by "
+        f"{GRASP_END:g} s slips (it falls 30 mm to the ground). Tolerance: the sweep's "
+        "half-gap around 1."
+    )
+    return Check(
+        "grasp_friction",
+        "6. Grasp by friction",
+        method,
+        rows,
+        _mujoco_status(mj),
+        notes=notes,
+        series=series,
+        plot=_plot_grasp,
+    )
+
+
+def _plot_grasp(c: Check, path: Any) -> None:
+    s = c.series
+    fig, (ax,) = _axes()
+    ax.semilogy(
+        s["factors"], np.maximum(np.array(s["ours"]) * 1e3, 1e-4), "o-", label="hydrus_pivot"
+    )
+    if "mujoco" in s:
+        ax.semilogy(
+            s["factors"], np.maximum(np.array(s["mujoco"]) * 1e3, 1e-4), "x--", label="MuJoCo"
+        )
+    ax.axvline(1.0, color="k", lw=0.8, label="W = 2 μ_ee f_n")
+    ax.set_xlabel("load W / (2 μ_ee f_n)")
+    ax.set_ylabel("box drop after the load [mm]")
+    ax.set_title("Grasp by friction")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
 # ----------------------------------------------------------------------------- aerodynamics
 
 
@@ -1251,5 +1430,6 @@ CHECKS: list[Callable[[Setup, bool], Check]] = [
     check_tipping,
     check_free_flight,
     check_hover_statics,
+    check_grasp_friction,
     check_aero,
 ]

@@ -22,12 +22,13 @@ writes what it holds, so that no copy of a number can drift from the rapier worl
   (0.95, 0.99, 1 mm) and ``impratio`` 10 make its soft friction cone close to a hard one;
 - **actuators:** one motor per rotor at the rotor point (force along the link's z, drag moment
   σ_i m_f_rate per newton about it, the rotor lag as MuJoCo's exact first-order filter with
-  ``rotor_time_constant``, the force limited to the thrust limits), and one position servo per
+  ``rotor_time_constant``, the command limited to [0, ``thrust_max``]), and one position servo per
   joint (``servo_kp``, ``servo_kd``, torque limited to ``joint_effort``). The controls are the
   thrust commands, N, then the joint targets, rad.
 
-What it does not hold: rotor downwash and ground effect (MuJoCo has neither), the sensors, and a
-disarmed rotor (MuJoCo's motors always act; commands ≤ 0 saturate at ``thrust_min``).
+What it does not hold: rotor downwash and ground effect (MuJoCo has neither), the sensors, and
+the lower thrust limit of an armed rotor (a command in (0, ``thrust_min``) is not raised to it;
+a command of 0 is a rotor off in both).
 """
 
 from __future__ import annotations
@@ -231,8 +232,7 @@ def world_mjcf(
         for i in range(n):
             actuators += (
                 f'<general name="rotor{i}" site="rotor{i}" gear="0 0 1 0 0 {float(drag[i])!r}" '
-                f'{dyn} forcelimited="true" '
-                f'forcerange="{robot.thrust_min!r} {robot.thrust_max!r}"/>'
+                f'{dyn} ctrllimited="true" ctrlrange="0 {robot.thrust_max!r}"/>'
             )
         for j in range(n - 1):
             actuators += (
