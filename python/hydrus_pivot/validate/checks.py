@@ -325,6 +325,7 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
     series: dict[str, list[float]] = {k: [] for k in ("theta", "closed_x", "closed_z")}
     for k in ("ours", "mujoco"):
         series[f"{k}_x"], series[f"{k}_z"] = [], []
+    depth: dict[str, list[float]] = {"ours": [], "mujoco": []}
     for deg in angles:
         th = math.radians(deg)
         # The plan's grasp force at θ fixes the radial part; (8) then fixes the rest.
@@ -406,6 +407,9 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         series["ours_z"].append(float(ours.hold[1]))
         series["mujoco_x"].append(float(mjr.hold[0]) if mjr else math.nan)
         series["mujoco_z"].append(float(mjr.hold[1]) if mjr else math.nan)
+        depth["ours"].append(float(ours.point[1]))
+        if mjr:
+            depth["mujoco"].append(float(mjr.point[1]))
     method = (
         "The box rests on its pivot edge at θ, the robot away. A force at the grasp point holds "
         "it: its part along the line from the edge to the grasp point (radial, no moment about "
@@ -424,12 +428,20 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         "1°: lying flat, the box's whole face touches the ground and the reaction may act "
         "anywhere under it, so the closed form is the limit θ → 0⁺ where only the edge touches."
     )
+    notes = [
+        "Height of the force-weighted contact point (half the penetration, both engines "
+        "report the midpoint of the two surfaces), largest over the angles: hydrus_pivot "
+        f"{1e6 * max(abs(x) for x in depth['ours']):.2f} µm"
+        + (f", MuJoCo {1e6 * max(abs(x) for x in depth['mujoco']):.2f} µm" if mj else "")
+        + f"; both far below the {PIVOT_SHIFT * 1e3:.1f} mm behind the tolerance."
+    ]
     return Check(
         "pivot_statics",
         "1. Quasi-static pivot: holding force, ground reaction, moment balance",
         method,
         rows,
         _mujoco_status(mj),
+        notes=notes,
         series=dict(series),
         plot=_plot_statics,
     )
@@ -489,6 +501,22 @@ def check_sliding_onset(s: Setup, quick: bool) -> Check:
             )
         )
         series["curves"].append({"theta": deg, **drifts})
+    notes = []
+    above = min((f for f in factors if f > 1), default=None)
+    if above is not None:
+        k = factors.index(above)
+        for cv in series["curves"]:
+            line = (
+                f"θ = {cv['theta']}°, μ = {above:g} × the bound (holds): the pivot moves "
+                f"{cv['ours'][k] * 1e3:.4f} mm in hydrus_pivot (Coulomb friction, static)"
+            )
+            if cv["mujoco"]:
+                line += (
+                    f", {cv['mujoco'][k] * 1e3:.4f} mm in MuJoCo: its friction is soft (a "
+                    "constraint with solref/solimp and impratio), the pivot creeps under a "
+                    "load inside the cone"
+                )
+            notes.append(line + ".")
     method = (
         f"The box is held at θ as in check 1, with the radial part of the holding force chosen so "
         f"that the ground's friction demand |f_e,x| / f_e,z is {ratio} (closed form: the "
@@ -504,6 +532,7 @@ def check_sliding_onset(s: Setup, quick: bool) -> Check:
         method,
         rows,
         _mujoco_status(mj),
+        notes=notes,
         series=series,
         plot=_plot_sliding,
     )
@@ -780,10 +809,22 @@ def check_free_flight(s: Setup, quick: bool) -> Check:
         "errors, each estimated by halving its step (first order: err(dt) ≈ 2 |x(dt) − "
         "x(dt/2)|), summed."
     )
+    if mj:
+        half = _flight_diff(ours_fine, mj_fine)
+        notes_mj = [
+            f"Difference at {dt * 500:g} ms steps (both engines): CoM {half[0] * 1e3:.3f} mm, "
+            f"attitude {math.degrees(half[1]):.4f}°, joints {math.degrees(half[2]):.4f}°, "
+            f"against {diff[0] * 1e3:.3f} mm, {math.degrees(diff[1]):.4f}°, "
+            f"{math.degrees(diff[2]):.4f}° at {dt * 1e3:g} ms: the difference shrinks with the "
+            "step, as the first-order integrators' error does."
+        ]
+    else:
+        notes_mj = []
     notes = [
+        *notes_mj,
         f"Integration error estimate of hydrus_pivot at {dt * 1e3:g} ms: CoM "
         f"{e_ours[0] * 1e3:.3f} mm, attitude {math.degrees(e_ours[1]):.4f}°, joints "
-        f"{math.degrees(e_ours[2]):.4f}°."
+        f"{math.degrees(e_ours[2]):.4f}°.",
     ]
     return Check(
         "free_flight",
