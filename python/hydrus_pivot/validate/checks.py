@@ -457,7 +457,7 @@ def check_sliding_onset(s: Setup, quick: bool) -> Check:
     # A pivot that moves this far over the hold slides; static friction moves it by far less.
     threshold = 1e-3
     rows: list[Row] = []
-    series: dict[str, Any] = {"factors": factors, "curves": []}
+    series: dict[str, Any] = {"factors": factors, "curves": [], "threshold": threshold}
     for deg in angles:
         th = math.radians(deg)
         radial = cf.radial_force_for_ratio(s.box, th, ratio, s.robot.gravity)
@@ -1366,6 +1366,7 @@ def _plot_sliding(c: Check, path: Any) -> None:
                 label=f"θ = {cv['theta']}° MuJoCo",
             )
     ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
+    ax.axhline(s["threshold"] * 1e3, color="grey", ls=":", lw=0.8, label="slides above")
     ax.set_xlabel("μ / (|f_e,x| / f_e,z)")
     ax.set_ylabel("pivot drift [mm]")
     ax.set_title("Onset of sliding at the pivot edge")
@@ -1377,9 +1378,10 @@ def _plot_sliding(c: Check, path: Any) -> None:
 def _plot_tipping(c: Check, path: Any) -> None:
     fig, (ax,) = _axes()
     for k, cv in enumerate(c.series["curves"]):
+        upto = cv["t_closed"] <= cv["t_hit"]  # the fixed-edge ODE ends at the impact
         ax.plot(
-            cv["t_closed"],
-            np.degrees(cv["closed"]),
+            cv["t_closed"][upto],
+            np.degrees(cv["closed"][upto]),
             "-",
             color=f"C{k}",
             label=f"from {cv['theta0']}°: rigid edge ODE",
@@ -1397,6 +1399,7 @@ def _plot_tipping(c: Check, path: Any) -> None:
                 cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}", label="MuJoCo"
             )
     ax.axhline(90, color="k", lw=0.8)
+    ax.text(0.01, 90.3, "upright: the end face lands (the engines go on past the ODE)", fontsize=7)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("box angle θ [deg]")
     ax.set_title("Box released on its edge")

@@ -75,7 +75,7 @@ def _num(x: float | None, digits: int = 6) -> str:
 def _row_md(r: Row, mujoco: str) -> str:
     mj = _num(r.mujoco) if r.mujoco is not None else ("n/a" if mujoco != "ran" else "—")
     cells = [
-        r.quantity,
+        r.quantity.replace("|", "\\|"),  # a literal bar, not a cell border
         r.unit or "—",
         _num(r.closed),
         mj,
