@@ -77,8 +77,10 @@ def test_without_mujoco_the_closed_form_checks_still_run() -> None:
     c = checks.check_tipping(checks.Setup(use_mujoco=False), True)
     assert c.passed and c.mujoco.startswith("not installed")
     assert all(r.mujoco is None and r.closed is not None for r in c.rows)
-    md = validate.markdown(validate.Validation([c], True, None, 0.0))
-    assert "MuJoCo not installed" in md and "| n/a |" in md
+    flight = checks.check_free_flight(checks.Setup(use_mujoco=False), True)
+    assert flight.rows == [] and flight.mujoco == checks.NO_REFERENCE
+    md = validate.markdown(validate.Validation([c, flight], True, None, 0.0))
+    assert "MuJoCo not installed" in md and "| n/a |" in md and "| 0/0 | not run" in md
 
 
 def _mj_model(robot: hp.RobotParams, box: hp.BoxParams | None, **kw: object) -> object:

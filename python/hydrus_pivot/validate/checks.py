@@ -27,8 +27,30 @@ from .. import _core
 from ..geometry import box_pose_on_edge, rotate
 from . import closed_form as cf
 from .mjcf import world_mjcf
+from .plots import (
+    angle_between,
+    plot_aero,
+    plot_flight,
+    plot_grasp,
+    plot_sliding,
+    plot_statics,
+    plot_tipping,
+)
 
-__all__ = ["CHECKS", "Check", "Row", "Setup", "mujoco_module"]
+__all__ = [
+    "CHECKS",
+    "Check",
+    "Row",
+    "Setup",
+    "check_aero",
+    "check_free_flight",
+    "check_grasp_friction",
+    "check_hover_statics",
+    "check_pivot_statics",
+    "check_sliding_onset",
+    "check_tipping",
+    "mujoco_module",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -331,12 +353,7 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         # The plan's grasp force at θ fixes the radial part; (8) then fixes the rest.
         i = int(np.argmin(np.abs(plan_theta - deg)))
         f_plan = np.asarray(plan.grasp_force)[i]
-        e_r = np.array(
-            [
-                math.cos(th + math.atan2(box.height / 2, box.length - box.grasp_from_end)),
-                math.sin(th + math.atan2(box.height / 2, box.length - box.grasp_from_end)),
-            ]
-        )
+        e_r, _, _ = cf.grasp_directions(box, th)
         radial = float(f_plan @ e_r)
         st = cf.pivot_statics(box, th, radial, s.robot.gravity)
         ours = _ours_hold(s, th, radial, steps, window, st.tangential)
@@ -347,7 +364,7 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
                 box.length / 2 * math.sin(th) + box.height / 2 * math.cos(th),
             ]
         )
-        grasp = lever * np.array([e_r[0], e_r[1]])
+        grasp = lever * e_r
         moment = functools.partial(_moment, com=com, grasp=grasp, weight=mg)
 
         rows += [
@@ -443,7 +460,7 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         _mujoco_status(mj),
         notes=notes,
         series=dict(series),
-        plot=_plot_statics,
+        plot=plot_statics,
     )
 
 
@@ -534,7 +551,7 @@ def check_sliding_onset(s: Setup, quick: bool) -> Check:
         _mujoco_status(mj),
         notes=notes,
         series=series,
-        plot=_plot_sliding,
+        plot=plot_sliding,
     )
 
 
@@ -664,7 +681,7 @@ def check_tipping(s: Setup, quick: bool) -> Check:
         rows,
         _mujoco_status(mj),
         series={"curves": curves},
-        plot=_plot_tipping,
+        plot=plot_tipping,
     )
 
 
@@ -734,13 +751,6 @@ def _mj_flight(mj: Any, s: Setup, duration: float, dt: float) -> dict[str, Float
     }
 
 
-def _angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Rotation angle between ``[x, y, z, w]`` quaternions (rad), row-wise."""
-    dot = np.abs(np.sum(a * b, axis=-1)).clip(0.0, 1.0)
-    out: FloatArray = 2.0 * np.arccos(dot)
-    return out
-
-
 def _flight_diff(a: dict[str, FloatArray], b: dict[str, FloatArray]) -> tuple[float, ...]:
     """Largest CoM (m), root attitude (rad) and joint angle (rad) difference; ``b`` may have a
     finer step (sampled at ``a``'s times)."""
@@ -748,13 +758,18 @@ def _flight_diff(a: dict[str, FloatArray], b: dict[str, FloatArray]) -> tuple[fl
     sl = slice(every - 1, None, every)
     return (
         float(np.max(np.linalg.norm(a["com"] - b["com"][sl], axis=1))),
-        float(np.max(_angle_between(a["quat"], b["quat"][sl]))),
+        float(np.max(angle_between(a["quat"], b["quat"][sl]))),
         float(np.max(np.abs(a["q"] - b["q"][sl]))),
     )
 
 
+#: MuJoCo's status in a check that has no closed form and runs only against MuJoCo.
+NO_REFERENCE = "not installed (pip install .[validate]); with no closed form, this check needs it"
+
+
 def check_free_flight(s: Setup, quick: bool) -> Check:
-    """4. Free flight: the same open-loop thrust and joint commands in both engines."""
+    """4. Free flight: the same open-loop thrust and joint commands in both engines (no rows
+    without MuJoCo: it is the reference)."""
     mj = s.mujoco()
     duration, dt = 1.0, s.sim.dt
     ours = _ours_flight(s, duration, dt)
@@ -785,18 +800,6 @@ def check_free_flight(s: Setup, quick: bool) -> Check:
                     0.0,
                     dv * k,
                     max(eo + em, 1e-6) * k,
-                )
-            )
-    else:
-        for (name, unit, k), eo in zip(names, e_ours, strict=True):
-            rows.append(
-                Row(
-                    f"{name}: integration error estimate over {duration:g} s",
-                    unit,
-                    None,
-                    None,
-                    eo * k,
-                    math.inf,
                 )
             )
     method = (
@@ -831,10 +834,10 @@ def check_free_flight(s: Setup, quick: bool) -> Check:
         "4. Free-flight dynamics",
         method,
         rows,
-        _mujoco_status(mj) if mj else "not installed (pip install .[validate]): no reference",
+        _mujoco_status(mj) if mj else NO_REFERENCE,
         notes=notes,
         series=series,
-        plot=_plot_flight,
+        plot=plot_flight,
     )
 
 
@@ -968,12 +971,19 @@ def check_hover_statics(s: Setup, quick: bool) -> Check:
         "values (physics.md §2.3). Tolerance: 1 mN, the lab-reference tolerance of the model "
         "(its values are printed to 0.1 mN)."
     )
+    thrust_rows = [r for r in rows if "rotor" in r.quantity]
+    worst = max(abs(r.ours - r.closed) for r in thrust_rows if r.closed is not None)
+    note = f"Largest |λ − eq. (3)|: hydrus_pivot {worst * 1e6:.1f} µN"
+    if mj:
+        worst_mj = max(abs(r.mujoco_error or 0.0) for r in thrust_rows)
+        note += f", MuJoCo {worst_mj * 1e6:.1f} µN"
     return Check(
         "hover_statics",
         "5. Hover statics at the lab's reference shapes",
         method,
         rows,
         _mujoco_status(mj),
+        notes=[note + "."],
     )
 
 
@@ -1133,27 +1143,8 @@ def check_grasp_friction(s: Setup, quick: bool) -> Check:
         _mujoco_status(mj),
         notes=notes,
         series=series,
-        plot=_plot_grasp,
+        plot=plot_grasp,
     )
-
-
-def _plot_grasp(c: Check, path: Any) -> None:
-    s = c.series
-    fig, (ax,) = _axes()
-    ax.semilogy(
-        s["factors"], np.maximum(np.array(s["ours"]) * 1e3, 1e-4), "o-", label="hydrus_pivot"
-    )
-    if "mujoco" in s:
-        ax.semilogy(
-            s["factors"], np.maximum(np.array(s["mujoco"]) * 1e3, 1e-4), "x--", label="MuJoCo"
-        )
-    ax.axvline(1.0, color="k", lw=0.8, label="W = 2 μ_ee f_n")
-    ax.set_xlabel("load W / (2 μ_ee f_n)")
-    ax.set_ylabel("box drop after the load [mm]")
-    ax.set_title("Grasp by friction")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
 
 
 # ----------------------------------------------------------------------------- aerodynamics
@@ -1293,173 +1284,8 @@ def check_aero(s: Setup, quick: bool) -> Check:
         "cannot take part: MuJoCo models neither downwash nor ground effect",
         notes=notes,
         series=ge_series,
-        plot=_plot_aero,
+        plot=plot_aero,
     )
-
-
-# ----------------------------------------------------------------------------- plots
-
-
-def _axes(n: int = 1, width: float = 6.0) -> tuple[Any, Any]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
-    return fig, ax[0]
-
-
-def _save(fig: Any, path: Any) -> None:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _plot_statics(c: Check, path: Any) -> None:
-    s = c.series
-    fig, (ax,) = _axes()
-    for comp, colour in (("x", "C0"), ("z", "C1")):
-        ax.plot(
-            s["theta"],
-            s[f"closed_{comp}"],
-            "-",
-            color=colour,
-            label=f"f_R,{comp} closed form (7)–(8)",
-        )
-        ax.plot(
-            s["theta"],
-            s[f"ours_{comp}"],
-            "o",
-            color=colour,
-            mfc="none",
-            label=f"f_R,{comp} hydrus_pivot",
-        )
-        ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
-    ax.set_xlabel("box angle θ [deg]")
-    ax.set_ylabel("holding force [N]")
-    ax.set_title("Box held on its pivot edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
-
-
-def _plot_sliding(c: Check, path: Any) -> None:
-    s = c.series
-    fig, (ax,) = _axes()
-    for k, cv in enumerate(s["curves"]):
-        ax.semilogy(
-            s["factors"],
-            np.maximum(np.array(cv["ours"]) * 1e3, 1e-6),
-            "o-",
-            color=f"C{k}",
-            label=f"θ = {cv['theta']}° hydrus_pivot",
-        )
-        if cv["mujoco"]:
-            ax.semilogy(
-                s["factors"],
-                np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6),
-                "x--",
-                color=f"C{k}",
-                label=f"θ = {cv['theta']}° MuJoCo",
-            )
-    ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
-    ax.axhline(s["threshold"] * 1e3, color="grey", ls=":", lw=0.8, label="slides above")
-    ax.set_xlabel("μ / (|f_e,x| / f_e,z)")
-    ax.set_ylabel("pivot drift [mm]")
-    ax.set_title("Onset of sliding at the pivot edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
-
-
-def _plot_tipping(c: Check, path: Any) -> None:
-    fig, (ax,) = _axes()
-    for k, cv in enumerate(c.series["curves"]):
-        upto = cv["t_closed"] <= cv["t_hit"]  # the fixed-edge ODE ends at the impact
-        ax.plot(
-            cv["t_closed"][upto],
-            np.degrees(cv["closed"][upto]),
-            "-",
-            color=f"C{k}",
-            label=f"from {cv['theta0']}°: rigid edge ODE",
-        )
-        ax.plot(
-            cv["t"][::10],
-            np.degrees(cv["ours"][::10]),
-            "o",
-            mfc="none",
-            color=f"C{k}",
-            label="hydrus_pivot",
-        )
-        if cv["mujoco"] is not None:
-            ax.plot(
-                cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}", label="MuJoCo"
-            )
-    ax.axhline(90, color="k", lw=0.8)
-    ax.text(0.01, 90.3, "upright: the end face lands (the engines go on past the ODE)", fontsize=7)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("box angle θ [deg]")
-    ax.set_title("Box released on its edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
-
-
-def _plot_flight(c: Check, path: Any) -> None:
-    fig, axes = _axes(3, width=4.5)
-    ours, mjr = c.series["ours"], c.series.get("mujoco")
-    for k, lab in enumerate("xyz"):
-        axes[0].plot(
-            ours["t"],
-            ours["com"][:, k] - ours["com"][0, k],
-            color=f"C{k}",
-            label=f"{lab} hydrus_pivot",
-        )
-        if mjr is not None:
-            axes[0].plot(
-                mjr["t"],
-                mjr["com"][:, k] - mjr["com"][0, k],
-                "--",
-                color=f"C{k}",
-                label=f"{lab} MuJoCo",
-            )
-    axes[0].set_ylabel("CoM displacement [m]")
-    q0 = ours["quat"][0]
-    axes[1].plot(
-        ours["t"], np.degrees(_angle_between(ours["quat"], q0[None, :])), label="hydrus_pivot"
-    )
-    if mjr is not None:
-        axes[1].plot(
-            mjr["t"], np.degrees(_angle_between(mjr["quat"], q0[None, :])), "--", label="MuJoCo"
-        )
-    axes[1].set_ylabel("root attitude change [deg]")
-    for j in range(ours["q"].shape[1]):
-        axes[2].plot(ours["t"], np.degrees(ours["q"][:, j]), color=f"C{j}", label=f"q{j + 1}")
-        if mjr is not None:
-            axes[2].plot(mjr["t"], np.degrees(mjr["q"][:, j]), "--", color=f"C{j}")
-    axes[2].set_ylabel("joint angle [deg] (dashed: MuJoCo)")
-    for ax in axes:
-        ax.set_xlabel("time [s]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle("Free flight, open loop")
-    _save(fig, path)
-
-
-def _plot_aero(c: Check, path: Any) -> None:
-    s = c.series
-    fig, (ax,) = _axes()
-    ax.plot(s["curve_h"], s["curve"], "-", label="Cheeseman–Bennett (clipped)")
-    ax.plot(s["h"], s["ours"], "o", mfc="none", label="hydrus_pivot")
-    ax.set_xlabel("rotor height h [m]")
-    ax.set_ylabel("thrust factor T_IGE / T_OGE")
-    ax.set_title("Ground effect")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
 
 
 #: Patches per box face of the world's downwash quadrature along the box's x, y, z

@@ -20,6 +20,7 @@ __all__ = [
     "balance_angle",
     "cheeseman_bennett",
     "edge_fall",
+    "grasp_directions",
     "pivot_statics",
     "radial_force_for_ratio",
 ]
@@ -53,8 +54,9 @@ class PivotStatics:
     friction_ratio: float
 
 
-def _directions(box: _core.BoxParams, theta: float) -> tuple[FloatArray, FloatArray, float]:
-    """Unit radial and tangential directions (x, z) at the grasp point, and the lever, m."""
+def grasp_directions(box: _core.BoxParams, theta: float) -> tuple[FloatArray, FloatArray, float]:
+    """Unit radial (from the pivot edge to the grasp point) and tangential (θ-positive)
+    directions (x, z) at the grasp point, and the lever |p_R|, m."""
     p = _point(box.length - box.grasp_from_end, box.height / 2, theta)
     lever = float(np.linalg.norm(p))
     e_r = p / lever
@@ -71,7 +73,7 @@ def pivot_statics(
     tangential part alone: f_t |p_R| = m g x_g. The ground takes the rest of the weight.
     """
     mg = box.mass * gravity
-    e_r, e_t, lever = _directions(box, theta)
+    e_r, e_t, lever = grasp_directions(box, theta)
     x_g = _point(box.length / 2, box.height / 2, theta)[0]
     tangential = mg * x_g / lever
     hold = radial * e_r + tangential * e_t
@@ -92,7 +94,7 @@ def radial_force_for_ratio(
     returns the smallest in magnitude.
     """
     base = pivot_statics(box, theta, 0.0, gravity)
-    e_r, _, _ = _directions(box, theta)
+    e_r, _, _ = grasp_directions(box, theta)
     fx0, fn0 = base.ground
     # f_e,x = fx0 − f_r e_rx and f_e,z = fn0 − f_r e_rz;
     # solve ±(fx0 − f_r e_rx) = ratio (fn0 − f_r e_rz).

@@ -107,7 +107,10 @@ def markdown(v: Validation) -> str:
     ]
     for c in v.checks:
         ok = sum(r.passed for r in c.rows)
-        lines.append(f"| {c.title} | {ok}/{len(c.rows)} | {'pass' if c.passed else '**FAIL**'} |")
+        result = "pass" if c.passed else "**FAIL**"
+        if not c.rows:
+            result = f"not run: MuJoCo {c.mujoco}"  # a check against MuJoCo alone
+        lines.append(f"| {c.title} | {ok}/{len(c.rows)} | {result} |")
     for c in v.checks:
         lines += ["", f"## {c.title}", "", c.method, "", f"MuJoCo: {c.mujoco}.", ""]
         lines += [

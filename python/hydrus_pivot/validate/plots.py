@@ -1,0 +1,217 @@
+"""The validation report's plots: one PNG per check that has one, drawn from its series."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from .checks import Check
+
+__all__ = [
+    "angle_between",
+    "plot_aero",
+    "plot_flight",
+    "plot_grasp",
+    "plot_sliding",
+    "plot_statics",
+    "plot_tipping",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Rotation angle between ``[x, y, z, w]`` quaternions (rad), row-wise."""
+    dot = np.abs(np.sum(a * b, axis=-1)).clip(0.0, 1.0)
+    out: FloatArray = 2.0 * np.arccos(dot)
+    return out
+
+
+def _axes(n: int = 1, width: float = 6.0) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
+    return fig, ax[0]
+
+
+def _save(fig: Any, path: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_statics(c: Check, path: Any) -> None:
+    """Check 1: the holding force against θ, closed form and both engines."""
+    s = c.series
+    fig, (ax,) = _axes()
+    for comp, colour in (("x", "C0"), ("z", "C1")):
+        ax.plot(
+            s["theta"],
+            s[f"closed_{comp}"],
+            "-",
+            color=colour,
+            label=f"f_R,{comp} closed form (7)–(8)",
+        )
+        ax.plot(
+            s["theta"],
+            s[f"ours_{comp}"],
+            "o",
+            color=colour,
+            mfc="none",
+            label=f"f_R,{comp} hydrus_pivot",
+        )
+        ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
+    ax.set_xlabel("box angle θ [deg]")
+    ax.set_ylabel("holding force [N]")
+    ax.set_title("Box held on its pivot edge")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def plot_sliding(c: Check, path: Any) -> None:
+    """Check 2: the pivot's drift against μ over the friction-cone bound."""
+    s = c.series
+    fig, (ax,) = _axes()
+    for k, cv in enumerate(s["curves"]):
+        ax.semilogy(
+            s["factors"],
+            np.maximum(np.array(cv["ours"]) * 1e3, 1e-6),
+            "o-",
+            color=f"C{k}",
+            label=f"θ = {cv['theta']}° hydrus_pivot",
+        )
+        if cv["mujoco"]:
+            ax.semilogy(
+                s["factors"],
+                np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6),
+                "x--",
+                color=f"C{k}",
+                label=f"θ = {cv['theta']}° MuJoCo",
+            )
+    ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
+    ax.axhline(s["threshold"] * 1e3, color="grey", ls=":", lw=0.8, label="slides above")
+    ax.set_xlabel("μ / (|f_e,x| / f_e,z)")
+    ax.set_ylabel("pivot drift [mm]")
+    ax.set_title("Onset of sliding at the pivot edge")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def plot_tipping(c: Check, path: Any) -> None:
+    """Check 3: the box angle against time, the rigid-edge ODE and both engines."""
+    fig, (ax,) = _axes()
+    for k, cv in enumerate(c.series["curves"]):
+        upto = cv["t_closed"] <= cv["t_hit"]  # the fixed-edge ODE ends at the impact
+        ax.plot(
+            cv["t_closed"][upto],
+            np.degrees(cv["closed"][upto]),
+            "-",
+            color=f"C{k}",
+            label=f"from {cv['theta0']}°: rigid edge ODE",
+        )
+        ax.plot(
+            cv["t"][::10],
+            np.degrees(cv["ours"][::10]),
+            "o",
+            mfc="none",
+            color=f"C{k}",
+            label="hydrus_pivot",
+        )
+        if cv["mujoco"] is not None:
+            ax.plot(
+                cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}", label="MuJoCo"
+            )
+    ax.axhline(90, color="k", lw=0.8)
+    ax.text(0.01, 90.3, "upright: the end face lands (the engines go on past the ODE)", fontsize=7)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("box angle θ [deg]")
+    ax.set_title("Box released on its edge")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def plot_flight(c: Check, path: Any) -> None:
+    """Check 4: CoM displacement, root attitude change and joint angles in both engines."""
+    fig, axes = _axes(3, width=4.5)
+    ours, mjr = c.series["ours"], c.series.get("mujoco")
+    for k, lab in enumerate("xyz"):
+        axes[0].plot(
+            ours["t"],
+            ours["com"][:, k] - ours["com"][0, k],
+            color=f"C{k}",
+            label=f"{lab} hydrus_pivot",
+        )
+        if mjr is not None:
+            axes[0].plot(
+                mjr["t"],
+                mjr["com"][:, k] - mjr["com"][0, k],
+                "--",
+                color=f"C{k}",
+                label=f"{lab} MuJoCo",
+            )
+    axes[0].set_ylabel("CoM displacement [m]")
+    q0 = ours["quat"][0]
+    axes[1].plot(
+        ours["t"], np.degrees(angle_between(ours["quat"], q0[None, :])), label="hydrus_pivot"
+    )
+    if mjr is not None:
+        axes[1].plot(
+            mjr["t"], np.degrees(angle_between(mjr["quat"], q0[None, :])), "--", label="MuJoCo"
+        )
+    axes[1].set_ylabel("root attitude change [deg]")
+    for j in range(ours["q"].shape[1]):
+        axes[2].plot(ours["t"], np.degrees(ours["q"][:, j]), color=f"C{j}", label=f"q{j + 1}")
+        if mjr is not None:
+            axes[2].plot(mjr["t"], np.degrees(mjr["q"][:, j]), "--", color=f"C{j}")
+    axes[2].set_ylabel("joint angle [deg] (dashed: MuJoCo)")
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Free flight, open loop")
+    _save(fig, path)
+
+
+def plot_aero(c: Check, path: Any) -> None:
+    """Check 7: the ground-effect factor against the rotor height."""
+    s = c.series
+    fig, (ax,) = _axes()
+    ax.plot(s["curve_h"], s["curve"], "-", label="Cheeseman–Bennett (clipped)")
+    ax.plot(s["h"], s["ours"], "o", mfc="none", label="hydrus_pivot")
+    ax.set_xlabel("rotor height h [m]")
+    ax.set_ylabel("thrust factor T_IGE / T_OGE")
+    ax.set_title("Ground effect")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def plot_grasp(c: Check, path: Any) -> None:
+    """Check 6: the box's drop against the load over 2 μ_ee f_n."""
+    s = c.series
+    fig, (ax,) = _axes()
+    ax.semilogy(
+        s["factors"], np.maximum(np.array(s["ours"]) * 1e3, 1e-4), "o-", label="hydrus_pivot"
+    )
+    if "mujoco" in s:
+        ax.semilogy(
+            s["factors"], np.maximum(np.array(s["mujoco"]) * 1e3, 1e-4), "x--", label="MuJoCo"
+        )
+    ax.axvline(1.0, color="k", lw=0.8, label="W = 2 μ_ee f_n")
+    ax.set_xlabel("load W / (2 μ_ee f_n)")
+    ax.set_ylabel("box drop after the load [mm]")
+    ax.set_title("Grasp by friction")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
