@@ -977,6 +977,27 @@ def check_hover_statics(s: Setup, quick: bool) -> Check:
     if mj:
         worst_mj = max(abs(r.mujoco_error or 0.0) for r in thrust_rows)
         note += f", MuJoCo {worst_mj * 1e6:.1f} µN"
+    if not quick:
+        # Where ours' residual comes from: it falls with the step squared and with more
+        # solver iterations (the impulse joints' one iteration per step).
+        q0 = list(shapes[0])
+        lam0 = np.asarray(model.at(q0).hover_thrust)
+        fine = {}
+        for label, sim in (
+            ("a 0.1 ms step", s.sim.replace(dt=s.sim.dt / 10)),
+            ("4 solver iterations", s.sim.replace(solver_iterations=4)),
+        ):
+            sub = Setup(s.robot, s.box, sim, s.ours_box, s.use_mujoco)
+            got = _momentum_wrench(_ours_step(sub, robot, q0), lam0)
+            fine[label] = float(np.max(np.abs(got - lam0)))
+        note += (
+            "; hydrus_pivot's at the first shape with "
+            + " and with ".join(f"{k}: {v * 1e6:.2f} µN" for k, v in fine.items())
+            + (
+                " (the impulse joints' solver, one iteration per step, leaves a residual of "
+                "order dt²)"
+            )
+        )
     return Check(
         "hover_statics",
         "5. Hover statics at the lab's reference shapes",
