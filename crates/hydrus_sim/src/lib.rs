@@ -11,6 +11,7 @@ pub mod convert;
 pub mod env;
 pub mod mission;
 pub mod params;
+pub mod probe;
 pub mod run;
 pub mod sensors;
 pub mod trajectory;
