@@ -249,8 +249,10 @@ def write_json(path: Path, data: Any) -> None:
 
 def registry() -> list[Command[Any]]:
     """Every subcommand: ``model``, ``plan``, ``optimize``, then each experiment module's
-    ``COMMAND`` (the modules of :mod:`hydrus_pivot.experiments`, by name)."""
+    ``COMMAND`` (the modules of :mod:`hydrus_pivot.experiments`, by name), then the campaign's
+    ``sweep`` and ``sweep-report`` (:mod:`hydrus_pivot.campaign.command`)."""
     from . import experiments
+    from .campaign.command import COMMANDS as CAMPAIGN_COMMANDS
 
     found: list[Command[Any]] = []
     for info in sorted(pkgutil.iter_modules(experiments.__path__), key=lambda m: m.name):
@@ -258,7 +260,7 @@ def registry() -> list[Command[Any]]:
         command = getattr(module, "COMMAND", None)
         if isinstance(command, Command):
             found.append(command)
-    return [MODEL, PLAN, OPTIMIZE, *found]
+    return [MODEL, PLAN, OPTIMIZE, *found, *CAMPAIGN_COMMANDS]
 
 
 # --- model -------------------------------------------------------------------------------------

@@ -15,6 +15,10 @@ phase at the time cursor.
 from __future__ import annotations
 
 import math
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,7 +33,37 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["PWM_CURVE", "blueprint", "record_pivot", "sim_time_ns", "thrust_to_pwm"]
+__all__ = [
+    "APPLICATION_ID",
+    "PWM_CURVE",
+    "blueprint",
+    "record_pivot",
+    "sim_time_ns",
+    "thrust_to_pwm",
+    "use_recording_id",
+]
+
+#: The application id of every recording: the viewer keys the default blueprint by it, so
+#: every run opens in the same layout.
+APPLICATION_ID = "hydrus_pivot"
+
+#: The recording id :func:`record_pivot` uses when none is passed (see :func:`use_recording_id`).
+_RECORDING_ID: ContextVar[str | None] = ContextVar("hydrus_pivot_recording_id", default=None)
+
+
+@contextmanager
+def use_recording_id(recording_id: str) -> Iterator[None]:
+    """Recordings written in the block without an explicit id get ``recording_id``.
+
+    A recording id tells the viewer which data belong together: two files with the same id
+    open as one recording. Every run has its own (a campaign gives each row a stable one, derived
+    from the row), all share :data:`APPLICATION_ID`.
+    """
+    token = _RECORDING_ID.set(recording_id)
+    try:
+        yield
+    finally:
+        _RECORDING_ID.reset(token)
 
 #: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
 PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
@@ -98,7 +132,7 @@ def record_pivot(
     plan_grasp_point: FloatArray,
     *,
     spawn: bool = False,
-    recording_id: str = "pivot",
+    recording_id: str | None = None,
 ) -> Path | None:
     """Writes the pivot mission's recording (or streams it to a spawned viewer).
 
@@ -109,7 +143,8 @@ def record_pivot(
         box: ``BoxParams.to_dict()``.
         plan_grasp_point: The plan's grasp points p_R(θ) relative to the pivot, (N, 2) (x, z).
         spawn: Open the Rerun viewer and stream to it instead of writing a file.
-        recording_id: Recording id.
+        recording_id: Recording id (default: the one set by :func:`use_recording_id`, else a
+            new random one, so that two runs never merge into one recording in the viewer).
 
     Returns:
         The path written, or None when streaming.
@@ -119,7 +154,8 @@ def record_pivot(
     t = np.asarray(traj["time"], dtype=np.float64)
     n = len(robot["links"])
     bp = blueprint()
-    rec = rr.RecordingStream("hydrus_pivot", recording_id=recording_id)
+    rid = recording_id or _RECORDING_ID.get() or f"pivot-{uuid.uuid4().hex[:12]}"
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
     if spawn:
         rec.spawn(default_blueprint=bp)
         out = None

@@ -325,7 +325,17 @@ def _metrics(
 
 
 def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str, Any]]:
-    """Runs the mission once per seed (other arguments as :func:`run`); one metrics row each."""
+    """Runs the mission once per seed (other arguments as :func:`run`); one metrics row each.
+
+    Deprecated: a serial loop on one core that stops at the first failing run. Use a campaign
+    (:mod:`hydrus_pivot.campaign`, ``hydrus-pivot sweep``): every core or a Ray cluster, a
+    progress bar, failing runs as rows, results in Parquet.
+    """
+    warnings.warn(
+        "pivot.sweep is deprecated: use hydrus_pivot.campaign (hydrus-pivot sweep)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     rows = []
     for seed in seeds:
         m = run(seed=seed, **kwargs).metrics

@@ -1,0 +1,48 @@
+"""Built-in campaigns (``hydrus-pivot sweep --preset NAME``)."""
+
+from __future__ import annotations
+
+from ..errors import InvalidParamsError
+from .spec import CampaignSpec
+
+__all__ = ["PRESETS", "preset"]
+
+#: The preset specs by name, as TOML.
+PRESETS: dict[str, str] = {
+    # Where pivoting works: the box's mass against the ground friction, three seeds each.
+    "robustness": """
+name = "robustness"
+experiment = "pivot"
+seed = 0
+replicates = 3
+
+[grid]
+"box.mass" = { start = 0.6, stop = 1.6, step = 0.2 }
+"box.mu" = { start = 0.3, stop = 1.0, step = 0.1 }
+""",
+    # The model error the admittance is there for: the believed box length (so the assumed
+    # pivot edge) and mass against the true paper box.
+    "model-error": """
+name = "model-error"
+experiment = "pivot"
+seed = 0
+replicates = 2
+
+[grid]
+"believed.length" = [1.0, 1.05, 1.08, 1.11, 1.14, 1.2]
+"believed.mass" = [0.6, 0.8, 1.0, 1.2]
+""",
+}
+
+
+def preset(name: str) -> CampaignSpec:
+    """The preset campaign ``name`` (:data:`PRESETS`).
+
+    Raises:
+        InvalidParamsError: If there is no such preset.
+    """
+    if name not in PRESETS:
+        raise InvalidParamsError(
+            f"invalid preset {name!r}: one of {', '.join(sorted(PRESETS))}"
+        )
+    return CampaignSpec.from_toml_str(PRESETS[name])

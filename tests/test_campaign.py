@@ -1,0 +1,337 @@
+"""Campaigns: the same rows on every backend, stable run seeds, resume, failing rows, bad specs,
+the Parquet table and the success map drawn from it."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import hydrus_pivot as hp
+from hydrus_pivot.campaign import (
+    TIMING_COLUMNS,
+    CampaignSpec,
+    draw_report,
+    read_rows,
+    run_campaign,
+)
+from hydrus_pivot.cli import main
+from hydrus_pivot.errors import InvalidParamsError, OutputError
+from hydrus_pivot.experiments import pivot
+from hydrus_pivot.experiments.common import RunResult
+
+#: A shorter pivot mission (faster pivot, shorter holds) for the backend comparison.
+SHORT_MISSION = {
+    "mission.pivot_rate_deg": 10.0,
+    "mission.hover_time": 0.5,
+    "mission.final_hover_time": 0.2,
+    "mission.retreat_time": 1.0,
+}
+
+#: Box mass × μ: the 8 kg rows have no feasible grasp (an infeasible plan before take-off).
+PIVOT_SPEC = CampaignSpec(
+    name="backends",
+    fixed=dict(SHORT_MISSION),
+    grid={"box.mass": [1.0, 8.0], "box.mu": [0.5, 0.8]},
+)
+
+HOVER_SPEC = CampaignSpec(
+    name="hover",
+    experiment="hover",
+    fixed={"duration": 1.5, "settle": 0.5},
+    grid={"height": [0.8, 1.2], "sim.downwash_gain": [0.0, 1.0]},
+    replicates=2,
+)
+
+
+def _comparable(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Rows by id without the timing columns (NaN as a string: NaN != NaN)."""
+
+    def clean(v: Any) -> Any:
+        return "nan" if isinstance(v, float) and math.isnan(v) else v
+
+    return {
+        r["row_id"]: {k: clean(v) for k, v in r.items() if k not in TIMING_COLUMNS}
+        for r in rows
+    }
+
+
+@pytest.fixture(scope="module")
+def ray_local() -> Iterator[None]:
+    """Ray started once for the module, locally with 2 CPUs."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def pivot_campaigns(
+    tmp_path_factory: pytest.TempPathFactory, ray_local: None
+) -> dict[str, list[dict[str, Any]]]:
+    root = tmp_path_factory.mktemp("backends")
+    out = {}
+    for name, backend, workers in (("w1", "local", 1), ("w2", "local", 2), ("ray", "ray", 2)):
+        result = run_campaign(
+            PIVOT_SPEC,
+            root / name,
+            workers=workers,
+            backend=backend,
+            keep_runs="none",
+            report=name == "w2",
+        )
+        out[name] = result.rows
+    out["dir"] = [{"path": str(root / "w2")}]
+    return out
+
+
+@pytest.mark.slow
+def test_every_backend_gives_the_rows_of_pivot_run(
+    pivot_campaigns: dict[str, list[dict[str, Any]]],
+) -> None:
+    w1, w2, ray = (_comparable(pivot_campaigns[k]) for k in ("w1", "w2", "ray"))
+    assert len(w1) == 4 and w1 == w2 == ray
+    # Row by row against the experiment called directly with the row's seed and values.
+    rows = sorted(pivot_campaigns["w1"], key=lambda r: r["row"])
+    flown = [r for r in rows if r["status"] != "infeasible"]
+    assert len(flown) == 2
+    mission = {k.removeprefix("mission."): v for k, v in SHORT_MISSION.items()}
+    for r in (flown[0], flown[-1]):
+        box = hp.BoxParams.paper().replace(mass=r["box.mass"], mu=r["box.mu"])
+        m = pivot.run(box=box, mission=mission, seed=r["run_seed"]).metrics
+        for key in ("success", "final_box_angle_deg", "max_force_error_n", "grasp_slip_m",
+                    "pivot_slip_m", "max_thrust_n", "max_tilt_deg", "sim_duration_s"):
+            assert r[key] == m[key], key
+        assert r["status"] == ("success" if m["success"] else "failure")
+    # The box too heavy: a status row with the planner's reason; the other rows ran.
+    heavy = [r for r in rows if r["box.mass"] == 8.0]
+    assert len(heavy) == 2
+    for r in heavy:
+        assert r["status"] == "infeasible" and r["failure_reason"] == "infeasible plan"
+        assert "no feasible grasp" in r["error"] or "infeasible" in r["error"]
+        with pytest.raises(hp.InfeasibleError):
+            pivot.run(box=hp.BoxParams.paper().replace(mass=8.0, mu=r["box.mu"]), seed=0)
+
+
+@pytest.mark.slow
+def test_parquet_reads_back_and_the_success_map_is_drawn_from_it(
+    pivot_campaigns: dict[str, list[dict[str, Any]]],
+) -> None:
+    duckdb = pytest.importorskip("duckdb")
+    out = Path(pivot_campaigns["dir"][0]["path"])
+    table = pq.read_table(out / "results.parquet")
+    assert table.num_rows == 4
+    for column in ("row", "box.mass", "box.mu", "replicate", "run_seed", "status", "error",
+                   "wall_s", "success", "max_force_error_n"):
+        assert column in table.column_names, column
+    assert "hydrus_pivot.spec" in {k.decode() for k in table.schema.metadata}
+    assert CampaignSpec.from_toml_str(
+        table.schema.metadata[b"hydrus_pivot.spec"].decode()
+    ) == PIVOT_SPEC
+    query = (
+        f"SELECT \"box.mass\" AS m, \"box.mu\" AS mu, avg((status = 'success')::INT) AS rate, "
+        f"max(max_force_error_n) AS f FROM '{out}/results.parquet' GROUP BY ALL"
+    )
+    by_sql = {(m, mu): (rate, f) for m, mu, rate, f in duckdb.sql(query).fetchall()}
+    assert len(by_sql) == 4
+    report = draw_report(out)
+    assert (out / "report.png").stat().st_size > 10_000
+    assert (out / "map_box.mass__box.mu.png").exists() and (out / "line_box.mass.png").exists()
+    smap = report.maps[("box.mass", "box.mu")]
+    for i, m in enumerate(PIVOT_SPEC.grid["box.mass"]):
+        for j, mu in enumerate(PIVOT_SPEC.grid["box.mu"]):
+            rate, f = by_sql[(m, mu)]
+            assert smap.success_rate[j, i] == rate
+            assert (f is None and math.isnan(smap.max_force_error_n[j, i])) or (
+                smap.max_force_error_n[j, i] == f
+            )
+            if m == 8.0:
+                assert smap.reason[j][i] == "infeasible plan"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["done"] == summary["rows"] == 4 and summary["status"]["infeasible"] == 2
+
+
+def test_changing_one_level_changes_only_its_rows(tmp_path: Path) -> None:
+    changed = CampaignSpec(
+        name="hover",
+        experiment="hover",
+        fixed=dict(HOVER_SPEC.fixed),
+        grid={"height": [0.8, 1.5], "sim.downwash_gain": [0.0, 1.0, 2.0]},
+        replicates=2,
+    )
+    a = _comparable(run_campaign(HOVER_SPEC, tmp_path / "a", workers=2, report=False).rows)
+    b = _comparable(run_campaign(changed, tmp_path / "b", workers=2, report=False).rows)
+    common = a.keys() & b.keys()
+    # The rows of the unchanged levels (height 0.8, downwash 0 and 1) are the same rows.
+    assert len(common) == 4
+    for key in common:
+        assert {k: v for k, v in a[key].items() if k != "row"} == {
+            k: v for k, v in b[key].items() if k != "row"
+        }
+        assert a[key]["height"] == 0.8
+    for key in a.keys() - common:
+        assert a[key]["height"] == 1.2
+    # The new levels' rows have seeds of their own, and differ from every old row.
+    seeds_a = {r["run_seed"] for r in a.values()}
+    assert all(b[k]["run_seed"] not in seeds_a for k in b.keys() - common)
+    assert len({r["run_seed"] for r in b.values()}) == len(b) == 12
+    # A replicate changes the noise: the same levels with another seed give another run.
+    r0 = next(r for r in a.values() if r["height"] == 0.8 and r["replicate"] == 0)
+    r1 = next(
+        r
+        for r in a.values()
+        if r["height"] == 0.8 and r["replicate"] == 1
+        and r["sim.downwash_gain"] == r0["sim.downwash_gain"]
+    )
+    assert r0["rms_error_m"] != r1["rms_error_m"]
+
+
+def test_resume_after_an_interrupt_gives_the_uninterrupted_table(tmp_path: Path) -> None:
+    whole = _comparable(run_campaign(HOVER_SPEC, tmp_path / "whole", workers=2).rows)
+    seen: list[int] = []
+
+    def interrupt(row: dict[str, Any]) -> None:
+        seen.append(row["row"])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(HOVER_SPEC, out, workers=2, on_row=interrupt)
+    kept = read_rows(out / "results.parquet")
+    assert len(kept) == 3 and sorted(r["row"] for r in kept) == sorted(seen)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["done"] == 3
+    # Without --resume the folder is refused (it holds a campaign).
+    with pytest.raises(OutputError):
+        run_campaign(HOVER_SPEC, out, workers=2)
+    resumed = run_campaign(HOVER_SPEC, out, workers=2, resume=True)
+    assert resumed.ran == len(whole) - 3
+    assert _comparable(read_rows(out / "results.parquet")) == whole
+    assert (out / "report.png").exists()
+
+
+def faulty(*, mode: str = "ok", marker_dir: str = "", seed: int = 0) -> RunResult:
+    """A test experiment: succeeds, raises, returns NaN, or kills its own worker process
+    (``kill_once``: on its first attempt only)."""
+    marker = Path(marker_dir) / mode
+    if mode == "raise":
+        raise RuntimeError("injected failure")
+    if mode == "nan":
+        return RunResult("faulty", {"success": True}, {"run": {"x": np.array([0.0, np.nan])}})
+    if mode == "kill" or (mode == "kill_once" and not marker.exists()):
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return RunResult("faulty", {"success": True, "value": float(seed % 97)}, {})
+
+
+def test_failing_and_killed_runs_become_rows(tmp_path: Path) -> None:
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    spec = CampaignSpec(
+        name="faults",
+        experiment="test_campaign:faulty",
+        fixed={"marker_dir": str(markers)},
+        grid={"mode": ["ok", "raise", "nan", "kill_once", "kill", "ok2"]},
+    )
+    result = run_campaign(spec, tmp_path / "out", workers=1, report=False)
+    rows = {r["mode"]: r for r in result.rows}
+    assert rows["ok"]["status"] == rows["ok2"]["status"] == "success"
+    assert rows["ok2"]["value"] == float(rows["ok2"]["run_seed"] % 97)
+    assert rows["raise"]["status"] == "error"
+    assert "RuntimeError: injected failure" in rows["raise"]["error"]
+    assert rows["nan"]["status"] == "error" and "run/x" in rows["nan"]["error"]
+    # Killed once: retried in a new worker, then it ran.
+    assert rows["kill_once"]["status"] == "success" and rows["kill_once"]["attempts"] == 2
+    # Killed every time: retried once, then recorded; the campaign went on.
+    assert rows["kill"]["status"] == "crashed" and rows["kill"]["attempts"] == 2
+    assert rows["kill"]["failure_reason"] == "worker died"
+    # The failed rows keep a folder (the default keep_runs="failed") with the error.
+    runs = tmp_path / "out" / "runs"
+    kept = sorted(p.name for p in runs.iterdir())
+    assert kept == [f"row-{rows[m]['row']:05d}" for m in ("raise", "nan")]
+    error = json.loads((runs / kept[0] / "error.json").read_text())
+    assert error["status"] == "error" and "injected failure" in error["error"]
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ({"grid": {"box.colour": [1, 2]}}, "`box.colour`"),
+        ({"grid": {"box.mass": [1.0, -1.0]}}, "`box.mass` = -1.0"),
+        ({"grid": {"box.mass": []}}, "`box.mass` = []: an empty grid"),
+        ({"grid": {"flying_speed": [1.0]}}, "unknown factor of pivot"),
+        ({"fixed": {"noise": 3}}, "`noise` = 3: must be true or false"),
+        ({"grid": {"sim.dt": [0.001, 1.0]}}, "`sim.dt` = 1.0"),
+        ({"grid": {"mission.pivot_rate_deg": [-5.0]}}, "`mission.pivot_rate_deg` = -5.0"),
+        ({"draws": {"samples": 4, "believed.mass": {"uniform": [1.0, 0.5]}}}, "`believed.mass`"),
+        ({"experiment": "hover", "grid": {"box.mass": [1.0]}}, "takes no `box`"),
+        ({"grid": {"replicate": [0, 1]}}, "`replicate`"),
+    ],
+)
+def test_a_bad_spec_is_an_error_naming_the_factor_before_any_run(
+    tmp_path: Path, spec: dict[str, Any], message: str
+) -> None:
+    out = tmp_path / "out"
+    with pytest.raises(InvalidParamsError) as e:
+        run_campaign(CampaignSpec.from_dict(spec), out)
+    assert message in str(e.value)
+    assert not out.exists()
+
+
+def test_the_believed_pivot_offset_factor(tmp_path: Path) -> None:
+    spec = CampaignSpec(grid={"believed.pivot_offset": [0.0, 0.03]})
+    if "believed_pivot_offset" in pivot.run.__code__.co_varnames:
+        assert len(spec.rows()) == 2
+    else:
+        with pytest.raises(InvalidParamsError, match="`believed.pivot_offset`.*no "):
+            spec.rows()
+
+
+def test_sweep_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "spec.toml"
+    path.write_text(
+        'name = "cli"\nexperiment = "hover"\nreplicates = 2\n[fixed]\nduration = 1.5\n'
+        "settle = 0.5\n[grid]\nheight = { start = 0.8, stop = 1.2, num = 2 }\n"
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "Campaign cli (hover): 4 of 4 rows" in text and "success rate" in text
+    assert CampaignSpec.from_toml(out / "spec.toml") == CampaignSpec.from_toml(path)
+    assert len(read_rows(out / "results.parquet")) == 4
+    (out / "report.png").unlink()
+    assert main(["sweep-report", str(out)]) == 0
+    assert (out / "report.png").exists() and (out / "line_height.png").exists()
+    # A bad spec exits 2 naming the factor; nothing is written.
+    path.write_text('experiment = "hover"\n[grid]\nheigth = [1.0]\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "bad")]) == 2
+    assert "`heigth`" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_run_seeds_are_stable_and_the_spec_round_trips() -> None:
+    spec = CampaignSpec.from_toml_str(
+        'seed = 7\nreplicates = 2\n[grid.box]\nmass = [0.8, 1]\n[draws]\nsamples = 5\n'
+        'method = "lhs"\ndownwash_gain = { uniform = [0.5, 1.5] }\n'
+    )
+    rows = spec.rows()
+    assert len(rows) == 2 * 5 * 2
+    assert CampaignSpec.from_toml_str(spec.to_toml()) == spec
+    # Latin hypercube: each of the 5 strata of [0.5, 1.5) holds exactly one draw.
+    draws = sorted({r.factors["downwash_gain"] for r in rows})
+    assert len(draws) == 5 and [int((d - 0.5) * 5) for d in draws] == [0, 1, 2, 3, 4]
+    # The seed is a function of the campaign seed and the row's values only: 1 and 1.0 are one
+    # level, the order of the keys does not matter, another campaign seed gives other seeds.
+    from hydrus_pivot.campaign import run_seed
+
+    a = run_seed(7, {"box.mass": 1, "replicate": 0})
+    assert a == run_seed(7, {"replicate": 0, "box.mass": 1.0}) != run_seed(8, {"box.mass": 1.0, "replicate": 0})
+    assert [r.run_seed for r in rows] == [r.run_seed for r in spec.rows()]
