@@ -97,7 +97,9 @@ def main() -> str:
     ]
     if ray_s is not None:
         timings.append(Timing("Ray backend, local, 2 CPUs", ray_s, ray_s, 1))
-    out = table(f"Campaign of {n} pivot runs (no recordings)", timings, unit="ms", per=n, per_name="run")
+    out = table(
+        f"Campaign of {n} pivot runs (no recordings)", timings, unit="ms", per=n, per_name="run"
+    )
     speedup = serial / local2
     overhead = local1 / serial - 1
     lines += [

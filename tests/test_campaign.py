@@ -3,6 +3,7 @@ the Parquet table and the success map drawn from it."""
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -59,8 +60,7 @@ def _comparable(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         return "nan" if isinstance(v, float) and math.isnan(v) else v
 
     return {
-        r["row_id"]: {k: clean(v) for k, v in r.items() if k not in TIMING_COLUMNS}
-        for r in rows
+        r["row_id"]: {k: clean(v) for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows
     }
 
 
@@ -107,8 +107,16 @@ def test_every_backend_gives_the_rows_of_pivot_run(
     for r in (flown[0], flown[-1]):
         box = hp.BoxParams.paper().replace(mass=r["box.mass"], mu=r["box.mu"])
         m = pivot.run(box=box, mission=mission, seed=r["run_seed"]).metrics
-        for key in ("success", "final_box_angle_deg", "max_force_error_n", "grasp_slip_m",
-                    "pivot_slip_m", "max_thrust_n", "max_tilt_deg", "sim_duration_s"):
+        for key in (
+            "success",
+            "final_box_angle_deg",
+            "max_force_error_n",
+            "grasp_slip_m",
+            "pivot_slip_m",
+            "max_thrust_n",
+            "max_tilt_deg",
+            "sim_duration_s",
+        ):
             assert r[key] == m[key], key
         assert r["status"] == ("success" if m["success"] else "failure")
     # The box too heavy: a status row with the planner's reason; the other rows ran.
@@ -129,15 +137,26 @@ def test_parquet_reads_back_and_the_success_map_is_drawn_from_it(
     out = Path(pivot_campaigns["dir"][0]["path"])
     table = pq.read_table(out / "results.parquet")
     assert table.num_rows == 4
-    for column in ("row", "box.mass", "box.mu", "replicate", "run_seed", "status", "error",
-                   "wall_s", "success", "max_force_error_n"):
+    for column in (
+        "row",
+        "box.mass",
+        "box.mu",
+        "replicate",
+        "run_seed",
+        "status",
+        "error",
+        "wall_s",
+        "success",
+        "max_force_error_n",
+    ):
         assert column in table.column_names, column
     assert "hydrus_pivot.spec" in {k.decode() for k in table.schema.metadata}
-    assert CampaignSpec.from_toml_str(
-        table.schema.metadata[b"hydrus_pivot.spec"].decode()
-    ) == PIVOT_SPEC
+    assert (
+        CampaignSpec.from_toml_str(table.schema.metadata[b"hydrus_pivot.spec"].decode())
+        == PIVOT_SPEC
+    )
     query = (
-        f"SELECT \"box.mass\" AS m, \"box.mu\" AS mu, avg((status = 'success')::INT) AS rate, "
+        f'SELECT "box.mass" AS m, "box.mu" AS mu, avg((status = \'success\')::INT) AS rate, '
         f"max(max_force_error_n) AS f FROM '{out}/results.parquet' GROUP BY ALL"
     )
     by_sql = {(m, mu): (rate, f) for m, mu, rate, f in duckdb.sql(query).fetchall()}
@@ -188,7 +207,8 @@ def test_changing_one_level_changes_only_its_rows(tmp_path: Path) -> None:
     r1 = next(
         r
         for r in a.values()
-        if r["height"] == 0.8 and r["replicate"] == 1
+        if r["height"] == 0.8
+        and r["replicate"] == 1
         and r["sim.downwash_gain"] == r0["sim.downwash_gain"]
     )
     assert r0["rms_error_m"] != r1["rms_error_m"]
@@ -289,10 +309,10 @@ def test_a_bad_spec_is_an_error_naming_the_factor_before_any_run(
 
 def test_the_believed_pivot_offset_factor(tmp_path: Path) -> None:
     spec = CampaignSpec(grid={"believed.pivot_offset": [0.0, 0.03]})
-    if "believed_pivot_offset" in pivot.run.__code__.co_varnames:
+    if "believed_pivot_offset" in inspect.signature(pivot.run).parameters:
         assert len(spec.rows()) == 2
     else:
-        with pytest.raises(InvalidParamsError, match="`believed.pivot_offset`.*no "):
+        with pytest.raises(InvalidParamsError, match=r"`believed\.pivot_offset`.*no "):
             spec.rows()
 
 
@@ -319,7 +339,7 @@ def test_sweep_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
 
 def test_run_seeds_are_stable_and_the_spec_round_trips() -> None:
     spec = CampaignSpec.from_toml_str(
-        'seed = 7\nreplicates = 2\n[grid.box]\nmass = [0.8, 1]\n[draws]\nsamples = 5\n'
+        "seed = 7\nreplicates = 2\n[grid.box]\nmass = [0.8, 1]\n[draws]\nsamples = 5\n"
         'method = "lhs"\ndownwash_gain = { uniform = [0.5, 1.5] }\n'
     )
     rows = spec.rows()
@@ -333,5 +353,9 @@ def test_run_seeds_are_stable_and_the_spec_round_trips() -> None:
     from hydrus_pivot.campaign import run_seed
 
     a = run_seed(7, {"box.mass": 1, "replicate": 0})
-    assert a == run_seed(7, {"replicate": 0, "box.mass": 1.0}) != run_seed(8, {"box.mass": 1.0, "replicate": 0})
+    assert (
+        a
+        == run_seed(7, {"replicate": 0, "box.mass": 1.0})
+        != run_seed(8, {"box.mass": 1.0, "replicate": 0})
+    )
     assert [r.run_seed for r in rows] == [r.run_seed for r in spec.rows()]

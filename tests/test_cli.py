@@ -203,7 +203,8 @@ def test_every_experiment_module_is_a_registered_command() -> None:
     assert {"admittance", "compensation", "hover", "pivot"} <= set(runnable)
     for name in runnable:
         assert modules[name].COMMAND in found and modules[name].COMMAND.name == name
-    assert names[3:] == sorted(runnable)
+    # Then the campaign's commands (sweep, sweep-report), which run any of them.
+    assert names[3 : 3 + len(runnable)] == sorted(runnable)
 
 
 @pytest.mark.parametrize("command", registry(), ids=lambda c: c.name)

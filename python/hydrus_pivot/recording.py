@@ -65,6 +65,7 @@ def use_recording_id(recording_id: str) -> Iterator[None]:
     finally:
         _RECORDING_ID.reset(token)
 
+
 #: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
 PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
 

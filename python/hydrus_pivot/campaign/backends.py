@@ -19,14 +19,17 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from .worker import Task, execute, init_worker
 
-__all__ = ["BACKENDS", "crashed", "default_workers", "run_local", "run_ray"]
+__all__ = ["BACKENDS", "Rows", "crashed", "default_workers", "run_local", "run_ray"]
+
+#: What a backend yields: each task with its result, in completion order.
+Rows = Generator[tuple[Task, dict[str, Any]], None, None]
 
 #: The backends of ``hydrus-pivot sweep --backend``.
 BACKENDS = ("local", "ray")
@@ -68,7 +71,7 @@ def _stop(pool: ProcessPoolExecutor) -> None:
         p.join(5)
 
 
-def run_local(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, dict[str, Any]]]:
+def run_local(tasks: Sequence[Task], workers: int) -> Rows:
     """Runs ``tasks`` on ``workers`` local processes; yields each with its result.
 
     At most ``workers`` rows are in flight, so a broken pool fails exactly the rows that were
@@ -126,9 +129,7 @@ def run_local(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, dict[
         _stop(pool)
 
 
-def run_ray(
-    tasks: Sequence[Task], workers: int | None, address: str | None
-) -> Iterator[tuple[Task, dict[str, Any]]]:
+def run_ray(tasks: Sequence[Task], workers: int | None, address: str | None) -> Rows:
     """Runs ``tasks`` as Ray tasks; yields each with its result.
 
     ``ray.init(address=address)`` joins an existing cluster (``"auto"``, ``"ray://host:10001"``);

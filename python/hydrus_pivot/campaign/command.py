@@ -119,7 +119,7 @@ def _sweep_summary(result: Any, args: argparse.Namespace, ctx: Context) -> Repor
         notes=[
             f"wrote {out}/ results.parquet, spec.toml, summary.json, "
             + ", ".join(p.name for p in result.plots),
-            f"query it: python -c \"import duckdb; duckdb.sql(\\\"SELECT status, count(*) "
+            f'query it: python -c "import duckdb; duckdb.sql(\\"SELECT status, count(*) '
             f"FROM '{out}/results.parquet' GROUP BY ALL\\\").show()\"",
         ],
     )

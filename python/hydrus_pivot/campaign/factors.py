@@ -102,7 +102,9 @@ def known_factors(experiment: str) -> list[str]:
     """The factor names (or prefixes, ending in ``.``) an experiment takes, for messages."""
     kw = _keywords(experiment_function(experiment))
     names = [k for k in kw if k not in _STRUCTURED]
-    prefixes = [p for p, key in (("robot.", "robot"), ("sim.", "sim"), ("flight.", "flight")) if key in kw]
+    prefixes = [
+        p for p, key in (("robot.", "robot"), ("sim.", "sim"), ("flight.", "flight")) if key in kw
+    ]
     if "box" in kw:
         prefixes.append("box.")
     if "box_model" in kw:
@@ -180,9 +182,7 @@ def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
         if rest and head in groups:
             needs = {"believed": "box_model", "push": "disturbances"}.get(head, head)
             if needs not in kw:
-                raise _factor_error(
-                    name, value, f"the {experiment} experiment takes no `{needs}`"
-                )
+                raise _factor_error(name, value, f"the {experiment} experiment takes no `{needs}`")
             if head == "believed" and rest == "pivot_offset":
                 if PIVOT_OFFSET_KEYWORD not in kw:
                     raise _factor_error(

@@ -42,7 +42,5 @@ def preset(name: str) -> CampaignSpec:
         InvalidParamsError: If there is no such preset.
     """
     if name not in PRESETS:
-        raise InvalidParamsError(
-            f"invalid preset {name!r}: one of {', '.join(sorted(PRESETS))}"
-        )
+        raise InvalidParamsError(f"invalid preset {name!r}: one of {', '.join(sorted(PRESETS))}")
     return CampaignSpec.from_toml_str(PRESETS[name])

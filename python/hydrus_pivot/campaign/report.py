@@ -157,6 +157,15 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
     im2 = ax2.imshow(m.max_force_error_n, origin="lower", cmap="viridis", aspect="auto")
     fig.colorbar(im2, ax=ax2, label="max force error [N]")
     ax2.set_title("largest max |f̂ − f_d| while pivoting")
+    if np.isnan(m.max_force_error_n).all():
+        ax2.text(
+            0.5,
+            0.5,
+            "no force error (no pivot flown)",
+            ha="center",
+            va="center",
+            transform=ax2.transAxes,
+        )
     for a in axs:
         a.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45)
         a.set_yticks(range(len(ys)), [_label(v) for v in ys])
@@ -164,13 +173,18 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
         a.set_ylabel(y)
 
 
-def _legend_text(reasons: set[str]) -> str:
-    return ", ".join(f"{REASON_MARKS[r]} {r}" for r in REASON_MARKS if r in reasons)
+def _title(title: str, reasons: set[str]) -> str:
+    """The title followed by the letters of the failure reasons that occur."""
+    legend = ", ".join(f"{REASON_MARKS[r]} {r}" for r in REASON_MARKS if r in reasons)
+    return f"{title} — {legend}" if legend else title
 
 
 def _draw_line(ax: Any, rows: list[dict[str, Any]], x: str, xs: list[Any]) -> None:
     cells = _cells(rows, x, xs, "", None)
-    stats = [_stats(cells[(0, i)]) if (0, i) in cells else (math.nan, math.nan, None) for i in range(len(xs))]
+    stats = [
+        _stats(cells[(0, i)]) if (0, i) in cells else (math.nan, math.nan, None)
+        for i in range(len(xs))
+    ]
     pos = xs if _numeric(xs) else list(range(len(xs)))
     ax.plot(pos, [s[0] for s in stats], "o-", color="tab:green", label="success rate")
     ax.set_ylim(-0.05, 1.05)
@@ -224,7 +238,7 @@ def draw_report(out: str | Path) -> Report:
             report.maps[(a, b)] = m
             fig, axs = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
             _draw_map(axs, m, fig)
-            fig.suptitle(f"{title} — {_legend_text(reasons)}", fontsize=9)
+            fig.suptitle(_title(title, reasons), fontsize=9)
             path = out / f"map_{a}__{b}.png"
             fig.savefig(path, dpi=110)
             plt.close(fig)
@@ -238,8 +252,13 @@ def draw_report(out: str | Path) -> Report:
         plt.close(fig)
         report.files.append(path)
     if report.maps:
-        fig, axs = plt.subplots(1, 3, figsize=(17, 4.8), layout="constrained",
-                                gridspec_kw={"width_ratios": [1.2, 1.2, 0.8]})
+        fig, axs = plt.subplots(
+            1,
+            3,
+            figsize=(17, 4.8),
+            layout="constrained",
+            gridspec_kw={"width_ratios": [1.2, 1.2, 0.8]},
+        )
         _draw_map(axs[:2], next(iter(report.maps.values())), fig)
         _draw_reasons(axs[2], rows)
     else:
@@ -251,7 +270,7 @@ def draw_report(out: str | Path) -> Report:
             axs[0].bar(list(statuses), list(statuses.values()))
             axs[0].set_ylabel("rows")
         _draw_reasons(axs[1], rows)
-    fig.suptitle(f"{title} — {_legend_text(reasons)}", fontsize=10)
+    fig.suptitle(_title(title, reasons), fontsize=10)
     path = out / "report.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)

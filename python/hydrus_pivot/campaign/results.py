@@ -61,7 +61,9 @@ def write_rows(
     arrays = {}
     for name in names:
         values = [r.get(name) for r in ordered]
-        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values if v is not None):
+        if all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values if v is not None
+        ):
             if any(isinstance(v, float) for v in values) and name not in ("row", "attempts"):
                 values = [None if v is None else float(v) for v in values]
         arrays[name] = pa.array(values)
@@ -83,9 +85,7 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def summarize(
-    rows: Sequence[dict[str, Any]], total: int, **extra: Any
-) -> dict[str, Any]:
+def summarize(rows: Sequence[dict[str, Any]], total: int, **extra: Any) -> dict[str, Any]:
     """The campaign's ``summary.json``: rows done of ``total``, the count per status and per
     failure reason, the success rate (of the rows done) and the mean run wall time."""
     status = Counter(str(r["status"]) for r in rows)

@@ -10,15 +10,14 @@ re-raises; ``resume=True`` on the same folder runs only the rows missing from th
 from __future__ import annotations
 
 import contextlib
-import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParamsError, OutputError
-from .backends import BACKENDS, default_workers, run_local, run_ray
+from .backends import BACKENDS, Rows, default_workers, run_local, run_ray
 from .results import RESULTS, SPEC, SUMMARY, read_rows, summarize, write_rows
 from .spec import CampaignSpec, Row
 from .worker import Task
@@ -82,9 +81,7 @@ def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> list[dict[str, Any]
     return read_rows(out / RESULTS) if (out / RESULTS).is_file() else []
 
 
-def _backend_rows(
-    backend: str, tasks: list[Task], workers: int, address: str | None
-) -> Iterator[tuple[Task, dict[str, Any]]]:
+def _backend_rows(backend: str, tasks: list[Task], workers: int, address: str | None) -> Rows:
     if backend == "ray":
         return run_ray(tasks, workers, address)
     return run_local(tasks, workers)
@@ -144,12 +141,14 @@ def run_campaign(
     from ..commands import write_json
 
     if backend not in BACKENDS:
-        raise InvalidParamsError(f"invalid `backend` = {backend!r}: must be \"local\" or \"ray\"")
+        raise InvalidParamsError(f'invalid `backend` = {backend!r}: must be "local" or "ray"')
     if keep_runs not in KEEP_RUNS:
         raise InvalidParamsError(
-            f"invalid `keep_runs` = {keep_runs!r}: must be \"none\", \"failed\" or \"all\""
+            f'invalid `keep_runs` = {keep_runs!r}: must be "none", "failed" or "all"'
         )
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise InvalidParamsError(f"invalid `workers` = {workers!r}: must be an integer >= 1")
     out = Path(out)
     rows = spec.rows()  # every row checked before anything runs or is written
@@ -208,7 +207,9 @@ def run_campaign(
                 successes += ok
                 failures += not ok
                 bar.update(1)
-                bar.set_postfix(success=f"{successes / (successes + failures):.0%}", failed=failures)
+                bar.set_postfix(
+                    success=f"{successes / (successes + failures):.0%}", failed=failures
+                )
                 if time.perf_counter() - last > CHECKPOINT_S:
                     write_rows(out / RESULTS, finished, factors, spec_toml)
                     last = time.perf_counter()
@@ -225,8 +226,3 @@ def run_campaign(
         plots = draw_report(out).files
     finished.sort(key=lambda r: int(r["row"]))
     return CampaignResult(out, finished, summary, len(finished) - len(earlier), plots)
-
-
-def nan_to_none(value: Any) -> Any:
-    """``value`` with a NaN float as None (for comparing rows read back from Parquet)."""
-    return None if isinstance(value, float) and math.isnan(value) else value

@@ -152,17 +152,17 @@ def _levels(name: str, value: Any) -> list[Any]:
                 raise InvalidParamsError(f"invalid grid `{name}`: `{key}` = {v!r} is no number")
         if "num" in value:
             num = _int_field(f"{name}.num", value["num"], 1)
-            levels = np.linspace(start, stop, num)
+            grid = np.linspace(start, stop, num)
         elif "step" in value and value["step"] > 0 and stop >= start:
             n = math.floor((stop - start) / value["step"] + 1e-9) + 1
-            levels = start + value["step"] * np.arange(n)
+            grid = start + value["step"] * np.arange(n)
         else:
             raise InvalidParamsError(
                 f"invalid grid `{name}` = {dict(value)!r}: needs num >= 1, or step > 0 and "
                 "stop >= start"
             )
         # Rounded to 12 significant digits: 0.30000000000000004 is the level 0.3.
-        return [float(f"{x:.12g}") for x in levels]
+        return [float(f"{x:.12g}") for x in grid]
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
         raise InvalidParamsError(
             f"invalid grid `{name}` = {value!r}: must be a list of levels or a range"
@@ -369,7 +369,7 @@ class CampaignSpec:
         experiment_function(self.experiment)
         if self.method not in METHODS:
             raise InvalidParamsError(
-                f"invalid `draws.method` = {self.method!r}: must be \"random\" or \"lhs\""
+                f'invalid `draws.method` = {self.method!r}: must be "random" or "lhs"'
             )
         if self.draws and self.samples < 1:
             raise InvalidParamsError(
@@ -435,7 +435,9 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+        return (
+            "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+        )
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise InvalidParamsError(f"invalid value {value!r}: not representable in TOML")
