@@ -10,7 +10,8 @@ Side by side on the same 40 rows (box mass × μ × seeds, the default mission):
 
 The issue's goals: local on 2 cores ≥ 1.8× the serial loop's throughput; Ray within 15 % of
 local; the campaign machinery's overhead per run ≤ 5 % of the run itself, measured as the
-1-worker campaign's wall time over the serial loop's, minus one.
+1-worker campaign's wall time over the serial loop's, minus one (and, closer to the machinery
+alone, over the sum of the runs' own wall times as the workers measured them).
 """
 
 from __future__ import annotations
@@ -59,11 +60,15 @@ def _threads(rows: list[Any], n: int) -> float:
     return time.perf_counter() - t0
 
 
-def _campaign(backend: str, workers: int, root: Path) -> float:
+def _campaign(backend: str, workers: int, root: Path) -> tuple[float, float]:
+    """Wall time of the campaign, and the sum of its runs' own wall times (``wall_s``), s."""
     out = root / f"{backend}-{workers}"
     t0 = time.perf_counter()
-    run_campaign(SPEC, out, workers=workers, backend=backend, keep_runs="none", report=False)
-    return time.perf_counter() - t0
+    result = run_campaign(
+        SPEC, out, workers=workers, backend=backend, keep_runs="none", report=False
+    )
+    wall = time.perf_counter() - t0
+    return wall, sum(float(r["wall_s"]) for r in result.rows)
 
 
 def main() -> str:
@@ -74,8 +79,8 @@ def main() -> str:
         root = Path(tmp)
         serial = _serial(rows)
         threads = _threads(rows, 2)
-        local1 = _campaign("local", 1, root)
-        local2 = _campaign("local", 2, root)
+        local1, runs1 = _campaign("local", 1, root)
+        local2, _ = _campaign("local", 2, root)
         lines = []
         ray_s = None
         try:
@@ -84,7 +89,7 @@ def main() -> str:
             ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
             try:
                 _campaign("ray", 2, root / "warm")  # workers started and the package imported
-                ray_s = _campaign("ray", 2, root)
+                ray_s, _ = _campaign("ray", 2, root)
             finally:
                 ray.shutdown()
         except ImportError:
@@ -102,11 +107,14 @@ def main() -> str:
     )
     speedup = serial / local2
     overhead = local1 / serial - 1
+    machinery = local1 / runs1 - 1
     lines += [
         "",
         f"- local (2 workers) over the serial loop: {speedup:.2f}x the throughput (goal >= 1.8x)",
         f"- 2 threads over the serial loop: {serial / threads:.2f}x",
         f"- campaign overhead per run (1 worker vs the serial loop): {overhead:+.1%} (goal <= 5 %)",
+        f"- campaign machinery per run (1-worker wall over the sum of the runs' own wall "
+        f"times): {machinery:+.1%}",
     ]
     if ray_s is not None:
         lines.append(

@@ -85,7 +85,7 @@ def pivot_campaigns(
             root / name,
             workers=workers,
             backend=backend,
-            keep_runs="none",
+            keep_runs="all" if name == "w2" else "none",
             report=name == "w2",
         )
         out[name] = result.rows
@@ -127,6 +127,31 @@ def test_every_backend_gives_the_rows_of_pivot_run(
         assert "no feasible grasp" in r["error"] or "infeasible" in r["error"]
         with pytest.raises(hp.InfeasibleError):
             pivot.run(box=hp.BoxParams.paper().replace(mass=8.0, mu=r["box.mu"]), seed=0)
+
+
+@pytest.mark.slow
+def test_each_kept_run_has_its_own_recording_id_and_the_shared_application_id(
+    pivot_campaigns: dict[str, list[dict[str, Any]]],
+) -> None:
+    from rerun.chunk import RrdReader
+
+    from hydrus_pivot.recording import APPLICATION_ID
+
+    runs = Path(pivot_campaigns["dir"][0]["path"]) / "runs"
+    rows = {r["row"]: r for r in pivot_campaigns["w2"]}
+    ids = {}
+    for folder in sorted(runs.iterdir()):
+        row = rows[int(folder.name.removeprefix("row-"))]
+        if row["status"] == "infeasible":
+            assert (folder / "error.json").is_file() and not (folder / "run.rrd").exists()
+            continue
+        (entry,) = RrdReader(folder / "run.rrd").recordings()
+        assert entry.application_id == APPLICATION_ID
+        ids[row["row"]] = entry.recording_id
+        assert json.loads((folder / "metrics.json").read_text())["seed"] == row["run_seed"]
+    assert len(ids) == 2 and len(set(ids.values())) == 2
+    for index, rid in ids.items():
+        assert rid == f"backends-row{index:05d}-{rows[index]['row_id']}"
 
 
 @pytest.mark.slow

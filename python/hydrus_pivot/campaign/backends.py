@@ -24,6 +24,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from .factors import EXPERIMENTS
 from .worker import Task, execute, init_worker
 
 __all__ = ["BACKENDS", "Rows", "crashed", "default_workers", "run_local", "run_ray"]
@@ -56,7 +57,9 @@ def crashed(attempts: int, detail: str) -> dict[str, Any]:
 
 def _pool(workers: int) -> ProcessPoolExecutor:
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["hydrus_pivot.campaign.worker", "hydrus_pivot.experiments"])
+    context.set_forkserver_preload(
+        ["hydrus_pivot.campaign.worker", *(f"hydrus_pivot.experiments.{e}" for e in EXPERIMENTS)]
+    )
     return ProcessPoolExecutor(workers, mp_context=context, initializer=init_worker)
 
 

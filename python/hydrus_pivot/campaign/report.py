@@ -192,10 +192,16 @@ def _draw_line(ax: Any, rows: list[dict[str, Any]], x: str, xs: list[Any]) -> No
     ax.set_xlabel(x)
     if not _numeric(xs):
         ax.set_xticks(pos, [_label(v) for v in xs])
-    twin = ax.twinx()
-    twin.plot(pos, [s[1] for s in stats], "s--", color="tab:blue", label="max force error")
-    twin.set_ylabel("max force error [N]")
     ax.grid(alpha=0.3)
+    forces = [s[1] for s in stats]
+    if all(math.isnan(f) for f in forces):
+        ax.legend(loc="best")
+        return
+    twin = ax.twinx()
+    twin.plot(pos, forces, "s--", color="tab:blue", label="largest max force error [N]")
+    twin.set_ylabel("max force error [N]")
+    lines = ax.get_lines() + twin.get_lines()
+    ax.legend(lines, [str(line.get_label()) for line in lines], loc="best")
 
 
 def _draw_reasons(ax: Any, rows: list[dict[str, Any]]) -> None:

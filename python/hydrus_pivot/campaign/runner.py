@@ -49,7 +49,7 @@ class CampaignResult:
     plots: list[Path]
 
 
-def _task(spec: CampaignSpec, row: Row, keep: str, out: Path) -> Task:
+def _task(spec: CampaignSpec, row: Row, keep: str, out: Path, threads: int) -> Task:
     values = {**spec.fixed, **{k: v for k, v in row.factors.items() if k != "replicate"}}
     return Task(
         experiment=spec.experiment,
@@ -60,6 +60,7 @@ def _task(spec: CampaignSpec, row: Row, keep: str, out: Path) -> Task:
         keep=keep,
         runs_dir=str(out / "runs"),
         recording_id=f"{spec.name}-row{row.index:05d}-{row.row_id}",
+        threads=threads,
     )
 
 
@@ -68,6 +69,12 @@ def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> list[dict[str, Any]
     from ..rundir import check_out_dir
 
     if not resume:
+        if out.is_dir() and any(out.iterdir()):
+            what = "a campaign" if (out / SPEC).exists() else "files"
+            raise OutputError(
+                f"cannot write the campaign folder {out}: it holds {what} (pass --resume to "
+                "continue the campaign in it, or name a new folder)"
+            )
         check_out_dir(out)
         return []
     if not (out / SPEC).is_file():
@@ -167,7 +174,9 @@ def run_campaign(
         tmp.replace(out / SPEC)
     by_index = {row.index: row for row in rows}
     finished = list(earlier)
-    tasks = [_task(spec, row, keep_runs, out) for row in todo]
+    # The cores shared among the local workers; a Ray task has the one CPU it asks for.
+    threads = max(1, default_workers() // n_workers) if backend == "local" else 1
+    tasks = [_task(spec, row, keep_runs, out, threads) for row in todo]
     factors = spec.factor_names
     t0 = time.perf_counter()
     last = 0.0

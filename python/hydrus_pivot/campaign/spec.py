@@ -34,6 +34,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -54,6 +55,8 @@ DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 #: The factor column holding the replicate index (0, 1, ... ``replicates - 1``).
 REPLICATE = "replicate"
 _RANGE_KEYS = {"start", "stop", "num", "step"}
+#: What a campaign name may hold (it names folders and recording ids).
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -374,6 +377,11 @@ class CampaignSpec:
         if self.draws and self.samples < 1:
             raise InvalidParamsError(
                 f"invalid `draws.samples` = {self.samples}: draws need samples >= 1"
+            )
+        if not _NAME.fullmatch(self.name):
+            raise InvalidParamsError(
+                f"invalid `name` = {self.name!r}: letters, digits, '_', '-' and '.' only (it "
+                "names folders and recordings)"
             )
         seen: dict[str, str] = {}
         for where, names in (("fixed", self.fixed), ("grid", self.grid), ("draws", self.draws)):

@@ -61,6 +61,8 @@ class Task(TypedDict):
         keep: Whether to write the run folder: ``"none"``, ``"failed"`` or ``"all"``.
         runs_dir: Where the run folders go (``<out>/runs``).
         recording_id: The Rerun recording id of the row's ``run.rrd``.
+        threads: Threads of the compiled code's parallel loops (the grasp optimizer) in this
+            worker: the cores divided among the workers, so that they do not oversubscribe.
     """
 
     experiment: str
@@ -71,6 +73,7 @@ class Task(TypedDict):
     keep: str
     runs_dir: str
     recording_id: str
+    threads: int
 
 
 def init_worker() -> None:
@@ -169,6 +172,8 @@ def execute(task: Task) -> dict[str, Any]:
     from .factors import build_kwargs, experiment_function
 
     os.environ["HYDRUS_PIVOT_PROGRESS"] = "0"
+    # Read once, when the thread pool of the compiled code starts (at this process's first run).
+    os.environ["RAYON_NUM_THREADS"] = str(task["threads"])
     t0 = time.perf_counter()
     result: Any = None
     metrics: dict[str, Any] = {}
@@ -203,13 +208,17 @@ def execute(task: Task) -> dict[str, Any]:
     keep = task["keep"] == "all" or (task["keep"] == "failed" and status != "success")
     if keep:
         out = Path(task["runs_dir"]) / f"row-{task['row']:05d}"
-        with use_recording_id(task["recording_id"]):
-            if result is not None and hasattr(result, "save"):
-                result.save(out, overwrite=True)
-            else:
-                from ..commands import write_json
-                from ..rundir import run_dir
+        try:
+            with use_recording_id(task["recording_id"]):
+                if result is not None and hasattr(result, "save"):
+                    result.save(out, overwrite=True)
+                else:
+                    from ..commands import write_json
+                    from ..rundir import run_dir
 
-                with run_dir(out, overwrite=True) as tmp:
-                    write_json(tmp / "error.json", {**row, "task": task})
+                    with run_dir(out, overwrite=True) as tmp:
+                        write_json(tmp / "error.json", {**row, "task": task})
+        except Exception as e:  # the row's result stands; the folder is what failed
+            note = f"the run folder {out} was not written: {type(e).__name__}: {e}"
+            row["error"] = f"{row['error']}; {note}" if row["error"] else note
     return row
