@@ -320,6 +320,9 @@ def test_failing_and_killed_runs_become_rows(tmp_path: Path) -> None:
         ({"draws": {"samples": 4, "believed.mass": {"uniform": [1.0, 0.5]}}}, "`believed.mass`"),
         ({"experiment": "hover", "grid": {"box.mass": [1.0]}}, "takes no `box`"),
         ({"grid": {"replicate": [0, 1]}}, "`replicate`"),
+        ({"grid": {"sim.seed": [1, 2]}}, "`sim.seed` = 1: the run seed derives"),
+        ({"grid": {"downwash_gain": [1.0, -0.5]}}, "`downwash_gain` = -0.5"),
+        ({"experiment": "compensation", "fixed": {"flight.compensation": False}}, "sets it"),
     ],
 )
 def test_a_bad_spec_is_an_error_naming_the_factor_before_any_run(
@@ -330,6 +333,17 @@ def test_a_bad_spec_is_an_error_naming_the_factor_before_any_run(
         run_campaign(CampaignSpec.from_dict(spec), out)
     assert message in str(e.value)
     assert not out.exists()
+
+
+def test_a_field_the_experiment_sets_from_its_own_keyword_is_that_keyword() -> None:
+    # pivot.run sets SimParams.downwash_gain and .noise, FlightParams.compensation and the
+    # mission's admittance from its keywords: the factor must reach the keyword, or it is lost.
+    from hydrus_pivot.campaign import build_kwargs
+
+    kw = build_kwargs("pivot", {"sim.downwash_gain": 0.5, "sim.noise": False, "sim.dt": 0.002})
+    assert kw["downwash_gain"] == 0.5 and kw["noise"] is False
+    assert kw["sim"] == hp.SimParams(dt=0.002)
+    assert build_kwargs("pivot", {"mission.admittance": False}) == {"admittance": False}
 
 
 def test_the_believed_pivot_offset_factor(tmp_path: Path) -> None:

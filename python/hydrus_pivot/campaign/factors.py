@@ -54,6 +54,19 @@ _STRUCTURED = {
     "spawn",
 }
 
+#: Parameter fields an experiment sets from one of its own keywords (which would silently win
+#: over a factor): the factor is that keyword instead. None: the experiment sets the field
+#: itself (e.g. per mode), so it cannot be a factor.
+_SHADOWED: dict[str, dict[str, str | None]] = {
+    "pivot": {
+        "sim.downwash_gain": "downwash_gain",
+        "sim.noise": "noise",
+        "flight.compensation": "compensation",
+        "mission.admittance": "admittance",
+    },
+    "compensation": {"flight.compensation": None},
+}
+
 #: The experiments whose default flight parameters are ``FlightParams.contact()`` (the others
 #: fly the lab's free-flight defaults); ``flight.*`` factors change fields of that default.
 _CONTACT_FLIGHT = ("pivot", "admittance")
@@ -177,7 +190,17 @@ def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
         "push": {},
     }
     plain: dict[str, Any] = {}
+    shadowed = _SHADOWED.get(experiment, {})
+    values = {shadowed.get(name) or name: value for name, value in values.items()}
     for name, value in values.items():
+        if name in shadowed or name == "sim.seed":
+            why = (
+                "the run seed derives from the campaign seed and the row (set `seed` and "
+                "`replicates` of the campaign)"
+                if name == "sim.seed"
+                else f"the {experiment} experiment sets it itself"
+            )
+            raise _factor_error(name, value, why)
         head, _, rest = name.partition(".")
         if rest and head in groups:
             needs = {"believed": "box_model", "push": "disturbances"}.get(head, head)
@@ -201,6 +224,12 @@ def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
         else:
             known = ", ".join(known_factors(experiment))
             raise _factor_error(name, value, f"unknown factor of {experiment} (known: {known})")
+    for name, field in (("downwash_gain", "downwash_gain"),):
+        if name in plain and name in _SHADOWED.get(experiment, {}).values():
+            try:
+                _core.SimParams(**{field: plain[name]})
+            except HydrusError as e:
+                raise _factor_error(name, plain[name], str(e)) from None
     out: dict[str, Any] = dict(plain)
     names = {head: [n for n in values if n.startswith(head + ".")] for head in groups}
 

@@ -216,8 +216,8 @@ def run_campaign(
                 successes += ok
                 failures += not ok
                 bar.update(1)
-                bar.set_postfix(
-                    success=f"{successes / (successes + failures):.0%}", failed=failures
+                bar.set_postfix_str(
+                    f"success {successes / (successes + failures):.0%}, failed {failures}"
                 )
                 if time.perf_counter() - last > CHECKPOINT_S:
                     write_rows(out / RESULTS, finished, factors, spec_toml)

@@ -191,7 +191,9 @@ def execute(task: Task) -> dict[str, Any]:
             status = "success" if ok else "failure"
     except InfeasibleError as e:
         status, error = "infeasible", str(e)
-    except Exception as e:  # any failure of the run is a result, not the end of the campaign
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as e:  # any failure of the run (a Rust panic too) is a result
         status = "error"
         error = f"{type(e).__name__}: {e}".strip() or type(e).__name__
         tb = traceback.extract_tb(e.__traceback__)
