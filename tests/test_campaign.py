@@ -258,6 +258,10 @@ def test_resume_after_an_interrupt_gives_the_uninterrupted_table(tmp_path: Path)
     # Without --resume the folder is refused (it holds a campaign).
     with pytest.raises(OutputError):
         run_campaign(HOVER_SPEC, out, workers=2)
+    # Resuming with another spec would mix two campaigns in one table: refused.
+    other = CampaignSpec.from_dict({**HOVER_SPEC.to_dict(), "seed": 1})
+    with pytest.raises(InvalidParamsError, match="differs"):
+        run_campaign(other, out, workers=2, resume=True)
     resumed = run_campaign(HOVER_SPEC, out, workers=2, resume=True)
     assert resumed.ran == len(whole) - 3
     assert _comparable(read_rows(out / "results.parquet")) == whole
