@@ -760,6 +760,8 @@ class Sim:
         record_every: int = 10,
         box_model: BoxParams | None = None,
         progress: Callable[[int, int], object] | None = None,
+        believed_pivot_offset: float = 0.0,
+        squeeze_safety: float | None = None,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.
@@ -777,11 +779,20 @@ class Sim:
                 along the box and ``height / 2`` below the grasp point, so a wrong length or
                 height is a wrong pivot (the paper's grasp-point offset). ``plan`` should be
                 planned for the same box.
+            progress: ``progress(done, total)`` callback over the physics steps.
+            believed_pivot_offset: How far the pivot edge the controller believes lies from the
+                true one along the box axis, m (0.03: the box lies 3 cm from where the robot
+                believes it); within ±1 m.
+            squeeze_safety: The plan's squeeze safety factor, for re-planning on the estimate
+                (``MissionParams.estimation``); default the planner's 1.5.
 
         Returns:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
             ``ctrl_f_plan_x`` …), ``phase_times`` (dict), ``abort_reason`` (str or None),
-            ``final_phase`` and ``gain_updates``.
+            ``final_phase``, ``gain_updates``, ``replans`` (int: force plans re-solved on the
+            estimate) and ``estimated_box`` (the box of the final plan with estimation, else
+            None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's
+            state (NaN without).
         """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""

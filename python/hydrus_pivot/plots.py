@@ -295,12 +295,18 @@ def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
 
     Every legend is outside the axes: the phases' below the panels, each panel's just above it.
     Each rotor has its own colour, line style and marker (markers staggered between rotors), so
-    rotors with equal thrust remain distinguishable.
+    rotors with equal thrust remain distinguishable. A run with the online pivot estimation
+    has a fourth panel (d): the estimated pivot edge and the one the force plan uses, relative
+    to the believed edge, and the estimated gravity moment.
     """
     from .recording import thrust_to_pwm
 
     t, phase = traj["time"], traj["ctrl_phase"]
-    fig, axes = plt.subplots(3, 1, figsize=(10, 11), sharex=True, layout="constrained")
+    estimated = "ctrl_est_pivot_x" in traj and bool(np.isfinite(traj["ctrl_est_pivot_x"]).any())
+    rows = 4 if estimated else 3
+    fig, axes = plt.subplots(
+        rows, 1, figsize=(10, 11 + 3 * (rows - 3)), sharex=True, layout="constrained"
+    )
     ax = axes[0]
     _shade_phases(ax, t, phase, labels=True)
     phase_handles, phase_labels = ax.get_legend_handles_labels()
@@ -345,8 +351,10 @@ def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
     )
     ax.plot(t, held, "--", color="C1", label="estimated from the robot (until the release)")
     ax.set_ylabel("(c) box angle [deg]")
-    ax.set_xlabel("time [s]")
     _legend_above(ax, ncol=2)
+    if estimated:
+        _estimate_panel(axes[3], traj)
+    axes[-1].set_xlabel("time [s]")
     for a in axes:
         a.grid(alpha=0.3)
     fig.legend(
@@ -362,6 +370,28 @@ def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _estimate_panel(ax: Axes, traj: dict[str, np.ndarray]) -> None:
+    """Panel (d) of :func:`pivot_figure`: the estimated pivot edge (x, z) and the one the
+    current force plan uses, in mm from the believed edge (the first plan's), while the box is
+    held; the estimated gravity moment at θ = 0 on a second axis."""
+    t, phase = traj["time"], traj["ctrl_phase"].astype(int)
+    _shade_phases(ax, t, phase, labels=False)
+    held = (phase >= phase_index("takeoff")) & (phase <= phase_index("release"))
+    x0, z0 = traj["ctrl_pivot_x"][0], traj["ctrl_pivot_z"][0]
+    for axis, ref, color in (("x", x0, "C0"), ("z", z0, "C3")):
+        est = np.where(held, (traj[f"ctrl_est_pivot_{axis}"] - ref) * 1000, np.nan)
+        plan = np.where(held, (traj[f"ctrl_pivot_{axis}"] - ref) * 1000, np.nan)
+        ax.plot(t, est, color=color, lw=1.0, label=f"estimated pivot {axis}")
+        ax.plot(t, plan, "--", color=color, lw=1.4, label=f"pivot {axis} of the force plan")
+    ax.set_ylabel("(d) pivot edge − believed [mm]")
+    lines = list(ax.get_lines())
+    ax2 = ax.twinx()
+    moment = np.where(held, traj["ctrl_est_moment"], np.nan)
+    (m,) = ax2.plot(t, moment, color="C4", lw=1.0, label=r"estimated $m g x_g(0)$ [N m]")
+    ax2.set_ylabel("estimated gravity moment [N m]")
+    _legend_above(ax, ncol=5, handles=[*lines, m])
 
 
 def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:

@@ -10,6 +10,7 @@ pub mod flight;
 pub mod interaction;
 pub mod lqi;
 pub mod mission;
+pub mod pivot_estimator;
 pub mod reference;
 
 /// A 6-axis force/torque reading: force N, torque N·m, in the sensor frame.

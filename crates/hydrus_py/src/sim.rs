@@ -7,6 +7,7 @@ use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
+use hydrus_core::planning::{PlanOptions, PlanSolver};
 use hydrus_sim::{
     BodyRef, Disturbance, Event, InitialState, OpenLoop, PivotMission, Scheduled, SimParams,
     SimWorld, Trajectory, fly_with, run_with,
@@ -249,7 +250,7 @@ impl PySim {
     }
 
     /// Runs the pivot mission (see `_core.pyi`).
-    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None))]
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None, believed_pivot_offset = 0.0, squeeze_safety = None))]
     fn run_mission<'py>(
         &self,
         py: Python<'py>,
@@ -261,6 +262,8 @@ impl PySim {
         record_every: i64,
         box_model: Option<PyRef<'py, PyBoxParams>>,
         progress: Option<&Bound<'py, PyAny>>,
+        believed_pivot_offset: f64,
+        squeeze_safety: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let every = record_every_arg(record_every)?;
         let mut world = self.world()?;
@@ -269,6 +272,18 @@ impl PySim {
         m.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
         m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
         m.box_model = box_model.map(|b| b.inner.clone());
+        m.believed_pivot_offset = believed_pivot_offset;
+        if let Some(safety) = squeeze_safety {
+            let belief = m.box_model.as_ref().or(world.box_params()).cloned();
+            if let Some(b) = belief {
+                let options = PlanOptions::new(world.model().params(), &b).map_err(to_py)?;
+                m.plan_options = Some(PlanOptions {
+                    squeeze_safety: safety,
+                    solver: PlanSolver::Exact,
+                    ..options
+                });
+            }
+        }
         let w: &mut SimWorld = &mut world;
         let run = watched(py, progress, |p| m.fly_with(w, max_duration, every, p))?;
         let ctl = run.controller;
@@ -281,6 +296,8 @@ impl PySim {
         d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
         d.set_item("final_phase", ctl.phase().name())?;
         d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
+        d.set_item("replans", ctl.replans())?;
+        d.set_item("estimated_box", ctl.estimated_box().map(PyBoxParams::from))?;
         Ok(d)
     }
 

@@ -10,8 +10,8 @@ use hydrus_core::control::interaction::{InteractionController, InteractionParams
 use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::{HydrusError, Result};
-use hydrus_core::planning::PivotPlan;
 use hydrus_core::planning::grasp_config::grasp_placement;
+use hydrus_core::planning::{PivotPlan, PlanOptions, PlanSolver};
 use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::Vector3;
 
@@ -49,6 +49,13 @@ pub struct PivotMission {
     pub flight: FlightParams,
     /// The box the controller believes; `None`: the true box of the world.
     pub box_model: Option<BoxParams>,
+    /// Where the controller believes the pivot edge is relative to where it is, along the box
+    /// axis, m (0: where the believed box puts it; 0.03: the box lies 3 cm from where the robot
+    /// believes).
+    pub believed_pivot_offset: f64,
+    /// The planner's options for re-planning on the estimate (`MissionParams::estimation`);
+    /// `None`: [`PlanOptions::new`] for the robot and the believed box with the exact solver.
+    pub plan_options: Option<PlanOptions>,
 }
 
 /// A flown mission: the recording and the controller's final state.
@@ -68,6 +75,8 @@ impl PivotMission {
             params: MissionParams::default(),
             flight: FlightParams::contact(),
             box_model: None,
+            believed_pivot_offset: 0.0,
+            plan_options: None,
         }
     }
 
@@ -100,8 +109,17 @@ impl PivotMission {
         let belief = self.box_model.as_ref().unwrap_or(b);
         let grasp_world = bs.position
             + bs.orientation * Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0);
+        if !(self.believed_pivot_offset.is_finite() && self.believed_pivot_offset.abs() <= 1.0) {
+            return Err(HydrusError::invalid(
+                "believed_pivot_offset",
+                self.believed_pivot_offset,
+                "must be finite and within ±1 m",
+            ));
+        }
         let grasp_box = [belief.length - belief.grasp_from_end, belief.height / 2.0];
-        let pivot = grasp_world - bs.orientation * Vector3::new(grasp_box[0], 0.0, grasp_box[1]);
+        let pivot = grasp_world
+            - bs.orientation
+                * Vector3::new(grasp_box[0] - self.believed_pivot_offset, 0.0, grasp_box[1]);
         let (_, root_rot) = world.link_pose(0);
         let yaw = root_rot.euler_angles().2;
 
@@ -116,9 +134,16 @@ impl PivotMission {
         let flight = FlightController::new(model, fp, hold, &q0)?;
         let ip = InteractionParams {
             impedance: Some(self.params.impedance(n - 1)),
-            admittance: Some(self.params.admittance_params.clone()),
+            admittance: Some(self.params.interaction_admittance()),
         };
         let inter = InteractionController::new(flight, &ip)?;
+        let options = match &self.plan_options {
+            Some(o) => o.clone(),
+            None => PlanOptions {
+                solver: PlanSolver::Exact,
+                ..PlanOptions::new(world.model().params(), belief)?
+            },
+        };
         MissionController::new(
             inter,
             self.table.clone(),
@@ -127,7 +152,8 @@ impl PivotMission {
             yaw,
             pivot,
             grasp_box,
-        )
+        )?
+        .with_estimation(belief, options)
     }
 
     /// Flies the mission in `world` for at most `max_duration` s (it stops once the mission is

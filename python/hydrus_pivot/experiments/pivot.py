@@ -16,6 +16,13 @@ pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoti
 release), ``phase_times_s``, ``sim_duration_s``, ``wall_time_s``, ``real_time_factor``, ``seed``
 and the inputs.
 
+The pivot the controller ends with and what it estimated (docs/physics.md §8.7):
+``estimated_pivot_m`` (x, z: the pivot edge of the last force plan, world, m; the believed one
+without estimation), ``pivot_estimate_error_m`` (its distance from the true edge in x–z),
+``estimated_box_moment_nm`` (the estimated gravity moment m·g·x_g at θ = 0, N·m; null without
+estimation), ``box_moment_error_nm`` (estimated minus true, N·m) and ``replans`` (force plans
+re-solved on the estimate).
+
 A metric of a phase the mission never reached has no value: NaN in :attr:`RunResult.metrics`,
 ``null`` in ``metrics.json``. ``max_force_error_n``, ``rms_force_error_n`` and
 ``max_theta_error_deg`` are null when the mission ended (aborted) before the pivot,
@@ -88,6 +95,7 @@ def run(
     admittance: bool = True,
     squeeze_safety: float = 3.0,
     box_model: _core.BoxParams | None = None,
+    believed_pivot_offset: float = 0.0,
     disturbances: list[dict[str, Any]] | None = None,
     mission: dict[str, Any] | None = None,
     max_duration: float = 80.0,
@@ -112,6 +120,9 @@ def run(
             e.g. ``box.replace(length=1.11)`` puts the assumed pivot edge 3 cm off, the
             modelling error the admittance is there for. The grasp shape closes on the true
             box.
+        believed_pivot_offset: Where the controller believes the pivot edge is relative to
+            the true one, along the box axis, m (0.03: the box lies 3 cm from where the robot
+            believes it, with the believed box's dimensions).
         disturbances: Scripted external wrenches, each the keywords of
             :meth:`Sim.add_disturbance` (e.g. ``{"body": "box", "force": [0, 2, 0], "start":
             10, "end": 12}``: a 2 N gust across the box for 2 s).
@@ -146,7 +157,15 @@ def run(
     t0 = time.perf_counter()
     with progress_bar("pivot mission") as progress:
         traj = world.run_mission(
-            max_duration, plan.core, q, params, flight, box_model=box_model, progress=progress
+            max_duration,
+            plan.core,
+            q,
+            params,
+            flight,
+            box_model=box_model,
+            progress=progress,
+            believed_pivot_offset=float(believed_pivot_offset),
+            squeeze_safety=float(squeeze_safety),
         )
     wall = time.perf_counter() - t0
     metrics = _metrics(traj, robot, box, wall, seed)
@@ -160,6 +179,7 @@ def run(
         "admittance": admittance,
         "squeeze_safety": squeeze_safety,
         "box_model": box_model.to_dict() if box_model is not None else None,
+        "believed_pivot_offset": float(believed_pivot_offset),
         "disturbances": [
             {k: (np.asarray(v).tolist() if not isinstance(v, str) else v) for k, v in d.items()}
             for d in disturbances or []
@@ -293,6 +313,13 @@ def _metrics(
 
     abort = traj["abort_reason"]
     final = float(np.degrees(traj["box_angle"][-1]))
+    # The pivot the last force plan used against the true edge, at the last pivoting sample.
+    last = int(np.flatnonzero(pivoting)[-1]) if pivoting.any() else len(t) - 1
+    est_pivot = [float(traj["ctrl_pivot_x"][last]), float(traj["ctrl_pivot_z"][last])]
+    pivot_err = float(np.hypot(est_pivot[0] - edge[last, 0], est_pivot[1] - edge[last, 2]))
+    moments = traj["ctrl_est_moment"][: last + 1]
+    moment = float(moments[-1]) if moments.size and np.isfinite(moments[-1]) else nan
+    true_moment = box.mass * robot.gravity * box.length / 2
     grasp_lost = abort == "grasp lost" or grasp_slip > 0.02
     success = bool(
         traj["final_phase"] == "done" and final >= 88.0 and not grasp_lost and abort is None
@@ -314,6 +341,11 @@ def _metrics(
             (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
         ),
         "max_tilt_deg": max_tilt_deg(traj),
+        "estimated_pivot_m": est_pivot,
+        "pivot_estimate_error_m": pivot_err,
+        "estimated_box_moment_nm": moment,
+        "box_moment_error_nm": moment - true_moment,
+        "replans": int(traj["replans"]),
         "takeoff_drift_m": drift("takeoff", "hover"),
         "release_drift_m": drift("release"),
         "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},

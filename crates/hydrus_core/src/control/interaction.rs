@@ -12,6 +12,14 @@
 //! in the world frame (the contact force **on the robot**), low-pass filtered; `f_d` is the
 //! planned force on the robot (the sum of the reference's `ee_force`), `p_d` its position.
 //! With `K_x = 0` the robot moves with `ṗ = (f̂ − f_d)/D_x` and stays where it is left.
+//!
+//! **Constraint-frame admittance** ([`AdmittanceFrame::PivotPolar`]): the same law in the polar
+//! frame of a pivot, about the centre [`InteractionController::polar_centre`] (the centre of the
+//! circle the CoG moves on while the box turns): the radial axis `e_r = (p̂ − c)/|p̂ − c|` in x–z
+//! (the direction the box constrains) and the tangential axis `e_t = (−e_r,z, e_r,x)` (the
+//! direction of increasing box angle). Each axis has its own K and D; the spring, the force
+//! deviation and the speed limit act on the projections onto the axes, and the reference moves
+//! along them. Without a centre the law falls back to x and z.
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
@@ -81,15 +89,40 @@ impl ImpedanceParams {
     }
 }
 
-/// Task-space admittance parameters for the x and z axes.
+/// The axes the admittance acts along.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdmittanceFrame {
+    /// World x and z (the paper's form): axis 0 is x, axis 1 is z.
+    #[default]
+    WorldXz,
+    /// The pivot's polar frame: axis 0 is radial (away from the pivot), axis 1 tangential (the
+    /// direction of increasing box angle), about [`InteractionController::polar_centre`].
+    PivotPolar,
+}
+
+impl AdmittanceFrame {
+    /// The name used in parameter files (`"world_xz"`, `"pivot_polar"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::WorldXz => "world_xz",
+            Self::PivotPolar => "pivot_polar",
+        }
+    }
+}
+
+/// Task-space admittance parameters for two axes of the x–z plane (x and z, or radial and
+/// tangential, per [`AdmittanceParams::frame`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdmittanceParams {
-    /// Which axes comply: `[x, z]`.
+    /// The frame of the two axes (`world_xz`: x, z; `pivot_polar`: radial, tangential).
+    pub frame: AdmittanceFrame,
+    /// Which axes comply: `[x, z]` (or `[radial, tangential]`).
     pub axes: [bool; 2],
-    /// Spring K per axis (x, z), N/m; 0 allowed.
+    /// Spring K per axis (x, z or radial, tangential), N/m; 0 allowed.
     pub stiffness: [f64; 2],
-    /// Damping D per axis (x, z), N·s/m (> 0).
+    /// Damping D per axis (x, z or radial, tangential), N·s/m (> 0).
     pub damping: [f64; 2],
     /// Time constant of the first-order FT filter, s.
     pub ft_time_constant: f64,
@@ -108,6 +141,7 @@ pub struct AdmittanceParams {
 impl Default for AdmittanceParams {
     fn default() -> Self {
         Self {
+            frame: AdmittanceFrame::WorldXz,
             axes: [true, true],
             stiffness: [0.0, 0.0],
             damping: [20.0, 40.0],
@@ -231,6 +265,9 @@ pub struct InteractionController {
     pub admittance_enabled: bool,
     /// Joint impedance on/off at run time (off: the servos' position PD on the set point).
     pub impedance_enabled: bool,
+    /// Centre of the polar admittance frame, world, m (only x and z are used): the centre of
+    /// the circle the CoG moves on about the pivot. `None`: the polar frame falls back to x, z.
+    pub polar_centre: Option<Vector3<f64>>,
 }
 
 impl InteractionController {
@@ -265,6 +302,7 @@ impl InteractionController {
             signals,
             admittance_enabled: true,
             impedance_enabled: true,
+            polar_centre: None,
         })
     }
 
@@ -346,7 +384,39 @@ impl Controller for InteractionController {
             self.flight.reference_override = None;
             self.flight.ee_force_offset = [Vector3::zeros(); 2];
         }
-        if let Some(a) = admittance {
+        let polar = admittance
+            .filter(|a| a.frame == AdmittanceFrame::PivotPolar)
+            .and(self.polar_centre)
+            .and_then(|c| polar_axes(self.flight.estimate().cog, c));
+        if let (Some(a), Some((e_r, e_t))) = (admittance, polar) {
+            let p_hat = self.flight.estimate().cog;
+            let p_ref = self.p_ref.get_or_insert(sp.position);
+            let mut rate = Vector3::zeros();
+            for (k, e) in [e_r, e_t].into_iter().enumerate() {
+                if !a.axes[k] {
+                    // A stiff axis: the reference sits on the set point along it.
+                    *p_ref += e * e.dot(&(sp.position - *p_ref));
+                    rate += e * e.dot(&sp.velocity);
+                    continue;
+                }
+                let dev = e.dot(&(f_hat - f_d));
+                let dev = if dev.abs() < a.force_deadband { 0.0 } else { dev };
+                let r = (a.stiffness[k] * e.dot(&(sp.position - p_hat)) + dev) / a.damping[k];
+                rate += e * r.clamp(-a.max_speed, a.max_speed);
+            }
+            *p_ref += rate * dt;
+            p_ref.y = sp.position.y;
+            v_ref.x = rate.x;
+            v_ref.z = rate.z;
+            self.flight.reference_override = Some((*p_ref, v_ref));
+            if a.force_feedforward {
+                let mask = e_r * f64::from(u8::from(a.axes[0])) * e_r.transpose()
+                    + e_t * f64::from(u8::from(a.axes[1])) * e_t.transpose();
+                for k in 0..2 {
+                    self.flight.ee_force_offset[k] = mask * (each_hat[k] - sp.ee_force[k]);
+                }
+            }
+        } else if let Some(a) = admittance {
             let p_hat = self.flight.estimate().cog;
             let p_ref = self.p_ref.get_or_insert(sp.position);
             for (k, axis) in [0usize, 2].into_iter().enumerate() {
@@ -424,6 +494,18 @@ impl Controller for InteractionController {
     fn signals(&self) -> &[f64] {
         &self.signals
     }
+}
+
+/// The polar axes at the CoG estimate `p` about `centre` (x–z only): radial (away from the
+/// centre) and tangential (the radial axis turned +90° from x towards z); `None` at the centre.
+fn polar_axes(p: Vector3<f64>, centre: Vector3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let d = Vector3::new(p.x - centre.x, 0.0, p.z - centre.z);
+    let n = d.norm();
+    if !(n.is_finite() && n > 1e-6) {
+        return None;
+    }
+    let e_r = d / n;
+    Some((e_r, Vector3::new(-e_r.z, 0.0, e_r.x)))
 }
 
 #[cfg(test)]

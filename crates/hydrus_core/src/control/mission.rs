@@ -11,6 +11,14 @@
 //! `Retreat` → `Done`. Any phase can go to `Aborted` (grasp lost, tilt too large, thrust
 //! saturating, phase timeout): the grip opens and the robot holds its position.
 //!
+//! Robustness to a box that is not what the robot believes (docs/physics.md §8.7): with
+//! `estimation` on, a [`PivotEstimator`] fits the arc the grasp point traces and the box's gravity
+//! moment online; whenever the estimate moves beyond `replan_distance` (or the moment by
+//! `replan_moment_fraction`) the force plan is solved again for the estimated geometry and mass,
+//! and θ̂, p_d and the polar admittance's centre follow the estimated pivot. The admittance runs
+//! in x–z (`admittance_frame = world_xz`, the paper's form) or in the pivot's polar frame
+//! (`pivot_polar`: radial and tangential, gains `polar_stiffness`, `polar_damping`).
+//!
 //! Geometry: the box pivots about its bottom edge at world `(pivot_x, ·, pivot_z)` in the x–z
 //! plane; the plan's `p_R(θ)`, `f_R(θ)` are relative to the pivot (`force_plan`). The robot is
 //! level with a fixed yaw, so the CoG reference is the grasp point plus the constant world
@@ -19,13 +27,16 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::control::interaction::{AdmittanceParams, ImpedanceParams, InteractionController};
+use crate::control::interaction::{
+    AdmittanceFrame, AdmittanceParams, ImpedanceParams, InteractionController,
+};
+use crate::control::pivot_estimator::{PivotEstimator, PivotEstimatorParams};
 use crate::control::reference::Setpoint;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
 use crate::model::RobotModel;
-use crate::params::{FieldRange, Params, range};
-use crate::planning::PivotPlan;
+use crate::params::{BoxParams, FieldRange, Params, range};
+use crate::planning::{PivotPlan, PlanOptions, plan_pivot};
 
 /// A pivot plan as a lookup table over the box angle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -151,6 +162,24 @@ pub struct MissionParams {
     /// The flight controller's integrators start once the CoG is this far above its height on
     /// the ground, m: after lift-off, so they do not wind up against the ground.
     pub integration_margin: f64,
+    /// The frame the admittance runs in: `world_xz` (the paper's x and z, gains
+    /// `admittance_params.stiffness`/`damping`) or `pivot_polar` (radial and tangential about
+    /// the pivot, gains `polar_stiffness`/`polar_damping`).
+    pub admittance_frame: AdmittanceFrame,
+    /// Spring K of the polar admittance (radial, tangential), N/m.
+    pub polar_stiffness: [f64; 2],
+    /// Damping D of the polar admittance (radial, tangential), N·s/m.
+    pub polar_damping: [f64; 2],
+    /// Estimate the pivot and the box's moment online and re-plan on the estimate.
+    pub estimation: bool,
+    /// Settings of the pivot estimator.
+    pub estimator: PivotEstimatorParams,
+    /// Re-plan when the estimated pivot edge or grasp radius has moved this far from the
+    /// geometry of the current plan, m.
+    pub replan_distance: f64,
+    /// Re-plan when the estimated gravity moment differs from the current plan's by this
+    /// fraction, 1.
+    pub replan_moment_fraction: f64,
 }
 
 impl Default for MissionParams {
@@ -193,6 +222,13 @@ impl Default for MissionParams {
             },
             impedance_gains: [20.0, 3.0],
             integration_margin: 0.03,
+            admittance_frame: AdmittanceFrame::WorldXz,
+            polar_stiffness: [0.0, 30.0],
+            polar_damping: [15.0, 20.0],
+            estimation: false,
+            estimator: PivotEstimatorParams::default(),
+            replan_distance: 0.003,
+            replan_moment_fraction: 0.03,
         }
     }
 }
@@ -201,6 +237,20 @@ impl MissionParams {
     /// Impedance parameters for `n_joints`.
     pub fn impedance(&self, n_joints: usize) -> ImpedanceParams {
         ImpedanceParams::diagonal(n_joints, self.impedance_gains[0], self.impedance_gains[1])
+    }
+
+    /// The admittance the interaction controller runs: `admittance_params` in the frame
+    /// `admittance_frame`, with the polar gains in the polar frame.
+    pub fn interaction_admittance(&self) -> AdmittanceParams {
+        match self.admittance_frame {
+            AdmittanceFrame::WorldXz => self.admittance_params.clone(),
+            AdmittanceFrame::PivotPolar => AdmittanceParams {
+                frame: AdmittanceFrame::PivotPolar,
+                stiffness: self.polar_stiffness,
+                damping: self.polar_damping,
+                ..self.admittance_params.clone()
+            },
+        }
     }
 }
 
@@ -232,6 +282,20 @@ impl Params for MissionParams {
         range("admittance_params.force_deadband", 0.0, 50.0, "N"),
         range("impedance_gains[*]", 0.0, 1e4, "N m/rad, N m s/rad"),
         range("integration_margin", 0.0, 1.0, "m"),
+        range("polar_stiffness[*]", 0.0, 1e4, "N/m"),
+        range("polar_damping[*]", 0.01, 1e4, "N s/m"),
+        range("estimator.prior_sigma[*]", 1e-4, 1.0, "m"),
+        range("estimator.noise", 1e-5, 0.1, "m"),
+        range("estimator.spacing", 1e-4, 0.1, "m"),
+        range("estimator.min_arc_deg", 0.0, 90.0, "deg"),
+        range("estimator.max_sigma", 1e-5, 1.0, "m"),
+        range("estimator.prior_gate", 0.1, 100.0, "1"),
+        range("estimator.outlier_sigma", 1.0, 100.0, "1"),
+        range("estimator.moment_prior_fraction", 1e-3, 10.0, "1"),
+        range("estimator.moment_noise", 1e-4, 100.0, "N m"),
+        range("estimator.moment_interval", 1e-3, 10.0, "s"),
+        range("replan_distance", 1e-4, 1.0, "m"),
+        range("replan_moment_fraction", 1e-4, 1.0, "1"),
     ];
 
     fn validate(&self) -> Result<()> {
@@ -262,6 +326,9 @@ impl Params for MissionParams {
         for (f, v) in non_negative {
             check_non_negative(f, v)?;
         }
+        self.estimator.validate()?;
+        check_positive("replan_distance", self.replan_distance)?;
+        check_positive("replan_moment_fraction", self.replan_moment_fraction)?;
         if !(0.0..90.0).contains(&self.takeoff_angle_deg) {
             return Err(HydrusError::invalid(
                 "takeoff_angle_deg",
@@ -353,9 +420,43 @@ impl AbortReason {
     }
 }
 
-/// Names of the mission's own signals (logged after the interaction controller's).
-pub const MISSION_SIGNALS: [&str; 7] =
-    ["phase", "theta_est", "theta_cmd", "f_plan_x", "f_plan_z", "force_error", "abort_reason"];
+/// Names of the mission's own signals (logged after the interaction controller's). The pivot
+/// the plan uses (`pivot_x`, `pivot_z`, m), the estimator's pivot, radius (m), whether it is
+/// usable (0/1), the arc it covered (deg), its residual and largest standard deviation (m), the
+/// estimated gravity moment at θ = 0 (N·m; NaN without estimation) and the re-plans so far.
+pub const MISSION_SIGNALS: [&str; 18] = [
+    "phase",
+    "theta_est",
+    "theta_cmd",
+    "f_plan_x",
+    "f_plan_z",
+    "force_error",
+    "abort_reason",
+    "pivot_x",
+    "pivot_z",
+    "est_pivot_x",
+    "est_pivot_z",
+    "est_radius",
+    "est_usable",
+    "est_arc_deg",
+    "est_residual",
+    "est_sigma",
+    "est_moment",
+    "replans",
+];
+
+/// What the estimation needs besides the estimator: the believed box and the planner's options
+/// to re-plan with, the grasp point on the flat box and the moment of the current plan.
+struct Robust {
+    estimator: PivotEstimator,
+    belief: BoxParams,
+    options: PlanOptions,
+    /// Sum and count of the grasp-point samples on the ground (the box flat), world x–z, m.
+    ground: ([f64; 2], usize),
+    /// The current plan's pivot (x, z), grasp radius, m, and `m a`, kg·m.
+    planned: ([f64; 2], f64, f64),
+    replans: usize,
+}
 
 /// The pivot mission controller.
 pub struct MissionController {
@@ -385,6 +486,7 @@ pub struct MissionController {
     last_time: Option<f64>,
     names: Vec<&'static str>,
     signals: Vec<f64>,
+    robust: Option<Robust>,
 }
 
 impl MissionController {
@@ -443,7 +545,171 @@ impl MissionController {
             last_time: None,
             names,
             signals,
+            robust: None,
         })
+    }
+
+    /// Switches the online estimation on (when `params.estimation` is set): `belief` is the box
+    /// the plan was made for and `options` the planner's options (the plan is re-solved with
+    /// them on the estimated geometry and mass). The estimator's prior is the believed pivot,
+    /// grasp radius and gravity moment. Without this call the mission does not estimate.
+    pub fn with_estimation(mut self, belief: &BoxParams, options: PlanOptions) -> Result<Self> {
+        if !self.params.estimation {
+            return Ok(self);
+        }
+        belief.validate()?;
+        let radius = self.grasp_box[0].hypot(self.grasp_box[1]);
+        let ma = belief.mass * belief.length / 2.0;
+        let mb = belief.mass * belief.height / 2.0;
+        let pivot = [self.pivot.x, self.pivot.z];
+        let estimator =
+            PivotEstimator::new(&self.params.estimator, pivot, radius, [ma, mb], options.gravity)?;
+        self.robust = Some(Robust {
+            estimator,
+            belief: belief.clone(),
+            options,
+            ground: ([0.0, 0.0], 0),
+            planned: (pivot, radius, ma),
+            replans: 0,
+        });
+        Ok(self)
+    }
+
+    /// The current force plan as the mission's table (re-planned when estimating).
+    pub fn table(&self) -> &PivotTable {
+        &self.table
+    }
+
+    /// The pivot edge the current plan uses, world, m.
+    pub fn pivot_edge(&self) -> Vector3<f64> {
+        self.pivot
+    }
+
+    /// The grasp point in box coordinates the current plan uses (a, b), m.
+    pub fn grasp_box(&self) -> [f64; 2] {
+        self.grasp_box
+    }
+
+    /// Re-plans so far (0 without estimation).
+    pub fn replans(&self) -> usize {
+        self.robust.as_ref().map_or(0, |r| r.replans)
+    }
+
+    /// The box the current plan was made for: the believed box, or with estimation the box of
+    /// the estimated geometry and mass (`None` without estimation).
+    pub fn estimated_box(&self) -> Option<BoxParams> {
+        self.robust.as_ref().map(|r| Self::box_of(r, self.grasp_box, r.planned.2))
+    }
+
+    /// The box of the grasp point `(a, b)` in box coordinates and moment term `ma` kg·m: the
+    /// believed box with length `a + grasp_from_end`, height `2 b` and mass `ma / (length / 2)`.
+    fn box_of(r: &Robust, grasp_box: [f64; 2], ma: f64) -> BoxParams {
+        let length = grasp_box[0] + r.options.grasp_from_end;
+        BoxParams {
+            length,
+            height: 2.0 * grasp_box[1],
+            mass: ma / (length / 2.0),
+            ..r.belief.clone()
+        }
+    }
+
+    /// With estimation: the angle of the grasp point about the current pivot when the box lay
+    /// flat (the mean of its estimates on the ground; the plan's before the ground phase has
+    /// any), rad. θ̂ is the grasp point's angle from there, so a wrong pivot scales θ̂ by the
+    /// ratio of the radii instead of offsetting it.
+    fn start_angle(&self, r: &Robust) -> f64 {
+        match r.ground {
+            (sum, n) if n > 0 => {
+                (sum[1] / n as f64 - self.pivot.z).atan2(sum[0] / n as f64 - self.pivot.x)
+            }
+            _ => self.grasp_box[1].atan2(self.grasp_box[0]),
+        }
+    }
+
+    /// The grasp midpoint from the estimated pose and the encoder shape (forward kinematics at
+    /// the joint encoders), world, m.
+    fn grasp_from_encoders(&self) -> Vector3<f64> {
+        let f = self.inter.flight();
+        let c = f.configuration();
+        let e = f.estimate();
+        match &c.ee_positions {
+            Some(ee) => {
+                let mid = (ee[0] + ee[1]) / 2.0;
+                let in_c = crate::model::rot_z(c.cog_yaw).transpose() * (mid - c.cog);
+                e.cog + e.attitude * in_c
+            }
+            None => e.cog + e.attitude * self.grasp_in_c,
+        }
+    }
+
+    /// One estimation step (before the phase logic): feeds the estimator in the phases where
+    /// the box is held and turning, and re-plans when the estimate has moved far enough.
+    fn estimate_step(&mut self, t: f64) {
+        let phase = self.phase;
+        let elapsed = self.elapsed(t);
+        let g = self.grasp_from_encoders();
+        let f_box = -self.inter.force_estimate();
+        let theta = self.theta_est;
+        let takeoff = self.params.takeoff_angle_deg.to_radians();
+        let Some(r) = self.robust.as_mut() else { return };
+        let gx = [g.x, g.z];
+        match phase {
+            Phase::Ground => {
+                if gx.iter().all(|v| v.is_finite()) {
+                    r.ground.0[0] += gx[0];
+                    r.ground.0[1] += gx[1];
+                    r.ground.1 += 1;
+                }
+                return;
+            }
+            Phase::TakeOff | Phase::Hover | Phase::Pivot => {
+                r.estimator.observe_grasp(gx);
+                let settled = phase == Phase::Pivot || (phase == Phase::Hover && elapsed >= 0.5);
+                if settled && theta > 0.5 * takeoff {
+                    r.estimator.observe_force(gx, [f_box.x, f_box.z], theta, t);
+                }
+            }
+            _ => return,
+        }
+        let e = r.estimator.estimate();
+        let ma = r.estimator.moment().estimate()[0];
+        let (pivot0, radius0, ma0) = r.planned;
+        let moved = e.usable
+            && ((e.pivot[0] - pivot0[0]).hypot(e.pivot[1] - pivot0[1])
+                > self.params.replan_distance
+                || (e.radius - radius0).abs() > self.params.replan_distance);
+        let heavier = r.estimator.moment().samples() >= 8
+            && (ma - ma0).abs() > self.params.replan_moment_fraction * ma0.abs();
+        if !(moved || heavier) {
+            return;
+        }
+        let (pivot, radius) = if e.usable { (e.pivot, e.radius) } else { (pivot0, radius0) };
+        // The grasp point on the flat box seen from the estimated pivot, at the fitted radius.
+        let (sum, n) = r.ground;
+        let phi = if n > 0 {
+            (sum[1] / n as f64 - pivot[1]).atan2(sum[0] / n as f64 - pivot[0])
+        } else {
+            self.grasp_box[1].atan2(self.grasp_box[0])
+        };
+        let (a, b_half) = (radius * phi.cos(), radius * phi.sin());
+        if !(a > 0.0 && b_half > 0.0) {
+            return;
+        }
+        let ma = if heavier { ma } else { ma0 };
+        let b = Self::box_of(r, [a, b_half], ma);
+        // A geometry the planner refuses (or a box outside its ranges) keeps the current plan.
+        let Ok(plan) = b.validate().and_then(|()| plan_pivot(&b, &r.options)) else {
+            return;
+        };
+        let table = PivotTable::from(&plan);
+        if table.validate().is_err() {
+            return;
+        }
+        r.planned = (pivot, radius, ma);
+        r.replans += 1;
+        self.table = table;
+        self.pivot = Vector3::new(pivot[0], self.pivot.y, pivot[1]);
+        self.grasp_box = [a, b_half];
     }
 
     /// The current phase.
@@ -481,7 +747,14 @@ impl MissionController {
     /// θ̂ from the robot's estimated pose and the box geometry: the grasp midpoint is where the
     /// CoG estimate and the estimated attitude put it; the box angle follows from where that
     /// point lies on its circle about the pivot edge.
+    ///
+    /// With estimation the grasp point comes from the encoder shape ([`Self::grasp_from_encoders`])
+    /// and the pivot and grasp point are the current plan's (the estimated ones once re-planned).
     fn estimate_theta(&self) -> f64 {
+        if let Some(r) = &self.robust {
+            let g = self.grasp_from_encoders() - self.pivot;
+            return g.z.atan2(g.x) - self.start_angle(r);
+        }
         let e = self.inter.flight().estimate();
         let g = e.cog + e.attitude * self.grasp_in_c - self.pivot;
         g.z.atan2(g.x) - self.grasp_box[1].atan2(self.grasp_box[0])
@@ -728,6 +1001,10 @@ impl Controller for MissionController {
         let dt = self.last_time.map_or(0.001, |t0| (t - t0).max(1e-6));
         self.last_time = Some(t);
         self.theta_est = self.estimate_theta();
+        if self.robust.is_some() {
+            self.estimate_step(t);
+            self.theta_est = self.estimate_theta();
+        }
         let phase = self.phase;
         let sp = match phase {
             Phase::Ground => self.ground(t),
@@ -742,6 +1019,7 @@ impl Controller for MissionController {
         let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;
         self.inter.impedance_enabled = impedance;
+        self.inter.polar_centre = Some(self.pivot + self.cog_offset);
         if !impedance {
             cmd.joint_mode = JointMode::Position;
         }
@@ -765,7 +1043,7 @@ impl Controller for MissionController {
         } else {
             f64::NAN
         };
-        self.signals[n..].copy_from_slice(&[
+        self.signals[n..n + 9].copy_from_slice(&[
             self.phase as u8 as f64,
             self.theta_est,
             self.theta_cmd,
@@ -773,7 +1051,25 @@ impl Controller for MissionController {
             f_d.z,
             err,
             self.abort.map_or(0.0, |a| a as u8 as f64),
+            self.pivot.x,
+            self.pivot.z,
         ]);
+        let est = self.robust.as_ref().map(|r| r.estimator.estimate());
+        let nan = f64::NAN;
+        let replans = self.replans() as f64;
+        self.signals[n + 9..].copy_from_slice(&est.map_or([nan; 9], |e| {
+            [
+                e.pivot[0],
+                e.pivot[1],
+                e.radius,
+                f64::from(u8::from(e.usable)),
+                e.arc_deg,
+                e.residual,
+                e.sigma,
+                e.moment,
+                replans,
+            ]
+        }));
     }
 
     fn signal_names(&self) -> &[&'static str] {
