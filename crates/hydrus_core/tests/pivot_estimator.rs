@@ -23,11 +23,17 @@ impl Normal {
 const CENTRE: [f64; 2] = [0.42, 0.07];
 const RADIUS: f64 = 1.01;
 
-/// An estimator whose prior is 3 cm off in the centre (x and z) and in the radius, with the
-/// default settings but `noise` and `spacing`.
+/// An estimator whose prior is 3 cm off in the centre (x and z) and in the radius, each with a
+/// prior standard deviation of 5 cm, and otherwise the default settings but `noise` and
+/// `spacing`.
 fn estimator_with(noise: f64, spacing: f64) -> PivotEstimator {
     let prior = [CENTRE[0] + 0.03, CENTRE[1] - 0.03];
-    let p = PivotEstimatorParams { noise, spacing, ..PivotEstimatorParams::default() };
+    let p = PivotEstimatorParams {
+        noise,
+        spacing,
+        prior_sigma: [0.05; 3],
+        ..PivotEstimatorParams::default()
+    };
     PivotEstimator::new(&p, prior, RADIUS + 0.03, [1.0, 0.1], 9.81).unwrap()
 }
 

@@ -222,10 +222,13 @@ impl Default for MissionParams {
             },
             impedance_gains: [20.0, 3.0],
             integration_margin: 0.03,
+            // Measured over the robustness cases (docs/physics.md §8.7): with the estimation
+            // the paper's x–z admittance tracks within 0.65 N in every case but the push, the
+            // polar frame reaches 0.8 N with an exact model. The estimation is what matters.
             admittance_frame: AdmittanceFrame::WorldXz,
             polar_stiffness: [0.0, 30.0],
             polar_damping: [15.0, 20.0],
-            estimation: false,
+            estimation: true,
             estimator: PivotEstimatorParams::default(),
             replan_distance: 0.003,
             replan_moment_fraction: 0.03,

@@ -75,11 +75,13 @@ pub struct PivotEstimatorParams {
 impl Default for PivotEstimatorParams {
     fn default() -> Self {
         Self {
-            prior_sigma: [0.05, 0.05, 0.05],
+            // The pivot edge lies on the ground the robot stood on: its height is known to the
+            // legs' contact softness, its place along the box and the radius are not.
+            prior_sigma: [0.05, 0.005, 0.05],
             noise: 0.002,
             spacing: 0.001,
-            min_arc_deg: 6.0,
-            max_sigma: 0.01,
+            min_arc_deg: 4.0,
+            max_sigma: 0.03,
             prior_gate: 5.0,
             outlier_sigma: 6.0,
             moment_prior_fraction: 0.5,

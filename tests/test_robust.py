@@ -1,0 +1,104 @@
+"""Pivoting a box that is not what the robot believes: the online pivot estimator, the re-plan
+on the estimate and the polar admittance (docs/physics.md §8.7).
+
+The missions fly the paper box with downwash and noise on; the reference for "today" is the
+paper's x/z admittance without estimation, flown here with the same seed.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hydrus_pivot import _core
+from hydrus_pivot.errors import InvalidParamsError
+from hydrus_pivot.experiments import pivot
+from hydrus_pivot.experiments.common import RunResult
+
+from conftest import CliRun
+
+BOX = _core.BoxParams.paper()
+#: The paper's x/z admittance without estimation (the mission before the estimator).
+PAPER_XZ = {"admittance_frame": "world_xz", "estimation": False}
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, RunResult]:
+    """The missions several tests read, flown once: believed 3 cm longer with the default
+    (estimation, polar) and with the paper's x/z admittance alone, believed 20 % heavier."""
+    longer = BOX.replace(length=BOX.length + 0.03)
+    return {
+        "longer": pivot.run(seed=1, box_model=longer),
+        "longer_paper": pivot.run(seed=1, box_model=longer, mission=PAPER_XZ),
+        "heavier": pivot.run(seed=2, box_model=BOX.replace(mass=BOX.mass * 1.2)),
+    }
+
+
+@pytest.mark.slow
+def test_estimation_keeps_the_force_error_within_1_n_where_the_paper_law_exceeds_1_5(
+    runs: dict[str, RunResult],
+) -> None:
+    m, paper = runs["longer"].metrics, runs["longer_paper"].metrics
+    assert m["success"] and paper["success"]
+    assert m["max_force_error_n"] <= 1.0, m["max_force_error_n"]
+    assert paper["max_force_error_n"] > 1.5, paper["max_force_error_n"]
+    assert m["max_theta_error_deg"] <= 0.5 < paper["max_theta_error_deg"]
+    assert m["pivot_slip_m"] <= 1e-3 and not m["saturated"]
+    h = runs["heavier"].metrics
+    assert h["success"] and h["max_force_error_n"] <= 1.0 and not h["saturated"]
+
+
+@pytest.mark.slow
+def test_the_estimate_finds_the_true_pivot_and_moment(runs: dict[str, RunResult]) -> None:
+    m, paper = runs["longer"].metrics, runs["longer_paper"].metrics
+    # Without estimation the controller keeps the believed edge: the length error away.
+    assert paper["pivot_estimate_error_m"] == pytest.approx(0.03, abs=1e-3)
+    assert paper["replans"] == 0 and np.isnan(paper["estimated_box_moment_nm"])
+    assert m["pivot_estimate_error_m"] < 5e-3 and m["replans"] >= 1
+    # m g L/2 of the true box; the believed box's is 3 % larger.
+    true_moment = BOX.mass * _core.RobotParams.hydrus().gravity * BOX.length / 2
+    assert m["estimated_box_moment_nm"] == pytest.approx(m["box_moment_error_nm"] + true_moment)
+    assert abs(m["box_moment_error_nm"]) < 0.02 * true_moment
+    h = runs["heavier"].metrics
+    assert abs(h["box_moment_error_nm"]) < 0.03 * true_moment < 0.2 * true_moment
+
+
+@pytest.mark.slow
+def test_the_estimate_is_plotted(runs: dict[str, RunResult], tmp_path: Path) -> None:
+    from hydrus_pivot.plots import pivot_figure
+
+    traj = runs["longer"].trajectories["mission"]
+    assert np.isfinite(traj["ctrl_est_pivot_x"]).any()
+    fig = pivot_figure(traj)
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert any(label.startswith("(d) pivot edge") for label in labels), labels
+    paper = pivot_figure(runs["longer_paper"].trajectories["mission"])
+    assert not any(a.get_ylabel().startswith("(d)") for a in paper.axes)
+
+
+@pytest.mark.slow
+def test_cli_believed_flags(run_cli: Any, out_dir: Path) -> None:
+    r: CliRun = run_cli("pivot", "--believed-length-error", "0.03", "--out", str(out_dir))
+    assert r.code == 0, r.err
+    metrics = json.loads((out_dir / "metrics.json").read_text())
+    assert metrics["success"] and metrics["max_force_error_n"] <= 1.0
+    assert metrics["replans"] >= 1 and "re-plans" in r.out
+    assert (out_dir / "pivot.png").exists() and (out_dir / "run.rrd").exists()
+
+
+def test_new_mission_parameters_are_checked_naming_the_field() -> None:
+    ranges = _core.MissionParams.ranges()
+    for field in ("polar_stiffness[*]", "estimator.noise", "replan_distance"):
+        assert field in ranges
+    with pytest.raises(InvalidParamsError, match="admittance_frame"):
+        _core.MissionParams.from_dict({"admittance_frame": "polar"})
+    with pytest.raises(InvalidParamsError, match=r"estimator\.noise"):
+        _core.MissionParams.from_dict({"estimator": {"noise": -1.0}})
+    with pytest.raises(InvalidParamsError, match="believed_pivot_offset"):
+        pivot.run(believed_pivot_offset=float("nan"), max_duration=1.0)
+    d = _core.MissionParams().to_dict()
+    assert d["admittance_frame"] in ("world_xz", "pivot_polar")
