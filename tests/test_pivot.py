@@ -186,8 +186,10 @@ def test_admittance_lowers_the_force_error_under_an_unexpected_push() -> None:
 def test_a_wrong_box_model_shifts_the_estimate_but_the_box_still_ends_upright() -> None:
     # The controller believes the box 3 cm longer: its pivot edge is 3 cm off, so θ̂ is
     # biased (by about atan(3 cm / 1 m) ≈ 1.7°) and the force error grows, but the admittance
-    # and joint impedance absorb the geometric conflict.
+    # and joint impedance absorb the geometric conflict. (Without the online estimation, which
+    # removes the bias: test_robust.py.)
     box = hp.BoxParams.paper()
-    m = pivot.run(seed=0, box_model=box.replace(length=box.length + 0.03)).metrics
+    longer = box.replace(length=box.length + 0.03)
+    m = pivot.run(seed=0, box_model=longer, mission={"estimation": False}).metrics
     assert m["success"] and m["pivot_slip_m"] <= 0.01, m
     assert 0.8 <= m["max_theta_error_deg"] <= 2.5, m

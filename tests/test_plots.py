@@ -108,7 +108,9 @@ def test_pivot_legends_do_not_cover_the_data(pivot_fig: Figure) -> None:
     fig = pivot_fig
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
     legends = _legends(fig)
-    assert len(legends) == 4  # the three panels' and the phases'
+    panels = [a for a in fig.axes if a.get_ylabel().startswith("(")]
+    assert len(panels) in (3, 4)  # (d), the pivot estimate, with the estimation on
+    assert len(legends) == len(panels) + 1  # each panel's and the phases'
     figure_box = fig.bbox
     for leg in legends:
         box = leg.get_window_extent(renderer)

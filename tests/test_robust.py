@@ -14,12 +14,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from conftest import CliRun
 from hydrus_pivot import _core
 from hydrus_pivot.errors import InvalidParamsError
 from hydrus_pivot.experiments import pivot
 from hydrus_pivot.experiments.common import RunResult
-
-from conftest import CliRun
 
 BOX = _core.BoxParams.paper()
 #: The paper's x/z admittance without estimation (the mission before the estimator).

@@ -568,12 +568,29 @@ class MissionParams(_Params):
     compliant_takeoff: bool
     """Keep the admittance on during take-off and hover too."""
     admittance_params: dict[str, Any]
-    """Admittance gains: ``axes`` [x, z], ``stiffness`` N/m, ``damping`` N·s/m,
+    """Admittance gains (for ``admittance_frame = "world_xz"``; ``frame`` is set from it):
+    ``axes`` [x, z], ``stiffness`` N/m, ``damping`` N·s/m,
     ``ft_time_constant`` s, ``max_speed`` m/s, ``force_feedforward``, ``force_deadband`` N."""
     impedance_gains: list[float]
     """Joint-impedance stiffness and damping (diagonal), N·m/rad and N·m·s/rad."""
     integration_margin: float
     """The flight integrators start once the CoG is this far above its height on the ground, m."""
+    admittance_frame: str
+    """``"world_xz"`` (the paper's x and z) or ``"pivot_polar"`` (radial, tangential)."""
+    polar_stiffness: list[float]
+    """Spring K of the polar admittance (radial, tangential), N/m."""
+    polar_damping: list[float]
+    """Damping D of the polar admittance (radial, tangential), N·s/m."""
+    estimation: bool
+    """Estimate the pivot and the box's moment online and re-plan on them."""
+    estimator: dict[str, Any]
+    """The pivot estimator's settings (``prior_sigma`` m, ``noise`` m, ``spacing`` m,
+    ``min_arc_deg``, ``max_sigma`` m, ``prior_gate``, ``outlier_sigma``,
+    ``moment_prior_fraction``, ``moment_noise`` N·m, ``moment_interval`` s)."""
+    replan_distance: float
+    """Re-plan when the estimated pivot or radius moved this far from the plan's, m."""
+    replan_moment_fraction: float
+    """Re-plan when the estimated moment differs by this fraction from the plan's."""
 
 @final
 class InteractionParams(_Params):

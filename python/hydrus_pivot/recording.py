@@ -60,7 +60,8 @@ def phase_legend() -> str:
 
 def blueprint() -> rrb.Blueprint:
     """The default layout: the 3-D scene over the current phase and the phase changes, left;
-    thrust, PWM, force, box angle, cone margin and the phase index over time, right."""
+    thrust, PWM, force, box angle, cone margin, the pivot estimate and the phase index over
+    time, right."""
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(
@@ -80,6 +81,9 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="/plots/box_angle", name="box angle [deg]"),
                 rrb.TimeSeriesView(origin="/plots/cone_margin", name="friction-cone margin [N]"),
                 rrb.TimeSeriesView(
+                    origin="/plots/pivot_estimate", name="pivot edge − believed [mm]"
+                ),
+                rrb.TimeSeriesView(
                     origin="/plots/phase",
                     name=f"mission phase ({phase_legend()})",
                     axis_y=rrb.ScalarAxis(range=(-0.5, len(PHASES) - 0.5)),
@@ -88,6 +92,65 @@ def blueprint() -> rrb.Blueprint:
             column_shares=[3, 2],
         )
     )
+
+
+def _record_estimate(rec: Any, columns: Any, traj: dict[str, Any]) -> None:
+    """The online pivot estimate, when the run has one: the estimated pivot edge and the one the
+    force plan uses as moving points (world/estimate/...), the final fit's arc, the pivot's
+    time series in mm from the believed edge (plots/pivot_estimate) and the estimator's state
+    (plots/estimator: radius, arc covered, standard deviation, moment, re-plans)."""
+    import rerun as rr
+
+    est_x = np.asarray(traj.get("ctrl_est_pivot_x", []), dtype=np.float64)
+    if not (est_x.size and np.isfinite(est_x).any()):
+        return
+    y = float(traj["box_position"][0, 1])
+    est = np.c_[est_x, np.full(len(est_x), y), traj["ctrl_est_pivot_z"]]
+    plan = np.c_[traj["ctrl_pivot_x"], np.full(len(est_x), y), traj["ctrl_pivot_z"]]
+    columns("world/estimate/pivot", rr.Points3D.columns(positions=np.nan_to_num(est)))
+    columns("world/estimate/plan_pivot", rr.Points3D.columns(positions=plan))
+    rec.log(
+        "world/estimate/pivot",
+        rr.Points3D.from_fields(radii=[0.012], colors=[[230, 60, 200]]),
+        static=True,
+    )
+    rec.log(
+        "world/estimate/plan_pivot",
+        rr.Points3D.from_fields(radii=[0.008], colors=[[60, 200, 230]]),
+        static=True,
+    )
+    # The final fit's arc, from the angle the grasp point started at to the last one.
+    phase = np.asarray(traj["ctrl_phase"]).astype(int)
+    held = np.flatnonzero(phase <= PHASES.index("release"))
+    k = int(held[-1]) if held.size else len(est_x) - 1
+    c, r = (float(est_x[k]), float(traj["ctrl_est_pivot_z"][k])), float(traj["ctrl_est_radius"][k])
+    if np.isfinite([*c, r]).all():
+        phi = np.linspace(0.0, np.pi / 2 + 0.2, 64)
+        arc = np.c_[c[0] + r * np.cos(phi), np.full(64, y), c[1] + r * np.sin(phi)]
+        rec.log(
+            "world/estimate/arc_fit",
+            rr.LineStrips3D([arc], colors=[[230, 60, 200]]),
+            static=True,
+        )
+    for name, key in (
+        ("pivot_estimate/x", "ctrl_est_pivot_x"),
+        ("pivot_estimate/z", "ctrl_est_pivot_z"),
+        ("pivot_estimate/plan_x", "ctrl_pivot_x"),
+        ("pivot_estimate/plan_z", "ctrl_pivot_z"),
+    ):
+        mm = (np.asarray(traj[key], dtype=np.float64) - traj[key][0]) * 1000.0
+        columns(f"plots/{name}", rr.Scalars.columns(scalars=mm))
+    for name, key in (
+        ("radius_m", "ctrl_est_radius"),
+        ("arc_deg", "ctrl_est_arc_deg"),
+        ("sigma_m", "ctrl_est_sigma"),
+        ("moment_nm", "ctrl_est_moment"),
+        ("replans", "ctrl_replans"),
+    ):
+        columns(
+            f"plots/estimator/{name}",
+            rr.Scalars.columns(scalars=np.asarray(traj[key], dtype=np.float64)),
+        )
 
 
 def record_pivot(
@@ -217,6 +280,7 @@ def record_pivot(
     rec.log(
         "world/plan/grasp_path", rr.LineStrips3D([path_w], colors=[[80, 220, 120]]), static=True
     )
+    _record_estimate(rec, columns, traj)
     # Time series.
     for i in range(n):
         columns(f"plots/thrust/rotor_{i + 1}", rr.Scalars.columns(scalars=traj["thrust"][:, i]))

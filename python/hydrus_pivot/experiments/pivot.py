@@ -382,6 +382,63 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "--no-compensation", action="store_true", help="ablation: no wrench compensation"
     )
     p.add_argument("--no-admittance", action="store_true", help="ablation: position control only")
+    robust = p.add_argument_group(
+        "robustness",
+        "the box the robot believes differs from the true one (--box-*): the planner and the "
+        "controller use the believed box, the grasp closes on the true one",
+    )
+    add_number(
+        robust,
+        "--believed-length-error",
+        "believed minus true box length (the believed pivot edge moves by as much)",
+        unit="m",
+        lo=-0.5,
+        hi=0.5,
+        default=0.0,
+    )
+    add_number(
+        robust,
+        "--believed-mass-error",
+        "believed mass as a fraction above the true one (0.2: believed 20 %% heavier)",
+        unit="dimensionless",
+        lo=-0.9,
+        hi=10.0,
+        default=0.0,
+    )
+    add_number(
+        robust,
+        "--believed-mu",
+        "box-ground friction coefficient the planner believes",
+        unit="dimensionless",
+        lo=_core.BoxParams.ranges()["mu"][0],
+        hi=_core.BoxParams.ranges()["mu"][1],
+        default=None,
+        default_text="the true box's",
+    )
+    add_number(
+        robust,
+        "--believed-pivot-offset",
+        "where the robot believes the pivot edge is, minus where it is, along the box axis",
+        unit="m",
+        fn=run,
+        lo=-0.5,
+        hi=0.5,
+    )
+    robust.add_argument(
+        "--admittance-frame",
+        choices=["world_xz", "pivot_polar"],
+        default=None,
+        help="the admittance's axes: world x and z (the paper's) or the pivot's radial and "
+        "tangential directions (default: MissionParams.admittance_frame, "
+        f"{_core.MissionParams().to_dict()['admittance_frame']})",
+    )
+    robust.add_argument(
+        "--estimation",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="estimate the pivot and the box's moment online and re-plan on them (default: "
+        f"MissionParams.estimation, {_core.MissionParams().to_dict()['estimation']})",
+    )
     p.add_argument(
         "--spawn",
         action="store_true",
@@ -390,10 +447,30 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _believed_box(args: argparse.Namespace, box: _core.BoxParams) -> _core.BoxParams | None:
+    """The box the robot believes from the ``--believed-*`` flags (None: the true box)."""
+    changes: dict[str, float] = {}
+    if args.believed_length_error:
+        changes["length"] = box.length + args.believed_length_error
+    if args.believed_mass_error:
+        changes["mass"] = box.mass * (1.0 + args.believed_mass_error)
+    if args.believed_mu is not None:
+        changes["mu"] = args.believed_mu
+    return box.replace(**changes) if changes else None
+
+
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    mission: dict[str, Any] = {}
+    if args.admittance_frame is not None:
+        mission["admittance_frame"] = args.admittance_frame
+    if args.estimation is not None:
+        mission["estimation"] = args.estimation
     result = run(
         ctx.robot,
         ctx.box,
+        box_model=_believed_box(args, ctx.box),
+        believed_pivot_offset=args.believed_pivot_offset,
+        mission=mission,
         seed=ctx.seed,
         downwash_gain=args.downwash_gain,
         noise=not args.no_noise,
@@ -430,6 +507,12 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
                 f"max {m['max_force_error_n']:.2f} N, rms {m['rms_force_error_n']:.2f} N",
             ),
             ("box angle estimate", f"max error {m['max_theta_error_deg']:.2f} deg"),
+            (
+                "pivot edge",
+                f"{fmt_array(m['estimated_pivot_m'], 4)} m, "
+                f"{m['pivot_estimate_error_m'] * 1000:.1f} mm from the true edge, "
+                f"{m['replans']} re-plans",
+            ),
             ("pivot-edge slip", f"{m['pivot_slip_m'] * 1000:.2f} mm"),
             (
                 "grasp slip",
