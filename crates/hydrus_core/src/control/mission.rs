@@ -297,6 +297,7 @@ impl Params for MissionParams {
         range("estimator.moment_prior_fraction", 1e-3, 10.0, "1"),
         range("estimator.moment_noise", 1e-4, 100.0, "N m"),
         range("estimator.moment_interval", 1e-3, 10.0, "s"),
+        range("estimator.lateral_force", 1e-3, 100.0, "N"),
         range("replan_distance", 1e-4, 1.0, "m"),
         range("replan_moment_fraction", 1e-4, 1.0, "1"),
     ];
@@ -665,6 +666,10 @@ impl MissionController {
                 }
                 return;
             }
+            // A push across the box (a force on the grasp across the pivot plane) moves the
+            // grasp point out of the plane of its arc: nothing is learnt while it lasts.
+            Phase::TakeOff | Phase::Hover | Phase::Pivot
+                if (-f_box.y).abs() > r.estimator.lateral_force() => {}
             Phase::TakeOff | Phase::Hover | Phase::Pivot => {
                 r.estimator.observe_grasp(gx);
                 let settled = phase == Phase::Pivot || (phase == Phase::Hover && elapsed >= 0.5);

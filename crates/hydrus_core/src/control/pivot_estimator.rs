@@ -70,6 +70,9 @@ pub struct PivotEstimatorParams {
     /// Time between two moment samples, s (decimation: the FT filter makes closer samples
     /// dependent).
     pub moment_interval: f64,
+    /// No sample is used while the FT force across the pivot plane (world y) exceeds this, N:
+    /// a push across the box moves the grasp point out of the plane its arc lies in.
+    pub lateral_force: f64,
 }
 
 impl Default for PivotEstimatorParams {
@@ -87,6 +90,7 @@ impl Default for PivotEstimatorParams {
             moment_prior_fraction: 0.5,
             moment_noise: 0.3,
             moment_interval: 0.02,
+            lateral_force: 0.2,
         }
     }
 }
@@ -106,6 +110,7 @@ impl PivotEstimatorParams {
             ("estimator.moment_prior_fraction", self.moment_prior_fraction),
             ("estimator.moment_noise", self.moment_noise),
             ("estimator.moment_interval", self.moment_interval),
+            ("estimator.lateral_force", self.lateral_force),
         ];
         for (f, v) in positive {
             check_positive(f, v)?;
@@ -451,6 +456,11 @@ impl PivotEstimator {
             self.last_time = Some(time);
         }
         used
+    }
+
+    /// The largest FT force across the pivot plane with which samples are used, N.
+    pub fn lateral_force(&self) -> f64 {
+        self.params.lateral_force
     }
 
     /// Whether the arc fit is determined well enough to replace the prior.
