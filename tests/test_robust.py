@@ -101,3 +101,24 @@ def test_new_mission_parameters_are_checked_naming_the_field() -> None:
         pivot.run(believed_pivot_offset=float("nan"), max_duration=1.0)
     d = _core.MissionParams().to_dict()
     assert d["admittance_frame"] in ("world_xz", "pivot_polar")
+
+
+@pytest.mark.slow
+def test_the_arc_fit_and_the_estimated_pivot_are_in_the_recording(
+    runs: dict[str, RunResult], tmp_path: Path
+) -> None:
+    from rerun.chunk import RrdReader
+
+    out = tmp_path / "run"
+    runs["longer"].save(out)
+    entities: dict[str, list[float]] = {}
+    for chunk in RrdReader(str(out / "run.rrd")).store().stream().to_chunks():
+        values = entities.setdefault(str(chunk.entity_path), [])
+        if str(chunk.entity_path) == "/plots/pivot_estimate/x" and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            values.extend(batch.column("Scalars:scalars").flatten().to_numpy().tolist())
+    for entity in ("/world/estimate/arc_fit", "/world/estimate/pivot", "/plots/estimator/arc_deg"):
+        assert entity in entities, sorted(entities)
+    # The believed edge is 3 cm short of the true one along +x (the box is believed longer):
+    # the estimate ends about +30 mm from it.
+    assert entities["/plots/pivot_estimate/x"][-1] == pytest.approx(30.0, abs=5.0)
