@@ -12,9 +12,10 @@
 //! live in a buffer of fixed size ([`ARC_CAPACITY`]): when it is full, every second sample
 //! is dropped and from then on every second accepted sample is kept, so the buffer
 //! always spans the whole arc seen and the work per step is bounded. (A recursive,
-//! extended-Kalman form of the same fit locks in the error of its early linearisation: 4 mm
-//! on a 20° arc where the batch fit is within 1 mm; the linear algebraic (Kåsa) form is biased
-//! on short arcs.) A sample is accepted only once the grasp point has moved `spacing` m from
+//! extended-Kalman form of the same fit locks in the error of its early linearisation when the
+//! prior is off: on a 20° arc with 0.3 mm noise and a prior 3 cm off it missed the centre by
+//! 3.8 mm, twice the batch fit's error; the linear algebraic (Kåsa) form is less efficient
+//! still on short arcs.) A sample is accepted only once the grasp point has moved `spacing` m from
 //! the last accepted one (closer samples are not independent: motion capture updates at
 //! 100 Hz; a robot at rest adds nothing), and never when it is not finite or lies beyond
 //! `outlier_sigma` standard deviations from the fit.
