@@ -907,6 +907,9 @@ class PivotStepper:
         mission: Mission parameters or a dict of overrides.
         flight: Flight parameters (default ``FlightParams.contact()``).
         box_model: The box the controller believes (default the true box).
+        believed_pivot_offset: As for :meth:`Sim.run_mission`, m.
+        squeeze_safety: As for :meth:`Sim.run_mission` (the plan's squeeze safety factor, for
+            re-planning on the estimate).
         substeps: Physics steps per :meth:`step` (>= 1).
         record: Record the state after every :meth:`step` (see :meth:`recording`).
 
@@ -925,6 +928,8 @@ class PivotStepper:
         mission: MissionParams | dict[str, Any] | None = None,
         flight: FlightParams | dict[str, Any] | None = None,
         box_model: BoxParams | None = None,
+        believed_pivot_offset: float = 0.0,
+        squeeze_safety: float | None = None,
         substeps: int = 10,
         record: bool = False,
     ) -> Self: ...

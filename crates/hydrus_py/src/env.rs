@@ -3,10 +3,9 @@
 
 use std::sync::{Mutex, MutexGuard};
 
-use hydrus_core::control::flight::FlightParams;
-use hydrus_core::control::mission::{MissionParams, Residual};
+use hydrus_core::control::mission::Residual;
 use hydrus_sim::env::{observation_layout, truth_layout};
-use hydrus_sim::{PivotEnv, PivotMission, step_batch as batch};
+use hydrus_sim::{PivotEnv, step_batch as batch};
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -14,9 +13,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
-use crate::params::{PyBoxParams, PyFlightParams, PyMissionParams, params_arg};
+use crate::params::PyBoxParams;
 use crate::planning::PyPivotPlan;
-use crate::sim::{PySim, disturbance_arg, trajectory_dict};
+use crate::sim::{PySim, disturbance_arg, mission_arg, trajectory_dict};
 
 /// The residual of one env step: `[dx, dz, dfx, dfz]` (m, m, N, N) and an optional set point
 /// `[x, y, z, yaw, q_1 … q_{n−1}]` (m, rad).
@@ -71,7 +70,7 @@ fn readout<'py>(
 #[pymethods]
 impl PyPivotStepper {
     #[new]
-    #[pyo3(signature = (robot, box_params, plan, q_grasp, sim = None, robot_pose = None, mission = None, flight = None, box_model = None, substeps = 10, record = false))]
+    #[pyo3(signature = (robot, box_params, plan, q_grasp, sim = None, robot_pose = None, mission = None, flight = None, box_model = None, believed_pivot_offset = 0.0, squeeze_safety = None, substeps = 10, record = false))]
     fn py_new(
         robot: &Bound<'_, PyAny>,
         box_params: PyRef<'_, PyBoxParams>,
@@ -82,6 +81,8 @@ impl PyPivotStepper {
         mission: Option<&Bound<'_, PyAny>>,
         flight: Option<&Bound<'_, PyAny>>,
         box_model: Option<PyRef<'_, PyBoxParams>>,
+        believed_pivot_offset: f64,
+        squeeze_safety: Option<f64>,
         substeps: i64,
         record: bool,
     ) -> PyResult<Self> {
@@ -92,11 +93,16 @@ impl PyPivotStepper {
         let world =
             PySim::py_new(Some(robot), Some(box_params), sim, Some(q_grasp), robot_pose, None)?
                 .into_world()?;
-        let n = world.model().n_links();
-        let mut m = PivotMission::new(&plan.inner, conv::vector(q_grasp, "q_grasp", n - 1)?);
-        m.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
-        m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
-        m.box_model = box_model.map(|b| b.inner.clone());
+        let m = mission_arg(
+            &world,
+            &plan,
+            q_grasp,
+            mission,
+            flight,
+            box_model,
+            believed_pivot_offset,
+            squeeze_safety,
+        )?;
         let env = PivotEnv::new(world, m, substeps, record).map_err(to_py)?;
         Ok(Self { inner: Mutex::new(env) })
     }

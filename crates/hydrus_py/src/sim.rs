@@ -7,7 +7,6 @@ use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
 use hydrus_core::control::reference::{Keyframe, Reference};
-use hydrus_core::planning::{PlanOptions, PlanSolver};
 use hydrus_sim::convert::xyzw;
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;
@@ -169,6 +168,30 @@ pub(crate) fn disturbance_arg(
     })
 }
 
+/// The keywords of `Sim.run_mission` (and `PivotStepper`) as the [`PivotMission`] for `world`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn mission_arg(
+    world: &SimWorld,
+    plan: &PyPivotPlan,
+    q_grasp: &Bound<'_, PyAny>,
+    mission: Option<&Bound<'_, PyAny>>,
+    flight: Option<&Bound<'_, PyAny>>,
+    box_model: Option<PyRef<'_, PyBoxParams>>,
+    believed_pivot_offset: f64,
+    squeeze_safety: Option<f64>,
+) -> PyResult<PivotMission> {
+    let n = world.model().n_links();
+    let mut m = PivotMission::new(&plan.inner, conv::vector(q_grasp, "q_grasp", n - 1)?);
+    m.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
+    m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
+    m.box_model = box_model.map(|b| b.inner.clone());
+    m.believed_pivot_offset = believed_pivot_offset;
+    if let Some(safety) = squeeze_safety {
+        m.set_replan_squeeze_safety(world, safety).map_err(to_py)?;
+    }
+    Ok(m)
+}
+
 /// The simulated world (see `_core.pyi`).
 #[pyclass(name = "Sim", module = "hydrus_pivot._core")]
 pub struct PySim {
@@ -320,23 +343,16 @@ impl PySim {
     ) -> PyResult<Bound<'py, PyDict>> {
         let every = record_every_arg(record_every)?;
         let mut world = self.world()?;
-        let n = world.model().n_links();
-        let mut m = PivotMission::new(&plan.inner, conv::vector(q_grasp, "q_grasp", n - 1)?);
-        m.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
-        m.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
-        m.box_model = box_model.map(|b| b.inner.clone());
-        m.believed_pivot_offset = believed_pivot_offset;
-        if let Some(safety) = squeeze_safety {
-            let belief = m.box_model.as_ref().or(world.box_params()).cloned();
-            if let Some(b) = belief {
-                let options = PlanOptions::new(world.model().params(), &b).map_err(to_py)?;
-                m.plan_options = Some(PlanOptions {
-                    squeeze_safety: safety,
-                    solver: PlanSolver::Exact,
-                    ..options
-                });
-            }
-        }
+        let m = mission_arg(
+            &world,
+            &plan,
+            q_grasp,
+            mission,
+            flight,
+            box_model,
+            believed_pivot_offset,
+            squeeze_safety,
+        )?;
         let w: &mut SimWorld = &mut world;
         let run = watched(py, progress, |p| m.fly_with(w, max_duration, every, p))?;
         let ctl = run.controller;

@@ -80,6 +80,29 @@ impl PivotMission {
         }
     }
 
+    /// Re-plans on the estimate with the squeeze safety factor `safety` (the one the mission's
+    /// plan was solved with) and the exact solver; the other options are
+    /// [`PlanOptions::new`] for the robot of `world` and the box the controller believes.
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] when `safety` is not finite and positive or `world` holds
+    /// no box.
+    pub fn set_replan_squeeze_safety(&mut self, world: &SimWorld, safety: f64) -> Result<()> {
+        if !(safety.is_finite() && safety > 0.0) {
+            return Err(HydrusError::invalid("squeeze_safety", safety, "must be finite and > 0"));
+        }
+        let Some(belief) = self.box_model.as_ref().or(world.box_params()) else {
+            return Err(HydrusError::invalid("box", "None", "the mission needs a box in the world"));
+        };
+        let options = PlanOptions {
+            squeeze_safety: safety,
+            solver: PlanSolver::Exact,
+            ..PlanOptions::new(world.model().params(), belief)?
+        };
+        self.plan_options = Some(options);
+        Ok(())
+    }
+
     /// The mission controller for `world`, which must hold a box and the robot at its grasp.
     ///
     /// The controller knows where it grasps (the true grasp point on the box) and believes the

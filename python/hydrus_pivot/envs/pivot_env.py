@@ -279,6 +279,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             mission=self.mission,
             flight=self.flight,
             box_model=episode.box_model,
+            squeeze_safety=self.squeeze_safety,
             substeps=self.substeps,
             record=self.render_mode == "rerun",
         )
