@@ -193,3 +193,35 @@ def test_a_wrong_box_model_shifts_the_estimate_but_the_box_still_ends_upright() 
     m = pivot.run(seed=0, box_model=longer, mission={"estimation": False}).metrics
     assert m["success"] and m["pivot_slip_m"] <= 0.01, m
     assert 0.8 <= m["max_theta_error_deg"] <= 2.5, m
+
+
+def test_saturation_is_judged_on_the_motor_thrust_not_the_ground_effect_gain(
+    default_run: RunResult,
+) -> None:
+    """The applied thrust may exceed thrust_max through the ground-effect gain alone; only a
+    motor at its limit is saturation."""
+    m0 = default_run.metrics
+    traj = {
+        **default_run.trajectories["mission"],
+        "phase_times": m0["phase_times_s"],
+        "abort_reason": m0["abort_reason"],
+        "final_phase": m0["final_phase"],
+        "replans": m0["replans"],
+    }
+    robot = _core.RobotParams.hydrus()
+    box = _core.BoxParams.paper()
+    flying = ~in_phases(traj["ctrl_phase"], "ground")
+    motor = traj["thrust"] / traj["ground_effect"]
+    # Scale every rotor so the largest motor thrust in flight sits 1 % below the limit, and a
+    # ground-effect gain of 1.05 lifts the applied thrust 4 % above it.
+    gain = np.full_like(motor, 1.05)
+    near = {
+        **traj,
+        "ground_effect": gain,
+        "thrust": motor * (0.99 * robot.thrust_max / motor[flying].max()) * gain,
+    }
+    m = pivot._metrics(near, robot, box, 1.0, 0)
+    assert m["max_thrust_n"] > robot.thrust_max
+    assert not m["saturated"]
+    at_limit = {**near, "thrust": motor * (robot.thrust_max / motor[flying].max()) * gain}
+    assert pivot._metrics(at_limit, robot, box, 1.0, 0)["saturated"]

@@ -10,11 +10,12 @@ Metrics: ``success`` (the mission completed, the box ends at ≥ 88°, the grasp
 ``final_box_angle_deg``, ``max_force_error_n`` / ``rms_force_error_n`` (|f̂ − f_d| while
 pivoting), ``max_theta_error_deg`` (estimated versus true box angle while pivoting),
 ``pivot_slip_m`` (travel of the pivot edge on the ground until the release), ``grasp_slip_m``
-(travel of the grasp point on the box), ``grasp_lost``, ``max_thrust_n``, ``min_thrust_n``
-(after the ground phase), ``saturated``, ``max_tilt_deg``, ``takeoff_drift_m`` /
-``release_drift_m`` (largest distance from the position target during take-off and hover / the
-release), ``phase_times_s``, ``sim_duration_s``, ``wall_time_s``, ``real_time_factor``, ``seed``
-and the inputs.
+(travel of the grasp point on the box), ``grasp_lost``, ``max_thrust_n``, ``min_thrust_n`` (the
+applied rotor thrust, ground effect included, after the ground phase), ``saturated`` (a rotor's
+motor thrust, before the ground-effect gain, at ``thrust_min`` or ``thrust_max``),
+``max_tilt_deg``, ``takeoff_drift_m`` / ``release_drift_m`` (largest distance from the position
+target during take-off and hover / the release), ``phase_times_s``, ``sim_duration_s``,
+``wall_time_s``, ``real_time_factor``, ``seed`` and the inputs.
 
 The pivot the controller ends with and what it estimated (docs/physics.md §8.7):
 ``estimated_pivot_m`` (x, z: the pivot edge of the last force plan, world, m; the believed one
@@ -304,6 +305,9 @@ def _metrics(
     moved = np.linalg.norm((in_box - in_box[0])[before_release], axis=1)
     grasp_slip = float(moved.max()) if moved.size else nan
     thrust = traj["thrust"][flying]
+    # The rotors' own thrust, before the ground-effect gain (which may lift the applied thrust
+    # above thrust_max near the ground while the motor is within its limits).
+    motor = thrust / traj["ground_effect"][flying]
     target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
     deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
 
@@ -338,7 +342,7 @@ def _metrics(
         "max_thrust_n": float(thrust.max()) if thrust.size else nan,
         "min_thrust_n": float(thrust.min()) if thrust.size else nan,
         "saturated": bool(
-            (thrust >= robot.thrust_max - 1e-9).any() or (thrust <= robot.thrust_min + 1e-9).any()
+            (motor >= robot.thrust_max - 1e-9).any() or (motor <= robot.thrust_min + 1e-9).any()
         ),
         "max_tilt_deg": max_tilt_deg(traj),
         "estimated_pivot_m": est_pivot,
