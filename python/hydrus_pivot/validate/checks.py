@@ -367,39 +367,24 @@ def check_pivot_statics(s: Setup, quick: bool) -> Check:
         grasp = lever * e_r
         moment = functools.partial(_moment, com=com, grasp=grasp, weight=mg)
 
+        components = [
+            ("holding force f_R,x", "hold", 0),
+            ("holding force f_R,z", "hold", 1),
+            ("ground friction f_e,x", "ground", 0),
+            ("ground normal f_e,z", "ground", 1),
+        ]
         rows += [
             Row(
-                f"θ = {deg}°: holding force f_R,x",
+                f"θ = {deg}°: {label}",
                 "N",
-                float(st.hold[0]),
-                _val(mjr, lambda h: float(h.hold[0])),
-                float(ours.hold[0]),
+                float(getattr(st, field)[i]),
+                None if mjr is None else float(getattr(mjr, field)[i]),
+                float(getattr(ours, field)[i]),
                 tol_f,
-            ),
-            Row(
-                f"θ = {deg}°: holding force f_R,z",
-                "N",
-                float(st.hold[1]),
-                _val(mjr, lambda h: float(h.hold[1])),
-                float(ours.hold[1]),
-                tol_f,
-            ),
-            Row(
-                f"θ = {deg}°: ground friction f_e,x",
-                "N",
-                float(st.ground[0]),
-                _val(mjr, lambda h: float(h.ground[0])),
-                float(ours.ground[0]),
-                tol_f,
-            ),
-            Row(
-                f"θ = {deg}°: ground normal f_e,z",
-                "N",
-                float(st.ground[1]),
-                _val(mjr, lambda h: float(h.ground[1])),
-                float(ours.ground[1]),
-                tol_f,
-            ),
+            )
+            for label, field, i in components
+        ]
+        rows += [
             Row(
                 f"θ = {deg}°: moment about the contact point",
                 "N·m",
