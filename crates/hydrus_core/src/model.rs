@@ -316,7 +316,7 @@ impl RobotModel {
     }
 
     /// Like [`RobotModel::at`] but writes into `out`, reusing its buffers (no heap allocation
-    /// once `out` has held a configuration of this robot, except the n > 4 authority LP).
+    /// once `out` has held a configuration of this robot with at most 8 links).
     pub fn evaluate_into(
         &self,
         q: &[f64],

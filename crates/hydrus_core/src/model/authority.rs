@@ -1,6 +1,8 @@
 //! Control authority mt(q) (Sec. IV-B) and the lab's fc_t_min / fc_rp_min metrics.
 
+#[cfg(test)]
 use clarabel::algebra::CscMatrix;
+#[cfg(test)]
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
 };
@@ -11,8 +13,10 @@ use nalgebra::{Matrix3, Matrix4, Vector4};
 /// unchanged) stays inside `[fmin, fmax]` for both signs.
 ///
 /// n = 4: closed form with the columns of Q⁻¹. n = 3: roll and pitch only (yaw is 0). n > 4:
-/// per axis and sign a small LP `max s : Q u = ±s e_k, fmin ≤ f + u ≤ fmax` (Clarabel), and the
-/// smaller of the two signs.
+/// per axis and sign the LP `max s : Q u = ±s e_k, fmin ≤ f + u ≤ fmax`, the smaller of the two
+/// signs, solved exactly by [`zonotope_ray`] (the LP's optimum is where the ray ±s e_k leaves
+/// the zonotope of reachable wrench changes; a Clarabel LP gives the same to its tolerance, see
+/// the tests).
 pub(crate) fn control_authority(
     cols: &[Vector4<f64>],
     f: &[f64],
@@ -46,18 +50,70 @@ pub(crate) fn control_authority(
             out
         }
         _ => {
-            let mut out = [0.0; 3];
-            for (k, o) in out.iter_mut().enumerate() {
-                let plus = authority_lp(cols, f, fmin, fmax, k, 1.0);
-                let minus = authority_lp(cols, f, fmin, fmax, k, -1.0);
-                *o = plus.min(minus);
-            }
-            out
+            let lo: smallvec::SmallVec<[f64; 8]> =
+                (0..cols.len()).map(|i| -(f[i] - fmin).max(0.0)).collect();
+            let hi: smallvec::SmallVec<[f64; 8]> =
+                (0..cols.len()).map(|i| (fmax - f[i]).max(0.0)).collect();
+            zonotope_ray(cols, &lo, &hi)
         }
     }
 }
 
-/// `max s  s.t.  Q u − sign·s e_k = 0,  fmin − f ≤ u ≤ fmax − f,  s ≥ 0` with Clarabel.
+/// For each axis k of roll, pitch, yaw: the largest s ≥ 0 with both `+s e_k` and `−s e_k` in
+/// the zonotope `Z = {Q u : lo ≤ u ≤ hi}` (4-D, generators the columns of Q; `lo ≤ 0 ≤ hi`).
+///
+/// Every facet of Z is orthogonal to three linearly independent generators, so Z is the
+/// intersection of the half-spaces `v·x ≤ h(v)` over the normals `v` of all independent
+/// triples (and their negatives), with the support `h(v) = Σ_i max(lo_i v·q_i, hi_i v·q_i)`.
+/// A normal that is not a facet's still bounds Z, so the ray leaves Z at
+/// `min over v with v_k > 0 of h(v) / v_k`, exact. n generators give C(n, 3) normals (20 for
+/// n = 6, 56 for n = 8): microseconds, against ~0.1 ms for an interior-point LP. A Q of rank
+/// below 3 bounds nothing and gives 0 (the allocation is singular there anyway).
+pub(crate) fn zonotope_ray(cols: &[Vector4<f64>], lo: &[f64], hi: &[f64]) -> [f64; 3] {
+    let n = cols.len();
+    let scale = cols.iter().map(|c| c.norm()).fold(0.0, f64::max).max(1e-300);
+    let mut best = [f64::INFINITY; 3];
+    for a in 0..n {
+        for b in a + 1..n {
+            for c in b + 1..n {
+                let v = cross4(&cols[a], &cols[b], &cols[c]);
+                if v.norm() <= 1e-12 * scale.powi(3) {
+                    continue;
+                }
+                let (mut hp, mut hm) = (0.0, 0.0);
+                for i in 0..n {
+                    let d = v.dot(&cols[i]);
+                    hp += (lo[i] * d).max(hi[i] * d);
+                    hm += (-lo[i] * d).max(-hi[i] * d);
+                }
+                for (k, bk) in best.iter_mut().enumerate() {
+                    let vk = v[k];
+                    if vk.abs() <= 1e-12 * v.norm() {
+                        continue;
+                    }
+                    // The ray +s e_k is bounded by the normal with a positive k-th component,
+                    // the ray −s e_k by the one with a negative k-th component.
+                    let (up, down) = if vk > 0.0 { (hp, hm) } else { (hm, hp) };
+                    *bk = bk.min(up / vk.abs()).min(down / vk.abs());
+                }
+            }
+        }
+    }
+    best.map(|s| if s.is_finite() { s.max(0.0) } else { 0.0 })
+}
+
+/// The generalised cross product in R⁴: the vector orthogonal to `a`, `b`, `c` whose components
+/// are the signed 3×3 minors (zero when they are linearly dependent).
+fn cross4(a: &Vector4<f64>, b: &Vector4<f64>, c: &Vector4<f64>) -> Vector4<f64> {
+    let m = |i: usize, j: usize, k: usize| {
+        Matrix3::new(a[i], a[j], a[k], b[i], b[j], b[k], c[i], c[j], c[k]).determinant()
+    };
+    Vector4::new(m(1, 2, 3), -m(0, 2, 3), m(0, 1, 3), -m(0, 1, 2))
+}
+
+/// `max s  s.t.  Q u − sign·s e_k = 0,  fmin − f ≤ u ≤ fmax − f,  s ≥ 0` with Clarabel (the
+/// independent check of [`zonotope_ray`]).
+#[cfg(test)]
 fn authority_lp(
     cols: &[Vector4<f64>],
     f: &[f64],
@@ -164,4 +220,42 @@ pub(crate) fn fc_rp_min(cols: &[Vector4<f64>], fmax: f64) -> f64 {
         best = best.min(d);
     }
     if best.is_finite() { best } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact zonotope ray equals the Clarabel LP for 6 and 8 rotors in random layouts, with
+    /// hover thrusts inside and at the limits.
+    #[test]
+    fn zonotope_ray_equals_the_lp() {
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [5usize, 6, 8] {
+            for _ in 0..40 {
+                let cols: Vec<Vector4<f64>> = (0..n)
+                    .map(|i| {
+                        let s = if i % 2 == 0 { -0.0172 } else { 0.0172 };
+                        Vector4::new(rnd() - 0.5, rnd() - 0.5, s, 1.0)
+                    })
+                    .collect();
+                let f: Vec<f64> =
+                    (0..n).map(|i| if i == 0 { 20.0 } else { 1.0 + 19.0 * rnd() }).collect();
+                let fast = control_authority(&cols, &f, 1.0, 20.0);
+                for k in 0..3 {
+                    let lp = authority_lp(&cols, &f, 1.0, 20.0, k, 1.0)
+                        .min(authority_lp(&cols, &f, 1.0, 20.0, k, -1.0));
+                    assert!(
+                        (fast[k] - lp).abs() <= 1e-6 * (1.0 + lp),
+                        "n {n} axis {k}: {} vs {lp}",
+                        fast[k]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -48,10 +48,20 @@
 //! above the effort limit (and `no contact solution` for grid points without a root).
 //!
 //! **Cost.** Each candidate is two or more [`RobotModel::evaluate_into`] calls, run in parallel
-//! (rayon `map_init`, one reused configuration per worker). For the quad the default symmetric
-//! search (722 candidates) takes a few ms, the asymmetric one (~2.5·10⁵) under a second; for
-//! n > 4 the model's authority is an LP per configuration (Clarabel, ~0.1 ms), so sweeps of the
-//! hexa are much slower.
+//! (rayon `map_init`, one reused configuration per worker); a candidate stops at the first load
+//! step it fails (the step reported). For the quad the default symmetric search (722
+//! candidates) takes a few ms, the asymmetric one (~2.5·10⁵) under a second.
+//!
+//! **Methods** ([`GraspMethod`]). The full grid grows as (180°/resolution)^d with d free
+//! parameters (d = 1 for the symmetric quad, 2 for the hexa, 3 for the octa), so beyond d = 1 (and
+//! n > 4) the default is the scalable search of [`search`]: the same candidates and score on a
+//! coarse sub-grid of the same lattice (every 5°, coarser while it has more than
+//! [`search::COARSE_POINTS`] points), then a pattern search from the best few coarse points with
+//! the step halved down to the lattice resolution. Every candidate it evaluates is one the grid
+//! would evaluate (a lattice point with D = 0 solved exactly), so its answer is a grid candidate;
+//! it is the grid's optimum whenever the optimum's basin holds a seed. Before anything runs the
+//! cost is estimated (points × the measured time per point on a sample) and a search that would
+//! take longer than `max_seconds` (60 s) is refused with the estimate in the error.
 //!
 //! **Score** (smaller is better), each term dimensionless:
 //!
@@ -67,10 +77,11 @@
 
 mod geometry;
 mod placement;
+pub mod search;
 
 pub use geometry::{
-    BoxStrip, box_strip, dependent_arms, point_segment_distance, roots_bisect, separation,
-    solve_single_joint, sphere_centres,
+    BoxStrip, box_footprint, box_strip, dependent_arms, point_segment_distance, roots_bisect,
+    separation, solve_single_joint, sphere_centres,
 };
 pub use placement::{grasp_placement, grasp_yaw};
 
@@ -85,6 +96,7 @@ use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_
 use crate::model::{Configuration, Infeasibility, JointStatics, RobotModel, rot_z};
 use crate::params::{BoxParams, Params};
 use crate::planning::PivotPlan;
+use std::time::Instant;
 
 /// Weights λ of the score J (dimensionless, ≥ 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,6 +126,46 @@ pub enum AuthorityCombine {
     Min,
 }
 
+/// How [`optimize_grasp`] searches the candidate family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspMethod {
+    /// The full grid for n ≤ 4 or at most one free parameter, else the scalable search.
+    Auto,
+    /// Every point of the grid (exhaustive).
+    Grid,
+    /// Coarse sub-grid, then pattern search down to the resolution ([`search`]).
+    Search,
+}
+
+impl GraspMethod {
+    /// The method actually used for `n_links` links and `free` gridded parameters.
+    pub fn resolve(self, n_links: usize, free: usize) -> Self {
+        match self {
+            Self::Auto if n_links <= 4 || free <= 1 => Self::Grid,
+            Self::Auto => Self::Search,
+            other => other,
+        }
+    }
+
+    /// `auto`, `grid` or `search`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Grid => "grid",
+            Self::Search => "search",
+        }
+    }
+}
+
+/// What the grasp must do with the box, which sets the region the robot must keep clear of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspTask {
+    /// Turn it about the pivot edge from 0° to 90°: the strip it sweeps ([`box_strip`]).
+    Pivot,
+    /// Lift it lying flat: its footprint at θ = 0 ([`box_footprint`]).
+    Lift,
+}
+
 /// Options of [`optimize_grasp`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspOptions {
@@ -132,6 +184,13 @@ pub struct GraspOptions {
     /// Reference configuration of the authority scales (default 2π/n per joint, clamped to
     /// the joint limits), rad.
     pub reference_q: Option<Vec<f64>>,
+    /// How the family is searched (default [`GraspMethod::Auto`]).
+    pub method: GraspMethod,
+    /// What the grasp does with the box (default [`GraspTask::Pivot`]).
+    pub task: GraspTask,
+    /// Largest estimated run time accepted, s (> 0; default 60): a longer search is refused
+    /// before it runs.
+    pub max_seconds: f64,
 }
 
 impl Default for GraspOptions {
@@ -144,6 +203,9 @@ impl Default for GraspOptions {
             beam_radius: 0.02,
             authority_combine: AuthorityCombine::Mean,
             reference_q: None,
+            method: GraspMethod::Auto,
+            task: GraspTask::Pivot,
+            max_seconds: 60.0,
         }
     }
 }
@@ -350,6 +412,8 @@ pub struct GraspResult {
     pub target_separation: f64,
     /// The loads the candidates were scored with.
     pub loads: Vec<GraspLoad>,
+    /// The method used ([`GraspMethod::Grid`] or [`GraspMethod::Search`]).
+    pub method: GraspMethod,
 }
 
 impl GraspResult {
@@ -673,8 +737,10 @@ impl Ctx<'_> {
                 Some(prev) if prev.score >= row.score || row.score.is_nan() => prev,
                 Some(_) => row,
             });
-            if geometric.is_some() {
-                break; // every step fails for the same geometric reason
+            if geometric.is_some() || reported.as_ref().is_some_and(|r| r.reason.is_some()) {
+                // Every step fails for the same geometric reason, or this step failed: it is
+                // the one reported whatever the later steps give.
+                break;
             }
         }
         Ok(reported.expect("at least one load"))
@@ -760,6 +826,7 @@ fn validate(
         ));
     }
     check_non_negative("beam_radius", opts.beam_radius)?;
+    check_positive("max_seconds", opts.max_seconds)?;
     if let Some(q) = &opts.reference_q {
         model.check_q(q).map_err(|_| {
             HydrusError::invalid(
@@ -795,8 +862,8 @@ pub fn optimize_grasp(
     optimize_grasp_with(model, b, loads, opts, &Progress::new())
 }
 
-/// [`optimize_grasp`] reporting its progress (grid points solved, then candidates scored) to
-/// `progress` and stopping with [`HydrusError::Interrupted`] once it is cancelled.
+/// [`optimize_grasp`] reporting its progress (grid points evaluated) to `progress` and
+/// stopping with [`HydrusError::Interrupted`] once it is cancelled.
 pub fn optimize_grasp_with(
     model: &RobotModel,
     b: &BoxParams,
@@ -804,28 +871,62 @@ pub fn optimize_grasp_with(
     opts: &GraspOptions,
     progress: &Progress,
 ) -> Result<GraspResult> {
+    match grasp_outcome(model, b, loads, opts, progress)? {
+        GraspOutcome::Found(r) => Ok(*r),
+        GraspOutcome::NoneFeasible { message, .. } => Err(HydrusError::Infeasible(message)),
+    }
+}
+
+/// What [`grasp_outcome`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GraspOutcome {
+    /// At least one feasible candidate: the result of [`optimize_grasp`].
+    Found(Box<GraspResult>),
+    /// None is feasible: every candidate with its reason, and the message of the error
+    /// [`optimize_grasp`] returns (the count per reason).
+    NoneFeasible {
+        /// Every candidate evaluated.
+        candidates: GraspCandidates,
+        /// The infeasibility message.
+        message: String,
+    },
+}
+
+/// [`optimize_grasp_with`], but a search without a feasible candidate returns its candidates
+/// (to see which constraint binds) instead of an error.
+pub fn grasp_outcome(
+    model: &RobotModel,
+    b: &BoxParams,
+    loads: &[GraspLoad],
+    opts: &GraspOptions,
+    progress: &Progress,
+) -> Result<GraspOutcome> {
     validate(model, b, loads, opts)?;
     let p = model.params();
     let ee = p.end_effector.as_ref().expect("validated");
     let n = model.n_links();
     let nj = n - 1;
-    let strip = box_strip(b, -ee.height)?;
+    let strip = match opts.task {
+        GraspTask::Pivot => box_strip(b, -ee.height)?,
+        GraspTask::Lift => box_footprint(b, -ee.height)?,
+    };
     let scales = reference_scales(model, opts.reference_q.as_deref())?;
     let target = b.width + 2.0 * ee.sphere_radius;
 
-    // The free-joint grid.
+    // The free-joint grid (the lattice of the search).
     let layout = Layout::new(nj, opts.symmetric);
     let axis = grid_axis(p.joint_min, p.joint_max, opts.resolution_deg.to_radians());
     let grid_values: Vec<Vec<f64>> = layout.free.iter().map(|_| axis.clone()).collect();
+    let method = opts.method.resolve(n, layout.free.len());
     let points = grid_values.iter().try_fold(1usize, |acc, v| acc.checked_mul(v.len()));
     let points = match points {
-        Some(k) if k <= MAX_GRID_POINTS => k,
+        Some(k) if k <= MAX_GRID_POINTS || method == GraspMethod::Search => k,
         _ => {
             return Err(HydrusError::invalid(
                 "resolution_deg",
                 opts.resolution_deg,
                 format!(
-                    "gives {}^{} grid points over {} free joints (limit {MAX_GRID_POINTS}); use a coarser grid",
+                    "gives {}^{} grid points over {} free joints (limit {MAX_GRID_POINTS}); use a coarser grid or method \"search\"",
                     axis.len(),
                     layout.free.len(),
                     layout.free.len()
@@ -833,100 +934,61 @@ pub fn optimize_grasp_with(
             ));
         }
     };
-    let values_of = |k: usize, out: &mut SmallVec<[f64; 8]>| {
-        out.clear();
-        let mut rest = k;
-        let mut tmp: SmallVec<[f64; 8]> = SmallVec::new();
-        for v in grid_values.iter().rev() {
-            tmp.push(v[rest % v.len()]);
-            rest /= v.len();
-        }
-        out.extend(tmp.into_iter().rev());
-    };
-    progress.expect(points as u64);
-    let solutions: Vec<(usize, SmallVec<[f64; 16]>, usize, f64)> = (0..points)
-        .into_par_iter()
-        .map(|k| {
-            if progress.is_cancelled() {
-                return (k, SmallVec::new(), 0, 0.0);
+    let ctx = Ctx { model, strip, loads, scales: &scales, opts };
+    let space = Space { layout: &layout, grid_values: &grid_values, target, ctx: &ctx };
+    let evals = match method {
+        GraspMethod::Search => search::search(&space, progress)?,
+        _ => {
+            let all: Vec<usize> = (0..points).collect();
+            let sample = space.sample(&all);
+            let t0 = Instant::now();
+            let first = space.evaluate(&sample, progress)?;
+            let per_point = t0.elapsed().as_secs_f64() / sample.len().max(1) as f64;
+            space.refuse_beyond(points, per_point, "grid")?;
+            let mut done: std::collections::HashMap<usize, PointEval> =
+                first.into_iter().map(|e| (e.point, e)).collect();
+            let rest: Vec<usize> = all.into_iter().filter(|k| !done.contains_key(k)).collect();
+            for e in space.evaluate(&rest, progress)? {
+                done.insert(e.point, e);
             }
-            let mut vals = SmallVec::new();
-            values_of(k, &mut vals);
-            let (qs, count, reach) = contact_solutions(model, &layout, &vals, target);
-            progress.advance(1);
-            (k, qs, count, reach)
-        })
-        .collect();
-    progress.check()?;
-    let reach = solutions.iter().map(|s| s.3).fold(0.0, f64::max);
-    if solutions.iter().all(|s| s.2 == 0) {
+            let mut v: Vec<PointEval> = done.into_values().collect();
+            v.sort_by_key(|e| e.point);
+            v
+        }
+    };
+    if evals.iter().all(|e| !e.has_root) {
+        let reach = evals.iter().map(|e| e.reach).fold(0.0, f64::max);
         return Err(HydrusError::Infeasible(format!(
             "no configuration reaches the box width: the spheres must be w + 2r = {target:.4} m apart, \
              the largest sphere distance on the grid is {reach:.4} m"
         )));
     }
 
-    // Flatten into candidate rows.
-    let mut q_all = Vec::new();
-    let mut grid_point = Vec::new();
-    let mut has_root = Vec::new();
-    for (k, qs, count, _) in &solutions {
-        if *count == 0 {
-            let mut q: SmallVec<[f64; 8]> = SmallVec::from_elem(0.0, nj);
-            let mut vals = SmallVec::new();
-            values_of(*k, &mut vals);
-            layout.fill(&vals, &mut q);
-            layout.set_dep(f64::NAN, &mut q);
-            q_all.extend_from_slice(&q);
-            grid_point.push(*k);
-            has_root.push(false);
-        } else {
-            q_all.extend_from_slice(qs);
-            grid_point.extend(std::iter::repeat_n(*k, *count));
-            has_root.extend(std::iter::repeat_n(true, *count));
+    // Flatten into candidate rows (grid points in increasing order, roots in root order).
+    let mut c = GraspCandidates { n_joints: nj, ..Default::default() };
+    for e in evals {
+        for (i, row) in e.rows.into_iter().enumerate() {
+            let q = &e.q[i * nj..(i + 1) * nj];
+            c.separation_error.push(if e.has_root {
+                (separation(model, q) - target).abs()
+            } else {
+                f64::NAN
+            });
+            c.q.extend_from_slice(q);
+            c.grid_point.push(e.point);
+            c.score.push(row.score);
+            c.terms.push(row.terms);
+            c.thrust_variance.push(row.var);
+            c.authority.push(row.authority);
+            c.torque_sum.push(row.tsum);
+            c.torque_variance.push(row.tvar);
+            c.hover_thrust.extend_from_slice(&row.thrust);
+            c.joint_torque.extend_from_slice(&row.torque);
+            c.cog_offset.push(row.cog_offset);
+            c.load_index.push(row.load);
+            c.reason.push(row.reason);
         }
     }
-    drop(solutions);
-
-    let ctx = Ctx { model, strip, loads, scales: &scales, opts };
-    progress.expect(has_root.len() as u64);
-    let rows: Vec<Row> = q_all
-        .par_chunks(nj)
-        .zip(has_root.par_iter())
-        .map_init(Scratch::default, |s, (q, ok)| {
-            progress.check()?;
-            let row = if *ok {
-                ctx.evaluate(q, s)
-            } else {
-                Ok(Row::empty(n, Some(GraspReason::NoContactSolution)))
-            };
-            progress.advance(1);
-            row
-        })
-        .collect::<Result<_>>()?;
-
-    let mut c = GraspCandidates { n_joints: nj, ..Default::default() };
-    for (i, row) in rows.into_iter().enumerate() {
-        let q = &q_all[i * nj..(i + 1) * nj];
-        c.separation_error.push(if has_root[i] {
-            (separation(model, q) - target).abs()
-        } else {
-            f64::NAN
-        });
-        c.score.push(row.score);
-        c.terms.push(row.terms);
-        c.thrust_variance.push(row.var);
-        c.authority.push(row.authority);
-        c.torque_sum.push(row.tsum);
-        c.torque_variance.push(row.tvar);
-        c.hover_thrust.extend_from_slice(&row.thrust);
-        c.joint_torque.extend_from_slice(&row.torque);
-        c.cog_offset.push(row.cog_offset);
-        c.load_index.push(row.load);
-        c.reason.push(row.reason);
-    }
-    c.q = q_all;
-    c.grid_point = grid_point;
 
     let best = (0..c.len())
         .filter(|&k| c.reason[k].is_none())
@@ -938,15 +1000,16 @@ pub fn optimize_grasp_with(
             .filter_map(|(r, k)| r.map(|r| (r, k)))
             .map(|(r, k)| format!("{k} {r}"))
             .collect();
-        return Err(HydrusError::Infeasible(format!(
+        let message = format!(
             "no feasible grasp configuration for the box ({} kg, {} m wide) among {} candidates: {}",
             b.mass,
             b.width,
             c.len(),
             counts.join(", ")
-        )));
+        );
+        return Ok(GraspOutcome::NoneFeasible { candidates: c, message });
     };
-    Ok(GraspResult {
+    Ok(GraspOutcome::Found(Box::new(GraspResult {
         best,
         candidates: c,
         scales,
@@ -956,8 +1019,173 @@ pub fn optimize_grasp_with(
         grid_values,
         target_separation: target,
         loads: loads.to_vec(),
+        method,
+    })))
+}
+
+/// The one candidate `q` under `loads` with the checks and score of [`optimize_grasp`] (a
+/// one-row [`GraspCandidates`]; `grid_point` 0). `q` need not satisfy D = 0: its residual is
+/// reported in `separation_error`.
+///
+/// Errors: [`HydrusError::InvalidParams`] for the inputs [`optimize_grasp`] refuses or a `q` of
+/// the wrong length or not finite.
+pub fn evaluate_grasp(
+    model: &RobotModel,
+    b: &BoxParams,
+    q: &[f64],
+    loads: &[GraspLoad],
+    opts: &GraspOptions,
+) -> Result<GraspCandidates> {
+    validate(model, b, loads, opts)?;
+    model.check_q(q)?;
+    let ee = model.params().end_effector.as_ref().expect("validated");
+    let strip = match opts.task {
+        GraspTask::Pivot => box_strip(b, -ee.height)?,
+        GraspTask::Lift => box_footprint(b, -ee.height)?,
+    };
+    let scales = reference_scales(model, opts.reference_q.as_deref())?;
+    let ctx = Ctx { model, strip, loads, scales: &scales, opts };
+    let row = ctx.evaluate(q, &mut Scratch::default())?;
+    let target = b.width + 2.0 * ee.sphere_radius;
+    Ok(GraspCandidates {
+        n_joints: q.len(),
+        q: q.to_vec(),
+        grid_point: vec![0],
+        separation_error: vec![(separation(model, q) - target).abs()],
+        score: vec![row.score],
+        terms: vec![row.terms],
+        thrust_variance: vec![row.var],
+        authority: vec![row.authority],
+        torque_sum: vec![row.tsum],
+        torque_variance: vec![row.tvar],
+        hover_thrust: row.thrust.to_vec(),
+        joint_torque: row.torque.to_vec(),
+        cog_offset: vec![row.cog_offset],
+        load_index: vec![row.load],
+        reason: vec![row.reason],
     })
 }
+
+/// One grid point evaluated: its candidates (one per root of D = 0, or one `no contact
+/// solution` row with NaN in the dependent joint).
+#[derive(Debug, Clone)]
+struct PointEval {
+    /// Flat index on the free-joint grid.
+    point: usize,
+    /// Joint vectors, one per row, rad.
+    q: SmallVec<[f64; 16]>,
+    /// Whether D = 0 has a root here.
+    has_root: bool,
+    /// Largest sphere distance seen at this point, m.
+    reach: f64,
+    rows: SmallVec<[Row; 2]>,
+}
+
+impl PointEval {
+    /// The best feasible score at this point (+∞ without a feasible row).
+    fn best_score(&self) -> f64 {
+        self.rows
+            .iter()
+            .filter(|r| r.reason.is_none())
+            .map(|r| r.score)
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The grid and everything needed to evaluate its points.
+struct Space<'a> {
+    layout: &'a Layout,
+    grid_values: &'a [Vec<f64>],
+    target: f64,
+    ctx: &'a Ctx<'a>,
+}
+
+impl Space<'_> {
+    /// Free-parameter values of flat grid point `k` (row-major over `grid_values`).
+    fn values_of(&self, k: usize, out: &mut SmallVec<[f64; 8]>) {
+        out.clear();
+        let mut rest = k;
+        let mut tmp: SmallVec<[f64; 8]> = SmallVec::new();
+        for v in self.grid_values.iter().rev() {
+            tmp.push(v[rest % v.len()]);
+            rest /= v.len();
+        }
+        out.extend(tmp.into_iter().rev());
+    }
+
+    /// Evaluates `points` in parallel (results in the same order), one progress unit each.
+    fn evaluate(&self, points: &[usize], progress: &Progress) -> Result<Vec<PointEval>> {
+        let nj = self.layout.nj;
+        let n = nj + 1;
+        progress.expect(points.len() as u64);
+        points
+            .par_iter()
+            .map_init(Scratch::default, |s, &k| {
+                progress.check()?;
+                let mut vals = SmallVec::new();
+                self.values_of(k, &mut vals);
+                let model = self.ctx.model;
+                let (qs, count, reach) = contact_solutions(model, self.layout, &vals, self.target);
+                let e = if count == 0 {
+                    let mut q: SmallVec<[f64; 16]> = SmallVec::from_elem(0.0, nj);
+                    self.layout.fill(&vals, &mut q);
+                    self.layout.set_dep(f64::NAN, &mut q);
+                    let row = Row::empty(n, Some(GraspReason::NoContactSolution));
+                    PointEval {
+                        point: k,
+                        q,
+                        has_root: false,
+                        reach,
+                        rows: smallvec::smallvec![row],
+                    }
+                } else {
+                    let rows = qs
+                        .chunks(nj)
+                        .map(|q| self.ctx.evaluate(q, s))
+                        .collect::<Result<SmallVec<[Row; 2]>>>()?;
+                    PointEval { point: k, q: qs, has_root: true, reach, rows }
+                };
+                progress.advance(1);
+                Ok(e)
+            })
+            .collect()
+    }
+
+    /// Up to [`COST_SAMPLE`] points spread evenly over `points` (all of them if fewer).
+    fn sample(&self, points: &[usize]) -> Vec<usize> {
+        let m = points.len().min(COST_SAMPLE);
+        let mut v: Vec<usize> = (0..m).map(|i| points[i * points.len() / m]).collect();
+        v.dedup();
+        v
+    }
+
+    /// Refuses a search of `points` grid points at `per_point` s each (wall time, all threads)
+    /// when its estimate exceeds `max_seconds`.
+    fn refuse_beyond(&self, points: usize, per_point: f64, what: &str) -> Result<()> {
+        let estimate = points as f64 * per_point;
+        let opts = self.ctx.opts;
+        if estimate > opts.max_seconds {
+            return Err(HydrusError::invalid(
+                "resolution_deg",
+                opts.resolution_deg,
+                format!(
+                    "the {what} search would take about {estimate:.0} s ({points} grid points at \
+                     {:.3} ms each on {} threads, measured on a sample; {} load steps each), over \
+                     max_seconds = {} s: use method \"search\", a coarser resolution_deg, \
+                     load_case \"worst\" (fewer load steps) or a larger max_seconds",
+                    per_point * 1e3,
+                    rayon::current_num_threads(),
+                    self.ctx.loads.len(),
+                    opts.max_seconds
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Points timed before a search runs, to estimate its cost.
+const COST_SAMPLE: usize = 24;
 
 #[cfg(test)]
 mod tests {

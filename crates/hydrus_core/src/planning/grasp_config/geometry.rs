@@ -123,6 +123,23 @@ pub fn box_strip(b: &BoxParams, link_height: f64) -> Result<Option<BoxStrip>> {
     }))
 }
 
+/// The box's footprint in the link plane lying flat (θ = 0 only, no sweep): the strip a lift
+/// needs to keep clear, in the same grasp frame as [`box_strip`]; `None` when the link plane
+/// passes above or below the box.
+pub fn box_footprint(b: &BoxParams, link_height: f64) -> Result<Option<BoxStrip>> {
+    b.validate()?;
+    if !link_height.is_finite() {
+        return Err(HydrusError::invalid("link_height", link_height, "must be finite"));
+    }
+    Ok(section(b, link_height, 0.0).map(|(x_near, x_far)| BoxStrip {
+        x_near,
+        x_far,
+        half_width: b.width / 2.0,
+        link_height,
+        theta_far: 0.0,
+    }))
+}
+
 impl BoxStrip {
     /// Distance from point `p` (grasp frame) to the strip, m (0 inside).
     pub fn point_distance(&self, p: Vector2<f64>) -> f64 {
