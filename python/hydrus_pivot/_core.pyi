@@ -360,8 +360,14 @@ def optimize_grasp(
     authority_combine: str,
     reference_q: ArrayLike | None = None,
     progress: Callable[[int, int], object] | None = None,
+    method: str | None = None,
+    max_seconds: float = 60.0,
 ) -> dict[str, Any]:
     """The grasp optimizer as a dict of arrays; use :func:`hydrus_pivot.optimize_grasp`.
+
+    ``method`` is ``"auto"`` (None), ``"grid"`` or ``"search"``; the dict's ``method`` is the
+    one used. A search estimated to take longer than ``max_seconds`` s is refused
+    (``InvalidParamsError`` naming ``resolution_deg``, with the estimate).
 
     Args:
         model: The robot model (with end effectors).
@@ -384,6 +390,43 @@ def optimize_grasp(
         InvalidParamsError: Naming the field for a bad input.
         InfeasibleError: With the count per reason when no candidate is feasible.
     """
+
+def capability(
+    model: RobotModel,
+    box_params: BoxParams,
+    squeeze_safety: float = 3.0,
+    resolution_deg: float = 0.5,
+    thrust_margin: float = 1.0,
+    method: str | None = None,
+    mass_tolerance: float = 0.01,
+    progress: Callable[[int, int], object] | None = None,
+) -> dict[str, Any]:
+    """Lift and pivot mass limits of one box shape; use :func:`hydrus_pivot.capability.limits`.
+
+    Returns ``{"lift": limit, "pivot": limit, "ratio": float}``, each limit a dict with
+    ``mass`` kg, ``next_mass`` kg (the first infeasible mass), ``binding`` (str), ``q`` rad (or
+    None) and ``checks`` (every mass checked: ``mass``, ``violation``, ``q``, ``counts``,
+    ``message``). Releases the GIL while running.
+    """
+
+def lift_check(
+    model: RobotModel,
+    box_params: BoxParams,
+    squeeze_safety: float = 3.0,
+    thrust_margin: float = 1.0,
+    progress: Callable[[int, int], object] | None = None,
+) -> dict[str, Any]:
+    """Whether the box can be lifted at its mass: ``mass``, ``violation`` (None or the
+    binding reason), ``q`` rad (None when infeasible), ``counts``, ``message``."""
+
+def lift_statics(
+    model: RobotModel,
+    box_params: BoxParams,
+    q: ArrayLike,
+    squeeze_safety: float = 3.0,
+    thrust_margin: float = 1.0,
+) -> dict[str, Any]:
+    """The statics of one lift; use :func:`hydrus_pivot.capability.lift_statics`."""
 
 def grasp_placement(
     model: RobotModel, q: ArrayLike, box: BoxParams, theta: float = 0.0

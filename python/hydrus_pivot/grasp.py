@@ -13,6 +13,13 @@ with s_var = ((thrust_max − thrust_min)/2)², s_sum = (n − 1) effort², s_τ
 the mean (or min) over roll, pitch and yaw of the authority divided by its value at the
 reference configuration (2π/n per joint, unloaded). Smaller is better. Forces in newtons,
 torques in N·m, angles in radians unless the name ends in ``_deg``.
+
+The full grid grows as (180°/resolution)^d with d free parameters (1 for the symmetric quad, 2
+for the hexa, 3 for the octa). ``method="auto"`` (the default) keeps it for n <= 4 and uses the
+scalable search beyond: the same candidates and score on a coarse sub-grid of the same lattice,
+then a pattern search down to ``resolution_deg`` from the best coarse points (the hexa's
+optimum in ~0.3 s instead of ~20 s). Before anything runs the cost is estimated from a timed
+sample; a search longer than ``max_seconds`` is refused with the estimate in the error.
 """
 
 from __future__ import annotations
@@ -189,6 +196,8 @@ def optimize_grasp(
     beam_radius: float = 0.02,
     authority_combine: Literal["mean", "min"] = "mean",
     reference_q: npt.ArrayLike | None = None,
+    method: Literal["auto", "grid", "search"] = "auto",
+    max_seconds: float = 60.0,
 ) -> GraspResult:
     """Finds the grasp configuration that best carries the box through the pivot (Sec. IV).
 
@@ -207,6 +216,11 @@ def optimize_grasp(
         authority_combine: How the normalised roll, pitch and yaw authority are combined.
         reference_q: Reference configuration of the authority scales, rad (default 2π/n per
             joint, clamped to the joint limits).
+        method: ``"grid"``: every grid point; ``"search"``: the scalable search (coarse
+            sub-grid, then pattern search to ``resolution_deg``); ``"auto"``: the grid for
+            n <= 4 (or one free joint), the search beyond. ``inputs["method"]`` records the
+            method used.
+        max_seconds: Largest estimated run time accepted, s (> 0).
 
     Returns:
         The best configuration and every candidate.
@@ -214,6 +228,8 @@ def optimize_grasp(
     Raises:
         InvalidParamsError: For a bad input (NaN or negative weights, ``resolution_deg <= 0``,
             no end effectors, ...), naming the field.
+            A search estimated to take longer than ``max_seconds`` is refused (naming
+            ``resolution_deg``, the estimate and how to reduce it).
         InfeasibleError: If no candidate is feasible (with the count per reason), or no
             configuration reaches the box width.
     """
@@ -226,6 +242,7 @@ def optimize_grasp(
     expect_type("weights", weights, GraspWeights)
     as_choice("load_case", load_case, ("worst", "all"))
     as_choice("authority_combine", authority_combine, ("mean", "min"))
+    as_choice("method", method, ("auto", "grid", "search"))
     with progress_bar("grasp search", unit="candidate") as progress:
         raw = _core.optimize_grasp(
             model,
@@ -247,6 +264,8 @@ def optimize_grasp(
             authority_combine,
             ref,
             progress,
+            method,
+            as_number("max_seconds", max_seconds),
         )
     terms = raw["terms"]
     candidates: dict[str, Any] = {
@@ -279,6 +298,8 @@ def optimize_grasp(
         "beam_radius": float(beam_radius),
         "authority_combine": authority_combine,
         "reference_q": None if ref is None else ref.tolist(),
+        "method": str(raw["method"]),
+        "max_seconds": float(max_seconds),
     }
     return GraspResult(
         q_best=np.array(raw["q"][best]),

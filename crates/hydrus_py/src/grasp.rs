@@ -2,8 +2,8 @@
 //! `grasp_placement` and `grasp_yaw`: the root pose of the grasp.
 
 use hydrus_core::planning::grasp_config::{
-    AuthorityCombine, GraspLoad, GraspOptions, GraspWeights, grasp_placement as core_placement,
-    grasp_yaw as core_yaw, optimize_grasp_with,
+    AuthorityCombine, GraspLoad, GraspMethod, GraspOptions, GraspWeights,
+    grasp_placement as core_placement, grasp_yaw as core_yaw, optimize_grasp_with,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -47,9 +47,22 @@ pub fn grasp_yaw(model: PyRef<'_, PyRobotModel>, q: &Bound<'_, PyAny>) -> PyResu
     core_yaw(&model.inner, &q).map_err(to_py)
 }
 
+/// The search method from its name (`None`: `auto`).
+pub fn method_arg(method: Option<&Bound<'_, PyAny>>) -> PyResult<GraspMethod> {
+    let Some(m) = method.filter(|m| !m.is_none()) else { return Ok(GraspMethod::Auto) };
+    match conv::text(m, "method")?.as_str() {
+        "auto" => Ok(GraspMethod::Auto),
+        "grid" => Ok(GraspMethod::Grid),
+        "search" => Ok(GraspMethod::Search),
+        other => {
+            Err(invalid("method", format!("{other:?}"), "must be \"auto\", \"grid\" or \"search\""))
+        }
+    }
+}
+
 /// Runs the optimizer; see `hydrus_pivot.grasp.optimize_grasp` for the documented API.
 #[pyfunction]
-#[pyo3(signature = (model, box_params, angle, grasp_force, squeeze_force, load_case, symmetric, resolution_deg, weights, thrust_margin, beam_radius, authority_combine, reference_q = None, progress = None))]
+#[pyo3(signature = (model, box_params, angle, grasp_force, squeeze_force, load_case, symmetric, resolution_deg, weights, thrust_margin, beam_radius, authority_combine, reference_q = None, progress = None, method = None, max_seconds = 60.0))]
 pub fn optimize_grasp<'py>(
     py: Python<'py>,
     model: PyRef<'py, PyRobotModel>,
@@ -66,7 +79,10 @@ pub fn optimize_grasp<'py>(
     authority_combine: &Bound<'py, PyAny>,
     reference_q: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
+    method: Option<&Bound<'py, PyAny>>,
+    max_seconds: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let method = method_arg(method)?;
     // The box and the option names are taken as any object so that a wrong type is an
     // `InvalidParamsError` naming the argument, not pyo3's bare `TypeError`.
     let box_params = box_params
@@ -120,6 +136,9 @@ pub fn optimize_grasp<'py>(
         beam_radius,
         authority_combine,
         reference_q,
+        method,
+        max_seconds,
+        ..Default::default()
     };
     let b = box_params.get().inner.clone();
     let m = &model.inner;
@@ -129,6 +148,7 @@ pub fn optimize_grasp<'py>(
     let n = nj + 1;
     let d = PyDict::new(py);
     d.set_item("best", r.best)?;
+    d.set_item("method", r.method.name())?;
     d.set_item("q", array2(py, k, nj, c.q)?)?;
     let grid_point: Vec<i64> = c.grid_point.iter().map(|&g| g as i64).collect();
     d.set_item("grid_point", PyArray1::from_vec(py, grid_point))?;

@@ -5,6 +5,7 @@
 
 use pyo3::prelude::*;
 
+mod capability;
 mod control;
 mod conv;
 mod errors;
@@ -32,6 +33,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::grasp_placement, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::grasp_yaw, m)?)?;
+    m.add_function(wrap_pyfunction!(capability::capability, m)?)?;
+    m.add_function(wrap_pyfunction!(capability::lift_statics, m)?)?;
+    m.add_function(wrap_pyfunction!(capability::lift_check, m)?)?;
     m.add_class::<params::PySimParams>()?;
     m.add_class::<params::PyFlightParams>()?;
     m.add_class::<params::PyMissionParams>()?;

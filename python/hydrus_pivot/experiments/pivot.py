@@ -71,7 +71,7 @@ def _choose_grasp(
         "q": q,
         "q_deg": np.degrees(q).tolist(),
         "bare_hover_thrust_n": model.at(q).hover_thrust.tolist(),
-        "method": "optimize_grasp (symmetric, 0.5 deg grid, every plan step)",
+        "method": f"optimize_grasp (symmetric, 0.5 deg {result.inputs['method']}, every plan step)",
         "optimizer": result.summary(),
     }
 

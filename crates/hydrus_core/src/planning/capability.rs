@@ -479,8 +479,8 @@ pub fn mass_limit(
     let steps = ((opts.mass_max / opts.mass_tolerance).log2().ceil() as u64).max(1) + 6;
     progress.expect(steps);
     // Bracket [lo feasible, hi infeasible].
-    let mut lo: Option<Check> = None;
-    let mut hi: Option<Check>;
+    let mut lo: Option<Check>;
+    let hi: Option<Check>;
     let first = check(1.0_f64.min(opts.mass_max))?;
     if first.violation.is_none() {
         lo = Some(first);
