@@ -671,3 +671,55 @@ def test_grasp_placement_needs_end_effectors(bare_model: hp.RobotModel) -> None:
         hp.geometry.grasp_placement(bare_model, [1.2, 1.5, 1.2], hp.BoxParams.paper())
     with pytest.raises(hp.InvalidParamsError, match=r"`robot\.end_effector`"):
         hp._core.grasp_yaw(bare_model, [1.2, 1.5, 1.2])
+
+
+# --- The scalable search (n > 4) ---------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def mission_plan() -> hp.PivotPlan:
+    return hp.plan_pivot(hp.BoxParams.paper(), squeeze_safety=3.0)
+
+
+def test_quad_default_is_the_unchanged_grid_and_the_search_finds_its_optimum(
+    robot: hp.RobotParams, mission_plan: hp.PivotPlan
+) -> None:
+    box = hp.BoxParams.paper()
+    auto = optimize_grasp(robot, box, mission_plan, load_case="all")
+    grid = optimize_grasp(robot, box, mission_plan, load_case="all", method="grid")
+    search = optimize_grasp(robot, box, mission_plan, load_case="all", method="search")
+    assert auto.inputs["method"] == "grid" and search.inputs["method"] == "search"
+    np.testing.assert_array_equal(auto.q_best, grid.q_best)
+    assert auto.score_best == grid.score_best
+    # The search evaluates a subset of the grid's candidates and reaches the grid's optimum.
+    np.testing.assert_array_equal(search.q_best, grid.q_best)
+    assert search.score_best == grid.score_best
+    assert len(search) < len(grid)
+
+
+def test_hexa_search_is_at_least_as_good_as_the_exhaustive_5deg_grid() -> None:
+    hexa = hp.RobotParams.hydrus(6)
+    box = hp.BoxParams.paper()
+    plan = hp.plan_pivot(box, robot=hexa, squeeze_safety=3.0)
+    search = optimize_grasp(hexa, box, plan, load_case="all")
+    coarse = optimize_grasp(hexa, box, plan, load_case="all", method="grid", resolution_deg=5.0)
+    assert search.inputs["method"] == "search"
+    assert coarse.inputs["method"] == "grid" and len(coarse) > 1000
+    # Lattice points of the 5° grid and the 0.5° lattice agree to rounding (1e-15 rad).
+    assert search.score_best <= coarse.score_best + 1e-12
+    # Its answer is a valid candidate: D = 0 and every limit under every plan step.
+    assert search.candidates["separation_error"][search.best_index] <= 1e-9
+    q = search.q_best
+    assert q[0] == q[-1] and q[1] == q[-2], "S = 0"
+
+
+def test_a_search_too_long_is_refused_with_its_estimate() -> None:
+    hexa = hp.RobotParams.hydrus(6)
+    box = hp.BoxParams.paper()
+    plan = hp.plan_pivot(box, robot=hexa, squeeze_safety=3.0)
+    with pytest.raises(hp.InvalidParamsError, match=r"would take about \d+ s .*method \"search\""):
+        optimize_grasp(hexa, box, plan, load_case="all", method="grid", max_seconds=1.0)
+    with pytest.raises(hp.InvalidParamsError, match="max_seconds"):
+        optimize_grasp(hexa, box, plan, max_seconds=0.0)
+    with pytest.raises(hp.InvalidParamsError, match="method"):
+        optimize_grasp(hexa, box, plan, method="bisect")  # type: ignore[arg-type]

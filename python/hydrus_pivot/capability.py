@@ -26,6 +26,7 @@ plots.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -156,6 +157,10 @@ def limits(
             as_number("mass_tolerance", mass_tolerance),
             progress,
         )
+    return _limits_from(box, raw)
+
+
+def _limits_from(box: _core.BoxParams, raw: dict[str, Any]) -> Limits:
     lift, pivot = raw["lift"], raw["pivot"]
     return Limits(
         box=box,
@@ -216,10 +221,12 @@ def lift_grasp(
     return [float(x) for x in raw["q"]]
 
 
-def _shape_limits(args: tuple[dict[str, Any], dict[str, Any], dict[str, Any]]) -> Limits:
+def _shape_limits(args: tuple[dict[str, Any], dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    """One shape's raw limits in a worker (plain data: the parameter classes do not pickle)."""
     robot, box, kw = args
     os.environ["HYDRUS_PIVOT_PROGRESS"] = "0"
-    return limits(_core.RobotParams.from_dict(robot), _core.BoxParams.from_dict(box), **kw)
+    lim = limits(_core.RobotParams.from_dict(robot), _core.BoxParams.from_dict(box), **kw)
+    return lim.raw
 
 
 def envelope(
@@ -258,13 +265,16 @@ def envelope(
     with progress_bar("capability envelope", unit="shape") as progress:
         if n <= 1:
             for i, job in enumerate(jobs):
-                out.append(_shape_limits(job))
+                out.append(_limits_from(shapes[i], _shape_limits(job)))
                 if progress:
                     progress(i + 1, len(jobs))
         else:
-            with ProcessPoolExecutor(max_workers=n) as pool:
-                for i, lim in enumerate(pool.map(_shape_limits, jobs)):
-                    out.append(lim)
+            # Spawned, not forked: a fork of a process whose Rust thread pool is running can
+            # deadlock in the child.
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+                for i, raw in enumerate(pool.map(_shape_limits, jobs)):
+                    out.append(_limits_from(shapes[i], raw))
                     if progress:
                         progress(i + 1, len(jobs))
     return out
