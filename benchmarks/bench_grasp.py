@@ -224,7 +224,58 @@ def main() -> str:
         + "\n\n"
         + table("Grasp optimizer (paper box)", opt_rows, unit="ms")
         + opt_notes
+        + "\n\n"
+        + links_table()
     )
+
+
+def links_table() -> str:
+    """``optimize_grasp`` for the mission (every plan step, squeeze safety 3) at n = 4, 6, 8:
+    the default method (grid for the quad, scalable search beyond) and, for the hexa, the
+    exhaustive 0.5° grid it replaces (the same optimum)."""
+    box = hp.BoxParams.paper()
+    rows: list[Timing] = []
+    found = []
+    for n in (4, 6, 8):
+        robot = hp.RobotParams.hydrus(n)
+        plan = hp.plan_pivot(box, robot=robot, squeeze_safety=3.0)
+        r = hp.optimize_grasp(robot, box, plan, load_case="all")
+        found.append((n, r))
+        rows.append(
+            timeit(
+                f"n = {n}: optimize_grasp ({r.inputs['method']}, every plan step)",
+                lambda robot=robot, plan=plan: hp.optimize_grasp(robot, box, plan, load_case="all"),
+                repeats=3,
+                warmup=0,
+            )
+        )
+    hexa = hp.RobotParams.hydrus(6)
+    plan6 = hp.plan_pivot(box, robot=hexa, squeeze_safety=3.0)
+    grid6 = hp.optimize_grasp(hexa, box, plan6, load_case="all", method="grid", max_seconds=1e9)
+    rows.append(
+        timeit(
+            "n = 6: the exhaustive 0.5° grid",
+            lambda: hp.optimize_grasp(
+                hexa, box, plan6, load_case="all", method="grid", max_seconds=1e9
+            ),
+            repeats=1,
+            warmup=0,
+        )
+    )
+    lines = [
+        f"n = {n}: {len(r)} candidates, q = {np.round(r.q_best_deg, 2).tolist()} deg, "
+        f"J = {r.score_best:.6f}"
+        for n, r in found
+    ]
+    same = bool(np.array_equal(grid6.q_best, found[1][1].q_best))
+    notes = (
+        "\n\n"
+        + "; ".join(lines)
+        + f". Hexa exhaustive grid: {len(grid6)} candidates, J = {grid6.score_best:.6f} "
+        + f"({'the same optimum' if same else 'a different optimum'}). Limits: n = 6 ≤ 2 s, "
+        + "n = 8 ≤ 10 s on 2 cores."
+    )
+    return table("Grasp optimizer for 4 to 8 links (mission loads)", rows, unit="ms") + notes
 
 
 if __name__ == "__main__":

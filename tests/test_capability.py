@@ -116,7 +116,7 @@ def test_bad_input_names_the_field() -> None:
         capability.limits(ROBOT, BOX, squeeze_safety=0.5)
     with pytest.raises(hp.InvalidParamsError, match="mass_tolerance"):
         capability.limits(ROBOT, BOX, mass_tolerance=float("nan"))
-    with pytest.raises(hp.InvalidParamsError, match="robot.end_effector"):
+    with pytest.raises(hp.InvalidParamsError, match=r"robot\.end_effector"):
         capability.limits(hp.RobotParams.hydrus(4, end_effectors=False), BOX)
 
 
@@ -126,7 +126,7 @@ def test_confirmation_in_simulation(quad_limits: capability.Limits) -> None:
 
     m = pivot.run(box=BOX.replace(mass=0.95 * quad_limits.pivot_kg)).metrics
     assert m["success"], m
-    with pytest.raises(hp.InfeasibleError, match="torque limit|thrust out of limits"):
+    with pytest.raises(hp.InfeasibleError, match=r"torque limit|thrust out of limits"):
         pivot.run(box=BOX.replace(mass=1.10 * quad_limits.pivot_kg))
     m = lift.run(box=BOX.replace(mass=0.95 * quad_limits.lift_kg)).metrics
     assert m["success"], m

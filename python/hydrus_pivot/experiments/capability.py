@@ -13,52 +13,68 @@ from dataclasses import dataclass
 
 from .. import _core
 from ..capability import DEFAULT_GRID, Limits, envelope, limits, write_envelope
-from ..commands import Command, Context, Flags, Report
+from ..commands import Command, Context, Flags, Report, add_number
 
-__all__ = ["COMMAND"]
+__all__ = ["COMMAND", "EnvelopeRun", "run"]
 
 
 @dataclass
-class _Result:
+class EnvelopeRun:
+    """The envelope's rows, the paper box shape's limits and the wall time, s."""
+
     rows: list[Limits]
     paper: Limits
     wall_s: float
 
 
+def run(
+    robot: _core.RobotParams | None = None, *, quick: bool = False, workers: int | None = None
+) -> EnvelopeRun:
+    """The envelope over the default grid (``quick``: the paper's section and μ only).
+
+    Args:
+        robot: Robot parameters (default: the HYDRUS quad).
+        quick: Only the lengths, at the paper's 0.26 m cross-section and μ = 0.5.
+        workers: Worker processes (default: the CPU count).
+    """
+    robot = robot or _core.RobotParams.hydrus()
+    t0 = time.perf_counter()
+    grid = dict(DEFAULT_GRID)
+    if quick:
+        grid["section"], grid["mu"] = (0.26,), (0.5,)
+    rows = envelope(
+        robot, lengths=grid["length"], sections=grid["section"], mus=grid["mu"], workers=workers
+    )
+    paper = limits(robot, _core.BoxParams.paper())
+    return EnvelopeRun(rows, paper, time.perf_counter() - t0)
+
+
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: the CPU count)"
+    add_number(
+        p,
+        "--workers",
+        "worker processes",
+        lo=1,
+        hi=256,
+        integer=True,
+        default=None,
+        default_text="the CPU count",
     )
     p.add_argument(
         "--quick",
         action="store_true",
-        help="only the paper's cross-section and μ (lengths 0.6-2.0 m): 6 shapes",
+        help="only the paper box cross section and μ, lengths 0.6 to 2.0 m: 6 shapes",
     )
 
 
-def _run(args: argparse.Namespace, ctx: Context) -> _Result:
-    if args.workers is not None and args.workers < 1:
-        from ..errors import InvalidParamsError
-
-        raise InvalidParamsError(f"invalid `--workers` = {args.workers}: must be >= 1")
-    t0 = time.perf_counter()
-    grid = dict(DEFAULT_GRID)
-    if args.quick:
-        grid["section"], grid["mu"] = (0.26,), (0.5,)
-    rows = envelope(
-        ctx.robot,
-        lengths=grid["length"],
-        sections=grid["section"],
-        mus=grid["mu"],
-        workers=args.workers,
-    )
-    paper = limits(ctx.robot, _core.BoxParams.paper())
-    wall = time.perf_counter() - t0
-    write_envelope(rows, ctx.out, ctx.robot, overwrite=ctx.overwrite, wall_s=wall)
-    return _Result(rows, paper, wall)
+def _run(args: argparse.Namespace, ctx: Context) -> EnvelopeRun:
+    workers = None if args.workers is None else int(args.workers)
+    result = run(ctx.robot, quick=args.quick, workers=workers)
+    write_envelope(result.rows, ctx.out, ctx.robot, overwrite=ctx.overwrite, wall_s=result.wall_s)
+    return result
 
 
-def _summary(result: _Result, args: argparse.Namespace, ctx: Context) -> Report:
+def _summary(result: EnvelopeRun, args: argparse.Namespace, ctx: Context) -> Report:
     p = result.paper
     return Report(
         f"Capability envelope of the HYDRUS {ctx.robot.n_links}-link robot "
@@ -73,7 +89,7 @@ def _summary(result: _Result, args: argparse.Namespace, ctx: Context) -> Report:
     )
 
 
-COMMAND: Command[_Result] = Command(
+COMMAND: Command[EnvelopeRun] = Command(
     "capability",
     "what the robot can lift and what it can pivot, over box shapes",
     Flags.ROBOT | Flags.OUT,
@@ -81,12 +97,12 @@ COMMAND: Command[_Result] = Command(
     _run,
     _summary,
     description=(
-        "The capability envelope: for each box shape of the grid (length 0.6-2.0 m, square "
-        "cross-section 0.15-0.40 m, box-ground mu 0.3-1.0) the largest mass the robot can lift "
+        "The capability envelope: for each box shape of the grid (length 0.6 to 2.0 m, square "
+        "cross section 0.15 to 0.40 m, box ground mu 0.3 to 1.0) the largest mass the robot can lift "
         "(grasped at the box's centre of mass, held in static hover) and pivot (the force plan "
         "and a grasp feasible at every step), by bisection to 10 g, with the constraint that "
         "binds. Writes capability.json, capability.parquet (one row per shape) and "
-        "capability.png (max mass against length, the pivot/lift ratio, binding reasons as "
+        "capability.png (max mass against length, the pivot over lift ratio, binding reasons as "
         "markers)."
     ),
 )

@@ -256,8 +256,8 @@ COMMAND: Command[RunResult] = Command(
     description=(
         "Lifting the box: the robot starts on the ground grasping the box lying flat at its "
         "centre of mass, in the configuration of the lift analysis (hydrus-pivot capability), "
-        "squeezes, takes off with contact-wrench compensation and raises the box --lift-height "
-        "clear of the ground, then holds. Refused before take-off when the box is heavier than "
+        "squeezes, takes off with contact wrench compensation and raises the box by --lift-height "
+        "clear of the ground, then holds. Refused before takeoff when the box is heavier than "
         "the lift limit (naming the binding constraint). Writes metrics.json and "
         "trajectory.npz. Exits 3 when the run failed."
     ),
