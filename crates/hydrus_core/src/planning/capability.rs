@@ -1,5 +1,5 @@
 //! What the robot can lift and what it can pivot: the statics of both tasks, their largest box
-//! mass by bisection and the constraint that binds there (docs/physics.md §10).
+//! mass by bisection and the constraint that binds there (docs/physics.md §11).
 //!
 //! **Lift.** The robot holds the whole box clear of the ground in static hover. Two point
 //! contacts on a line carry no moment about that line, so a lifted box balances only when the
@@ -508,8 +508,7 @@ pub fn mass_limit(
     } else {
         hi = Some(first);
         let c = check(MASS_MIN)?;
-        if c.violation.is_some() {
-            let binding = c.violation.expect("infeasible");
+        if let Some(binding) = c.violation {
             return Ok(Limit { mass: 0.0, next_mass: MASS_MIN, binding, q: None, checks });
         }
         lo = Some(c);

@@ -886,7 +886,7 @@ pub enum GraspOutcome {
     /// [`optimize_grasp`] returns (the count per reason).
     NoneFeasible {
         /// Every candidate evaluated.
-        candidates: GraspCandidates,
+        candidates: Box<GraspCandidates>,
         /// The infeasibility message.
         message: String,
     },
@@ -1007,7 +1007,7 @@ pub fn grasp_outcome(
             c.len(),
             counts.join(", ")
         );
-        return Ok(GraspOutcome::NoneFeasible { candidates: c, message });
+        return Ok(GraspOutcome::NoneFeasible { candidates: Box::new(c), message });
     };
     Ok(GraspOutcome::Found(Box::new(GraspResult {
         best,
