@@ -98,10 +98,10 @@ COMMAND: Command[EnvelopeRun] = Command(
     _summary,
     description=(
         "The capability envelope: for each box shape of the grid (length 0.6 to 2.0 m, square "
-        "cross section 0.15 to 0.40 m, box ground mu 0.3 to 1.0) the largest mass the robot can lift "
-        "(grasped at the box's centre of mass, held in static hover) and pivot (the force plan "
-        "and a grasp feasible at every step), by bisection to 10 g, with the constraint that "
-        "binds. Writes capability.json, capability.parquet (one row per shape) and "
+        "cross section 0.15 to 0.40 m, box ground mu 0.3 to 1.0) the largest mass the robot can "
+        "lift (grasped at the box's centre of mass, held in static hover) and pivot (the force "
+        "plan and a grasp feasible at every step), by bisection to 10 g, with the constraint "
+        "that binds. Writes capability.json, capability.parquet (one row per shape) and "
         "capability.png (max mass against length, the pivot over lift ratio, binding reasons as "
         "markers)."
     ),
