@@ -92,7 +92,11 @@ impl PivotMission {
             return Err(HydrusError::invalid("squeeze_safety", safety, "must be finite and > 0"));
         }
         let Some(belief) = self.box_model.as_ref().or(world.box_params()) else {
-            return Err(HydrusError::invalid("box", "None", "the mission needs a box in the world"));
+            return Err(HydrusError::invalid(
+                "box",
+                "None",
+                "the mission needs a box in the world",
+            ));
         };
         let options = PlanOptions {
             squeeze_safety: safety,
