@@ -364,8 +364,8 @@ def write_envelope(
 ) -> Path:
     """Writes ``capability.json`` (every row and the inputs), ``capability.parquet`` (one row
     per shape) and ``capability.png`` into run folder ``out`` (complete or not at all)."""
-    import pyarrow as pa  # type: ignore[import-untyped]
-    import pyarrow.parquet as pq  # type: ignore[import-untyped]
+    import pyarrow as pa
+    import pyarrow.parquet as pq
 
     from .commands import write_json
     from .rundir import run_dir
