@@ -1,10 +1,15 @@
-//! Offline planning: the pivot force plan (Sec. V) and the grasp configuration (Sec. IV).
+//! Offline planning: the pivot force plan (Sec. V), its k-contact generalisation and the grasp
+//! configuration (Sec. IV).
 
 pub mod force_plan;
 pub mod grasp_config;
+pub mod multi_plan;
 
 pub use force_plan::{PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot};
 pub use grasp_config::{
     GraspCandidates, GraspLoad, GraspOptions, GraspReason, GraspResult, GraspWeights,
     optimize_grasp, optimize_grasp_with,
+};
+pub use multi_plan::{
+    ForceLimit, GraspContact, MultiPlan, MultiPlanOptions, PivotContact, plan_pivot_multi,
 };

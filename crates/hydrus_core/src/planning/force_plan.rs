@@ -145,7 +145,7 @@ impl PlanOptions {
         Ok(k.round() as usize + 1)
     }
 
-    fn validate(&self, b: &BoxParams) -> Result<()> {
+    pub(crate) fn validate(&self, b: &BoxParams) -> Result<()> {
         b.validate()?;
         check_non_negative("mu", self.mu)?;
         if let Some(r) = BoxParams::range_of("mu")
@@ -192,7 +192,7 @@ impl PlanOptions {
     }
 }
 
-fn add(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+pub(crate) fn add(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
     [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
 }
 
@@ -261,14 +261,14 @@ const NK: usize = NV + NC;
 
 /// Below this μ the normal row is in the QP even without a demanded normal force (see
 /// [`Qp::new`]).
-const MU_IMPLIES_NORMAL: f64 = 0.05;
+pub(crate) const MU_IMPLIES_NORMAL: f64 = 0.05;
 
 /// Loose interior-point tolerance: the polish below makes the solution exact, so the IPM only
 /// has to identify the active set.
-const IPM_TOL: f64 = 1e-4;
+pub(crate) const IPM_TOL: f64 = 1e-4;
 /// Tolerance of the fallback solve when no active set passes the KKT check (as tight as the
 /// optimum next to the friction kink needs: 1e-10 leaves 3e-6 N, 1e-12 leaves 1e-8 N).
-const TIGHT_TOL: f64 = 1e-12;
+pub(crate) const TIGHT_TOL: f64 = 1e-12;
 
 struct Qp {
     solver: DefaultSolver<f64>,
@@ -291,7 +291,7 @@ struct Qp {
     scale: f64,
 }
 
-fn settings(tol: f64) -> DefaultSettings<f64> {
+pub(crate) fn settings(tol: f64) -> DefaultSettings<f64> {
     // Tiny problem: no presolve or zero dropping (keeps the structure for in-place updates), no
     // iterative refinement (the polish supplies the accuracy), long steps.
     DefaultSettingsBuilder::default()
@@ -524,7 +524,7 @@ impl Qp {
 /// Writes this step's A values, b and q into `s` in place and solves.
 // `&Vec`: Clarabel's update traits are implemented for vectors, not slices.
 #[allow(clippy::ptr_arg)]
-fn load_and_solve(
+pub(crate) fn load_and_solve(
     s: &mut DefaultSolver<f64>,
     a_nz: &Vec<f64>,
     b: &Vec<f64>,
@@ -609,13 +609,13 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
 }
 
 /// One solved step.
-struct StepResult {
-    f_r: [f64; 2],
-    f_e: [f64; 2],
-    eps: f64,
-    iterations: u32,
-    status: String,
-    solve_time: f64,
+pub(crate) struct StepResult {
+    pub(crate) f_r: [f64; 2],
+    pub(crate) f_e: [f64; 2],
+    pub(crate) eps: f64,
+    pub(crate) iterations: u32,
+    pub(crate) status: String,
+    pub(crate) solve_time: f64,
 }
 
 enum Stepper {
@@ -658,7 +658,7 @@ impl Stepper {
 
 /// Closed-form solution of one step (see [`PlanSolver::Exact`]); `None` if `ε ≥ ε_min` and
 /// `f_e,z ≥ N_min` cannot both hold at this angle.
-fn exact_step(
+pub(crate) fn exact_step(
     p_r: [f64; 2],
     p_g: [f64; 2],
     prev: [f64; 2],

@@ -1,0 +1,806 @@
+//! The sequential force QP of [`super::force_plan`] generalised to k grasp contacts on the box
+//! (several robots, or one robot's grasp pairs), with a ground pivot, a pivot held by another
+//! grasp ("pivoting in the air"), or no pivot at all.
+//!
+//! Geometry as in the single plan: the box turns about its box-frame origin, a point with box
+//! coordinates (a, b) is at `x = a cosθ − b sinθ, z = a sinθ + b cosθ`, and `a × b = a_x b_z −
+//! a_z b_x`. At every θ_k the QP in the grasp forces f_1 … f_k (each the force one grasp applies
+//! to the box, N), the pivot force f_p and the friction residual ε is
+//!
+//! ```text
+//! min  −V_ε ε + Σ_i (f_iᵀ W_R f_i + δf_iᵀ W_δ δf_i) + w_s Σ_{i∈S} |r̄ (u_i − ū)|²
+//!      δf_i = f_i − f_i,prev,  u_i = (f_i − c_i) / r_i,  ū = mean_{i∈S} u_i,  r̄ = mean_{i∈S} r_i
+//! s.t. Σ_i f_i + f_p = (0, m g)                                   force balance
+//!      Σ_i p_i × f_i + p_p × f_p = p_g × (0, m g)                 moment balance
+//!      ground pivot:  −f_p,x + μ f_p,z ≥ ε,  f_p,x + μ f_p,z ≥ ε,  f_p,z ≥ N_min
+//!      grasp pivot:   f_p ∈ its force limit;  |f_p| ≤ 2 μ_ee N_max − ε (if N_max is given)
+//!      every grasp i: f_i ∈ its force limit;  |f_i| ≤ 2 μ_ee N_max,i − ε (if given)
+//!      ε ≥ ε_min
+//! ```
+//!
+//! - **Force limit** of a contact: a disc `|f − c| ≤ r` (N). For a robot of weight m_r g whose
+//!   rotors give at most T in any direction, c = (0, −m_r g) and r = T: the thrust the robot
+//!   needs is `f + m_r g ẑ`. The disc enters as its inscribed regular polygon (`polygon_sides`
+//!   half-planes, each `n_j · (f − c) ≤ r cos(π/M)`), so every planned force is inside the disc.
+//! - **Load-sharing term:** u_i is grasp i's utilisation of its envelope (dimensionless, |u_i| =
+//!   1 on the envelope's edge); the term penalises the spread of the utilisations over the set S
+//!   of grasps that have a limit, so no robot is driven to its limit while another has reserve.
+//!   It is a PSD quadratic (the centring projector Π = I − 11ᵀ/|S| in the scaled forces), zero
+//!   for a single grasp. r̄ (u_i − ū) is the spread in newtons of the mean envelope, so w_s is in
+//!   1/N like W_R and W_δ. Its default, 100/N, is ten times W_δ, so the spread is driven out
+//!   even against the first step's pull towards f_prev = 0 (Alg. 1's start): the robots share in
+//!   proportion to their envelopes, and the paper's terms act within that split. For equal
+//!   robots at equal points the paper's terms already split evenly and the term is idle.
+//! - **Friction at the grasps:** as in the paper, the grasp force is carried by the end
+//!   effectors' friction and the squeeze is chosen after the solve, `N_i = |f_i| / (2 μ_ee) ·
+//!   safety`; a contact with a squeeze limit N_max adds the friction disc (polygon) with the
+//!   margin ε. With no row bounding ε from above, ε is held at ε_min.
+//!
+//! How it is solved, as in the single plan: the pivot force is substituted from the force
+//! balance (with no pivot, the force balance stays as two equality rows), leaving the 2k grasp
+//! forces and ε as variables. One Clarabel problem is built per plan and updated in place each
+//! step (the moment row's coefficients and right-hand side, the linear cost); a loose
+//! interior-point solve is polished on its active set by the exact KKT solve, with the tight
+//! solve as fallback. With one grasp on the ground and no limits the matrices, the solver and
+//! the polish are those of [`super::force_plan::plan_pivot`], so the plan is the same to the bit.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT};
+use nalgebra::{DMatrix, DVector};
+
+use super::force_plan::{
+    IPM_TOL, MU_IMPLIES_NORMAL, PlanOptions, PlanSolver, PlannerWeights, TIGHT_TOL, WarmStart, add,
+    exact_step, load_and_solve, settings,
+};
+use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
+use crate::params::BoxParams;
+
+/// A contact's force envelope: the disc `|f − center| ≤ radius` of forces on the box, N.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceLimit {
+    /// Disc centre (x, z), N; `(0, −m_r g)` for a robot of weight m_r g.
+    pub center: [f64; 2],
+    /// Disc radius, N (> 0): the largest total rotor thrust the robot can give.
+    pub radius: f64,
+}
+
+impl ForceLimit {
+    /// The envelope of a robot of weight `robot_weight` (N) whose rotors give at most
+    /// `max_thrust` (N) in total, in any direction.
+    pub fn thrust(robot_weight: f64, max_thrust: f64) -> Self {
+        Self { center: [0.0, -robot_weight], radius: max_thrust }
+    }
+}
+
+/// One grasp on the box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspContact {
+    /// Grasp point in box coordinates (along the box axis, across its thickness), m.
+    pub point: [f64; 2],
+    /// The grasping robot's force envelope; `None`: unlimited (as the single plan).
+    pub limit: Option<ForceLimit>,
+    /// Largest squeeze per end effector, N; `None`: the squeeze follows the force unbounded.
+    pub squeeze_max: Option<f64>,
+}
+
+impl GraspContact {
+    /// An unlimited grasp at `point` (box coordinates, m).
+    pub fn at(point: [f64; 2]) -> Self {
+        Self { point, limit: None, squeeze_max: None }
+    }
+}
+
+/// What the box pivots on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PivotContact {
+    /// The ground, at the box-frame origin (the box's edge), with the options' μ and N_min.
+    Ground,
+    /// Another grasp holding the box (pivoting in the air): its end-effector friction and its
+    /// force limit take the place of the ground's cone.
+    Grasp(GraspContact),
+    /// No pivot: the grasps alone hold the box.
+    None,
+}
+
+/// Inputs of [`plan_pivot_multi`] besides the box and the contacts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiPlanOptions {
+    /// The single plan's options: μ, μ_ee, step, weights (applied per grasp), warm start,
+    /// squeeze safety, margins, gravity and solver. `grasp_from_end` is not used (each contact
+    /// has its point) but must be valid.
+    pub base: PlanOptions,
+    /// Weight of the load-sharing term w_s, 1/N (≥ 0, default 100).
+    pub share_weight: f64,
+    /// Sides of the polygons that stand for the discs (≥ 4, default 16).
+    pub polygon_sides: usize,
+}
+
+impl MultiPlanOptions {
+    /// Defaults around `base`.
+    pub fn new(base: PlanOptions) -> Self {
+        Self { base, share_weight: 100.0, polygon_sides: 16 }
+    }
+}
+
+/// The k-contact plan: one entry per angle step, θ ascending from 0 to 90°.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MultiPlan {
+    /// Box angle θ_k, rad.
+    pub angle: Vec<f64>,
+    /// Force of each grasp on the box, `[step][contact]` = (x, z), N.
+    pub grasp_force: Vec<Vec<[f64; 2]>>,
+    /// Pivot force on the box (x, z), N; zero with no pivot.
+    pub pivot_force: Vec<[f64; 2]>,
+    /// Friction residual ε, N.
+    pub friction_residual: Vec<f64>,
+    /// Grasp points in the world x–z plane, `[step][contact]`, m.
+    pub grasp_point: Vec<Vec<[f64; 2]>>,
+    /// Pivot point in the world x–z plane, m.
+    pub pivot_point: Vec<[f64; 2]>,
+    /// Box centre of mass in the world x–z plane, m.
+    pub box_com: Vec<[f64; 2]>,
+    /// Squeeze each end effector of each grasp needs, `|f_i| / (2 μ_ee) · safety`, N.
+    pub squeeze_force: Vec<Vec<f64>>,
+    /// Squeeze at a grasp pivot, N (zero for the ground or no pivot).
+    pub pivot_squeeze: Vec<f64>,
+    /// Utilisation `|f_i − c_i| / r_i` of each grasp's envelope (0 without a limit).
+    pub utilisation: Vec<Vec<f64>>,
+    /// Interior-point iterations per step (0 for the closed form).
+    pub iterations: Vec<u32>,
+    /// Solver status per step.
+    pub status: Vec<String>,
+    /// Solver time per step, s.
+    pub solve_time: Vec<f64>,
+}
+
+/// What a constraint row stands for (named in infeasibility errors).
+#[derive(Debug, Clone, PartialEq)]
+enum Row {
+    Moment,
+    Balance,
+    GroundCone,
+    MinMargin,
+    GroundNormal,
+    GraspLimit(usize),
+    GraspFriction(usize),
+    PivotLimit,
+    PivotFriction,
+    MarginCap,
+}
+
+impl Row {
+    fn name(&self) -> String {
+        match self {
+            Row::Moment => "the moment balance".into(),
+            Row::Balance => "the force balance".into(),
+            Row::GroundCone => "the ground friction cone".into(),
+            Row::MinMargin => "the friction margin ε ≥ ε_min".into(),
+            Row::GroundNormal => "the ground normal force ≥ N_min".into(),
+            Row::GraspLimit(i) => format!("grasp {i}'s force limit"),
+            Row::GraspFriction(i) => format!("grasp {i}'s end-effector friction"),
+            Row::PivotLimit => "the pivot grasp's force limit".into(),
+            Row::PivotFriction => "the pivot grasp's end-effector friction".into(),
+            Row::MarginCap => "ε = ε_min (nothing else bounds ε)".into(),
+        }
+    }
+}
+
+/// The k-contact QP, built once per plan and updated in place.
+struct MultiQp {
+    solver: DefaultSolver<f64>,
+    tight: Option<DefaultSolver<f64>>,
+    p: CscMatrix<f64>,
+    a_nz: Vec<f64>,
+    a_structure: (Vec<usize>, Vec<usize>),
+    /// Indices in `a_nz` of the moment row's coefficients, two per grasp.
+    moment_idx: Vec<usize>,
+    b: Vec<f64>,
+    q: Vec<f64>,
+    /// Linear cost of the load-sharing term (constant), added to the δ term's.
+    q_share: Vec<f64>,
+    p_dense: Vec<Vec<f64>>,
+    a_dense: Vec<Vec<f64>>,
+    rows: Vec<Row>,
+    n_eq: usize,
+    nv: usize,
+    x: Vec<f64>,
+    tight_used: bool,
+    /// Whether the last step's loose solve stalled and the polish settled it all the same.
+    recovered: bool,
+    scale: f64,
+}
+
+/// Unit normals of the inscribed regular polygon and its inradius factor cos(π/M).
+fn polygon(m: usize) -> (Vec<[f64; 2]>, f64) {
+    let n = (0..m)
+        .map(|j| {
+            let a = 2.0 * std::f64::consts::PI * j as f64 / m as f64;
+            [a.cos(), a.sin()]
+        })
+        .collect();
+    (n, (std::f64::consts::PI / m as f64).cos())
+}
+
+fn rot(point: [f64; 2], theta: f64) -> [f64; 2] {
+    let (s, c) = theta.sin_cos();
+    [point[0] * c - point[1] * s, point[0] * s + point[1] * c]
+}
+
+impl MultiQp {
+    /// Builds the QP with the δ weight `w_delta` and the moment row of θ = 0.
+    fn new(
+        contacts: &[GraspContact],
+        pivot: &PivotContact,
+        opts: &MultiPlanOptions,
+        w_delta: &[[f64; 2]; 2],
+        mg: f64,
+    ) -> Result<Self> {
+        let o = &opts.base;
+        let k = contacts.len();
+        let nv = 2 * k + 1;
+        let e = nv - 1;
+        let h = add(&o.weights.w_r, w_delta);
+        let h01 = (h[0][1] + h[1][0]) / 2.0;
+        let mut p_dense = vec![vec![0.0; nv]; nv];
+        for i in 0..k {
+            p_dense[2 * i][2 * i] = 2.0 * h[0][0];
+            p_dense[2 * i][2 * i + 1] = 2.0 * h01;
+            p_dense[2 * i + 1][2 * i] = 2.0 * h01;
+            p_dense[2 * i + 1][2 * i + 1] = 2.0 * h[1][1];
+        }
+        // Load sharing: w_s r̄² |Π (D f − c')|², D = diag(1 / r_i), c'_i = c_i / r_i, over S.
+        let shared: Vec<(usize, ForceLimit)> =
+            contacts.iter().enumerate().filter_map(|(i, c)| c.limit.map(|l| (i, l))).collect();
+        let mut q_share = vec![0.0; nv];
+        if shared.len() >= 2 && opts.share_weight > 0.0 {
+            let ns = shared.len() as f64;
+            let r_mean = shared.iter().map(|(_, l)| l.radius).sum::<f64>() / ns;
+            let ws = opts.share_weight * r_mean * r_mean;
+            for (a, (i, li)) in shared.iter().enumerate() {
+                for (bb, (j, lj)) in shared.iter().enumerate() {
+                    let pi = if a == bb { 1.0 - 1.0 / ns } else { -1.0 / ns };
+                    let coef = 2.0 * ws * pi / (li.radius * lj.radius);
+                    for d in 0..2 {
+                        p_dense[2 * i + d][2 * j + d] += coef;
+                        q_share[2 * i + d] -= coef * lj.center[d];
+                    }
+                }
+            }
+        }
+        let mut rows = Vec::new();
+        let mut a_dense: Vec<Vec<f64>> = Vec::new();
+        let mut b = Vec::new();
+        let mut push = |rows: &mut Vec<Row>, r: Row, a: Vec<f64>, bi: f64| {
+            rows.push(r);
+            a_dense.push(a);
+            b.push(bi);
+        };
+        // Equalities. Moment (θ = 0 coefficients; rewritten each step).
+        let pp0 = match pivot {
+            PivotContact::Grasp(g) => g.point,
+            _ => [0.0, 0.0],
+        };
+        let mut m = vec![0.0; nv];
+        for (i, c) in contacts.iter().enumerate() {
+            let r = [c.point[0] - pp0[0], c.point[1] - pp0[1]];
+            m[2 * i] = -r[1];
+            m[2 * i + 1] = r[0];
+        }
+        push(&mut rows, Row::Moment, m, 0.0);
+        if matches!(pivot, PivotContact::None) {
+            for d in 0..2 {
+                let mut a = vec![0.0; nv];
+                for i in 0..k {
+                    a[2 * i + d] = 1.0;
+                }
+                push(&mut rows, Row::Balance, a, if d == 1 { mg } else { 0.0 });
+            }
+        }
+        let n_eq = rows.len();
+        // Σ-row helper: coefficients `c` on every grasp's (x, z), `ce` on ε.
+        let sum_row = |cx: f64, cz: f64, ce: f64| {
+            let mut a = vec![0.0; nv];
+            for i in 0..k {
+                a[2 * i] = cx;
+                a[2 * i + 1] = cz;
+            }
+            a[e] = ce;
+            a
+        };
+        let (normals, inr) = polygon(opts.polygon_sides);
+        let mu = o.mu;
+        let mut eps_bounded = false;
+        if matches!(pivot, PivotContact::Ground) {
+            // f_p = (0, m g) − Σ f_i, as the single plan (rows 1–4).
+            push(&mut rows, Row::GroundCone, sum_row(-1.0, mu, 1.0), mu * mg);
+            push(&mut rows, Row::GroundCone, sum_row(1.0, mu, 1.0), mu * mg);
+            eps_bounded = true;
+        }
+        let mut a = vec![0.0; nv];
+        a[e] = -1.0;
+        push(&mut rows, Row::MinMargin, a, -o.min_margin);
+        if matches!(pivot, PivotContact::Ground) {
+            let normal_binds = mu < MU_IMPLIES_NORMAL || o.min_normal * mu > o.min_margin;
+            let cz = if normal_binds { 1.0 } else { 0.0 };
+            let bn = if normal_binds { mg - o.min_normal } else { 1.0 };
+            push(&mut rows, Row::GroundNormal, sum_row(0.0, cz, 0.0), bn);
+        }
+        for (i, c) in contacts.iter().enumerate() {
+            if let Some(l) = c.limit {
+                for n in &normals {
+                    let mut a = vec![0.0; nv];
+                    a[2 * i] = n[0];
+                    a[2 * i + 1] = n[1];
+                    let bi = l.radius * inr + n[0] * l.center[0] + n[1] * l.center[1];
+                    push(&mut rows, Row::GraspLimit(i), a, bi);
+                }
+            }
+            if let Some(nmax) = c.squeeze_max {
+                for n in &normals {
+                    let mut a = vec![0.0; nv];
+                    a[2 * i] = n[0];
+                    a[2 * i + 1] = n[1];
+                    a[e] = 1.0;
+                    push(&mut rows, Row::GraspFriction(i), a, 2.0 * o.mu_ee * nmax * inr);
+                }
+                eps_bounded = true;
+            }
+        }
+        if let PivotContact::Grasp(g) = pivot {
+            // n · f_p = n · ((0, m g) − Σ f_i).
+            if let Some(l) = g.limit {
+                for n in &normals {
+                    let bi = l.radius * inr + n[0] * l.center[0] + n[1] * l.center[1] - n[1] * mg;
+                    push(&mut rows, Row::PivotLimit, sum_row(-n[0], -n[1], 0.0), bi);
+                }
+            }
+            if let Some(nmax) = g.squeeze_max {
+                for n in &normals {
+                    let bi = 2.0 * o.mu_ee * nmax * inr - n[1] * mg;
+                    push(&mut rows, Row::PivotFriction, sum_row(-n[0], -n[1], 1.0), bi);
+                }
+                eps_bounded = true;
+            }
+        }
+        if !eps_bounded {
+            let mut a = vec![0.0; nv];
+            a[e] = 1.0;
+            push(&mut rows, Row::MarginCap, a, o.min_margin);
+        }
+        let nc = rows.len();
+        // Clarabel matrices: P's upper triangle with the whole force block kept structurally
+        // (for k = 1: (0,0), (0,1), (1,1) as the single plan), A column-wise with the moment
+        // row's force entries kept even when zero.
+        let mut pc = vec![0];
+        let mut pr = Vec::new();
+        let mut pv = Vec::new();
+        for j in 0..nv {
+            for (i, row) in p_dense.iter().enumerate().take(j + 1) {
+                if (j < e && i < e) || row[j] != 0.0 {
+                    pr.push(i);
+                    pv.push(row[j]);
+                }
+            }
+            pc.push(pr.len());
+        }
+        let p = CscMatrix::new(nv, nv, pc, pr, pv);
+        let mut colptr = vec![0];
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        let mut moment_idx = vec![0; 2 * k];
+        for j in 0..nv {
+            for (r, row) in a_dense.iter().enumerate() {
+                if row[j] != 0.0 || (r == 0 && j < e) {
+                    if r == 0 {
+                        moment_idx[j] = rowval.len();
+                    }
+                    rowval.push(r);
+                    nzval.push(row[j]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(nc, nv, colptr.clone(), rowval.clone(), nzval.clone());
+        let q = vec![0.0; nv];
+        let cones = cones(n_eq, nc);
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(IPM_TOL))
+            .map_err(|e| HydrusError::Numerical(format!("building the k-contact QP: {e}")))?;
+        Ok(Self {
+            solver,
+            tight: None,
+            p,
+            a_nz: nzval,
+            a_structure: (colptr, rowval),
+            moment_idx,
+            b,
+            q,
+            q_share,
+            p_dense,
+            a_dense,
+            rows,
+            n_eq,
+            nv,
+            x: vec![0.0; nv],
+            tight_used: false,
+            recovered: false,
+            scale: mg.max(1.0),
+        })
+    }
+
+    /// Solves at the world grasp points `p` (relative to the pivot `p_p`), CoM `p_g`, with
+    /// reference forces `prev`.
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &mut self,
+        p: &[[f64; 2]],
+        p_p: [f64; 2],
+        p_g: [f64; 2],
+        prev: &[[f64; 2]],
+        w_delta: &[[f64; 2]; 2],
+        v_eps: f64,
+        mg: f64,
+    ) -> std::result::Result<(), String> {
+        let e = self.nv - 1;
+        for (i, pi) in p.iter().enumerate() {
+            let r = [pi[0] - p_p[0], pi[1] - p_p[1]];
+            self.a_nz[self.moment_idx[2 * i]] = -r[1];
+            self.a_nz[self.moment_idx[2 * i + 1]] = r[0];
+            self.a_dense[0][2 * i] = -r[1];
+            self.a_dense[0][2 * i + 1] = r[0];
+        }
+        self.b[0] = (p_g[0] - p_p[0]) * mg;
+        let shares = self.q_share.iter().any(|&v| v != 0.0);
+        for (i, f) in prev.iter().enumerate() {
+            self.q[2 * i] = -2.0 * (w_delta[0][0] * f[0] + w_delta[0][1] * f[1]);
+            self.q[2 * i + 1] = -2.0 * (w_delta[1][0] * f[0] + w_delta[1][1] * f[1]);
+            if shares {
+                self.q[2 * i] += self.q_share[2 * i];
+                self.q[2 * i + 1] += self.q_share[2 * i + 1];
+            }
+        }
+        self.q[e] = -v_eps;
+        self.tight_used = false;
+        self.recovered = false;
+        let s = &mut self.solver;
+        load_and_solve(s, &self.a_nz, &self.b, &self.q)?;
+        let status = s.solution.status;
+        if matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible) {
+            return Ok(());
+        }
+        // The polish checks every KKT condition, so it also settles a step whose loose solve
+        // stalled short of its tolerance (near the friction kink, where the optimum is a
+        // degenerate vertex): the stalled iterate still names the active set.
+        if let Some(x) = self.polish() {
+            self.x = x;
+            self.recovered = !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+            return Ok(());
+        }
+        self.solve_tight()
+    }
+
+    fn solve_tight(&mut self) -> std::result::Result<(), String> {
+        if self.tight.is_none() {
+            let (colptr, rowval) = self.a_structure.clone();
+            let nc = self.rows.len();
+            let a = CscMatrix::new(nc, self.nv, colptr, rowval, self.a_nz.clone());
+            let t = DefaultSolver::new(
+                &self.p,
+                &self.q,
+                &a,
+                &self.b,
+                &cones(self.n_eq, nc),
+                settings(TIGHT_TOL),
+            )
+            .map_err(|e| e.to_string())?;
+            self.tight = Some(t);
+        }
+        let t = self.tight.as_mut().expect("built above");
+        load_and_solve(t, &self.a_nz, &self.b, &self.q)?;
+        self.x = t.solution.x.clone();
+        self.tight_used = true;
+        Ok(())
+    }
+
+    fn solution(&self) -> &clarabel::solver::DefaultSolution<f64> {
+        match (&self.tight, self.tight_used) {
+            (Some(t), true) => &t.solution,
+            _ => &self.solver.solution,
+        }
+    }
+
+    /// The active-set polish of the single plan, on the k-contact data: the guess from the
+    /// interior-point slacks and multipliers first; then, for up to 8 inequalities every other
+    /// subset (the single plan's order), for more the subsets one or two rows away from it.
+    fn polish(&self) -> Option<Vec<f64>> {
+        let sol = &self.solver.solution;
+        let (nv, nc, n_eq) = (self.nv, self.rows.len(), self.n_eq);
+        let n_in = nc - n_eq;
+        let guess: Vec<bool> = (n_eq..nc).map(|i| sol.z[i] > sol.s[i]).collect();
+        let mut order: Vec<Vec<bool>> = vec![guess.clone()];
+        if n_in <= 8 {
+            for m in 0..1u32 << n_in {
+                let mask: Vec<bool> = (0..n_in).map(|i| m & (1 << i) != 0).collect();
+                if mask != guess {
+                    order.push(mask);
+                }
+            }
+        } else {
+            for i in 0..n_in {
+                let mut m = guess.clone();
+                m[i] = !m[i];
+                order.push(m);
+            }
+            for i in 0..n_in {
+                for j in i + 1..n_in {
+                    let mut m = guess.clone();
+                    m[i] = !m[i];
+                    m[j] = !m[j];
+                    order.push(m);
+                }
+            }
+        }
+        let tol = 1e-9 * self.scale;
+        let nk = nv + nc;
+        for mask in order {
+            let active = |i: usize| i < n_eq || mask[i - n_eq];
+            let mut k = DMatrix::<f64>::zeros(nk, nk);
+            let mut rhs = DVector::<f64>::zeros(nk);
+            for r in 0..nv {
+                for c in 0..nv {
+                    k[(r, c)] = self.p_dense[r][c];
+                }
+                for i in 0..nc {
+                    k[(r, nv + i)] = self.a_dense[i][r];
+                }
+                rhs[r] = -self.q[r];
+            }
+            for i in 0..nc {
+                if active(i) {
+                    for c in 0..nv {
+                        k[(nv + i, c)] = self.a_dense[i][c];
+                    }
+                    rhs[nv + i] = self.b[i];
+                } else {
+                    k[(nv + i, nv + i)] = 1.0;
+                }
+            }
+            let Some(v) = k.lu().solve(&rhs) else { continue };
+            if !v.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let x: Vec<f64> = v.iter().take(nv).copied().collect();
+            let feasible = (0..nc).all(|i| {
+                let slack = self.b[i] - (0..nv).map(|c| self.a_dense[i][c] * x[c]).sum::<f64>();
+                if i < n_eq {
+                    slack.abs() <= tol
+                } else if active(i) {
+                    v[nv + i] >= -tol && slack.abs() <= tol
+                } else {
+                    slack >= -tol
+                }
+            });
+            let stationary = (0..nv).all(|r| {
+                let g = (0..nv).map(|c| self.p_dense[r][c] * x[c]).sum::<f64>()
+                    + self.q[r]
+                    + (0..nc).map(|i| self.a_dense[i][r] * v[nv + i]).sum::<f64>();
+                g.abs() <= tol
+            });
+            if feasible && stationary {
+                return Some(x);
+            }
+        }
+        None
+    }
+
+    /// The constraints an infeasible step's certificate involves (rows with a dual weight above
+    /// 1e-6 of the largest), deduplicated, by name.
+    fn binding_names(&self) -> String {
+        let z = &self.solution().z;
+        let zmax = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut names: Vec<String> = Vec::new();
+        for (i, r) in self.rows.iter().enumerate() {
+            if zmax > 0.0 && z[i].abs() > 1e-6 * zmax && !matches!(r, Row::Moment | Row::Balance) {
+                let n = r.name();
+                if !names.contains(&n) {
+                    names.push(n);
+                }
+            }
+        }
+        if names.is_empty() { "the constraints together".into() } else { names.join(", ") }
+    }
+}
+
+fn cones(n_eq: usize, nc: usize) -> [SupportedConeT<f64>; 2] {
+    [ZeroConeT(n_eq), NonnegativeConeT(nc - n_eq)]
+}
+
+fn validate(
+    b: &BoxParams,
+    contacts: &[GraspContact],
+    pivot: &PivotContact,
+    opts: &MultiPlanOptions,
+) -> Result<()> {
+    opts.base.validate(b)?;
+    if contacts.is_empty() {
+        return Err(HydrusError::invalid("contacts", "[]", "needs at least one grasp"));
+    }
+    check_non_negative("share_weight", opts.share_weight)?;
+    if opts.polygon_sides < 4 {
+        return Err(HydrusError::invalid("polygon_sides", opts.polygon_sides, "must be >= 4"));
+    }
+    let check = |name: String, c: &GraspContact| -> Result<()> {
+        check_finite(&format!("{name}.point[0]"), c.point[0])?;
+        check_finite(&format!("{name}.point[1]"), c.point[1])?;
+        if let Some(l) = c.limit {
+            check_finite(&format!("{name}.limit.center[0]"), l.center[0])?;
+            check_finite(&format!("{name}.limit.center[1]"), l.center[1])?;
+            check_positive(&format!("{name}.limit.radius"), l.radius)?;
+        }
+        if let Some(n) = c.squeeze_max {
+            check_positive(&format!("{name}.squeeze_max"), n)?;
+        }
+        Ok(())
+    };
+    for (i, c) in contacts.iter().enumerate() {
+        check(format!("contacts[{i}]"), c)?;
+    }
+    if let PivotContact::Grasp(g) = pivot {
+        check("pivot".into(), g)?;
+    }
+    if opts.base.solver == PlanSolver::Exact && !exact_applies(contacts, pivot) {
+        return Err(HydrusError::invalid(
+            "solver",
+            "exact",
+            "the closed form covers one unlimited grasp on the ground; use clarabel",
+        ));
+    }
+    Ok(())
+}
+
+fn exact_applies(contacts: &[GraspContact], pivot: &PivotContact) -> bool {
+    matches!(pivot, PivotContact::Ground)
+        && contacts.len() == 1
+        && contacts[0].limit.is_none()
+        && contacts[0].squeeze_max.is_none()
+}
+
+/// Runs Alg. 1 with the k-contact QP: box `b`, grasps `contacts`, pivot `pivot`; nothing
+/// partial is returned on failure.
+///
+/// Errors: [`HydrusError::InvalidParams`] for bad inputs (naming the field);
+/// [`HydrusError::Infeasible`] naming θ and the constraints that conflict (e.g. "grasp 0's
+/// force limit" for a box too heavy for the robots).
+pub fn plan_pivot_multi(
+    b: &BoxParams,
+    contacts: &[GraspContact],
+    pivot: &PivotContact,
+    opts: &MultiPlanOptions,
+) -> Result<MultiPlan> {
+    validate(b, contacts, pivot, opts)?;
+    let o = &opts.base;
+    let n = o.n_steps()?;
+    let mg = b.mass * o.gravity;
+    let w = &o.weights;
+    let k = contacts.len();
+    let zero = [[0.0; 2]; 2];
+    let com = [b.length / 2.0, b.height / 2.0];
+    let exact = o.solver == PlanSolver::Exact;
+    let mut qp = if exact {
+        None
+    } else {
+        Some(Box::new(MultiQp::new(contacts, pivot, opts, &w.w_delta, mg)?))
+    };
+    let pivot_box = match pivot {
+        PivotContact::Grasp(g) => g.point,
+        _ => [0.0, 0.0],
+    };
+    let mut prev = vec![[0.0; 2]; k];
+    if o.warm_start == WarmStart::Solve {
+        let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, 0.0)).collect();
+        let single = PlannerWeights { w_delta: zero, ..w.clone() };
+        prev = if exact {
+            let st = exact_step(p[0], rot(com, 0.0), prev[0], &single, o, mg)
+                .ok_or_else(|| infeasible(0.0, "the ground friction cone and margins".into()))?;
+            vec![st.f_r]
+        } else {
+            let mut first = MultiQp::new(contacts, pivot, opts, &zero, mg)?;
+            step_qp(&mut first, &p, rot(pivot_box, 0.0), rot(com, 0.0), &prev, &single, mg, 0.0)?;
+            (0..k).map(|i| [first.x[2 * i], first.x[2 * i + 1]]).collect()
+        };
+    }
+    let mut plan = MultiPlan::default();
+    for step in 0..n {
+        let theta = (step as f64 * o.step_deg).min(90.0).to_radians();
+        let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, theta)).collect();
+        let p_g = rot(com, theta);
+        let p_p = rot(pivot_box, theta);
+        let (f, eps, iterations, status, solve_time) = match qp.as_mut() {
+            None => {
+                let st = exact_step(p[0], p_g, prev[0], w, o, mg).ok_or_else(|| {
+                    infeasible(theta, "the ground friction cone and margins".into())
+                })?;
+                (vec![st.f_r], st.eps, st.iterations, st.status, st.solve_time)
+            }
+            Some(qp) => {
+                step_qp(qp, &p, p_p, p_g, &prev, w, mg, theta)?;
+                let sol = qp.solution();
+                let f: Vec<[f64; 2]> = (0..k).map(|i| [qp.x[2 * i], qp.x[2 * i + 1]]).collect();
+                let status =
+                    if qp.recovered { "Polished".to_string() } else { format!("{:?}", sol.status) };
+                (f, qp.x[2 * k], sol.iterations, status, sol.solve_time)
+            }
+        };
+        let total = f.iter().fold([0.0, 0.0], |s, v| [s[0] + v[0], s[1] + v[1]]);
+        let f_p = match pivot {
+            PivotContact::None => [0.0, 0.0],
+            _ => [-total[0], mg - total[1]],
+        };
+        if matches!(pivot, PivotContact::Ground) && f_p[1] < o.min_normal - 1e-9 * mg.max(1.0) {
+            return Err(infeasible(theta, "the ground normal force ≥ N_min".into()));
+        }
+        plan.angle.push(theta);
+        plan.pivot_force.push(f_p);
+        plan.friction_residual.push(eps);
+        plan.squeeze_force.push(
+            f.iter().map(|v| v[0].hypot(v[1]) / (2.0 * o.mu_ee) * o.squeeze_safety).collect(),
+        );
+        plan.pivot_squeeze.push(match pivot {
+            PivotContact::Grasp(_) => f_p[0].hypot(f_p[1]) / (2.0 * o.mu_ee) * o.squeeze_safety,
+            _ => 0.0,
+        });
+        plan.utilisation.push(
+            contacts
+                .iter()
+                .zip(&f)
+                .map(|(c, v)| {
+                    c.limit
+                        .map_or(0.0, |l| (v[0] - l.center[0]).hypot(v[1] - l.center[1]) / l.radius)
+                })
+                .collect(),
+        );
+        plan.grasp_point.push(p);
+        plan.pivot_point.push(p_p);
+        plan.box_com.push(p_g);
+        plan.iterations.push(iterations);
+        plan.status.push(status);
+        plan.solve_time.push(solve_time);
+        prev.clone_from(&f);
+        plan.grasp_force.push(f);
+    }
+    Ok(plan)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn step_qp(
+    qp: &mut MultiQp,
+    p: &[[f64; 2]],
+    p_p: [f64; 2],
+    p_g: [f64; 2],
+    prev: &[[f64; 2]],
+    w: &PlannerWeights,
+    mg: f64,
+    theta: f64,
+) -> Result<()> {
+    qp.solve(p, p_p, p_g, prev, &w.w_delta, w.v_eps, mg).map_err(HydrusError::Numerical)?;
+    if qp.recovered {
+        return Ok(());
+    }
+    match qp.solution().status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(()),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(infeasible(theta, qp.binding_names()))
+        }
+        status => Err(HydrusError::Infeasible(format!(
+            "no k-contact force plan at θ = {:.2}°: solver status {status:?}",
+            theta.to_degrees()
+        ))),
+    }
+}
+
+fn infeasible(theta: f64, what: String) -> HydrusError {
+    HydrusError::Infeasible(format!(
+        "no k-contact force plan at θ = {:.2}°: the box's force and moment balance cannot hold \
+         within {what}",
+        theta.to_degrees()
+    ))
+}
