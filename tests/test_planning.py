@@ -7,6 +7,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -257,3 +258,135 @@ def test_compiled_plan_from_arrays_is_checked(plan: PivotPlan) -> None:
     backwards = {**arrays, "angle": arrays["angle"][::-1].copy()}
     with pytest.raises(hp.InvalidParamsError, match="increasing"):
         hp._core.PivotPlan(**backwards, status=plan.status)
+
+
+# --- The k-contact plan (`_core.plan_pivot_multi`) against the Python clarabel package ---
+
+MULTI_POINTS = np.array([[BOX.length - 0.05, BOX.height / 2], [BOX.length - 0.35, BOX.height]])
+MULTI_LIMITS = np.array([[0.0, 0.0, 3.0], [0.0, -0.5, 5.0]])
+
+
+def multi_plan(**kw: Any) -> dict[str, Any]:
+    """The k-contact plan with the single plan's defaults, 5° steps and 8-sided envelopes."""
+    args: dict[str, Any] = dict(
+        robot=hp.RobotParams(),
+        box_params=BOX,
+        points=MULTI_POINTS,
+        limits=MULTI_LIMITS,
+        squeeze_max=None,
+        pivot="ground",
+        pivot_point=(0.0, 0.0),
+        pivot_limit=None,
+        pivot_squeeze_max=None,
+        mu=BOX.mu,
+        step_deg=5.0,
+        v_eps=1.0,
+        w_r=((0.1, 0.0), (0.0, 0.1)),
+        w_delta=((10.0, 0.0), (0.0, 10.0)),
+        warm_start="zero",
+        squeeze_safety=1.5,
+        min_margin=0.0,
+        min_normal=0.0,
+        solver="clarabel",
+        share_weight=100.0,
+        polygon_sides=8,
+    )
+    args.update(kw)
+    return hp._core.plan_pivot_multi(**args)
+
+
+def full_qp(theta: float, prev: np.ndarray, share_weight: float, sides: int) -> np.ndarray:
+    """Two grasps on the ground, unsubstituted: x = (f_1, f_2, f_e, ε), the force and moment
+    balance as equalities, written from the physics and solved by the clarabel package."""
+    mg = BOX.mass * G
+    rot = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    pts = [rot @ p for p in MULTI_POINTS]
+    com = rot @ [BOX.length / 2, BOX.height / 2]
+    hess = np.zeros((7, 7))
+    lin = np.zeros(7)
+    for i in range(2):
+        hess[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = 2 * (0.1 + 10.0) * np.eye(2)
+        lin[2 * i : 2 * i + 2] = -2 * 10.0 * prev[i]
+    lin[6] = -1.0
+    # Load sharing: w_s r̄² Σ |u_i − ū|², u_i = (f_i − c_i) / r_i.
+    c, r = MULTI_LIMITS[:, :2], MULTI_LIMITS[:, 2]
+    lmap = np.zeros((4, 7))
+    off = np.zeros(4)
+    for a in range(2):
+        for j in range(2):
+            w = (1.0 if a == j else 0.0) - 0.5
+            lmap[2 * a : 2 * a + 2, 2 * j : 2 * j + 2] += w / r[j] * np.eye(2)
+            off[2 * a : 2 * a + 2] -= w * c[j] / r[j]
+    ws = share_weight * r.mean() ** 2
+    hess += 2 * ws * lmap.T @ lmap
+    lin += 2 * ws * lmap.T @ off
+    a_eq = np.zeros((3, 7))
+    a_eq[0, [0, 2, 4]] = 1.0
+    a_eq[1, [1, 3, 5]] = 1.0
+    for i, p in enumerate(pts):
+        a_eq[2, 2 * i : 2 * i + 2] = [-p[1], p[0]]
+    b_eq = np.array([0.0, mg, cross(com, np.array([0.0, mg]))])
+    rows, rhs = [], []
+    mu = BOX.mu
+    for sx in (1.0, -1.0):  # ε <= μ f_e,z ∓ f_e,x
+        rows.append([0, 0, 0, 0, sx, -mu, 1.0])
+        rhs.append(0.0)
+    rows.append([0, 0, 0, 0, 0, -1.0, 0])  # f_e,z >= 0
+    rhs.append(0.0)
+    rows.append([0, 0, 0, 0, 0, 0, -1.0])  # ε >= 0
+    rhs.append(0.0)
+    for i in range(2):
+        for j in range(sides):
+            n = np.array([math.cos(2 * math.pi * j / sides), math.sin(2 * math.pi * j / sides)])
+            row = np.zeros(7)
+            row[2 * i : 2 * i + 2] = n
+            rows.append(row)
+            rhs.append(r[i] * math.cos(math.pi / sides) + n @ c[i])
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
+    s = clarabel.DefaultSolver(
+        sp.triu(sp.csc_matrix(hess)).tocsc(),
+        lin,
+        sp.csc_matrix(np.vstack([a_eq, np.array(rows, dtype=float)])),
+        np.r_[b_eq, rhs],
+        [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(len(rows))],
+        st,
+    )
+    sol = s.solve()
+    assert sol.status == clarabel.SolverStatus.Solved
+    return np.asarray(sol.x)
+
+
+@pytest.mark.parametrize("share_weight", [0.0, 100.0])
+def test_two_grasp_plan_matches_clarabel_package(share_weight: float) -> None:
+    plan = multi_plan(share_weight=share_weight)
+    prev = np.zeros((2, 2))
+    for k, theta in enumerate(plan["angle"]):
+        x = full_qp(float(theta), prev, share_weight, 8)
+        np.testing.assert_allclose(plan["grasp_force"][k].ravel(), x[:4], atol=1e-6)
+        np.testing.assert_allclose(plan["pivot_force"][k], x[4:6], atol=1e-6)
+        assert abs(plan["friction_residual"][k] - x[6]) <= 1e-6
+        prev = x[:4].reshape(2, 2)
+    # Statics of every step, from the returned points and forces.
+    mg = BOX.mass * G
+    total = plan["grasp_force"].sum(axis=1) + plan["pivot_force"]
+    np.testing.assert_allclose(total, np.tile([0.0, mg], (len(plan["angle"]), 1)), atol=1e-9)
+
+
+def test_one_grasp_plan_is_the_single_plan() -> None:
+    single = plan_pivot(BOX)
+    point = np.array([[BOX.length - BOX.grasp_from_end, BOX.height / 2]])
+    multi = multi_plan(points=point, limits=None, step_deg=1.0, polygon_sides=16)
+    assert np.array_equal(multi["grasp_force"][:, 0], single.grasp_force)
+    assert np.array_equal(multi["pivot_force"], single.ground_force)
+
+
+def test_multi_plan_errors_name_the_field() -> None:
+    with pytest.raises(hp.InvalidParamsError, match="pivot"):
+        multi_plan(pivot="wall")
+    with pytest.raises(hp.InvalidParamsError, match="limits"):
+        multi_plan(limits=np.ones((3, 3)))
+    heavy = hp.BoxParams(mass=20.0)
+    with pytest.raises(hp.InfeasibleError, match="force limit"):
+        multi_plan(box_params=heavy)

@@ -345,6 +345,72 @@ def plan_pivot(
         InfeasibleError: Naming θ when a step has no solution.
     """
 
+def plan_pivot_multi(
+    robot: RobotParams,
+    box_params: BoxParams,
+    points: ArrayLike,
+    limits: ArrayLike | None,
+    squeeze_max: ArrayLike | None,
+    pivot: str,
+    pivot_point: ArrayLike,
+    pivot_limit: ArrayLike | None,
+    pivot_squeeze_max: float | None,
+    mu: float,
+    step_deg: float,
+    v_eps: float,
+    w_r: ArrayLike,
+    w_delta: ArrayLike,
+    warm_start: str,
+    squeeze_safety: float,
+    min_margin: float,
+    min_normal: float,
+    solver: str,
+    share_weight: float,
+    polygon_sides: int,
+) -> dict[str, Any]:
+    """The k-contact force plan (docs/physics.md §9.3): the sequential QP of
+    :func:`plan_pivot` with k grasps on the box and a ground, grasp or no pivot.
+
+    Args:
+        robot: Gives μ_ee (the squeeze) and gravity.
+        box_params: The box (mass, size; the ground pivot's μ is ``mu``).
+        points: Grasp points in box coordinates, m, shape (k, 2).
+        limits: Each grasp's force envelope ``(c_x, c_z, r)``, N, shape (k, 3): the disc
+            ``|f - c| <= r`` of forces on the box (``c = (0, -m_r g)``, ``r`` the robot's
+            total thrust); ``None``: unlimited.
+        squeeze_max: Largest squeeze per end effector of each grasp, N, shape (k,); ``None``:
+            unbounded.
+        pivot: ``"ground"`` (the box's edge on the ground), ``"grasp"`` (a grasp holds the
+            pivot, in the air) or ``"none"``.
+        pivot_point: The pivot grasp's point in box coordinates, m, shape (2,) (used with
+            ``pivot="grasp"``).
+        pivot_limit: The pivot grasp's envelope ``(c_x, c_z, r)``, N, or ``None``.
+        pivot_squeeze_max: The pivot grasp's largest squeeze per end effector, N, or ``None``.
+        mu: Box-ground friction coefficient.
+        step_deg: Angle step, degrees (divides 90).
+        v_eps: Reward on the friction residual ε.
+        w_r: Penalty on each grasp force, 1/N, shape (2, 2).
+        w_delta: Penalty on each grasp force's change between steps, 1/N, shape (2, 2).
+        warm_start: ``"zero"`` or ``"solve"``.
+        squeeze_safety: Safety factor on the squeeze (>= 1).
+        min_margin: Smallest friction residual ε, N.
+        min_normal: Smallest ground normal force, N.
+        solver: ``"clarabel"``, or ``"exact"`` (one unlimited grasp on the ground only).
+        share_weight: Weight of the load-sharing term, 1/N.
+        polygon_sides: Sides of the polygons standing for the envelope discs (>= 4).
+
+    Returns:
+        Arrays per step (n steps): ``angle`` rad (n,); ``grasp_force`` N (n, k, 2);
+        ``pivot_force`` N (n, 2); ``friction_residual`` N (n,); ``grasp_point`` m (n, k, 2);
+        ``pivot_point`` m (n, 2); ``box_com`` m (n, 2); ``squeeze_force`` N (n, k);
+        ``pivot_squeeze`` N (n,); ``utilisation`` of each envelope (n, k); ``iterations``
+        (n,); ``status`` (list of n str); ``solve_time`` s (n,). Releases the GIL while solving.
+
+    Raises:
+        InvalidParamsError: Naming the field for a bad input.
+        InfeasibleError: Naming θ and the conflicting constraints (e.g. a grasp's force limit).
+    """
+
 def optimize_grasp(
     model: RobotModel,
     box_params: BoxParams,

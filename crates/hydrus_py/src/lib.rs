@@ -30,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyConfiguration>()?;
     m.add_class::<planning::PyPivotPlan>()?;
     m.add_function(wrap_pyfunction!(planning::plan_pivot, m)?)?;
+    m.add_function(wrap_pyfunction!(planning::plan_pivot_multi, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::optimize_grasp, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::grasp_placement, m)?)?;
     m.add_function(wrap_pyfunction!(grasp::grasp_yaw, m)?)?;

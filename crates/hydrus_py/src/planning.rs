@@ -1,10 +1,12 @@
 //! `plan_pivot` and the `PivotPlan` it returns: the Rust plan, wrapped, read as numpy arrays.
 
 use hydrus_core::planning::{
-    PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot as core_plan,
+    ForceLimit, GraspContact, MultiPlanOptions, PivotContact, PivotPlan, PlanOptions, PlanSolver,
+    PlannerWeights, WarmStart, plan_pivot as core_plan, plan_pivot_multi as plan_multi,
 };
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::conv;
 use crate::errors::{invalid, to_py};
@@ -137,16 +139,12 @@ impl PyPivotPlan {
     }
 }
 
-/// Runs the planner; see `hydrus_pivot.planning.plan_pivot` for the documented API.
-#[pyfunction]
-#[pyo3(signature = (robot, box_params, mu, step_deg, grasp_from_end, v_eps, w_r, w_delta, warm_start, squeeze_safety, min_margin, min_normal, solver))]
-pub fn plan_pivot(
-    py: Python<'_>,
-    robot: PyRef<'_, PyRobotParams>,
-    box_params: PyRef<'_, PyBoxParams>,
+/// The plan options from the binding's arguments, around `base` (robot and box defaults).
+#[allow(clippy::too_many_arguments)]
+fn options(
+    base: PlanOptions,
     mu: f64,
     step_deg: f64,
-    grasp_from_end: f64,
     v_eps: f64,
     w_r: &Bound<'_, PyAny>,
     w_delta: &Bound<'_, PyAny>,
@@ -155,7 +153,7 @@ pub fn plan_pivot(
     min_margin: f64,
     min_normal: f64,
     solver: &str,
-) -> PyResult<PyPivotPlan> {
+) -> PyResult<PlanOptions> {
     let solver = match solver {
         "clarabel" => PlanSolver::Clarabel,
         "exact" => PlanSolver::Exact,
@@ -178,11 +176,9 @@ pub fn plan_pivot(
             ));
         }
     };
-    let b = box_params.inner.clone();
-    let opts = PlanOptions {
+    Ok(PlanOptions {
         mu,
         step_deg,
-        grasp_from_end,
         weights: PlannerWeights {
             v_eps,
             w_r: mat2(w_r, "weights.w_r")?,
@@ -193,8 +189,166 @@ pub fn plan_pivot(
         min_margin,
         min_normal,
         solver,
-        ..PlanOptions::new(&robot.inner, &b).map_err(to_py)?
-    };
+        ..base
+    })
+}
+
+/// Runs the planner; see `hydrus_pivot.planning.plan_pivot` for the documented API.
+#[pyfunction]
+#[pyo3(signature = (robot, box_params, mu, step_deg, grasp_from_end, v_eps, w_r, w_delta, warm_start, squeeze_safety, min_margin, min_normal, solver))]
+pub fn plan_pivot(
+    py: Python<'_>,
+    robot: PyRef<'_, PyRobotParams>,
+    box_params: PyRef<'_, PyBoxParams>,
+    mu: f64,
+    step_deg: f64,
+    grasp_from_end: f64,
+    v_eps: f64,
+    w_r: &Bound<'_, PyAny>,
+    w_delta: &Bound<'_, PyAny>,
+    warm_start: &str,
+    squeeze_safety: f64,
+    min_margin: f64,
+    min_normal: f64,
+    solver: &str,
+) -> PyResult<PyPivotPlan> {
+    let b = box_params.inner.clone();
+    let base = PlanOptions { grasp_from_end, ..PlanOptions::new(&robot.inner, &b).map_err(to_py)? };
+    let opts = options(
+        base,
+        mu,
+        step_deg,
+        v_eps,
+        w_r,
+        w_delta,
+        warm_start,
+        squeeze_safety,
+        min_margin,
+        min_normal,
+        solver,
+    )?;
     let plan = py.detach(|| core_plan(&b, &opts)).map_err(to_py)?;
     Ok(PyPivotPlan { inner: plan })
+}
+
+fn limit_arg(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<ForceLimit> {
+    let v = conv::vector(obj, field, 3)?;
+    Ok(ForceLimit { center: [v[0], v[1]], radius: v[2] })
+}
+
+/// `(n, k, 2)` array from per-step rows of k pairs.
+fn triples<'py>(py: Python<'py>, v: &[Vec<[f64; 2]>], k: usize) -> PyResult<Bound<'py, PyAny>> {
+    let flat: Vec<f64> = v.iter().flatten().flatten().copied().collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([v.len(), k, 2])?.into_any())
+}
+
+/// Runs the k-contact planner; the arguments and the returned arrays are documented in
+/// `_core.pyi`.
+#[pyfunction]
+#[pyo3(signature = (robot, box_params, points, limits, squeeze_max, pivot, pivot_point, pivot_limit, pivot_squeeze_max, mu, step_deg, v_eps, w_r, w_delta, warm_start, squeeze_safety, min_margin, min_normal, solver, share_weight, polygon_sides))]
+#[allow(clippy::too_many_arguments)]
+pub fn plan_pivot_multi<'py>(
+    py: Python<'py>,
+    robot: PyRef<'_, PyRobotParams>,
+    box_params: PyRef<'_, PyBoxParams>,
+    points: &Bound<'_, PyAny>,
+    limits: Option<&Bound<'_, PyAny>>,
+    squeeze_max: Option<&Bound<'_, PyAny>>,
+    pivot: &str,
+    pivot_point: &Bound<'_, PyAny>,
+    pivot_limit: Option<&Bound<'_, PyAny>>,
+    pivot_squeeze_max: Option<f64>,
+    mu: f64,
+    step_deg: f64,
+    v_eps: f64,
+    w_r: &Bound<'_, PyAny>,
+    w_delta: &Bound<'_, PyAny>,
+    warm_start: &str,
+    squeeze_safety: f64,
+    min_margin: f64,
+    min_normal: f64,
+    solver: &str,
+    share_weight: f64,
+    polygon_sides: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (k, pts) = conv::matrix(points, "points", None, 2)?;
+    let lims = match limits {
+        Some(l) if !l.is_none() => {
+            let (_, v) = conv::matrix(l, "limits", Some(k), 3)?;
+            v.chunks_exact(3)
+                .map(|c| Some(ForceLimit { center: [c[0], c[1]], radius: c[2] }))
+                .collect()
+        }
+        _ => vec![None; k],
+    };
+    let squeeze = match squeeze_max {
+        Some(s) if !s.is_none() => {
+            conv::vector(s, "squeeze_max", k)?.into_iter().map(Some).collect()
+        }
+        _ => vec![None; k],
+    };
+    let contacts: Vec<GraspContact> = (0..k)
+        .map(|i| GraspContact {
+            point: [pts[2 * i], pts[2 * i + 1]],
+            limit: lims[i],
+            squeeze_max: squeeze[i],
+        })
+        .collect();
+    let pivot = match pivot {
+        "ground" => PivotContact::Ground,
+        "none" => PivotContact::None,
+        "grasp" => {
+            let p = conv::vector(pivot_point, "pivot_point", 2)?;
+            PivotContact::Grasp(GraspContact {
+                point: [p[0], p[1]],
+                limit: match pivot_limit {
+                    Some(l) if !l.is_none() => Some(limit_arg(l, "pivot_limit")?),
+                    _ => None,
+                },
+                squeeze_max: pivot_squeeze_max,
+            })
+        }
+        other => {
+            return Err(invalid(
+                "pivot",
+                format!("{other:?}"),
+                "must be \"ground\", \"grasp\" or \"none\"",
+            ));
+        }
+    };
+    let b = box_params.inner.clone();
+    let single = PlanOptions::new(&robot.inner, &b).map_err(to_py)?;
+    let base = options(
+        single,
+        mu,
+        step_deg,
+        v_eps,
+        w_r,
+        w_delta,
+        warm_start,
+        squeeze_safety,
+        min_margin,
+        min_normal,
+        solver,
+    )?;
+    let opts = MultiPlanOptions { base, share_weight, polygon_sides };
+    let plan = py.detach(|| plan_multi(&b, &contacts, &pivot, &opts)).map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("angle", conv::to_array1(py, &plan.angle))?;
+    d.set_item("grasp_force", triples(py, &plan.grasp_force, k)?)?;
+    d.set_item("pivot_force", pairs(py, &plan.pivot_force)?)?;
+    d.set_item("friction_residual", conv::to_array1(py, &plan.friction_residual))?;
+    d.set_item("grasp_point", triples(py, &plan.grasp_point, k)?)?;
+    d.set_item("pivot_point", pairs(py, &plan.pivot_point)?)?;
+    d.set_item("box_com", pairs(py, &plan.box_com)?)?;
+    let rows = |v: &[Vec<f64>]| v.iter().flatten().copied().collect::<Vec<f64>>();
+    let n = plan.angle.len();
+    d.set_item("squeeze_force", conv::to_array2(py, n, k, rows(&plan.squeeze_force))?)?;
+    d.set_item("pivot_squeeze", conv::to_array1(py, &plan.pivot_squeeze))?;
+    d.set_item("utilisation", conv::to_array2(py, n, k, rows(&plan.utilisation))?)?;
+    let it: Vec<i64> = plan.iterations.iter().map(|&i| i64::from(i)).collect();
+    d.set_item("iterations", PyArray1::from_vec(py, it))?;
+    d.set_item("status", plan.status.clone())?;
+    d.set_item("solve_time", conv::to_array1(py, &plan.solve_time))?;
+    Ok(d)
 }
