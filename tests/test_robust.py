@@ -122,3 +122,62 @@ def test_the_arc_fit_and_the_estimated_pivot_are_in_the_recording(
     # The believed edge is 3 cm short of the true one along +x (the box is believed longer):
     # the estimate ends about +30 mm from it.
     assert entities["/plots/pivot_estimate/x"][-1] == pytest.approx(30.0, abs=5.0)
+
+
+@pytest.mark.slow
+def test_the_acceptance_table_holds_for_the_default_controller(tmp_path: Path) -> None:
+    # The robust pivot's acceptance, flown as the ablation's campaign (default controller, noise
+    # seeds 0-2): every case succeeds unsaturated within 1 N, 0.5 deg and 1 mm of pivot slip.
+    import pyarrow.parquet as pq
+
+    from hydrus_pivot.campaign import run_campaign
+    from hydrus_pivot.experiments import robust
+
+    spec = robust.ablation_spec(3, robust.ACCEPTANCE, ["default"])
+    run_campaign(spec, tmp_path / "ablation", workers=2, keep_runs="none", report=False)
+    rows = pq.read_table(tmp_path / "ablation" / "results.parquet").to_pylist()
+    assert len(rows) == 3 * len(robust.ACCEPTANCE) == 27
+    for r in rows:
+        where = f"{r['case']} seed {r['noise_seed']}"
+        assert r["status"] == "success" and r["success"] and not r["saturated"], where
+        assert r["max_force_error_n"] <= 1.0, (where, r["max_force_error_n"])
+        assert r["max_theta_error_deg"] <= 0.5, (where, r["max_theta_error_deg"])
+        assert r["pivot_slip_m"] <= 1e-3, (where, r["pivot_slip_m"])
+    assert robust.acceptance(rows)["met"]
+    # The tables and the figure are drawn from the same rows.
+    text = robust.ablation_table(rows)
+    # Three metric tables and the success count, one row per case in each.
+    assert text.count("| believed mass +20 % |") == 4
+    assert "| believed mass +20 % | 3/3 |" in text
+    png = robust.draw_ablation(rows, tmp_path / "ablation.png")
+    assert png.stat().st_size > 10_000
+
+
+def test_the_ablation_flies_the_same_noise_for_every_controller() -> None:
+    # Rows differ in their campaign run seeds, but a noise seed flies the same noise whatever
+    # the controller: the mission's seed is the noise seed.
+    from hydrus_pivot.experiments import robust
+
+    a = robust.run(case="exact", controller="default", noise_seed=1, seed=5, max_duration=4.0)
+    b = robust.run(case="exact", controller="default", noise_seed=1, seed=9, max_duration=4.0)
+    c = robust.run(case="exact", controller="default", noise_seed=2, seed=5, max_duration=4.0)
+    ta, tb, tc = (r.trajectories["mission"]["mocap_position"] for r in (a, b, c))
+    assert np.array_equal(ta, tb)
+    assert not np.array_equal(ta, tc)
+    with pytest.raises(InvalidParamsError, match="case"):
+        robust.run(case="wobbly")
+    with pytest.raises(InvalidParamsError, match="controller"):
+        robust.run(controller="magic")
+
+
+def test_the_preset_is_the_ablation_spec_and_the_command_checks_its_flags(
+    run_cli: Any, out_dir: Path
+) -> None:
+    from hydrus_pivot.campaign import preset
+    from hydrus_pivot.experiments import robust
+
+    rows = preset("robust-ablation").rows()
+    assert [r.factors for r in rows] == [r.factors for r in robust.ablation_spec().rows()]
+    assert len(rows) == len(robust.CASES) * len(robust.CONTROLLERS) * 3
+    r: CliRun = run_cli("robust", "--case", "sideways", "--out", str(out_dir))
+    assert r.code == 2 and "--case" in r.err and not out_dir.exists()

@@ -41,8 +41,10 @@ exit codes:
      cannot be used (--out holding files without --overwrite, --out ., a
      folder that cannot be created); checked before anything runs, the
      offending flag or file named on stderr, nothing written
-  3  pivot only: the mission ran but failed (aborted, the box not upright or the
-     grasp lost); the report is printed and the run folder written
+  3  the run finished but missed its goal: pivot or lift (the mission aborted,
+     the box not upright or the grasp lost), validate (a check failed), robust
+     (the default controller missed the acceptance); the report is printed and
+     the run folder written
   130  interrupted (Ctrl-C): one line "hydrus-pivot: interrupted" on stderr;
      nothing of the run is left in the run folder
 """

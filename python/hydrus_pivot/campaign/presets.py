@@ -32,6 +32,18 @@ replicates = 2
 "believed.length" = [1.0, 1.05, 1.08, 1.11, 1.14, 1.2]
 "believed.mass" = [0.6, 0.8, 1.0, 1.2]
 """,
+    # The robust pivot's ablation (docs/physics.md §8.7): every case of a box that is not what
+    # the robot believes, flown by five controllers on the same three noise seeds.
+    "robust-ablation": """
+name = "robust-ablation"
+experiment = "hydrus_pivot.experiments.robust:run"
+
+[grid]
+case = ["exact", "length+3cm", "length-3cm", "pivot+3cm", "mass+20%", "mass-20%", "mu0.4",
+        "mu0.8", "push_x", "push_y"]
+controller = ["position", "paper_xz", "polar", "polar_est", "default"]
+noise_seed = [0, 1, 2]
+""",
 }
 
 
