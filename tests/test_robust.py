@@ -28,7 +28,7 @@ PAPER_XZ = {"admittance_frame": "world_xz", "estimation": False}
 @pytest.fixture(scope="module")
 def runs() -> dict[str, RunResult]:
     """The missions several tests read, flown once: believed 3 cm longer with the default
-    (estimation, polar) and with the paper's x/z admittance alone, believed 20 % heavier."""
+    (estimation, x/z) and with the paper's x/z admittance alone, believed 20 % heavier."""
     longer = BOX.replace(length=BOX.length + 0.03)
     return {
         "longer": pivot.run(seed=1, box_model=longer),
