@@ -9,7 +9,14 @@ from typing import Any
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 
-__all__ = ["COMMANDS", "SWEEP", "SWEEP_REPORT"]
+__all__ = ["COMMANDS", "SWEEP", "SWEEP_REPORT", "add_workers"]
+
+
+def add_workers(p: argparse.ArgumentParser, default_text: str = "every core") -> None:
+    """Adds ``--workers N``, the campaign's parallel runs (1-4096; default ``default_text``)."""
+    add_number(
+        p, "--workers", "parallel runs", lo=1, hi=4096, integer=True, default_text=default_text
+    )
 
 
 def _sweep_arguments(p: argparse.ArgumentParser) -> None:
@@ -32,15 +39,7 @@ def _sweep_arguments(p: argparse.ArgumentParser) -> None:
         help="the campaign folder (default runs/sweep-<name>-<time>-<pid>; must be new or empty "
         "unless --resume)",
     )
-    add_number(
-        p,
-        "--workers",
-        "parallel runs",
-        lo=1,
-        hi=4096,
-        integer=True,
-        default_text="every core (with --address: the cluster's CPUs)",
-    )
+    add_workers(p, "every core (with --address: the cluster's CPUs)")
     p.add_argument(
         "--backend",
         choices=BACKENDS,

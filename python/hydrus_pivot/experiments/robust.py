@@ -303,16 +303,10 @@ def acceptance(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    from ..campaign.command import add_workers
+
     add_number(p, "--seeds", "noise seeds per cell (0..N-1)", lo=1, hi=100, integer=True, default=3)
-    add_number(
-        p,
-        "--workers",
-        "parallel runs",
-        lo=1,
-        hi=4096,
-        integer=True,
-        default_text="every core",
-    )
+    add_workers(p)
     p.add_argument(
         "--case",
         action="append",
