@@ -20,8 +20,9 @@ pub mod world;
 pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
-pub use run::{OpenLoop, fly_with, run, run_with, tick};
-pub use trajectory::Trajectory;
+pub use run::{OpenLoop, fly_with, run, run_multi, run_with, tick};
+pub use trajectory::{RecordSource, Trajectory};
 pub use world::{
-    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Scheduled, SimWorld,
+    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, MultiWorld, RobotSpec,
+    RobotView, Scheduled, SimWorld, robot_seed,
 };

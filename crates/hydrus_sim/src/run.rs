@@ -8,7 +8,7 @@ use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::{Progress, RobotModel};
 
 use crate::trajectory::Trajectory;
-use crate::world::{Scheduled, SimWorld};
+use crate::world::{MultiWorld, Scheduled, SimWorld};
 
 /// Replays per-step thrust commands and joint targets (row-major `T × n` and `T × (n − 1)`).
 #[derive(Debug, Clone)]
@@ -154,4 +154,64 @@ pub fn fly_with(
     let mut ctl = plain.expect("one of the two controllers is built");
     let traj = run_with(world, &mut ctl, steps, record_every, progress)?;
     Ok((traj, ctl.gain_updates().to_vec()))
+}
+
+/// The loop of [`run_with`] for a world with several robots: controller `r` reads robot `r`'s
+/// sensors and writes its command, then the world steps with every command. It stops early
+/// once every controller is finished, and records each robot's trajectory (its state, the
+/// shared box, its controller's signals) every `record_every`-th step and the last one.
+///
+/// Errors before anything runs unless there is one controller per robot and
+/// `record_every` ≥ 1; with [`HydrusError::Interrupted`] (and no trajectory) once `progress`
+/// is cancelled.
+pub fn run_multi(
+    world: &mut MultiWorld,
+    controllers: &mut [&mut dyn Controller],
+    steps: usize,
+    record_every: usize,
+    progress: &Progress,
+) -> Result<Vec<Trajectory>> {
+    if controllers.len() != world.robot_count() {
+        return Err(HydrusError::invalid(
+            "controllers",
+            format!("{} controllers", controllers.len()),
+            format!("expected one per robot ({})", world.robot_count()),
+        ));
+    }
+    if record_every == 0 {
+        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
+    }
+    progress.expect(steps as u64);
+    let has_box = world.box_params().is_some();
+    let mut cmds = Vec::with_capacity(controllers.len());
+    let mut trajs = Vec::with_capacity(controllers.len());
+    for (r, c) in controllers.iter().enumerate() {
+        let v = world.robot(r);
+        let q: Vec<f64> = v.joint_truth().iter().map(|(q, _)| *q).collect();
+        let n = v.model().n_links();
+        cmds.push(Command::new(n, &q));
+        let mut t = Trajectory::new(n, has_box, steps / record_every + 1);
+        let names = c.signal_names().to_vec();
+        t.add_signal_columns(&names);
+        trajs.push(t);
+    }
+    for k in 0..steps {
+        progress.check()?;
+        for (r, (c, cmd)) in controllers.iter_mut().zip(cmds.iter_mut()).enumerate() {
+            c.update(world.robot(r).sensors(), cmd);
+        }
+        world.step(&cmds)?;
+        let done = controllers.iter().all(|c| c.finished());
+        if (k + 1) % record_every == 0 || done {
+            for (r, (t, c)) in trajs.iter_mut().zip(controllers.iter()).enumerate() {
+                t.record_from(&world.robot(r));
+                t.record_signals(c.signals());
+            }
+        }
+        progress.advance(1);
+        if done {
+            break;
+        }
+    }
+    Ok(trajs)
 }

@@ -1,7 +1,44 @@
 //! The recorded run: a struct of arrays, one row per recorded step.
 
+use hydrus_core::RobotModel;
+use hydrus_core::control::Sensors;
+use nalgebra::{UnitQuaternion, Vector3};
+
 use crate::convert::xyzw;
-use crate::world::SimWorld;
+use crate::world::{BodyState, Contacts, SimWorld};
+
+/// What [`Trajectory::record_from`] reads: one robot's state in its world, with the box and
+/// the ground it shares (a [`SimWorld`], or one robot of a [`crate::MultiWorld`]).
+pub trait RecordSource {
+    /// The robot's model.
+    fn model(&self) -> &RobotModel;
+    /// Simulated time, s.
+    fn time(&self) -> f64;
+    /// Pose (origin, orientation) of link `i`'s frame, world.
+    fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>);
+    /// Velocity of link `i`'s frame origin and its angular velocity, world.
+    fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>);
+    /// Total mass (kg), centre of mass and its velocity (world) of the robot.
+    fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>);
+    /// (angle rad, rate rad/s) of each joint, ground truth.
+    fn joint_truth(&self) -> &[(f64, f64)];
+    /// The last thrust command (N) and applied joint torques (N·m).
+    fn last_command(&self) -> (&[f64], &[f64]);
+    /// Rotor thrust after lag, saturation and ground effect (N), and the ground-effect factors.
+    fn rotor_thrust(&self) -> (&[f64], &[f64]);
+    /// The robot's contact forces of the last step.
+    fn contacts(&self) -> &Contacts;
+    /// The robot's sensor readings after the last step.
+    fn sensors(&self) -> &Sensors;
+    /// The box's state, if there is a box.
+    fn box_state(&self) -> Option<BodyState>;
+    /// Box angle θ, rad, if there is a box.
+    fn box_angle(&self) -> Option<f64>;
+    /// Downwash force (N) and torque about the box centre (N·m), world.
+    fn downwash(&self) -> (Vector3<f64>, Vector3<f64>);
+    /// `true` while a payload bar is attached.
+    fn payload_attached(&self) -> bool;
+}
 
 /// One recorded signal: `data` holds `rows × Π shape` values, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,6 +199,11 @@ impl Trajectory {
 
     /// Appends the world's current state as one row.
     pub fn record(&mut self, w: &SimWorld) {
+        self.record_from(w);
+    }
+
+    /// Appends the current state of one robot and its world (the box, the ground) as one row.
+    pub fn record_from<W: RecordSource + ?Sized>(&mut self, w: &W) {
         // The row is assembled in a buffer kept between calls (no allocation per row), then
         // split into the columns.
         let mut row = std::mem::take(&mut self.row);
@@ -175,8 +217,8 @@ impl Trajectory {
         let (_, com, vcom) = w.robot_com();
         row.extend(com.iter());
         row.extend(vcom.iter());
-        row.extend(w.joint_states().map(|(q, _)| q));
-        row.extend(w.joint_states().map(|(_, qd)| qd));
+        row.extend(w.joint_truth().iter().map(|(q, _)| *q));
+        row.extend(w.joint_truth().iter().map(|(_, qd)| *qd));
         let (cmd, torque) = w.last_command();
         row.extend(torque);
         row.extend(cmd);

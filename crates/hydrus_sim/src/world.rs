@@ -26,6 +26,7 @@ mod build;
 mod contacts;
 mod events;
 mod loads;
+mod multi;
 mod probe;
 mod sensors;
 
@@ -46,6 +47,7 @@ use contacts::PairWrench;
 use events::Payload;
 pub use events::{Event, Scheduled};
 pub use loads::Disturbance;
+pub use multi::{MultiWorld, RobotSpec, RobotView, robot_seed};
 pub use probe::{ColliderReadback, MassReadback, ShapeReadback};
 
 /// Where the robot and the box start.
@@ -246,5 +248,50 @@ impl SimWorld {
             let axis = b.orientation * Vector3::x();
             axis.z.atan2(axis.x.hypot(axis.y))
         })
+    }
+}
+
+impl crate::trajectory::RecordSource for SimWorld {
+    fn model(&self) -> &RobotModel {
+        SimWorld::model(self)
+    }
+    fn time(&self) -> f64 {
+        SimWorld::time(self)
+    }
+    fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        SimWorld::link_pose(self, i)
+    }
+    fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+        SimWorld::link_twist(self, i)
+    }
+    fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>) {
+        SimWorld::robot_com(self)
+    }
+    fn joint_truth(&self) -> &[(f64, f64)] {
+        &self.joint_truth
+    }
+    fn last_command(&self) -> (&[f64], &[f64]) {
+        SimWorld::last_command(self)
+    }
+    fn rotor_thrust(&self) -> (&[f64], &[f64]) {
+        SimWorld::rotor_thrust(self)
+    }
+    fn contacts(&self) -> &Contacts {
+        SimWorld::contacts(self)
+    }
+    fn sensors(&self) -> &Sensors {
+        SimWorld::sensors(self)
+    }
+    fn box_state(&self) -> Option<BodyState> {
+        SimWorld::box_state(self)
+    }
+    fn box_angle(&self) -> Option<f64> {
+        SimWorld::box_angle(self)
+    }
+    fn downwash(&self) -> (Vector3<f64>, Vector3<f64>) {
+        SimWorld::downwash(self)
+    }
+    fn payload_attached(&self) -> bool {
+        SimWorld::payload_attached(self)
     }
 }

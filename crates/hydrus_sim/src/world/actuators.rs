@@ -17,13 +17,13 @@ const MAX_JETS: usize = 16;
 /// State of the rotors between steps.
 pub(super) struct RotorState {
     /// Per-step blend factor of the first-order lag.
-    alpha: f64,
+    pub(super) alpha: f64,
     /// Lagged motor thrust before ground effect, N.
-    motor: Vec<f64>,
+    pub(super) motor: Vec<f64>,
     /// Thrust after ground effect, N.
-    thrust: Vec<f64>,
+    pub(super) thrust: Vec<f64>,
     /// Ground-effect factor.
-    ground_factor: Vec<f64>,
+    pub(super) ground_factor: Vec<f64>,
     /// The rotors' jets of the last step (the first [`MAX_JETS`]), for the downwash.
     pub(super) jets: Vec<Jet>,
 }

@@ -27,7 +27,7 @@ const FOOT_RADIUS: f64 = 0.01;
 /// Lateral offset of the lab's end legs from the link ends, m (`leg1` at 0.04116 on link1).
 const END_LEG_OFFSET: f64 = 0.04116;
 /// Allowed initial penetration between bodies, m.
-const OVERLAP_TOLERANCE: f64 = 1e-3;
+pub(super) const OVERLAP_TOLERANCE: f64 = 1e-3;
 
 /// The ground's own friction coefficient in a world without a box.
 ///
@@ -170,7 +170,7 @@ impl SimWorld {
 }
 
 /// Validates the parameters and the initial state and builds the robot model.
-fn checked_model(
+pub(super) fn checked_model(
     robot: &RobotParams,
     box_params: Option<&BoxParams>,
     params: &SimParams,
@@ -195,7 +195,7 @@ fn checked_model(
 
 /// An empty rapier world with gravity `gravity` (m/s², along −z) and the integration
 /// parameters of the contact model (see the module docs of `world`).
-fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
+pub(super) fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -gravity);
     let ip = &mut world.integration_parameters;
@@ -213,7 +213,10 @@ fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
 
 /// The ground: a fixed 100 m × 100 m slab with its top face at z = 0, friction `BoxParams::mu`
 /// with a box and [`GROUND_FRICTION_NO_BOX`] without.
-fn insert_ground(world: &mut PhysicsWorld, box_params: Option<&BoxParams>) -> ColliderHandle {
+pub(super) fn insert_ground(
+    world: &mut PhysicsWorld,
+    box_params: Option<&BoxParams>,
+) -> ColliderHandle {
     let mu = box_params.map_or(GROUND_FRICTION_NO_BOX, |b| b.mu);
     let (_, ground) = world.insert(
         RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
@@ -226,7 +229,7 @@ fn insert_ground(world: &mut PhysicsWorld, box_params: Option<&BoxParams>) -> Co
 }
 
 /// The box at `at` (centre, orientation), by default flat with its pivot edge at the origin.
-fn insert_box(
+pub(super) fn insert_box(
     world: &mut PhysicsWorld,
     b: &BoxParams,
     at: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
@@ -247,7 +250,7 @@ fn insert_box(
 /// One rigid body per link at the initial configuration, carrying the link's mass properties
 /// and its massless colliders: the beam capsule, the rotor guard and the legs' feet (one leg per
 /// link, the tail link two). Returns the bodies and the colliders in insertion order.
-fn insert_links(
+pub(super) fn insert_links(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     params: &SimParams,
@@ -319,7 +322,7 @@ fn insert_links(
 
 /// The end-effector spheres on the head and tail links (massless, friction
 /// `EndEffectorParams::friction`), if the robot has end effectors.
-fn insert_end_effectors(
+pub(super) fn insert_end_effectors(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     links: &[RigidBodyHandle],
@@ -345,7 +348,7 @@ fn insert_end_effectors(
 
 /// Revolute joints about z between consecutive links, at the end of the parent link; linked
 /// bodies do not collide.
-fn insert_joints(
+pub(super) fn insert_joints(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     links: &[RigidBodyHandle],
@@ -365,7 +368,7 @@ fn insert_joints(
 
 /// Computes every body's mass properties from its colliders now: rapier would only do it at the
 /// first step, and every query (centre of mass, inertia) must be valid from the start.
-fn compute_mass_properties(world: &mut PhysicsWorld) {
+pub(super) fn compute_mass_properties(world: &mut PhysicsWorld) {
     let (bodies, colliders) = (&mut world.bodies, &world.colliders);
     for (_, rb) in bodies.iter_mut() {
         rb.recompute_mass_properties_from_colliders(colliders);

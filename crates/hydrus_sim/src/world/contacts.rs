@@ -36,33 +36,7 @@ impl SimWorld {
         pair: &ContactPair,
         on: ColliderHandle,
     ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
-        let mut f = Vector::ZERO;
-        let mut torque_about_on = Vector::ZERO;
-        let mut wp = Vector::ZERO;
-        let mut w = 0.0;
-        let dt = self.params.dt;
-        let sign = if pair.collider1 == on { 1.0 } else { -1.0 };
-        let c_on = &self.world.colliders[on];
-        let centre = c_on.position().translation;
-        for m in pair.solver_manifolds() {
-            let dir1 = -m.data.normal;
-            let t1 = dir1.orthonormal_vector();
-            let t2 = dir1.cross(t1);
-            for sc in &m.data.solver_contacts {
-                let pt = &m.points[sc.contact_indices()[0] as usize];
-                let fc = (dir1 * (pt.data.impulse / dt)
-                    + (t1 * pt.data.tangent_impulse.x + t2 * pt.data.tangent_impulse.y) / dt)
-                    * sign;
-                let (p1, p2) = m.data.solver_contact_world_points(sc, &self.world.bodies);
-                let point = (p1 + p2) * 0.5;
-                f += fc;
-                torque_about_on += (point - centre).cross(fc);
-                let mag = fc.length();
-                wp += point * mag;
-                w += mag;
-            }
-        }
-        (to_n(f), to_n(torque_about_on), to_n(wp), w)
+        pair_wrench_in(&self.world, self.params.dt, pair, on)
     }
 
     /// Contacts-readout stage: reads the contact forces of the last step in one pass over the narrow phase's touching
@@ -162,4 +136,40 @@ impl SimWorld {
     pub fn contacts(&self) -> &Contacts {
         &self.contacts
     }
+}
+
+/// Force (world) on collider `on` (one of the pair's two) from the pair's contacts, its
+/// torque about `on`'s centre, and the force-weighted contact points (Σ |f| p, Σ |f|).
+pub(super) fn pair_wrench_in(
+    world: &PhysicsWorld,
+    dt: f64,
+    pair: &ContactPair,
+    on: ColliderHandle,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
+    let mut f = Vector::ZERO;
+    let mut torque_about_on = Vector::ZERO;
+    let mut wp = Vector::ZERO;
+    let mut w = 0.0;
+    let sign = if pair.collider1 == on { 1.0 } else { -1.0 };
+    let c_on = &world.colliders[on];
+    let centre = c_on.position().translation;
+    for m in pair.solver_manifolds() {
+        let dir1 = -m.data.normal;
+        let t1 = dir1.orthonormal_vector();
+        let t2 = dir1.cross(t1);
+        for sc in &m.data.solver_contacts {
+            let pt = &m.points[sc.contact_indices()[0] as usize];
+            let fc = (dir1 * (pt.data.impulse / dt)
+                + (t1 * pt.data.tangent_impulse.x + t2 * pt.data.tangent_impulse.y) / dt)
+                * sign;
+            let (p1, p2) = m.data.solver_contact_world_points(sc, &world.bodies);
+            let point = (p1 + p2) * 0.5;
+            f += fc;
+            torque_about_on += (point - centre).cross(fc);
+            let mag = fc.length();
+            wp += point * mag;
+            w += mag;
+        }
+    }
+    (to_n(f), to_n(torque_about_on), to_n(wp), w)
 }

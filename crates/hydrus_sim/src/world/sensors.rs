@@ -55,7 +55,7 @@ impl SimWorld {
 }
 
 /// Angle and rate of joint `i` (handle `j`) between links `i` and `i + 1`.
-fn joint_angle_rate(
+pub(super) fn joint_angle_rate(
     world: &PhysicsWorld,
     links: &[RigidBodyHandle],
     i: usize,

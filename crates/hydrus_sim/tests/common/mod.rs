@@ -64,8 +64,8 @@ pub fn grasp_pose(model: &RobotModel, q: &[f64], grasp: Vector3<f64>) -> (Vector
     (pos, yaw)
 }
 
-/// The robot standing on its legs, grasping the paper's box lying flat at its far end.
-pub fn grasp_scene(p: &SimParams) -> (SimWorld, Vec<f64>) {
+/// The robot, the box and the start of [`grasp_scene`].
+pub fn grasp_init() -> (RobotParams, BoxParams, InitialState) {
     let robot = RobotParams::default();
     let model = RobotModel::new(robot.clone()).unwrap();
     let b = BoxParams::paper();
@@ -73,10 +73,17 @@ pub fn grasp_scene(p: &SimParams) -> (SimWorld, Vec<f64>) {
     let grasp = Vector3::new(b.length - b.grasp_from_end, 0.0, b.height / 2.0);
     let (pos, yaw) = grasp_pose(&model, &q, grasp);
     let init = InitialState {
-        q: q.clone(),
+        q,
         robot_position: pos,
         robot_orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
         box_pose: None,
     };
+    (robot, b, init)
+}
+
+/// The robot standing on its legs, grasping the paper's box lying flat at its far end.
+pub fn grasp_scene(p: &SimParams) -> (SimWorld, Vec<f64>) {
+    let (robot, b, init) = grasp_init();
+    let q = init.q.clone();
     (SimWorld::new(&robot, Some(&b), p, &init).unwrap(), q)
 }
