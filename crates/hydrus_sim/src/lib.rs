@@ -8,6 +8,7 @@
 
 pub mod aero;
 pub mod convert;
+pub mod coop;
 pub mod env;
 pub mod mission;
 pub mod params;
@@ -17,6 +18,7 @@ pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
+pub use coop::{CoopMission, CoopRun};
 pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;

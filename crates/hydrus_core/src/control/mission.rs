@@ -492,6 +492,13 @@ pub struct MissionController {
     signals: Vec<f64>,
     robust: Option<Robust>,
     residual: Residual,
+    /// The hover may start the pivot (a cooperative mission holds it until every robot is
+    /// ready); `true` unless closed.
+    pivot_gate: bool,
+    /// The hover's conditions to start the pivot held at the last update.
+    ready: bool,
+    /// An abort asked for from outside, taken at the next update.
+    requested_abort: Option<AbortReason>,
 }
 
 impl MissionController {
@@ -552,6 +559,9 @@ impl MissionController {
             signals,
             robust: None,
             residual: Residual::default(),
+            pivot_gate: true,
+            ready: false,
+            requested_abort: None,
         })
     }
 
@@ -742,6 +752,25 @@ impl MissionController {
         &self.inter
     }
 
+    /// Whether the hover met its conditions to start the pivot at the last update (its time
+    /// and the settled contact force); `false` in every other phase.
+    pub fn ready_to_pivot(&self) -> bool {
+        self.phase == Phase::Hover && self.ready
+    }
+
+    /// Opens (`true`, the default) or closes the gate from the hover to the pivot: with it
+    /// closed a ready hover keeps hovering. A cooperative mission opens every robot's gate at
+    /// once when all are ready (the shared phase clock).
+    pub fn set_pivot_gate(&mut self, open: bool) {
+        self.pivot_gate = open;
+    }
+
+    /// Aborts with `reason` at the next update unless the mission is already over (released,
+    /// retreating, done or aborted): a cooperative mission aborts every robot when one does.
+    pub fn request_abort(&mut self, reason: AbortReason) {
+        self.requested_abort = Some(reason);
+    }
+
     fn enter(&mut self, p: Phase, t: f64) {
         self.phase = p;
         self.phase_start = t;
@@ -846,9 +875,9 @@ impl MissionController {
             Some((_, f0)) if (f - f0).norm() < self.params.settle_force => {}
             _ => self.settled_since = Some((t, f)),
         }
-        if self.elapsed(t) >= self.params.hover_time
-            && self.settled_since.is_some_and(|(t0, _)| t - t0 > 0.5)
-        {
+        self.ready = self.elapsed(t) >= self.params.hover_time
+            && self.settled_since.is_some_and(|(t0, _)| t - t0 > 0.5);
+        if self.ready && self.pivot_gate {
             self.enter(Phase::Pivot, t);
         }
         let position = self.cog_at(self.theta_cmd);
@@ -1041,7 +1070,7 @@ impl Controller for MissionController {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
         }
         if !matches!(self.phase, Phase::Aborted | Phase::Done | Phase::Retreat | Phase::Release)
-            && let Some(reason) = self.check_abort(s, cmd)
+            && let Some(reason) = self.check_abort(s, cmd).or(self.requested_abort)
         {
             self.abort = Some(reason);
             self.hold = Some(self.inter.flight().estimate().cog);

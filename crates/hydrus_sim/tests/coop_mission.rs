@@ -1,0 +1,277 @@
+//! The cooperative mission's machinery with one robot: a k = 1 plan from the k-contact planner,
+//! one mission controller on the multi-robot world, must fly the single pivot mission (without
+//! online estimation, which the cooperative mission does not run) bit for bit: the same phases
+//! at the same times and every recorded column the same.
+
+use hydrus_core::control::flight::FlightParams;
+use hydrus_core::control::mission::{AbortReason, MissionParams, Phase};
+use hydrus_core::planning::grasp_config::{
+    GraspLoad, GraspOptions, grasp_placement, optimize_grasp,
+};
+use hydrus_core::planning::{
+    GraspContact, MultiPlanOptions, PivotContact, PlanOptions, plan_pivot, plan_pivot_multi,
+};
+use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
+use hydrus_sim::{
+    BodyRef, CoopMission, CoopRun, Disturbance, MultiWorld, PivotMission, RobotSpec, SimParams,
+    Trajectory, grasp_world,
+};
+
+fn column<'a>(t: &'a Trajectory, name: &str) -> &'a [f64] {
+    &t.column(name).unwrap_or_else(|| panic!("no {name}")).data
+}
+
+fn worst_force_error(t: &Trajectory) -> f64 {
+    column(t, "ctrl_phase")
+        .iter()
+        .zip(column(t, "ctrl_force_error"))
+        .filter(|(p, _)| **p == Phase::Pivot as usize as f64)
+        .map(|(_, e)| *e)
+        .fold(0.0_f64, f64::max)
+}
+
+#[test]
+fn one_robot_cooperative_mission_flies_the_single_mission() {
+    let robot = RobotParams::default();
+    let b = BoxParams::paper();
+    let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
+    let plan = plan_pivot(&b, &opts).unwrap();
+    let model = RobotModel::new(robot.clone()).unwrap();
+    let loads = GraspLoad::every_step(&plan);
+    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
+    let nj = robot.n_joints();
+    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let params = MissionParams { estimation: false, ..MissionParams::default() };
+    let p = SimParams { seed: 5, ..SimParams::default() };
+
+    let mut single = PivotMission::new(&plan, q.clone());
+    single.params = params.clone();
+    let mut w = grasp_world(&robot, &b, &p, &q).unwrap();
+    let a = single.fly(&mut w, 80.0, 10).unwrap();
+
+    let point = [b.length - b.grasp_from_end, b.height / 2.0];
+    let multi = plan_pivot_multi(
+        &b,
+        &[GraspContact::at(point)],
+        &PivotContact::Ground,
+        &MultiPlanOptions::new(opts.clone()),
+    )
+    .unwrap();
+    let (position, orientation) = grasp_placement(&model, &q, &b, 0.0).unwrap();
+    let spec = RobotSpec { params: robot.clone(), q: q.clone(), position, orientation };
+    let mut mw = MultiWorld::new(&[spec], Some(&b), None, &p).unwrap();
+    let coop = CoopMission {
+        plan: multi,
+        grasp_box: vec![point],
+        q_grasp: vec![q.clone()],
+        params,
+        flight: FlightParams::contact(),
+    };
+    let m = coop.fly(&mut mw, 80.0, 10, &Progress::new()).unwrap();
+
+    assert_eq!(a.controller.phase(), Phase::Done, "single: {:?}", a.controller.abort_reason());
+    assert_eq!(m.controllers[0].phase(), Phase::Done, "{:?}", m.controllers[0].abort_reason());
+    assert_eq!(a.controller.transitions(), m.controllers[0].transitions());
+    let t = &m.trajectories[0];
+    assert_eq!(a.trajectory.len(), t.len());
+    assert_eq!(a.trajectory.columns().len(), t.columns().len());
+    for (x, y) in a.trajectory.columns().iter().zip(t.columns()) {
+        assert_eq!(x.name, y.name);
+        let same = x.data.iter().zip(&y.data).all(|(u, v)| u.to_bits() == v.to_bits());
+        assert!(same, "column {} differs", x.name);
+    }
+    eprintln!(
+        "bit for bit over {} rows; worst force error {:.4} N; final angle {:.3}°",
+        t.len(),
+        worst_force_error(t),
+        column(t, "box_angle").last().unwrap().to_degrees()
+    );
+}
+
+/// Largest horizontal displacement of the box's pivot edge from its start, m.
+fn pivot_slip(t: &Trajectory, b: &BoxParams) -> f64 {
+    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
+    let edge = |i: usize| {
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[4 * i + 3],
+            q[4 * i],
+            q[4 * i + 1],
+            q[4 * i + 2],
+        ));
+        nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2])
+            + rot * nalgebra::Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0)
+    };
+    let e0 = edge(0);
+    (0..t.len()).map(|i| (edge(i) - e0).xy().norm()).fold(0.0, f64::max)
+}
+
+/// Two quads grasping the far end one behind the other, `spacing` m apart along the box axis,
+/// and the box of `mass` kg: the world and the cooperative mission (grasp shape: the one the
+/// optimizer picks for one robot and the paper's box, the share each carries here).
+fn two_quads(mass: f64, spacing: f64, seed: u64) -> (MultiWorld, CoopMission, BoxParams) {
+    let robot = RobotParams::default();
+    let model = RobotModel::new(robot.clone()).unwrap();
+    let paper = BoxParams::paper();
+    let b = BoxParams { mass, ..paper.clone() };
+    let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
+    let single = plan_pivot(
+        &paper,
+        &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &paper).unwrap() },
+    )
+    .unwrap();
+    let loads = GraspLoad::every_step(&single);
+    let grasp = optimize_grasp(&model, &paper, &loads, &GraspOptions::default()).unwrap();
+    let nj = robot.n_joints();
+    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let c = model.at(&q, nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()).unwrap();
+    let limit = Some(hydrus_core::planning::ForceLimit::thrust(
+        c.total_mass * robot.gravity,
+        robot.thrust_max * robot.n_links() as f64,
+    ));
+    let from_end = [b.grasp_from_end, b.grasp_from_end + spacing];
+    let points: Vec<[f64; 2]> = from_end.iter().map(|d| [b.length - d, b.height / 2.0]).collect();
+    let contacts: Vec<GraspContact> =
+        points.iter().map(|p| GraspContact { point: *p, limit, squeeze_max: None }).collect();
+    let plan = plan_pivot_multi(&b, &contacts, &PivotContact::Ground, &MultiPlanOptions::new(opts))
+        .unwrap();
+    let specs: Vec<RobotSpec> = from_end
+        .iter()
+        .map(|d| {
+            let bd = BoxParams { grasp_from_end: *d, ..b.clone() };
+            let (position, orientation) = grasp_placement(&model, &q, &bd, 0.0).unwrap();
+            RobotSpec { params: robot.clone(), q: q.clone(), position, orientation }
+        })
+        .collect();
+    let p = SimParams { seed, ..SimParams::default() };
+    let w = MultiWorld::new(&specs, Some(&b), None, &p).unwrap();
+    let coop = CoopMission {
+        plan,
+        grasp_box: points,
+        q_grasp: vec![q.clone(), q],
+        params: MissionParams { estimation: false, ..MissionParams::default() },
+        flight: FlightParams::contact(),
+    };
+    (w, coop, b)
+}
+
+/// One robot's part of a cooperative run.
+#[derive(Debug)]
+struct PerRobot {
+    phase: Phase,
+    abort: Option<AbortReason>,
+    /// Worst force-tracking error while pivoting, N.
+    force_error: f64,
+    /// A rotor command reached the thrust limit.
+    saturated: bool,
+    /// Largest force of a robot part other than the spheres on the box, N (should stay 0).
+    part_on_box: f64,
+}
+
+/// Per robot, the box's final angle (deg) and its pivot slip (m).
+type Outcome = (Vec<PerRobot>, f64, f64);
+
+fn outcome(run: &CoopRun, b: &BoxParams) -> Outcome {
+    let thrust_max = RobotParams::default().thrust_max;
+    let per = run
+        .controllers
+        .iter()
+        .zip(&run.trajectories)
+        .map(|(c, t)| {
+            let f = column(t, "robot_box_force");
+            PerRobot {
+                phase: c.phase(),
+                abort: c.abort_reason(),
+                force_error: worst_force_error(t),
+                saturated: column(t, "thrust_cmd").iter().any(|f| *f >= thrust_max - 1e-9),
+                part_on_box: f
+                    .chunks(3)
+                    .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
+                    .fold(0.0, f64::max),
+            }
+        })
+        .collect();
+    let t = &run.trajectories[0];
+    let angle = column(t, "box_angle").last().unwrap().to_degrees();
+    (per, angle, pivot_slip(t, b))
+}
+
+/// The acceptance row of the cooperative ground pivot (3 seeds, downwash and noise on): a box
+/// of 2.0 kg, 1.35× the quad's single-robot pivot limit of 1.48 kg (physics.md §12), pivoted
+/// by two quads. The two robots' bodies overlap in space (robots do not collide in the world):
+/// physics.md §13 says why no other placement exists for this box.
+#[test]
+fn two_quads_pivot_a_box_too_heavy_for_one() {
+    for seed in [0, 1, 2] {
+        let (mut w, coop, b) = two_quads(2.0, 0.12, seed);
+        let run = coop.fly(&mut w, 90.0, 10, &Progress::new()).unwrap();
+        let (per, angle, slip) = outcome(&run, &b);
+        eprintln!("seed {seed}: final angle {angle:.3}°, pivot slip {:.3} mm", slip * 1e3);
+        for (r, p) in per.iter().enumerate() {
+            eprintln!("  robot {r}: {p:?}");
+            assert_eq!(p.phase, Phase::Done, "seed {seed}, robot {r}: {:?}", p.abort);
+            assert!(p.force_error > 0.0 && p.force_error <= 1.5, "seed {seed}, robot {r}: {p:?}");
+            assert!(!p.saturated, "seed {seed}, robot {r} saturates");
+            assert!(p.part_on_box < 1e-9, "seed {seed}, robot {r}: a part hits the box");
+        }
+        assert!(angle >= 88.0, "seed {seed}: final angle {angle:.2}°");
+        assert!(slip <= 0.01, "seed {seed}: pivot slipped {:.1} mm", slip * 1e3);
+    }
+}
+
+/// Robot 1 is pulled sideways off the box mid-pivot: it loses its grasp and aborts, robot 0
+/// aborts with it at the next tick (the shared phase clock); both release and hover (5 s later
+/// both hold still in the air), and the run ends without a non-finite state.
+#[test]
+fn one_robot_losing_its_grasp_aborts_both() {
+    let (mut w, mut coop, b) = two_quads(2.0, 0.12, 0);
+    // Hover 5 s after the abort before the run ends: long enough to see both settle.
+    coop.params.final_hover_time = 5.0;
+    let push = 14.0;
+    for link in 0..4 {
+        w.add_disturbance(
+            1,
+            Disturbance {
+                body: BodyRef::Link(link),
+                force: nalgebra::Vector3::new(0.0, 5.0, 0.0),
+                torque: nalgebra::Vector3::zeros(),
+                point: None,
+                start: push,
+                end: push + 0.5,
+            },
+        )
+        .unwrap();
+    }
+    let run = coop.fly(&mut w, 60.0, 10, &Progress::new()).unwrap();
+    let (per, angle, _) = outcome(&run, &b);
+    let aborted_at = |r: usize| {
+        let tr = run.controllers[r].transitions();
+        tr.iter().find(|(_, p)| *p == Phase::Aborted).map(|(t, _)| *t).unwrap()
+    };
+    let pivot_at = |r: usize| {
+        let tr = run.controllers[r].transitions();
+        tr.iter().find(|(_, p)| *p == Phase::Pivot).map(|(t, _)| *t).unwrap()
+    };
+    let (t0, t1) = (aborted_at(0), aborted_at(1));
+    eprintln!(
+        "{per:?}\nrobot 1 aborted at {t1:.3} s, robot 0 at {t0:.3} s, final angle {angle:.2}°"
+    );
+    assert!(pivot_at(0) < push && pivot_at(1) < push, "the push comes mid-pivot");
+    // The grasp gives way during the push or as the robot swings back after it.
+    assert!(t1 > push && t1 < push + 2.0, "robot 1 aborts after the push: {t1}");
+    assert!(t0 - t1 > 0.0 && t0 - t1 <= 0.0015, "robot 0 follows at the next tick: {t0} vs {t1}");
+    for (r, c) in run.controllers.iter().enumerate() {
+        assert_eq!(c.phase(), Phase::Aborted, "robot {r}");
+        assert_eq!(c.abort_reason(), Some(AbortReason::GraspLost), "robot {r}");
+        let t = &run.trajectories[r];
+        for col in t.columns().iter().filter(|c| c.name != "ground_point") {
+            let bad = col.data.iter().any(|v| !v.is_finite()) && !col.name.starts_with("ctrl_");
+            assert!(!bad, "robot {r}: {} is not finite", col.name);
+        }
+        let z = column(t, "robot_position");
+        let v = column(t, "robot_velocity");
+        let (zl, vl) = (z[z.len() - 1], &v[v.len() - 3..]);
+        let speed = vl.iter().map(|x| x * x).sum::<f64>().sqrt();
+        eprintln!("robot {r}: CoG at {zl:.2} m, speed {speed:.3} m/s at the end");
+        assert!(zl > 0.3 && speed < 0.2, "robot {r} hovers: CoG at {zl:.2} m, {speed:.2} m/s");
+    }
+}
