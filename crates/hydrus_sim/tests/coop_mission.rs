@@ -206,6 +206,9 @@ fn two_quads_pivot_a_box_too_heavy_for_one() {
         let run = coop.fly(&mut w, 90.0, 10, &Progress::new()).unwrap();
         let (per, angle, slip) = outcome(&run, &b);
         eprintln!("seed {seed}: final angle {angle:.3}°, pivot slip {:.3} mm", slip * 1e3);
+        for (r, c) in run.controllers.iter().enumerate() {
+            eprintln!("  robot {r} phases: {:?}", c.transitions());
+        }
         for (r, p) in per.iter().enumerate() {
             eprintln!("  robot {r}: {p:?}");
             assert_eq!(p.phase, Phase::Done, "seed {seed}, robot {r}: {:?}", p.abort);
