@@ -1118,6 +1118,56 @@ class PivotStepper:
     def abort_reason(self) -> str | None:
         """Why the mission aborted, if it did."""
 
+def fly_cooperative(
+    robot: RobotParams,
+    box_params: BoxParams,
+    q_grasp: ArrayLike,
+    grasp_from_end: ArrayLike,
+    sim: SimParams | None = None,
+    mission: MissionParams | dict[str, Any] | None = None,
+    flight: FlightParams | dict[str, Any] | None = None,
+    squeeze_safety: float = 3.0,
+    max_duration: float = 90.0,
+    record_every: int = 10,
+    disturbances: list[dict[str, Any]] | None = None,
+    progress: Callable[[int, int], object] | None = None,
+) -> dict[str, Any]:
+    """Flies the cooperative ground pivot (``hydrus_sim::coop``, docs/physics.md §13): one
+    robot per entry of ``grasp_from_end``, all of ``robot``'s kind at the grasp shape
+    ``q_grasp``, each standing at its grasp on the flat box, each with its own mission
+    controller on its own sensors, sharing the k-contact plan and the phase clock; releases the
+    GIL.
+
+    Args:
+        robot: The robots' parameters.
+        box_params: The box, lying flat with its pivot edge at the origin.
+        q_grasp: The grasp shape of every robot, rad, (n − 1,).
+        grasp_from_end: Robot r's grasp point from the box's far end, m, (k,) (at
+            mid-thickness). Robots do not collide with each other in the world.
+        sim: Simulation parameters (robot r's sensor noise is seeded by ``robot_seed``).
+        mission: Mission parameters, or a dict of overrides of the defaults (default: online
+            estimation off, which the cooperative mission does not run).
+        flight: Flight parameters (default ``FlightParams.contact()``).
+        squeeze_safety: The plan's squeeze safety factor.
+        max_duration: Simulated time limit, s.
+        record_every: Record every k-th physics step.
+        disturbances: ``{"robot": r, "body": ..., "force": ..., "torque": ..., "point": ...,
+            "start": ..., "end": ...}`` each: a disturbance (as ``Sim.add_disturbance``) on robot
+            r's link or on the box.
+        progress: ``progress(done, total)`` callback over the physics steps.
+
+    Returns:
+        ``robots``: per robot the trajectory with its controller signals, ``phase_times``,
+        ``abort_reason``, ``final_phase``, ``gain_updates`` and ``replans`` (as
+        ``Sim.run_mission``); ``plan``: the k-contact plan's ``angle`` (N,), ``grasp_force``
+        and ``grasp_point`` (N, k, 2), ``pivot_force`` (N, 2), ``squeeze_force`` and
+        ``utilisation`` (N, k), ``grasp_box`` (k, 2); ``q_grasp``.
+
+    Raises:
+        InvalidParamsError: For bad inputs, naming the field.
+        InfeasibleError: When no k-contact plan exists (the box too heavy for the robots).
+    """
+
 def step_batch(
     steppers: list[PivotStepper],
     residuals: ArrayLike | None = None,

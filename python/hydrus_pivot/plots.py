@@ -27,6 +27,7 @@ __all__ = [
     "pivot_figure",
     "plot_admittance",
     "plot_compensation",
+    "plot_cooperative",
     "plot_grasp",
     "plot_hover",
     "plot_pivot",
@@ -594,5 +595,51 @@ def plot_grasp(result: GraspResult, path: str | Path) -> Path:
     fig = grasp_figure(result)
     path = Path(path)
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_cooperative(trajs: list[dict[str, np.ndarray]], path: str | Path, title: str = "") -> Path:
+    """Fig. 7 of a cooperative run, a row per robot: (a) rotor thrust, (b) the force on the box
+    against the plan (x and z), (c) the box angle, true and as the robot estimates it.
+
+    Args:
+        trajs: Each robot's mission trajectory (``_core.fly_cooperative`` output).
+        path: Where to write the PNG.
+        title: The figure's title.
+
+    Returns:
+        The path written.
+    """
+    fig, axes = plt.subplots(len(trajs), 3, figsize=(15, 3.2 * len(trajs)), squeeze=False)
+    for r, (traj, row) in enumerate(zip(trajs, axes, strict=True)):
+        t = traj["time"]
+        for i in range(traj["thrust"].shape[1]):
+            row[0].plot(t, traj["thrust"][:, i], lw=0.8, label=f"rotor {i + 1}")
+        row[0].set_ylabel(f"robot {r}\nthrust, N")
+        for name, color in (("x", "tab:blue"), ("z", "tab:red")):
+            # The force the robot puts on the box is minus the force on its end effectors.
+            row[1].plot(t, -traj[f"ctrl_f_hat_{name}"], color=color, lw=0.8, label=f"f_{name}")
+            row[1].plot(
+                t, -traj[f"ctrl_f_plan_{name}"], color=color, ls="--", lw=1.0, label=f"plan {name}"
+            )
+        row[1].set_ylabel("force on the box, N")
+        row[2].plot(t, np.degrees(traj["box_angle"]), color="k", lw=1.0, label="true")
+        row[2].plot(
+            t, np.degrees(traj["ctrl_theta_est"]), color="tab:green", lw=0.8, label="estimated"
+        )
+        row[2].set_ylabel("box angle, deg")
+        for ax in row:
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time, s")
+    for label, ax in zip("abc", axes[0], strict=True):
+        ax.set_title(f"({label})", loc="left")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -37,6 +37,7 @@ __all__ = [
     "APPLICATION_ID",
     "PWM_CURVE",
     "blueprint",
+    "record_cooperative",
     "record_pivot",
     "sim_time_ns",
     "thrust_to_pwm",
@@ -358,6 +359,139 @@ def record_pivot(
         indexes=at_change,
         columns=rr.TextDocument.columns(text=names, media_type=["text/plain"] * len(names)),
     )
+    rec.flush()
+    rec.disconnect()
+    return out
+
+
+def record_cooperative(
+    path: str | Path,
+    trajs: list[dict[str, Any]],
+    robot: dict[str, Any],
+    box: dict[str, Any],
+    *,
+    recording_id: str | None = None,
+) -> Path:
+    """Writes a cooperative run's recording: the box, the ground and every robot under
+    ``world/robot_<r>/`` (links with their rotor guards, end-effector spheres, the contact
+    forces on them under ``world/robot_<r>/contacts/``), the ground's reaction under
+    ``world/contacts/ground``; time series under ``plots/robot_<r>/`` (thrust, the force on the
+    box against the plan) and ``plots/box_angle``.
+
+    Args:
+        path: The ``.rrd`` file to write.
+        trajs: Each robot's mission trajectory (``_core.fly_cooperative`` output).
+        robot: ``RobotParams.to_dict()`` (every robot's).
+        box: ``BoxParams.to_dict()``.
+        recording_id: Recording id (default: the one set by :func:`use_recording_id`, else a
+            new random one).
+
+    Returns:
+        The path written.
+    """
+    import rerun as rr
+
+    rid = recording_id or _RECORDING_ID.get() or f"cooperative-{uuid.uuid4().hex[:12]}"
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    out = Path(path)
+    rec.save(str(out))
+    t = np.asarray(trajs[0]["time"], dtype=np.float64)
+    idx = [rr.TimeColumn("sim_time", duration=sim_time_ns(t))]
+
+    def columns(entity: str, cols: Any) -> None:
+        rec.send_columns(entity, indexes=idx, columns=cols)
+
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(
+        "world/ground",
+        rr.Boxes3D(
+            centers=[[0.5, 0, -0.005]], half_sizes=[[2.5, 2.0, 0.005]], colors=[[90, 90, 90]]
+        ),
+        static=True,
+    )
+    half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
+    rec.log(
+        "world/box",
+        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
+        static=True,
+    )
+    first = trajs[0]
+    columns(
+        "world/box",
+        rr.Transform3D.columns(
+            translation=first["box_position"], quaternion=first["box_quaternion"]
+        ),
+    )
+    columns(
+        "world/contacts/ground",
+        rr.Arrows3D.columns(
+            origins=np.nan_to_num(first["ground_point"]), vectors=first["ground_force"] * 0.05
+        ),
+    )
+    columns("plots/box_angle", rr.Scalars.columns(scalars=np.degrees(first["box_angle"])))
+    n = len(robot["links"])
+    ll = robot["link_length"]
+    guard = robot["rotor_guard_radius"]
+    ring = np.linspace(0, 2 * math.pi, 49)
+    ee = robot["end_effector"]
+    c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
+    local = [
+        (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+        (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+    ]
+    colors = [[60, 120, 220], [220, 90, 60], [60, 180, 90], [170, 90, 200]]
+    for r, traj in enumerate(trajs):
+        color = colors[r % len(colors)]
+        base = f"world/robot_{r}"
+        lq, lp = traj["link_quaternion"], traj["link_position"]
+        for i in range(n):
+            entity = f"{base}/link_{i + 1}"
+            rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
+            rec.log(
+                entity,
+                rr.Boxes3D(
+                    centers=[[ll / 2, 0, 0]], half_sizes=[[ll / 2, 0.015, 0.01]], colors=[color]
+                ),
+                static=True,
+            )
+            circle = np.c_[
+                rotor[0] + guard * np.cos(ring),
+                rotor[1] + guard * np.sin(ring),
+                np.full(49, rotor[2]),
+            ]
+            rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[color]), static=True)
+            columns(entity, rr.Transform3D.columns(translation=lp[:, i], quaternion=lq[:, i]))
+        for k, (link, p) in enumerate(local):
+            name = ("head", "tail")[k]
+            pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
+            columns(f"{base}/ee_{name}", rr.Points3D.columns(positions=pos))
+            rec.log(
+                f"{base}/ee_{name}",
+                rr.Points3D.from_fields(radii=[ee["sphere_radius"]], colors=[[240, 240, 240]]),
+                static=True,
+            )
+            columns(
+                f"{base}/contacts/ee_{name}",
+                rr.Arrows3D.columns(origins=pos, vectors=traj["ee_force"][:, k] * 0.05),
+            )
+        for i in range(n):
+            columns(
+                f"plots/robot_{r}/thrust/rotor_{i + 1}",
+                rr.Scalars.columns(scalars=traj["thrust"][:, i]),
+            )
+        for name in ("x", "z"):
+            columns(
+                f"plots/robot_{r}/force/{name}/measured",
+                rr.Scalars.columns(scalars=-traj[f"ctrl_f_hat_{name}"]),
+            )
+            columns(
+                f"plots/robot_{r}/force/{name}/target",
+                rr.Scalars.columns(scalars=-traj[f"ctrl_f_plan_{name}"]),
+            )
+        columns(
+            f"plots/robot_{r}/phase",
+            rr.Scalars.columns(scalars=np.asarray(traj["ctrl_phase"], dtype=np.float64)),
+        )
     rec.flush()
     rec.disconnect()
     return out

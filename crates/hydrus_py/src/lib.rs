@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod capability;
 mod control;
 mod conv;
+mod coop;
 mod env;
 mod errors;
 mod grasp;
@@ -43,6 +44,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<params::PyMissionParams>()?;
     m.add_class::<params::PyInteractionParams>()?;
     m.add_class::<sim::PySim>()?;
+    m.add_function(wrap_pyfunction!(coop::fly_cooperative, m)?)?;
     m.add_class::<env::PyPivotStepper>()?;
     m.add_function(wrap_pyfunction!(env::step_batch, m)?)?;
     m.add_function(wrap_pyfunction!(control::solve_care, m)?)?;

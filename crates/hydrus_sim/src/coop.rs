@@ -15,12 +15,16 @@ use hydrus_core::control::mission::{MissionController, MissionParams, Phase, Piv
 use hydrus_core::control::reference::Reference;
 use hydrus_core::control::{Command, Controller};
 use hydrus_core::error::{HydrusError, Result};
-use hydrus_core::planning::MultiPlan;
-use hydrus_core::{Params, Progress, RobotModel};
+use hydrus_core::planning::grasp_config::grasp_placement;
+use hydrus_core::planning::{
+    ForceLimit, GraspContact, MultiPlan, MultiPlanOptions, PivotContact, PlanOptions,
+    plan_pivot_multi,
+};
+use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::Vector3;
 
 use crate::trajectory::Trajectory;
-use crate::world::MultiWorld;
+use crate::world::{MultiWorld, RobotSpec};
 
 /// Everything the cooperative pivot needs besides the world.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,6 +69,71 @@ pub struct CoopRun {
 }
 
 impl CoopMission {
+    /// The cooperative ground pivot of `robot`s grasping box `b` at `q_grasp`, robot r
+    /// `grasp_from_end[r]` m from the far end at mid-thickness: the k-contact plan on the ground
+    /// (squeeze safety `squeeze_safety`, each grasp within its robot's thrust envelope: weight
+    /// m_r g at `q_grasp`, at most n · `thrust_max` in total), the default mission (without
+    /// estimation) and flight parameters, and each robot's start: level, standing at its grasp
+    /// on the flat box ([`grasp_placement`]).
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] naming the field for bad inputs (an empty list, a bad
+    /// distance, a wrong `q_grasp`); [`HydrusError::Infeasible`] when no plan exists (e.g. the
+    /// box is too heavy for the robots' envelopes).
+    pub fn ground(
+        robot: &RobotParams,
+        b: &BoxParams,
+        q_grasp: &[f64],
+        grasp_from_end: &[f64],
+        squeeze_safety: f64,
+    ) -> Result<(Self, Vec<RobotSpec>)> {
+        if grasp_from_end.is_empty() {
+            return Err(HydrusError::invalid("grasp_from_end", "[]", "needs one per robot"));
+        }
+        let model = RobotModel::new(robot.clone())?;
+        let c = model.at(q_grasp, Vector3::zeros(), Vector3::zeros())?;
+        let limit = ForceLimit::thrust(
+            c.total_mass * robot.gravity,
+            robot.thrust_max * robot.n_links() as f64,
+        );
+        let mut points = Vec::with_capacity(grasp_from_end.len());
+        let mut specs = Vec::with_capacity(grasp_from_end.len());
+        for (r, d) in grasp_from_end.iter().enumerate() {
+            let at = BoxParams { grasp_from_end: *d, ..b.clone() };
+            at.validate().map_err(|e| match e {
+                HydrusError::InvalidParams { value, reason, .. } => HydrusError::InvalidParams {
+                    field: format!("grasp_from_end[{r}]"),
+                    value,
+                    reason,
+                },
+                other => other,
+            })?;
+            points.push([b.length - d, b.height / 2.0]);
+            let (position, orientation) = grasp_placement(&model, q_grasp, &at, 0.0)?;
+            specs.push(RobotSpec {
+                params: robot.clone(),
+                q: q_grasp.to_vec(),
+                position,
+                orientation,
+            });
+        }
+        let contacts: Vec<GraspContact> = points
+            .iter()
+            .map(|p| GraspContact { point: *p, limit: Some(limit), squeeze_max: None })
+            .collect();
+        let base = PlanOptions { squeeze_safety, ..PlanOptions::new(robot, b)? };
+        let plan =
+            plan_pivot_multi(b, &contacts, &PivotContact::Ground, &MultiPlanOptions::new(base))?;
+        let mission = Self {
+            plan,
+            grasp_box: points,
+            q_grasp: vec![q_grasp.to_vec(); grasp_from_end.len()],
+            params: MissionParams { estimation: false, ..MissionParams::default() },
+            flight: FlightParams::contact(),
+        };
+        Ok((mission, specs))
+    }
+
     /// Robot `r`'s column of the plan as a mission table: its force on the box, its grasp point
     /// relative to the plan's pivot and its squeeze per end effector.
     pub fn table(&self, r: usize) -> PivotTable {

@@ -113,7 +113,6 @@ fn two_quads(mass: f64, spacing: f64, seed: u64) -> (MultiWorld, CoopMission, Bo
     let model = RobotModel::new(robot.clone()).unwrap();
     let paper = BoxParams::paper();
     let b = BoxParams { mass, ..paper.clone() };
-    let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
     let single = plan_pivot(
         &paper,
         &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &paper).unwrap() },
@@ -123,35 +122,26 @@ fn two_quads(mass: f64, spacing: f64, seed: u64) -> (MultiWorld, CoopMission, Bo
     let grasp = optimize_grasp(&model, &paper, &loads, &GraspOptions::default()).unwrap();
     let nj = robot.n_joints();
     let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
-    let c = model.at(&q, nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()).unwrap();
-    let limit = Some(hydrus_core::planning::ForceLimit::thrust(
-        c.total_mass * robot.gravity,
-        robot.thrust_max * robot.n_links() as f64,
-    ));
     let from_end = [b.grasp_from_end, b.grasp_from_end + spacing];
-    let points: Vec<[f64; 2]> = from_end.iter().map(|d| [b.length - d, b.height / 2.0]).collect();
-    let contacts: Vec<GraspContact> =
-        points.iter().map(|p| GraspContact { point: *p, limit, squeeze_max: None }).collect();
-    let plan = plan_pivot_multi(&b, &contacts, &PivotContact::Ground, &MultiPlanOptions::new(opts))
-        .unwrap();
-    let specs: Vec<RobotSpec> = from_end
-        .iter()
-        .map(|d| {
-            let bd = BoxParams { grasp_from_end: *d, ..b.clone() };
-            let (position, orientation) = grasp_placement(&model, &q, &bd, 0.0).unwrap();
-            RobotSpec { params: robot.clone(), q: q.clone(), position, orientation }
-        })
-        .collect();
+    let (coop, specs) = CoopMission::ground(&robot, &b, &q, &from_end, 3.0).unwrap();
     let p = SimParams { seed, ..SimParams::default() };
     let w = MultiWorld::new(&specs, Some(&b), None, &p).unwrap();
-    let coop = CoopMission {
-        plan,
-        grasp_box: points,
-        q_grasp: vec![q.clone(), q],
-        params: MissionParams { estimation: false, ..MissionParams::default() },
-        flight: FlightParams::contact(),
-    };
     (w, coop, b)
+}
+
+/// Too heavy for two: the plan is refused naming both robots' force limits; bad distances name
+/// the robot.
+#[test]
+fn the_ground_mission_refuses_bad_inputs_and_a_box_too_heavy_for_two() {
+    let robot = RobotParams::default();
+    let b = BoxParams { mass: 30.0, ..BoxParams::paper() };
+    let q = [1.35, 1.45, 1.35];
+    let e = CoopMission::ground(&robot, &b, &q, &[0.05, 0.17], 3.0).err().unwrap();
+    assert!(e.to_string().contains("force limit"), "{e}");
+    let e = CoopMission::ground(&robot, &b, &q, &[0.05, 2.0], 3.0).err().unwrap();
+    assert!(e.to_string().contains("grasp_from_end[1]"), "{e}");
+    let e = CoopMission::ground(&robot, &b, &q, &[], 3.0).err().unwrap();
+    assert!(e.to_string().contains("grasp_from_end"), "{e}");
 }
 
 /// One robot's part of a cooperative run.
