@@ -8,6 +8,7 @@
 
 pub mod aero;
 pub mod convert;
+pub mod coop;
 pub mod env;
 pub mod mission;
 pub mod params;
@@ -17,11 +18,13 @@ pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
+pub use coop::{CoopMission, CoopRun};
 pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
-pub use run::{OpenLoop, fly_with, run, run_with, tick};
-pub use trajectory::Trajectory;
+pub use run::{OpenLoop, fly_with, run, run_multi, run_with, tick};
+pub use trajectory::{RecordSource, Trajectory};
 pub use world::{
-    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Scheduled, SimWorld,
+    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, MultiWorld, RobotSpec,
+    RobotView, Scheduled, SimWorld, robot_seed,
 };
