@@ -189,6 +189,28 @@ def _record_estimate(rec: Any, columns: Any, traj: dict[str, Any]) -> None:
         )
 
 
+def _log_scene(rec: Any, box: dict[str, Any]) -> None:
+    """Logs the static scene of a pivot recording (``rec``, a ``rerun.RecordingStream``): z-up
+    world axes, the ground and the box's shape (``box``: ``BoxParams.to_dict()``, m); the box's
+    pose is logged per time step."""
+    import rerun as rr
+
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(
+        "world/ground",
+        rr.Boxes3D(
+            centers=[[0.5, 0, -0.005]], half_sizes=[[2.5, 2.0, 0.005]], colors=[[90, 90, 90]]
+        ),
+        static=True,
+    )
+    half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
+    rec.log(
+        "world/box",
+        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
+        static=True,
+    )
+
+
 def record_pivot(
     path: str | Path | None,
     traj: dict[str, Any],
@@ -234,21 +256,7 @@ def record_pivot(
     def columns(entity: str, cols: Any) -> None:
         rec.send_columns(entity, indexes=idx, columns=cols)
 
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log(
-        "world/ground",
-        rr.Boxes3D(
-            centers=[[0.5, 0, -0.005]], half_sizes=[[2.5, 2.0, 0.005]], colors=[[90, 90, 90]]
-        ),
-        static=True,
-    )
-    # The box.
-    half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
-    rec.log(
-        "world/box",
-        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
-        static=True,
-    )
+    _log_scene(rec, box)
     columns(
         "world/box",
         rr.Transform3D.columns(translation=traj["box_position"], quaternion=traj["box_quaternion"]),
@@ -401,20 +409,7 @@ def record_cooperative(
     def columns(entity: str, cols: Any) -> None:
         rec.send_columns(entity, indexes=idx, columns=cols)
 
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log(
-        "world/ground",
-        rr.Boxes3D(
-            centers=[[0.5, 0, -0.005]], half_sizes=[[2.5, 2.0, 0.005]], colors=[[90, 90, 90]]
-        ),
-        static=True,
-    )
-    half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
-    rec.log(
-        "world/box",
-        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
-        static=True,
-    )
+    _log_scene(rec, box)
     first = trajs[0]
     columns(
         "world/box",

@@ -13,7 +13,7 @@ use crate::interrupt::watched;
 use crate::params::{
     PyBoxParams, PyFlightParams, PyMissionParams, PyRobotParams, PySimParams, params_arg,
 };
-use crate::sim::{disturbance_arg, trajectory_dict};
+use crate::sim::{disturbance_arg, mission_dict};
 
 /// `[{"robot": r, "body": .., "force": .., ...}]` (the keywords of `Sim.add_disturbance` and
 /// the robot) as `(robot, Disturbance)`.
@@ -100,17 +100,7 @@ pub fn fly_cooperative<'py>(
     let run = watched(py, progress, |p| c.fly(w, max_duration, every, p))?;
     let robots = PyList::empty(py);
     for (t, ctl) in run.trajectories.into_iter().zip(&run.controllers) {
-        let d = trajectory_dict(py, t)?;
-        let phases = PyDict::new(py);
-        for (t, p) in ctl.transitions() {
-            phases.set_item(p.name(), *t)?;
-        }
-        d.set_item("phase_times", phases)?;
-        d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
-        d.set_item("final_phase", ctl.phase().name())?;
-        d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
-        d.set_item("replans", ctl.replans())?;
-        robots.append(d)?;
+        robots.append(mission_dict(py, t, ctl)?)?;
     }
     let plan = &coop.plan;
     let k = from_end.len();

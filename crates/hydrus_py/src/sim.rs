@@ -5,7 +5,7 @@ use std::sync::Mutex;
 use hydrus_core::RobotParams;
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
-use hydrus_core::control::mission::MissionParams;
+use hydrus_core::control::mission::{MissionController, MissionParams};
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_sim::convert::xyzw;
 use hydrus_sim::probe::{BoxHold, hold_box};
@@ -128,6 +128,26 @@ fn body_arg(body: &Bound<'_, PyAny>) -> PyResult<BodyRef> {
         body.extract::<usize>()
             .map_err(|_| invalid("body", "?", "expected \"box\" or a link index"))?,
     ))
+}
+
+/// A mission's trajectory (as [`trajectory_dict`]) with its controller's outcome: `phase_times`
+/// (phase name -> s), `abort_reason`, `final_phase`, `gain_updates` (s) and `replans`.
+pub fn mission_dict<'py>(
+    py: Python<'py>,
+    t: Trajectory,
+    ctl: &MissionController,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = trajectory_dict(py, t)?;
+    let phases = PyDict::new(py);
+    for (t, p) in ctl.transitions() {
+        phases.set_item(p.name(), *t)?;
+    }
+    d.set_item("phase_times", phases)?;
+    d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
+    d.set_item("final_phase", ctl.phase().name())?;
+    d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
+    d.set_item("replans", ctl.replans())?;
+    Ok(d)
 }
 
 /// Converts a trajectory to a dict of `(T, *shape)` float64 arrays.
@@ -356,16 +376,7 @@ impl PySim {
         let w: &mut SimWorld = &mut world;
         let run = watched(py, progress, |p| m.fly_with(w, max_duration, every, p))?;
         let ctl = run.controller;
-        let d = trajectory_dict(py, run.trajectory)?;
-        let phases = PyDict::new(py);
-        for (t, p) in ctl.transitions() {
-            phases.set_item(p.name(), *t)?;
-        }
-        d.set_item("phase_times", phases)?;
-        d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
-        d.set_item("final_phase", ctl.phase().name())?;
-        d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
-        d.set_item("replans", ctl.replans())?;
+        let d = mission_dict(py, run.trajectory, &ctl)?;
         d.set_item("estimated_box", ctl.estimated_box().map(PyBoxParams::from))?;
         Ok(d)
     }

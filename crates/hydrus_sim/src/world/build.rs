@@ -147,18 +147,14 @@ impl SimWorld {
                 if a == b {
                     continue;
                 }
-                let (ca, cb) = (&self.world.colliders[a], &self.world.colliders[b]);
-                if let Ok(Some(c)) =
-                    query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
-                    && c.dist < -OVERLAP_TOLERANCE
-                {
+                if let Some(depth) = penetration(&self.world, a, b) {
                     return Err(HydrusError::invalid(
                         "initial state",
                         format!(
                             "{} inside {} by {:.1} mm",
                             self.collider_name(a),
                             self.collider_name(b),
-                            -c.dist * 1e3
+                            depth * 1e3
                         ),
                         "bodies must not overlap at the start",
                     ));
@@ -166,6 +162,20 @@ impl SimWorld {
             }
         }
         Ok(())
+    }
+}
+
+/// How deep collider `a` of `world` starts inside collider `b`, m, when deeper than
+/// [`OVERLAP_TOLERANCE`].
+pub(super) fn penetration(
+    world: &PhysicsWorld,
+    a: ColliderHandle,
+    b: ColliderHandle,
+) -> Option<f64> {
+    let (ca, cb) = (&world.colliders[a], &world.colliders[b]);
+    match query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0) {
+        Ok(Some(c)) if c.dist < -OVERLAP_TOLERANCE => Some(-c.dist),
+        _ => None,
     }
 }
 

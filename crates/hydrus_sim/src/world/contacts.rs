@@ -28,6 +28,36 @@ pub struct Contacts {
 /// Force and torque (world) on one collider from one contact partner.
 pub(super) type PairWrench = (Vector3<f64>, Vector3<f64>);
 
+/// Adds one robot's contact table to `c`, in the fixed order of its rows (`np` robot parts,
+/// then the two end-effector spheres; column 0 the ground, 1 the box, further columns other
+/// partners): every wrench on each sphere (when the robot has them), the parts' force on the
+/// box, and every row's ground force.
+pub(super) fn sum_contact_table<const N: usize>(
+    table: &[[Option<PairWrench>; N]],
+    np: usize,
+    spheres: bool,
+    c: &mut Contacts,
+) {
+    if spheres {
+        for k in 0..2 {
+            for (f, tq) in table[np + k].iter().flatten() {
+                c.ee_force[k] += f;
+                c.ee_torque[k] += tq;
+            }
+        }
+    }
+    for row in &table[..np] {
+        if let Some((f, _)) = row[1] {
+            c.robot_box_force += f;
+        }
+    }
+    for row in &table[..np + 2] {
+        if let Some((f, _)) = row[0] {
+            c.robot_ground_force += f;
+        }
+    }
+}
+
 impl SimWorld {
     /// Force (world) on collider `on` (one of the pair's two) from the pair's contacts, its
     /// torque about `on`'s centre, and the force-weighted contact points (Σ |f| p, Σ |f|).
@@ -100,24 +130,7 @@ impl SimWorld {
             };
             table[slot][t] = Some((f, tq));
         }
-        if self.spheres.is_some() {
-            for k in 0..2 {
-                for (f, tq) in table[np + k].iter().flatten() {
-                    c.ee_force[k] += f;
-                    c.ee_torque[k] += tq;
-                }
-            }
-        }
-        for row in &table[..np] {
-            if let Some((f, _)) = row[1] {
-                c.robot_box_force += f;
-            }
-        }
-        for row in &table[..np + 2] {
-            if let Some((f, _)) = row[0] {
-                c.robot_ground_force += f;
-            }
-        }
+        sum_contact_table(&table, np, self.spheres.is_some(), &mut c);
         self.contact_table = table;
         self.contacts = c;
     }

@@ -19,7 +19,6 @@
 //! ground effect of one robot's jets under another, collisions between robots.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use rapier3d_f64::parry::query;
 use rapier3d_f64::prelude::*;
 
 use hydrus_core::control::{Command, JointMode, Sensors, Wrench};
@@ -28,13 +27,14 @@ use hydrus_core::{BoxParams, RobotModel, RobotParams};
 
 use super::actuators::{RotorState, check_command};
 use super::build::{
-    OVERLAP_TOLERANCE, checked_model, compute_mass_properties, insert_box, insert_end_effectors,
-    insert_ground, insert_joints, insert_links, physics_world,
+    checked_model, compute_mass_properties, insert_box, insert_end_effectors, insert_ground,
+    insert_joints, insert_links, penetration, physics_world,
 };
-use super::contacts::{PairWrench, pair_wrench_in};
+use super::contacts::{PairWrench, pair_wrench_in, sum_contact_table};
+use super::loads::{add_load, box_downwash, downwash_due};
 use super::sensors::joint_angle_rate;
 use super::{BodyRef, BodyState, Contacts, Disturbance, InitialState};
-use crate::aero::{DownwashModel, Jet, ground_effect_factor};
+use crate::aero::{Jet, ground_effect_factor};
 use crate::convert::{rot_to_n, to_g, to_n};
 use crate::params::SimParams;
 use crate::sensors::{ForceTorque, Imu, Mocap, RATE_RESOLUTION, Truth, encoder};
@@ -382,22 +382,14 @@ impl MultiWorld {
                 if a == b {
                     continue;
                 }
-                let (ca, cb) = (&self.world.colliders[a], &self.world.colliders[b]);
-                if let Ok(Some(c)) =
-                    query::contact(ca.position(), ca.shape(), cb.position(), cb.shape(), 0.0)
-                    && c.dist < -OVERLAP_TOLERANCE
-                {
+                if let Some(depth) = penetration(&self.world, a, b) {
                     let who = match r {
                         Some(r) => format!("robot {r}: {}", self.collider_name(a)),
                         None => "box".into(),
                     };
                     return Err(HydrusError::invalid(
                         "initial state",
-                        format!(
-                            "{who} inside {} by {:.1} mm",
-                            self.collider_name(b),
-                            -c.dist * 1e3
-                        ),
+                        format!("{who} inside {} by {:.1} mm", self.collider_name(b), depth * 1e3),
                         "bodies must not overlap at the start",
                     ));
                 }
@@ -503,33 +495,15 @@ impl MultiWorld {
     /// `aero_rate` and held in between. The downwash model uses robot 0's rotor radius.
     fn apply_downwash(&mut self) {
         let (Some((bh, _)), Some(b)) = (self.box_handles, &self.box_params) else { return };
-        let p = &self.params;
-        let every = ((1.0 / (p.aero_rate * p.dt)).round() as u64).max(1);
-        if self.step.is_multiple_of(every) {
-            let model = DownwashModel {
-                radius: self.robots[0].model.params().rotor_radius,
-                spread: p.jet_spread,
-                air_density: p.air_density,
-                drag_coefficient: p.box_drag_coefficient,
-                gain: p.downwash_gain,
-            };
+        if downwash_due(&self.params, self.step) {
             self.jets.clear();
             for r in &self.robots {
                 self.jets.extend_from_slice(&r.rotors.jets);
             }
-            let rb = &self.world.bodies[bh];
-            let half = Vector3::new(b.length / 2.0, b.width / 2.0, b.height / 2.0);
-            self.downwash = model.box_load(
-                &self.jets,
-                &to_n(rb.translation()),
-                &rot_to_n(*rb.rotation()),
-                &half,
-            );
+            let radius = self.robots[0].model.params().rotor_radius;
+            self.downwash = box_downwash(&self.world, bh, b, &self.params, radius, &self.jets);
         }
-        let (f, tq) = self.downwash;
-        let rb = &mut self.world.bodies[bh];
-        rb.add_force(to_g(&f), true);
-        rb.add_torque(to_g(&tq), true);
+        add_load(&mut self.world, bh, self.downwash);
     }
 
     /// Schedules a disturbance (the single world's [`Disturbance`]) on robot `robot`'s link
@@ -562,14 +536,7 @@ impl MultiWorld {
                 ));
             }
         }
-        let ok = d.force.iter().chain(d.torque.iter()).all(|v| v.is_finite())
-            && d.point.is_none_or(|p| p.iter().all(|v| v.is_finite()))
-            && d.start.is_finite()
-            && !d.end.is_nan()
-            && d.end > d.start;
-        if !ok {
-            return Err(HydrusError::invalid("disturbance", format!("{d:?}"), "must be finite"));
-        }
+        d.check_finite()?;
         self.disturbances.push((robot, d));
         Ok(())
     }
@@ -589,15 +556,7 @@ impl MultiWorld {
                 },
                 BodyRef::Payload => continue,
             };
-            let rb = &mut self.world.bodies[h];
-            match d.point {
-                Some(local) => {
-                    let at = *rb.position() * to_g(&local);
-                    rb.add_force_at_point(to_g(&d.force), at, true);
-                }
-                None => rb.add_force(to_g(&d.force), true),
-            }
-            rb.add_torque(to_g(&d.torque), true);
+            d.apply_to(&mut self.world.bodies[h]);
         }
         for r in &self.robots {
             for (h, load) in r.links.iter().zip(&r.loads) {
@@ -671,24 +630,7 @@ impl MultiWorld {
             if box_c.is_some() {
                 c.ground_point = box_ground.1;
             }
-            if robot.spheres.is_some() {
-                for k in 0..2 {
-                    for (f, tq) in table[np + k].iter().flatten() {
-                        c.ee_force[k] += f;
-                        c.ee_torque[k] += tq;
-                    }
-                }
-            }
-            for row in &table[..np] {
-                if let Some((f, _)) = row[1] {
-                    c.robot_box_force += f;
-                }
-            }
-            for row in &table[..np + 2] {
-                if let Some((f, _)) = row[0] {
-                    c.robot_ground_force += f;
-                }
-            }
+            sum_contact_table(&table, np, robot.spheres.is_some(), &mut c);
             robot.contacts = c;
             robot.table = table;
         }
