@@ -13,6 +13,7 @@ use crate::interrupt::watched;
 use crate::params::{
     PyBoxParams, PyFlightParams, PyMissionParams, PyRobotParams, PySimParams, params_arg,
 };
+use crate::planning::multi_plan_dict;
 use crate::sim::{disturbance_arg, mission_dict};
 
 /// `[{"robot": r, "body": .., "force": .., ...}]` (the keywords of `Sim.add_disturbance` and
@@ -104,23 +105,7 @@ pub fn fly_cooperative<'py>(
     }
     let plan = &coop.plan;
     let k = from_end.len();
-    let n = plan.angle.len();
-    let p = PyDict::new(py);
-    p.set_item("angle", conv::to_array1(py, &plan.angle))?;
-    let flat2 = |v: &[Vec<[f64; 2]>]| v.iter().flatten().flatten().copied().collect::<Vec<f64>>();
-    let flat1 = |v: &[Vec<f64>]| v.iter().flatten().copied().collect::<Vec<f64>>();
-    p.set_item(
-        "grasp_force",
-        PyArray1::from_vec(py, flat2(&plan.grasp_force)).reshape([n, k, 2])?,
-    )?;
-    p.set_item(
-        "grasp_point",
-        PyArray1::from_vec(py, flat2(&plan.grasp_point)).reshape([n, k, 2])?,
-    )?;
-    let pivot: Vec<f64> = plan.pivot_force.iter().flatten().copied().collect();
-    p.set_item("pivot_force", PyArray1::from_vec(py, pivot).reshape([n, 2])?)?;
-    p.set_item("squeeze_force", conv::to_array2(py, n, k, flat1(&plan.squeeze_force))?)?;
-    p.set_item("utilisation", conv::to_array2(py, n, k, flat1(&plan.utilisation))?)?;
+    let p = multi_plan_dict(py, plan, k)?;
     p.set_item(
         "grasp_box",
         PyArray1::from_vec(py, coop.grasp_box.iter().flatten().copied().collect())

@@ -1,8 +1,8 @@
 //! `plan_pivot` and the `PivotPlan` it returns: the Rust plan, wrapped, read as numpy arrays.
 
 use hydrus_core::planning::{
-    ForceLimit, GraspContact, MultiPlanOptions, PivotContact, PivotPlan, PlanOptions, PlanSolver,
-    PlannerWeights, WarmStart, plan_pivot as core_plan, plan_pivot_multi as plan_multi,
+    ForceLimit, GraspContact, MultiPlan, MultiPlanOptions, PivotContact, PivotPlan, PlanOptions,
+    PlanSolver, PlannerWeights, WarmStart, plan_pivot as core_plan, plan_pivot_multi as plan_multi,
 };
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -333,6 +333,16 @@ pub fn plan_pivot_multi<'py>(
     )?;
     let opts = MultiPlanOptions { base, share_weight, polygon_sides };
     let plan = py.detach(|| plan_multi(&b, &contacts, &pivot, &opts)).map_err(to_py)?;
+    multi_plan_dict(py, &plan, k)
+}
+
+/// A k-contact plan as a dict of arrays (`n` steps, `k` grasps; keys as `_core.pyi`'s
+/// `plan_pivot_multi`): N, m and s as the plan holds them.
+pub fn multi_plan_dict<'py>(
+    py: Python<'py>,
+    plan: &MultiPlan,
+    k: usize,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("angle", conv::to_array1(py, &plan.angle))?;
     d.set_item("grasp_force", triples(py, &plan.grasp_force, k)?)?;
