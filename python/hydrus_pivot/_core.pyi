@@ -1121,8 +1121,9 @@ class PivotStepper:
 def fly_cooperative(
     robot: RobotParams,
     box_params: BoxParams,
-    q_grasp: ArrayLike,
-    grasp_from_end: ArrayLike,
+    grasps: list[dict[str, Any]],
+    mode: str = "ground",
+    height: float = 0.5,
     sim: SimParams | None = None,
     mission: MissionParams | dict[str, Any] | None = None,
     flight: FlightParams | dict[str, Any] | None = None,
@@ -1132,18 +1133,26 @@ def fly_cooperative(
     disturbances: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int], object] | None = None,
 ) -> dict[str, Any]:
-    """Flies the cooperative ground pivot (``hydrus_sim::coop``, docs/physics.md §13): one
-    robot per entry of ``grasp_from_end``, all of ``robot``'s kind at the grasp shape
-    ``q_grasp``, each standing at its grasp on the flat box, each with its own mission
-    controller on its own sensors, sharing the k-contact plan and the phase clock; releases the
-    GIL.
+    """Flies a cooperative mission (``hydrus_sim::coop``, docs/physics.md §13): one robot of
+    ``robot``'s kind per grasp, each with its own mission controller on its own sensors, sharing
+    the k-contact plan and the phase clock; robots collide with each other, the box and the
+    ground; releases the GIL.
 
     Args:
         robot: The robots' parameters.
-        box_params: The box, lying flat with its pivot edge at the origin.
-        q_grasp: The grasp shape of every robot, rad, (n − 1,).
-        grasp_from_end: Robot r's grasp point from the box's far end, m, (k,) (at
-            mid-thickness). Robots do not collide with each other in the world.
+        box_params: The box.
+        grasps: One dict per robot. Mode ``"ground"``: ``{"point": (a, b), "side": "+x" |
+            "-x", "q": (n − 1,)}``: the sphere midpoint in box coordinates (a along the box from
+            its pivot edge, b up from its bottom face, m; the spheres on the side faces), the
+            side of the grasp the robot's body is on, the grasp's joint angles (rad). A robot
+            whose feet end up above the ground starts in the air, rotors at hover thrust.
+            Mode ``"air"``: two dicts with only ``"q"``: robot A's (it holds the box
+            ``grasp_from_end`` from its pivot end, body beyond that end, as the pivot) and robot
+            B's (as far from the far end, body beyond it; it turns the box).
+        mode: ``"ground"`` (the box flat with its pivot edge at the origin) or ``"air"`` (the
+            box flat with its bottom ``height`` m up, held in place until the end of the
+            ground phase, both robots in the air; every robot holds the box at the end).
+        height: Air mode: the box bottom's start height, m (> 0).
         sim: Simulation parameters (robot r's sensor noise is seeded by ``robot_seed``).
         mission: Mission parameters, or a dict of overrides of the defaults (default: online
             estimation off, which the cooperative mission does not run).
@@ -1160,11 +1169,17 @@ def fly_cooperative(
         ``robots``: per robot the trajectory with its controller signals, ``phase_times``,
         ``abort_reason``, ``final_phase``, ``gain_updates`` and ``replans`` (as
         ``Sim.run_mission``); ``plan``: the k-contact plan's ``angle`` (N,), ``grasp_force``
-        and ``grasp_point`` (N, k, 2), ``pivot_force`` (N, 2), ``squeeze_force`` and
-        ``utilisation`` (N, k), ``grasp_box`` (k, 2); ``q_grasp``.
+        and ``grasp_point`` (N, k, 2) for the k turning robots, ``pivot_force`` (N, 2),
+        ``pivot_squeeze`` (N,), ``squeeze_force`` and ``utilisation`` (N, k), ...;
+        ``grasp_box`` (robots, 2): each robot's grasp point, box coordinates, m;
+        ``pivot_box`` (2,): the plan's pivot, box coordinates, m; ``roles``: ``"grasp <c>"``
+        (follows plan column c) or ``"pivot"``; ``airborne``: each robot's start in the air;
+        ``sides``; ``q_grasp``: each robot's grasp, rad; ``robot_contact``: ``steps`` with a
+        robot–robot contact and the largest such force ``max_force_n``, N.
 
     Raises:
-        InvalidParamsError: For bad inputs, naming the field.
+        InvalidParamsError: For bad inputs, naming the field (e.g. ``grasps[1].point[0]``), or
+            robots that overlap each other or the box at the start.
         InfeasibleError: When no k-contact plan exists (the box too heavy for the robots).
     """
 

@@ -18,7 +18,7 @@ pub mod sensors;
 pub mod trajectory;
 pub mod world;
 
-pub use coop::{CoopMission, CoopRun};
+pub use coop::{CoopGrasp, CoopMission, CoopRole, CoopRun};
 pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;

@@ -6,15 +6,15 @@
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::mission::{AbortReason, MissionParams, Phase};
 use hydrus_core::planning::grasp_config::{
-    GraspLoad, GraspOptions, grasp_placement, optimize_grasp,
+    BodySide, GraspLoad, GraspOptions, grasp_placement, optimize_grasp,
 };
 use hydrus_core::planning::{
     GraspContact, MultiPlanOptions, PivotContact, PlanOptions, plan_pivot, plan_pivot_multi,
 };
 use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
 use hydrus_sim::{
-    BodyRef, CoopMission, CoopRun, Disturbance, MultiWorld, PivotMission, RobotSpec, SimParams,
-    Trajectory, grasp_world,
+    BodyRef, CoopGrasp, CoopMission, CoopRole, CoopRun, Disturbance, MultiWorld, PivotMission,
+    RobotSpec, SimParams, Trajectory, grasp_world,
 };
 
 fn column<'a>(t: &'a Trajectory, name: &str) -> &'a [f64] {
@@ -59,11 +59,17 @@ fn one_robot_cooperative_mission_flies_the_single_mission() {
     .unwrap();
     let (position, orientation) = grasp_placement(&model, &q, &b, 0.0).unwrap();
     let spec = RobotSpec { params: robot.clone(), q: q.clone(), position, orientation };
-    let mut mw = MultiWorld::new(&[spec], Some(&b), None, &p).unwrap();
+    let mut mw = MultiWorld::new(std::slice::from_ref(&spec), Some(&b), None, &p).unwrap();
     let coop = CoopMission {
         plan: multi,
-        grasp_box: vec![point],
-        q_grasp: vec![q.clone()],
+        roles: vec![CoopRole::Grasp(0)],
+        grasps: vec![CoopGrasp { point, side: BodySide::PlusX, q: q.clone() }],
+        pivot_box: [0.0, 0.0],
+        airborne: vec![false],
+        hold_box: false,
+        hold_at_end: false,
+        start: vec![spec.clone()],
+        box_pose: None,
         params,
         flight: FlightParams::contact(),
     };
@@ -105,27 +111,45 @@ fn pivot_slip(t: &Trajectory, b: &BoxParams) -> f64 {
     (0..t.len()).map(|i| (edge(i) - e0).xy().norm()).fold(0.0, f64::max)
 }
 
-/// Two quads grasping the far end one behind the other, `spacing` m apart along the box axis,
-/// and the box of `mass` kg: the world and the cooperative mission (grasp shape: the one the
-/// optimizer picks for one robot and the paper's box, the share each carries here).
-fn two_quads(mass: f64, spacing: f64, seed: u64) -> (MultiWorld, CoopMission, BoxParams) {
-    let robot = RobotParams::default();
+/// The grasp shape the optimizer picks for one quad and the paper's box (about the share each
+/// robot carries in these tests).
+fn paper_grasp(robot: &RobotParams) -> Vec<f64> {
     let model = RobotModel::new(robot.clone()).unwrap();
     let paper = BoxParams::paper();
-    let b = BoxParams { mass, ..paper.clone() };
     let single = plan_pivot(
         &paper,
-        &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &paper).unwrap() },
+        &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(robot, &paper).unwrap() },
     )
     .unwrap();
     let loads = GraspLoad::every_step(&single);
     let grasp = optimize_grasp(&model, &paper, &loads, &GraspOptions::default()).unwrap();
     let nj = robot.n_joints();
-    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
-    let from_end = [b.grasp_from_end, b.grasp_from_end + spacing];
-    let (coop, specs) = CoopMission::ground(&robot, &b, &q, &from_end, 3.0).unwrap();
+    grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec()
+}
+
+/// The two-quad ground layout: robot A at the far end (L − 0.05 m, mid-thickness), its body
+/// beyond the end, standing; robot B at (0.90 m, H − 0.02 m), its body over the box towards
+/// the pivot edge, its links just above the box's top face, in the air.
+fn ground_layout(b: &BoxParams, q: &[f64]) -> Vec<CoopGrasp> {
+    vec![
+        CoopGrasp {
+            point: [b.length - b.grasp_from_end, b.height / 2.0],
+            side: BodySide::PlusX,
+            q: q.to_vec(),
+        },
+        CoopGrasp { point: [0.90, b.height - 0.02], side: BodySide::MinusX, q: q.to_vec() },
+    ]
+}
+
+/// Two quads in [`ground_layout`] and the box of `mass` kg: the world and the cooperative
+/// mission.
+fn two_quads(mass: f64, seed: u64) -> (MultiWorld, CoopMission, BoxParams) {
+    let robot = RobotParams::default();
+    let b = BoxParams { mass, ..BoxParams::paper() };
+    let q = paper_grasp(&robot);
+    let coop = CoopMission::ground(&robot, &b, &ground_layout(&b, &q), 3.0).unwrap();
     let p = SimParams { seed, ..SimParams::default() };
-    let w = MultiWorld::new(&specs, Some(&b), None, &p).unwrap();
+    let w = coop.world(&b, &p).unwrap();
     (w, coop, b)
 }
 
@@ -136,12 +160,28 @@ fn the_ground_mission_refuses_bad_inputs_and_a_box_too_heavy_for_two() {
     let robot = RobotParams::default();
     let b = BoxParams { mass: 30.0, ..BoxParams::paper() };
     let q = [1.35, 1.45, 1.35];
-    let e = CoopMission::ground(&robot, &b, &q, &[0.05, 0.17], 3.0).err().unwrap();
+    let layout = ground_layout(&b, &q);
+    let e = CoopMission::ground(&robot, &b, &layout, 3.0).err().unwrap();
     assert!(e.to_string().contains("force limit"), "{e}");
-    let e = CoopMission::ground(&robot, &b, &q, &[0.05, 2.0], 3.0).err().unwrap();
-    assert!(e.to_string().contains("grasp_from_end[1]"), "{e}");
-    let e = CoopMission::ground(&robot, &b, &q, &[], 3.0).err().unwrap();
-    assert!(e.to_string().contains("grasp_from_end"), "{e}");
+    let mut off = layout.clone();
+    off[1].point[0] = 2.0;
+    let e = CoopMission::ground(&robot, &b, &off, 3.0).err().unwrap();
+    assert!(e.to_string().contains("grasps[1].point[0]"), "{e}");
+    let mut short = layout.clone();
+    short[0].q = vec![1.0];
+    let e = CoopMission::ground(&robot, &b, &short, 3.0).err().unwrap();
+    assert!(e.to_string().contains("grasps[0]"), "{e}");
+    let e = CoopMission::ground(&robot, &b, &[], 3.0).err().unwrap();
+    assert!(e.to_string().contains("grasps"), "{e}");
+    // Both robots at the same grasp: the world refuses the overlap, naming both robots.
+    let light = BoxParams { mass: 2.0, ..BoxParams::paper() };
+    let real = ground_layout(&light, &paper_grasp(&robot));
+    let same = vec![real[0].clone(), real[0].clone()];
+    let coop = CoopMission::ground(&robot, &light, &same, 3.0).unwrap();
+    let e = coop.world(&light, &SimParams::default()).err().unwrap();
+    assert!(e.to_string().contains("robot 0") && e.to_string().contains("robot 1"), "{e}");
+    let e = CoopMission::air(&robot, &light, &q, &q, f64::NAN, 3.0).err().unwrap();
+    assert!(e.to_string().contains("height"), "{e}");
 }
 
 /// One robot's part of a cooperative run.
@@ -155,6 +195,8 @@ struct PerRobot {
     saturated: bool,
     /// Largest force of a robot part other than the spheres on the box, N (should stay 0).
     part_on_box: f64,
+    /// When a robot part other than the spheres first pushed on the box, s.
+    part_first: Option<f64>,
 }
 
 /// Per robot, the box's final angle (deg) and its pivot slip (m).
@@ -177,6 +219,10 @@ fn outcome(run: &CoopRun, b: &BoxParams) -> Outcome {
                     .chunks(3)
                     .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
                     .fold(0.0, f64::max),
+                part_first: f
+                    .chunks(3)
+                    .position(|v| v.iter().any(|x| *x != 0.0))
+                    .map(|i| column(t, "time")[i]),
             }
         })
         .collect();
@@ -187,12 +233,13 @@ fn outcome(run: &CoopRun, b: &BoxParams) -> Outcome {
 
 /// The acceptance row of the cooperative ground pivot (3 seeds, downwash and noise on): a box
 /// of 2.0 kg, 1.35× the quad's single-robot pivot limit of 1.48 kg (physics.md §12), pivoted
-/// by two quads. The two robots' bodies overlap in space (robots do not collide in the world):
-/// physics.md §13 says why no other placement exists for this box.
+/// by two quads in [`ground_layout`] (physics.md §13.3): robot A beyond the far end, robot B over
+/// the box. Robots collide with each other and with the box; neither may touch the box with
+/// anything but its spheres, nor the other robot.
 #[test]
 fn two_quads_pivot_a_box_too_heavy_for_one() {
     for seed in [0, 1, 2] {
-        let (mut w, coop, b) = two_quads(2.0, 0.12, seed);
+        let (mut w, coop, b) = two_quads(2.0, seed);
         let run = coop.fly(&mut w, 90.0, 10, &Progress::new()).unwrap();
         let (per, angle, slip) = outcome(&run, &b);
         eprintln!("seed {seed}: final angle {angle:.3}°, pivot slip {:.3} mm", slip * 1e3);
@@ -204,10 +251,23 @@ fn two_quads_pivot_a_box_too_heavy_for_one() {
             assert_eq!(p.phase, Phase::Done, "seed {seed}, robot {r}: {:?}", p.abort);
             assert!(p.force_error > 0.0 && p.force_error <= 1.5, "seed {seed}, robot {r}: {p:?}");
             assert!(!p.saturated, "seed {seed}, robot {r} saturates");
-            assert!(p.part_on_box < 1e-9, "seed {seed}, robot {r}: a part hits the box");
+            assert!(
+                p.part_on_box < 1e-9,
+                "seed {seed}, robot {r}: a part hits the box at {:?} s",
+                p.part_first
+            );
         }
         assert!(angle >= 88.0, "seed {seed}: final angle {angle:.2}°");
         assert!(slip <= 0.01, "seed {seed}: pivot slipped {:.1} mm", slip * 1e3);
+        let dw = column(&run.trajectories[0], "downwash_force")
+            .chunks(3)
+            .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "  robot-robot contact {:?}, largest downwash on the box {dw:.2} N",
+            run.robot_contact
+        );
+        assert_eq!(run.robot_contact, (0, 0.0), "seed {seed}: the robots touched");
     }
 }
 
@@ -216,7 +276,7 @@ fn two_quads_pivot_a_box_too_heavy_for_one() {
 /// both hold still in the air), and the run ends without a non-finite state.
 #[test]
 fn one_robot_losing_its_grasp_aborts_both() {
-    let (mut w, mut coop, b) = two_quads(2.0, 0.12, 0);
+    let (mut w, mut coop, b) = two_quads(2.0, 0);
     // Hover 5 s after the abort before the run ends: long enough to see both settle.
     coop.params.final_hover_time = 5.0;
     let push = 14.0;
@@ -267,4 +327,91 @@ fn one_robot_losing_its_grasp_aborts_both() {
         eprintln!("robot {r}: CoG at {zl:.2} m, speed {speed:.3} m/s at the end");
         assert!(zl > 0.3 && speed < 0.2, "robot {r} hovers: CoG at {zl:.2} m, {speed:.2} m/s");
     }
+}
+
+/// Lowest point of the box over the run (its eight corners), m above the ground.
+fn box_lowest(t: &Trajectory, b: &BoxParams) -> f64 {
+    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
+    (0..t.len())
+        .map(|i| {
+            let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                q[4 * i + 3],
+                q[4 * i],
+                q[4 * i + 1],
+                q[4 * i + 2],
+            ));
+            let c = nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+            let mut low = f64::INFINITY;
+            for k in 0..8 {
+                let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
+                let corner =
+                    nalgebra::Vector3::new(s(1) * b.length, s(2) * b.width, s(4) * b.height);
+                low = low.min((c + rot * corner).z);
+            }
+            low
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The acceptance row of pivoting in the air (3 seeds, downwash and noise on): the paper's box
+/// at 0.8 kg starts flat with its bottom 0.5 m up, held by robot A near its pivot end and robot
+/// B near its far end; B turns it upright about A's grasp. The box never touches the ground,
+/// the edge A holds (its grasp point, world) moves at most 3 cm, every robot's worst force error
+/// is within 1.5 N and no rotor saturates.
+#[test]
+fn two_quads_pivot_the_paper_box_in_the_air() {
+    let robot = RobotParams::default();
+    let b = BoxParams { mass: 0.8, ..BoxParams::paper() };
+    let q = paper_grasp(&robot);
+    for seed in [0, 1, 2] {
+        let coop = CoopMission::air(&robot, &b, &q, &q, 0.5, 3.0).unwrap();
+        let mut w = coop.world(&b, &SimParams { seed, ..SimParams::default() }).unwrap();
+        let run = coop.fly(&mut w, 60.0, 10, &Progress::new()).unwrap();
+        let (per, angle, _) = outcome(&run, &b);
+        let t = &run.trajectories[0];
+        let low = box_lowest(t, &b);
+        let ground = column(t, "ground_force").iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        eprintln!(
+            "seed {seed}: final angle {angle:.3}°, box lowest {low:.3} m, ground force {ground:.3} N"
+        );
+        for (r, c) in run.controllers.iter().enumerate() {
+            eprintln!("  robot {r} phases: {:?}", c.transitions());
+            eprintln!("  robot {r}: {:?}", per[r]);
+        }
+        let held = point_motion(t, &b, coop.pivot_box);
+        eprintln!(
+            "  robot-robot contact {:?}, A's edge moved {:.1} mm",
+            run.robot_contact,
+            held * 1e3
+        );
+        for (r, p) in per.iter().enumerate() {
+            assert_eq!(p.phase, Phase::Done, "seed {seed}, robot {r}: {:?}", p.abort);
+            assert!(p.force_error > 0.0 && p.force_error <= 1.5, "seed {seed}, robot {r}: {p:?}");
+            assert!(!p.saturated, "seed {seed}, robot {r} saturates");
+            assert!(p.part_on_box < 1e-9, "seed {seed}, robot {r}: a part hits the box");
+        }
+        assert!(angle >= 88.0, "seed {seed}: final angle {angle:.2}°");
+        assert!(low > 0.3 && ground == 0.0, "seed {seed}: the box touched the ground");
+        assert!(held <= 0.03, "seed {seed}: the held edge moved {:.1} mm", held * 1e3);
+        assert_eq!(run.robot_contact, (0, 0.0), "seed {seed}: the robots touched");
+    }
+}
+
+/// Largest distance the box point `point` (box coordinates a, b, m; at mid-width) moves from
+/// where it starts, m.
+fn point_motion(t: &Trajectory, b: &BoxParams, point: [f64; 2]) -> f64 {
+    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
+    let at = |i: usize| {
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[4 * i + 3],
+            q[4 * i],
+            q[4 * i + 1],
+            q[4 * i + 2],
+        ));
+        nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2])
+            + rot
+                * nalgebra::Vector3::new(point[0] - b.length / 2.0, 0.0, point[1] - b.height / 2.0)
+    };
+    let p0 = at(0);
+    (0..t.len()).map(|i| (at(i) - p0).norm()).fold(0.0, f64::max)
 }

@@ -1,21 +1,39 @@
-"""Cooperative pivoting: several robots pivot a box too heavy for one (docs/physics.md §13).
+"""Cooperative pivoting: two robots pivot a box too heavy for one, or pivot one in the air
+(docs/physics.md §13).
 
-Mode ``ground``: k quads (2 by default) grasp the far end of the box lying flat, robot r
-``grasp_from_end + r * spacing`` from the end, each at its own grasp pair, and pivot it 0→90°
-together. Each flies its own mission controller (flight control, joint impedance, admittance)
-on its own sensors; they share only the k-contact force plan (physics.md §9.3, each grasp
-within its robot's thrust envelope) and the phase clock (the pivot starts for all at once, one
-robot's abort aborts all). The default box, 2.0 kg of the paper's shape, is 1.35x the quad's
-single-robot pivot limit of 1.48 kg (physics.md §12); ``pivot.run`` refuses it before take-off.
-Robots do not collide with each other in the world: with this box the robots' bodies overlap
-(physics.md §13.3 says why no other placement exists). Mode ``air`` (pivoting in the air) is
-not available yet.
+Each robot flies its own mission controller (flight control, joint impedance, admittance) on
+its own sensors; they share only the k-contact force plan (physics.md §9.3, each grasp within
+its robot's thrust envelope) and the phase clock (the pivot starts for all at once, one robot's
+abort aborts all). Robots collide with each other, with the box and with the ground: every
+contact is a real one in the world, and the layouts below are the ones where two quads fit.
 
-Metrics: ``success`` (every robot's mission done, the box at ≥ 88°, no grasp lost, no abort),
-``final_box_angle_deg``, ``pivot_slip_m``, ``max_force_error_n`` (the worst robot's),
-``saturated`` (any robot's motor thrust at a limit), ``max_utilisation`` (per robot, of its
-thrust envelope in the plan), and per robot under ``robots`` the metrics of
-:mod:`~hydrus_pivot.experiments.pivot` (force errors, slips, thrust range, tilt, phase times).
+Mode ``ground``: the box lies flat, its pivot edge on the ground. Robot 0 grasps the far end
+(``grasp_from_end`` from it, mid-thickness), its body beyond the end, standing on its legs.
+Robot 1 grasps 0.90 m from the pivot edge, 0.02 m below the top face, its body over the box
+towards the pivot edge with its links just above the top face, hovering. Both pivot the box
+0→90°, then release it and retreat. The default box, 2.0 kg of the paper's shape, is 1.35x the
+quad's single-robot pivot limit of 1.48 kg (physics.md §12); ``pivot.run`` refuses it before
+take-off.
+
+Mode ``air`` (pivoting in the air): the box starts flat with its bottom ``height`` m above the
+ground, held in place until the grasps close (the ground phase). Robot 0 (A) grasps it
+``grasp_from_end`` from its pivot end, its body beyond that end, and holds that grasp as the
+pivot: the plan's pivot force, position control, its box angle from the shared phase clock.
+Robot 1 (B) grasps as far from the far end and turns the box 0→90° about A's grasp. At the end
+both keep holding the box upright (the box would turn about a lone grasp). The default box is
+the paper's at 0.8 kg.
+
+Metrics: ``success`` (every robot's mission done, the box at ≥ 88°, no grasp lost, no abort, no
+robot touching another or the box with anything but its spheres, and in the air the box never
+on the ground), ``final_box_angle_deg``, ``pivot_slip_m`` (ground: travel of the pivot edge on
+the ground; air: travel of the edge A holds, in 3D), ``max_force_error_n`` (the worst robot's),
+``saturated`` (any robot's motor thrust at a limit), ``max_utilisation`` (per turning robot, of
+its thrust envelope in the plan), ``robot_contact_steps`` and ``robot_contact_max_n`` (contacts
+between the robots), ``box_part_contact_n`` (largest force on the box of a robot part other
+than the spheres), ``box_lowest_m`` (the box's lowest corner over the run), ``box_ground_contact``
+(the box touched the ground), ``roles``, ``airborne`` (each robot's start), and per robot under
+``robots`` the metrics of :mod:`~hydrus_pivot.experiments.pivot` (force errors, slips, thrust
+range, tilt, phase times).
 """
 
 from __future__ import annotations
@@ -29,6 +47,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
 from ..errors import InvalidParamsError
+from ..geometry import rotate
 from ..grasp import optimize_grasp
 from ..planning import plan_pivot
 from ..progress import progress_bar
@@ -36,13 +55,32 @@ from .common import RunResult
 from .pivot import GRASP_LOAD_CASE
 from .pivot import _metrics as _robot_metrics
 
-__all__ = ["COMMAND", "DEFAULT_BOX_MASS_KG", "MODES", "run"]
+__all__ = [
+    "AIR_BOX_MASS_KG",
+    "COMMAND",
+    "DEFAULT_BOX_MASS_KG",
+    "DEFAULT_HEIGHT_M",
+    "MODES",
+    "ground_layout",
+    "run",
+]
 
-#: The default box mass: the paper's box shape at 1.35x the quad's single-robot pivot limit.
+#: The ground mode's default box mass: the paper's box shape at 1.35x the quad's single-robot
+#: pivot limit.
 DEFAULT_BOX_MASS_KG = 2.0
 
-#: The modes of :func:`run` (``air`` is not available yet).
+#: The air mode's default box mass: the paper's box at 0.8 kg.
+AIR_BOX_MASS_KG = 0.8
+
+#: Height of the box's bottom above the ground at the start of the air mode, m.
+DEFAULT_HEIGHT_M = 0.5
+
+#: The modes of :func:`run`.
 MODES = ("ground", "air")
+
+#: Robot 1's grasp in the ground layout: distance from the pivot edge along the box, m, and
+#: depth below the top face, m (its links then clear the top face by 2.5 cm).
+_OVER_BOX_GRASP = (0.90, 0.02)
 
 #: The per-robot metrics kept under ``robots`` in the run's metrics.
 _ROBOT_KEYS = (
@@ -62,14 +100,53 @@ _ROBOT_KEYS = (
 )
 
 
+def ground_layout(box: _core.BoxParams, q: Any) -> list[dict[str, Any]]:
+    """The two-robot ground layout (see the module docs) as ``_core.fly_cooperative`` grasps.
+
+    Args:
+        box: The box.
+        q: The grasp shape of both robots, rad, (n - 1,).
+
+    Returns:
+        Robot 0 at ``(L - grasp_from_end, H/2)``, its body on the +x side; robot 1 at
+        ``(0.90, H - 0.02)`` m, its body on the -x side (box coordinates: along the box from the
+        pivot edge, up from the bottom face).
+    """
+    a, depth = _OVER_BOX_GRASP
+    qs = np.asarray(q, dtype=np.float64).tolist()
+    return [
+        {"point": [box.length - box.grasp_from_end, box.height / 2], "side": "+x", "q": qs},
+        {"point": [a, box.height - depth], "side": "-x", "q": qs},
+    ]
+
+
+def _corners(traj: dict[str, Any], box: _core.BoxParams) -> np.ndarray:
+    """The box's eight corners over the run, world, m, shape (T, 8, 3)."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    half = signs * np.array([box.length, box.width, box.height]) / 2
+    q = traj["box_quaternion"]
+    t = len(q)
+    local = np.broadcast_to(half, (t, 8, 3)).reshape(-1, 3)
+    world = rotate(np.repeat(q, 8, axis=0), local).reshape(t, 8, 3)
+    return np.asarray(world + traj["box_position"][:, None, :])
+
+
+def _point_motion(traj: dict[str, Any], box: _core.BoxParams, point: Any) -> float:
+    """Largest 3D travel of box point ``point`` (a, b; box coordinates, m) from its start, m."""
+    local = np.array([point[0] - box.length / 2, 0.0, point[1] - box.height / 2])
+    q = traj["box_quaternion"]
+    world = traj["box_position"] + rotate(q, np.broadcast_to(local, (len(q), 3)))
+    return float(np.linalg.norm(world - world[0], axis=1).max())
+
+
 def run(
     robot: _core.RobotParams | None = None,
     box: _core.BoxParams | None = None,
     *,
     mode: str = "ground",
     box_mass: float | None = None,
-    robots: int = 2,
-    spacing: float = 0.12,
+    height: float = DEFAULT_HEIGHT_M,
+    grasps: list[dict[str, Any]] | None = None,
     seed: int = 0,
     downwash_gain: float = 1.0,
     noise: bool = True,
@@ -79,16 +156,19 @@ def run(
     sim: _core.SimParams | None = None,
     disturbances: list[dict[str, Any]] | None = None,
 ) -> RunResult:
-    """Plans, chooses the grasp and flies the cooperative pivot; returns metrics and one
+    """Plans, chooses the grasp and flies the cooperative mission; returns metrics and one
     trajectory per robot.
 
     Args:
         robot: Every robot's parameters (default: the HYDRUS quad with end effectors).
-        box: The box (default: the paper's shape at :data:`DEFAULT_BOX_MASS_KG`).
-        mode: ``"ground"`` (``"air"`` is not available yet).
+        box: The box (default: the paper's shape at :data:`DEFAULT_BOX_MASS_KG` on the ground,
+            at :data:`AIR_BOX_MASS_KG` in the air).
+        mode: ``"ground"`` or ``"air"`` (see the module docs).
         box_mass: Overrides the box's mass, kg.
-        robots: Number of robots k (≥ 2).
-        spacing: Distance between neighbouring grasps along the box axis, m.
+        height: Air mode: height of the box's bottom above the ground at the start, m.
+        grasps: Ground mode: the robots' grasps instead of :func:`ground_layout`, each
+            ``{"point": (a, b) m in box coordinates, "side": "+x" | "-x", "q": rad}``; the world
+            refuses a layout whose bodies overlap.
         seed: Noise seed (robot r's sensors draw from their own streams of it).
         downwash_gain: Rotor downwash on the box (0 off).
         noise: Sensor noise on/off.
@@ -102,36 +182,39 @@ def run(
         The run: trajectories ``robot_<r>``, metrics, the plan as an artifact.
 
     Raises:
-        InvalidParamsError: For bad inputs (an unknown or unavailable mode, fewer than two
-            robots, a grasp off the box).
+        InvalidParamsError: For bad inputs (an unknown mode, a grasp off the box, grasps in the
+            air mode, overlapping robots).
         InfeasibleError: Before take-off, when no k-contact plan exists or no grasp
             configuration carries a robot's share.
     """
     if mode not in MODES:
         raise InvalidParamsError(f"mode: {mode!r} is not one of {', '.join(MODES)}")
-    if mode == "air":
-        raise InvalidParamsError("mode: 'air' (pivoting in the air) is not available yet")
-    if int(robots) != robots or robots < 2:
-        raise InvalidParamsError(f"robots: {robots!r} must be a whole number >= 2")
+    air = mode == "air"
+    if air and grasps is not None:
+        raise InvalidParamsError("grasps: the air mode's layout is fixed (A at the pivot end)")
     robot = robot or _core.RobotParams.hydrus()
-    box = box or _core.BoxParams.paper().replace(mass=DEFAULT_BOX_MASS_KG)
+    default_mass = AIR_BOX_MASS_KG if air else DEFAULT_BOX_MASS_KG
+    box = box or _core.BoxParams.paper().replace(mass=default_mass)
     if box_mass is not None:
         box = box.replace(mass=float(box_mass))
-    k = int(robots)
-    from_end = [box.grasp_from_end + r * float(spacing) for r in range(k)]
-    # Each robot's grasp shape: the optimizer's for one robot carrying its share of the box.
-    share = box.replace(mass=box.mass / k)
+    # The grasp shape: the optimizer's for one robot carrying its share of the box (half on
+    # the ground; in the air the whole box, which A carries at the end).
+    share = box if air else box.replace(mass=box.mass / 2)
     share_plan = plan_pivot(share, robot=robot, squeeze_safety=squeeze_safety)
-    grasp = optimize_grasp(robot, share, share_plan, load_case=GRASP_LOAD_CASE)
-    q = grasp.q_best
+    q = optimize_grasp(robot, share, share_plan, load_case=GRASP_LOAD_CASE).q_best
+    if air:
+        layout = [{"q": np.asarray(q).tolist()}, {"q": np.asarray(q).tolist()}]
+    else:
+        layout = grasps if grasps is not None else ground_layout(box, q)
     sim = (sim or _core.SimParams()).replace(seed=seed, downwash_gain=downwash_gain, noise=noise)
     t0 = time.perf_counter()
-    with progress_bar("cooperative mission") as progress:
+    with progress_bar(f"cooperative mission ({mode})") as progress:
         out = _core.fly_cooperative(
             robot,
             box,
-            q,
-            from_end,
+            layout,
+            mode=mode,
+            height=float(height),
             sim=sim,
             mission=mission,
             squeeze_safety=float(squeeze_safety),
@@ -142,21 +225,46 @@ def run(
     wall = time.perf_counter() - t0
     trajs: list[dict[str, Any]] = out["robots"]
     plan: dict[str, Any] = out["plan"]
+    points = np.asarray(out["grasp_box"])
     per = [
-        _robot_metrics(t, robot, box.replace(grasp_from_end=d), wall, seed)
-        for t, d in zip(trajs, from_end, strict=True)
+        _robot_metrics(t, robot, box.replace(grasp_from_end=box.length - float(p[0])), wall, seed)
+        for t, p in zip(trajs, points, strict=True)
     ]
+    first = trajs[0]
+    k = len(trajs)
+    lowest = float(_corners(first, box)[..., 2].min())
+    on_ground = bool(np.abs(first["ground_force"]).max() > 0.0)
+    if air:
+        slip = _point_motion(first, box, out["pivot_box"])
+    else:
+        slip = max(m["pivot_slip_m"] for m in per)
+    part = max(float(np.linalg.norm(t["robot_box_force"], axis=1).max()) for t in trajs)
+    contact = out["robot_contact"]
+    success = bool(
+        all(m["success"] for m in per)
+        and contact["steps"] == 0
+        and part == 0.0
+        and not (air and on_ground)
+    )
     metrics: dict[str, Any] = {
-        "success": all(m["success"] for m in per),
+        "success": success,
         "mode": mode,
         "robots_count": k,
         "box_mass_kg": box.mass,
         "final_box_angle_deg": per[0]["final_box_angle_deg"],
-        "pivot_slip_m": max(m["pivot_slip_m"] for m in per),
+        "pivot_slip_m": slip,
         "max_force_error_n": max(m["max_force_error_n"] for m in per),
         "saturated": any(m["saturated"] for m in per),
         "max_utilisation": np.max(plan["utilisation"], axis=0).tolist(),
+        "robot_contact_steps": int(contact["steps"]),
+        "robot_contact_max_n": float(contact["max_force_n"]),
+        "box_part_contact_n": part,
+        "box_lowest_m": lowest,
+        "box_ground_contact": on_ground,
+        "roles": list(out["roles"]),
+        "airborne": [bool(a) for a in out["airborne"]],
         "grasp_q": np.asarray(q).tolist(),
+        "grasp_points_m": points.tolist(),
         "robots": [{key: m[key] for key in _ROBOT_KEYS} for m in per],
         "sim_duration_s": per[0]["sim_duration_s"],
         "wall_time_s": wall,
@@ -166,9 +274,11 @@ def run(
         "mode": mode,
         "robot": robot.to_dict(),
         "box": box.to_dict(),
-        "robots": k,
-        "spacing": float(spacing),
-        "grasp_from_end": from_end,
+        "height": float(height) if air else None,
+        "grasps": [
+            {key: (np.asarray(v).tolist() if key == "q" else v) for key, v in g.items()}
+            for g in layout
+        ],
         "seed": seed,
         "downwash_gain": downwash_gain,
         "noise": noise,
@@ -185,14 +295,17 @@ def run(
 
     def write_plan(path: Any) -> None:
         columns: dict[str, Any] = {key: np.asarray(v) for key, v in plan.items()}
+        columns["grasp_box"] = points
+        columns["pivot_box"] = np.asarray(out["pivot_box"])
         np.savez(path, **columns)
 
     def write_plot(path: Any) -> None:
         from ..plots import plot_cooperative
 
         ok = "success" if metrics["success"] else "failed"
+        where = "in the air" if air else "on the ground"
         title = (
-            f"{k} robots pivoting the {box.mass} kg box: {ok}, final angle "
+            f"{k} robots pivoting the {box.mass} kg box {where}: {ok}, final angle "
             f"{metrics['final_box_angle_deg']:.1f}°, max force error "
             f"{metrics['max_force_error_n']:.2f} N"
         )
@@ -214,7 +327,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "--mode",
         choices=list(MODES),
         default="ground",
-        help="pivot on the ground, or in the air (not available yet) (default ground)",
+        help="pivot on the ground, or in the air (default ground)",
     )
     add_number(
         p,
@@ -223,15 +336,17 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         unit="kg",
         lo=_core.BoxParams.ranges()["mass"][0],
         hi=_core.BoxParams.ranges()["mass"][1],
-        default=DEFAULT_BOX_MASS_KG,
+        default=None,
+        default_text=f"{DEFAULT_BOX_MASS_KG} on the ground, {AIR_BOX_MASS_KG} in the air",
     )
     add_number(
         p,
-        "--spacing",
-        "distance between neighbouring grasps along the box axis",
+        "--height",
+        "air mode: height of the box's bottom above the ground at the start",
         unit="m",
         lo=0.0,
-        hi=1.0,
+        lo_open=True,
+        hi=10.0,
         fn=run,
     )
     add_squeeze_safety(p)
@@ -243,7 +358,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         ctx.robot,
         mode=args.mode,
         box_mass=args.box_mass,
-        spacing=args.spacing,
+        height=args.height,
         seed=ctx.seed,
         noise=not args.no_noise,
         squeeze_safety=args.squeeze_safety,
@@ -255,23 +370,38 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
     m, out = result.metrics, ctx.out
     verdict = "SUCCESS" if m["success"] else "FAILED"
+    air = m["mode"] == "air"
     rows = [
         ("grasp (each robot)", f"q = {fmt_array(np.degrees(m['grasp_q']), 2)} deg"),
         ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
-        ("pivot-edge slip", f"{m['pivot_slip_m'] * 1000:.2f} mm"),
+        (
+            "held pivot edge moved" if air else "pivot-edge slip",
+            f"{m['pivot_slip_m'] * 1000:.2f} mm",
+        ),
+        (
+            "box lowest / on the ground",
+            f"{m['box_lowest_m']:.3f} m / {'yes' if m['box_ground_contact'] else 'no'}",
+        ),
+        (
+            "robot-robot contacts",
+            f"{m['robot_contact_steps']} steps (largest {m['robot_contact_max_n']:.2f} N)",
+        ),
     ]
     for r, rm in enumerate(m["robots"]):
+        role = m["roles"][r]
+        start = "in the air" if m["airborne"][r] else "on the ground"
         rows.append(
             (
-                f"robot {r}",
+                f"robot {r} ({role}, starts {start})",
                 f"{rm['final_phase']}, max force error {rm['max_force_error_n']:.2f} N, "
                 f"thrust {rm['min_thrust_n']:.2f} .. {rm['max_thrust_n']:.2f} N, "
                 f"saturated {'yes' if rm['saturated'] else 'no'}",
             )
         )
     rows.append(("simulated / wall", f"{m['sim_duration_s']:.1f} s / {m['wall_time_s']:.2f} s"))
+    where = "in the air" if air else "on the ground"
     return Report(
-        f"{m['robots_count']} robots pivoting a {m['box_mass_kg']} kg box ({m['mode']}): {verdict}",
+        f"{m['robots_count']} robots pivoting a {m['box_mass_kg']} kg box {where}: {verdict}",
         rows,
         notes=[
             f"wrote {out}/ metrics.json, run.rrd, cooperative.png, trajectory.npz, plan.npz",
@@ -283,19 +413,22 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
 
 COMMAND: Command[RunResult] = Command(
     "cooperative",
-    "several robots pivot a box too heavy for one (physics.md §13)",
+    "two robots pivot a box too heavy for one, or pivot one in the air (physics.md §13)",
     Flags.ROBOT | Flags.SEED | Flags.OUT,
     _arguments,
     _run,
     _summary,
     description=(
-        "Cooperative pivoting on the ground: two quads grasp the far end of a box too heavy "
-        "for one (by default 2.0 kg of the paper's shape) and pivot it upright together, each "
-        "with its own mission controller on its own sensors, sharing the k-contact force plan "
-        "and the phase clock. Robots do not collide with each other in the simulation (with "
-        "this box their bodies overlap). Writes metrics.json (success, final box angle, pivot "
-        "slip, per robot the force error, thrust range and saturation), run.rrd (both robots "
-        "under world/robot_<r>/), cooperative.png (a row per robot), trajectory.npz (keys "
-        "robot_<r>/<name>) and plan.npz. Exits 3 when the mission ran but failed."
+        "Cooperative pivoting with two quads, each with its own mission controller on its own "
+        "sensors, sharing the k-contact force plan and the phase clock; robots collide with "
+        "each other and the box. --mode ground: a box too heavy for one (by default 2.0 kg of "
+        "the paper's shape), robot 0 at the far end standing, robot 1 over the box hovering, "
+        "pivoted upright about its edge on the ground. --mode air: the paper's box at 0.8 kg "
+        "held 0.5 m up, robot 0 holding its pivot end as the pivot, robot 1 turning it upright "
+        "about that grasp, never touching the ground. Writes metrics.json (success, final box "
+        "angle, pivot slip, contacts, per robot the force error, thrust range and "
+        "saturation), run.rrd (both robots under world/robot_<r>/), cooperative.png (a row per "
+        "robot), trajectory.npz (keys robot_<r>/<name>) and plan.npz. Exits 3 when the "
+        "mission ran but failed."
     ),
 )

@@ -499,6 +499,12 @@ pub struct MissionController {
     ready: bool,
     /// An abort asked for from outside, taken at the next update.
     requested_abort: Option<AbortReason>,
+    /// The robot starts in the air (see [`Self::airborne`]).
+    airborne: bool,
+    /// θ̂ is the commanded angle (see [`Self::scheduled_angle`]).
+    scheduled: bool,
+    /// The mission ends holding the box (see [`Self::hold_at_end`]).
+    hold_at_end: bool,
 }
 
 impl MissionController {
@@ -562,7 +568,35 @@ impl MissionController {
             pivot_gate: true,
             ready: false,
             requested_abort: None,
+            airborne: false,
+            scheduled: false,
+            hold_at_end: false,
         })
+    }
+
+    /// The robot starts in the air, already grasping (in a cooperative mission: over the box, or
+    /// holding a box off the ground). Its ground phase then keeps the rotors on and holds the
+    /// start position while the joint impedance builds the squeeze and the planned force at
+    /// θ = 0 comes in along a smooth ramp; the rest of the mission is unchanged.
+    pub fn airborne(mut self) -> Self {
+        self.airborne = true;
+        self
+    }
+
+    /// θ̂ is the commanded angle θ_cmd: for a robot that holds the pivot itself (pivoting in the
+    /// air), whose own pose says nothing about the box angle. Its θ_cmd then runs on the shared
+    /// phase clock alone: the take-off ramp, then `pivot_rate_deg` from the start of the pivot.
+    pub fn scheduled_angle(mut self) -> Self {
+        self.scheduled = true;
+        self
+    }
+
+    /// The mission ends holding the box where the pivot ended instead of releasing it: the done
+    /// phase keeps the grasp, the squeeze and the planned force at the final angle (pivoting in
+    /// the air, where the box would fall if a robot let go).
+    pub fn hold_at_end(mut self) -> Self {
+        self.hold_at_end = true;
+        self
     }
 
     /// Switches the online estimation on (when `params.estimation` is set): `belief` is the box
@@ -790,6 +824,9 @@ impl MissionController {
     /// With estimation the grasp point comes from the encoder shape ([`Self::grasp_from_encoders`])
     /// and the pivot and grasp point are the current plan's (the estimated ones once re-planned).
     fn estimate_theta(&self) -> f64 {
+        if self.scheduled {
+            return self.theta_cmd;
+        }
         if let Some(r) = &self.robust {
             let g = self.grasp_from_encoders() - self.pivot;
             return g.z.atan2(g.x) - self.start_angle(r);
@@ -831,19 +868,30 @@ impl MissionController {
             Phase::Ground => (false, true),
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
             Phase::Pivot => (p.admittance, true),
+            Phase::Done if self.hold_at_end => (p.admittance, true),
             Phase::Release | Phase::Retreat | Phase::Done | Phase::Aborted => (false, false),
         }
     }
 
     /// Ground: rotors idle, holding where the robot stands while the joint impedance builds
-    /// the squeeze of θ = 0; ends after `ground_time`.
+    /// the squeeze of θ = 0; ends after `ground_time`. Airborne ([`Self::airborne`]): the
+    /// rotors stay on and the planned force of θ = 0 ramps in smoothly over the phase.
     fn ground(&mut self, t: f64) -> Setpoint {
-        if self.elapsed(t) >= self.params.ground_time {
+        let elapsed = self.elapsed(t);
+        if elapsed >= self.params.ground_time {
             self.enter(Phase::TakeOff, t);
         }
-        let (_, _, squeeze) = self.table.at(0.0);
+        let (f_r, _, squeeze) = self.table.at(0.0);
         let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
-        self.setpoint(here, Vector3::zeros(), &self.q_grasp, None, squeeze)
+        let force = self.airborne.then(|| {
+            let s = if self.params.ground_time > 0.0 {
+                smoothstep(elapsed / self.params.ground_time)
+            } else {
+                1.0
+            };
+            [f_r[0] * s, f_r[1] * s]
+        });
+        self.setpoint(here, Vector3::zeros(), &self.q_grasp, force, squeeze)
     }
 
     /// Take-off: the commanded box angle rises smoothly to `takeoff_angle_deg` along the
@@ -902,7 +950,7 @@ impl MissionController {
         };
         if self.theta_est >= self.params.end_angle_deg.to_radians() {
             self.hold = Some(self.cog_at(self.theta_cmd));
-            self.enter(Phase::Release, t);
+            self.enter(if self.hold_at_end { Phase::Done } else { Phase::Release }, t);
         }
         let position = self.cog_at(self.theta_cmd);
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
@@ -929,8 +977,14 @@ impl MissionController {
     }
 
     /// Done: hovers at the end of the retreat; the mission is finished once this phase has
-    /// lasted `final_hover_time` (at least 1 s).
+    /// lasted `final_hover_time` (at least 1 s). With [`Self::hold_at_end`]: holds the box at the
+    /// pivot's last set point with the grasp, the squeeze and the planned force of θ_cmd.
     fn done(&self) -> Setpoint {
+        if self.hold_at_end {
+            let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+            let here = self.hold.unwrap_or_else(|| self.cog_at(self.theta_cmd));
+            return self.setpoint(here, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze);
+        }
         self.retreated(1.0)
     }
 
@@ -1066,7 +1120,7 @@ impl Controller for MissionController {
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
-        if self.phase == Phase::Ground {
+        if self.phase == Phase::Ground && !self.airborne {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
         }
         if !matches!(self.phase, Phase::Aborted | Phase::Done | Phase::Retreat | Phase::Release)

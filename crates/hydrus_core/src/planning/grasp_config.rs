@@ -83,7 +83,7 @@ pub use geometry::{
     BoxStrip, box_footprint, box_strip, dependent_arms, point_segment_distance, roots_bisect,
     separation, solve_single_joint, sphere_centres,
 };
-pub use placement::{grasp_placement, grasp_yaw};
+pub use placement::{BodySide, grasp_placement, grasp_pose_at, grasp_yaw};
 
 use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;

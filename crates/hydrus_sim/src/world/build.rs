@@ -43,15 +43,32 @@ fn ground_groups() -> InteractionGroups {
     InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And)
 }
 
-/// Collision groups of the robot's colliders.
-fn robot_groups() -> InteractionGroups {
-    // Robot parts touch the ground and the box (and a payload), never each other: self-collision
-    // is the model's business (rotor guards), not the contact solver's.
+/// Collision groups of a robot's colliders: robot `index` of a world with several robots, or
+/// `None` for the single world's robot.
+///
+/// Robot parts touch the ground and the box (and a payload), never their own robot's parts:
+/// self-collision is the model's business (rotor guards), not the contact solver's. With several
+/// robots, robot i is also a member of group `GROUP_5 << i` and touches every other robot's
+/// group, so two robots collide with each other (at most [`MAX_ROBOTS`]).
+pub(super) fn robot_groups(index: Option<usize>) -> InteractionGroups {
+    let own = index.map_or(Group::empty(), robot_group);
+    let others = index.map_or(Group::empty(), |_| Group::from_bits_truncate(OTHER_ROBOTS) - own);
     InteractionGroups::new(
-        Group::GROUP_2,
-        Group::GROUP_1 | Group::GROUP_3 | Group::GROUP_4,
+        Group::GROUP_2 | own,
+        Group::GROUP_1 | Group::GROUP_3 | Group::GROUP_4 | others,
         InteractionTestMode::And,
     )
+}
+
+/// The most robots one world can hold (one collision group each, groups 5 to 32).
+pub const MAX_ROBOTS: usize = 28;
+
+/// The collision groups 5 to 32: one per robot of a world with several robots.
+const OTHER_ROBOTS: u32 = !0b1111;
+
+/// Robot `index`'s own collision group (`index` < [`MAX_ROBOTS`]).
+fn robot_group(index: usize) -> Group {
+    Group::from_bits_truncate(Group::GROUP_5.bits() << index)
 }
 
 /// Collision groups of the box: it touches everything.
@@ -71,8 +88,9 @@ impl SimWorld {
         let mut world = physics_world(robot.gravity, params);
         let ground = insert_ground(&mut world, box_params);
         let box_handles = box_params.map(|b| insert_box(&mut world, b, init.box_pose));
-        let (links, robot_parts) = insert_links(&mut world, &model, params, init)?;
-        let spheres = insert_end_effectors(&mut world, &model, &links);
+        let (links, robot_parts) =
+            insert_links(&mut world, &model, params, init, robot_groups(None))?;
+        let spheres = insert_end_effectors(&mut world, &model, &links, robot_groups(None));
         let joints = insert_joints(&mut world, &model, &links);
         compute_mass_properties(&mut world);
         let n = links.len();
@@ -265,6 +283,7 @@ pub(super) fn insert_links(
     model: &RobotModel,
     params: &SimParams,
     init: &InitialState,
+    groups: InteractionGroups,
 ) -> Result<(Vec<RigidBodyHandle>, Vec<ColliderHandle>)> {
     let robot = model.params();
     let n = model.n_links();
@@ -275,7 +294,7 @@ pub(super) fn insert_links(
         b.density(0.0)
             .friction(params.robot_friction)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .collision_groups(robot_groups())
+            .collision_groups(groups)
     };
     for i in 0..n {
         let r_local = UnitQuaternion::from_rotation_matrix(
@@ -336,6 +355,7 @@ pub(super) fn insert_end_effectors(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     links: &[RigidBodyHandle],
+    groups: InteractionGroups,
 ) -> Option<[ColliderHandle; 2]> {
     let (Some(ee), Some(local)) = (&model.params().end_effector, model.ee_local()) else {
         return None;
@@ -349,7 +369,7 @@ pub(super) fn insert_end_effectors(
                 .density(0.0)
                 .friction(ee.friction)
                 .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .collision_groups(robot_groups()),
+                .collision_groups(groups),
             Some(links[link]),
         );
     }

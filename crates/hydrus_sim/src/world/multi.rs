@@ -1,8 +1,8 @@
 //! Several robots in one world: the ground, one box and a list of HYDRUS chains, each with its
 //! own actuators (rotor lag and limits, joint servos), its own sensors (motion capture, IMU,
 //! encoders, two FT sensors) and its own contact readout. Every contact between a robot and the
-//! box or the ground is a real rapier contact; robots do not collide with each other (as a
-//! robot's own links do not: the collision groups of `world/build.rs`).
+//! box, the ground or another robot is a real rapier contact; a robot's own parts do not collide
+//! with each other (the collision groups of `world/build.rs`: one group per robot).
 //!
 //! [`MultiWorld`] runs the stages of [`SimWorld::step`](super::SimWorld::step) for every robot, in the robots' order:
 //!
@@ -15,8 +15,11 @@
 //! sensor noise is seeded with `SimParams::seed` mixed with `i` ([`robot_seed`]), so robot 0
 //! draws the single world's noise and every other robot its own streams.
 //!
+//! Robot–robot contacts are counted ([`MultiWorld::robot_contact`]): the cooperative missions
+//! plan layouts in which the robots never touch, and the count says whether they did.
+//!
 //! Not modelled: scripted events (payload bar), a robot's downwash on another robot, the
-//! ground effect of one robot's jets under another, collisions between robots.
+//! ground effect of one robot's jets under another, or of any jet on the box's top face.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
@@ -27,8 +30,8 @@ use hydrus_core::{BoxParams, RobotModel, RobotParams};
 
 use super::actuators::{RotorState, check_command};
 use super::build::{
-    checked_model, compute_mass_properties, insert_box, insert_end_effectors, insert_ground,
-    insert_joints, insert_links, penetration, physics_world,
+    MAX_ROBOTS, checked_model, compute_mass_properties, insert_box, insert_end_effectors,
+    insert_ground, insert_joints, insert_links, penetration, physics_world, robot_groups,
 };
 use super::contacts::{PairWrench, pair_wrench_in, sum_contact_table};
 use super::loads::{add_load, box_downwash, downwash_due};
@@ -107,6 +110,10 @@ pub struct MultiWorld {
     box_ground: (Vector3<f64>, Vector3<f64>),
     /// Scripted disturbances: (robot, disturbance).
     disturbances: Vec<(usize, Disturbance)>,
+    /// The box is held in place (kinematic) until this time, s; `None`: free.
+    box_hold: Option<f64>,
+    /// Steps with a robot–robot contact, and the largest such contact force, N.
+    robot_contact: (u64, f64),
     step: u64,
 }
 
@@ -136,6 +143,13 @@ impl MultiWorld {
         if robots.is_empty() {
             return Err(HydrusError::invalid("robots", "[]", "needs at least one robot"));
         }
+        if robots.len() > MAX_ROBOTS {
+            return Err(HydrusError::invalid(
+                "robots",
+                format!("{} robots", robots.len()),
+                format!("at most {MAX_ROBOTS} (one collision group each)"),
+            ));
+        }
         let g = robots[0].params.gravity;
         let mut models = Vec::with_capacity(robots.len());
         for (i, r) in robots.iter().enumerate() {
@@ -161,9 +175,10 @@ impl MultiWorld {
         let box_handles = box_params.map(|b| insert_box(&mut world, b, box_pose));
         let mut built = Vec::with_capacity(robots.len());
         for (i, (model, init)) in models.into_iter().enumerate() {
-            let (links, parts) = insert_links(&mut world, &model, params, &init)
+            let groups = robot_groups(Some(i));
+            let (links, parts) = insert_links(&mut world, &model, params, &init, groups)
                 .map_err(|e| prefixed(&format!("robots[{i}]"), e))?;
-            let spheres = insert_end_effectors(&mut world, &model, &links);
+            let spheres = insert_end_effectors(&mut world, &model, &links, groups);
             let joints = insert_joints(&mut world, &model, &links);
             let n = links.len();
             let p = SimParams { seed: robot_seed(params.seed, i), ..params.clone() };
@@ -215,6 +230,8 @@ impl MultiWorld {
             downwash: (Vector3::zeros(), Vector3::zeros()),
             box_ground: (Vector3::zeros(), Vector3::zeros()),
             disturbances: Vec::new(),
+            box_hold: None,
+            robot_contact: (0, 0.0),
             step: 0,
         };
         w.check_overlaps()?;
@@ -240,6 +257,12 @@ impl MultiWorld {
                 .map_err(|e| prefixed(&format!("commands[{i}]"), e))?;
         }
         let t = self.time();
+        if self.box_hold.is_some_and(|until| t >= until - 0.5 * self.params.dt) {
+            self.box_hold = None;
+            if let Some((h, _)) = self.box_handles {
+                self.world.bodies[h].set_body_type(RigidBodyType::Dynamic, true);
+            }
+        }
         self.reset_forces();
         for (r, cmd) in cmds.iter().enumerate() {
             self.drive_rotors(r, cmd);
@@ -254,6 +277,62 @@ impl MultiWorld {
             self.read_sensors(r);
         }
         Ok(())
+    }
+
+    /// Holds the box where it is (a kinematic body that nothing moves, like a fixture the box
+    /// rests in) until simulated time `until` (s), then lets it go with zero velocity: a start
+    /// with the box already in the robots' hands, off the ground, while their grasps close.
+    /// `until` ≤ the current time frees it at the next step.
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] without a box, or for a non-finite `until`.
+    pub fn hold_box_until(&mut self, until: f64) -> Result<()> {
+        if !until.is_finite() {
+            return Err(HydrusError::invalid("box_hold_until", until, "must be finite"));
+        }
+        let Some((h, _)) = self.box_handles else {
+            return Err(HydrusError::invalid("box", "None", "there is no box to hold"));
+        };
+        let rb = &mut self.world.bodies[h];
+        rb.set_linvel(Vector::ZERO, false);
+        rb.set_angvel(Vector::ZERO, false);
+        rb.set_body_type(RigidBodyType::KinematicPositionBased, true);
+        self.box_hold = Some(until);
+        Ok(())
+    }
+
+    /// Whether the box is still held by [`Self::hold_box_until`].
+    pub fn box_held(&self) -> bool {
+        self.box_hold.is_some()
+    }
+
+    /// Sets robot `r`'s rotors' lagged thrust state (N, one per rotor), e.g. to start a robot
+    /// in the air already spun up at hover.
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] naming `robots[r].rotor_state` for a bad index, a wrong
+    /// length or a negative or non-finite thrust.
+    pub fn set_rotor_state(&mut self, r: usize, thrust: &[f64]) -> Result<()> {
+        let k = self.robots.len();
+        let Some(robot) = self.robots.get_mut(r) else {
+            return Err(HydrusError::invalid("robot", r, format!("expected < {k}")));
+        };
+        let n = robot.links.len();
+        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
+            return Err(HydrusError::invalid(
+                format!("robots[{r}].rotor_state"),
+                format!("{thrust:?}"),
+                format!("expected {n} finite values >= 0"),
+            ));
+        }
+        robot.rotors.motor.copy_from_slice(thrust);
+        Ok(())
+    }
+
+    /// Robot–robot contacts so far: the number of steps with one, and the largest contact force
+    /// between two robots, N ((0, 0) when they never touched).
+    pub fn robot_contact(&self) -> (u64, f64) {
+        self.robot_contact
     }
 
     /// Number of robots.
@@ -377,6 +456,13 @@ impl MultiWorld {
         if let Some((_, bc)) = self.box_handles {
             movers.push((None, bc));
         }
+        let overlap = |who: String, b: ColliderHandle, depth: f64| {
+            HydrusError::invalid(
+                "initial state",
+                format!("{who} inside {} by {:.1} mm", self.collider_name(b), depth * 1e3),
+                "bodies must not overlap at the start",
+            )
+        };
         for &(r, a) in &movers {
             for &b in &fixed {
                 if a == b {
@@ -387,10 +473,26 @@ impl MultiWorld {
                         Some(r) => format!("robot {r}: {}", self.collider_name(a)),
                         None => "box".into(),
                     };
+                    return Err(overlap(who, b, depth));
+                }
+            }
+        }
+        for (i, &(ra, a)) in movers.iter().enumerate() {
+            for &(rb, b) in &movers[i + 1..] {
+                let (Some(ra), Some(rb)) = (ra, rb) else { continue };
+                if ra == rb {
+                    continue;
+                }
+                if let Some(depth) = penetration(&self.world, a, b) {
                     return Err(HydrusError::invalid(
                         "initial state",
-                        format!("{who} inside {} by {:.1} mm", self.collider_name(b), depth * 1e3),
-                        "bodies must not overlap at the start",
+                        format!(
+                            "robot {ra}: {} inside robot {rb}: {} by {:.1} mm",
+                            self.collider_name(a),
+                            self.collider_name(b),
+                            depth * 1e3
+                        ),
+                        "robots must not overlap at the start",
                     ));
                 }
             }
@@ -584,11 +686,24 @@ impl MultiWorld {
             t.resize(r.parts.len() + 2, [None; 2]);
         }
         let dt = self.params.dt;
+        let mut robot_contact = 0.0_f64;
+        let mut touching = false;
         for pair in self.world.narrow_phase.contact_pairs() {
             if !pair.has_any_active_contact() {
                 continue;
             }
             let (a, b) = (pair.collider1, pair.collider2);
+            let owner = |h: ColliderHandle| {
+                self.owner.get(h.into_raw_parts().0 as usize).copied().flatten()
+            };
+            if let (Some((ra, _)), Some((rb, _))) = (owner(a), owner(b))
+                && ra != rb
+            {
+                let (f, _, _, _) = pair_wrench_in(&self.world, dt, pair, a);
+                touching = true;
+                robot_contact = robot_contact.max(f.norm());
+                continue;
+            }
             let target = |h: ColliderHandle| {
                 if h == ground {
                     Some(0)
@@ -624,6 +739,10 @@ impl MultiWorld {
             tables[r][slot][t] = Some((f, tq));
         }
         self.box_ground = box_ground;
+        if touching {
+            self.robot_contact.0 += 1;
+            self.robot_contact.1 = self.robot_contact.1.max(robot_contact);
+        }
         for (robot, table) in self.robots.iter_mut().zip(tables) {
             let np = robot.parts.len();
             let mut c = Contacts { ground_force: box_ground.0, ..Contacts::default() };

@@ -60,11 +60,37 @@ pub fn grasp_placement(
     b: &BoxParams,
     theta: f64,
 ) -> Result<(Vector3<f64>, UnitQuaternion<f64>)> {
-    let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
-    let (yaw, mid) = yaw_and_midpoint(&c)?;
     let ([gx, gz], _) = box_points(b, b.grasp_from_end, theta);
+    grasp_pose_at(model, q, Vector3::new(gx, 0.0, gz), BodySide::PlusX)
+}
+
+/// Which side of its grasp point a grasping robot's body (its CoG) is on, along world x.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodySide {
+    /// +x: beyond the box's far end, away from the pivot edge (the paper's grasp).
+    PlusX,
+    /// −x: towards the pivot edge (over the box, or beyond its near end).
+    MinusX,
+}
+
+/// Root (link 1) pose, level, that puts the sphere midpoint at `point` (world, m) with the line
+/// between the spheres along world y and the robot's CoG on `side` of it: the rule of
+/// [`grasp_placement`] at any point, turned by π for [`BodySide::MinusX`].
+///
+/// Errors: those of [`grasp_placement`].
+pub fn grasp_pose_at(
+    model: &RobotModel,
+    q: &[f64],
+    point: Vector3<f64>,
+    side: BodySide,
+) -> Result<(Vector3<f64>, UnitQuaternion<f64>)> {
+    let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+    let (mut yaw, mid) = yaw_and_midpoint(&c)?;
+    if side == BodySide::MinusX {
+        yaw += std::f64::consts::PI;
+    }
     let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-    Ok((Vector3::new(gx, 0.0, gz) - rot * mid, rot))
+    Ok((point - rot * mid, rot))
 }
 
 #[cfg(test)]
