@@ -1,7 +1,7 @@
-"""Cooperative pivoting (physics.md §13): two quads pivot a box too heavy for one, on the
-ground; the run folder and the command; the contrast case, one quad refusing the same box
-before take-off; modes and inputs that are refused. The two-robot world, the statics, the
-k = 1 equivalence and the grasp-loss abort are tested in Rust
+"""Cooperative pivoting (physics.md §13): two quads pivot a box too heavy for one on the
+ground, and pivot the paper's box in the air; the run folder and the command; the contrast
+case, one quad refusing the heavy box before take-off; inputs that are refused. The two-robot
+world, the statics, the k = 1 equivalence and the grasp-loss abort are tested in Rust
 (``crates/hydrus_sim/tests/multi_world.rs``, ``coop_mission.rs``)."""
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import pytest
 import hydrus_pivot as hp
 from hydrus_pivot.cli import main
 from hydrus_pivot.experiments import cooperative, pivot
+from hydrus_pivot.experiments.common import RunResult, phase_index
 
 #: The box of the cooperative ground case: the paper's shape at 2.0 kg, 1.35x the quad's
 #: single-robot pivot limit of 1.48 kg (physics.md §12).
@@ -27,11 +28,27 @@ def test_one_quad_refuses_the_cooperative_box_before_take_off() -> None:
         pivot.run(box=COOP_BOX)
 
 
+def _box_balances(result: RunResult) -> None:
+    """Equilibrium of the box while it turns slowly (5 deg/s): the two robots' contact forces,
+    the ground's, the downwash and the weight balance on average over the pivot, to 1 % of m g
+    (the contact readout must miss nothing)."""
+    a, b = result.trajectories["robot_0"], result.trajectories["robot_1"]
+    pivot = phase_index("pivot")
+    pivoting = (a["ctrl_phase"] == pivot) & (b["ctrl_phase"] == pivot)
+    mg = result.metrics["box_mass_kg"] * hp.RobotParams.hydrus().gravity
+    on_box = -(a["ee_force"].sum(axis=1) + b["ee_force"].sum(axis=1))
+    residual = on_box + a["ground_force"] + a["downwash_force"] + np.array([0.0, 0.0, -mg])
+    mean = residual[pivoting].mean(axis=0)
+    assert pivoting.sum() > 1000 and np.abs(mean).max() < 0.01 * mg, mean
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_two_quads_pivot_the_box_on_the_ground(seed: int) -> None:
     # The acceptance row (downwash and noise on).
-    m = cooperative.run(seed=seed).metrics
+    result = cooperative.run(seed=seed)
+    m = result.metrics
+    _box_balances(result)
     assert m["success"], m
     assert m["final_box_angle_deg"] >= 88.0
     assert m["pivot_slip_m"] <= 0.01
@@ -40,9 +57,32 @@ def test_two_quads_pivot_the_box_on_the_ground(seed: int) -> None:
         assert rm["final_phase"] == "done", (r, rm)
         assert 0.0 < rm["max_force_error_n"] <= 1.5, (r, rm)
         assert not rm["saturated"] and not rm["grasp_lost"], (r, rm)
-    # Each robot works within its thrust envelope, the two at the same share.
+    # The layout is physical: the robots never touch each other, nothing but the spheres
+    # touches the box, and robot 1 (over the box) flies from the start.
+    assert m["robot_contact_steps"] == 0 and m["box_part_contact_n"] == 0.0
+    assert m["airborne"] == [False, True]
+    # Each robot works within its thrust envelope, the two at about the same share.
     u = m["max_utilisation"]
     assert max(u) < 1.0 and abs(u[0] - u[1]) < 0.05, u
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_two_quads_pivot_the_paper_box_in_the_air(seed: int) -> None:
+    # The acceptance row (downwash and noise on): the paper's box at 0.8 kg, 0.5 m up.
+    result = cooperative.run(mode="air", seed=seed)
+    m = result.metrics
+    assert m["success"], m
+    assert m["box_mass_kg"] == 0.8 and m["roles"] == ["pivot", "grasp 0"]
+    assert m["final_box_angle_deg"] >= 88.0
+    assert not m["box_ground_contact"] and m["box_lowest_m"] > 0.4
+    assert m["pivot_slip_m"] <= 0.03
+    assert not m["saturated"] and m["robot_contact_steps"] == 0
+    for r, rm in enumerate(m["robots"]):
+        assert rm["final_phase"] == "done", (r, rm)
+        assert 0.0 < rm["max_force_error_n"] <= 1.5, (r, rm)
+    assert not m["box_ground_contact"]
+    _box_balances(result)
 
 
 def test_the_command_writes_the_run_folder(tmp_path: Path) -> None:
@@ -71,12 +111,38 @@ def test_the_command_writes_the_run_folder(tmp_path: Path) -> None:
         assert f"/plots/robot_{r}/force/z/measured" in entities
 
 
-def test_unavailable_modes_and_bad_inputs_are_refused() -> None:
-    with pytest.raises(hp.InvalidParamsError, match="air"):
-        cooperative.run(mode="air")
+def test_the_air_command_writes_its_run_folder(tmp_path: Path) -> None:
+    out = tmp_path / "air"
+    assert main(["cooperative", "--mode", "air", "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["success"] and metrics["mode"] == "air"
+    assert metrics["inputs"]["box"]["mass"] == cooperative.AIR_BOX_MASS_KG
+    assert metrics["inputs"]["height"] == cooperative.DEFAULT_HEIGHT_M
+    with np.load(out / "plan.npz") as plan:
+        # One turning grasp; the pivot is A's grasp, 0.05 m from the pivot end.
+        assert plan["grasp_force"].shape[1:] == (1, 2)
+        np.testing.assert_allclose(plan["pivot_box"], [0.05, 0.13])
+
+
+def test_bad_modes_and_layouts_are_refused() -> None:
     with pytest.raises(hp.InvalidParamsError, match="mode"):
         cooperative.run(mode="sideways")
-    with pytest.raises(hp.InvalidParamsError, match="robots"):
-        cooperative.run(robots=1)
-    with pytest.raises(hp.InvalidParamsError, match=r"grasp_from_end\[1\]"):
-        cooperative.run(spacing=2.0)
+    q = [-1.47, -1.19, -1.47]
+    box = COOP_BOX
+    layout = cooperative.ground_layout(box, q)
+    with pytest.raises(hp.InvalidParamsError, match="grasps"):
+        cooperative.run(mode="air", grasps=layout)
+    off = [layout[0], {**layout[1], "point": [2.0, 0.2]}]
+    with pytest.raises(hp.InvalidParamsError, match=r"grasps\[1\]\.point\[0\]"):
+        cooperative.run(grasps=off)
+    with pytest.raises(hp.InvalidParamsError, match="side"):
+        cooperative.run(grasps=[layout[0], {**layout[1], "side": "up"}])
+    # Both robots at the same grasp: their bodies overlap and the world says which.
+    with pytest.raises(hp.InvalidParamsError, match=r"robot 0.*inside robot 1"):
+        cooperative.run(grasps=[layout[0], layout[0]])
+    with pytest.raises(hp.InvalidParamsError, match="height"):
+        cooperative.run(mode="air", height=-1.0)
+    with pytest.raises(hp.InvalidParamsError, match="grasps"):
+        hp._core.fly_cooperative(
+            hp.RobotParams.hydrus(), box, [{"q": q, "point": [0.05, 0.13]}, {"q": q}], mode="air"
+        )
