@@ -2,12 +2,13 @@
 //! robot far away leaves the first one's physics alone and draws its own sensor noise; bad
 //! inputs name the robot; and two robots holding a box at rest on its edge (the statics of the
 //! cooperative pivot): the contact forces the world measures balance the box's weight and
-//! moment.
+//! moment. Robots collide with each other (and the world counts it); a held box stays put and
+//! then falls freely.
 
 mod common;
 
 use common::*;
-use hydrus_core::planning::grasp_config::grasp_placement;
+use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::{BoxParams, HydrusError, Progress, RobotModel, RobotParams};
 use hydrus_sim::{
     InitialState, MultiWorld, OpenLoop, RobotSpec, SimParams, SimWorld, Trajectory, robot_seed,
@@ -140,28 +141,12 @@ fn bad_inputs_name_the_robot() {
 
 /// Where a robot of shape `q` grasps the box at box coordinates `(a, bb)` at angle `theta`:
 /// level, the spheres on the side faces along y, its CoG towards +x (`flip`: towards −x).
-fn placed(
-    model: &RobotModel,
-    q: &[f64],
-    b: &BoxParams,
-    a: f64,
-    bb: f64,
-    theta: f64,
-    flip: bool,
-) -> RobotSpec {
-    let (pos, rot) = grasp_placement(model, q, b, theta).unwrap();
-    let at = |a: f64, bb: f64| {
-        Vector3::new(a * theta.cos() - bb * theta.sin(), 0.0, a * theta.sin() + bb * theta.cos())
-    };
-    let g0 = at(b.length - b.grasp_from_end, b.height / 2.0);
-    let g = at(a, bb);
-    let (mut pos, mut rot) = (pos + (g - g0), rot);
-    if flip {
-        let half = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
-        pos = g + half * (pos - g);
-        rot = half * rot;
-    }
-    RobotSpec { params: model.params().clone(), q: q.to_vec(), position: pos, orientation: rot }
+fn placed(model: &RobotModel, q: &[f64], a: f64, bb: f64, theta: f64, flip: bool) -> RobotSpec {
+    let g =
+        Vector3::new(a * theta.cos() - bb * theta.sin(), 0.0, a * theta.sin() + bb * theta.cos());
+    let side = if flip { BodySide::MinusX } else { BodySide::PlusX };
+    let (position, orientation) = grasp_pose_at(model, q, g, side).unwrap();
+    RobotSpec { params: model.params().clone(), q: q.to_vec(), position, orientation }
 }
 
 /// What the statics run measured, averaged over its last 0.5 s.
@@ -190,8 +175,8 @@ fn hold_with_two(theta: f64, mass: f64, squeeze: f64) -> Statics {
     let b = BoxParams { mass, ..BoxParams::paper() };
     let q = grasp_q(&model, b.width, 1.35);
     let specs = [
-        placed(&model, &q, &b, b.length - b.grasp_from_end, b.height / 2.0, theta, false),
-        placed(&model, &q, &b, 0.6, b.height / 2.0, theta, true),
+        placed(&model, &q, b.length - b.grasp_from_end, b.height / 2.0, theta, false),
+        placed(&model, &q, 0.6, b.height / 2.0, theta, true),
     ];
     let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta);
     let centre = rot * Vector3::new(b.length / 2.0, 0.0, b.height / 2.0);
@@ -304,4 +289,90 @@ fn two_robots_holding_the_box_balance_its_weight_and_moment() {
         }
         assert!(s.ground.z > 0.05 * s.weight, "the edge rests on the ground: {:?}", s.ground);
     }
+}
+
+/// A robot dropped from 0.3 m onto another standing on the ground lands on it, instead of passing
+/// through to the ground: robots collide, and the world counts the contact. The same drop beside
+/// the other robot reaches the ground with no robot–robot contact.
+#[test]
+fn robots_collide_with_each_other_and_the_world_counts_it() {
+    let p = quiet();
+    let (robot, _, init) = grasp_init();
+    let stand = InitialState {
+        robot_position: Vector3::new(0.0, 0.0, robot.leg_length),
+        box_pose: None,
+        ..init.clone()
+    };
+    let drop = |offset: Vector3<f64>| {
+        let above = InitialState { robot_position: stand.robot_position + offset, ..stand.clone() };
+        let mut w =
+            MultiWorld::new(&[spec(&robot, &stand), spec(&robot, &above)], None, None, &p).unwrap();
+        let cmd = idle(4, &stand.q);
+        for _ in 0..1500 {
+            w.step(&[cmd.clone(), cmd.clone()]).unwrap();
+        }
+        (w.robot(1).link_pose(0).0.z, w.robot_contact())
+    };
+    let (z, (steps, force)) = drop(Vector3::new(0.0, 0.0, 0.3));
+    let weight = RobotModel::new(robot.clone())
+        .unwrap()
+        .at(&stand.q, Vector3::zeros(), Vector3::zeros())
+        .unwrap()
+        .total_mass
+        * robot.gravity;
+    eprintln!(
+        "on top: link 1 at {z:.3} m, {steps} steps in contact, largest {force:.1} N (weight {weight:.1} N)"
+    );
+    // It comes to rest tilted, partly on the lower robot's parts (its feet land on the other's
+    // beams and tip off them): above its standing height, where it would be had it fallen
+    // through (the drop beside the other robot below).
+    assert!(z > robot.leg_length + 0.02, "the upper robot fell through to {z:.3} m");
+    assert!(steps > 1000 && force > 0.5 * weight, "{steps} steps, {force} N");
+    let (z, contact) = drop(Vector3::new(0.0, 3.0, 0.3));
+    eprintln!("beside: link 1 at {z:.3} m, contact {contact:?}");
+    assert!((z - robot.leg_length).abs() < 0.01, "lands on its legs: {z:.3} m");
+    assert_eq!(contact, (0, 0.0));
+}
+
+/// The box held by `hold_box_until` stays where it is, robots or not, then falls freely from
+/// rest: the symplectic-Euler drop `g dt² n (n + 1) / 2` after n free steps.
+#[test]
+fn a_held_box_stays_put_then_falls_freely() {
+    let p = quiet();
+    let (robot, b, init) = grasp_init();
+    // The robot 3 m away, the box 1 m up.
+    let far = InitialState {
+        robot_position: init.robot_position + Vector3::new(0.0, 3.0, 0.0),
+        ..init.clone()
+    };
+    let z0 = 1.0;
+    let pose = (Vector3::new(0.5, 0.0, z0), UnitQuaternion::identity());
+    let mut w = MultiWorld::new(&[spec(&robot, &far)], Some(&b), Some(pose), &p).unwrap();
+    assert!(w.hold_box_until(f64::NAN).is_err());
+    let release = 0.2;
+    w.hold_box_until(release).unwrap();
+    let cmd = idle(4, &init.q);
+    let held = (release / p.dt).round() as usize;
+    for _ in 0..held {
+        assert!(w.box_held());
+        w.step(std::slice::from_ref(&cmd)).unwrap();
+    }
+    assert_eq!(w.box_state().unwrap().position.z, z0, "the held box moved");
+    let free = 300;
+    for _ in 0..free {
+        w.step(std::slice::from_ref(&cmd)).unwrap();
+    }
+    assert!(!w.box_held());
+    let n = free as f64;
+    let expected = z0 - robot.gravity * p.dt * p.dt * n * (n + 1.0) / 2.0;
+    let z = w.box_state().unwrap().position.z;
+    eprintln!("after {free} free steps: z {z:.9} m, expected {expected:.9} m");
+    assert!((z - expected).abs() < 1e-9, "{z} vs {expected}");
+    // No box, no hold; rotor states are checked.
+    let mut bare = MultiWorld::new(&[spec(&robot, &far)], None, None, &p).unwrap();
+    assert!(bare.hold_box_until(1.0).is_err());
+    assert!(bare.set_rotor_state(1, &[1.0; 4]).is_err());
+    let e = bare.set_rotor_state(0, &[1.0, 1.0, -1.0, 1.0]).err().unwrap();
+    assert!(e.to_string().contains("robots[0].rotor_state"), "{e}");
+    bare.set_rotor_state(0, &[5.0; 4]).unwrap();
 }

@@ -163,4 +163,31 @@ mod tests {
         let e = grasp_yaw(&model, &q).unwrap_err().to_string();
         assert!(e.contains("robot.end_effector"), "{e}");
     }
+
+    #[test]
+    fn the_minus_x_side_turns_the_body_to_the_other_side_of_the_same_point() {
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let q = [-1.47, -1.19, -1.47];
+        let c = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap();
+        let [head, tail] = c.ee_positions.unwrap();
+        let point = Vector3::new(0.9, 0.3, 0.24);
+        for side in [BodySide::PlusX, BodySide::MinusX] {
+            let (pos, rot) = grasp_pose_at(&model, &q, point, side).unwrap();
+            let mid = pos + rot * ((head + tail) / 2.0);
+            assert!((mid - point).norm() < 1e-12, "{side:?}: midpoint {mid}");
+            let line = rot * (head - tail);
+            assert!(line.x.abs() < 1e-12 && line.z.abs() < 1e-12, "{side:?}: {line}");
+            let cog = pos + rot * c.cog;
+            let towards = if side == BodySide::PlusX { 1.0 } else { -1.0 };
+            assert!((cog.x - point.x) * towards > 0.1, "{side:?}: CoG x {} vs {}", cog.x, point.x);
+            assert!((rot * Vector3::z() - Vector3::z()).norm() < 1e-15, "level");
+        }
+        // The +x side at the paper's grasp point is grasp_placement's pose.
+        let b = BoxParams::paper();
+        let g = Vector3::new(b.length - b.grasp_from_end, 0.0, b.height / 2.0);
+        assert_eq!(
+            grasp_pose_at(&model, &q, g, BodySide::PlusX).unwrap(),
+            grasp_placement(&model, &q, &b, 0.0).unwrap()
+        );
+    }
 }
