@@ -1,15 +1,26 @@
-"""Geometry helpers: the x-z pivot plane, quaternions in [x, y, z, w] order."""
+"""Geometry helpers: the x-z pivot plane, quaternions in [x, y, z, w] order, and the scene's
+shapes in their body frames (link beams, rotor guards, end-effector spheres, box corners) that
+the Rerun recording and the scene frames both draw."""
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
 
-__all__ = ["box_pose_on_edge", "grasp_placement", "rotate"]
+__all__ = [
+    "GUARD_SAMPLES",
+    "box_corners",
+    "box_pose_on_edge",
+    "end_effector_points",
+    "grasp_placement",
+    "guard_circle",
+    "rotate",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -25,6 +36,64 @@ def rotate(q: npt.ArrayLike, v: npt.ArrayLike) -> FloatArray:
     u, w = qa[..., :3], qa[..., 3:4]
     t = 2.0 * np.cross(u, va)
     out: FloatArray = va + w * t + np.cross(u, t)
+    return out
+
+
+#: Points on a drawn rotor guard circle (the first and last coincide, closing it).
+GUARD_SAMPLES = 49
+
+
+def end_effector_points(robot: dict[str, Any]) -> list[tuple[int, FloatArray]]:
+    """The end-effector sphere centres in their links' frames: ``[(0, head), (n - 1, tail)]``.
+
+    The head sphere sits on link 1 at ``(-a cos α, a sin α, h)``, the tail sphere on link n at
+    ``(L + a cos α, a sin α, h)`` (``a`` arm length, ``α`` arm angle, ``h`` height, ``L`` link
+    length; m, rad). To the world: ``link_position + rotate(link_quaternion, point)``.
+
+    Args:
+        robot: ``RobotParams.to_dict()``.
+
+    Returns:
+        (link index, local point (3,), m) for the head, then the tail; empty if the robot has
+        no end effectors.
+    """
+    ee = robot.get("end_effector")
+    if ee is None:
+        return []
+    n, ll = len(robot["links"]), robot["link_length"]
+    c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
+    return [
+        (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+        (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
+    ]
+
+
+def guard_circle(robot: dict[str, Any], link: int, samples: int = GUARD_SAMPLES) -> FloatArray:
+    """Link ``link``'s rotor guard in its frame: a circle of ``rotor_guard_radius`` about the
+    rotor (``links[link]["rotor"]``) in the link's x-y plane, (samples, 3), m; closed (the last
+    point is the first)."""
+    rotor = np.asarray(robot["links"][link]["rotor"], dtype=np.float64)
+    guard = robot["rotor_guard_radius"]
+    ring = np.linspace(0, 2 * math.pi, samples)
+    circle: FloatArray = np.c_[
+        rotor[0] + guard * np.cos(ring), rotor[1] + guard * np.sin(ring), np.full(samples, rotor[2])
+    ]
+    return circle
+
+
+def box_corners(
+    box: dict[str, Any], position: npt.ArrayLike, quaternion: npt.ArrayLike
+) -> FloatArray:
+    """The 8 corners of the box (a cuboid length × width × height centred at ``position``,
+    rotated by ``quaternion``, [x, y, z, w]) in the world, m, (8, 3).
+
+    Corner ``k`` has the signs ``(±x, ±y, ±z)`` of bits 2, 1, 0 of ``k`` (a set bit: +), e.g.
+    corner 0 is ``(-, -, -)``, corner 7 ``(+, +, +)``.
+    """
+    half = np.array([box["length"], box["width"], box["height"]], dtype=np.float64) / 2
+    signs = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], dtype=np.float64)
+    local = (2 * signs - 1) * half
+    out: FloatArray = np.asarray(position, dtype=np.float64) + rotate(quaternion, local)
     return out
 
 

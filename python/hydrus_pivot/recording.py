@@ -14,7 +14,6 @@ phase at the time cursor.
 
 from __future__ import annotations
 
-import math
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -26,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._core import PHASES
-from .geometry import rotate
+from .geometry import end_effector_points, guard_circle, rotate
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
@@ -36,6 +35,7 @@ FloatArray = npt.NDArray[np.float64]
 __all__ = [
     "APPLICATION_ID",
     "PWM_CURVE",
+    "ROBOT_COLORS",
     "blueprint",
     "record_cooperative",
     "record_pivot",
@@ -66,6 +66,9 @@ def use_recording_id(recording_id: str) -> Iterator[None]:
     finally:
         _RECORDING_ID.reset(token)
 
+
+#: Robot r's colour in a cooperative recording (RGB, 0-255), cycling: ``ROBOT_COLORS[r % 4]``.
+ROBOT_COLORS = ((60, 120, 220), (220, 90, 60), (60, 180, 90), (170, 90, 200))
 
 #: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
 PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
@@ -263,11 +266,8 @@ def record_pivot(
     )
     # The robot's links with their rotor guards.
     ll = robot["link_length"]
-    guard = robot["rotor_guard_radius"]
-    ring = np.linspace(0, 2 * math.pi, 49)
     for i in range(n):
         entity = f"world/robot/link_{i + 1}"
-        rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
         rec.log(
             entity,
             rr.Boxes3D(
@@ -277,9 +277,7 @@ def record_pivot(
             ),
             static=True,
         )
-        circle = np.c_[
-            rotor[0] + guard * np.cos(ring), rotor[1] + guard * np.sin(ring), np.full(49, rotor[2])
-        ]
+        circle = guard_circle(robot, i)
         rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[[120, 170, 240]]), static=True)
         columns(
             entity,
@@ -299,12 +297,7 @@ def record_pivot(
         )
     # End-effector spheres and contact forces (5 cm per N), ground reaction at the pivot.
     ee = robot["end_effector"]
-    c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
-    local = [
-        (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
-        (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
-    ]
-    for k, (link, p) in enumerate(local):
+    for k, (link, p) in enumerate(end_effector_points(robot)):
         name = ("head", "tail")[k]
         pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
         columns(f"world/robot/ee_{name}", rr.Points3D.columns(positions=pos))
@@ -426,22 +419,14 @@ def record_cooperative(
     columns("plots/box_angle", rr.Scalars.columns(scalars=np.degrees(first["box_angle"])))
     n = len(robot["links"])
     ll = robot["link_length"]
-    guard = robot["rotor_guard_radius"]
-    ring = np.linspace(0, 2 * math.pi, 49)
     ee = robot["end_effector"]
-    c, s = math.cos(ee["arm_angle"]), math.sin(ee["arm_angle"])
-    local = [
-        (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
-        (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
-    ]
-    colors = [[60, 120, 220], [220, 90, 60], [60, 180, 90], [170, 90, 200]]
+    local = end_effector_points(robot)
     for r, traj in enumerate(trajs):
-        color = colors[r % len(colors)]
+        color = list(ROBOT_COLORS[r % len(ROBOT_COLORS)])
         base = f"world/robot_{r}"
         lq, lp = traj["link_quaternion"], traj["link_position"]
         for i in range(n):
             entity = f"{base}/link_{i + 1}"
-            rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
             rec.log(
                 entity,
                 rr.Boxes3D(
@@ -449,11 +434,7 @@ def record_cooperative(
                 ),
                 static=True,
             )
-            circle = np.c_[
-                rotor[0] + guard * np.cos(ring),
-                rotor[1] + guard * np.sin(ring),
-                np.full(49, rotor[2]),
-            ]
+            circle = guard_circle(robot, i)
             rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[color]), static=True)
             columns(entity, rr.Transform3D.columns(translation=lp[:, i], quaternion=lq[:, i]))
         for k, (link, p) in enumerate(local):
