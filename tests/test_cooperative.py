@@ -51,7 +51,15 @@ def test_the_command_writes_the_run_folder(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert main(["cooperative", "--out", str(out), "--seed", "1"]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["cooperative.png", "metrics.json", "plan.npz", "run.rrd", "trajectory.npz"]
+    assert names == [
+        "cooperative.png",
+        "frames.png",
+        "metrics.json",
+        "plan.npz",
+        "run.rrd",
+        "trajectory.npz",
+    ]
+    assert (out / "frames.png").stat().st_size > 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["success"] and len(metrics["robots"]) == 2
     assert metrics["inputs"]["box"]["mass"] == cooperative.DEFAULT_BOX_MASS_KG

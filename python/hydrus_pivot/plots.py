@@ -2,21 +2,29 @@
 
 from __future__ import annotations
 
+import math
+import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import numpy.typing as npt
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ._core import PHASES
+from .errors import InvalidParamsError, as_float_array
 from .experiments.common import RunResult, phase_index
+from .geometry import box_corners, end_effector_points, guard_circle, rotate
+from .recording import BOX_COLOR, ROBOT_COLORS
 
 if TYPE_CHECKING:
     from .grasp import GraspResult
@@ -32,7 +40,26 @@ __all__ = [
     "plot_hover",
     "plot_pivot",
     "plot_plan",
+    "plot_scene_frames",
+    "scene_segments",
 ]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def _save(fig: Figure, path: str | Path, dpi: int) -> Path:
+    """Writes ``fig`` to ``path`` atomically and closes it: to a temporary file in the same
+    folder, then renamed over ``path`` (the format from the suffix, PNG without one); a
+    failed write leaves ``path`` as it was."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -92,10 +119,7 @@ def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
             fontsize=8,
             arrowprops={"arrowstyle": "->", "color": "grey"},
         )
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=120)
 
 
 def _events(ax: Axes, times: list[float], labels: list[str]) -> None:
@@ -148,10 +172,7 @@ def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> P
         _events(ax, events, labels)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2, loc="upper right")
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=110)
 
 
 def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
@@ -178,10 +199,7 @@ def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=110)
 
 
 def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
@@ -218,10 +236,7 @@ def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Pat
         handles, labels = ax.get_legend_handles_labels()
         uniq = dict(zip(labels, handles, strict=True))
         ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="upper right")
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=110)
 
 
 #: Shading of the mission phases in :func:`plot_pivot`: phase name -> (legend label, colour).
@@ -408,10 +423,7 @@ def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -
         The path written.
     """
     fig = pivot_figure(traj, title)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=110)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -593,10 +605,7 @@ def plot_grasp(result: GraspResult, path: str | Path) -> Path:
         The path written.
     """
     fig = grasp_figure(result)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=120)
 
 
 def plot_cooperative(trajs: list[dict[str, np.ndarray]], path: str | Path, title: str = "") -> Path:
@@ -639,7 +648,308 @@ def plot_cooperative(trajs: list[dict[str, np.ndarray]], path: str | Path, title
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=100)
+
+
+def _scene_shapes(n: int) -> dict[str, tuple[int, ...]]:
+    """The columns of a trajectory that :func:`scene_segments` reads, and each one's shape
+    after the time axis (``n`` links)."""
+    return {
+        "time": (),
+        "link_position": (n, 3),
+        "link_quaternion": (n, 4),
+        "box_position": (3,),
+        "box_quaternion": (4,),
+    }
+
+
+def _finite(field: str, a: FloatArray) -> None:
+    """An :class:`InvalidParamsError` naming ``field`` and its first NaN or inf value."""
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        at = tuple(int(i) for i in bad[0])
+        index = "[" + ", ".join(str(i) for i in at) + "]" if at else ""
+        raise InvalidParamsError(f"invalid `{field}{index}` = {a[at]!r}: must be finite")
+
+
+def _scene_arrays(
+    trajs: Sequence[Mapping[str, Any]], robot: Mapping[str, Any], box: Mapping[str, Any]
+) -> list[dict[str, FloatArray]]:
+    """The checked scene columns of every trajectory (float64), or an InvalidParamsError."""
+    if not isinstance(trajs, Sequence) or isinstance(trajs, str | bytes) or len(trajs) == 0:
+        shown = trajs if isinstance(trajs, Sequence) else type(trajs).__name__
+        raise InvalidParamsError(
+            f"invalid `trajs` = {shown!r}: must be a non-empty list of trajectories"
+        )
+    for key in ("length", "width", "height"):
+        value = box.get(key) if isinstance(box, Mapping) else None
+        if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise InvalidParamsError(f"invalid `box[{key!r}]` = {value!r}: must be > 0, m")
+    n = len(robot["links"])
+    shapes = _scene_shapes(n)
+    out: list[dict[str, FloatArray]] = []
+    length = None
+    for r, traj in enumerate(trajs):
+        if not isinstance(traj, Mapping):
+            raise InvalidParamsError(
+                f"invalid `trajs[{r}]`: a {type(traj).__name__}, expected a dict of arrays"
+            )
+        cols: dict[str, FloatArray] = {}
+        for key, shape in (*shapes.items(), ("box_angle", ())):
+            field = f"trajs[{r}][{key!r}]"
+            if key not in traj:
+                if key == "box_angle":
+                    continue
+                raise InvalidParamsError(f"invalid `trajs[{r}]`: missing column {key!r}")
+            a = as_float_array(field, traj[key])
+            if length is None:
+                length = len(a) if a.ndim else 0
+                if length == 0:
+                    raise InvalidParamsError(f"invalid `{field}`: no samples")
+            if a.shape != (length, *shape):
+                want = ", ".join(["T", *(str(s) for s in shape)])
+                raise InvalidParamsError(
+                    f"invalid `{field}`: shape {a.shape}, expected ({want}) with T = {length} "
+                    f"samples (as trajs[0]['time']) and {n} links"
+                )
+            _finite(field, a)
+            cols[key] = a
+        if r and not np.array_equal(cols["time"], out[0]["time"]):
+            k = int(np.flatnonzero(cols["time"] != out[0]["time"])[0])
+            raise InvalidParamsError(
+                f"invalid `trajs[{r}]['time'][{k}]` = {cols['time'][k]!r}: differs from "
+                f"trajs[0]['time'][{k}] = {out[0]['time'][k]!r} (the robots share one clock)"
+            )
+        out.append(cols)
+    return out
+
+
+def _segments(
+    cols: list[dict[str, FloatArray]], robot: Mapping[str, Any], box: Mapping[str, Any], k: int
+) -> dict[str, FloatArray]:
+    """:func:`scene_segments` of checked columns at sample ``k``."""
+    n, ll = len(robot["links"]), float(robot["link_length"])
+    rd = dict(robot)
+    local_guards = np.stack([guard_circle(rd, i) for i in range(n)])  # (n, S, 3)
+    ee = end_effector_points(rd)
+    beams, guards, spheres = [], [], []
+    for c in cols:
+        p, q = c["link_position"][k], c["link_quaternion"][k]  # (n, 3), (n, 4)
+        start = p
+        end = p + rotate(q, np.array([ll, 0.0, 0.0]))
+        beams.append(np.stack([start, end], axis=1))
+        guards.append(p[:, None, :] + rotate(q[:, None, :], local_guards))
+        spheres.append(
+            np.array([p[link] + rotate(q[link], local) for link, local in ee]).reshape(-1, 3)
+        )
+    b = cols[0]
+    return {
+        "beams": np.stack(beams),
+        "guards": np.stack(guards),
+        "spheres": np.stack(spheres),
+        "box_corners": box_corners(dict(box), b["box_position"][k], b["box_quaternion"][k]),
+    }
+
+
+def scene_segments(
+    trajs: Sequence[Mapping[str, Any]],
+    robot: Mapping[str, Any],
+    box: Mapping[str, Any],
+    index: int,
+) -> dict[str, FloatArray]:
+    """The world coordinates (m) of what :func:`plot_scene_frames` draws at one sample, the
+    shapes the Rerun recording logs (:func:`~hydrus_pivot.recording.record_cooperative`).
+
+    Args:
+        trajs: Each robot's trajectory (``_core.fly_cooperative(...)["robots"]``, or one
+            ``Sim.run_mission`` trajectory in a list); reads ``time`` (T,), s,
+            ``link_position`` (T, n, 3), m, and ``link_quaternion`` (T, n, 4) [x, y, z, w] of
+            each link frame, ``box_position`` (T, 3), m, and ``box_quaternion`` (T, 4) of the
+            box centre (the box drawn is trajs[0]'s), all in the world frame.
+        robot: ``RobotParams.to_dict()`` (every robot's).
+        box: ``BoxParams.to_dict()``.
+        index: The sample (negative counts from the end).
+
+    Returns:
+        ``beams`` (R, n, 2, 3): each link's beam from its frame's origin to ``link_length``
+        along its +x; ``guards`` (R, n, S, 3): each rotor guard, a closed circle of
+        ``rotor_guard_radius`` about the rotor in the link's x-y plane (S =
+        :data:`~hydrus_pivot.geometry.GUARD_SAMPLES`); ``spheres`` (R, 2, 3): the head and
+        tail end-effector sphere centres ((R, 0, 3) without end effectors); ``box_corners``
+        (8, 3), ordered as :func:`~hydrus_pivot.geometry.box_corners`.
+
+    Raises:
+        InvalidParamsError: Naming the field and value: no trajectories, a missing column, a
+            wrong shape or length, a non-finite value, robots on different clocks, a bad box
+            size or an index outside the run.
+    """
+    cols = _scene_arrays(trajs, robot, box)
+    t = len(cols[0]["time"])
+    if isinstance(index, bool) or not isinstance(index, int | np.integer) or not -t <= index < t:
+        raise InvalidParamsError(f"invalid `index` = {index!r}: must be a sample in [-{t}, {t})")
+    return _segments(cols, robot, box, int(index) % t)
+
+
+#: The box's faces as corner indices of :func:`~hydrus_pivot.geometry.box_corners`.
+_BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+
+
+def _rgb(c: Sequence[int]) -> tuple[float, float, float]:
+    """An RGB colour of 0-255 components as matplotlib's 0-1."""
+    return (c[0] / 255.0, c[1] / 255.0, c[2] / 255.0)
+
+
+def _frame_indices(t: FloatArray, times: npt.ArrayLike | None) -> list[int]:
+    """The recorded sample nearest to each requested time (default: 4 evenly over the run)."""
+    t0, t1 = float(t[0]), float(t[-1])
+    if times is None:
+        wanted = np.linspace(t0, t1, 4)
+    else:
+        wanted = as_float_array("times", times)
+        if wanted.ndim != 1 or wanted.size == 0:
+            raise InvalidParamsError(
+                f"invalid `times` = {times!r}: must be a non-empty list of times, s"
+            )
+        _finite("times", wanted)
+        # 1 ns of slack: the recorded times are sums of float steps (2.0499999… for 2.05).
+        outside = np.flatnonzero((wanted < t0 - 1e-9) | (wanted > t1 + 1e-9))
+        if outside.size:
+            k = int(outside[0])
+            raise InvalidParamsError(
+                f"invalid `times[{k}]` = {wanted[k]!r}: outside the run, [{t0:g}, {t1:g}] s"
+            )
+    return [int(np.argmin(np.abs(t - w))) for w in wanted]
+
+
+def plot_scene_frames(
+    trajs: Sequence[Mapping[str, Any]],
+    robot: Mapping[str, Any],
+    box: Mapping[str, Any],
+    path: str | Path,
+    *,
+    times: npt.ArrayLike | None = None,
+    title: str | None = None,
+    elev: float = 20.0,
+    azim: float = -60.0,
+) -> Path:
+    """Frames of the run's 3-D scene, one subplot each in a row: the scene the Rerun recording
+    shows (:func:`~hydrus_pivot.recording.record_cooperative`), drawn from the same arrays.
+
+    Each frame (the recorded sample nearest to the requested time) shows the ground (grey, z =
+    0), the box (a translucent cuboid), every robot in its recording colour
+    (:data:`~hydrus_pivot.recording.ROBOT_COLORS`): its link beams as thick lines, its rotor
+    guards as circles and its end-effector sphere centres as dots; the subplot's title gives
+    the sample's time, s, and the box angle, degrees (when the trajectory has ``box_angle``,
+    rad). Every frame has the same limits, with equal scales on x, y and z. The coordinates are
+    those of :func:`scene_segments`.
+
+    Args:
+        trajs: Each robot's trajectory (see :func:`scene_segments` for the columns read).
+        robot: ``RobotParams.to_dict()`` (every robot's).
+        box: ``BoxParams.to_dict()``.
+        path: Where to write the PNG; written atomically (a temporary file, then renamed).
+        times: Simulated times of the frames, s, within the run (default: 4 frames, the first
+            and last samples and two evenly between).
+        title: The figure's title.
+        elev: Camera elevation, degrees.
+        azim: Camera azimuth, degrees.
+
+    Returns:
+        The path written.
+
+    Raises:
+        InvalidParamsError: As :func:`scene_segments`, and for a time outside the run (naming
+            it and the run's span).
+    """
+    from mpl_toolkits.mplot3d import Axes3D
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    cols = _scene_arrays(trajs, robot, box)
+    t = cols[0]["time"]
+    frames = _frame_indices(t, times)
+    scenes = [_segments(cols, robot, box, k) for k in frames]
+    points = np.concatenate(
+        [
+            np.concatenate(
+                [
+                    s["beams"].reshape(-1, 3),
+                    s["guards"].reshape(-1, 3),
+                    s["spheres"].reshape(-1, 3),
+                    s["box_corners"],
+                    np.zeros((1, 3)),
+                ]
+            )
+            for s in scenes
+        ]
+    )
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = 0.05 * float(np.max(hi - lo)) + 1e-3
+    lo, hi = lo - pad, hi + pad
+    lo[2] = min(lo[2], 0.0)
+    colors = [_rgb(c) for c in ROBOT_COLORS]
+    box_color = _rgb(BOX_COLOR)
+    ee_radius = float((robot.get("end_effector") or {}).get("sphere_radius", 0.0))
+    fig = plt.figure(figsize=(4.6 * len(frames), 5.0), layout="constrained")
+    for f, (k, scene) in enumerate(zip(frames, scenes, strict=True)):
+        ax = fig.add_subplot(1, len(frames), f + 1, projection="3d")
+        assert isinstance(ax, Axes3D)
+        ground = [
+            [(lo[0], lo[1], 0.0), (hi[0], lo[1], 0.0), (hi[0], hi[1], 0.0), (lo[0], hi[1], 0.0)]
+        ]
+        ax.add_collection3d(Poly3DCollection(ground, facecolor="0.6", alpha=0.25, edgecolor="none"))
+        corners = scene["box_corners"]
+        faces = [[tuple(corners[i]) for i in face] for face in _BOX_FACES]
+        ax.add_collection3d(
+            Poly3DCollection(
+                faces,
+                facecolor=box_color,
+                alpha=0.35,
+                edgecolor="0.35",
+                linewidths=0.6,
+            )
+        )
+        for r in range(len(cols)):
+            color = colors[r % len(colors)]
+            for beam in scene["beams"][r]:
+                ax.plot(
+                    beam[:, 0], beam[:, 1], beam[:, 2], color=color, lw=3.5, solid_capstyle="round"
+                )
+            for ring in scene["guards"][r]:
+                ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color=color, lw=0.9)
+            s = scene["spheres"][r]
+            if len(s):
+                ax.scatter(
+                    s[:, 0],
+                    s[:, 1],
+                    s[:, 2],
+                    s=40 if ee_radius > 0 else 20,
+                    color="0.95",
+                    edgecolors=[color],
+                    linewidths=1.2,
+                    depthshade=False,
+                )
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(tuple(float(v) for v in hi - lo), zoom=0.88)
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
+        ax.set_zlabel("z [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        label = f"t = {t[k]:.2f} s"
+        if "box_angle" in cols[0]:
+            deg = round(math.degrees(float(cols[0]["box_angle"][k])), 1) + 0.0  # no "-0.0"
+            label += f", box {deg:.1f}°"
+        ax.set_title(label, fontsize=10)
+    handles: list[Artist] = [
+        Line2D([], [], color=colors[r % len(colors)], lw=3.5, label=f"robot {r}")
+        for r in range(len(cols))
+    ]
+    handles.append(Patch(facecolor=box_color, alpha=0.5, label="box"))
+    fig.legend(
+        handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False
+    )
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path, dpi=110)

@@ -34,6 +34,7 @@ FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
     "APPLICATION_ID",
+    "BOX_COLOR",
     "PWM_CURVE",
     "ROBOT_COLORS",
     "blueprint",
@@ -69,6 +70,9 @@ def use_recording_id(recording_id: str) -> Iterator[None]:
 
 #: Robot r's colour in a cooperative recording (RGB, 0-255), cycling: ``ROBOT_COLORS[r % 4]``.
 ROBOT_COLORS = ((60, 120, 220), (220, 90, 60), (60, 180, 90), (170, 90, 200))
+
+#: The box's colour (RGB, 0-255).
+BOX_COLOR = (200, 150, 80)
 
 #: The lab's thrust–PWM curve at 25.2 V (``MotorInfo.yaml``): f = 0.1 (c2 X² + c1 X) + c0, X in %.
 PWM_CURVE = (0.07983707, -6.627443098, 12.3593793)
@@ -209,7 +213,7 @@ def _log_scene(rec: Any, box: dict[str, Any]) -> None:
     half = [box["length"] / 2, box["width"] / 2, box["height"] / 2]
     rec.log(
         "world/box",
-        rr.Boxes3D(half_sizes=[half], colors=[[200, 150, 80]], fill_mode="solid"),
+        rr.Boxes3D(half_sizes=[half], colors=[list(BOX_COLOR)], fill_mode="solid"),
         static=True,
     )
 

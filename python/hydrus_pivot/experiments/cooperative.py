@@ -23,6 +23,11 @@ Robot 1 (B) grasps as far from the far end and turns the box 0→90° about A's 
 both keep holding the box upright (the box would turn about a lone grasp). The default box is
 the paper's at 0.8 kg.
 
+The run folder holds ``metrics.json``, ``trajectory.npz``, ``plan.npz``, ``run.rrd`` (the Rerun
+recording), ``cooperative.png`` (:func:`~hydrus_pivot.plots.plot_cooperative`) and
+``frames.png``: four frames of the recording's 3-D scene over the run, drawn with matplotlib
+(:func:`~hydrus_pivot.plots.plot_scene_frames`).
+
 Metrics: ``success`` (every robot's mission done, the box at ≥ 88°, no grasp lost, no abort, no
 robot touching another or the box with anything but its spheres, and in the air the box never
 on the ground), ``final_box_angle_deg``, ``pivot_slip_m`` (ground: travel of the pivot edge on
@@ -179,7 +184,8 @@ def run(
         disturbances: Per robot or on the box (see ``_core.fly_cooperative``).
 
     Returns:
-        The run: trajectories ``robot_<r>``, metrics, the plan as an artifact.
+        The run: trajectories ``robot_<r>``, metrics; artifacts the plan, ``cooperative.png``,
+        ``frames.png`` and ``run.rrd``.
 
     Raises:
         InvalidParamsError: For bad inputs (an unknown mode, a grasp off the box, grasps in the
@@ -316,8 +322,20 @@ def run(
 
         record_cooperative(path, list(arrays.values()), robot.to_dict(), box.to_dict())
 
+    def write_frames(path: Any) -> None:
+        from ..plots import plot_scene_frames
+
+        where = "in the air" if air else "on the ground"
+        title = f"{k} robots pivoting the {box.mass} kg box {where} (the scene of run.rrd)"
+        plot_scene_frames(list(arrays.values()), robot.to_dict(), box.to_dict(), path, title=title)
+
     result.artifacts.update(
-        {"plan.npz": write_plan, "cooperative.png": write_plot, "run.rrd": write_rrd}
+        {
+            "plan.npz": write_plan,
+            "cooperative.png": write_plot,
+            "frames.png": write_frames,
+            "run.rrd": write_rrd,
+        }
     )
     return result
 
@@ -404,7 +422,8 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
         f"{m['robots_count']} robots pivoting a {m['box_mass_kg']} kg box {where}: {verdict}",
         rows,
         notes=[
-            f"wrote {out}/ metrics.json, run.rrd, cooperative.png, trajectory.npz, plan.npz",
+            f"wrote {out}/ metrics.json, run.rrd, cooperative.png, frames.png, trajectory.npz, "
+            "plan.npz",
             f"open the recording with: rerun {out}/run.rrd",
         ],
         exit_code=0 if m["success"] else 3,
@@ -428,7 +447,7 @@ COMMAND: Command[RunResult] = Command(
         "about that grasp, never touching the ground. Writes metrics.json (success, final box "
         "angle, pivot slip, contacts, per robot the force error, thrust range and "
         "saturation), run.rrd (both robots under world/robot_<r>/), cooperative.png (a row per "
-        "robot), trajectory.npz (keys robot_<r>/<name>) and plan.npz. Exits 3 when the "
-        "mission ran but failed."
+        "robot), frames.png (four frames of the 3-D scene over the run), trajectory.npz (keys "
+        "robot_<r>/<name>) and plan.npz. Exits 3 when the mission ran but failed."
     ),
 )
