@@ -21,7 +21,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ._core import PHASES
-from .errors import InvalidParamsError, as_float_array
+from .errors import InvalidParamsError, as_float_array, as_number
 from .experiments.common import RunResult, phase_index
 from .geometry import box_corners, end_effector_points, guard_circle, rotate
 from .recording import BOX_COLOR, ROBOT_COLORS
@@ -41,6 +41,7 @@ __all__ = [
     "plot_pivot",
     "plot_plan",
     "plot_scene_frames",
+    "scene_frames_figure",
     "scene_segments",
 ]
 
@@ -669,7 +670,7 @@ def _finite(field: str, a: FloatArray) -> None:
     if bad.size:
         at = tuple(int(i) for i in bad[0])
         index = "[" + ", ".join(str(i) for i in at) + "]" if at else ""
-        raise InvalidParamsError(f"invalid `{field}{index}` = {a[at]!r}: must be finite")
+        raise InvalidParamsError(f"invalid `{field}{index}` = {float(a[at])!r}: must be finite")
 
 
 def _scene_arrays(
@@ -685,6 +686,13 @@ def _scene_arrays(
         value = box.get(key) if isinstance(box, Mapping) else None
         if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
             raise InvalidParamsError(f"invalid `box[{key!r}]` = {value!r}: must be > 0, m")
+    if not isinstance(robot, Mapping):
+        raise InvalidParamsError(
+            f"invalid `robot`: a {type(robot).__name__}, expected RobotParams.to_dict()"
+        )
+    for key in ("links", "link_length", "rotor_guard_radius"):
+        if key not in robot:
+            raise InvalidParamsError(f"invalid `robot`: missing {key!r} (RobotParams.to_dict())")
     n = len(robot["links"])
     shapes = _scene_shapes(n)
     out: list[dict[str, FloatArray]] = []
@@ -717,8 +725,8 @@ def _scene_arrays(
         if r and not np.array_equal(cols["time"], out[0]["time"]):
             k = int(np.flatnonzero(cols["time"] != out[0]["time"])[0])
             raise InvalidParamsError(
-                f"invalid `trajs[{r}]['time'][{k}]` = {cols['time'][k]!r}: differs from "
-                f"trajs[0]['time'][{k}] = {out[0]['time'][k]!r} (the robots share one clock)"
+                f"invalid `trajs[{r}]['time'][{k}]` = {float(cols['time'][k])!r}: differs from "
+                f"trajs[0]['time'][{k}] = {float(out[0]['time'][k])!r} (the robots share one clock)"
             )
         out.append(cols)
     return out
@@ -816,9 +824,120 @@ def _frame_indices(t: FloatArray, times: npt.ArrayLike | None) -> list[int]:
         if outside.size:
             k = int(outside[0])
             raise InvalidParamsError(
-                f"invalid `times[{k}]` = {wanted[k]!r}: outside the run, [{t0:g}, {t1:g}] s"
+                f"invalid `times[{k}]` = {float(wanted[k])!r}: outside the run, [{t0:g}, {t1:g}] s"
             )
     return [int(np.argmin(np.abs(t - w))) for w in wanted]
+
+
+def scene_frames_figure(
+    trajs: Sequence[Mapping[str, Any]],
+    robot: Mapping[str, Any],
+    box: Mapping[str, Any],
+    *,
+    times: npt.ArrayLike | None = None,
+    title: str | None = None,
+    elev: float = 20.0,
+    azim: float = -60.0,
+) -> Figure:
+    """The figure of :func:`plot_scene_frames`, laid out but not saved (the caller closes it).
+
+    Raises:
+        InvalidParamsError: As :func:`plot_scene_frames` (before any figure is made).
+    """
+    from mpl_toolkits.mplot3d import Axes3D
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    cols = _scene_arrays(trajs, robot, box)
+    t = cols[0]["time"]
+    frames = _frame_indices(t, times)
+    elev, azim = as_number("elev", elev), as_number("azim", azim)
+    if not (math.isfinite(elev) and math.isfinite(azim)):
+        raise InvalidParamsError(f"invalid `elev`, `azim` = {elev!r}, {azim!r}: must be finite")
+    scenes = [_segments(cols, robot, box, k) for k in frames]
+    points = np.concatenate(
+        [
+            np.concatenate(
+                [
+                    s["beams"].reshape(-1, 3),
+                    s["guards"].reshape(-1, 3),
+                    s["spheres"].reshape(-1, 3),
+                    s["box_corners"],
+                    np.zeros((1, 3)),
+                ]
+            )
+            for s in scenes
+        ]
+    )
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = 0.05 * float(np.max(hi - lo)) + 1e-3
+    lo, hi = lo - pad, hi + pad
+    lo[2] = min(lo[2], 0.0)
+    colors = [_rgb(c) for c in ROBOT_COLORS]
+    box_color = _rgb(BOX_COLOR)
+    fig = plt.figure(figsize=(4.6 * len(frames), 5.0), layout="constrained")
+    for f, (k, scene) in enumerate(zip(frames, scenes, strict=True)):
+        ax = fig.add_subplot(1, len(frames), f + 1, projection="3d")
+        assert isinstance(ax, Axes3D)
+        ground = [
+            [(lo[0], lo[1], 0.0), (hi[0], lo[1], 0.0), (hi[0], hi[1], 0.0), (lo[0], hi[1], 0.0)]
+        ]
+        ax.add_collection3d(Poly3DCollection(ground, facecolor="0.6", alpha=0.25, edgecolor="none"))
+        corners = scene["box_corners"]
+        faces = [[tuple(corners[i]) for i in face] for face in _BOX_FACES]
+        ax.add_collection3d(
+            Poly3DCollection(
+                faces,
+                facecolor=box_color,
+                alpha=0.35,
+                edgecolor="0.35",
+                linewidths=0.6,
+            )
+        )
+        for r in range(len(cols)):
+            color = colors[r % len(colors)]
+            for beam in scene["beams"][r]:
+                ax.plot(
+                    beam[:, 0], beam[:, 1], beam[:, 2], color=color, lw=3.5, solid_capstyle="round"
+                )
+            for ring in scene["guards"][r]:
+                ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color=color, lw=0.9)
+            s = scene["spheres"][r]
+            if len(s):
+                ax.scatter(
+                    s[:, 0],
+                    s[:, 1],
+                    s[:, 2],
+                    s=36,
+                    color="0.95",
+                    edgecolors=[color],
+                    linewidths=1.2,
+                    depthshade=False,
+                )
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(tuple(float(v) for v in hi - lo), zoom=0.88)
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
+        ax.set_zlabel("z [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        label = f"t = {t[k]:.2f} s"
+        if "box_angle" in cols[0]:
+            deg = round(math.degrees(float(cols[0]["box_angle"][k])), 1) + 0.0  # no "-0.0"
+            label += f", box {deg:.1f}°"
+        ax.set_title(label, fontsize=10)
+    handles: list[Artist] = [
+        Line2D([], [], color=colors[r % len(colors)], lw=3.5, label=f"robot {r}")
+        for r in range(len(cols))
+    ]
+    handles.append(Patch(facecolor=box_color, alpha=0.5, label="box"))
+    fig.legend(
+        handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False
+    )
+    if title:
+        fig.suptitle(title)
+    return fig
 
 
 def plot_scene_frames(
@@ -858,98 +977,8 @@ def plot_scene_frames(
         The path written.
 
     Raises:
-        InvalidParamsError: As :func:`scene_segments`, and for a time outside the run (naming
-            it and the run's span).
+        InvalidParamsError: As :func:`scene_segments`, for a time outside the run (naming it
+            and the run's span) and for a non-finite camera angle.
     """
-    from mpl_toolkits.mplot3d import Axes3D
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    cols = _scene_arrays(trajs, robot, box)
-    t = cols[0]["time"]
-    frames = _frame_indices(t, times)
-    scenes = [_segments(cols, robot, box, k) for k in frames]
-    points = np.concatenate(
-        [
-            np.concatenate(
-                [
-                    s["beams"].reshape(-1, 3),
-                    s["guards"].reshape(-1, 3),
-                    s["spheres"].reshape(-1, 3),
-                    s["box_corners"],
-                    np.zeros((1, 3)),
-                ]
-            )
-            for s in scenes
-        ]
-    )
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    pad = 0.05 * float(np.max(hi - lo)) + 1e-3
-    lo, hi = lo - pad, hi + pad
-    lo[2] = min(lo[2], 0.0)
-    colors = [_rgb(c) for c in ROBOT_COLORS]
-    box_color = _rgb(BOX_COLOR)
-    ee_radius = float((robot.get("end_effector") or {}).get("sphere_radius", 0.0))
-    fig = plt.figure(figsize=(4.6 * len(frames), 5.0), layout="constrained")
-    for f, (k, scene) in enumerate(zip(frames, scenes, strict=True)):
-        ax = fig.add_subplot(1, len(frames), f + 1, projection="3d")
-        assert isinstance(ax, Axes3D)
-        ground = [
-            [(lo[0], lo[1], 0.0), (hi[0], lo[1], 0.0), (hi[0], hi[1], 0.0), (lo[0], hi[1], 0.0)]
-        ]
-        ax.add_collection3d(Poly3DCollection(ground, facecolor="0.6", alpha=0.25, edgecolor="none"))
-        corners = scene["box_corners"]
-        faces = [[tuple(corners[i]) for i in face] for face in _BOX_FACES]
-        ax.add_collection3d(
-            Poly3DCollection(
-                faces,
-                facecolor=box_color,
-                alpha=0.35,
-                edgecolor="0.35",
-                linewidths=0.6,
-            )
-        )
-        for r in range(len(cols)):
-            color = colors[r % len(colors)]
-            for beam in scene["beams"][r]:
-                ax.plot(
-                    beam[:, 0], beam[:, 1], beam[:, 2], color=color, lw=3.5, solid_capstyle="round"
-                )
-            for ring in scene["guards"][r]:
-                ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color=color, lw=0.9)
-            s = scene["spheres"][r]
-            if len(s):
-                ax.scatter(
-                    s[:, 0],
-                    s[:, 1],
-                    s[:, 2],
-                    s=40 if ee_radius > 0 else 20,
-                    color="0.95",
-                    edgecolors=[color],
-                    linewidths=1.2,
-                    depthshade=False,
-                )
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_zlim(lo[2], hi[2])
-        ax.set_box_aspect(tuple(float(v) for v in hi - lo), zoom=0.88)
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x [m]", fontsize=8)
-        ax.set_ylabel("y [m]", fontsize=8)
-        ax.set_zlabel("z [m]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        label = f"t = {t[k]:.2f} s"
-        if "box_angle" in cols[0]:
-            deg = round(math.degrees(float(cols[0]["box_angle"][k])), 1) + 0.0  # no "-0.0"
-            label += f", box {deg:.1f}°"
-        ax.set_title(label, fontsize=10)
-    handles: list[Artist] = [
-        Line2D([], [], color=colors[r % len(colors)], lw=3.5, label=f"robot {r}")
-        for r in range(len(cols))
-    ]
-    handles.append(Patch(facecolor=box_color, alpha=0.5, label="box"))
-    fig.legend(
-        handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False
-    )
-    if title:
-        fig.suptitle(title)
+    fig = scene_frames_figure(trajs, robot, box, times=times, title=title, elev=elev, azim=azim)
     return _save(fig, path, dpi=110)
