@@ -19,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from ._core import PHASES
 from .errors import InvalidParamsError, as_float_array, as_number
@@ -874,7 +875,9 @@ def scene_frames_figure(
     lo[2] = min(lo[2], 0.0)
     colors = [_rgb(c) for c in ROBOT_COLORS]
     box_color = _rgb(BOX_COLOR)
-    fig = plt.figure(figsize=(4.6 * len(frames), 5.0), layout="constrained")
+    # A fixed layout: the constrained one does not see the 3-D axes' labels (it clips them).
+    fig = plt.figure(figsize=(4.6 * len(frames), 5.0))
+    fig.subplots_adjust(left=0.0, right=0.97, bottom=0.1, top=0.9, wspace=0.12)
     for f, (k, scene) in enumerate(zip(frames, scenes, strict=True)):
         ax = fig.add_subplot(1, len(frames), f + 1, projection="3d")
         assert isinstance(ax, Axes3D)
@@ -922,6 +925,8 @@ def scene_frames_figure(
         ax.set_ylabel("y [m]", fontsize=8)
         ax.set_zlabel("z [m]", fontsize=8)
         ax.tick_params(labelsize=7)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
         label = f"t = {t[k]:.2f} s"
         if "box_angle" in cols[0]:
             deg = round(math.degrees(float(cols[0]["box_angle"][k])), 1) + 0.0  # no "-0.0"
@@ -932,9 +937,7 @@ def scene_frames_figure(
         for r in range(len(cols))
     ]
     handles.append(Patch(facecolor=box_color, alpha=0.5, label="box"))
-    fig.legend(
-        handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False
-    )
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title)
     return fig
