@@ -257,6 +257,7 @@ def test_real_run_spheres_match_the_model_and_the_recording(
 def test_the_png_is_written_atomically(short_run: RunResult, tmp_path: Path) -> None:
     traj = short_run.trajectories["mission"]
     robot, box = short_run.inputs["robot"], short_run.inputs["box"]
+    open_before = set(plt.get_fignums())
     out = plot_scene_frames([traj], robot, box, tmp_path / "frames.png", times=[0.5, 2.5])
     assert out == tmp_path / "frames.png"
     data = out.read_bytes()
@@ -267,13 +268,14 @@ def test_the_png_is_written_atomically(short_run: RunResult, tmp_path: Path) -> 
         plot_scene_frames([traj], robot, box, tmp_path / "frames.xyz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.png"]
     assert out.read_bytes() == data
-    assert not plt.get_fignums()
+    assert set(plt.get_fignums()) == open_before, "a figure left open"
 
 
 def _bad(trajs: Any, robot: dict[str, Any], box: dict[str, Any], match: str, **kw: Any) -> None:
+    open_before = set(plt.get_fignums())
     with pytest.raises(hp.InvalidParamsError, match=match):
         scene_frames_figure(trajs, robot, box, **kw)
-    assert not plt.get_fignums()
+    assert set(plt.get_fignums()) == open_before, "a figure left open"
 
 
 def test_bad_input_is_refused_naming_the_field(

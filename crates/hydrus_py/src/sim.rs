@@ -2,7 +2,7 @@
 
 use std::sync::Mutex;
 
-use hydrus_core::RobotParams;
+use hydrus_core::{HydrusError, RobotParams};
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::{MissionController, MissionParams};
@@ -263,7 +263,7 @@ impl PySim {
         let params = params_arg::<_, PySimParams>(sim, "sim", SimParams::default)?;
         let init = InitialState { q, robot_position, robot_orientation, box_pose };
         let world = SimWorld::new(r, box_params.as_ref().map(|b| &b.inner), &params, &init)
-            .map_err(to_py)?;
+            .map_err(|e| to_py(start_field_named_q0(e)))?;
         Ok(Self { inner: Mutex::new(world) })
     }
 
@@ -512,5 +512,17 @@ impl PySim {
             out.push(d);
         }
         Ok(out)
+    }
+}
+
+/// `e` with the initial joint angles' field named as the argument `q0` (`q[2]` → `q0[2]`).
+fn start_field_named_q0(e: HydrusError) -> HydrusError {
+    match e {
+        HydrusError::InvalidParams { field, value, reason }
+            if field == "q" || field.starts_with("q[") =>
+        {
+            HydrusError::InvalidParams { field: format!("q0{}", &field[1..]), value, reason }
+        }
+        other => other,
     }
 }

@@ -94,19 +94,22 @@ fn one_robot_cooperative_mission_flies_the_single_mission() {
     );
 }
 
+/// Where the box point `local` (box frame, from the box's centre, m) is at sample `i`, world, m.
+fn box_point(t: &Trajectory, i: usize, local: nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
+    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
+    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[4 * i + 3],
+        q[4 * i],
+        q[4 * i + 1],
+        q[4 * i + 2],
+    ));
+    nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]) + rot * local
+}
+
 /// Largest horizontal displacement of the box's pivot edge from its start, m.
 fn pivot_slip(t: &Trajectory, b: &BoxParams) -> f64 {
-    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
-    let edge = |i: usize| {
-        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            q[4 * i + 3],
-            q[4 * i],
-            q[4 * i + 1],
-            q[4 * i + 2],
-        ));
-        nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2])
-            + rot * nalgebra::Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0)
-    };
+    let edge =
+        |i: usize| box_point(t, i, nalgebra::Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0));
     let e0 = edge(0);
     (0..t.len()).map(|i| (edge(i) - e0).xy().norm()).fold(0.0, f64::max)
 }
@@ -331,25 +334,12 @@ fn one_robot_losing_its_grasp_aborts_both() {
 
 /// Lowest point of the box over the run (its eight corners), m above the ground.
 fn box_lowest(t: &Trajectory, b: &BoxParams) -> f64 {
-    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
+    let corner = |k: usize| {
+        let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
+        nalgebra::Vector3::new(s(1) * b.length, s(2) * b.width, s(4) * b.height)
+    };
     (0..t.len())
-        .map(|i| {
-            let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                q[4 * i + 3],
-                q[4 * i],
-                q[4 * i + 1],
-                q[4 * i + 2],
-            ));
-            let c = nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-            let mut low = f64::INFINITY;
-            for k in 0..8 {
-                let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
-                let corner =
-                    nalgebra::Vector3::new(s(1) * b.length, s(2) * b.width, s(4) * b.height);
-                low = low.min((c + rot * corner).z);
-            }
-            low
-        })
+        .flat_map(|i| (0..8).map(move |k| box_point(t, i, corner(k)).z))
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -400,18 +390,7 @@ fn two_quads_pivot_the_paper_box_in_the_air() {
 /// Largest distance the box point `point` (box coordinates a, b, m; at mid-width) moves from
 /// where it starts, m.
 fn point_motion(t: &Trajectory, b: &BoxParams, point: [f64; 2]) -> f64 {
-    let (p, q) = (column(t, "box_position"), column(t, "box_quaternion"));
-    let at = |i: usize| {
-        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            q[4 * i + 3],
-            q[4 * i],
-            q[4 * i + 1],
-            q[4 * i + 2],
-        ));
-        nalgebra::Vector3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2])
-            + rot
-                * nalgebra::Vector3::new(point[0] - b.length / 2.0, 0.0, point[1] - b.height / 2.0)
-    };
-    let p0 = at(0);
-    (0..t.len()).map(|i| (at(i) - p0).norm()).fold(0.0, f64::max)
+    let local = nalgebra::Vector3::new(point[0] - b.length / 2.0, 0.0, point[1] - b.height / 2.0);
+    let p0 = box_point(t, 0, local);
+    (0..t.len()).map(|i| (box_point(t, i, local) - p0).norm()).fold(0.0, f64::max)
 }
