@@ -2,11 +2,11 @@
 
 use std::sync::Mutex;
 
-use hydrus_core::{HydrusError, RobotParams};
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::{MissionController, MissionParams};
 use hydrus_core::control::reference::{Keyframe, Reference};
+use hydrus_core::{HydrusError, RobotParams};
 use hydrus_sim::convert::xyzw;
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;
