@@ -61,6 +61,11 @@ def test_two_quads_pivot_the_box_on_the_ground(seed: int) -> None:
     # touches the box, and robot 1 (over the box) flies from the start.
     assert m["robot_contact_steps"] == 0 and m["box_part_contact_n"] == 0.0
     assert m["airborne"] == [False, True]
+    # Each robot's own pivot estimator (on its own sensors) finds the edge: within 3 mm, as the
+    # single robot's does (physics.md §8.7), and the grasp radius |(a, b)| of its grasp point.
+    for rm, (a, b) in zip(m["robots"], m["grasp_points_m"], strict=True):
+        assert rm["pivot_estimate_error_m"] <= 0.003, rm
+        assert abs(rm["estimated_radius_m"] - np.hypot(a, b)) <= 0.003, rm
     # Each robot works within its thrust envelope, the two at about the same share.
     u = m["max_utilisation"]
     assert max(u) < 1.0 and abs(u[0] - u[1]) < 0.05, u
@@ -83,6 +88,12 @@ def test_two_quads_pivot_the_paper_box_in_the_air(seed: int) -> None:
         assert 0.0 < rm["max_force_error_n"] <= 1.5, (r, rm)
     assert not m["box_ground_contact"]
     _box_balances(result)
+    # B's own estimator finds the pivot A holds: within A's edge travel (the fit assumes a
+    # fixed centre) and 3 mm; A, at the pivot, estimates nothing.
+    a_rm, b_rm = m["robots"]
+    assert np.isnan(a_rm["pivot_estimate_error_m"])
+    assert b_rm["pivot_estimate_error_m"] <= m["pivot_slip_m"] + 0.003, b_rm
+    assert abs(b_rm["estimated_radius_m"] - 0.98) <= 0.003, b_rm
 
 
 def test_the_command_writes_the_run_folder(tmp_path: Path) -> None:

@@ -1154,8 +1154,9 @@ def fly_cooperative(
             ground phase, both robots in the air; every robot holds the box at the end).
         height: Air mode: the box bottom's start height, m (> 0).
         sim: Simulation parameters (robot r's sensor noise is seeded by ``robot_seed``).
-        mission: Mission parameters, or a dict of overrides of the defaults (default: online
-            estimation off, which the cooperative mission does not run).
+        mission: Mission parameters, or a dict of overrides of the defaults. With
+            ``estimation`` (the default) each turning robot runs its own pivot estimator on its
+            own sensors (signals ``ctrl_est_*``) without re-planning.
         flight: Flight parameters (default ``FlightParams.contact()``).
         squeeze_safety: The plan's squeeze safety factor.
         max_duration: Simulated time limit, s.

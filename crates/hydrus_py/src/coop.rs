@@ -143,10 +143,7 @@ pub fn fly_cooperative<'py>(
         CoopMission::ground(&r, &b, &gs, squeeze_safety)
     }
     .map_err(to_py)?;
-    coop.params = params_arg::<_, PyMissionParams>(mission, "mission", || MissionParams {
-        estimation: false,
-        ..MissionParams::default()
-    })?;
+    coop.params = params_arg::<_, PyMissionParams>(mission, "mission", MissionParams::default)?;
     coop.flight = params_arg::<_, PyFlightParams>(flight, "flight", FlightParams::contact)?;
     let sim = sim.map_or_else(SimParams::default, |s| s.inner.clone());
     let mut world = coop.world(&b, &sim).map_err(to_py)?;

@@ -1,8 +1,9 @@
 //! The cooperative pivot: several robots grasp one box, each at its own grasp point, and pivot
-//! it on the ground together (docs/physics.md §13).
+//! it together, on the ground or in the air about one robot's grasp (docs/physics.md §13).
 //!
 //! Each robot flies its own [`MissionController`]: its own flight controller, joint impedance
-//! and admittance on its own sensors (motion capture, IMU, encoders, FT). The robots share only
+//! and admittance, and (turning robots) its own pivot estimator, on its own sensors (motion
+//! capture, IMU, encoders, FT). The robots share only
 //! the k-contact force plan ([`plan_pivot_multi`](hydrus_core::planning::plan_pivot_multi)),
 //! each following its own column of it, and the phase clock: every controller starts at the
 //! same instant with the same phase timing, the pivot starts for all at once when every hover
@@ -77,7 +78,9 @@ pub struct CoopMission {
     /// origin.
     pub box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
     /// Mission parameters, the same for every robot (the shared phase timing); the pivot
-    /// holder runs them without the admittance (it stands in for the ground).
+    /// holder runs them without the admittance (it stands in for the ground) and without the
+    /// estimation. With `estimation` (the default) each turning robot runs its own pivot
+    /// estimator without re-planning ([`MissionController::without_replanning`]).
     pub params: MissionParams,
     /// Flight-controller parameters, the same for every robot.
     pub flight: FlightParams,
@@ -174,7 +177,7 @@ impl CoopMission {
     /// The cooperative ground pivot of `robot`s grasping box `b` (flat, its pivot edge at the
     /// origin) at `grasps`: the k-contact plan on the ground (squeeze safety `squeeze_safety`,
     /// each grasp within its robot's thrust envelope: weight m_r g at its grasp shape, at most
-    /// n · `thrust_max` in total), the default mission (without estimation) and flight
+    /// n · `thrust_max` in total), the default mission and flight
     /// parameters, and each robot's start: level at its grasp, standing on its legs or, when its
     /// grasp puts its feet above the ground, in the air.
     ///
@@ -294,7 +297,7 @@ impl CoopMission {
             hold_at_end: false,
             start,
             box_pose,
-            params: MissionParams { estimation: false, ..MissionParams::default() },
+            params: MissionParams::default(),
             flight: FlightParams::contact(),
         })
     }
@@ -350,7 +353,9 @@ impl CoopMission {
     }
 
     /// One mission controller per robot of `world`, which must hold the box and robot `r` at
-    /// its grasp (without online estimation: its re-plan is the single robot's plan).
+    /// its grasp. With `params.estimation` each turning robot estimates the pivot and the moment
+    /// on its own sensors but never re-plans: its moment fit sees only its share of the box's
+    /// moment, and its plan is the shared one.
     pub fn controllers(&self, world: &MultiWorld) -> Result<Vec<MissionController>> {
         self.params.validate()?;
         self.flight.validate()?;
@@ -424,6 +429,12 @@ impl CoopMission {
             let inter = InteractionController::new(flight, &ip)?;
             let mut c =
                 MissionController::new(inter, table, params, q, yaw, pivot, [a - pa, bb - pb])?;
+            if self.params.estimation && matches!(self.roles[r], CoopRole::Grasp(_)) {
+                // Each turning robot's own pivot estimator, on its own sensors (the pivot
+                // holder's grasp does not move on a circle: it has nothing to fit).
+                let options = PlanOptions::new(v.model().params(), b)?;
+                c = c.with_estimation(b, options)?.without_replanning();
+            }
             if self.airborne[r] {
                 c = c.airborne();
             }

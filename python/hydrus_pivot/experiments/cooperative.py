@@ -1,8 +1,9 @@
 """Cooperative pivoting: two robots pivot a box too heavy for one, or pivot one in the air
 (docs/physics.md §13).
 
-Each robot flies its own mission controller (flight control, joint impedance, admittance) on
-its own sensors; they share only the k-contact force plan (physics.md §9.3, each grasp within
+Each robot flies its own mission controller (flight control, joint impedance, admittance and,
+for a turning robot, the pivot estimator of physics.md §8.7 without re-planning) on its own
+sensors; they share only the k-contact force plan (physics.md §9.3, each grasp within
 its robot's thrust envelope) and the phase clock (the pivot starts for all at once, one robot's
 abort aborts all). Robots collide with each other, with the box and with the ground: every
 contact is a real one in the world, and the layouts below are the ones where two quads fit.
@@ -38,7 +39,10 @@ between the robots), ``box_part_contact_n`` (largest force on the box of a robot
 than the spheres), ``box_lowest_m`` (the box's lowest corner over the run), ``box_ground_contact``
 (the box touched the ground), ``roles``, ``airborne`` (each robot's start), and per robot under
 ``robots`` the metrics of :mod:`~hydrus_pivot.experiments.pivot` (force errors, slips, thrust
-range, tilt, phase times).
+range, tilt, phase times) and, for a turning robot, its own pivot estimator's result
+(``pivot_estimate_error_m``: its estimated pivot against where the pivot truly is at its last
+pivoting sample, x-z, m; ``estimated_radius_m``: the fitted grasp radius, m; NaN for the pivot
+holder, which estimates nothing, or with the estimation off).
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ from ..geometry import rotate
 from ..grasp import optimize_grasp
 from ..planning import plan_pivot
 from ..progress import progress_bar
-from .common import RunResult
+from .common import RunResult, phase_index
 from .pivot import GRASP_LOAD_CASE
 from .pivot import _metrics as _robot_metrics
 
@@ -136,6 +140,26 @@ def _corners(traj: dict[str, Any], box: _core.BoxParams) -> np.ndarray:
     return np.asarray(world + traj["box_position"][:, None, :])
 
 
+def _own_pivot_estimate(
+    traj: dict[str, Any], box: _core.BoxParams, pivot_box: Any
+) -> tuple[float, float]:
+    """A turning robot's own pivot estimate at its last pivoting sample: its distance from
+    where the plan's pivot (``pivot_box``, box coordinates, m) truly is then, in x-z, m, and
+    the fitted grasp radius, m. NaN without an estimate (estimation off, the pivot holder, or
+    no pivot)."""
+    nan = float("nan")
+    pivoting = np.flatnonzero(traj["ctrl_phase"] == phase_index("pivot"))
+    if not pivoting.size:
+        return nan, nan
+    i = int(pivoting[-1])
+    est = np.array([traj["ctrl_est_pivot_x"][i], traj["ctrl_est_pivot_z"][i]])
+    if not (np.all(np.isfinite(est)) and traj["ctrl_est_usable"][i] == 1.0):
+        return nan, nan
+    local = np.array([pivot_box[0] - box.length / 2, 0.0, pivot_box[1] - box.height / 2])
+    true = traj["box_position"][i] + rotate(traj["box_quaternion"][i : i + 1], local[None])[0]
+    return float(np.hypot(*(est - true[[0, 2]]))), float(traj["ctrl_est_radius"][i])
+
+
 def _point_motion(traj: dict[str, Any], box: _core.BoxParams, point: Any) -> float:
     """Largest 3D travel of box point ``point`` (a, b; box coordinates, m) from its start, m."""
     local = np.array([point[0] - box.length / 2, 0.0, point[1] - box.height / 2])
@@ -178,7 +202,8 @@ def run(
         downwash_gain: Rotor downwash on the box (0 off).
         noise: Sensor noise on/off.
         squeeze_safety: The plan's squeeze safety factor.
-        mission: Overrides of ``MissionParams`` (estimation stays off by default).
+        mission: Overrides of ``MissionParams``. With ``estimation`` (the default) each turning
+            robot runs its own pivot estimator, without re-planning.
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (``seed``, ``downwash_gain``, ``noise`` replace theirs).
         disturbances: Per robot or on the box (see ``_core.fly_cooperative``).
@@ -271,7 +296,17 @@ def run(
         "airborne": [bool(a) for a in out["airborne"]],
         "grasp_q": np.asarray(q).tolist(),
         "grasp_points_m": points.tolist(),
-        "robots": [{key: m[key] for key in _ROBOT_KEYS} for m in per],
+        "robots": [
+            {key: m[key] for key in _ROBOT_KEYS}
+            | dict(
+                zip(
+                    ("pivot_estimate_error_m", "estimated_radius_m"),
+                    _own_pivot_estimate(t, box, out["pivot_box"]),
+                    strict=True,
+                )
+            )
+            for m, t in zip(per, trajs, strict=True)
+        ],
         "sim_duration_s": per[0]["sim_duration_s"],
         "wall_time_s": wall,
         "seed": seed,

@@ -505,6 +505,8 @@ pub struct MissionController {
     scheduled: bool,
     /// The mission ends holding the box (see [`Self::hold_at_end`]).
     hold_at_end: bool,
+    /// The estimate may re-plan (see [`Self::without_replanning`]).
+    replan: bool,
 }
 
 impl MissionController {
@@ -571,7 +573,18 @@ impl MissionController {
             airborne: false,
             scheduled: false,
             hold_at_end: false,
+            replan: true,
         })
+    }
+
+    /// The online estimation (when switched on by [`Self::with_estimation`]) runs on the robot's
+    /// own sensors and is recorded, and θ̂ is taken about the plan's pivot as with it, but the
+    /// plan is never re-solved: for a robot of a cooperative mission, whose force carries only
+    /// its share of the box's moment (the moment fit is then not the box's) and whose plan is
+    /// the shared k-contact plan.
+    pub fn without_replanning(mut self) -> Self {
+        self.replan = false;
+        self
     }
 
     /// The robot starts in the air, already grasping (in a cooperative mission: over the box, or
@@ -724,6 +737,9 @@ impl MissionController {
                 }
             }
             _ => return,
+        }
+        if !self.replan {
+            return;
         }
         let e = r.estimator.estimate();
         let ma = r.estimator.moment().estimate()[0];
