@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,6 +25,7 @@ from .errors import InvalidParamsError, as_float_array, as_number
 from .experiments.common import RunResult, phase_index
 from .geometry import box_corners, end_effector_points, guard_circle, rotate
 from .recording import BOX_COLOR, ROBOT_COLORS
+from .rundir import atomic_file
 
 if TYPE_CHECKING:
     from .grasp import GraspResult
@@ -54,13 +54,11 @@ def _save(fig: Figure, path: str | Path, dpi: int) -> Path:
     folder, then renamed over ``path`` (the format from the suffix, PNG without one); a
     failed write leaves ``path`` as it was."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-        os.replace(tmp, path)
+        with atomic_file(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
     return path
 
 

@@ -18,7 +18,20 @@ from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["check_out_dir", "default_run_dir", "run_dir"]
+__all__ = ["atomic_file", "check_out_dir", "default_run_dir", "run_dir"]
+
+
+@contextmanager
+def atomic_file(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write one file to; renamed over ``path`` when the
+    block ends without an error, removed when it raises. ``path`` is never half-written."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def default_run_dir(command: str) -> Path:

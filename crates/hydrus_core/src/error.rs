@@ -47,6 +47,18 @@ impl HydrusError {
     ) -> Self {
         Self::InvalidParams { field: field.into(), value: value.to_string(), reason: reason.into() }
     }
+
+    /// The error with an [`HydrusError::InvalidParams`] field put under `prefix`
+    /// (`length` → `box_model.length`); any other error unchanged.
+    #[must_use]
+    pub fn under(self, prefix: &str) -> Self {
+        match self {
+            Self::InvalidParams { field, value, reason } => {
+                Self::InvalidParams { field: format!("{prefix}.{field}"), value, reason }
+            }
+            other => other,
+        }
+    }
 }
 
 /// Checks that `value` is finite; otherwise an error naming `field`.

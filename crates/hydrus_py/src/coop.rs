@@ -178,7 +178,7 @@ pub fn fly_cooperative<'py>(
         })
         .collect();
     out.set_item("roles", roles)?;
-    out.set_item("airborne", coop.airborne.clone())?;
+    out.set_item("airborne", coop.airborne())?;
     let sides: Vec<&str> =
         coop.grasps.iter().map(|g| if g.side == BodySide::PlusX { "+x" } else { "-x" }).collect();
     out.set_item("sides", sides)?;

@@ -26,8 +26,7 @@ pub fn world() -> (SimWorld, Vec<f64>, Vec<f64>) {
     let model = RobotModel::new(robot.clone()).unwrap();
     let loads = GraspLoad::every_step(&plan);
     let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let nj = robot.n_joints();
-    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let q = grasp.q_best().to_vec();
     let hover = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
     let thrust: Vec<f64> = hover.iter().map(|f| 0.8 * f).collect();
     let mut w = grasp_world(&robot, &b, &SimParams::default(), &q).unwrap();

@@ -62,9 +62,6 @@ pub struct CoopMission {
     pub grasps: Vec<CoopGrasp>,
     /// The plan's pivot in box coordinates, m: (0, 0), the edge, on the ground.
     pub pivot_box: [f64; 2],
-    /// Each robot's start: in the air (rotors at hover thrust, [`MissionController::airborne`])
-    /// or standing on the ground.
-    pub airborne: Vec<bool>,
     /// The box is held in place until the end of the ground phase (`params.ground_time`):
     /// a box that starts in the robots' hands, off the ground
     /// ([`MultiWorld::hold_box_until`]).
@@ -126,31 +123,19 @@ pub struct CoopRun {
 }
 
 /// Robot `r`'s start at `grasp`: its root pose with the spheres at box point `grasp.point` of
-/// the box whose pivot-end bottom edge (box-frame origin) is at `origin`, level, and whether it
-/// starts in the air (its feet more than 1 mm above the ground).
+/// the box whose pivot-end bottom edge (box-frame origin) is at `origin`, level.
 fn start_at(
     robot: &RobotParams,
     model: &RobotModel,
     grasp: &CoopGrasp,
     origin: Vector3<f64>,
     r: usize,
-) -> Result<(RobotSpec, bool)> {
+) -> Result<RobotSpec> {
     let [a, b] = grasp.point;
     let point = origin + Vector3::new(a, 0.0, b);
     let (position, orientation) = grasp_pose_at(model, &grasp.q, point, grasp.side)
-        .map_err(|e| prefix_field(&format!("grasps[{r}]"), e))?;
-    let airborne = position.z - robot.leg_length > 1e-3;
-    Ok((RobotSpec { params: robot.clone(), q: grasp.q.clone(), position, orientation }, airborne))
-}
-
-/// `e` with its field under `prefix`.
-fn prefix_field(prefix: &str, e: HydrusError) -> HydrusError {
-    match e {
-        HydrusError::InvalidParams { field, value, reason } => {
-            HydrusError::InvalidParams { field: format!("{prefix}.{field}"), value, reason }
-        }
-        other => other,
-    }
+        .map_err(|e| e.under(&format!("grasps[{r}]")))?;
+    Ok(RobotSpec { params: robot.clone(), q: grasp.q.clone(), position, orientation })
 }
 
 /// Errors unless `point` lies on the box's side faces with the spheres inside them, m.
@@ -254,14 +239,13 @@ impl CoopMission {
         let origin = Vector3::new(0.0, 0.0, lift);
         let mut contacts = Vec::with_capacity(grasps.len());
         let mut start = Vec::with_capacity(grasps.len());
-        let mut airborne = Vec::with_capacity(grasps.len());
         let mut pivot_contact = PivotContact::Ground;
         let mut pivot_box = [0.0, 0.0];
         for (r, (g, role)) in grasps.iter().zip(&roles).enumerate() {
             check_point(b, g.point, &format!("grasps[{r}]"))?;
             let c = model
                 .at(&g.q, Vector3::zeros(), Vector3::zeros())
-                .map_err(|e| prefix_field(&format!("grasps[{r}]"), e))?;
+                .map_err(|e| e.under(&format!("grasps[{r}]")))?;
             let limit = ForceLimit::thrust(
                 c.total_mass * robot.gravity,
                 robot.thrust_max * robot.n_links() as f64,
@@ -274,9 +258,7 @@ impl CoopMission {
                     pivot_box = g.point;
                 }
             }
-            let (spec, up) = start_at(robot, &model, g, origin, r)?;
-            start.push(spec);
-            airborne.push(up);
+            start.push(start_at(robot, &model, g, origin, r)?);
         }
         let base = PlanOptions { squeeze_safety, ..PlanOptions::new(robot, b)? };
         let plan = plan_pivot_multi(b, &contacts, &pivot_contact, &MultiPlanOptions::new(base))?;
@@ -292,7 +274,6 @@ impl CoopMission {
             roles,
             grasps: grasps.to_vec(),
             pivot_box,
-            airborne,
             hold_box: false,
             hold_at_end: false,
             start,
@@ -310,8 +291,8 @@ impl CoopMission {
     /// Those of [`MultiWorld::new`] (e.g. two robots or a robot and the box overlapping).
     pub fn world(&self, b: &BoxParams, sim: &SimParams) -> Result<MultiWorld> {
         let mut w = MultiWorld::new(&self.start, Some(b), self.box_pose, sim)?;
-        for (r, (spec, up)) in self.start.iter().zip(&self.airborne).enumerate() {
-            if *up {
+        for (r, (spec, up)) in self.start.iter().zip(self.airborne()).enumerate() {
+            if up {
                 let model = RobotModel::new(spec.params.clone())?;
                 let c = model.at(&spec.q, Vector3::zeros(), Vector3::zeros())?;
                 w.set_rotor_state(r, &c.hover_thrust)?;
@@ -352,6 +333,13 @@ impl CoopMission {
         }
     }
 
+    /// Whether each robot starts in the air (its feet, `leg_length` below its level root frame,
+    /// more than 1 mm above the ground): rotors at hover thrust and
+    /// [`MissionController::airborne`]; else it stands on the ground.
+    pub fn airborne(&self) -> Vec<bool> {
+        self.start.iter().map(|s| s.position.z - s.params.leg_length > 1e-3).collect()
+    }
+
     /// One mission controller per robot of `world`, which must hold the box and robot `r` at
     /// its grasp. With `params.estimation` each turning robot estimates the pivot and the moment
     /// on its own sensors but never re-plans: its moment fit sees only its share of the box's
@@ -362,7 +350,7 @@ impl CoopMission {
         let k = world.robot_count();
         let columns = self.plan.grasp_force.first().map_or(0, Vec::len);
         let grasping = self.roles.iter().filter(|r| matches!(r, CoopRole::Grasp(_))).count();
-        let lengths = [self.grasps.len(), self.airborne.len()];
+        let lengths = [self.grasps.len(), self.start.len()];
         if self.roles.len() != k || columns != grasping || lengths.iter().any(|n| *n != k) {
             return Err(HydrusError::invalid(
                 "plan",
@@ -387,6 +375,7 @@ impl CoopMission {
             bs.position + bs.orientation * Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0);
         let [pa, pb] = self.pivot_box;
         let pivot = origin + bs.orientation * Vector3::new(pa, 0.0, pb);
+        let airborne = self.airborne();
         let mut out = Vec::with_capacity(k);
         for r in 0..k {
             let v = world.robot(r);
@@ -414,7 +403,7 @@ impl CoopMission {
             let model = RobotModel::new(v.model().params().clone())?;
             let mut fp = self.flight.clone();
             let start_cog = v.robot_com().1;
-            fp.integration_height = if self.airborne[r] {
+            fp.integration_height = if airborne[r] {
                 -1e9
             } else {
                 fp.integration_height.max(start_cog.z + self.params.integration_margin)
@@ -435,7 +424,7 @@ impl CoopMission {
                 let options = PlanOptions::new(v.model().params(), b)?;
                 c = c.with_estimation(b, options)?.without_replanning();
             }
-            if self.airborne[r] {
+            if airborne[r] {
                 c = c.airborne();
             }
             if self.roles[r] == CoopRole::Pivot {

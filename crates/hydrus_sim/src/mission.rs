@@ -116,7 +116,7 @@ impl PivotMission {
         self.params.validate()?;
         self.flight.validate()?;
         if let Some(b) = &self.box_model {
-            b.validate().map_err(|e| prefixed("box_model", e))?;
+            b.validate().map_err(|e| e.under("box_model"))?;
         }
         let n = world.model().n_links();
         if self.q_grasp.len() != n - 1 {
@@ -214,15 +214,5 @@ impl PivotMission {
         let steps = (max_duration / world.params().dt).round() as usize;
         let trajectory = run_with(world, &mut controller, steps, record_every, progress)?;
         Ok(MissionRun { trajectory, controller })
-    }
-}
-
-/// `e` with its field path under `prefix` (`box_model.length`).
-fn prefixed(prefix: &str, e: HydrusError) -> HydrusError {
-    match e {
-        HydrusError::InvalidParams { field, value, reason } => {
-            HydrusError::InvalidParams { field: format!("{prefix}.{field}"), value, reason }
-        }
-        other => other,
     }
 }

@@ -37,10 +37,7 @@ fn one_robot_cooperative_mission_flies_the_single_mission() {
     let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
     let plan = plan_pivot(&b, &opts).unwrap();
     let model = RobotModel::new(robot.clone()).unwrap();
-    let loads = GraspLoad::every_step(&plan);
-    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let nj = robot.n_joints();
-    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let q = paper_grasp(&robot);
     let params = MissionParams { estimation: false, ..MissionParams::default() };
     let p = SimParams { seed: 5, ..SimParams::default() };
 
@@ -65,7 +62,6 @@ fn one_robot_cooperative_mission_flies_the_single_mission() {
         roles: vec![CoopRole::Grasp(0)],
         grasps: vec![CoopGrasp { point, side: BodySide::PlusX, q: q.clone() }],
         pivot_box: [0.0, 0.0],
-        airborne: vec![false],
         hold_box: false,
         hold_at_end: false,
         start: vec![spec.clone()],
@@ -126,8 +122,7 @@ fn paper_grasp(robot: &RobotParams) -> Vec<f64> {
     .unwrap();
     let loads = GraspLoad::every_step(&single);
     let grasp = optimize_grasp(&model, &paper, &loads, &GraspOptions::default()).unwrap();
-    let nj = robot.n_joints();
-    grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec()
+    grasp.q_best().to_vec()
 }
 
 /// The two-quad ground layout: robot A at the far end (L − 0.05 m, mid-thickness), its body

@@ -26,8 +26,7 @@ fn the_paper_box_is_pivoted_upright() {
     let model = RobotModel::new(robot.clone()).unwrap();
     let loads = GraspLoad::every_step(&plan);
     let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let nj = robot.n_joints();
-    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let q = grasp.q_best().to_vec();
     let mission = PivotMission::new(&plan, q.clone());
 
     let fly = || {

@@ -24,8 +24,7 @@ fn setup(dl: f64) -> (RobotParams, BoxParams, PivotMission, PlanOptions, Vec<f64
     let model = RobotModel::new(robot.clone()).unwrap();
     let grasp = optimize_grasp(&model, &b, &GraspLoad::every_step(&plan), &GraspOptions::default())
         .unwrap();
-    let nj = robot.n_joints();
-    let q = grasp.candidates.q[grasp.best * nj..(grasp.best + 1) * nj].to_vec();
+    let q = grasp.q_best().to_vec();
     let mut mission = PivotMission::new(&plan, q.clone());
     mission.box_model = Some(belief);
     mission.plan_options = Some(options.clone());

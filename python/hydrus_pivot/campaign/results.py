@@ -14,11 +14,12 @@ always a complete, valid Parquet file, also when a campaign is interrupted.
 from __future__ import annotations
 
 import math
-import os
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
+
+from ..rundir import atomic_file
 
 __all__ = [
     "RESULTS",
@@ -68,13 +69,8 @@ def write_rows(
                 values = [None if v is None else float(v) for v in values]
         arrays[name] = pa.array(values)
     table = pa.table(arrays).replace_schema_metadata({"hydrus_pivot.spec": spec_toml})
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
+    with atomic_file(path) as tmp:
         pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:

@@ -56,7 +56,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
 from ..errors import InvalidParamsError
-from ..geometry import rotate
+from ..geometry import box_corners, rotate
 from ..grasp import optimize_grasp
 from ..planning import plan_pivot
 from ..progress import progress_bar
@@ -127,17 +127,6 @@ def ground_layout(box: _core.BoxParams, q: Any) -> list[dict[str, Any]]:
         {"point": [box.length - box.grasp_from_end, box.height / 2], "side": "+x", "q": qs},
         {"point": [a, box.height - depth], "side": "-x", "q": qs},
     ]
-
-
-def _corners(traj: dict[str, Any], box: _core.BoxParams) -> np.ndarray:
-    """The box's eight corners over the run, world, m, shape (T, 8, 3)."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    half = signs * np.array([box.length, box.width, box.height]) / 2
-    q = traj["box_quaternion"]
-    t = len(q)
-    local = np.broadcast_to(half, (t, 8, 3)).reshape(-1, 3)
-    world = rotate(np.repeat(q, 8, axis=0), local).reshape(t, 8, 3)
-    return np.asarray(world + traj["box_position"][:, None, :])
 
 
 def _own_pivot_estimate(
@@ -263,7 +252,11 @@ def run(
     ]
     first = trajs[0]
     k = len(trajs)
-    lowest = float(_corners(first, box)[..., 2].min())
+    shape = box.to_dict()
+    lowest = min(
+        float(box_corners(shape, p, q)[:, 2].min())
+        for p, q in zip(first["box_position"], first["box_quaternion"], strict=True)
+    )
     on_ground = bool(np.abs(first["ground_force"]).max() > 0.0)
     if air:
         slip = _point_motion(first, box, out["pivot_box"])

@@ -48,6 +48,21 @@ impl RotorState {
             jets: vec![idle; n.min(MAX_JETS)],
         }
     }
+
+    /// Sets the lagged motor thrust (N, one per rotor), e.g. to start spun up at hover; errors
+    /// naming `field` unless there is one finite value ≥ 0 per rotor.
+    pub(super) fn set_motor(&mut self, thrust: &[f64], field: &str) -> Result<()> {
+        let n = self.motor.len();
+        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
+            return Err(HydrusError::invalid(
+                field,
+                format!("{thrust:?}"),
+                format!("expected {n} finite values >= 0"),
+            ));
+        }
+        self.motor.copy_from_slice(thrust);
+        Ok(())
+    }
 }
 
 impl SimWorld {
@@ -113,16 +128,7 @@ impl SimWorld {
 
     /// Sets the rotors' lagged thrust state (N), e.g. to start already spun up at hover.
     pub fn set_rotor_state(&mut self, thrust: &[f64]) -> Result<()> {
-        let n = self.links.len();
-        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
-            return Err(HydrusError::invalid(
-                "rotor_state",
-                format!("{thrust:?}"),
-                format!("expected {n} finite values >= 0"),
-            ));
-        }
-        self.rotors.motor.copy_from_slice(thrust);
-        Ok(())
+        self.rotors.set_motor(thrust, "rotor_state")
     }
 
     /// The last thrust command (N) and applied joint torques (N·m).

@@ -117,16 +117,6 @@ pub struct MultiWorld {
     step: u64,
 }
 
-/// `e` with its field under `prefix` (`robots[1].q`).
-fn prefixed(prefix: &str, e: HydrusError) -> HydrusError {
-    match e {
-        HydrusError::InvalidParams { field, value, reason } => {
-            HydrusError::InvalidParams { field: format!("{prefix}.{field}"), value, reason }
-        }
-        other => other,
-    }
-}
-
 impl MultiWorld {
     /// Builds the world: the ground, the box at `box_pose` (centre, orientation; `None`: flat
     /// with its pivot edge at the origin) and `robots` in their order.
@@ -160,7 +150,7 @@ impl MultiWorld {
                 box_pose,
             };
             let m = checked_model(&r.params, box_params, params, &init)
-                .map_err(|e| prefixed(&format!("robots[{i}]"), e))?;
+                .map_err(|e| e.under(&format!("robots[{i}]")))?;
             if r.params.gravity != g {
                 return Err(HydrusError::invalid(
                     format!("robots[{i}].gravity"),
@@ -177,7 +167,7 @@ impl MultiWorld {
         for (i, (model, init)) in models.into_iter().enumerate() {
             let groups = robot_groups(Some(i));
             let (links, parts) = insert_links(&mut world, &model, params, &init, groups)
-                .map_err(|e| prefixed(&format!("robots[{i}]"), e))?;
+                .map_err(|e| e.under(&format!("robots[{i}]")))?;
             let spheres = insert_end_effectors(&mut world, &model, &links, groups);
             let joints = insert_joints(&mut world, &model, &links);
             let n = links.len();
@@ -253,8 +243,7 @@ impl MultiWorld {
             ));
         }
         for (i, (cmd, r)) in cmds.iter().zip(&self.robots).enumerate() {
-            check_command(cmd, r.links.len())
-                .map_err(|e| prefixed(&format!("commands[{i}]"), e))?;
+            check_command(cmd, r.links.len()).map_err(|e| e.under(&format!("commands[{i}]")))?;
         }
         let t = self.time();
         if self.box_hold.is_some_and(|until| t >= until - 0.5 * self.params.dt) {
@@ -317,16 +306,7 @@ impl MultiWorld {
         let Some(robot) = self.robots.get_mut(r) else {
             return Err(HydrusError::invalid("robot", r, format!("expected < {k}")));
         };
-        let n = robot.links.len();
-        if thrust.len() != n || !thrust.iter().all(|f| f.is_finite() && *f >= 0.0) {
-            return Err(HydrusError::invalid(
-                format!("robots[{r}].rotor_state"),
-                format!("{thrust:?}"),
-                format!("expected {n} finite values >= 0"),
-            ));
-        }
-        robot.rotors.motor.copy_from_slice(thrust);
-        Ok(())
+        robot.rotors.set_motor(thrust, &format!("robots[{r}].rotor_state"))
     }
 
     /// Robot–robot contacts so far: the number of steps with one, and the largest contact force
@@ -696,7 +676,8 @@ impl MultiWorld {
             let owner = |h: ColliderHandle| {
                 self.owner.get(h.into_raw_parts().0 as usize).copied().flatten()
             };
-            if let (Some((ra, _)), Some((rb, _))) = (owner(a), owner(b))
+            let (owner_a, owner_b) = (owner(a), owner(b));
+            if let (Some((ra, _)), Some((rb, _))) = (owner_a, owner_b)
                 && ra != rb
             {
                 let (f, _, _, _) = pair_wrench_in(&self.world, dt, pair, a);
@@ -713,20 +694,18 @@ impl MultiWorld {
                     None
                 }
             };
-            let (t, robot_c) = match (target(a), target(b)) {
+            let (t, robot_c, robot_owner) = match (target(a), target(b)) {
                 (Some(0), Some(1)) | (Some(1), Some(0)) => {
                     let bc = box_c.expect("a box pair");
                     let (f, _, wp, w) = pair_wrench_in(&self.world, dt, pair, bc);
                     box_ground = (f, if w > 0.0 { wp / w } else { nan });
                     continue;
                 }
-                (Some(t), None) => (t, b),
-                (None, Some(t)) => (t, a),
+                (Some(t), None) => (t, b, owner_b),
+                (None, Some(t)) => (t, a, owner_a),
                 _ => continue,
             };
-            let Some((r, slot)) =
-                self.owner.get(robot_c.into_raw_parts().0 as usize).copied().flatten()
-            else {
+            let Some((r, slot)) = robot_owner else {
                 continue;
             };
             let is_sphere = slot >= self.robots[r].parts.len();
