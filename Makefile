@@ -8,7 +8,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 CARGO ?= cargo
 
-.PHONY: help venv install install-dev test test-rust test-python lint fmt bench clean
+.PHONY: help venv install install-dev test test-rust test-python lint fmt bench golden clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -49,6 +49,9 @@ fmt: install  ## format Rust and Python sources
 bench: install  ## side-by-side benchmarks against the peers (numpy, SciPy, cvxpy, MuJoCo, ...)
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[test,bench]'
 	$(PY) benchmarks/run_all.py
+
+golden: install  ## re-take the golden digests (tests/golden/digests.json) on purpose
+	$(PY) tests/test_golden.py --write
 
 clean:  ## remove build outputs (keeps .venv)
 	$(CARGO) clean
