@@ -2,40 +2,43 @@
 #
 # The virtual environment (.venv) and the Rust build directory (target/) are reused between
 # runs: `make test` re-installs the package in editable mode, which only recompiles what changed.
+# Every tool resolves to a pinned version: pip installs with -c constraints.txt (moved forward on
+# purpose with `make constraints`) and cargo builds from the committed Cargo.lock (--locked).
 
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 CARGO ?= cargo
+PIP := $(PY) -m pip install --quiet -c constraints.txt
 
-.PHONY: help venv install install-dev test test-rust test-python lint fmt bench golden clean
+.PHONY: help venv install install-dev test test-rust test-python lint fmt bench golden constraints clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+	$(PIP) pip
 
 venv: $(PY)  ## create the virtual environment
 
 install: $(PY)  ## install the package (editable, release build) with its test extras
-	$(PY) -m pip install --quiet "maturin>=1.9.4,<2"
-	$(PY) -m pip install --quiet --no-build-isolation -e '.[test]'
+	$(PIP) maturin
+	$(PIP) --no-build-isolation -e '.[test]'
 
 install-dev: install  ## the same environment (the lint tools are in the test extras)
 
 test: install lint test-rust test-python  ## lint, then the full test suite (Rust crates, then pytest)
 
 test-rust:  ## cargo tests of the pure crates (no Python needed)
-	$(CARGO) test --release --workspace --exclude hydrus_py
+	$(CARGO) test --locked --release --workspace --exclude hydrus_py
 
 test-python:  ## pytest against the installed package
 	$(PY) -m pytest
 
 lint: install  ## rustfmt, clippy, ruff (check + format), mypy strict, stubtest of _core.pyi
 	$(CARGO) fmt --all --check
-	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --locked --release --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benchmarks examples
 	$(VENV)/bin/ruff format --check python tests benchmarks examples
 	$(VENV)/bin/mypy
@@ -47,11 +50,22 @@ fmt: install  ## format Rust and Python sources
 	$(VENV)/bin/ruff format python tests benchmarks examples
 
 bench: install  ## side-by-side benchmarks against the peers (numpy, SciPy, cvxpy, MuJoCo, ...)
-	$(PY) -m pip install --quiet --no-build-isolation -e '.[test,bench]'
+	$(PIP) --no-build-isolation -e '.[test,bench]'
 	$(PY) benchmarks/run_all.py
 
 golden: install  ## re-take the golden digests (tests/golden/digests.json) on purpose
 	$(PY) tests/test_golden.py --write
+
+constraints:  ## move the pins forward: resolve [test,bench] afresh and freeze into constraints.txt
+	rm -rf .venv-resolve
+	$(PYTHON) -m venv .venv-resolve
+	.venv-resolve/bin/python -m pip install --quiet --upgrade pip maturin
+	.venv-resolve/bin/python -m pip install --quiet --no-build-isolation '.[test,bench]'
+	{ sed -n '/^#/p' constraints.txt; .venv-resolve/bin/python -m pip freeze --all \
+	    --exclude hydrus-pivot; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
+	rm -rf .venv-resolve
+	@echo "constraints.txt moved forward: run make test and commit both"
 
 clean:  ## remove build outputs (keeps .venv)
 	$(CARGO) clean

@@ -92,11 +92,11 @@ def experiment_function(experiment: str) -> Callable[..., Any]:
     if ":" in experiment:
         mod, _, name = experiment.partition(":")
         try:
-            fn = getattr(importlib.import_module(mod), name)
+            found: object = getattr(importlib.import_module(mod), name)
         except (ImportError, AttributeError) as e:
             raise InvalidParamsError(f"invalid `experiment` = {experiment!r}: {e}") from None
-        if callable(fn):
-            return fn
+        if callable(found):
+            return found
     allowed = ", ".join(f'"{e}"' for e in EXPERIMENTS)
     raise InvalidParamsError(
         f"invalid `experiment` = {experiment!r}: one of {allowed} or a 'module:function'"

@@ -44,7 +44,9 @@ CLEARANCE_TOLERANCE_M = 0.03
 
 def _corners(box: _core.BoxParams) -> np.ndarray:
     h = np.array([box.length, box.width, box.height]) / 2
-    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners: np.ndarray = signs * h
+    return corners
 
 
 def run(
