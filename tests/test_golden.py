@@ -196,6 +196,65 @@ def case_env_episode() -> dict[str, str]:
     )
 
 
+def case_compensation() -> dict[str, str]:
+    """The paper's experiment (a): a 0.5 kg payload bar attached at 5 s and released at 15 s,
+    with and without the wrench compensation."""
+    from hydrus_pivot.experiments import compensation
+
+    return _run_arrays(compensation.run())
+
+
+def case_admittance() -> dict[str, str]:
+    """The paper's experiment (b): two pushes on the held bar under admittance."""
+    from hydrus_pivot.experiments import admittance
+
+    return _run_arrays(admittance.run())
+
+
+def case_hover() -> dict[str, str]:
+    """Hover with a transformation between two shapes (LQI gain updates on the way)."""
+    from hydrus_pivot.experiments import hover
+
+    return _run_arrays(hover.run(transform_to=[1.2, 1.2, 1.2]))
+
+
+def case_lift() -> dict[str, str]:
+    """Lifting a 0.5 kg box grasped at its CoM."""
+    from hydrus_pivot.experiments import lift
+
+    return _run_arrays(lift.run(box=hp.BoxParams.paper().replace(mass=0.5)))
+
+
+def case_sim_probes() -> dict[str, str]:
+    """The validation probe holding the box on its edge at 30°, an open-loop replay, and the
+    engine's read-backs of the default world."""
+    robot = hp.RobotParams.hydrus()
+    box = hp.BoxParams.paper()
+    far = [3.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    held = hp.Sim(robot, box, robot_pose=far, box_pose=hp.box_pose_on_edge(box, np.radians(30)))
+    hold = held.hold_box(np.radians(30), 2.0, [60.0, 30.0, 4.0], 1500, record_every=5)
+    world = hp.Sim(robot, box, robot_pose=far)
+    n = robot.n_links
+    steps = 800
+    thrust = np.full((steps, n), 9.0)
+    thrust[:200] = 0.0
+    replay = world.run_open_loop(thrust, np.full(n - 1, 1.2), record_every=4)
+    reads: dict[str, Any] = {"state": world.state()}
+    for body in [*range(n), "box"]:
+        mp = world.mass_properties(body)
+        reads[f"mass_{body}"] = {k: np.asarray(v, dtype=np.float64) for k, v in mp.items()}
+    colliders = world.colliders()
+    for i, c in enumerate(colliders):
+        reads[f"collider_{i}"] = {
+            k: np.asarray(v, dtype=np.float64)
+            for k, v in c.items()
+            if isinstance(v, list | tuple | float | np.ndarray) and k != "shape"
+        }
+    out = digests(hold, "hold/") | digests(replay, "replay/") | digests(reads)
+    out["colliders/shape"] = digest(np.asarray([str(c["shape"]) for c in colliders]))
+    return out
+
+
 #: Every case, by name.
 CASES: dict[str, Callable[[], dict[str, str]]] = {
     "plan_pivot": case_plan_pivot,
@@ -206,6 +265,11 @@ CASES: dict[str, Callable[[], dict[str, str]]] = {
     "cooperative_ground": case_cooperative_ground,
     "cooperative_air": case_cooperative_air,
     "env_episode": case_env_episode,
+    "compensation": case_compensation,
+    "admittance": case_admittance,
+    "hover": case_hover,
+    "lift": case_lift,
+    "sim_probes": case_sim_probes,
 }
 
 
