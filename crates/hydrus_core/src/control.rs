@@ -133,3 +133,19 @@ pub trait Controller {
         false
     }
 }
+
+/// A borrowed controller is a controller: a run loop can step controllers it does not own.
+impl<C: Controller + ?Sized> Controller for &mut C {
+    fn update(&mut self, sensors: &Sensors, cmd: &mut Command) {
+        (**self).update(sensors, cmd);
+    }
+    fn signal_names(&self) -> &[&'static str] {
+        (**self).signal_names()
+    }
+    fn signals(&self) -> &[f64] {
+        (**self).signals()
+    }
+    fn finished(&self) -> bool {
+        (**self).finished()
+    }
+}

@@ -128,7 +128,7 @@ impl PyPivotStepper {
         end: f64,
     ) -> PyResult<()> {
         let d = disturbance_arg(body, force, torque, point, start, end)?;
-        self.env()?.world_mut().add_disturbance(d).map_err(to_py)
+        self.env()?.world_mut().add_disturbance(0, d).map_err(to_py)
     }
 
     #[pyo3(signature = (residual = None, setpoint = None))]

@@ -385,7 +385,7 @@ impl PySim {
         let mut world = self.world()?;
         let n = world.model().n_links();
         let v = conv::vector(thrust, "thrust", n)?;
-        world.set_rotor_state(&v).map_err(to_py)
+        world.set_rotor_state(0, &v).map_err(to_py)
     }
 
     #[pyo3(signature = (body, force, torque = None, point = None, start = 0.0, end = f64::INFINITY))]
@@ -399,13 +399,13 @@ impl PySim {
         end: f64,
     ) -> PyResult<()> {
         let d = disturbance_arg(body, force, torque, point, start, end)?;
-        self.world()?.add_disturbance(d).map_err(to_py)
+        self.world()?.add_disturbance(0, d).map_err(to_py)
     }
 
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let world = self.world()?;
         let mut t = Trajectory::new(world.model().n_links(), world.box_params().is_some(), 1);
-        t.record(&world);
+        t.record(&world.rig());
         let d = trajectory_dict(py, t)?;
         // A snapshot: drop the leading length-1 time axis.
         let out = PyDict::new(py);
@@ -465,7 +465,7 @@ impl PySim {
             return Err(invalid("body", i, "no such link"));
         }
         let m = world
-            .mass_readback(b)
+            .mass_readback(0, b)
             .ok_or_else(|| invalid("body", format!("{b:?}"), "the world has no such body"))?;
         let d = PyDict::new(py);
         d.set_item("mass", m.mass)?;
@@ -477,7 +477,7 @@ impl PySim {
     fn colliders<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         let world = self.world()?;
         let mut out = Vec::new();
-        for c in world.collider_readback() {
+        for c in world.collider_readback(0) {
             let d = PyDict::new(py);
             match c.body {
                 None => d.set_item("body", "ground")?,

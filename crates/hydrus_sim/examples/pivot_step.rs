@@ -30,7 +30,7 @@ pub fn world() -> (SimWorld, Vec<f64>, Vec<f64>) {
     let hover = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
     let thrust: Vec<f64> = hover.iter().map(|f| 0.8 * f).collect();
     let mut w = grasp_world(&robot, &b, &SimParams::default(), &q).unwrap();
-    w.set_rotor_state(&thrust).unwrap();
+    w.set_rotor_state(0, &thrust).unwrap();
     (w, q, thrust)
 }
 

@@ -14,7 +14,6 @@ use hydrus_core::control::flight::{FlightController, FlightParams};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::mission::{MissionController, MissionParams, Phase, PivotTable};
 use hydrus_core::control::reference::Reference;
-use hydrus_core::control::{Command, Controller};
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::planning::{
@@ -25,8 +24,9 @@ use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::params::SimParams;
+use crate::run::{Runner, TickHook};
 use crate::trajectory::Trajectory;
-use crate::world::{MultiWorld, RobotSpec};
+use crate::world::{RobotSpec, World};
 
 /// One robot's grasp in a cooperative mission.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,7 +64,7 @@ pub struct CoopMission {
     pub pivot_box: [f64; 2],
     /// The box is held in place until the end of the ground phase (`params.ground_time`):
     /// a box that starts in the robots' hands, off the ground
-    /// ([`MultiWorld::hold_box_until`]).
+    /// ([`World::hold_box_until`]).
     pub hold_box: bool,
     /// Every robot holds the box at the end instead of releasing it
     /// ([`MissionController::hold_at_end`]).
@@ -87,18 +87,24 @@ pub struct CoopMission {
 /// pivot for all of them at once, when every one is ready (or already past the hover); and one
 /// robot's abort is every robot's (each releases and hovers where it is). One robot is left
 /// alone (its mission is the single mission).
-fn coordinate(controllers: &mut [MissionController]) {
-    if controllers.len() < 2 {
-        return;
-    }
-    let go = controllers.iter().all(|c| c.ready_to_pivot() || c.phase() as u8 > Phase::Hover as u8);
-    for c in controllers.iter_mut() {
-        c.set_pivot_gate(go);
-    }
-    if let Some(reason) = controllers.iter().find_map(MissionController::abort_reason) {
-        for c in controllers.iter_mut().filter(|c| c.abort_reason().is_none()) {
-            c.request_abort(reason);
+struct PhaseClock;
+
+impl TickHook<MissionController> for PhaseClock {
+    fn before_tick(&mut self, _: &mut World, controllers: &mut [MissionController]) -> Result<()> {
+        if controllers.len() < 2 {
+            return Ok(());
         }
+        let go =
+            controllers.iter().all(|c| c.ready_to_pivot() || c.phase() as u8 > Phase::Hover as u8);
+        for c in controllers.iter_mut() {
+            c.set_pivot_gate(go);
+        }
+        if let Some(reason) = controllers.iter().find_map(MissionController::abort_reason) {
+            for c in controllers.iter_mut().filter(|c| c.abort_reason().is_none()) {
+                c.request_abort(reason);
+            }
+        }
+        Ok(())
     }
 }
 
@@ -117,7 +123,7 @@ pub struct CoopRun {
     pub trajectories: Vec<Trajectory>,
     /// Robot `r`'s mission controller after the run.
     pub controllers: Vec<MissionController>,
-    /// Robot–robot contacts over the run ([`MultiWorld::robot_contact`]): steps with one and
+    /// Robot–robot contacts over the run ([`World::robot_contact`]): steps with one and
     /// the largest contact force, N.
     pub robot_contact: (u64, f64),
 }
@@ -288,9 +294,9 @@ impl CoopMission {
     /// the end of the ground phase if [`Self::hold_box`].
     ///
     /// # Errors
-    /// Those of [`MultiWorld::new`] (e.g. two robots or a robot and the box overlapping).
-    pub fn world(&self, b: &BoxParams, sim: &SimParams) -> Result<MultiWorld> {
-        let mut w = MultiWorld::new(&self.start, Some(b), self.box_pose, sim)?;
+    /// Those of [`World::new`] (e.g. two robots or a robot and the box overlapping).
+    pub fn world(&self, b: &BoxParams, sim: &SimParams) -> Result<World> {
+        let mut w = World::new(&self.start, Some(b), self.box_pose, sim)?;
         for (r, (spec, up)) in self.start.iter().zip(self.airborne()).enumerate() {
             if up {
                 let model = RobotModel::new(spec.params.clone())?;
@@ -344,7 +350,7 @@ impl CoopMission {
     /// its grasp. With `params.estimation` each turning robot estimates the pivot and the moment
     /// on its own sensors but never re-plans: its moment fit sees only its share of the box's
     /// moment, and its plan is the shared one.
-    pub fn controllers(&self, world: &MultiWorld) -> Result<Vec<MissionController>> {
+    pub fn controllers(&self, world: &World) -> Result<Vec<MissionController>> {
         self.params.validate()?;
         self.flight.validate()?;
         let k = world.robot_count();
@@ -443,7 +449,7 @@ impl CoopMission {
     /// [`run_multi`](crate::run_multi) with the shared phase clock between the ticks.
     pub fn fly(
         &self,
-        world: &mut MultiWorld,
+        world: &mut World,
         max_duration: f64,
         record_every: usize,
         progress: &Progress,
@@ -458,40 +464,13 @@ impl CoopMission {
         if record_every == 0 {
             return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
         }
-        let mut controllers = self.controllers(world)?;
+        let controllers = self.controllers(world)?;
         let steps = (max_duration / world.params().dt).round() as usize;
+        let rows = steps / record_every + 1;
+        let mut runner = Runner::new(world, controllers, Some(record_every), rows)?;
         progress.expect(steps as u64);
-        let mut cmds = Vec::with_capacity(controllers.len());
-        let mut trajectories = Vec::with_capacity(controllers.len());
-        for (r, c) in controllers.iter().enumerate() {
-            let v = world.robot(r);
-            let q: Vec<f64> = v.joint_truth().iter().map(|(q, _)| *q).collect();
-            let n = v.model().n_links();
-            cmds.push(Command::new(n, &q));
-            let mut t = Trajectory::new(n, true, steps / record_every + 1);
-            let names = c.signal_names().to_vec();
-            t.add_signal_columns(&names);
-            trajectories.push(t);
-        }
-        for k in 0..steps {
-            progress.check()?;
-            coordinate(&mut controllers);
-            for (r, (c, cmd)) in controllers.iter_mut().zip(cmds.iter_mut()).enumerate() {
-                c.update(world.robot(r).sensors(), cmd);
-            }
-            world.step(&cmds)?;
-            let done = controllers.iter().all(|c| c.finished());
-            if (k + 1) % record_every == 0 || done {
-                for (r, (t, c)) in trajectories.iter_mut().zip(&controllers).enumerate() {
-                    t.record_from(&world.robot(r));
-                    t.record_signals(c.signals());
-                }
-            }
-            progress.advance(1);
-            if done {
-                break;
-            }
-        }
+        runner.advance(world, steps, progress, &mut PhaseClock)?;
+        let (controllers, trajectories) = runner.into_parts();
         Ok(CoopRun { trajectories, controllers, robot_contact: world.robot_contact() })
     }
 }

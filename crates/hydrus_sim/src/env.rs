@@ -8,14 +8,15 @@
 //! `record_every = substeps`. [`step_batch`] steps many environments in parallel (rayon, one
 //! world per task), each exactly as [`PivotEnv::step`] would.
 
+use hydrus_core::Progress;
+use hydrus_core::control::Controller;
 use hydrus_core::control::mission::{MissionController, Phase, Residual};
-use hydrus_core::control::{Command, Controller};
 use hydrus_core::error::{HydrusError, Result};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::mission::PivotMission;
-use crate::run::tick;
+use crate::run::Runner;
 use crate::trajectory::Trajectory;
 use crate::world::SimWorld;
 
@@ -85,11 +86,8 @@ pub fn truth_layout(n: usize) -> Vec<(&'static str, usize)> {
 pub struct PivotEnv {
     world: SimWorld,
     mission: PivotMission,
-    controller: MissionController,
-    cmd: Command,
+    runner: Runner<MissionController>,
     substeps: usize,
-    recording: Option<Trajectory>,
-    finished: bool,
 }
 
 impl PivotEnv {
@@ -107,44 +105,21 @@ impl PivotEnv {
         }
         mission.table.validate()?;
         let controller = mission.controller(&world)?;
-        let n = world.model().n_links();
-        // The command `run` starts from: zero thrust, the joints where they are.
-        let (q, _) = world.joint_state();
-        let cmd = Command::new(n, &q);
-        let recording = record.then(|| {
-            let mut t = Trajectory::new(n, world.box_params().is_some(), 1024);
-            t.add_signal_columns(controller.signal_names());
-            t
-        });
-        Ok(Self { world, mission, controller, cmd, substeps, recording, finished: false })
+        let runner = Runner::new(&world, vec![controller], record.then_some(substeps), 1024)?;
+        Ok(Self { world, mission, runner, substeps })
     }
 
     /// Runs up to `substeps` ticks with `residual` on the set point (stopping early once the
     /// mission is finished); returns the number of ticks run, 0 once finished. A residual with a
     /// non-finite value or a wrong joint count is an error and nothing runs.
     pub fn step(&mut self, residual: Residual) -> Result<usize> {
-        self.controller.set_residual(residual)?;
-        if self.finished {
-            return Ok(0);
-        }
-        let mut ticks = 0;
-        while ticks < self.substeps {
-            ticks += 1;
-            if tick(&mut self.world, &mut self.controller, &mut self.cmd)? {
-                self.finished = true;
-                break;
-            }
-        }
-        if let Some(t) = &mut self.recording {
-            t.record(&self.world);
-            t.record_signals(self.controller.signals());
-        }
-        Ok(ticks)
+        self.runner.controllers_mut()[0].set_residual(residual)?;
+        self.runner.advance(&mut self.world, self.substeps, &Progress::new(), &mut ())
     }
 
     /// Whether the mission is over (done or aborted, after its final hover).
     pub fn finished(&self) -> bool {
-        self.finished
+        self.runner.finished()
     }
 
     /// Physics steps per [`PivotEnv::step`].
@@ -164,24 +139,18 @@ impl PivotEnv {
 
     /// The mission controller.
     pub fn controller(&self) -> &MissionController {
-        &self.controller
+        &self.runner.controllers()[0]
     }
 
     /// The recording so far (empty afterwards), if recording.
     pub fn take_recording(&mut self) -> Option<Trajectory> {
-        let n = self.world.model().n_links();
-        let has_box = self.world.box_params().is_some();
-        self.recording.as_mut().map(|t| {
-            let mut fresh = Trajectory::new(n, has_box, 1024);
-            fresh.add_signal_columns(self.controller.signal_names());
-            std::mem::replace(t, fresh)
-        })
+        self.runner.take_trajectories().pop()
     }
 
     /// The mission's logged signal called `name` (`theta_est`, `f_hat_x`, …).
     fn signal(&self, name: &str) -> f64 {
-        let names = self.controller.signal_names();
-        names.iter().position(|s| *s == name).map_or(f64::NAN, |i| self.controller.signals()[i])
+        let c = self.controller();
+        c.signal_names().iter().position(|s| *s == name).map_or(f64::NAN, |i| c.signals()[i])
     }
 
     /// Writes the observation (layout [`observation_layout`]) into `out`, replacing its contents.
@@ -199,7 +168,7 @@ impl PivotEnv {
         out.extend(&s.joint_angle);
         out.extend(s.ft[0].force.iter());
         out.extend(s.ft[1].force.iter());
-        out.extend(self.controller.interaction().force_estimate().iter());
+        out.extend(self.controller().interaction().force_estimate().iter());
         let theta = self.signal("theta_est");
         out.push(theta);
         out.push(self.signal("theta_cmd"));
@@ -207,7 +176,7 @@ impl PivotEnv {
         out.extend(f);
         out.extend(p);
         out.push(squeeze);
-        let phase = self.controller.phase();
+        let phase = self.controller().phase();
         out.extend(Phase::ALL.iter().map(|p| if *p == phase { 1.0 } else { 0.0 }));
     }
 
@@ -244,11 +213,11 @@ impl PivotEnv {
         out.extend(w.rotor_thrust().0);
         let theta = self.signal("theta_est");
         let (f, _, _) = self.mission.table.at(theta.clamp(0.0, std::f64::consts::FRAC_PI_2));
-        let f_hat = self.controller.interaction().force_estimate();
+        let f_hat = self.controller().interaction().force_estimate();
         out.push((f_hat - Vector3::new(-f[0], 0.0, -f[1])).norm());
         out.push(self.signal("force_error"));
-        out.push(self.controller.phase() as u8 as f64);
-        out.push(self.controller.abort_reason().map_or(0.0, |a| a as u8 as f64));
+        out.push(self.controller().phase() as u8 as f64);
+        out.push(self.controller().abort_reason().map_or(0.0, |a| a as u8 as f64));
     }
 }
 

@@ -22,9 +22,9 @@ pub use coop::{CoopGrasp, CoopMission, CoopRole, CoopRun};
 pub use env::{PivotEnv, step_batch};
 pub use mission::{MissionRun, PivotMission, grasp_world};
 pub use params::SimParams;
-pub use run::{OpenLoop, fly_with, run, run_multi, run_with, tick};
-pub use trajectory::{RecordSource, Trajectory};
+pub use run::{OpenLoop, Runner, TickHook, fly_with, run, run_with};
+pub use trajectory::Trajectory;
 pub use world::{
-    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, MultiWorld, RobotSpec,
-    RobotView, Scheduled, SimWorld, robot_seed,
+    BodyRef, BodyState, Contacts, Disturbance, Event, InitialState, Load, RobotSpec, RobotView,
+    Scheduled, SimWorld, World, robot_seed,
 };

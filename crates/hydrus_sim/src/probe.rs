@@ -13,11 +13,12 @@
 use nalgebra::Vector3;
 
 use hydrus_core::Progress;
-use hydrus_core::control::Command;
+use hydrus_core::control::{Command, Controller, Sensors};
 use hydrus_core::error::{HydrusError, Result};
 
+use crate::run::{Runner, TickHook};
 use crate::trajectory::Trajectory;
-use crate::world::{BodyRef, Disturbance, SimWorld};
+use crate::world::{BodyRef, Load, SimWorld, World};
 
 /// The controller signals a [`hold_box`] run records (as `ctrl_<name>` columns): the radial
 /// and tangential holding force (N), the holding force in world x and z (N) and the angle
@@ -66,7 +67,7 @@ impl BoxHold {
 }
 
 /// The box's planar angle θ (rad, from +x towards +z, valid past π/2) and its rate (rad/s).
-fn planar_angle(world: &SimWorld) -> Option<(f64, f64)> {
+fn planar_angle(world: &World) -> Option<(f64, f64)> {
     let b = world.box_state()?;
     let axis = b.orientation * Vector3::x();
     // θ turns the box by −θ about y_W, so θ̇ = −ω_y.
@@ -75,8 +76,8 @@ fn planar_angle(world: &SimWorld) -> Option<(f64, f64)> {
 
 /// Holds the box at `hold.angle` for `steps` physics steps (robot rotors off, joints held at
 /// their current angles), recording every `record_every`-th step and the last one, with the
-/// [`HOLD_SIGNALS`] as controller signals. The holding force is applied as scripted
-/// disturbance on the box, replaced every step.
+/// [`HOLD_SIGNALS`] as controller signals. The holding force is the world's load on the box,
+/// set before every step by the run loop's hook and cleared when the probe ends.
 ///
 /// Errors on a world without a box, bad `hold` values or `record_every` = 0 (before anything
 /// runs), and with [`HydrusError::Interrupted`] once `progress` is cancelled.
@@ -88,76 +89,80 @@ pub fn hold_box(
     progress: &Progress,
 ) -> Result<Trajectory> {
     hold.check()?;
-    if record_every == 0 {
-        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
-    }
     let Some(b) = world.box_params().cloned() else {
         return Err(HydrusError::invalid("box", "none", "the world has no box to hold"));
     };
-    // The grasp point in the box frame (centre origin).
-    let point = Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0);
-    let n = world.model().n_links();
-    let (q, _) = world.joint_state();
-    let cmd = Command::new(n, &q);
-    let slot = world.disturbance_count();
-    let load = |force: Vector3<f64>| Disturbance {
-        body: BodyRef::Box,
-        force,
-        torque: Vector3::zeros(),
-        point: Some(point),
-        start: 0.0,
-        end: f64::INFINITY,
+    let probe = Probe { steps, ticks: 0, signals: [0.0; HOLD_SIGNALS.len()] };
+    let rows = steps / record_every.max(1) + 1;
+    let mut runner = Runner::new(world, vec![probe], Some(record_every), rows)?;
+    let [_, ki, _] = hold.gains;
+    let mut pid = HoldForce {
+        hold: *hold,
+        // The grasp point in the box frame (centre origin), and from the pivot edge.
+        point: Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0),
+        lever: Vector3::new(b.length - b.grasp_from_end, 0.0, b.height / 2.0),
+        // The integrator holds ∫e dt; it starts where its term gives the initial tangential
+        // force.
+        integral: if ki > 0.0 { hold.initial_tangential / ki } else { 0.0 },
+        offset: if ki > 0.0 { 0.0 } else { hold.initial_tangential },
     };
-    world.add_disturbance(load(Vector3::zeros()))?;
-    let run = hold_loop(world, hold, steps, record_every, progress, &cmd, &|w, f| {
-        w.replace_disturbance(slot, load(f))
-    });
+    progress.expect(steps as u64);
+    let run = runner.advance(world, steps, progress, &mut pid);
     // The probe's load ends with the probe, also when it stopped early.
-    world.replace_disturbance(slot, load(Vector3::zeros()))?;
-    run
+    world.set_load(0, BodyRef::Box, None)?;
+    run?;
+    Ok(runner.into_parts().1.pop().expect("one robot, recorded"))
 }
 
-/// The stepping loop of [`hold_box`]; `apply` sets the holding force (world, N) for a step.
-fn hold_loop(
-    world: &mut SimWorld,
-    hold: &BoxHold,
+/// The probe's controller: the run loop's first command (rotors off, joints held where they
+/// are) unchanged, the hold's signals of the last tick, and the end after `steps` ticks.
+struct Probe {
     steps: usize,
-    record_every: usize,
-    progress: &Progress,
-    cmd: &Command,
-    apply: &dyn Fn(&mut SimWorld, Vector3<f64>) -> Result<()>,
-) -> Result<Trajectory> {
-    let Some(b) = world.box_params().cloned() else {
-        return Err(HydrusError::invalid("box", "none", "the world has no box to hold"));
-    };
-    let lever = Vector3::new(b.length - b.grasp_from_end, 0.0, b.height / 2.0);
-    let n = world.model().n_links();
-    let mut traj = Trajectory::new(n, true, steps / record_every + 1);
-    traj.add_signal_columns(&HOLD_SIGNALS);
-    progress.expect(steps as u64);
-    let dt = world.params().dt;
-    let [kp, ki, kd] = hold.gains;
-    // The integrator holds ∫e dt; it starts where its term gives the initial tangential force.
-    let mut integral = if ki > 0.0 { hold.initial_tangential / ki } else { 0.0 };
-    let offset = if ki > 0.0 { 0.0 } else { hold.initial_tangential };
-    for k in 0..steps {
-        progress.check()?;
+    ticks: usize,
+    signals: [f64; HOLD_SIGNALS.len()],
+}
+
+impl Controller for Probe {
+    fn update(&mut self, _: &Sensors, _: &mut Command) {
+        self.ticks += 1;
+    }
+    fn signal_names(&self) -> &[&'static str] {
+        &HOLD_SIGNALS
+    }
+    fn signals(&self) -> &[f64] {
+        &self.signals
+    }
+    fn finished(&self) -> bool {
+        self.ticks >= self.steps
+    }
+}
+
+/// The holding force's PID on the angle error, set on the box before every tick.
+struct HoldForce {
+    hold: BoxHold,
+    /// Grasp point in the box frame (centre origin), m.
+    point: Vector3<f64>,
+    /// Grasp point from the pivot edge in the box frame, m.
+    lever: Vector3<f64>,
+    integral: f64,
+    offset: f64,
+}
+
+impl TickHook<Probe> for HoldForce {
+    fn before_tick(&mut self, world: &mut World, probe: &mut [Probe]) -> Result<()> {
         let (theta, rate) = planar_angle(world).expect("the world has a box");
         let orientation = world.box_state().expect("the world has a box").orientation;
-        let e_r = (orientation * lever).normalize();
+        let e_r = (orientation * self.lever).normalize();
         // The tangential direction in which a point on the lever moves as θ grows.
         let e_t = (-Vector3::y()).cross(&e_r);
-        let error = hold.angle - theta;
-        integral += error * dt;
-        let tangential = offset + kp * error + ki * integral - kd * rate;
-        let force = e_r * hold.radial_force + e_t * tangential;
-        apply(world, force)?;
-        world.step(cmd)?;
-        if (k + 1) % record_every == 0 || k + 1 == steps {
-            traj.record(world);
-            traj.record_signals(&[hold.radial_force, tangential, force.x, force.z, error]);
-        }
-        progress.advance(1);
+        let error = self.hold.angle - theta;
+        self.integral += error * world.params().dt;
+        let [kp, ki, kd] = self.hold.gains;
+        let tangential = self.offset + kp * error + ki * self.integral - kd * rate;
+        let force = e_r * self.hold.radial_force + e_t * tangential;
+        let load = Load { force, torque: Vector3::zeros(), point: Some(self.point) };
+        world.set_load(0, BodyRef::Box, Some(load))?;
+        probe[0].signals = [self.hold.radial_force, tangential, force.x, force.z, error];
+        Ok(())
     }
-    Ok(traj)
 }

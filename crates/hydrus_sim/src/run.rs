@@ -1,4 +1,12 @@
-//! The run loop: the world and a controller stepped together inside Rust.
+//! The run loop: a world and one controller per robot stepped together inside Rust.
+//!
+//! [`Runner`] is the one loop every run uses: a mission or a flight ([`run_with`]), the
+//! cooperative mission (its hook shares the phase clock between the robots' controllers), the
+//! learning environment (advanced a few ticks per call) and the validation probe (its hook sets
+//! the holding force). One tick: the hook sees the world and the controllers, each controller
+//! reads its robot's sensors and writes its command, the world steps with every command. The
+//! runner records each robot's state and its controller's signals every `record_every`-th tick
+//! and at the tick that finishes the run.
 
 use hydrus_core::control::flight::{FlightController, FlightParams};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
@@ -8,7 +16,7 @@ use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::{Progress, RobotModel};
 
 use crate::trajectory::Trajectory;
-use crate::world::{MultiWorld, Scheduled, SimWorld};
+use crate::world::{Scheduled, SimWorld, World};
 
 /// Replays per-step thrust commands and joint targets (row-major `T × n` and `T × (n − 1)`).
 #[derive(Debug, Clone)]
@@ -58,31 +66,142 @@ impl Controller for OpenLoop<'_> {
     }
 }
 
-/// One tick of the loop: `controller` reads the sensors and writes `cmd` (kept between ticks),
-/// `world` steps with it. Returns whether the controller is finished.
-pub fn tick(
-    world: &mut SimWorld,
-    controller: &mut dyn Controller,
-    cmd: &mut Command,
-) -> Result<bool> {
-    controller.update(world.sensors(), cmd);
-    world.step(cmd)?;
-    Ok(controller.finished())
+/// What a [`Runner`] calls before every tick, with the world and the controllers: the
+/// cooperative mission's shared phase clock, a probe's feedback load.
+pub trait TickHook<C> {
+    /// Runs before the controllers read their sensors at this tick.
+    fn before_tick(&mut self, world: &mut World, controllers: &mut [C]) -> Result<()>;
+}
+
+/// No hook.
+impl<C> TickHook<C> for () {
+    fn before_tick(&mut self, _: &mut World, _: &mut [C]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The run loop of a world and its controllers (see the module docs), resumable: it can be
+/// advanced a few ticks at a time and keeps its commands, its recordings and its tick count
+/// between calls.
+pub struct Runner<C> {
+    controllers: Vec<C>,
+    /// Each robot's command, kept between ticks (it starts with zero thrust and the joints
+    /// where they are).
+    cmds: Vec<Command>,
+    /// Each robot's recording (none when not recording).
+    trajectories: Vec<Trajectory>,
+    record_every: Option<usize>,
+    ticks: usize,
+    finished: bool,
+}
+
+impl<C: Controller> Runner<C> {
+    /// The loop of `controllers` (controller `r` drives robot `r` of `world`), recording every
+    /// `record_every`-th tick (`None`: nothing), with room for `rows` rows.
+    ///
+    /// # Errors
+    /// Unless there is one controller per robot and `record_every` ≥ 1.
+    pub fn new(
+        world: &World,
+        controllers: Vec<C>,
+        record_every: Option<usize>,
+        rows: usize,
+    ) -> Result<Self> {
+        if controllers.len() != world.robot_count() {
+            return Err(HydrusError::invalid(
+                "controllers",
+                format!("{} controllers", controllers.len()),
+                format!("expected one per robot ({})", world.robot_count()),
+            ));
+        }
+        if record_every == Some(0) {
+            return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
+        }
+        let mut cmds = Vec::with_capacity(controllers.len());
+        let mut trajectories = Vec::new();
+        for (r, c) in controllers.iter().enumerate() {
+            let robot = world.robot(r);
+            let n = robot.model().n_links();
+            cmds.push(Command::new(n, &robot.joint_state().0));
+            if record_every.is_some() {
+                let mut t = Trajectory::new(n, world.box_params().is_some(), rows);
+                t.add_signal_columns(c.signal_names());
+                trajectories.push(t);
+            }
+        }
+        Ok(Self { controllers, cmds, trajectories, record_every, ticks: 0, finished: false })
+    }
+
+    /// One tick: the hook, every controller's update, the world's step. Returns whether every
+    /// controller is finished (the run is over).
+    pub fn tick(&mut self, world: &mut World, hook: &mut impl TickHook<C>) -> Result<bool> {
+        hook.before_tick(world, &mut self.controllers)?;
+        for (r, (c, cmd)) in self.controllers.iter_mut().zip(&mut self.cmds).enumerate() {
+            c.update(world.robot(r).sensors(), cmd);
+        }
+        world.step(&self.cmds)?;
+        self.ticks += 1;
+        self.finished = self.controllers.iter().all(Controller::finished);
+        if self.record_every.is_some_and(|k| self.ticks.is_multiple_of(k)) || self.finished {
+            for (r, (t, c)) in self.trajectories.iter_mut().zip(&self.controllers).enumerate() {
+                t.record(&world.robot(r));
+                t.record_signals(c.signals());
+            }
+        }
+        Ok(self.finished)
+    }
+
+    /// Up to `steps` ticks, stopping early once the run is over; returns the ticks run (0 once
+    /// over). Each tick counts in `progress`; once it is cancelled the run stops with
+    /// [`HydrusError::Interrupted`].
+    pub fn advance(
+        &mut self,
+        world: &mut World,
+        steps: usize,
+        progress: &Progress,
+        hook: &mut impl TickHook<C>,
+    ) -> Result<usize> {
+        let mut ticks = 0;
+        while ticks < steps && !self.finished {
+            progress.check()?;
+            self.tick(world, hook)?;
+            progress.advance(1);
+            ticks += 1;
+        }
+        Ok(ticks)
+    }
+
+    /// Whether every controller is finished.
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// The controllers.
+    pub fn controllers(&self) -> &[C] {
+        &self.controllers
+    }
+
+    /// The controllers, to change them between ticks.
+    pub fn controllers_mut(&mut self) -> &mut [C] {
+        &mut self.controllers
+    }
+
+    /// The recordings so far, handed over (fresh empty ones with the same columns replace
+    /// them).
+    pub fn take_trajectories(&mut self) -> Vec<Trajectory> {
+        self.trajectories.iter_mut().map(Trajectory::take).collect()
+    }
+
+    /// The controllers and the recordings.
+    pub fn into_parts(self) -> (Vec<C>, Vec<Trajectory>) {
+        (self.controllers, self.trajectories)
+    }
 }
 
 /// Steps `world` up to `steps` times with `controller` (stopping early once the controller is
-/// finished), recording every `record_every`-th step and the last one.
-pub fn run(
-    world: &mut SimWorld,
-    controller: &mut dyn Controller,
-    steps: usize,
-    record_every: usize,
-) -> Result<Trajectory> {
-    run_with(world, controller, steps, record_every, &Progress::new())
-}
-
-/// [`run`] counting each physics step in `progress` and stopping with
-/// [`HydrusError::Interrupted`] (and no trajectory) once it is cancelled.
+/// finished), recording every `record_every`-th step and the last one, each step counted in
+/// `progress`; stops with [`HydrusError::Interrupted`] (and no trajectory) once it is
+/// cancelled.
 pub fn run_with(
     world: &mut SimWorld,
     controller: &mut dyn Controller,
@@ -90,29 +209,21 @@ pub fn run_with(
     record_every: usize,
     progress: &Progress,
 ) -> Result<Trajectory> {
-    if record_every == 0 {
-        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
-    }
+    let rows = steps / record_every.max(1) + 1;
+    let mut runner = Runner::new(world, vec![controller], Some(record_every), rows)?;
     progress.expect(steps as u64);
-    let n = world.model().n_links();
-    let (q, _) = world.joint_state();
-    let mut cmd = Command::new(n, &q);
-    let mut traj = Trajectory::new(n, world.box_params().is_some(), steps / record_every + 1);
-    let names = controller.signal_names().to_vec();
-    traj.add_signal_columns(&names);
-    for k in 0..steps {
-        progress.check()?;
-        let done = tick(world, controller, &mut cmd)?;
-        if (k + 1) % record_every == 0 || done {
-            traj.record(world);
-            traj.record_signals(controller.signals());
-        }
-        progress.advance(1);
-        if done {
-            break;
-        }
-    }
-    Ok(traj)
+    runner.advance(world, steps, progress, &mut ())?;
+    Ok(runner.into_parts().1.pop().expect("one robot, recorded"))
+}
+
+/// [`run_with`] without progress reporting.
+pub fn run(
+    world: &mut SimWorld,
+    controller: &mut dyn Controller,
+    steps: usize,
+    record_every: usize,
+) -> Result<Trajectory> {
+    run_with(world, controller, steps, record_every, &Progress::new())
 }
 
 /// A flight with the flight controller on `reference` for `duration` s, optionally under the
@@ -145,7 +256,7 @@ pub fn fly_with(
         None => (Some(flight), None),
     };
     for e in events {
-        world.schedule(e)?;
+        world.schedule(0, e)?;
     }
     if let Some(mut ctl) = interacting {
         let traj = run_with(world, &mut ctl, steps, record_every, progress)?;
@@ -154,64 +265,4 @@ pub fn fly_with(
     let mut ctl = plain.expect("one of the two controllers is built");
     let traj = run_with(world, &mut ctl, steps, record_every, progress)?;
     Ok((traj, ctl.gain_updates().to_vec()))
-}
-
-/// The loop of [`run_with`] for a world with several robots: controller `r` reads robot `r`'s
-/// sensors and writes its command, then the world steps with every command. It stops early
-/// once every controller is finished, and records each robot's trajectory (its state, the
-/// shared box, its controller's signals) every `record_every`-th step and the last one.
-///
-/// Errors before anything runs unless there is one controller per robot and
-/// `record_every` ≥ 1; with [`HydrusError::Interrupted`] (and no trajectory) once `progress`
-/// is cancelled.
-pub fn run_multi(
-    world: &mut MultiWorld,
-    controllers: &mut [&mut dyn Controller],
-    steps: usize,
-    record_every: usize,
-    progress: &Progress,
-) -> Result<Vec<Trajectory>> {
-    if controllers.len() != world.robot_count() {
-        return Err(HydrusError::invalid(
-            "controllers",
-            format!("{} controllers", controllers.len()),
-            format!("expected one per robot ({})", world.robot_count()),
-        ));
-    }
-    if record_every == 0 {
-        return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
-    }
-    progress.expect(steps as u64);
-    let has_box = world.box_params().is_some();
-    let mut cmds = Vec::with_capacity(controllers.len());
-    let mut trajs = Vec::with_capacity(controllers.len());
-    for (r, c) in controllers.iter().enumerate() {
-        let v = world.robot(r);
-        let q: Vec<f64> = v.joint_truth().iter().map(|(q, _)| *q).collect();
-        let n = v.model().n_links();
-        cmds.push(Command::new(n, &q));
-        let mut t = Trajectory::new(n, has_box, steps / record_every + 1);
-        let names = c.signal_names().to_vec();
-        t.add_signal_columns(&names);
-        trajs.push(t);
-    }
-    for k in 0..steps {
-        progress.check()?;
-        for (r, (c, cmd)) in controllers.iter_mut().zip(cmds.iter_mut()).enumerate() {
-            c.update(world.robot(r).sensors(), cmd);
-        }
-        world.step(&cmds)?;
-        let done = controllers.iter().all(|c| c.finished());
-        if (k + 1) % record_every == 0 || done {
-            for (r, (t, c)) in trajs.iter_mut().zip(controllers.iter()).enumerate() {
-                t.record_from(&world.robot(r));
-                t.record_signals(c.signals());
-            }
-        }
-        progress.advance(1);
-        if done {
-            break;
-        }
-    }
-    Ok(trajs)
 }

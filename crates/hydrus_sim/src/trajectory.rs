@@ -1,44 +1,7 @@
 //! The recorded run: a struct of arrays, one row per recorded step.
 
-use hydrus_core::RobotModel;
-use hydrus_core::control::Sensors;
-use nalgebra::{UnitQuaternion, Vector3};
-
 use crate::convert::xyzw;
-use crate::world::{BodyState, Contacts, SimWorld};
-
-/// What [`Trajectory::record_from`] reads: one robot's state in its world, with the box and
-/// the ground it shares (a [`SimWorld`], or one robot of a [`crate::MultiWorld`]).
-pub trait RecordSource {
-    /// The robot's model.
-    fn model(&self) -> &RobotModel;
-    /// Simulated time, s.
-    fn time(&self) -> f64;
-    /// Pose (origin, orientation) of link `i`'s frame, world.
-    fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>);
-    /// Velocity of link `i`'s frame origin and its angular velocity, world.
-    fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>);
-    /// Total mass (kg), centre of mass and its velocity (world) of the robot.
-    fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>);
-    /// (angle rad, rate rad/s) of each joint, ground truth.
-    fn joint_truth(&self) -> &[(f64, f64)];
-    /// The last thrust command (N) and applied joint torques (N·m).
-    fn last_command(&self) -> (&[f64], &[f64]);
-    /// Rotor thrust after lag, saturation and ground effect (N), and the ground-effect factors.
-    fn rotor_thrust(&self) -> (&[f64], &[f64]);
-    /// The robot's contact forces of the last step.
-    fn contacts(&self) -> &Contacts;
-    /// The robot's sensor readings after the last step.
-    fn sensors(&self) -> &Sensors;
-    /// The box's state, if there is a box.
-    fn box_state(&self) -> Option<BodyState>;
-    /// Box angle θ, rad, if there is a box.
-    fn box_angle(&self) -> Option<f64>;
-    /// Downwash force (N) and torque about the box centre (N·m), world.
-    fn downwash(&self) -> (Vector3<f64>, Vector3<f64>);
-    /// `true` while a payload bar is attached.
-    fn payload_attached(&self) -> bool;
-}
+use crate::world::RobotView;
 
 /// One recorded signal: `data` holds `rows × Π shape` values, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -153,6 +116,17 @@ impl Trajectory {
         Self { columns, rows: 0, has_box, row: Vec::with_capacity(256) }
     }
 
+    /// The recording so far, handed over; an empty one with the same columns takes its place.
+    pub fn take(&mut self) -> Self {
+        let columns = self
+            .columns
+            .iter()
+            .map(|c| Column { name: c.name.clone(), shape: c.shape.clone(), data: Vec::new() })
+            .collect();
+        let fresh = Self { columns, rows: 0, has_box: self.has_box, row: Vec::with_capacity(256) };
+        std::mem::replace(self, fresh)
+    }
+
     /// Adds one scalar column per name, prefixed `ctrl_` (controller signals).
     pub fn add_signal_columns(&mut self, names: &[&str]) {
         for name in names {
@@ -197,13 +171,8 @@ impl Trajectory {
         self.columns.iter().find(|c| c.name == name)
     }
 
-    /// Appends the world's current state as one row.
-    pub fn record(&mut self, w: &SimWorld) {
-        self.record_from(w);
-    }
-
     /// Appends the current state of one robot and its world (the box, the ground) as one row.
-    pub fn record_from<W: RecordSource + ?Sized>(&mut self, w: &W) {
+    pub fn record(&mut self, w: &RobotView<'_>) {
         // The row is assembled in a buffer kept between calls (no allocation per row), then
         // split into the columns.
         let mut row = std::mem::take(&mut self.row);
@@ -249,7 +218,7 @@ impl Trajectory {
             row.extend(b.velocity.iter());
             row.extend(b.angular_velocity.iter());
             row.push(w.box_angle().unwrap_or(f64::NAN));
-            let (f, t) = w.downwash();
+            let (f, t) = w.world().downwash();
             row.extend(f.iter());
             row.extend(t.iter());
         }

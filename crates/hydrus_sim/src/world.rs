@@ -1,18 +1,24 @@
-//! The simulated world: ground, box and the HYDRUS chain in rapier3d-f64, with actuators,
-//! aerodynamics, sensors and scripted disturbances.
+//! The simulated world: the ground, a box and one or more HYDRUS chains in rapier3d-f64, with
+//! actuators, aerodynamics, sensors and scripted loads.
 //!
-//! This file holds the `SimWorld` type, its state queries and [`SimWorld::step`], which runs the
-//! stages of one step in order; each stage lives in the submodule its name says:
+//! One world type serves one robot and many ([`World`]): a **scene** (the ground, the box, the
+//! payload events, the downwash on the box, the scripted loads, the box hold) and a list of
+//! **robot rigs** (each robot's links, actuators, sensors, contact readout and noise streams).
+//! [`SimWorld`] is the one-robot view of it (robot 0). [`World::step`] runs the stages of one
+//! step in order; each stage lives in the submodule its name says:
 //!
-//! | stage                                 | file                   |
-//! |---------------------------------------|------------------------|
-//! | build the world (`SimWorld::new`)     | `world/build.rs`       |
-//! | apply scheduled events (payload)      | `world/events.rs`      |
-//! | reset forces, downwash, disturbances  | `world/loads.rs`       |
-//! | rotors, joint servos                  | `world/actuators.rs`   |
-//! | physics step                          | rapier's pipeline      |
-//! | contact-force readout                 | `world/contacts.rs`    |
-//! | sensors                               | `world/sensors.rs`     |
+//! | stage                                        | file                   |
+//! |----------------------------------------------|------------------------|
+//! | build the world (`World::new`)               | `world/build.rs`       |
+//! | apply scheduled events (payload, box hold)   | `world/events.rs`      |
+//! | reset forces, downwash, disturbances, loads  | `world/loads.rs`       |
+//! | rotors, joint servos (per robot)             | `world/actuators.rs`   |
+//! | physics step                                 | rapier's pipeline      |
+//! | contact-force readout (every robot at once)  | `world/contacts.rs`    |
+//! | sensors (per robot)                          | `world/sensors.rs`     |
+//!
+//! The rig and its read-only view live in `world/rig.rs`, the one-robot type in
+//! `world/single.rs`, the engine read-backs for validation in `world/probe.rs`.
 //!
 //! Contact model (measured on this scene before committing): impulse revolute joints (half the
 //! step cost of multibody joints, and multibody contacts creep on the grasp), contact recycling
@@ -20,53 +26,51 @@
 //! can be read), contact softness 200 Hz / ζ = 1 (0.08 mm penetration at 20 N). Friction
 //! coefficients combine by multiplication with the box's own coefficient set to 1: box–ground
 //! is exactly `BoxParams::mu` and sphere–box exactly `EndEffectorParams::friction`.
+//!
+//! Every contact between a robot and the box, the ground or another robot is a real rapier
+//! contact; a robot's own parts do not collide with each other (the collision groups of
+//! `world/build.rs`: one group per robot). Robot `i`'s sensor noise is seeded with
+//! `SimParams::seed` mixed with `i` ([`robot_seed`]), so robot 0 draws the one-robot world's
+//! noise and every other robot its own streams. Not modelled: a robot's downwash on another
+//! robot, the ground effect of one robot's jets under another, or of any jet on the box's top
+//! face.
 
 mod actuators;
 mod build;
 mod contacts;
 mod events;
 mod loads;
-mod multi;
 mod probe;
+mod rig;
 mod sensors;
+mod single;
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
-use hydrus_core::control::{Command, Sensors};
-use hydrus_core::error::Result;
-use hydrus_core::{BoxParams, RobotModel};
+use hydrus_core::BoxParams;
+use hydrus_core::control::Command;
+use hydrus_core::error::{HydrusError, Result};
 
+use crate::aero::Jet;
 use crate::convert::{rot_to_n, to_n};
 use crate::params::SimParams;
-use crate::sensors::{ForceTorque, Imu, Mocap};
 
-use actuators::{RotorState, check_command};
+use actuators::check_command;
+pub use build::MAX_ROBOTS;
 pub use contacts::Contacts;
-use contacts::PairWrench;
 use events::Payload;
 pub use events::{Event, Scheduled};
-pub use loads::Disturbance;
-pub use multi::{MultiWorld, RobotSpec, RobotView, robot_seed};
+pub use loads::{Disturbance, Load};
 pub use probe::{ColliderReadback, MassReadback, ShapeReadback};
-
-/// Where the robot and the box start.
-#[derive(Debug, Clone, PartialEq)]
-pub struct InitialState {
-    /// Joint angles, rad (n − 1).
-    pub q: Vec<f64>,
-    /// Root (link 1) frame origin, world, m.
-    pub robot_position: Vector3<f64>,
-    /// Root frame orientation.
-    pub robot_orientation: UnitQuaternion<f64>,
-    /// Box centre and orientation; `None` puts the box flat with its pivot edge at the origin.
-    pub box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
-}
+use rig::RobotRig;
+pub use rig::{RobotSpec, RobotView, robot_seed};
+pub use single::{InitialState, SimWorld};
 
 /// A body of the world.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodyRef {
-    /// Link `i` of the robot (0-based).
+    /// Link `i` of a robot (0-based; which robot is given beside it).
     Link(usize),
     /// The box.
     Box,
@@ -87,73 +91,111 @@ pub struct BodyState {
     pub angular_velocity: Vector3<f64>,
 }
 
-/// The simulated world.
-pub struct SimWorld {
-    model: RobotModel,
+/// What the world holds besides the robots: the ground, the box, the payload and the events,
+/// the loads on the box, and what the contact readout finds between the robots.
+struct Scene {
     box_params: Option<BoxParams>,
-    params: SimParams,
-    world: PhysicsWorld,
-    links: Vec<RigidBodyHandle>,
-    joints: Vec<ImpulseJointHandle>,
-    spheres: Option<[ColliderHandle; 2]>,
-    robot_parts: Vec<ColliderHandle>,
     ground: ColliderHandle,
     box_handles: Option<(RigidBodyHandle, ColliderHandle)>,
-    rotors: RotorState,
-    joint_torque: Vec<f64>,
-    /// Ground-truth (angle, rate) of each joint at the current state, refreshed with the sensors
-    /// after every step (the servos, the encoders and the recording all read it).
-    joint_truth: Vec<(f64, f64)>,
-    thrust_cmd: Vec<f64>,
-    downwash: (Vector3<f64>, Vector3<f64>),
-    contacts: Contacts,
-    /// Scratch of `read_contacts`, kept to avoid an allocation per step.
-    contact_table: Vec<[Option<PairWrench>; 3]>,
-    disturbances: Vec<Disturbance>,
-    schedule: Vec<Scheduled>,
+    /// Which robot and slot (parts, then the two spheres) each robot collider is, by collider
+    /// index.
+    owner: Vec<Option<(usize, usize)>>,
+    /// The payload bar once it exists.
     payload: Option<Payload>,
-    mocap: Mocap,
-    imu: Imu,
-    ft: [ForceTorque; 2],
-    sensors: Sensors,
+    /// Events not yet applied (robot they concern, event), in time order.
+    schedule: Vec<(usize, Scheduled)>,
+    /// The box is held in place (kinematic) until this time, s; `None`: free.
+    box_hold: Option<f64>,
+    /// Every robot's jets of the last downwash evaluation (robot order).
+    jets: Vec<Jet>,
+    /// Downwash force and torque about the box centre of the last step, world, N and N·m.
+    downwash: (Vector3<f64>, Vector3<f64>),
+    /// Ground force on the box and its force-weighted contact centroid (NaN without
+    /// contact), last step.
+    box_ground: (Vector3<f64>, Vector3<f64>),
+    /// Scripted disturbances: (robot whose link it loads, disturbance).
+    disturbances: Vec<(usize, Disturbance)>,
+    /// A load set on the box every step (a probe's holding force).
+    box_load: Option<Load>,
+    /// Steps with a robot–robot contact, and the largest such contact force, N.
+    robot_contact: (u64, f64),
+}
+
+/// The world: the scene and its robots (see the module docs).
+pub struct World {
+    params: SimParams,
+    physics: PhysicsWorld,
+    scene: Scene,
+    robots: Vec<RobotRig>,
     step: u64,
 }
 
-impl SimWorld {
-    /// Advances the world by one time step with command `cmd`.
+impl World {
+    /// Advances the world by one step, robot `i` driven by `cmds[i]`.
     ///
     /// The stages run in this order: events due at the step's start, then the forces of the
-    /// step are cleared and applied anew (rotors, servos, downwash, disturbances), rapier
-    /// steps, and the contact forces and the sensors are read from the new state.
-    pub fn step(&mut self, cmd: &Command) -> Result<()> {
-        check_command(cmd, self.links.len())?;
+    /// step are cleared and applied anew (each robot's rotors and servos, the downwash, the
+    /// scripted disturbances and loads), rapier steps, and the contact forces and each robot's
+    /// sensors are read from the new state. Errors before anything moves unless there is one
+    /// valid command per robot.
+    pub fn step(&mut self, cmds: &[Command]) -> Result<()> {
+        self.check_commands(cmds)?;
         let t = self.time();
         self.apply_scheduled_events(t);
         self.reset_forces();
-        self.drive_rotors(cmd);
-        self.drive_servos(cmd);
+        for (r, cmd) in cmds.iter().enumerate() {
+            self.drive_rotors(r, cmd);
+            self.drive_servos(r, cmd);
+        }
         self.apply_downwash();
-        self.apply_disturbances(t);
-        self.world.step();
+        self.apply_loads(t);
+        self.physics.step();
         self.step += 1;
         self.read_contacts();
-        self.read_sensors();
+        for r in 0..self.robots.len() {
+            self.read_sensors(r);
+        }
         Ok(())
     }
 
-    /// The robot model used to build the world.
-    pub fn model(&self) -> &RobotModel {
-        &self.model
+    fn check_commands(&self, cmds: &[Command]) -> Result<()> {
+        let several = self.robots.len() > 1;
+        if cmds.len() != self.robots.len() {
+            return Err(HydrusError::invalid(
+                "commands",
+                format!("{} commands", cmds.len()),
+                format!("expected one per robot ({})", self.robots.len()),
+            ));
+        }
+        for (i, (cmd, r)) in cmds.iter().zip(&self.robots).enumerate() {
+            check_command(cmd, r.links.len())
+                .map_err(|e| if several { e.under(&format!("commands[{i}]")) } else { e })?;
+        }
+        Ok(())
     }
 
-    /// The simulation parameters.
+    /// Robot `r` of this world, read-only (what a controller's sensors and a recording read).
+    ///
+    /// # Panics
+    /// If `r` is not a robot of this world.
+    pub fn robot(&self, r: usize) -> RobotView<'_> {
+        assert!(r < self.robots.len(), "robot {r} of {}", self.robots.len());
+        RobotView { world: self, index: r }
+    }
+
+    /// Number of robots.
+    pub fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// The simulation parameters (robot 0's sensor seed).
     pub fn params(&self) -> &SimParams {
         &self.params
     }
 
     /// The box parameters, if there is a box.
     pub fn box_params(&self) -> Option<&BoxParams> {
-        self.box_params.as_ref()
+        self.scene.box_params.as_ref()
     }
 
     /// Simulated time, s.
@@ -166,73 +208,10 @@ impl SimWorld {
         self.step
     }
 
-    /// The rapier body of `b`, if it exists (a box or a payload may not).
-    fn body_handle(&self, b: BodyRef) -> Option<RigidBodyHandle> {
-        match b {
-            BodyRef::Link(i) => Some(self.links[i]),
-            BodyRef::Box => self.box_handles.map(|(h, _)| h),
-            BodyRef::Payload => self.payload.as_ref().map(|p| p.body),
-        }
-    }
-
-    /// Pose (origin, orientation) of link `i`'s frame, world.
-    pub fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let rb = &self.world.bodies[self.links[i]];
-        (to_n(rb.translation()), rot_to_n(*rb.rotation()))
-    }
-
-    /// Velocity of link `i`'s frame origin and its angular velocity, world.
-    pub fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
-        let rb = &self.world.bodies[self.links[i]];
-        (to_n(rb.velocity_at_point(rb.translation())), to_n(rb.angvel()))
-    }
-
-    /// Total mass (kg), centre of mass and its velocity (world) of the robot bodies.
-    pub fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>) {
-        let mut m = 0.0;
-        let mut c = Vector3::zeros();
-        let mut v = Vector3::zeros();
-        for &h in &self.links {
-            let rb = &self.world.bodies[h];
-            m += rb.mass();
-            c += to_n(rb.center_of_mass()) * rb.mass();
-            v += to_n(rb.linvel()) * rb.mass();
-        }
-        (m, c / m, v / m)
-    }
-
-    /// Robot inertia about its centre of mass, world axes, kg·m² (from rapier's bodies).
-    pub fn robot_inertia(&self) -> nalgebra::Matrix3<f64> {
-        let (_, com, _) = self.robot_com();
-        let mut total = nalgebra::Matrix3::zeros();
-        for &h in &self.links {
-            let rb = &self.world.bodies[h];
-            let mp = rb.mass_properties().local_mprops;
-            let local = mp.reconstruct_inertia_matrix();
-            let r = rot_to_n(*rb.rotation()).to_rotation_matrix().into_inner();
-            let li = nalgebra::Matrix3::from_fn(|i, j| local.col(j)[i]);
-            let d = to_n(rb.center_of_mass()) - com;
-            total += r * li * r.transpose()
-                + (nalgebra::Matrix3::identity() * d.norm_squared() - d * d.transpose())
-                    * rb.mass();
-        }
-        total
-    }
-
-    /// Joint angles (rad) and rates (rad/s), ground truth.
-    pub fn joint_state(&self) -> (Vec<f64>, Vec<f64>) {
-        self.joint_states().unzip()
-    }
-
-    /// (angle, rate) of each joint, ground truth, without allocating.
-    pub fn joint_states(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.joint_truth.iter().copied()
-    }
-
     /// Box centre, orientation, linear and angular velocity (world).
     pub fn box_state(&self) -> Option<BodyState> {
-        self.box_handles.map(|(h, _)| {
-            let rb = &self.world.bodies[h];
+        self.scene.box_handles.map(|(h, _)| {
+            let rb = &self.physics.bodies[h];
             BodyState {
                 position: to_n(rb.translation()),
                 orientation: rot_to_n(*rb.rotation()),
@@ -249,49 +228,57 @@ impl SimWorld {
             axis.z.atan2(axis.x.hypot(axis.y))
         })
     }
-}
 
-impl crate::trajectory::RecordSource for SimWorld {
-    fn model(&self) -> &RobotModel {
-        SimWorld::model(self)
+    /// Ground force on the box (world, N) and the force-weighted centroid of the box–ground
+    /// contact points (m; NaN without contact), last step.
+    pub fn box_ground_contact(&self) -> (Vector3<f64>, Vector3<f64>) {
+        self.scene.box_ground
     }
-    fn time(&self) -> f64 {
-        SimWorld::time(self)
+
+    /// Downwash force (N) and torque about the box centre (N·m) of every robot's jets, last
+    /// step, world.
+    pub fn downwash(&self) -> (Vector3<f64>, Vector3<f64>) {
+        self.scene.downwash
     }
-    fn link_pose(&self, i: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        SimWorld::link_pose(self, i)
+
+    /// Robot–robot contacts so far: the number of steps with one, and the largest contact force
+    /// between two robots, N ((0, 0) when they never touched).
+    pub fn robot_contact(&self) -> (u64, f64) {
+        self.scene.robot_contact
     }
-    fn link_twist(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
-        SimWorld::link_twist(self, i)
+
+    /// The rapier body of `b` of robot `robot`, if it exists (a box or a payload may not; the
+    /// robot index only matters for a link).
+    fn body_handle(&self, robot: usize, b: BodyRef) -> Option<RigidBodyHandle> {
+        match b {
+            BodyRef::Link(i) => self.robots.get(robot)?.links.get(i).copied(),
+            BodyRef::Box => self.scene.box_handles.map(|(h, _)| h),
+            BodyRef::Payload => self.scene.payload.as_ref().map(|p| p.body),
+        }
     }
-    fn robot_com(&self) -> (f64, Vector3<f64>, Vector3<f64>) {
-        SimWorld::robot_com(self)
-    }
-    fn joint_truth(&self) -> &[(f64, f64)] {
-        &self.joint_truth
-    }
-    fn last_command(&self) -> (&[f64], &[f64]) {
-        SimWorld::last_command(self)
-    }
-    fn rotor_thrust(&self) -> (&[f64], &[f64]) {
-        SimWorld::rotor_thrust(self)
-    }
-    fn contacts(&self) -> &Contacts {
-        SimWorld::contacts(self)
-    }
-    fn sensors(&self) -> &Sensors {
-        SimWorld::sensors(self)
-    }
-    fn box_state(&self) -> Option<BodyState> {
-        SimWorld::box_state(self)
-    }
-    fn box_angle(&self) -> Option<f64> {
-        SimWorld::box_angle(self)
-    }
-    fn downwash(&self) -> (Vector3<f64>, Vector3<f64>) {
-        SimWorld::downwash(self)
-    }
-    fn payload_attached(&self) -> bool {
-        SimWorld::payload_attached(self)
+
+    /// Errors naming the robot, the body or the value unless body `b` of robot `robot` can
+    /// carry a load: an existing link, the box when there is one, or the payload (which acts
+    /// only while the bar exists).
+    fn check_body(&self, robot: usize, b: BodyRef, field: &str) -> Result<()> {
+        match b {
+            BodyRef::Link(i) => {
+                let Some(r) = self.robots.get(robot) else {
+                    return Err(HydrusError::invalid("robot", robot, "no such robot"));
+                };
+                if i >= r.links.len() {
+                    return Err(HydrusError::invalid(format!("{field}.body"), i, "no such link"));
+                }
+            }
+            BodyRef::Box if self.scene.box_handles.is_none() => {
+                return Err(HydrusError::invalid(
+                    format!("{field}.body"),
+                    "box",
+                    "the world has no box",
+                ));
+            }
+            BodyRef::Box | BodyRef::Payload => {}
+        }
+        Ok(())
     }
 }

@@ -49,7 +49,7 @@ fn hover_over_box(gain: f64, aero_rate: f64) -> (f64, f64, f64) {
     let mut w = SimWorld::new(&robot, Some(&b), &p, &init).unwrap();
     let model = RobotModel::new(robot.clone()).unwrap();
     let hover = model.at(&Q0, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
-    w.set_rotor_state(&hover).unwrap();
+    w.set_rotor_state(0, &hover).unwrap();
     let mut cmd = idle(4, &Q0);
     cmd.thrust.copy_from_slice(&hover);
     // Let the box settle on the ground under the load, then average.

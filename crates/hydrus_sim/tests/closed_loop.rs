@@ -22,7 +22,7 @@ fn hover_world(seed: u64, z: f64) -> (SimWorld, FlightController) {
     };
     let mut w = SimWorld::new(&robot, None, &p, &init).unwrap();
     let c = model.at(&Q0, Vector3::zeros(), Vector3::zeros()).unwrap();
-    w.set_rotor_state(&c.hover_thrust).unwrap();
+    w.set_rotor_state(0, &c.hover_thrust).unwrap();
     let cog = c.cog + Vector3::new(0.0, 0.0, z);
     let reference = Reference::hold([cog.x, cog.y, cog.z], 0.0, Q0.to_vec());
     let ctl = FlightController::new(model, FlightParams::default(), reference, &Q0).unwrap();

@@ -13,8 +13,8 @@ use hydrus_core::planning::{
 };
 use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
 use hydrus_sim::{
-    BodyRef, CoopGrasp, CoopMission, CoopRole, CoopRun, Disturbance, MultiWorld, PivotMission,
-    RobotSpec, SimParams, Trajectory, grasp_world,
+    BodyRef, CoopGrasp, CoopMission, CoopRole, CoopRun, Disturbance, PivotMission, RobotSpec,
+    SimParams, Trajectory, World, grasp_world,
 };
 
 fn column<'a>(t: &'a Trajectory, name: &str) -> &'a [f64] {
@@ -56,7 +56,7 @@ fn one_robot_cooperative_mission_flies_the_single_mission() {
     .unwrap();
     let (position, orientation) = grasp_placement(&model, &q, &b, 0.0).unwrap();
     let spec = RobotSpec { params: robot.clone(), q: q.clone(), position, orientation };
-    let mut mw = MultiWorld::new(std::slice::from_ref(&spec), Some(&b), None, &p).unwrap();
+    let mut mw = World::new(std::slice::from_ref(&spec), Some(&b), None, &p).unwrap();
     let coop = CoopMission {
         plan: multi,
         roles: vec![CoopRole::Grasp(0)],
@@ -141,7 +141,7 @@ fn ground_layout(b: &BoxParams, q: &[f64]) -> Vec<CoopGrasp> {
 
 /// Two quads in [`ground_layout`] and the box of `mass` kg: the world and the cooperative
 /// mission.
-fn two_quads(mass: f64, seed: u64) -> (MultiWorld, CoopMission, BoxParams) {
+fn two_quads(mass: f64, seed: u64) -> (World, CoopMission, BoxParams) {
     let robot = RobotParams::default();
     let b = BoxParams { mass, ..BoxParams::paper() };
     let q = paper_grasp(&robot);

@@ -46,7 +46,7 @@ fn ft_sensors_read_the_static_squeeze() {
             ft[k] += rot * w.sensors().ft[k].force / n as f64;
             truth[k] += w.contacts().ee_force[k] / n as f64;
         }
-        for (a, t) in applied.iter_mut().zip(w.last_command().1) {
+        for (a, t) in applied.iter_mut().zip(w.rig().last_command().1) {
             *a += t / n as f64;
         }
     }

@@ -37,14 +37,18 @@ fn push(mut w: SimWorld, fraction: f64) -> (f64, f64) {
     let n = w.model().n_links();
     let cmd = idle(n, &Q0);
     for i in 0..n {
-        w.add_disturbance(Disturbance {
-            body: BodyRef::Link(i),
-            force: Vector3::new(fraction * w.model().body_mass(i) * g, 0.0, 0.0),
-            torque: Vector3::zeros(),
-            point: None,
-            start: 0.5,
-            end: 1.0,
-        })
+        let mass = w.model().body_mass(i);
+        w.add_disturbance(
+            0,
+            Disturbance {
+                body: BodyRef::Link(i),
+                force: Vector3::new(fraction * mass * g, 0.0, 0.0),
+                torque: Vector3::zeros(),
+                point: None,
+                start: 0.5,
+                end: 1.0,
+            },
+        )
         .unwrap();
     }
     let dt = w.params().dt;

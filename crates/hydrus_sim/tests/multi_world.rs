@@ -1,18 +1,18 @@
-//! The world with several robots: with one robot it is the single world bit for bit; a second
-//! robot far away leaves the first one's physics alone and draws its own sensor noise; bad
-//! inputs name the robot; and two robots holding a box at rest on its edge (the statics of the
-//! cooperative pivot): the contact forces the world measures balance the box's weight and
-//! moment. Robots collide with each other (and the world counts it); a held box stays put and
-//! then falls freely.
+//! The world with several robots: a second robot far away leaves the first one's physics alone
+//! and draws its own sensor noise; bad inputs name the robot (and a one-robot world names none);
+//! and two robots holding a box at rest on its edge (the statics of the cooperative pivot): the
+//! contact forces the world measures balance the box's weight and moment. Robots collide with
+//! each other (and the world counts it); a held box stays put and then falls freely.
 
 mod common;
 
 use common::*;
+use hydrus_core::control::Controller;
 use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::{BoxParams, HydrusError, Progress, RobotModel, RobotParams};
 use hydrus_sim::{
-    InitialState, MultiWorld, OpenLoop, RobotSpec, SimParams, SimWorld, Trajectory, robot_seed,
-    run, run_multi,
+    BodyRef, InitialState, Load, OpenLoop, RobotSpec, Runner, SimParams, SimWorld, Trajectory,
+    World, robot_seed, run,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -38,26 +38,11 @@ fn bits(t: &Trajectory, name: &str) -> Vec<u64> {
     t.column(name).unwrap().data.iter().map(|v| v.to_bits()).collect()
 }
 
-#[test]
-fn one_robot_is_the_single_world_bit_for_bit() {
-    let p = SimParams { seed: 7, ..SimParams::default() };
-    let (robot, b, init) = grasp_init();
-    let steps = 1500;
-    let (thrust, target) = commands(&robot, &init.q, steps);
-    let mut single = SimWorld::new(&robot, Some(&b), &p, &init).unwrap();
-    let mut ctl = OpenLoop::new(&thrust, &target, 4).unwrap();
-    let a = run(&mut single, &mut ctl, steps, 1).unwrap();
-    let mut multi = MultiWorld::new(&[spec(&robot, &init)], Some(&b), None, &p).unwrap();
-    let mut ctl = OpenLoop::new(&thrust, &target, 4).unwrap();
-    let m = run_multi(&mut multi, &mut [&mut ctl], steps, 1, &Progress::new()).unwrap();
-    assert_eq!(m.len(), 1);
-    let m = &m[0];
-    assert_eq!(a.len(), steps);
-    assert_eq!(m.len(), steps);
-    assert_eq!(a.columns().len(), m.columns().len());
-    for col in a.columns() {
-        assert_eq!(bits(&a, &col.name), bits(m, &col.name), "column {} differs", col.name);
-    }
+/// Runs `controllers` (one per robot) in `world` for `steps` ticks, recording every tick.
+fn run_all<C: Controller>(world: &mut World, controllers: Vec<C>, steps: usize) -> Vec<Trajectory> {
+    let mut runner = Runner::new(world, controllers, Some(1), steps).unwrap();
+    runner.advance(world, steps, &Progress::new(), &mut ()).unwrap();
+    runner.into_parts().1
 }
 
 #[test]
@@ -75,10 +60,10 @@ fn a_second_robot_far_away_changes_nothing_and_has_its_own_noise() {
         ..init.clone()
     };
     let mut multi =
-        MultiWorld::new(&[spec(&robot, &init), spec(&robot, &far)], Some(&b), None, &p).unwrap();
-    let mut c0 = OpenLoop::new(&thrust, &target, 4).unwrap();
-    let mut c1 = OpenLoop::new(&thrust, &target, 4).unwrap();
-    let m = run_multi(&mut multi, &mut [&mut c0, &mut c1], steps, 1, &Progress::new()).unwrap();
+        World::new(&[spec(&robot, &init), spec(&robot, &far)], Some(&b), None, &p).unwrap();
+    let c0 = OpenLoop::new(&thrust, &target, 4).unwrap();
+    let c1 = OpenLoop::new(&thrust, &target, 4).unwrap();
+    let m = run_all(&mut multi, vec![c0, c1], steps);
     let col = |t: &Trajectory, name: &str| t.column(name).unwrap().data.clone();
     let mut worst = 0.0f64;
     for name in ["link_position", "box_position", "ee_force", "joint_angle", "ft_head"] {
@@ -111,11 +96,11 @@ fn a_second_robot_far_away_changes_nothing_and_has_its_own_noise() {
 fn bad_inputs_name_the_robot() {
     let p = quiet();
     let (robot, b, init) = grasp_init();
-    let err = MultiWorld::new(&[], Some(&b), None, &p).err().unwrap();
+    let err = World::new(&[], Some(&b), None, &p).err().unwrap();
     assert!(err.to_string().contains("robots"), "{err}");
     let mut short = spec(&robot, &init);
     short.q.pop();
-    let err = MultiWorld::new(&[spec(&robot, &init), short], Some(&b), None, &p).err().unwrap();
+    let err = World::new(&[spec(&robot, &init), short], Some(&b), None, &p).err().unwrap();
     match &err {
         HydrusError::InvalidParams { field, .. } => assert_eq!(field, "robots[1].q"),
         other => panic!("{other}"),
@@ -125,18 +110,25 @@ fn bad_inputs_name_the_robot() {
         robot_position: init.robot_position + Vector3::new(0.0, 0.1, 0.0),
         ..init.clone()
     };
-    let err = MultiWorld::new(&[spec(&robot, &init), spec(&robot, &inside)], Some(&b), None, &p)
+    let err = World::new(&[spec(&robot, &init), spec(&robot, &inside)], Some(&b), None, &p)
         .err()
         .unwrap();
     assert!(err.to_string().contains("robot 1"), "{err}");
-    let mut w = MultiWorld::new(&[spec(&robot, &init)], Some(&b), None, &p).unwrap();
+    let mut w = World::new(&[spec(&robot, &init)], Some(&b), None, &p).unwrap();
     let cmd = idle(4, &init.q);
     let err = w.step(&[cmd.clone(), cmd]).err().unwrap();
     assert!(err.to_string().contains("commands"), "{err}");
-    assert!(w.set_link_load(1, 0, None).is_err());
-    assert!(w.set_link_load(0, 4, None).is_err());
-    let nan = Some((Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros()));
-    assert!(w.set_link_load(0, 0, nan).is_err());
+    assert!(w.set_load(1, BodyRef::Link(0), None).is_err());
+    assert!(w.set_load(0, BodyRef::Link(4), None).is_err());
+    let nan = Some(Load::at_com(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros()));
+    assert!(w.set_load(0, BodyRef::Link(0), nan).is_err());
+    // A one-robot world names no robot: the field as the one-robot world's.
+    let mut short = spec(&robot, &init);
+    short.q.pop();
+    match World::new(&[short], Some(&b), None, &p).err().unwrap() {
+        HydrusError::InvalidParams { field, .. } => assert_eq!(field, "q"),
+        other => panic!("{other}"),
+    }
 }
 
 /// Where a robot of shape `q` grasps the box at box coordinates `(a, bb)` at angle `theta`:
@@ -181,7 +173,7 @@ fn hold_with_two(theta: f64, mass: f64, squeeze: f64) -> Statics {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta);
     let centre = rot * Vector3::new(b.length / 2.0, 0.0, b.height / 2.0);
     let p = quiet();
-    let mut w = MultiWorld::new(&specs, Some(&b), Some((centre, rot)), &p).unwrap();
+    let mut w = World::new(&specs, Some(&b), Some((centre, rot)), &p).unwrap();
     let g = robot.gravity;
     let start: Vec<Vec<(Vector3<f64>, UnitQuaternion<f64>)>> =
         (0..2).map(|r| (0..4).map(|i| w.robot(r).link_pose(i)).collect()).collect();
@@ -196,14 +188,16 @@ fn hold_with_two(theta: f64, mass: f64, squeeze: f64) -> Statics {
     let mut sum_ground = Vector3::zeros();
     for k in 0..steps {
         for r in 0..2 {
-            let s = [w.sphere_position(r, 0).unwrap(), w.sphere_position(r, 1).unwrap()];
+            let s =
+                [w.robot(r).sphere_position(0).unwrap(), w.robot(r).sphere_position(1).unwrap()];
             let inward = (s[1] - s[0]).normalize();
             for i in 0..4 {
                 let v = w.robot(r);
                 let (x, rq) = v.link_pose(i);
                 let (vel, omega) = v.link_twist(i);
                 let (x0, r0) = start[r][i];
-                let mut f = Vector3::new(0.0, 0.0, w.link_mass(r, i).unwrap() * g) + (x0 - x) * kp
+                let mut f = Vector3::new(0.0, 0.0, w.robot(r).link_mass(i).unwrap() * g)
+                    + (x0 - x) * kp
                     - vel * kd;
                 if i == 0 {
                     f += inward * squeeze;
@@ -212,7 +206,7 @@ fn hold_with_two(theta: f64, mass: f64, squeeze: f64) -> Statics {
                     f -= inward * squeeze;
                 }
                 let tq = (r0 * rq.inverse()).scaled_axis() * kr - omega * kw;
-                w.set_link_load(r, i, Some((f, tq))).unwrap();
+                w.set_load(r, BodyRef::Link(i), Some(Load::at_com(f, tq))).unwrap();
             }
         }
         w.step(&cmds).unwrap();
@@ -226,7 +220,7 @@ fn hold_with_two(theta: f64, mass: f64, squeeze: f64) -> Statics {
                 let contacts = *w.robot(r).contacts();
                 assert!(contacts.robot_box_force.norm() < 1e-9, "only the spheres touch");
                 for kk in 0..2 {
-                    let s = w.sphere_position(r, kk).unwrap();
+                    let s = w.robot(r).sphere_position(kk).unwrap();
                     let on_box = -contacts.ee_force[kk];
                     f += on_box;
                     *total += on_box / avg as f64;
@@ -306,7 +300,7 @@ fn robots_collide_with_each_other_and_the_world_counts_it() {
     let drop = |offset: Vector3<f64>| {
         let above = InitialState { robot_position: stand.robot_position + offset, ..stand.clone() };
         let mut w =
-            MultiWorld::new(&[spec(&robot, &stand), spec(&robot, &above)], None, None, &p).unwrap();
+            World::new(&[spec(&robot, &stand), spec(&robot, &above)], None, None, &p).unwrap();
         let cmd = idle(4, &stand.q);
         for _ in 0..1500 {
             w.step(&[cmd.clone(), cmd.clone()]).unwrap();
@@ -347,7 +341,7 @@ fn a_held_box_stays_put_then_falls_freely() {
     };
     let z0 = 1.0;
     let pose = (Vector3::new(0.5, 0.0, z0), UnitQuaternion::identity());
-    let mut w = MultiWorld::new(&[spec(&robot, &far)], Some(&b), Some(pose), &p).unwrap();
+    let mut w = World::new(&[spec(&robot, &far)], Some(&b), Some(pose), &p).unwrap();
     assert!(w.hold_box_until(f64::NAN).is_err());
     let release = 0.2;
     w.hold_box_until(release).unwrap();
@@ -369,10 +363,10 @@ fn a_held_box_stays_put_then_falls_freely() {
     eprintln!("after {free} free steps: z {z:.9} m, expected {expected:.9} m");
     assert!((z - expected).abs() < 1e-9, "{z} vs {expected}");
     // No box, no hold; rotor states are checked.
-    let mut bare = MultiWorld::new(&[spec(&robot, &far)], None, None, &p).unwrap();
+    let mut bare = World::new(&[spec(&robot, &far)], None, None, &p).unwrap();
     assert!(bare.hold_box_until(1.0).is_err());
     assert!(bare.set_rotor_state(1, &[1.0; 4]).is_err());
     let e = bare.set_rotor_state(0, &[1.0, 1.0, -1.0, 1.0]).err().unwrap();
-    assert!(e.to_string().contains("robots[0].rotor_state"), "{e}");
+    assert!(e.to_string().contains("rotor_state"), "{e}");
     bare.set_rotor_state(0, &[5.0; 4]).unwrap();
 }

@@ -72,7 +72,7 @@ fn simulated_mass_properties_equal_the_model() {
         let rc = rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), c.cog_yaw);
         let r = rc.to_rotation_matrix().into_inner();
         let expected = r * c.inertia * r.transpose();
-        let sim = w.robot_inertia();
+        let sim = w.rig().robot_inertia();
         assert!((sim - expected).norm() < 1e-9 * expected.norm(), "{sim} vs {expected}");
     }
 }
@@ -87,7 +87,7 @@ fn open_loop_hover_thrust_holds_the_robot() {
     let c = model.at(&Q0, Vector3::zeros(), Vector3::zeros()).unwrap();
     let p = SimParams { ground_effect: false, ..quiet() };
     let mut w = in_air(&robot, &Q0, 5.0, &p);
-    w.set_rotor_state(&c.hover_thrust).unwrap();
+    w.set_rotor_state(0, &c.hover_thrust).unwrap();
     let mut cmd = idle(4, &Q0);
     cmd.thrust.copy_from_slice(&c.hover_thrust);
     for _ in 0..20 {
@@ -122,14 +122,17 @@ fn box_sticks_below_and_slides_above_the_friction_limit() {
     // Below: 80 % of μ m g for 2 s, drift < 1 mm.
     let mut w = box_world(b.mu, None);
     let x0 = w.box_state().unwrap().position;
-    w.add_disturbance(Disturbance {
-        body: BodyRef::Box,
-        force: Vector3::new(0.8 * limit, 0.0, 0.0),
-        torque: Vector3::zeros(),
-        point: None,
-        start: 0.0,
-        end: 10.0,
-    })
+    w.add_disturbance(
+        0,
+        Disturbance {
+            body: BodyRef::Box,
+            force: Vector3::new(0.8 * limit, 0.0, 0.0),
+            torque: Vector3::zeros(),
+            point: None,
+            start: 0.0,
+            end: 10.0,
+        },
+    )
     .unwrap();
     for _ in 0..2000 {
         w.step(&cmd).unwrap();
@@ -138,14 +141,17 @@ fn box_sticks_below_and_slides_above_the_friction_limit() {
     // Above: 1.5 μ m g; acceleration (F − μ m g)/m within 5 %.
     let mut w = box_world(b.mu, None);
     let f = 1.5 * limit;
-    w.add_disturbance(Disturbance {
-        body: BodyRef::Box,
-        force: Vector3::new(f, 0.0, 0.0),
-        torque: Vector3::zeros(),
-        point: Some(Vector3::new(0.0, 0.0, -b.height / 2.0 + 0.01)), // low: no tipping moment
-        start: 0.0,
-        end: 10.0,
-    })
+    w.add_disturbance(
+        0,
+        Disturbance {
+            body: BodyRef::Box,
+            force: Vector3::new(f, 0.0, 0.0),
+            torque: Vector3::zeros(),
+            point: Some(Vector3::new(0.0, 0.0, -b.height / 2.0 + 0.01)), // low: no tipping moment
+            start: 0.0,
+            end: 10.0,
+        },
+    )
     .unwrap();
     for _ in 0..100 {
         w.step(&cmd).unwrap();
@@ -163,7 +169,7 @@ fn rotor_lag_reaches_63_percent_at_one_time_constant_and_saturates() {
     let robot = RobotParams::default();
     let p = quiet();
     let mut w = in_air(&robot, &Q0, 5.0, &SimParams { ground_effect: false, ..p.clone() });
-    w.set_rotor_state(&[5.0; 4]).unwrap();
+    w.set_rotor_state(0, &[5.0; 4]).unwrap();
     let mut cmd = idle(4, &Q0);
     cmd.thrust = vec![15.0, 15.0, 30.0, 0.0];
     let steps = (p.rotor_time_constant / p.dt).round() as usize;
@@ -185,7 +191,7 @@ fn rotor_lag_reaches_63_percent_at_one_time_constant_and_saturates() {
 fn ground_effect_raises_thrust_near_the_ground() {
     let robot = RobotParams::default();
     let mut w = in_air(&robot, &Q0, 0.3, &quiet());
-    w.set_rotor_state(&[9.0; 4]).unwrap();
+    w.set_rotor_state(0, &[9.0; 4]).unwrap();
     let mut cmd = idle(4, &Q0);
     cmd.thrust = vec![9.0; 4];
     w.step(&cmd).unwrap();
@@ -198,7 +204,7 @@ fn ground_effect_raises_thrust_near_the_ground() {
     assert_relative_eq!(thrust[0], 9.0 * expected, max_relative = 1e-6);
     assert!(factor[0] > 1.02);
     let mut off = in_air(&robot, &Q0, 0.3, &SimParams { ground_effect: false, ..quiet() });
-    off.set_rotor_state(&[9.0; 4]).unwrap();
+    off.set_rotor_state(0, &[9.0; 4]).unwrap();
     off.step(&cmd).unwrap();
     assert_eq!(off.rotor_thrust().1[0], 1.0);
 }
@@ -250,6 +256,6 @@ fn joint_servo_holds_its_target_and_respects_the_effort_limit() {
     cmd.joint_mode = JointMode::Torque;
     cmd.joint_torque = vec![50.0, -50.0, 0.0];
     w.step(&cmd).unwrap();
-    assert_eq!(w.last_command().1, &[10.0, -10.0, 0.0]);
+    assert_eq!(w.rig().last_command().1, &[10.0, -10.0, 0.0]);
     let _ = Command::new(4, &Q0);
 }

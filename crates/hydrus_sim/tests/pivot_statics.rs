@@ -32,14 +32,17 @@ fn hold(theta: f64, f: [f64; 2], mu: f64, seconds: f64) -> Outcome {
         box_pose: Some((centre, rot)),
     };
     let mut w = SimWorld::new(&robot, Some(&b), &quiet(), &init).unwrap();
-    w.add_disturbance(Disturbance {
-        body: BodyRef::Box,
-        force: Vector3::new(f[0], 0.0, f[1]),
-        torque: Vector3::zeros(),
-        point: Some(Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0)),
-        start: 0.0,
-        end: 1e9,
-    })
+    w.add_disturbance(
+        0,
+        Disturbance {
+            body: BodyRef::Box,
+            force: Vector3::new(f[0], 0.0, f[1]),
+            torque: Vector3::zeros(),
+            point: Some(Vector3::new(b.length / 2.0 - b.grasp_from_end, 0.0, 0.0)),
+            start: 0.0,
+            end: 1e9,
+        },
+    )
     .unwrap();
     let edge = Vector3::new(-b.length / 2.0, 0.0, -b.height / 2.0);
     let edge0 = centre + rot * edge;

@@ -8,7 +8,7 @@ use common::*;
 use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;
-use hydrus_sim::{BodyRef, Disturbance, InitialState, SimWorld};
+use hydrus_sim::{BodyRef, InitialState, Load, SimWorld};
 use nalgebra::{UnitQuaternion, Vector3};
 
 const Q0: [f64; 3] = [std::f64::consts::FRAC_PI_2; 3];
@@ -83,15 +83,14 @@ fn bad_holds_are_refused_before_anything_runs() {
     assert_eq!(w.steps(), 0);
     let mut no_box = in_air(&RobotParams::default(), &Q0, 2.0, &quiet());
     assert!(hold_box(&mut no_box, &ok, 10, 1, &p).unwrap_err().to_string().contains("box"));
-    let d = Disturbance {
-        body: BodyRef::Box,
-        force: Vector3::zeros(),
-        torque: Vector3::zeros(),
-        point: None,
-        start: 0.0,
-        end: 1.0,
-    };
-    assert!(w.replace_disturbance(0, d).is_err());
+    // The load the probe sets: only on bodies that can carry one, only finite.
+    let nan = Load::at_com(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros());
+    assert!(w.set_load(0, BodyRef::Box, Some(nan)).is_err());
+    assert!(w.set_load(0, BodyRef::Payload, None).is_err());
+    assert!(w.set_load(0, BodyRef::Link(9), None).is_err());
+    assert!(w.set_load(1, BodyRef::Link(0), None).is_err());
+    assert!(no_box.set_load(0, BodyRef::Box, None).is_err());
+    w.set_load(0, BodyRef::Box, Some(Load::at_com(Vector3::z(), Vector3::zeros()))).unwrap();
 }
 
 #[test]
@@ -99,18 +98,18 @@ fn read_backs_return_what_the_world_was_built_from() {
     let w = box_on_edge(0.0);
     let model = RobotModel::new(RobotParams::default()).unwrap();
     for i in 0..4 {
-        let m = w.mass_readback(BodyRef::Link(i)).unwrap();
+        let m = w.mass_readback(0, BodyRef::Link(i)).unwrap();
         assert!((m.mass - model.body_mass(i)).abs() < 1e-12);
         assert!((m.com - model.body_com(i)).norm() < 1e-12);
         assert!((m.inertia - model.body_inertia(i)).norm() < 1e-12);
     }
     let b = BoxParams::paper();
-    let m = w.mass_readback(BodyRef::Box).unwrap();
+    let m = w.mass_readback(0, BodyRef::Box).unwrap();
     assert!(
         (m.inertia[(0, 0)] - b.mass * (b.width.powi(2) + b.height.powi(2)) / 12.0).abs() < 1e-12
     );
-    assert!(w.mass_readback(BodyRef::Payload).is_none());
-    let c = w.collider_readback();
+    assert!(w.mass_readback(0, BodyRef::Payload).is_none());
+    let c = w.collider_readback(0);
     // Ground, box, per link a capsule, a guard and a foot (two on the tail), two spheres.
     assert_eq!(c.len(), 2 + 4 * 3 + 1 + 2);
     assert!(c[0].body.is_none() && c[1].body == Some(BodyRef::Box));

@@ -29,7 +29,7 @@ fn columns_match_the_world_accessors() {
         assert_eq!(last("thrust"), w.rotor_thrust().0.to_vec());
         assert_eq!(last("ground_effect"), w.rotor_thrust().1.to_vec());
         assert_eq!(last("joint_angle"), w.joint_state().0);
-        assert_eq!(last("joint_torque"), w.last_command().1.to_vec());
+        assert_eq!(last("joint_torque"), w.rig().last_command().1.to_vec());
         let (pos, rot) = w.link_pose(2);
         assert_eq!(last("link_position")[6..9], [pos.x, pos.y, pos.z]);
         assert_eq!(last("link_quaternion")[8..12], [rot.i, rot.j, rot.k, rot.w]);

@@ -6,7 +6,7 @@ use rapier3d_f64::prelude::*;
 use hydrus_core::control::{Command, JointMode};
 use hydrus_core::error::{HydrusError, Result};
 
-use super::SimWorld;
+use super::World;
 use crate::aero::{Jet, ground_effect_factor};
 use crate::convert::to_n;
 use crate::params::SimParams;
@@ -65,75 +65,77 @@ impl RotorState {
     }
 }
 
-impl SimWorld {
-    /// Rotors stage: first-order lag, saturation, ground effect; thrust along the link z axis at
-    /// the rotor, drag moment c_i F_i about it. A non-positive command disarms the rotor: its
-    /// thrust decays to zero through the same lag instead of saturating at `thrust_min`.
-    pub(super) fn drive_rotors(&mut self, cmd: &Command) {
+impl World {
+    /// Rotors stage of robot `r`: first-order lag, saturation, ground effect; thrust along the
+    /// link z axis at the rotor, drag moment c_i F_i about it. A non-positive command disarms
+    /// the rotor: its thrust decays to zero through the same lag instead of saturating at
+    /// `thrust_min`.
+    pub(super) fn drive_rotors(&mut self, r: usize, cmd: &Command) {
         let p = &self.params;
-        let robot = self.model.params();
-        let alpha = self.rotors.alpha;
-        for i in 0..self.links.len() {
-            self.thrust_cmd[i] = cmd.thrust[i];
+        let rig = &mut self.robots[r];
+        let rp = rig.model.params();
+        let alpha = rig.rotors.alpha;
+        for i in 0..rig.links.len() {
+            rig.thrust_cmd[i] = cmd.thrust[i];
             let armed = cmd.thrust[i] > 0.0;
-            let m = &mut self.rotors.motor[i];
+            let m = &mut rig.rotors.motor[i];
             *m += alpha * (cmd.thrust[i].max(0.0) - *m);
-            let motor =
-                if armed { m.clamp(robot.thrust_min, robot.thrust_max) } else { m.max(0.0) };
-            let rb = &self.world.bodies[self.links[i]];
-            let rot = *rb.rotation();
-            let axis = rot * Vector::Z;
-            let at = *rb.position() * Vector::from(robot.links[i].rotor);
+            let motor = if armed { m.clamp(rp.thrust_min, rp.thrust_max) } else { m.max(0.0) };
+            let rb = &self.physics.bodies[rig.links[i]];
+            let axis = *rb.rotation() * Vector::Z;
+            let at = *rb.position() * Vector::from(rp.links[i].rotor);
             let factor = if p.ground_effect {
-                ground_effect_factor(at.z, robot.rotor_radius, p.ground_effect_min_height)
+                ground_effect_factor(at.z, rp.rotor_radius, p.ground_effect_min_height)
             } else {
                 1.0
             };
             let thrust = motor * factor;
-            self.rotors.thrust[i] = thrust;
-            self.rotors.ground_factor[i] = factor;
-            if let Some(jet) = self.rotors.jets.get_mut(i) {
+            rig.rotors.thrust[i] = thrust;
+            rig.rotors.ground_factor[i] = factor;
+            if let Some(jet) = rig.rotors.jets.get_mut(i) {
                 *jet = Jet { origin: to_n(at), direction: -to_n(axis), thrust };
             }
-            let drag = self.model.rotor_drag(i) * motor;
-            let rb = &mut self.world.bodies[self.links[i]];
+            let drag = rig.model.rotor_drag(i) * motor;
+            let rb = &mut self.physics.bodies[rig.links[i]];
             rb.add_force_at_point(axis * thrust, at, true);
             rb.add_torque(axis * drag, true);
         }
     }
 
-    /// Servos stage: the joint torque (PD on the target or the commanded torque, clamped to the
-    /// effort limit) on the child link about the parent's z, its reaction on the parent.
-    pub(super) fn drive_servos(&mut self, cmd: &Command) {
+    /// Servos stage of robot `r`: the joint torque (PD on the target or the commanded torque,
+    /// clamped to the effort limit) on the child link about the parent's z, its reaction on
+    /// the parent.
+    pub(super) fn drive_servos(&mut self, r: usize, cmd: &Command) {
         let p = &self.params;
-        let robot = self.model.params();
-        for j in 0..self.joints.len() {
-            let (q, qd) = self.joint_truth[j];
+        let rig = &mut self.robots[r];
+        let effort = rig.model.params().joint_effort;
+        for j in 0..rig.joints.len() {
+            let (q, qd) = rig.joint_truth[j];
             let tau = match cmd.joint_mode {
                 JointMode::Position => p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd,
                 JointMode::Torque => cmd.joint_torque[j],
             }
-            .clamp(-robot.joint_effort, robot.joint_effort);
-            self.joint_torque[j] = tau;
-            let axis = *self.world.bodies[self.links[j]].rotation() * Vector::Z;
-            self.world.bodies[self.links[j]].add_torque(-axis * tau, true);
-            self.world.bodies[self.links[j + 1]].add_torque(axis * tau, true);
+            .clamp(-effort, effort);
+            rig.joint_torque[j] = tau;
+            let axis = *self.physics.bodies[rig.links[j]].rotation() * Vector::Z;
+            self.physics.bodies[rig.links[j]].add_torque(-axis * tau, true);
+            self.physics.bodies[rig.links[j + 1]].add_torque(axis * tau, true);
         }
     }
 
-    /// Rotor thrust after lag, saturation and ground effect (N), and the ground-effect factors.
-    pub fn rotor_thrust(&self) -> (&[f64], &[f64]) {
-        (&self.rotors.thrust, &self.rotors.ground_factor)
-    }
-
-    /// Sets the rotors' lagged thrust state (N), e.g. to start already spun up at hover.
-    pub fn set_rotor_state(&mut self, thrust: &[f64]) -> Result<()> {
-        self.rotors.set_motor(thrust, "rotor_state")
-    }
-
-    /// The last thrust command (N) and applied joint torques (N·m).
-    pub fn last_command(&self) -> (&[f64], &[f64]) {
-        (&self.thrust_cmd, &self.joint_torque)
+    /// Sets robot `r`'s rotors' lagged thrust state (N, one per rotor), e.g. to start a robot
+    /// in the air already spun up at hover.
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] naming `rotor_state` (`robots[r].rotor_state` in a world
+    /// of several robots) for a bad index, a wrong length or a negative or non-finite thrust.
+    pub fn set_rotor_state(&mut self, r: usize, thrust: &[f64]) -> Result<()> {
+        let k = self.robots.len();
+        let field = if k > 1 { format!("robots[{r}].rotor_state") } else { "rotor_state".into() };
+        let Some(rig) = self.robots.get_mut(r) else {
+            return Err(HydrusError::invalid("robot", r, format!("expected < {k}")));
+        };
+        rig.rotors.set_motor(thrust, &field)
     }
 }
 

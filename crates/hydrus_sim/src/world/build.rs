@@ -1,5 +1,5 @@
-//! How [`SimWorld::new`] builds the world: the checks on its inputs, rapier's integration
-//! parameters, then the ground, the box, the robot's links with their colliders, the
+//! How [`World::new`] builds the world: the checks on its inputs, rapier's integration
+//! parameters, then the ground, the box, and per robot its links with their colliders, the
 //! end-effector spheres and the joints (inserted in that order: rapier's handles, and with them
 //! the solver's order, follow it), and the check that no two bodies start inside each other.
 
@@ -10,10 +10,11 @@ use rapier3d_f64::prelude::*;
 use hydrus_core::control::Sensors;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::model::rot_z;
-use hydrus_core::{BoxParams, Params, RobotModel, RobotParams};
+use hydrus_core::{BoxParams, Params, RobotModel};
 
 use super::actuators::RotorState;
-use super::{Contacts, InitialState, SimWorld};
+use super::rig::{RobotRig, RobotSpec, robot_seed};
+use super::{Contacts, Scene, World};
 use crate::convert::{mat_to_g, pose, to_g};
 use crate::params::SimParams;
 use crate::sensors::{ForceTorque, Imu, Mocap};
@@ -43,16 +44,15 @@ fn ground_groups() -> InteractionGroups {
     InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And)
 }
 
-/// Collision groups of a robot's colliders: robot `index` of a world with several robots, or
-/// `None` for the single world's robot.
+/// Collision groups of robot `index`'s colliders.
 ///
 /// Robot parts touch the ground and the box (and a payload), never their own robot's parts:
-/// self-collision is the model's business (rotor guards), not the contact solver's. With several
-/// robots, robot i is also a member of group `GROUP_5 << i` and touches every other robot's
-/// group, so two robots collide with each other (at most [`MAX_ROBOTS`]).
-pub(super) fn robot_groups(index: Option<usize>) -> InteractionGroups {
-    let own = index.map_or(Group::empty(), robot_group);
-    let others = index.map_or(Group::empty(), |_| Group::from_bits_truncate(OTHER_ROBOTS) - own);
+/// self-collision is the model's business (rotor guards), not the contact solver's. Robot i is
+/// also a member of group `GROUP_5 << i` and touches every other robot's group, so two robots
+/// collide with each other (at most [`MAX_ROBOTS`]).
+fn robot_groups(index: usize) -> InteractionGroups {
+    let own = robot_group(index);
+    let others = Group::from_bits_truncate(OTHER_ROBOTS) - own;
     InteractionGroups::new(
         Group::GROUP_2 | own,
         Group::GROUP_1 | Group::GROUP_3 | Group::GROUP_4 | others,
@@ -76,110 +76,197 @@ fn box_groups() -> InteractionGroups {
     InteractionGroups::new(Group::GROUP_3, Group::ALL, InteractionTestMode::And)
 }
 
-impl SimWorld {
-    /// Builds the world; errors on bad parameters, a wrong `q` length or overlapping bodies.
+impl World {
+    /// Builds the world: the ground, the box at `box_pose` (centre, orientation; `None`: flat
+    /// with its pivot edge at the origin) and `robots` in their order.
+    ///
+    /// Errors on an empty list, bad parameters, a wrong `q` length, robots of different
+    /// gravity, or bodies that start inside each other (a robot inside the ground, the box or
+    /// another robot, or the box inside the ground). With several robots the fields are named
+    /// `robots[i].<field>` and the parts `robot i: …`.
     pub fn new(
-        robot: &RobotParams,
+        robots: &[RobotSpec],
         box_params: Option<&BoxParams>,
+        box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
         params: &SimParams,
-        init: &InitialState,
     ) -> Result<Self> {
-        let model = checked_model(robot, box_params, params, init)?;
-        let mut world = physics_world(robot.gravity, params);
-        let ground = insert_ground(&mut world, box_params);
-        let box_handles = box_params.map(|b| insert_box(&mut world, b, init.box_pose));
-        let (links, robot_parts) =
-            insert_links(&mut world, &model, params, init, robot_groups(None))?;
-        let spheres = insert_end_effectors(&mut world, &model, &links, robot_groups(None));
-        let joints = insert_joints(&mut world, &model, &links);
-        compute_mass_properties(&mut world);
-        let n = links.len();
-        let mut sim = Self {
-            model,
+        Self::build(robots, box_params, box_pose, params)
+    }
+
+    /// [`World::new`]; the insertion order (ground, box, then per robot its links, spheres and
+    /// joints) fixes rapier's handles and with them the solver's order.
+    pub(super) fn build(
+        robots: &[RobotSpec],
+        box_params: Option<&BoxParams>,
+        box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
+        params: &SimParams,
+    ) -> Result<Self> {
+        if robots.is_empty() {
+            return Err(HydrusError::invalid("robots", "[]", "needs at least one robot"));
+        }
+        if robots.len() > MAX_ROBOTS {
+            return Err(HydrusError::invalid(
+                "robots",
+                format!("{} robots", robots.len()),
+                format!("at most {MAX_ROBOTS} (one collision group each)"),
+            ));
+        }
+        let several = robots.len() > 1;
+        let named = |i: usize| {
+            move |e: HydrusError| if several { e.under(&format!("robots[{i}]")) } else { e }
+        };
+        params.validate()?;
+        if let Some(b) = box_params {
+            b.validate()?;
+        }
+        let g = robots[0].params.gravity;
+        let mut models = Vec::with_capacity(robots.len());
+        for (i, r) in robots.iter().enumerate() {
+            let m = checked_model(r).map_err(named(i))?;
+            if r.params.gravity != g {
+                return Err(HydrusError::invalid(
+                    format!("robots[{i}].gravity"),
+                    r.params.gravity,
+                    format!("every robot must share the world's gravity {g}"),
+                ));
+            }
+            models.push(m);
+        }
+        let mut physics = physics_world(g, params);
+        let ground = insert_ground(&mut physics, box_params);
+        let box_handles = box_params.map(|b| insert_box(&mut physics, b, box_pose));
+        let mut rigs = Vec::with_capacity(robots.len());
+        for (i, (model, spec)) in models.into_iter().zip(robots).enumerate() {
+            let groups = robot_groups(i);
+            let (links, parts) =
+                insert_links(&mut physics, &model, params, spec, groups).map_err(named(i))?;
+            let spheres = insert_end_effectors(&mut physics, &model, &links, groups);
+            let joints = insert_joints(&mut physics, &model, &links);
+            let n = links.len();
+            let p = SimParams { seed: robot_seed(params.seed, i), ..params.clone() };
+            rigs.push(RobotRig {
+                rotors: RotorState::new(n, params),
+                joint_torque: vec![0.0; n - 1],
+                joint_truth: vec![(0.0, 0.0); n - 1],
+                thrust_cmd: vec![0.0; n],
+                contacts: Contacts::default(),
+                table: Vec::new(),
+                loads: vec![None; n],
+                mocap: Mocap::new(&p),
+                imu: Imu::new(&p),
+                ft: [ForceTorque::new(&p, 0), ForceTorque::new(&p, 1)],
+                sensors: Sensors::default(),
+                params: p,
+                model,
+                links,
+                joints,
+                spheres,
+                parts,
+            });
+        }
+        compute_mass_properties(&mut physics);
+        let mut owner = Vec::new();
+        for (r, rig) in rigs.iter().enumerate() {
+            let np = rig.parts.len();
+            let spheres = rig.spheres.into_iter().flatten().enumerate().map(|(k, h)| (np + k, h));
+            for (slot, h) in rig.parts.iter().copied().enumerate().chain(spheres) {
+                let idx = h.into_raw_parts().0 as usize;
+                if owner.len() <= idx {
+                    owner.resize(idx + 1, None);
+                }
+                owner[idx] = Some((r, slot));
+            }
+        }
+        let scene = Scene {
             box_params: box_params.cloned(),
-            params: params.clone(),
-            world,
-            links,
-            joints,
-            spheres,
-            robot_parts,
             ground,
             box_handles,
-            rotors: RotorState::new(n, params),
-            joint_torque: vec![0.0; n - 1],
-            joint_truth: vec![(0.0, 0.0); n - 1],
-            thrust_cmd: vec![0.0; n],
-            downwash: (Vector3::zeros(), Vector3::zeros()),
-            contacts: Contacts::default(),
-            contact_table: Vec::new(),
-            disturbances: Vec::new(),
-            schedule: Vec::new(),
+            owner,
             payload: None,
-            mocap: Mocap::new(params),
-            imu: Imu::new(params),
-            ft: [ForceTorque::new(params, 0), ForceTorque::new(params, 1)],
-            sensors: Sensors::default(),
-            step: 0,
+            schedule: Vec::new(),
+            box_hold: None,
+            jets: Vec::new(),
+            downwash: (Vector3::zeros(), Vector3::zeros()),
+            box_ground: (Vector3::zeros(), Vector3::zeros()),
+            disturbances: Vec::new(),
+            box_load: None,
+            robot_contact: (0, 0.0),
         };
-        sim.check_overlaps()?;
-        sim.read_sensors();
-        Ok(sim)
+        let mut w = Self { params: params.clone(), physics, scene, robots: rigs, step: 0 };
+        w.check_overlaps()?;
+        for r in 0..w.robots.len() {
+            w.read_sensors(r);
+        }
+        Ok(w)
     }
 
-    /// A readable name of collider `c` for error messages.
-    fn collider_name(&self, c: ColliderHandle) -> String {
-        if c == self.ground {
-            return "ground".into();
-        }
-        if self.box_handles.is_some_and(|(_, bc)| bc == c) {
-            return "box".into();
-        }
-        if let Some(s) = self.spheres {
-            if s[0] == c {
-                return "head end-effector sphere".into();
-            }
-            if s[1] == c {
-                return "tail end-effector sphere".into();
-            }
-        }
-        let link = self.world.colliders[c]
-            .parent()
-            .and_then(|p| self.links.iter().position(|h| *h == p))
-            .map_or(0, |i| i + 1);
-        format!("a part of link {link}")
-    }
-
-    /// Errors if any two bodies that can touch start more than 1 mm inside each other.
+    /// Errors if any robot starts more than 1 mm inside the ground, the box or another robot,
+    /// or the box inside the ground.
     fn check_overlaps(&self) -> Result<()> {
-        let mut movers: Vec<ColliderHandle> = self.robot_parts.clone();
-        if let Some(s) = self.spheres {
-            movers.extend(s);
+        let (ground, box_c) = (self.scene.ground, self.scene.box_handles.map(|(_, c)| c));
+        let fixed: Vec<ColliderHandle> = std::iter::once(ground).chain(box_c).collect();
+        let mut movers: Vec<(Option<usize>, ColliderHandle)> = Vec::new();
+        for (r, rig) in self.robots.iter().enumerate() {
+            let all = rig.parts.iter().copied().chain(rig.spheres.into_iter().flatten());
+            movers.extend(all.map(|h| (Some(r), h)));
         }
-        let mut fixed = vec![self.ground];
-        if let Some((_, bc)) = self.box_handles {
-            fixed.push(bc);
-            movers.push(bc);
+        movers.extend(box_c.map(|c| (None, c)));
+        let several = self.robots.len() > 1;
+        let who = |r: Option<usize>, c: ColliderHandle| match r {
+            Some(r) if several => format!("robot {r}: {}", self.collider_name(c)),
+            _ => self.collider_name(c),
+        };
+        let overlap = |what: String, why: &str| HydrusError::invalid("initial state", what, why);
+        for &(r, a) in &movers {
+            for &b in fixed.iter().filter(|b| **b != a) {
+                if let Some(depth) = penetration(&self.physics, a, b) {
+                    let what =
+                        format!("{} inside {} by {:.1} mm", who(r, a), who(None, b), depth * 1e3);
+                    return Err(overlap(what, "bodies must not overlap at the start"));
+                }
+            }
         }
-        for &a in &movers {
-            for &b in &fixed {
-                if a == b {
+        for (i, &(ra, a)) in movers.iter().enumerate() {
+            for &(rb, b) in &movers[i + 1..] {
+                if ra.is_none() || rb.is_none() || ra == rb {
                     continue;
                 }
-                if let Some(depth) = penetration(&self.world, a, b) {
-                    return Err(HydrusError::invalid(
-                        "initial state",
-                        format!(
-                            "{} inside {} by {:.1} mm",
-                            self.collider_name(a),
-                            self.collider_name(b),
-                            depth * 1e3
-                        ),
-                        "bodies must not overlap at the start",
-                    ));
+                if let Some(depth) = penetration(&self.physics, a, b) {
+                    let what =
+                        format!("{} inside {} by {:.1} mm", who(ra, a), who(rb, b), depth * 1e3);
+                    return Err(overlap(what, "robots must not overlap at the start"));
                 }
             }
         }
         Ok(())
+    }
+
+    /// A readable name of collider `c` (without its robot) for error messages.
+    fn collider_name(&self, c: ColliderHandle) -> String {
+        if c == self.scene.ground {
+            return "ground".into();
+        }
+        if self.scene.box_handles.is_some_and(|(_, bc)| bc == c) {
+            return "box".into();
+        }
+        match self.scene.owner.get(c.into_raw_parts().0 as usize).copied().flatten() {
+            Some((r, slot)) => {
+                let rig = &self.robots[r];
+                let np = rig.parts.len();
+                if slot == np {
+                    return "head end-effector sphere".into();
+                }
+                if slot == np + 1 {
+                    return "tail end-effector sphere".into();
+                }
+                let link = self.physics.colliders[c]
+                    .parent()
+                    .and_then(|p| rig.links.iter().position(|h| *h == p))
+                    .map_or(0, |i| i + 1);
+                format!("a part of link {link}")
+            }
+            None => "a collider".into(),
+        }
     }
 }
 
@@ -197,20 +284,11 @@ pub(super) fn penetration(
     }
 }
 
-/// Validates the parameters and the initial state and builds the robot model.
-pub(super) fn checked_model(
-    robot: &RobotParams,
-    box_params: Option<&BoxParams>,
-    params: &SimParams,
-    init: &InitialState,
-) -> Result<RobotModel> {
-    params.validate()?;
-    if let Some(b) = box_params {
-        b.validate()?;
-    }
-    let model = RobotModel::new(robot.clone())?;
-    model.check_q(&init.q)?;
-    let v = init.robot_position;
+/// Validates one robot's parameters and start and builds its model.
+fn checked_model(spec: &RobotSpec) -> Result<RobotModel> {
+    let model = RobotModel::new(spec.params.clone())?;
+    model.check_q(&spec.q)?;
+    let v = spec.position;
     if !v.iter().all(|x| x.is_finite()) {
         return Err(HydrusError::invalid(
             "robot_position",
@@ -223,7 +301,7 @@ pub(super) fn checked_model(
 
 /// An empty rapier world with gravity `gravity` (m/s², along −z) and the integration
 /// parameters of the contact model (see the module docs of `world`).
-pub(super) fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
+fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -gravity);
     let ip = &mut world.integration_parameters;
@@ -241,10 +319,7 @@ pub(super) fn physics_world(gravity: f64, params: &SimParams) -> PhysicsWorld {
 
 /// The ground: a fixed 100 m × 100 m slab with its top face at z = 0, friction `BoxParams::mu`
 /// with a box and [`GROUND_FRICTION_NO_BOX`] without.
-pub(super) fn insert_ground(
-    world: &mut PhysicsWorld,
-    box_params: Option<&BoxParams>,
-) -> ColliderHandle {
+fn insert_ground(world: &mut PhysicsWorld, box_params: Option<&BoxParams>) -> ColliderHandle {
     let mu = box_params.map_or(GROUND_FRICTION_NO_BOX, |b| b.mu);
     let (_, ground) = world.insert(
         RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
@@ -257,7 +332,7 @@ pub(super) fn insert_ground(
 }
 
 /// The box at `at` (centre, orientation), by default flat with its pivot edge at the origin.
-pub(super) fn insert_box(
+fn insert_box(
     world: &mut PhysicsWorld,
     b: &BoxParams,
     at: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
@@ -278,11 +353,11 @@ pub(super) fn insert_box(
 /// One rigid body per link at the initial configuration, carrying the link's mass properties
 /// and its massless colliders: the beam capsule, the rotor guard and the legs' feet (one leg per
 /// link, the tail link two). Returns the bodies and the colliders in insertion order.
-pub(super) fn insert_links(
+fn insert_links(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     params: &SimParams,
-    init: &InitialState,
+    init: &RobotSpec,
     groups: InteractionGroups,
 ) -> Result<(Vec<RigidBodyHandle>, Vec<ColliderHandle>)> {
     let robot = model.params();
@@ -300,8 +375,8 @@ pub(super) fn insert_links(
         let r_local = UnitQuaternion::from_rotation_matrix(
             &nalgebra::Rotation3::from_matrix_unchecked(rot_z(cfg.link_yaws[i])),
         );
-        let rot = init.robot_orientation * r_local;
-        let origin = init.robot_position + init.robot_orientation * cfg.link_origins[i];
+        let rot = init.orientation * r_local;
+        let origin = init.position + init.orientation * cfg.link_origins[i];
         let mp = MassProperties::with_inertia_matrix(
             to_g(&model.body_com(i)),
             model.body_mass(i),
@@ -351,7 +426,7 @@ pub(super) fn insert_links(
 
 /// The end-effector spheres on the head and tail links (massless, friction
 /// `EndEffectorParams::friction`), if the robot has end effectors.
-pub(super) fn insert_end_effectors(
+fn insert_end_effectors(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     links: &[RigidBodyHandle],
@@ -378,7 +453,7 @@ pub(super) fn insert_end_effectors(
 
 /// Revolute joints about z between consecutive links, at the end of the parent link; linked
 /// bodies do not collide.
-pub(super) fn insert_joints(
+fn insert_joints(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     links: &[RigidBodyHandle],
@@ -398,7 +473,7 @@ pub(super) fn insert_joints(
 
 /// Computes every body's mass properties from its colliders now: rapier would only do it at the
 /// first step, and every query (centre of mass, inertia) must be valid from the start.
-pub(super) fn compute_mass_properties(world: &mut PhysicsWorld) {
+fn compute_mass_properties(world: &mut PhysicsWorld) {
     let (bodies, colliders) = (&mut world.bodies, &world.colliders);
     for (_, rb) in bodies.iter_mut() {
         rb.recompute_mass_properties_from_colliders(colliders);

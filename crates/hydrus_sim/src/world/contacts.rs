@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rapier3d_f64::prelude::*;
 use rapier3d_f64::utils::OrthonormalBasis;
 
-use super::SimWorld;
+use super::World;
 use crate::convert::to_n;
 
 /// Contact forces of one step (world frame, N).
@@ -29,11 +29,11 @@ pub struct Contacts {
 pub(super) type PairWrench = (Vector3<f64>, Vector3<f64>);
 
 /// Adds one robot's contact table to `c`, in the fixed order of its rows (`np` robot parts,
-/// then the two end-effector spheres; column 0 the ground, 1 the box, further columns other
-/// partners): every wrench on each sphere (when the robot has them), the parts' force on the
-/// box, and every row's ground force.
-pub(super) fn sum_contact_table<const N: usize>(
-    table: &[[Option<PairWrench>; N]],
+/// then the two end-effector spheres; columns [`GROUND`], [`BOX`], [`PAYLOAD`]): every wrench on
+/// each sphere (when the robot has them), the parts' force on the box, and every row's ground
+/// force.
+fn sum_contact_table(
+    table: &[[Option<PairWrench>; 3]],
     np: usize,
     spheres: bool,
     c: &mut Contacts,
@@ -47,113 +47,112 @@ pub(super) fn sum_contact_table<const N: usize>(
         }
     }
     for row in &table[..np] {
-        if let Some((f, _)) = row[1] {
+        if let Some((f, _)) = row[BOX] {
             c.robot_box_force += f;
         }
     }
     for row in &table[..np + 2] {
-        if let Some((f, _)) = row[0] {
+        if let Some((f, _)) = row[GROUND] {
             c.robot_ground_force += f;
         }
     }
 }
 
-impl SimWorld {
-    /// Force (world) on collider `on` (one of the pair's two) from the pair's contacts, its
-    /// torque about `on`'s centre, and the force-weighted contact points (Σ |f| p, Σ |f|).
-    fn pair_wrench(
-        &self,
-        pair: &ContactPair,
-        on: ColliderHandle,
-    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
-        pair_wrench_in(&self.world, self.params.dt, pair, on)
-    }
+/// What a robot collider touches in the contact table: column 0 the ground, 1 the box, 2 the
+/// payload bar.
+const GROUND: usize = 0;
+const BOX: usize = 1;
+const PAYLOAD: usize = 2;
 
-    /// Contacts-readout stage: reads the contact forces of the last step in one pass over the narrow phase's touching
-    /// pairs (a dozen), instead of one pair lookup per collider combination (~30). The sums run
-    /// in the fixed order of the parts (ground, box, payload for a sphere; `robot_parts`, then
-    /// the spheres, for the ground force), not the contact graph's order, and a pair without
-    /// solver contacts contributes exactly zero either way, so the readout is bit-identical to
-    /// summing over every combination.
+impl World {
+    /// Contacts-readout stage: reads the contact forces of the last step in one pass over the
+    /// narrow phase's touching pairs (a dozen per robot), sorted into each robot's table of its
+    /// colliders (parts, then spheres) by partner (ground, box, payload); pairs of two robots
+    /// are counted in [`World::robot_contact`]. The sums then run in the fixed order of the
+    /// table, not the contact graph's order, and a pair without solver contacts contributes
+    /// exactly zero either way, so the readout is bit-identical to summing over every collider
+    /// combination.
     pub(super) fn read_contacts(&mut self) {
-        let mut c = Contacts::default();
-        let ground = self.ground;
-        let box_c = self.box_handles.map(|(_, c)| c);
-        let payload_c = self.payload.as_ref().map(|p| p.collider);
-        let np = self.robot_parts.len();
-        // Per robot collider (parts, then the two spheres): the wrench on it from the ground,
-        // the box and the payload (index 0, 1, 2), or, for the box column of a part, the force
-        // on the box.
-        let mut table = std::mem::take(&mut self.contact_table);
-        table.clear();
-        table.resize(np + 2, [None; 3]);
-        if box_c.is_some() {
-            // No box–ground contact: no pivot point.
-            c.ground_point = Vector3::new(f64::NAN, f64::NAN, f64::NAN);
+        let scene = &self.scene;
+        let ground = scene.ground;
+        let box_c = scene.box_handles.map(|(_, c)| c);
+        let payload_c = scene.payload.as_ref().map(|p| p.collider);
+        let nan = Vector3::new(f64::NAN, f64::NAN, f64::NAN);
+        // No box–ground contact: no pivot point.
+        let mut box_ground =
+            (Vector3::zeros(), if box_c.is_some() { nan } else { Vector3::zeros() });
+        for r in &mut self.robots {
+            r.table.clear();
+            r.table.resize(r.parts.len() + 2, [None; 3]);
         }
-        for pair in self.world.narrow_phase.contact_pairs() {
+        let dt = self.params.dt;
+        let (mut touching, mut robot_contact) = (false, 0.0_f64);
+        let owner =
+            |h: ColliderHandle| scene.owner.get(h.into_raw_parts().0 as usize).copied().flatten();
+        let target = |h: ColliderHandle| {
+            if h == ground {
+                Some(GROUND)
+            } else if Some(h) == box_c {
+                Some(BOX)
+            } else if Some(h) == payload_c {
+                Some(PAYLOAD)
+            } else {
+                None
+            }
+        };
+        for pair in self.physics.narrow_phase.contact_pairs() {
             if !pair.has_any_active_contact() {
                 continue;
             }
             let (a, b) = (pair.collider1, pair.collider2);
-            let target = |h: ColliderHandle| {
-                if h == ground {
-                    Some(0)
-                } else if Some(h) == box_c {
-                    Some(1)
-                } else if Some(h) == payload_c {
-                    Some(2)
-                } else {
-                    None
-                }
-            };
-            let (t, robot) = match (target(a), target(b)) {
-                (Some(0), Some(1)) | (Some(1), Some(0)) => {
+            let (owner_a, owner_b) = (owner(a), owner(b));
+            if let (Some((ra, _)), Some((rb, _))) = (owner_a, owner_b)
+                && ra != rb
+            {
+                let (f, _, _, _) = pair_wrench_in(&self.physics, dt, pair, a);
+                touching = true;
+                robot_contact = robot_contact.max(f.norm());
+                continue;
+            }
+            let (t, robot_c, robot_owner) = match (target(a), target(b)) {
+                (Some(GROUND), Some(BOX)) | (Some(BOX), Some(GROUND)) => {
                     let bc = box_c.expect("a box pair");
-                    let (f, _, wp, w) = self.pair_wrench(pair, bc);
-                    c.ground_force = f;
-                    c.ground_point =
-                        if w > 0.0 { wp / w } else { Vector3::new(f64::NAN, f64::NAN, f64::NAN) };
+                    let (f, _, wp, w) = pair_wrench_in(&self.physics, dt, pair, bc);
+                    box_ground = (f, if w > 0.0 { wp / w } else { nan });
                     continue;
                 }
-                (Some(t), None) => (t, b),
-                (None, Some(t)) => (t, a),
+                (Some(t), None) => (t, b, owner_b),
+                (None, Some(t)) => (t, a, owner_a),
                 _ => continue,
             };
-            let Some(slot) = self.collider_slot(robot) else { continue };
-            let is_sphere = slot >= np;
-            let (f, tq, _, _) = if t == 1 && !is_sphere {
-                // `robot_box_force` is the force on the box.
-                self.pair_wrench(pair, box_c.expect("a box pair"))
-            } else {
-                self.pair_wrench(pair, robot)
-            };
-            table[slot][t] = Some((f, tq));
+            let Some((r, slot)) = robot_owner else { continue };
+            let rig = &mut self.robots[r];
+            let is_sphere = slot >= rig.parts.len();
+            // For a part on the box the table holds the force on the box (`robot_box_force`).
+            let on = if t == BOX && !is_sphere { box_c.expect("a box pair") } else { robot_c };
+            let (f, tq, _, _) = pair_wrench_in(&self.physics, dt, pair, on);
+            rig.table[slot][t] = Some((f, tq));
         }
-        sum_contact_table(&table, np, self.spheres.is_some(), &mut c);
-        self.contact_table = table;
-        self.contacts = c;
-    }
-
-    /// Index of a robot collider in `robot_parts`, or `robot_parts.len() + k` for sphere `k`.
-    fn collider_slot(&self, h: ColliderHandle) -> Option<usize> {
-        if let Some(s) = self.spheres
-            && let Some(k) = s.iter().position(|x| *x == h)
-        {
-            return Some(self.robot_parts.len() + k);
+        self.scene.box_ground = box_ground;
+        if touching {
+            let c = &mut self.scene.robot_contact;
+            c.0 += 1;
+            c.1 = c.1.max(robot_contact);
         }
-        self.robot_parts.iter().position(|x| *x == h)
-    }
-
-    /// Contact forces of the last step.
-    pub fn contacts(&self) -> &Contacts {
-        &self.contacts
+        for rig in &mut self.robots {
+            let mut c = Contacts { ground_force: box_ground.0, ..Contacts::default() };
+            if box_c.is_some() {
+                c.ground_point = box_ground.1;
+            }
+            sum_contact_table(&rig.table, rig.parts.len(), rig.spheres.is_some(), &mut c);
+            rig.contacts = c;
+        }
     }
 }
 
 /// Force (world) on collider `on` (one of the pair's two) from the pair's contacts, its
 /// torque about `on`'s centre, and the force-weighted contact points (Σ |f| p, Σ |f|).
-pub(super) fn pair_wrench_in(
+fn pair_wrench_in(
     world: &PhysicsWorld,
     dt: f64,
     pair: &ContactPair,

@@ -1,11 +1,9 @@
-//! Read-backs and in-place load changes for validation probes: the mass properties rapier
-//! holds for a body, and replacing a scripted load while a probe runs (a feedback force).
+//! Read-backs for validation: the mass properties and the colliders rapier holds, the contact
+//! geometry and inertia another engine's model of this world must copy.
 
 use nalgebra::{Matrix3, Vector3};
 
-use hydrus_core::error::{HydrusError, Result};
-
-use super::{BodyRef, Disturbance, SimWorld};
+use super::{BodyRef, World};
 use rapier3d_f64::prelude::ColliderHandle;
 
 use crate::convert::{rot_to_n, to_n};
@@ -21,13 +19,13 @@ pub struct MassReadback {
     pub inertia: Matrix3<f64>,
 }
 
-impl SimWorld {
-    /// The mass, centre of mass and inertia rapier uses for body `b` (after the colliders'
-    /// contributions, which are zero for the robot's massless parts), or `None` if the body does
-    /// not exist.
-    pub fn mass_readback(&self, b: BodyRef) -> Option<MassReadback> {
-        let h = self.body_handle(b)?;
-        let rb = &self.world.bodies[h];
+impl World {
+    /// The mass, centre of mass and inertia rapier uses for body `b` of robot `robot` (after
+    /// the colliders' contributions, which are zero for the robot's massless parts), or `None`
+    /// if the body does not exist (the robot index only matters for a link).
+    pub fn mass_readback(&self, robot: usize, b: BodyRef) -> Option<MassReadback> {
+        let h = self.body_handle(robot, b)?;
+        let rb = &self.physics.bodies[h];
         let mp = rb.mass_properties().local_mprops;
         let local = mp.reconstruct_inertia_matrix();
         Some(MassReadback {
@@ -35,23 +33,6 @@ impl SimWorld {
             com: to_n(mp.local_com),
             inertia: Matrix3::from_fn(|i, j| local.col(j)[i]),
         })
-    }
-
-    /// Replaces the `i`-th scripted disturbance (in the order they were added) by `d`, with the
-    /// checks of [`SimWorld::add_disturbance`]: a probe's feedback load changed between steps.
-    pub fn replace_disturbance(&mut self, i: usize, d: Disturbance) -> Result<()> {
-        if i >= self.disturbances.len() {
-            return Err(HydrusError::invalid("disturbance index", i, "no such disturbance"));
-        }
-        self.add_disturbance(d)?;
-        let d = self.disturbances.pop().expect("just added");
-        self.disturbances[i] = d;
-        Ok(())
-    }
-
-    /// Number of scripted disturbances.
-    pub fn disturbance_count(&self) -> usize {
-        self.disturbances.len()
     }
 }
 
@@ -103,14 +84,17 @@ pub struct ColliderReadback {
     pub friction: f64,
 }
 
-impl SimWorld {
-    /// Every collider of the ground, the box and the robot (parts in insertion order, then the
-    /// end-effector spheres), read from rapier: the contact geometry another engine's model of
-    /// this world must copy.
-    pub fn collider_readback(&self) -> Vec<ColliderReadback> {
+impl World {
+    /// Every collider of the ground, the box and robot `robot` (parts in insertion order, then
+    /// the end-effector spheres), read from rapier: the contact geometry another engine's model
+    /// of this world must copy.
+    ///
+    /// # Panics
+    /// If `robot` is not a robot of this world.
+    pub fn collider_readback(&self, robot: usize) -> Vec<ColliderReadback> {
         let mut out = Vec::new();
         let mut add = |h: ColliderHandle, body: Option<BodyRef>, end_effector: bool| {
-            let c = &self.world.colliders[h];
+            let c = &self.physics.colliders[h];
             let s = c.shape();
             let shape = if let Some(b) = s.as_ball() {
                 ShapeReadback::Ball { radius: b.radius }
@@ -141,17 +125,18 @@ impl SimWorld {
                 friction: c.friction(),
             });
         };
-        add(self.ground, None, false);
-        if let Some((_, bc)) = self.box_handles {
+        let rig = &self.robots[robot];
+        add(self.scene.ground, None, false);
+        if let Some((_, bc)) = self.scene.box_handles {
             add(bc, Some(BodyRef::Box), false);
         }
-        for &h in &self.robot_parts {
-            let parent = self.world.colliders[h].parent();
-            let link = self.links.iter().position(|l| Some(*l) == parent);
+        for &h in &rig.parts {
+            let parent = self.physics.colliders[h].parent();
+            let link = rig.links.iter().position(|l| Some(*l) == parent);
             add(h, link.map(BodyRef::Link), false);
         }
-        if let Some(s) = self.spheres {
-            let n = self.links.len();
+        if let Some(s) = rig.spheres {
+            let n = rig.links.len();
             add(s[0], Some(BodyRef::Link(0)), true);
             add(s[1], Some(BodyRef::Link(n - 1)), true);
         }

@@ -1,61 +1,58 @@
-//! Sensors stage: samples motion capture, IMU, joint encoders and the FT sensors (the models
-//! of `crate::sensors`) from the world's state after a step.
+//! Sensors stage: samples each robot's motion capture, IMU, joint encoders and FT sensors (the
+//! models of `crate::sensors`) from the world's state after a step.
 
 use rapier3d_f64::prelude::*;
 
-use hydrus_core::control::{Sensors, Wrench};
+use hydrus_core::control::Wrench;
 
-use super::SimWorld;
+use super::World;
 use crate::sensors::{RATE_RESOLUTION, Truth, encoder};
 
-impl SimWorld {
-    /// Sensors stage: samples every sensor from the current state and refreshes the joints'
-    /// ground truth (angle, rate).
-    pub(super) fn read_sensors(&mut self) {
-        let p = &self.params;
-        let base = self.model.params().baselink - 1;
-        let (position, orientation) = self.link_pose(base);
-        let (velocity, angular_velocity) = self.link_twist(base);
-        let truth = Truth { position, orientation, velocity, angular_velocity };
+impl World {
+    /// Sensors stage of robot `r`: samples its every sensor from the current state (with the
+    /// robot's own noise streams) and refreshes its joints' ground truth (angle, rate).
+    pub(super) fn read_sensors(&mut self, r: usize) {
         let t = self.time();
-        let fresh = self.mocap.update(self.step, t, &truth, p);
-        let imu = self.imu.sample(&truth, self.model.params().gravity, p);
-        let n = self.links.len();
+        let step = self.step;
+        let view = self.robot(r);
+        let base = view.model().params().baselink - 1;
+        let (position, orientation) = view.link_pose(base);
+        let (velocity, angular_velocity) = view.link_twist(base);
+        let n = view.model().n_links();
+        let inv = [view.link_pose(0).1.inverse(), view.link_pose(n - 1).1.inverse()];
+        let rig = &mut self.robots[r];
+        let p = &rig.params;
+        let truth = Truth { position, orientation, velocity, angular_velocity };
+        let fresh = rig.mocap.update(step, t, &truth, p);
+        let imu = rig.imu.sample(&truth, rig.model.params().gravity, p);
         let mut ft = [Wrench::default(); 2];
         for k in 0..2 {
-            let link = if k == 0 { 0 } else { n - 1 };
-            let inv = self.link_pose(link).1.inverse();
             let truth = Wrench {
-                force: inv * self.contacts.ee_force[k],
-                torque: inv * self.contacts.ee_torque[k],
+                force: inv[k] * rig.contacts.ee_force[k],
+                torque: inv[k] * rig.contacts.ee_torque[k],
             };
-            ft[k] = self.ft[k].update(&truth, p);
+            ft[k] = rig.ft[k].update(&truth, p);
         }
-        let s = &mut self.sensors;
+        let s = &mut rig.sensors;
         s.time = t;
-        s.mocap = self.mocap.sample();
+        s.mocap = rig.mocap.sample();
         s.mocap_fresh = fresh;
         s.imu = imu;
         s.joint_angle.clear();
         s.joint_rate.clear();
         let rate_resolution = if p.noise { RATE_RESOLUTION } else { 0.0 };
-        for (j, &h) in self.joints.iter().enumerate() {
-            let (q, qd) = joint_angle_rate(&self.world, &self.links, j, h);
-            self.joint_truth[j] = (q, qd);
+        for (j, &h) in rig.joints.iter().enumerate() {
+            let (q, qd) = joint_angle_rate(&self.physics, &rig.links, j, h);
+            rig.joint_truth[j] = (q, qd);
             s.joint_angle.push(encoder(q, p.encoder_resolution));
             s.joint_rate.push(encoder(qd, rate_resolution));
         }
         s.ft = ft;
     }
-
-    /// Sensor readings after the last step.
-    pub fn sensors(&self) -> &Sensors {
-        &self.sensors
-    }
 }
 
 /// Angle and rate of joint `i` (handle `j`) between links `i` and `i + 1`.
-pub(super) fn joint_angle_rate(
+fn joint_angle_rate(
     world: &PhysicsWorld,
     links: &[RigidBodyHandle],
     i: usize,
