@@ -10,10 +10,11 @@
 //! has settled, and one robot's abort aborts all. No controller reads another robot's state or
 //! sensors.
 
-use hydrus_core::control::flight::{FlightController, FlightParams};
-use hydrus_core::control::interaction::{InteractionController, InteractionParams};
-use hydrus_core::control::mission::{MissionController, MissionParams, Phase, PivotTable};
-use hydrus_core::control::reference::Reference;
+use hydrus_core::control::flight::FlightParams;
+use hydrus_core::control::mission::{
+    Coordination, Ending, Estimation, MissionController, MissionParams, MissionProfile, Phase,
+    PivotTable, Start,
+};
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::planning::{
@@ -23,6 +24,7 @@ use hydrus_core::planning::{
 use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::{UnitQuaternion, Vector3};
 
+use crate::mission::{RobotMission, mission_controller};
 use crate::params::SimParams;
 use crate::run::{Runner, TickHook};
 use crate::trajectory::Trajectory;
@@ -46,7 +48,7 @@ pub enum CoopRole {
     /// Turns the box, following grasp column `c` of the plan.
     Grasp(usize),
     /// Holds the box's pivot in the air (the plan's pivot force), its box angle from the
-    /// shared phase clock ([`MissionController::scheduled_angle`]).
+    /// shared phase clock ([`MissionProfile::pivot_holder`]).
     Pivot,
 }
 
@@ -67,7 +69,7 @@ pub struct CoopMission {
     /// ([`World::hold_box_until`]).
     pub hold_box: bool,
     /// Every robot holds the box at the end instead of releasing it
-    /// ([`MissionController::hold_at_end`]).
+    /// ([`Ending::Hold`]).
     pub hold_at_end: bool,
     /// Each robot's start (parameters, joint angles, root pose).
     pub start: Vec<RobotSpec>,
@@ -77,7 +79,7 @@ pub struct CoopMission {
     /// Mission parameters, the same for every robot (the shared phase timing); the pivot
     /// holder runs them without the admittance (it stands in for the ground) and without the
     /// estimation. With `estimation` (the default) each turning robot runs its own pivot
-    /// estimator without re-planning ([`MissionController::without_replanning`]).
+    /// estimator without re-planning ([`Estimation::Observe`]).
     pub params: MissionParams,
     /// Flight-controller parameters, the same for every robot.
     pub flight: FlightParams,
@@ -96,13 +98,10 @@ impl TickHook<MissionController> for PhaseClock {
         }
         let go =
             controllers.iter().all(|c| c.ready_to_pivot() || c.phase() as u8 > Phase::Hover as u8);
+        let reason = controllers.iter().find_map(MissionController::abort_reason);
         for c in controllers.iter_mut() {
-            c.set_pivot_gate(go);
-        }
-        if let Some(reason) = controllers.iter().find_map(MissionController::abort_reason) {
-            for c in controllers.iter_mut().filter(|c| c.abort_reason().is_none()) {
-                c.request_abort(reason);
-            }
+            let abort = if c.abort_reason().is_none() { reason } else { None };
+            c.coordinate(Coordination { pivot_gate: go, abort });
         }
         Ok(())
     }
@@ -341,7 +340,7 @@ impl CoopMission {
 
     /// Whether each robot starts in the air (its feet, `leg_length` below its level root frame,
     /// more than 1 mm above the ground): rotors at hover thrust and
-    /// [`MissionController::airborne`]; else it stands on the ground.
+    /// [`Start::Airborne`]; else it stands on the ground.
     pub fn airborne(&self) -> Vec<bool> {
         self.start.iter().map(|s| s.position.z - s.params.leg_length > 1e-3).collect()
     }
@@ -405,40 +404,30 @@ impl CoopMission {
                 // Retreat away from the box on the robot's own side.
                 params.retreat[0] = -params.retreat[0];
             }
-            let yaw = v.link_pose(0).1.euler_angles().2;
-            let model = RobotModel::new(v.model().params().clone())?;
-            let mut fp = self.flight.clone();
-            let start_cog = v.robot_com().1;
-            fp.integration_height = if airborne[r] {
-                -1e9
-            } else {
-                fp.integration_height.max(start_cog.z + self.params.integration_margin)
-            };
-            let q0 = v.sensors().joint_angle.clone();
-            let hold = Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, q.clone());
-            let flight = FlightController::new(model, fp, hold, &q0)?;
-            let ip = InteractionParams {
-                impedance: Some(params.impedance(n - 1)),
-                admittance: Some(params.interaction_admittance()),
-            };
-            let inter = InteractionController::new(flight, &ip)?;
-            let mut c =
-                MissionController::new(inter, table, params, q, yaw, pivot, [a - pa, bb - pb])?;
-            if self.params.estimation && matches!(self.roles[r], CoopRole::Grasp(_)) {
+            let ending = if self.hold_at_end { Ending::Hold } else { Ending::ReleaseAndRetreat };
+            let start = if airborne[r] { Start::Airborne } else { Start::Ground };
+            let (profile, estimation) = match self.roles[r] {
+                CoopRole::Pivot => (MissionProfile::pivot_holder(), None),
                 // Each turning robot's own pivot estimator, on its own sensors (the pivot
                 // holder's grasp does not move on a circle: it has nothing to fit).
-                let options = PlanOptions::new(v.model().params(), b)?;
-                c = c.with_estimation(b, options)?.without_replanning();
-            }
-            if airborne[r] {
-                c = c.airborne();
-            }
-            if self.roles[r] == CoopRole::Pivot {
-                c = c.scheduled_angle();
-            }
-            if self.hold_at_end {
-                c = c.hold_at_end();
-            }
+                CoopRole::Grasp(_) => (
+                    MissionProfile::turning(start, ending),
+                    Some((b, PlanOptions::new(v.model().params(), b)?, Estimation::Observe)),
+                ),
+            };
+            let c = mission_controller(
+                &v,
+                RobotMission {
+                    table,
+                    params,
+                    flight: &self.flight,
+                    profile,
+                    q_grasp: q,
+                    pivot,
+                    grasp_box: [a - pa, bb - pb],
+                    estimation,
+                },
+            )?;
             out.push(c);
         }
         Ok(out)

@@ -5,9 +5,11 @@
 //! This is the one place that knows how the parts fit: the Python binding hands them over and
 //! a Rust program (the `pivot_step` example, the `mission_flight` test) flies the same mission.
 
-use hydrus_core::control::flight::{FlightController, FlightParams};
+use hydrus_core::control::flight::{FlightController, FlightParams, INTEGRATE_ALWAYS};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
-use hydrus_core::control::mission::{MissionController, MissionParams, PivotTable};
+use hydrus_core::control::mission::{
+    Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Start,
+};
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::grasp_config::grasp_placement;
@@ -18,7 +20,7 @@ use nalgebra::Vector3;
 use crate::params::SimParams;
 use crate::run::run_with;
 use crate::trajectory::Trajectory;
-use crate::world::{InitialState, SimWorld};
+use crate::world::{InitialState, RobotView, SimWorld};
 
 /// The world at the mission's start: the box lying flat with its pivot edge at the origin and
 /// the robot standing level at its grasp, shape `q_grasp`, both spheres on the box's side faces
@@ -147,23 +149,6 @@ impl PivotMission {
         let pivot = grasp_world
             - bs.orientation
                 * Vector3::new(grasp_box[0] - self.believed_pivot_offset, 0.0, grasp_box[1]);
-        let (_, root_rot) = world.link_pose(0);
-        let yaw = root_rot.euler_angles().2;
-
-        let model = RobotModel::new(world.model().params().clone())?;
-        let mut fp = self.flight.clone();
-        let start_cog = world.robot_com().1;
-        fp.integration_height =
-            fp.integration_height.max(start_cog.z + self.params.integration_margin);
-        let q0 = world.sensors().joint_angle.clone();
-        let hold =
-            Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, self.q_grasp.clone());
-        let flight = FlightController::new(model, fp, hold, &q0)?;
-        let ip = InteractionParams {
-            impedance: Some(self.params.impedance(n - 1)),
-            admittance: Some(self.params.interaction_admittance()),
-        };
-        let inter = InteractionController::new(flight, &ip)?;
         let options = match &self.plan_options {
             Some(o) => o.clone(),
             None => PlanOptions {
@@ -171,16 +156,19 @@ impl PivotMission {
                 ..PlanOptions::new(world.model().params(), belief)?
             },
         };
-        MissionController::new(
-            inter,
-            self.table.clone(),
-            self.params.clone(),
-            &self.q_grasp,
-            yaw,
-            pivot,
-            grasp_box,
-        )?
-        .with_estimation(belief, options)
+        mission_controller(
+            &world.rig(),
+            RobotMission {
+                table: self.table.clone(),
+                params: self.params.clone(),
+                flight: &self.flight,
+                profile: MissionProfile::single(),
+                q_grasp: &self.q_grasp,
+                pivot,
+                grasp_box,
+                estimation: Some((belief, options, Estimation::Replan)),
+            },
+        )
     }
 
     /// Flies the mission in `world` for at most `max_duration` s (it stops once the mission is
@@ -214,5 +202,68 @@ impl PivotMission {
         let steps = (max_duration / world.params().dt).round() as usize;
         let trajectory = run_with(world, &mut controller, steps, record_every, progress)?;
         Ok(MissionRun { trajectory, controller })
+    }
+}
+
+/// What one robot's mission controller is built from besides its robot: the parts in which the
+/// single mission and each role of a cooperative one differ.
+pub struct RobotMission<'a> {
+    /// The force plan (the robot's column of it) as the mission's table.
+    pub table: PivotTable,
+    /// Mission parameters.
+    pub params: MissionParams,
+    /// Flight-controller parameters.
+    pub flight: &'a FlightParams,
+    /// Where the mission starts, how it ends and where θ̂ comes from.
+    pub profile: MissionProfile,
+    /// Joint angles of the grasp, rad.
+    pub q_grasp: &'a [f64],
+    /// The pivot the plan's grasp points are relative to, world, m.
+    pub pivot: Vector3<f64>,
+    /// The grasp point relative to the pivot in box coordinates, m.
+    pub grasp_box: [f64; 2],
+    /// The box the controller believes, the planner's options and what the estimation does
+    /// (`None`: no estimation).
+    pub estimation: Option<(&'a BoxParams, PlanOptions, Estimation)>,
+}
+
+/// The mission controller of `robot` for `m`: its flight controller holding the robot's start
+/// (its integrators from the start in the air, from `integration_margin` above the start on
+/// the ground, so they do not wind up against it), its joint impedance and admittance from
+/// `m.params`, its yaw the root frame's, and the estimation of `m.estimation`.
+///
+/// # Errors
+/// Those of the controllers' constructors (bad parameters, a grasp without end effectors).
+pub fn mission_controller(robot: &RobotView<'_>, m: RobotMission<'_>) -> Result<MissionController> {
+    let n = robot.model().n_links();
+    let yaw = robot.link_pose(0).1.euler_angles().2;
+    let model = RobotModel::new(robot.model().params().clone())?;
+    let mut fp = m.flight.clone();
+    let start_cog = robot.robot_com().1;
+    fp.integration_height = match m.profile.start {
+        Start::Airborne => INTEGRATE_ALWAYS,
+        Start::Ground => fp.integration_height.max(start_cog.z + m.params.integration_margin),
+    };
+    let q0 = robot.sensors().joint_angle.clone();
+    let hold = Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, m.q_grasp.to_vec());
+    let flight = FlightController::new(model, fp, hold, &q0)?;
+    let ip = InteractionParams {
+        impedance: Some(m.params.impedance(n - 1)),
+        admittance: Some(m.params.interaction_admittance()),
+    };
+    let inter = InteractionController::new(flight, &ip)?;
+    let c = MissionController::new(
+        inter,
+        m.table,
+        m.params,
+        m.profile,
+        m.q_grasp,
+        yaw,
+        m.pivot,
+        m.grasp_box,
+    )?;
+    match m.estimation {
+        Some((belief, options, mode)) => c.with_estimation(belief, options, mode),
+        None => Ok(c),
     }
 }

@@ -24,6 +24,10 @@ use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_
 use crate::model::{Configuration, RobotModel, rot_z};
 use crate::params::{FieldRange, Params, range};
 
+/// An integration height below any height a robot reaches, m: the integrators run from the
+/// start (the default, and a robot that starts in the air).
+pub const INTEGRATE_ALWAYS: f64 = -1e9;
+
 /// Parameters of the flight controller (defaults from the lab's configs where they exist).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -69,7 +73,7 @@ impl Default for FlightParams {
             tilt_limit: 0.35,
             z_integral_limit: 5.0,
             attitude_integral_limit: 1.0,
-            integration_height: -1e9,
+            integration_height: INTEGRATE_ALWAYS,
             attitude_filter_time_constant: 0.05,
             gyro_feedforward: true,
             compensation: true,
@@ -111,7 +115,7 @@ impl Params for FlightParams {
         range("tilt_limit", 0.01, 1.5, "rad"),
         range("z_integral_limit", 0.001, 100.0, "m s"),
         range("attitude_integral_limit", 0.001, 100.0, "rad s"),
-        range("integration_height", -1e9, 1000.0, "m"),
+        range("integration_height", INTEGRATE_ALWAYS, 1000.0, "m"),
         range("attitude_filter_time_constant", 1e-4, 10.0, "s"),
     ];
 

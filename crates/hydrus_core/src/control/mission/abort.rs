@@ -1,0 +1,99 @@
+//! The abort monitor: the conditions under which the mission gives up (the tilt, a rotor held
+//! at its limit, a lost grasp, a phase that takes too long), checked in that order at every
+//! update of the phases that carry the box.
+
+use super::params::MissionParams;
+use super::phases::Phase;
+
+/// Why the mission aborted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AbortReason {
+    /// An FT sensor lost its contact force.
+    GraspLost = 1,
+    /// Tilt above the limit.
+    Tilt = 2,
+    /// A rotor stayed saturated.
+    ThrustSaturation = 3,
+    /// A phase took too long.
+    Timeout = 4,
+}
+
+impl AbortReason {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GraspLost => "grasp lost",
+            Self::Tilt => "tilt too large",
+            Self::ThrustSaturation => "thrust saturating",
+            Self::Timeout => "phase timeout",
+        }
+    }
+}
+
+/// A thrust command within this of `thrust_max` counts as saturated, N.
+const SATURATION_TOLERANCE: f64 = 1e-9;
+
+/// What the monitor reads at one update.
+pub(super) struct AbortInputs<'a> {
+    /// Time, s.
+    pub(super) t: f64,
+    /// The phase the update is in.
+    pub(super) phase: Phase,
+    /// Time the phase began, s.
+    pub(super) phase_start: f64,
+    /// The estimated tilt (roll and pitch combined), deg.
+    pub(super) tilt_deg: f64,
+    /// This tick's thrust commands, N.
+    pub(super) thrust: &'a [f64],
+    /// The rotors' upper thrust limit, N.
+    pub(super) thrust_max: f64,
+    /// The FT sensors' force magnitudes, N.
+    pub(super) ft_force: [f64; 2],
+    /// The plan's squeeze per end effector at θ̂, N.
+    pub(super) squeeze: f64,
+}
+
+/// How long each condition has held.
+#[derive(Debug, Clone, Default)]
+pub(super) struct AbortMonitor {
+    /// Since when each FT sensor has read less than its share of the squeeze, s.
+    lost_since: [Option<f64>; 2],
+    /// Since when a rotor has been at its limit, s.
+    saturated_since: Option<f64>,
+}
+
+impl AbortMonitor {
+    /// The first condition that holds at this update, if any (the timers of the later ones
+    /// are then not updated).
+    pub(super) fn check(&mut self, p: &MissionParams, x: &AbortInputs<'_>) -> Option<AbortReason> {
+        let t = x.t;
+        if x.tilt_deg > p.abort_tilt_deg {
+            return Some(AbortReason::Tilt);
+        }
+        let saturated = x.thrust.iter().any(|f| *f >= x.thrust_max - SATURATION_TOLERANCE);
+        if saturated && x.phase != Phase::Ground {
+            let since = *self.saturated_since.get_or_insert(t);
+            if t - since > p.saturation_time {
+                return Some(AbortReason::ThrustSaturation);
+            }
+        } else {
+            self.saturated_since = None;
+        }
+        if x.phase.carries_box() {
+            for (k, force) in x.ft_force.iter().enumerate() {
+                if *force < p.grasp_lost_fraction * x.squeeze {
+                    let since = *self.lost_since[k].get_or_insert(t);
+                    if t - since > p.grasp_lost_time {
+                        return Some(AbortReason::GraspLost);
+                    }
+                } else {
+                    self.lost_since[k] = None;
+                }
+            }
+        }
+        if t - x.phase_start > p.phase_timeout && !matches!(x.phase, Phase::Done | Phase::Aborted) {
+            return Some(AbortReason::Timeout);
+        }
+        None
+    }
+}

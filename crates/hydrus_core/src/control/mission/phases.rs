@@ -1,0 +1,303 @@
+//! The mission's phases, each a function of the shared mission state that returns the set
+//! point of the tick and decides when the next phase begins.
+
+use nalgebra::Vector3;
+
+use super::MissionController;
+use super::profile::{Ending, Start};
+use crate::control::reference::Setpoint;
+use crate::error::{HydrusError, Result};
+use crate::model::RobotModel;
+
+/// Mission phases (logged as their number).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// On the ground, building the squeeze.
+    Ground = 0,
+    /// Rising along the grasp-point arc.
+    TakeOff = 1,
+    /// Holding until the contact force settles.
+    Hover = 2,
+    /// Admittance pivoting along the plan.
+    Pivot = 3,
+    /// Opening the grip.
+    Release = 4,
+    /// Moving away.
+    Retreat = 5,
+    /// Hovering after the retreat: the mission is over.
+    Done = 6,
+    /// Aborted: the grip opened, holding position.
+    Aborted = 7,
+}
+
+impl Phase {
+    /// Every phase in the order of its number (the value logged in `ctrl_phase`).
+    pub const ALL: [Phase; 8] = [
+        Self::Ground,
+        Self::TakeOff,
+        Self::Hover,
+        Self::Pivot,
+        Self::Release,
+        Self::Retreat,
+        Self::Done,
+        Self::Aborted,
+    ];
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted"]
+            [self as usize]
+    }
+
+    /// The phases in which the robot carries the turning box: take-off, hover, pivot.
+    pub fn carries_box(self) -> bool {
+        matches!(self, Self::TakeOff | Self::Hover | Self::Pivot)
+    }
+
+    /// The phases after the grip opened or the mission gave up, where no abort is checked.
+    pub fn is_over(self) -> bool {
+        matches!(self, Self::Release | Self::Retreat | Self::Done | Self::Aborted)
+    }
+}
+
+/// The window over which the hover's contact force must stay within `settle_force`, s.
+pub(super) const SETTLE_WINDOW: f64 = 0.5;
+
+/// Step of the finite difference of the CoG reference along the plan, rad.
+const ANGLE_STEP: f64 = 1e-3;
+
+/// Shortest final hover of the done and aborted phases, s: the mission is finished once the
+/// phase has lasted `final_hover_time` or this, whichever is longer.
+pub(super) const MIN_FINAL_HOVER: f64 = 1.0;
+
+impl MissionController {
+    /// Ground: holding where the robot stands while the joint impedance builds the squeeze of
+    /// θ = 0; ends after `ground_time`. Rotors idle from the ground ([`Start::Ground`]; the
+    /// update zeroes the thrust); airborne they stay on and the planned force of θ = 0 ramps in
+    /// smoothly over the phase.
+    pub(super) fn ground(&mut self, t: f64) -> Setpoint {
+        let elapsed = self.elapsed(t);
+        if elapsed >= self.params.ground_time {
+            self.enter(Phase::TakeOff, t);
+        }
+        let (f_r, _, squeeze) = self.table.at(0.0);
+        let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
+        let force = (self.profile.start == Start::Airborne).then(|| {
+            let s = if self.params.ground_time > 0.0 {
+                smoothstep(elapsed / self.params.ground_time)
+            } else {
+                1.0
+            };
+            [f_r[0] * s, f_r[1] * s]
+        });
+        self.setpoint(here, Vector3::zeros(), &self.q_grasp, force, squeeze)
+    }
+
+    /// Take-off: the commanded box angle rises smoothly to `takeoff_angle_deg` along the
+    /// grasp-point arc, with the planned force; ends after `takeoff_time`.
+    pub(super) fn takeoff(&mut self, t: f64) -> Setpoint {
+        let elapsed = self.elapsed(t);
+        let start = self.hold.unwrap_or_else(|| self.cog_at(0.0));
+        let s = smoothstep(elapsed / self.params.takeoff_time);
+        self.theta_cmd = self.params.takeoff_angle_deg.to_radians() * s;
+        // Along the arc, blending out the offset between where the robot stood (on its legs,
+        // with the contact softness) and the arc's start.
+        let position = self.cog_at(self.theta_cmd) + (start - self.cog_at(0.0)) * (1.0 - s);
+        let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+        if elapsed >= self.params.takeoff_time {
+            self.enter(Phase::Hover, t);
+        }
+        self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Hover: holds the take-off angle's set point; ends after `hover_time` once the contact
+    /// force has stayed within `settle_force` for [`SETTLE_WINDOW`] and the pivot gate is open.
+    pub(super) fn hover(&mut self, t: f64) -> Setpoint {
+        let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+        // Settled: the contact force stays within `settle_force` of its value at the start of
+        // the window (under position control it need not match the plan yet; the admittance
+        // brings it there).
+        let f = self.inter.force_estimate();
+        match self.settled_since {
+            Some((_, f0)) if (f - f0).norm() < self.params.settle_force => {}
+            _ => self.settled_since = Some((t, f)),
+        }
+        self.ready = self.elapsed(t) >= self.params.hover_time
+            && self.settled_since.is_some_and(|(t0, _)| t - t0 > SETTLE_WINDOW);
+        if self.ready && self.coordination.pivot_gate {
+            self.enter(Phase::Pivot, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Pivot: θ_cmd advances at `pivot_rate_deg` (at most `lookahead_deg` ahead of θ̂) along
+    /// the plan, with the planned force at θ̂; ends when θ̂ reaches `end_angle_deg`.
+    pub(super) fn pivot(&mut self, t: f64, dt: f64) -> Setpoint {
+        let p = &self.params;
+        let rate = p.pivot_rate_deg.to_radians();
+        let cap = self.theta_est + p.lookahead_deg.to_radians();
+        let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
+        let moving = next > self.theta_cmd;
+        self.theta_cmd = self.theta_cmd.max(next);
+        let (f_r, _, squeeze) =
+            self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+        let v = if moving {
+            (self.cog_at(self.theta_cmd + ANGLE_STEP) - self.cog_at(self.theta_cmd)) / ANGLE_STEP
+                * rate
+        } else {
+            Vector3::zeros()
+        };
+        if self.theta_est >= self.params.end_angle_deg.to_radians() {
+            self.hold = Some(self.cog_at(self.theta_cmd));
+            let next = match self.profile.ending {
+                Ending::Hold => Phase::Done,
+                Ending::ReleaseAndRetreat => Phase::Release,
+            };
+            self.enter(next, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Release: opens the grip while holding position; ends after `release_time`.
+    pub(super) fn release(&mut self, t: f64) -> Setpoint {
+        let sp = self.open_grip(t);
+        if self.elapsed(t) >= self.params.release_time {
+            self.enter(Phase::Retreat, t);
+        }
+        sp
+    }
+
+    /// Retreat: moves by `retreat` along a smooth ramp with the grip open; ends after
+    /// `retreat_time`.
+    pub(super) fn retreat(&mut self, t: f64) -> Setpoint {
+        let elapsed = self.elapsed(t);
+        let sp = self.retreated(smoothstep(elapsed / self.params.retreat_time));
+        if elapsed >= self.params.retreat_time {
+            self.enter(Phase::Done, t);
+        }
+        sp
+    }
+
+    /// Done: hovers at the end of the retreat. Ending with [`Ending::Hold`]: holds the box at
+    /// the pivot's last set point with the grasp, the squeeze and the planned force of θ_cmd.
+    pub(super) fn done(&self) -> Setpoint {
+        if self.profile.ending == Ending::Hold {
+            let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
+            let here = self.hold.unwrap_or_else(|| self.cog_at(self.theta_cmd));
+            return self.setpoint(here, Vector3::zeros(), &self.q_grasp, Some(f_r), squeeze);
+        }
+        self.retreated(1.0)
+    }
+
+    /// Aborted: opens the grip as the release does and holds where the abort happened.
+    pub(super) fn aborted(&mut self, t: f64) -> Setpoint {
+        self.open_grip(t)
+    }
+
+    /// Set point of the release and the abort: holding position (where the phase began unless
+    /// a hold was set) with the joints blended from the grasp to the open shape over
+    /// `release_time`, no force and no squeeze.
+    fn open_grip(&mut self, t: f64) -> Setpoint {
+        let here = *self.hold.get_or_insert(self.inter.flight().estimate().cog);
+        let s = smoothstep(self.elapsed(t) / self.params.release_time);
+        let q: Vec<f64> =
+            self.q_grasp.iter().zip(&self.q_open).map(|(a, b)| a + (b - a) * s).collect();
+        self.setpoint(here, Vector3::zeros(), &q, None, 0.0)
+    }
+
+    /// Set point of the retreat and after it: fraction `s` of the way from the hold position
+    /// to the hold plus `retreat`, the grip open.
+    fn retreated(&self, s: f64) -> Setpoint {
+        let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
+        let position = here + Vector3::from(self.params.retreat) * s;
+        self.setpoint(position, Vector3::zeros(), &self.q_open, None, 0.0)
+    }
+
+    /// Whether the admittance and the joint impedance run in `phase` (the phase the update
+    /// started in, not one it switched to).
+    pub(super) fn modes(&self, phase: Phase) -> (bool, bool) {
+        let p = &self.params;
+        match phase {
+            Phase::Ground => (false, true),
+            Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
+            Phase::Pivot => (p.admittance, true),
+            Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
+            Phase::Release | Phase::Retreat | Phase::Done | Phase::Aborted => (false, false),
+        }
+    }
+
+    pub(super) fn enter(&mut self, p: Phase, t: f64) {
+        self.phase = p;
+        self.phase_start = t;
+        self.transitions.push((t, p));
+    }
+
+    /// Time since the current phase began, s.
+    pub(super) fn elapsed(&self, t: f64) -> f64 {
+        t - self.phase_start
+    }
+
+    /// CoG reference for box angle θ.
+    fn cog_at(&self, theta: f64) -> Vector3<f64> {
+        let (_, p, _) = self.table.at(theta);
+        self.pivot + Vector3::new(p[0], 0.0, p[1]) + self.cog_offset
+    }
+
+    fn setpoint(
+        &self,
+        position: Vector3<f64>,
+        velocity: Vector3<f64>,
+        joints: &[f64],
+        f_r: Option<[f64; 2]>,
+        squeeze: f64,
+    ) -> Setpoint {
+        let f = f_r.map_or(Vector3::zeros(), |f| Vector3::new(-f[0] / 2.0, 0.0, -f[1] / 2.0));
+        Setpoint {
+            position,
+            velocity,
+            yaw: self.yaw,
+            joints: joints.to_vec(),
+            ee_force: [f, f],
+            squeeze,
+        }
+    }
+}
+
+/// Step of the finite difference of the sphere separation in [`opening`], rad.
+const OPENING_STEP: f64 = 1e-6;
+
+/// Joint targets that move the spheres `opening` m further apart (along the gradient of the
+/// separation, one Newton step on a linearisation).
+pub(super) fn opening(model: &RobotModel, q: &[f64], opening: f64) -> Result<Vec<f64>> {
+    let sep = |q: &[f64]| -> Result<f64> {
+        let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+        let p = c
+            .ee_positions
+            .ok_or_else(|| HydrusError::invalid("robot.end_effector", "None", "needed"))?;
+        Ok((p[0] - p[1]).norm())
+    };
+    let s0 = sep(q)?;
+    let mut grad = vec![0.0; q.len()];
+    for j in 0..q.len() {
+        let mut qp = q.to_vec();
+        qp[j] += OPENING_STEP;
+        grad[j] = (sep(&qp)? - s0) / OPENING_STEP;
+    }
+    let g2: f64 = grad.iter().map(|g| g * g).sum();
+    // A shape whose separation does not change with the joints keeps its angles.
+    if g2 < 1e-12 {
+        return Ok(q.to_vec());
+    }
+    let lim = model.params();
+    Ok(q.iter()
+        .zip(&grad)
+        .map(|(a, g)| (a + opening * g / g2).clamp(lim.joint_min, lim.joint_max))
+        .collect())
+}
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
