@@ -5,6 +5,7 @@ pub mod capability;
 pub mod force_plan;
 pub mod grasp_config;
 pub mod multi_plan;
+mod qp;
 
 pub use force_plan::{PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot};
 pub use grasp_config::{

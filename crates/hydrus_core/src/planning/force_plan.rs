@@ -29,13 +29,10 @@
 //! multipliers), so the returned optimum is exact to rounding. A step no active set settles is
 //! solved again by a second Clarabel instance at 1e-12.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
-    SolverStatus, ZeroConeT,
-};
+use clarabel::solver::SolverStatus;
+use nalgebra::Const;
 
-use nalgebra::{SMatrix, SVector};
+use super::qp::{IncrementalQp, QpSpec};
 
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::params::{BoxParams, Params, RobotParams};
@@ -256,289 +253,73 @@ const NV: usize = 3;
 /// Constraint rows: 0 moment (zero cone), 1–2 cone, 3 `ε ≥ ε_min`, 4 `f_e,z ≥ N_min`
 /// (non-negative cone).
 const NC: usize = 5;
-/// Size of the polishing KKT system: primal variables and one multiplier per row.
-const NK: usize = NV + NC;
+
+/// The single plan's QP on the one engine, its KKT system fixed-size.
+type Qp = IncrementalQp<Const<{ NV + NC }>>;
 
 /// Below this μ the normal row is in the QP even without a demanded normal force (see
-/// [`Qp::new`]).
+/// [`single_qp`]).
 pub(crate) const MU_IMPLIES_NORMAL: f64 = 0.05;
 
-/// Loose interior-point tolerance: the polish below makes the solution exact, so the IPM only
-/// has to identify the active set.
-pub(crate) const IPM_TOL: f64 = 1e-4;
-/// Tolerance of the fallback solve when no active set passes the KKT check (as tight as the
-/// optimum next to the friction kink needs: 1e-10 leaves 3e-6 N, 1e-12 leaves 1e-8 N).
-pub(crate) const TIGHT_TOL: f64 = 1e-12;
-
-struct Qp {
-    solver: DefaultSolver<f64>,
-    /// Built on first need: the same QP at [`TIGHT_TOL`], for steps the polish cannot settle.
-    tight: Option<DefaultSolver<f64>>,
-    p: CscMatrix<f64>,
-    a_nz: Vec<f64>,
-    a_structure: (Vec<usize>, Vec<usize>),
-    /// Indices in `a_nz` of the moment row's two coefficients (columns f_R,x and f_R,z).
-    moment_idx: [usize; 2],
-    b: Vec<f64>,
-    q: Vec<f64>,
-    /// Dense copies for the polish: P, A (row-major), and the solution it produced.
-    p_dense: [[f64; NV]; NV],
-    a_dense: [[f64; NV]; NC],
-    x: [f64; NV],
-    /// Whether the last step needed the tight solver.
-    tight_used: bool,
-    /// Force scale for the KKT tolerances, N.
-    scale: f64,
+/// Builds the QP with the δ term weighted by `w_delta` (zero for the single-step optimum), with
+/// the moment row of the first step (grasp point `p_r0`): Clarabel equilibrates the data once,
+/// at construction, so the structural entries must carry representative values.
+fn single_qp(
+    mu: f64,
+    w_r: &[[f64; 2]; 2],
+    w_delta: &[[f64; 2]; 2],
+    min_margin: f64,
+    min_normal: f64,
+    mg: f64,
+    p_r0: [f64; 2],
+) -> Result<Qp> {
+    // With μ > 0 the cone rows imply f_e,z ≥ ε / μ ≥ ε_min / μ: the normal row can only bind
+    // when N_min > ε_min / μ, or when μ is so small that the cone rows' tolerance (1e-9 of the
+    // box weight) divided by μ is no bound at all. Otherwise it is left empty (0 ≤ 1), which
+    // keeps the interior-point iterates those of the three-row problem; every step is checked
+    // against N_min after the solve all the same.
+    let normal_binds = mu < MU_IMPLIES_NORMAL || min_normal * mu > min_margin;
+    let h = add(w_r, w_delta);
+    let h01 = (h[0][1] + h[1][0]) / 2.0;
+    // P = 2 (W_R + W_δ) on (f_R,x, f_R,z).
+    let p = vec![2.0 * h[0][0], 2.0 * h01, 0.0, 2.0 * h01, 2.0 * h[1][1], 0.0, 0.0, 0.0, 0.0];
+    // Clarabel's form A x + s = b, s ∈ K, with f_e = (−f_R,x, m g − f_R,z):
+    //   (8)   −p_R,z f_R,x + p_R,x f_R,z        = p_g,x m g
+    //   (9)   −f_e,x + μ f_e,z − ε ≥ 0   ⇔  −f_R,x + μ f_R,z + ε ≤ μ m g
+    //   (10)   f_e,x + μ f_e,z − ε ≥ 0   ⇔   f_R,x + μ f_R,z + ε ≤ μ m g
+    //   ε ≥ ε_min                        ⇔  −ε ≤ −ε_min
+    //   f_e,z ≥ N_min                    ⇔  f_R,z ≤ m g − N_min
+    #[rustfmt::skip]
+    let a = vec![
+        -p_r0[1], p_r0[0], 0.0,
+        -1.0, mu, 1.0,
+        1.0, mu, 1.0,
+        0.0, 0.0, -1.0,
+        0.0, if normal_binds { 1.0 } else { 0.0 }, 0.0,
+    ];
+    let b =
+        vec![0.0, mu * mg, mu * mg, -min_margin, if normal_binds { mg - min_normal } else { 1.0 }];
+    let spec = QpSpec { nv: NV, p, a, b, n_eq: 1, moment_cols: 2, scale: mg.max(1.0) };
+    Qp::new(spec, Const).map_err(|e| HydrusError::Numerical(format!("building the force QP: {e}")))
 }
 
-pub(crate) fn settings(tol: f64) -> DefaultSettings<f64> {
-    // Tiny problem: no presolve or zero dropping (keeps the structure for in-place updates), no
-    // iterative refinement (the polish supplies the accuracy), long steps.
-    DefaultSettingsBuilder::default()
-        .verbose(false)
-        .presolve_enable(false)
-        .input_sparse_dropzeros(false)
-        .iterative_refinement_enable(tol < IPM_TOL)
-        .max_step_fraction(0.999)
-        .max_iter(80)
-        .tol_gap_abs(tol)
-        .tol_gap_rel(tol)
-        .tol_feas(tol)
-        .build()
-        .expect("valid settings")
-}
-
-impl Qp {
-    /// Builds the QP with the δ term weighted by `w_delta` (zero for the single-step optimum),
-    /// with the moment row of the first step (grasp point `p_r0`): Clarabel equilibrates the
-    /// data once, at construction, so the structural entries must carry representative values.
-    fn new(
-        mu: f64,
-        w_r: &[[f64; 2]; 2],
-        w_delta: &[[f64; 2]; 2],
-        min_margin: f64,
-        min_normal: f64,
-        mg: f64,
-        p_r0: [f64; 2],
-    ) -> Result<Self> {
-        // With μ > 0 the cone rows imply f_e,z ≥ ε / μ ≥ ε_min / μ: the normal row can only
-        // bind when N_min > ε_min / μ, or when μ is so small that the cone rows' tolerance
-        // (1e-9 of the box weight) divided by μ is no bound at all. Otherwise it is left empty
-        // (0 ≤ 1), which keeps the interior-point iterates those of the three-row problem; every
-        // step is checked against N_min after the solve all the same.
-        let normal_binds = mu < MU_IMPLIES_NORMAL || min_normal * mu > min_margin;
-        let h = add(w_r, w_delta);
-        let h01 = (h[0][1] + h[1][0]) / 2.0;
-        // Upper triangle of P = 2 (W_R + W_δ) on (f_R,x, f_R,z).
-        let p = CscMatrix::new(
-            NV,
-            NV,
-            vec![0, 1, 3, 3],
-            vec![0, 0, 1],
-            vec![2.0 * h[0][0], 2.0 * h01, 2.0 * h[1][1]],
-        );
-        let p_dense = [[2.0 * h[0][0], 2.0 * h01, 0.0], [2.0 * h01, 2.0 * h[1][1], 0.0], [0.0; 3]];
-        // Clarabel's form A x + s = b, s ∈ K, with f_e = (−f_R,x, m g − f_R,z):
-        //   (8)   −p_R,z f_R,x + p_R,x f_R,z        = p_g,x m g
-        //   (9)   −f_e,x + μ f_e,z − ε ≥ 0   ⇔  −f_R,x + μ f_R,z + ε ≤ μ m g
-        //   (10)   f_e,x + μ f_e,z − ε ≥ 0   ⇔   f_R,x + μ f_R,z + ε ≤ μ m g
-        //   ε ≥ ε_min                        ⇔  −ε ≤ −ε_min
-        //   f_e,z ≥ N_min                    ⇔  f_R,z ≤ m g − N_min
-        let a_dense = [
-            [-p_r0[1], p_r0[0], 0.0],
-            [-1.0, mu, 1.0],
-            [1.0, mu, 1.0],
-            [0.0, 0.0, -1.0],
-            [0.0, if normal_binds { 1.0 } else { 0.0 }, 0.0],
-        ];
-        let mut colptr = vec![0];
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        let mut moment_idx = [0; 2];
-        for j in 0..NV {
-            for (r, row) in a_dense.iter().enumerate() {
-                // Keep the moment row's entries even when zero: they are rewritten per step.
-                if row[j] != 0.0 || (r == 0 && j < 2) {
-                    if r == 0 {
-                        moment_idx[j] = rowval.len();
-                    }
-                    rowval.push(r);
-                    nzval.push(row[j]);
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(NC, NV, colptr.clone(), rowval.clone(), nzval.clone());
-        let b = vec![
-            0.0,
-            mu * mg,
-            mu * mg,
-            -min_margin,
-            if normal_binds { mg - min_normal } else { 1.0 },
-        ];
-        let q = vec![0.0; NV];
-        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones(), settings(IPM_TOL))
-            .map_err(|e| HydrusError::Numerical(format!("building the force QP: {e}")))?;
-        Ok(Self {
-            solver,
-            tight: None,
-            p,
-            a_nz: nzval,
-            a_structure: (colptr, rowval),
-            moment_idx,
-            b,
-            q,
-            p_dense,
-            a_dense,
-            x: [0.0; NV],
-            tight_used: false,
-            scale: mg.max(1.0),
-        })
-    }
-
-    /// Solves at grasp point `p_r`, CoM `p_g` with reference force `prev`; the solution is in
-    /// `self.x`, the interior-point solver's record in `self.solver.solution` (or the tight
-    /// solver's, see [`Qp::solution`]).
-    fn solve(
-        &mut self,
-        p_r: [f64; 2],
-        p_g: [f64; 2],
-        prev: [f64; 2],
-        w_delta: &[[f64; 2]; 2],
-        v_eps: f64,
-        mg: f64,
-    ) -> std::result::Result<(), String> {
-        // Moment row: p_R,x f_R,z − p_R,z f_R,x = p_g,x m g.
-        self.a_nz[self.moment_idx[0]] = -p_r[1];
-        self.a_nz[self.moment_idx[1]] = p_r[0];
-        self.a_dense[0] = [-p_r[1], p_r[0], 0.0];
-        self.b[0] = p_g[0] * mg;
-        // Linear cost: −2 W_δ f_prev on f_R, −V_ε on ε.
-        self.q[0] = -2.0 * (w_delta[0][0] * prev[0] + w_delta[0][1] * prev[1]);
-        self.q[1] = -2.0 * (w_delta[1][0] * prev[0] + w_delta[1][1] * prev[1]);
-        self.q[2] = -v_eps;
-        self.tight_used = false;
-        let s = &mut self.solver;
-        load_and_solve(s, &self.a_nz, &self.b, &self.q)?;
-        if !matches!(s.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            return Ok(());
-        }
-        if let Some(x) = self.polish() {
-            self.x = x;
-            return Ok(());
-        }
-        // No active set passes the KKT check (a degenerate vertex the loose solve could not
-        // resolve): solve again at the tight tolerance and keep that solution.
-        self.solve_tight()
-    }
-
-    /// Solves the current data with the tight solver (built on first use) and keeps its
-    /// solution.
-    fn solve_tight(&mut self) -> std::result::Result<(), String> {
-        if self.tight.is_none() {
-            let (colptr, rowval) = self.a_structure.clone();
-            let a = CscMatrix::new(NC, NV, colptr, rowval, self.a_nz.clone());
-            let t =
-                DefaultSolver::new(&self.p, &self.q, &a, &self.b, &cones(), settings(TIGHT_TOL))
-                    .map_err(|e| e.to_string())?;
-            self.tight = Some(t);
-        }
-        let t = self.tight.as_mut().expect("built above");
-        load_and_solve(t, &self.a_nz, &self.b, &self.q)?;
-        self.x = [t.solution.x[0], t.solution.x[1], t.solution.x[2]];
-        self.tight_used = true;
-        Ok(())
-    }
-
-    /// The interior-point record of the last solve (the tight solver's if it ran).
-    fn solution(&self) -> &clarabel::solver::DefaultSolution<f64> {
-        match (&self.tight, self.tight_used) {
-            (Some(t), true) => &t.solution,
-            _ => &self.solver.solution,
-        }
-    }
-
-    /// Active-set polish of the interior-point solution: guesses the active inequalities from
-    /// the slacks and multipliers (`z_i > s_i`), solves the KKT system of that equality-
-    /// constrained QP exactly, and accepts it only if it is primal feasible and its multipliers
-    /// are non-negative — then it satisfies every KKT condition and is the optimum of the convex
-    /// QP. The guess comes first; the other subsets of the three inequalities follow.
-    fn polish(&self) -> Option<[f64; NV]> {
-        let sol = &self.solver.solution;
-        let guess: u8 = (1..NC).filter(|&i| sol.z[i] > sol.s[i]).fold(0, |m, i| m | 1 << (i - 1));
-        let tol = 1e-9 * self.scale;
-        let order = std::iter::once(guess).chain((0..1u8 << (NC - 1)).filter(|&m| m != guess));
-        for mask in order {
-            let active = |i: usize| i == 0 || mask & (1 << (i - 1)) != 0;
-            let mut k = SMatrix::<f64, NK, NK>::zeros();
-            let mut rhs = SVector::<f64, NK>::zeros();
-            for r in 0..NV {
-                for c in 0..NV {
-                    k[(r, c)] = self.p_dense[r][c];
-                }
-                for i in 0..NC {
-                    k[(r, NV + i)] = self.a_dense[i][r];
-                }
-                rhs[r] = -self.q[r];
-            }
-            for i in 0..NC {
-                if active(i) {
-                    for c in 0..NV {
-                        k[(NV + i, c)] = self.a_dense[i][c];
-                    }
-                    rhs[NV + i] = self.b[i];
-                } else {
-                    k[(NV + i, NV + i)] = 1.0;
-                }
-            }
-            let Some(v) = k.lu().solve(&rhs) else { continue };
-            if !v.iter().all(|x| x.is_finite()) {
-                continue;
-            }
-            let x = [v[0], v[1], v[2]];
-            let feasible = (0..NC).all(|i| {
-                let slack = self.b[i] - (0..NV).map(|c| self.a_dense[i][c] * x[c]).sum::<f64>();
-                if i == 0 {
-                    slack.abs() <= tol
-                } else if active(i) {
-                    v[NV + i] >= -tol && slack.abs() <= tol
-                } else {
-                    slack >= -tol
-                }
-            });
-            // Stationarity is solved for; a near-singular system shows in its residual.
-            let stationary = (0..NV).all(|r| {
-                let g = (0..NV).map(|c| self.p_dense[r][c] * x[c]).sum::<f64>()
-                    + self.q[r]
-                    + (0..NC).map(|i| self.a_dense[i][r] * v[NV + i]).sum::<f64>();
-                g.abs() <= tol
-            });
-            if feasible && stationary {
-                return Some(x);
-            }
-        }
-        None
-    }
-}
-
-/// Writes this step's A values, b and q into `s` in place and solves.
-// `&Vec`: Clarabel's update traits are implemented for vectors, not slices.
-#[allow(clippy::ptr_arg)]
-pub(crate) fn load_and_solve(
-    s: &mut DefaultSolver<f64>,
-    a_nz: &Vec<f64>,
-    b: &Vec<f64>,
-    q: &Vec<f64>,
+/// Solves `qp` at grasp point `p_r`, CoM `p_g` with reference force `prev`.
+fn solve_single(
+    qp: &mut Qp,
+    p_r: [f64; 2],
+    p_g: [f64; 2],
+    prev: [f64; 2],
+    w_delta: &[[f64; 2]; 2],
+    v_eps: f64,
+    mg: f64,
 ) -> std::result::Result<(), String> {
-    s.update_A(a_nz).map_err(|e| e.to_string())?;
-    s.update_b(b).map_err(|e| e.to_string())?;
-    s.update_q(q).map_err(|e| e.to_string())?;
-    s.solve();
-    Ok(())
-}
-
-fn cones() -> [clarabel::solver::SupportedConeT<f64>; 2] {
-    [ZeroConeT(1), NonnegativeConeT(NC - 1)]
+    // Moment row: p_R,x f_R,z − p_R,z f_R,x = p_g,x m g.
+    qp.set_moment_row(&[-p_r[1], p_r[0]], p_g[0] * mg);
+    // Linear cost: −2 W_δ f_prev on f_R, −V_ε on ε.
+    qp.q[0] = -2.0 * (w_delta[0][0] * prev[0] + w_delta[0][1] * prev[1]);
+    qp.q[1] = -2.0 * (w_delta[1][0] * prev[0] + w_delta[1][1] * prev[1]);
+    qp.q[2] = -v_eps;
+    qp.solve()
 }
 
 /// Runs Alg. 1 for box `b` with options `opts`; nothing partial is returned on failure.
@@ -554,7 +335,7 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
     let zero = [[0.0; 2]; 2];
     let (p_r0, p_g0) = box_points(b, opts.grasp_from_end, 0.0);
     let mut stepper = match opts.solver {
-        PlanSolver::Clarabel => Stepper::Clarabel(Box::new(Qp::new(
+        PlanSolver::Clarabel => Stepper::Clarabel(Box::new(single_qp(
             opts.mu,
             &w.w_r,
             &w.w_delta,
@@ -568,7 +349,7 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
     let mut prev = [0.0, 0.0];
     if opts.warm_start == WarmStart::Solve {
         let mut first = match opts.solver {
-            PlanSolver::Clarabel => Stepper::Clarabel(Box::new(Qp::new(
+            PlanSolver::Clarabel => Stepper::Clarabel(Box::new(single_qp(
                 opts.mu,
                 &w.w_r,
                 &zero,
@@ -636,17 +417,23 @@ impl Stepper {
     ) -> Result<StepResult> {
         match self {
             Stepper::Clarabel(qp) => {
-                qp.solve(p_r, p_g, prev, &w.w_delta, w.v_eps, mg)
+                solve_single(qp, p_r, p_g, prev, &w.w_delta, w.v_eps, mg)
                     .map_err(HydrusError::Numerical)?;
-                check_status(qp.solution(), theta, opts)?;
+                if !qp.recovered() {
+                    check_status(qp.solution(), theta, opts)?;
+                }
                 let sol = qp.solution();
-                let x = qp.x;
+                let x = qp.x();
                 Ok(StepResult {
                     f_r: [x[0], x[1]],
                     f_e: [-x[0], mg - x[1]],
                     eps: x[2],
                     iterations: sol.iterations,
-                    status: format!("{:?}", sol.status),
+                    status: if qp.recovered() {
+                        "Polished".to_string()
+                    } else {
+                        format!("{:?}", sol.status)
+                    },
                     solve_time: sol.solve_time,
                 })
             }
@@ -868,25 +655,52 @@ mod tests {
             let mg = b.mass * opts.gravity;
             let w = &opts.weights;
             let (p_r0, _) = box_points(&b, opts.grasp_from_end, 0.0);
-            let mut qp = Qp::new(mu, &w.w_r, &w.w_delta, margin, 0.0, mg, p_r0).unwrap();
+            let mut qp = single_qp(mu, &w.w_r, &w.w_delta, margin, 0.0, mg, p_r0).unwrap();
             let exact =
                 plan_pivot(&b, &PlanOptions { solver: PlanSolver::Exact, ..opts.clone() }).unwrap();
             let mut prev = [0.0; 2];
             for k in 0..exact.angle.len() {
                 let (p_r, p_g) = box_points(&b, opts.grasp_from_end, exact.angle[k]);
-                qp.solve(p_r, p_g, prev, &w.w_delta, w.v_eps, mg).unwrap();
-                assert!(!qp.tight_used, "μ {mu}: step {k} needed the tight solve");
+                solve_single(&mut qp, p_r, p_g, prev, &w.w_delta, w.v_eps, mg).unwrap();
+                assert!(!qp.tight_used(), "μ {mu}: step {k} needed the tight solve");
                 for i in 0..2 {
-                    assert_abs_diff_eq!(qp.x[i], exact.grasp_force[k][i], epsilon = 1e-9);
+                    assert_abs_diff_eq!(qp.x()[i], exact.grasp_force[k][i], epsilon = 1e-9);
                 }
-                assert_abs_diff_eq!(qp.x[2], exact.friction_residual[k], epsilon = 1e-9);
+                assert_abs_diff_eq!(qp.x()[2], exact.friction_residual[k], epsilon = 1e-9);
                 // The fallback (tight interior point, no polish) lands on the same optimum.
-                let polished = qp.x;
+                let polished = qp.x().to_vec();
                 qp.solve_tight().unwrap();
                 for i in 0..NV {
-                    assert_abs_diff_eq!(qp.x[i], polished[i], epsilon = 1e-7);
+                    assert_abs_diff_eq!(qp.x()[i], polished[i], epsilon = 1e-7);
                 }
                 prev = exact.grasp_force[k];
+            }
+        }
+    }
+
+    /// Without the change penalty (W_δ = 0) the loose solve of this plan stops at its
+    /// iteration limit at 56.5° (the optimum a degenerate vertex); the polish settles the step
+    /// ("Polished") and every step agrees with the closed form. Before the planners shared one
+    /// engine the single plan refused it ("solver status MaxIterations").
+    #[test]
+    fn a_stalled_loose_solve_is_settled_by_the_polish() {
+        let b = BoxParams { mu: 0.8, length: 0.5, height: 0.4, ..BoxParams::paper() };
+        let opts = PlanOptions {
+            step_deg: 0.5,
+            weights: PlannerWeights { w_delta: [[0.0; 2]; 2], ..Default::default() },
+            ..PlanOptions::new(&RobotParams::default(), &b).unwrap()
+        };
+        let plan = plan_pivot(&b, &opts).unwrap();
+        let exact = plan_pivot(&b, &PlanOptions { solver: PlanSolver::Exact, ..opts }).unwrap();
+        let polished = plan.status.iter().filter(|s| *s == "Polished").count();
+        assert!(polished >= 1, "no stalled step: {:?}", &plan.status[110..116]);
+        for k in 0..plan.angle.len() {
+            for i in 0..2 {
+                assert_abs_diff_eq!(
+                    plan.grasp_force[k][i],
+                    exact.grasp_force[k][i],
+                    epsilon = 1e-9
+                );
             }
         }
     }

@@ -44,14 +44,13 @@
 //! solve as fallback. With one grasp on the ground and no limits the matrices, the solver and
 //! the polish are those of [`super::force_plan::plan_pivot`], so the plan is the same to the bit.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT};
-use nalgebra::{DMatrix, DVector};
+use clarabel::solver::SolverStatus;
+use nalgebra::Dyn;
 
 use super::force_plan::{
-    IPM_TOL, MU_IMPLIES_NORMAL, PlanOptions, PlanSolver, PlannerWeights, TIGHT_TOL, WarmStart, add,
-    exact_step, load_and_solve, settings,
+    MU_IMPLIES_NORMAL, PlanOptions, PlanSolver, PlannerWeights, WarmStart, add, exact_step,
 };
+use super::qp::{IncrementalQp, QpSpec};
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::params::BoxParams;
 
@@ -185,29 +184,14 @@ impl Row {
     }
 }
 
-/// The k-contact QP, built once per plan and updated in place.
+/// The k-contact QP on the one engine: its rows' names (for an infeasible step's message), the
+/// constant linear cost of the load-sharing term and the number of variables.
 struct MultiQp {
-    solver: DefaultSolver<f64>,
-    tight: Option<DefaultSolver<f64>>,
-    p: CscMatrix<f64>,
-    a_nz: Vec<f64>,
-    a_structure: (Vec<usize>, Vec<usize>),
-    /// Indices in `a_nz` of the moment row's coefficients, two per grasp.
-    moment_idx: Vec<usize>,
-    b: Vec<f64>,
-    q: Vec<f64>,
+    qp: IncrementalQp<Dyn>,
     /// Linear cost of the load-sharing term (constant), added to the δ term's.
     q_share: Vec<f64>,
-    p_dense: Vec<Vec<f64>>,
-    a_dense: Vec<Vec<f64>>,
     rows: Vec<Row>,
-    n_eq: usize,
     nv: usize,
-    x: Vec<f64>,
-    tight_used: bool,
-    /// Whether the last step's loose solve stalled and the polish settled it all the same.
-    recovered: bool,
-    scale: f64,
 }
 
 /// Unit normals of the inscribed regular polygon and its inradius factor cos(π/M).
@@ -368,63 +352,20 @@ impl MultiQp {
             push(&mut rows, Row::MarginCap, a, o.min_margin);
         }
         let nc = rows.len();
-        // Clarabel matrices: P's upper triangle with the whole force block kept structurally
-        // (for k = 1: (0,0), (0,1), (1,1) as the single plan), A column-wise with the moment
-        // row's force entries kept even when zero.
-        let mut pc = vec![0];
-        let mut pr = Vec::new();
-        let mut pv = Vec::new();
-        for j in 0..nv {
-            for (i, row) in p_dense.iter().enumerate().take(j + 1) {
-                if (j < e && i < e) || row[j] != 0.0 {
-                    pr.push(i);
-                    pv.push(row[j]);
-                }
-            }
-            pc.push(pr.len());
-        }
-        let p = CscMatrix::new(nv, nv, pc, pr, pv);
-        let mut colptr = vec![0];
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        let mut moment_idx = vec![0; 2 * k];
-        for j in 0..nv {
-            for (r, row) in a_dense.iter().enumerate() {
-                if row[j] != 0.0 || (r == 0 && j < e) {
-                    if r == 0 {
-                        moment_idx[j] = rowval.len();
-                    }
-                    rowval.push(r);
-                    nzval.push(row[j]);
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(nc, nv, colptr.clone(), rowval.clone(), nzval.clone());
-        let q = vec![0.0; nv];
-        let cones = cones(n_eq, nc);
-        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(IPM_TOL))
-            .map_err(|e| HydrusError::Numerical(format!("building the k-contact QP: {e}")))?;
-        Ok(Self {
-            solver,
-            tight: None,
-            p,
-            a_nz: nzval,
-            a_structure: (colptr, rowval),
-            moment_idx,
-            b,
-            q,
-            q_share,
-            p_dense,
-            a_dense,
-            rows,
-            n_eq,
+        let spec = QpSpec {
             nv,
-            x: vec![0.0; nv],
-            tight_used: false,
-            recovered: false,
+            p: p_dense.concat(),
+            a: a_dense.concat(),
+            b,
+            n_eq,
+            // The whole force block of P and the moment row's force entries stay in the
+            // pattern (for k = 1 exactly the single plan's).
+            moment_cols: e,
             scale: mg.max(1.0),
-        })
+        };
+        let qp = IncrementalQp::new(spec, Dyn(nv + nc))
+            .map_err(|e| HydrusError::Numerical(format!("building the k-contact QP: {e}")))?;
+        Ok(Self { qp, q_share, rows, nv })
     }
 
     /// Solves at the world grasp points `p` (relative to the pivot `p_p`), CoM `p_g`, with
@@ -441,161 +382,31 @@ impl MultiQp {
         mg: f64,
     ) -> std::result::Result<(), String> {
         let e = self.nv - 1;
+        let mut moment = vec![0.0; e];
         for (i, pi) in p.iter().enumerate() {
             let r = [pi[0] - p_p[0], pi[1] - p_p[1]];
-            self.a_nz[self.moment_idx[2 * i]] = -r[1];
-            self.a_nz[self.moment_idx[2 * i + 1]] = r[0];
-            self.a_dense[0][2 * i] = -r[1];
-            self.a_dense[0][2 * i + 1] = r[0];
+            moment[2 * i] = -r[1];
+            moment[2 * i + 1] = r[0];
         }
-        self.b[0] = (p_g[0] - p_p[0]) * mg;
+        self.qp.set_moment_row(&moment, (p_g[0] - p_p[0]) * mg);
         let shares = self.q_share.iter().any(|&v| v != 0.0);
+        let q = &mut self.qp.q;
         for (i, f) in prev.iter().enumerate() {
-            self.q[2 * i] = -2.0 * (w_delta[0][0] * f[0] + w_delta[0][1] * f[1]);
-            self.q[2 * i + 1] = -2.0 * (w_delta[1][0] * f[0] + w_delta[1][1] * f[1]);
+            q[2 * i] = -2.0 * (w_delta[0][0] * f[0] + w_delta[0][1] * f[1]);
+            q[2 * i + 1] = -2.0 * (w_delta[1][0] * f[0] + w_delta[1][1] * f[1]);
             if shares {
-                self.q[2 * i] += self.q_share[2 * i];
-                self.q[2 * i + 1] += self.q_share[2 * i + 1];
+                q[2 * i] += self.q_share[2 * i];
+                q[2 * i + 1] += self.q_share[2 * i + 1];
             }
         }
-        self.q[e] = -v_eps;
-        self.tight_used = false;
-        self.recovered = false;
-        let s = &mut self.solver;
-        load_and_solve(s, &self.a_nz, &self.b, &self.q)?;
-        let status = s.solution.status;
-        if matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible) {
-            return Ok(());
-        }
-        // The polish checks every KKT condition, so it also settles a step whose loose solve
-        // stalled short of its tolerance (near the friction kink, where the optimum is a
-        // degenerate vertex): the stalled iterate still names the active set.
-        if let Some(x) = self.polish() {
-            self.x = x;
-            self.recovered = !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-            return Ok(());
-        }
-        self.solve_tight()
-    }
-
-    fn solve_tight(&mut self) -> std::result::Result<(), String> {
-        if self.tight.is_none() {
-            let (colptr, rowval) = self.a_structure.clone();
-            let nc = self.rows.len();
-            let a = CscMatrix::new(nc, self.nv, colptr, rowval, self.a_nz.clone());
-            let t = DefaultSolver::new(
-                &self.p,
-                &self.q,
-                &a,
-                &self.b,
-                &cones(self.n_eq, nc),
-                settings(TIGHT_TOL),
-            )
-            .map_err(|e| e.to_string())?;
-            self.tight = Some(t);
-        }
-        let t = self.tight.as_mut().expect("built above");
-        load_and_solve(t, &self.a_nz, &self.b, &self.q)?;
-        self.x = t.solution.x.clone();
-        self.tight_used = true;
-        Ok(())
-    }
-
-    fn solution(&self) -> &clarabel::solver::DefaultSolution<f64> {
-        match (&self.tight, self.tight_used) {
-            (Some(t), true) => &t.solution,
-            _ => &self.solver.solution,
-        }
-    }
-
-    /// The active-set polish of the single plan, on the k-contact data: the guess from the
-    /// interior-point slacks and multipliers first; then, for up to 8 inequalities every other
-    /// subset (the single plan's order), for more the subsets one or two rows away from it.
-    fn polish(&self) -> Option<Vec<f64>> {
-        let sol = &self.solver.solution;
-        let (nv, nc, n_eq) = (self.nv, self.rows.len(), self.n_eq);
-        let n_in = nc - n_eq;
-        let guess: Vec<bool> = (n_eq..nc).map(|i| sol.z[i] > sol.s[i]).collect();
-        let mut order: Vec<Vec<bool>> = vec![guess.clone()];
-        if n_in <= 8 {
-            for m in 0..1u32 << n_in {
-                let mask: Vec<bool> = (0..n_in).map(|i| m & (1 << i) != 0).collect();
-                if mask != guess {
-                    order.push(mask);
-                }
-            }
-        } else {
-            for i in 0..n_in {
-                let mut m = guess.clone();
-                m[i] = !m[i];
-                order.push(m);
-            }
-            for i in 0..n_in {
-                for j in i + 1..n_in {
-                    let mut m = guess.clone();
-                    m[i] = !m[i];
-                    m[j] = !m[j];
-                    order.push(m);
-                }
-            }
-        }
-        let tol = 1e-9 * self.scale;
-        let nk = nv + nc;
-        for mask in order {
-            let active = |i: usize| i < n_eq || mask[i - n_eq];
-            let mut k = DMatrix::<f64>::zeros(nk, nk);
-            let mut rhs = DVector::<f64>::zeros(nk);
-            for r in 0..nv {
-                for c in 0..nv {
-                    k[(r, c)] = self.p_dense[r][c];
-                }
-                for i in 0..nc {
-                    k[(r, nv + i)] = self.a_dense[i][r];
-                }
-                rhs[r] = -self.q[r];
-            }
-            for i in 0..nc {
-                if active(i) {
-                    for c in 0..nv {
-                        k[(nv + i, c)] = self.a_dense[i][c];
-                    }
-                    rhs[nv + i] = self.b[i];
-                } else {
-                    k[(nv + i, nv + i)] = 1.0;
-                }
-            }
-            let Some(v) = k.lu().solve(&rhs) else { continue };
-            if !v.iter().all(|x| x.is_finite()) {
-                continue;
-            }
-            let x: Vec<f64> = v.iter().take(nv).copied().collect();
-            let feasible = (0..nc).all(|i| {
-                let slack = self.b[i] - (0..nv).map(|c| self.a_dense[i][c] * x[c]).sum::<f64>();
-                if i < n_eq {
-                    slack.abs() <= tol
-                } else if active(i) {
-                    v[nv + i] >= -tol && slack.abs() <= tol
-                } else {
-                    slack >= -tol
-                }
-            });
-            let stationary = (0..nv).all(|r| {
-                let g = (0..nv).map(|c| self.p_dense[r][c] * x[c]).sum::<f64>()
-                    + self.q[r]
-                    + (0..nc).map(|i| self.a_dense[i][r] * v[nv + i]).sum::<f64>();
-                g.abs() <= tol
-            });
-            if feasible && stationary {
-                return Some(x);
-            }
-        }
-        None
+        q[e] = -v_eps;
+        self.qp.solve()
     }
 
     /// The constraints an infeasible step's certificate involves (rows with a dual weight above
     /// 1e-6 of the largest), deduplicated, by name.
     fn binding_names(&self) -> String {
-        let z = &self.solution().z;
+        let z = &self.qp.solution().z;
         let zmax = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut names: Vec<String> = Vec::new();
         for (i, r) in self.rows.iter().enumerate() {
@@ -608,10 +419,6 @@ impl MultiQp {
         }
         if names.is_empty() { "the constraints together".into() } else { names.join(", ") }
     }
-}
-
-fn cones(n_eq: usize, nc: usize) -> [SupportedConeT<f64>; 2] {
-    [ZeroConeT(n_eq), NonnegativeConeT(nc - n_eq)]
 }
 
 fn validate(
@@ -705,7 +512,7 @@ pub fn plan_pivot_multi(
         } else {
             let mut first = MultiQp::new(contacts, pivot, opts, &zero, mg)?;
             step_qp(&mut first, &p, rot(pivot_box, 0.0), rot(com, 0.0), &prev, &single, mg, 0.0)?;
-            (0..k).map(|i| [first.x[2 * i], first.x[2 * i + 1]]).collect()
+            (0..k).map(|i| [first.qp.x()[2 * i], first.qp.x()[2 * i + 1]]).collect()
         };
     }
     let mut plan = MultiPlan::default();
@@ -723,11 +530,14 @@ pub fn plan_pivot_multi(
             }
             Some(qp) => {
                 step_qp(qp, &p, p_p, p_g, &prev, w, mg, theta)?;
-                let sol = qp.solution();
-                let f: Vec<[f64; 2]> = (0..k).map(|i| [qp.x[2 * i], qp.x[2 * i + 1]]).collect();
-                let status =
-                    if qp.recovered { "Polished".to_string() } else { format!("{:?}", sol.status) };
-                (f, qp.x[2 * k], sol.iterations, status, sol.solve_time)
+                let (x, sol) = (qp.qp.x(), qp.qp.solution());
+                let f: Vec<[f64; 2]> = (0..k).map(|i| [x[2 * i], x[2 * i + 1]]).collect();
+                let status = if qp.qp.recovered() {
+                    "Polished".to_string()
+                } else {
+                    format!("{:?}", sol.status)
+                };
+                (f, x[2 * k], sol.iterations, status, sol.solve_time)
             }
         };
         let total = f.iter().fold([0.0, 0.0], |s, v| [s[0] + v[0], s[1] + v[1]]);
@@ -782,10 +592,10 @@ fn step_qp(
     theta: f64,
 ) -> Result<()> {
     qp.solve(p, p_p, p_g, prev, &w.w_delta, w.v_eps, mg).map_err(HydrusError::Numerical)?;
-    if qp.recovered {
+    if qp.qp.recovered() {
         return Ok(());
     }
-    match qp.solution().status {
+    match qp.qp.solution().status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             Err(infeasible(theta, qp.binding_names()))
