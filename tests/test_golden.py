@@ -255,6 +255,24 @@ def case_sim_probes() -> dict[str, str]:
     return out
 
 
+def case_grid_evaluation() -> dict[str, str]:
+    """The free-grid evaluator on a 0.1 rad lattice of quad shapes (its vectorised kernel) and
+    on 2,000 random hexa shapes (the model's row path)."""
+    quad = hp.RobotModel(hp.RobotParams.hydrus())
+    axis = np.arange(-1.55, 1.56, 0.1)
+    q = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    out = digests(quad.evaluate_grid(q), "quad/")
+    hexa = hp.RobotModel(hp.RobotParams.from_toml(_data("hydrus_hexa.toml")))
+    qh = np.random.default_rng(3).uniform(-1.5, 1.5, (2000, 5))
+    return out | digests(hexa.evaluate_grid(qh), "hexa/")
+
+
+def _data(name: str) -> str:
+    from importlib.resources import files
+
+    return str(files("hydrus_pivot") / "data" / name)
+
+
 #: Every case, by name.
 CASES: dict[str, Callable[[], dict[str, str]]] = {
     "plan_pivot": case_plan_pivot,
@@ -270,6 +288,7 @@ CASES: dict[str, Callable[[], dict[str, str]]] = {
     "hover": case_hover,
     "lift": case_lift,
     "sim_probes": case_sim_probes,
+    "grid_evaluation": case_grid_evaluation,
 }
 
 
