@@ -270,6 +270,10 @@ fn lanv2(
 /// is computed (2×2 blocks standardised: a non-zero subdiagonal entry always
 /// means a complex-conjugate pair); with `z`, transformations are accumulated
 /// into it.  Eigenvalues go to `wr`, `wi`.  Returns `false` on failure.
+///
+/// A line-by-line port of the reference algorithm, kept in its shape (one function of about
+/// 290 lines with LAPACK's loop structure) so that it can be checked against DLAHQR; the one
+/// function of the crates above 150 lines.
 fn hqr(
     h: &mut [f64],
     mut z: Option<&mut [f64]>,

@@ -432,52 +432,68 @@ impl QuadKernel {
         Ok(())
     }
 
-    /// Rows `r .. r + LANES`; returns which lanes must be recomputed by the model.
+    /// Rows `r .. r + LANES`; returns which lanes must be recomputed by the model. The
+    /// stages below are inlined into one loop nest per lane block (so that they vectorise
+    /// together): kinematics, the allocation's inverse, hover statics and feasibility, the
+    /// authority, the stores.
     #[inline(always)]
     fn block<const F: bool>(&self, r: usize, rows: &mut Rows<'_>) -> [bool; LANES] {
         const L: usize = LANES;
-        let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
         let q = &rows.q[r * 3..(r + L) * 3];
-        let q0: [f64; L] = std::array::from_fn(|l| q[3 * l]);
-        let q1: [f64; L] = std::array::from_fn(|l| q[3 * l + 1]);
-        let q2: [f64; L] = std::array::from_fn(|l| q[3 * l + 2]);
+        let q: [[f64; L]; 3] = std::array::from_fn(|j| std::array::from_fn(|l| q[3 * l + j]));
+        let k = self.kinematics::<F>(&q);
+        let (inv, fallback) = self.inverse::<F>(&k);
+        let (f, var, bad) = self.statics::<F>(&q, &k, &inv);
+        let auth = self.authority(&f, &inv, &bad);
+        self.store(r, rows, &f, &var, &bad, &auth);
+        fallback
+    }
+
+    /// Link directions, link origins, the CoG and the rotors in the root frame, per lane.
+    #[inline(always)]
+    fn kinematics<const F: bool>(&self, q: &[[f64; LANES]; 3]) -> Kinematics {
+        const L: usize = LANES;
+        let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
         // Link yaws ψ_1 = 0, ψ_2 = q0, ψ_3 = q0 + q1, ψ_4 = q0 + q1 + q2 (the model's sums).
-        let mut cs = [[0.0; L]; 4];
-        let mut sn = [[0.0; L]; 4];
+        let mut k = Kinematics::default();
         for l in 0..L {
-            let y2 = q0[l] + q1[l];
-            let y3 = y2 + q2[l];
-            cs[0][l] = 1.0;
-            sn[0][l] = 0.0;
-            (sn[1][l], cs[1][l]) = sin_cos::<F>(q0[l]);
-            (sn[2][l], cs[2][l]) = sin_cos::<F>(y2);
-            (sn[3][l], cs[3][l]) = sin_cos::<F>(y3);
+            let y2 = q[0][l] + q[1][l];
+            let y3 = y2 + q[2][l];
+            k.cs[0][l] = 1.0;
+            k.sn[0][l] = 0.0;
+            (k.sn[1][l], k.cs[1][l]) = sin_cos::<F>(q[0][l]);
+            (k.sn[2][l], k.cs[2][l]) = sin_cos::<F>(y2);
+            (k.sn[3][l], k.cs[3][l]) = sin_cos::<F>(y3);
         }
         let ll = self.l;
-        let mut ox = [[0.0; L]; 4];
-        let mut oy = [[0.0; L]; 4];
         for i in 1..4 {
             for l in 0..L {
-                ox[i][l] = m(cs[i - 1][l], ll, ox[i - 1][l]);
-                oy[i][l] = m(sn[i - 1][l], ll, oy[i - 1][l]);
+                k.ox[i][l] = m(k.cs[i - 1][l], ll, k.ox[i - 1][l]);
+                k.oy[i][l] = m(k.sn[i - 1][l], ll, k.oy[i - 1][l]);
             }
         }
         // CoG: linear in the link directions (coefficients precomputed); rotors (root frame).
-        let mut gx = [0.0; L];
-        let mut gy = [0.0; L];
-        let mut rx = [[0.0; L]; 4];
-        let mut ry = [[0.0; L]; 4];
         for i in 0..4 {
             let [ga, gb] = self.cog_coef[i];
             let [px, py] = self.rotor[i];
             for l in 0..L {
-                let (c, s) = (cs[i][l], sn[i][l]);
-                gx[l] = m(ga, c, m(-gb, s, gx[l]));
-                gy[l] = m(ga, s, m(gb, c, gy[l]));
-                rx[i][l] = m(c, px, m(-s, py, ox[i][l]));
-                ry[i][l] = m(s, px, m(c, py, oy[i][l]));
+                let (c, s) = (k.cs[i][l], k.sn[i][l]);
+                k.gx[l] = m(ga, c, m(-gb, s, k.gx[l]));
+                k.gy[l] = m(ga, s, m(gb, c, k.gy[l]));
+                k.rx[i][l] = m(c, px, m(-s, py, k.ox[i][l]));
+                k.ry[i][l] = m(s, px, m(c, py, k.oy[i][l]));
             }
         }
+        k
+    }
+
+    /// The inverse allocation Q⁻¹ (4×4 per lane) and which lanes are too badly conditioned for
+    /// it (they go through the model).
+    #[inline(always)]
+    fn inverse<const F: bool>(&self, k: &Kinematics) -> ([[[f64; LANES]; 4]; 4], [bool; LANES]) {
+        const L: usize = LANES;
+        let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
+        let (gx, gy, rx, ry) = (&k.gx, &k.gy, &k.rx, &k.ry);
         // In the root frame, A = [r_y; −r_x]. The CoG drops out of A N because 1ᵀN = 0 (the
         // thrust row of K is all ones), and the frame C only turns the roll/pitch columns:
         // A_C = R_cᵀ (A − J g 1ᵀ) with J g = (g_y, −g_x), so G_C = (A N)⁻¹ R_c and
@@ -506,7 +522,7 @@ impl QuadKernel {
             let det = m(an[0][0][l], an[1][1][l], -(an[0][1][l] * an[1][0][l]));
             let g =
                 [[an[1][1][l] / det, -an[0][1][l] / det], [-an[1][0][l] / det, an[0][0][l] / det]];
-            let (cb, sb) = (cs[b][l], sn[b][l]);
+            let (cb, sb) = (k.cs[b][l], k.sn[b][l]);
             let gc = [
                 [m(g[0][0], cb, g[0][1] * sb), m(-g[0][0], sb, g[0][1] * cb)],
                 [m(g[1][0], cb, g[1][1] * sb), m(-g[1][0], sb, g[1][1] * cb)],
@@ -532,8 +548,22 @@ impl QuadKernel {
             let cond = qn2[l] * in2;
             fallback[l] = cond.is_nan() || cond >= limit * limit;
         }
-        // Hover thrust, variance, feasibility, authority, joint statics; branch-free per lane
-        // (non-short-circuit `|`, selects) so that the loops stay vectorised.
+        (inv, fallback)
+    }
+
+    /// Hover thrust, its variance and the reason code per lane (joint limit, self-collision,
+    /// thrust out of limits); branch-free per lane (non-short-circuit `|`, selects) so that
+    /// the loops stay vectorised.
+    #[inline(always)]
+    fn statics<const F: bool>(
+        &self,
+        q: &[[f64; LANES]; 3],
+        k: &Kinematics,
+        inv: &[[[f64; LANES]; 4]; 4],
+    ) -> ([[f64; LANES]; 4], [f64; LANES], [u8; LANES]) {
+        const L: usize = LANES;
+        let m = |a: f64, b: f64, c: f64| madd::<F>(a, b, c);
+        let (rx, ry) = (&k.rx, &k.ry);
         let mut f = [[0.0; L]; 4];
         for i in 0..4 {
             for l in 0..L {
@@ -547,7 +577,7 @@ impl QuadKernel {
             let d = [f[0][l] - mean, f[1][l] - mean, f[2][l] - mean, f[3][l] - mean];
             var[l] = m(d[0], d[0], m(d[1], d[1], m(d[2], d[2], d[3] * d[3]))) / 4.0;
             let out = |v: f64| (v < self.jmin) | (v > self.jmax);
-            let joint = out(q0[l]) | out(q1[l]) | out(q2[l]);
+            let joint = out(q[0][l]) | out(q[1][l]) | out(q[2][l]);
             let d2 = |i: usize, j: usize| {
                 let (dx, dy) = (rx[i][l] - rx[j][l], ry[i][l] - ry[j][l]);
                 m(dx, dx, dy * dy)
@@ -555,9 +585,9 @@ impl QuadKernel {
             let g2 = self.guard2;
             let mut collide = (d2(0, 2) < g2) | (d2(0, 3) < g2) | (d2(1, 3) < g2);
             if let Some((head, tail, ge2, ee2)) = self.ee {
-                let (c, s) = (cs[3][l], sn[3][l]);
-                let tx = m(c, tail[0], m(-s, tail[1], ox[3][l]));
-                let ty = m(s, tail[0], m(c, tail[1], oy[3][l]));
+                let (c, s) = (k.cs[3][l], k.sn[3][l]);
+                let tx = m(c, tail[0], m(-s, tail[1], k.ox[3][l]));
+                let ty = m(s, tail[0], m(c, tail[1], k.oy[3][l]));
                 let dp = |x: f64, y: f64, i: usize| {
                     let (dx, dy) = (x - rx[i][l], y - ry[i][l]);
                     m(dx, dx, dy * dy)
@@ -580,9 +610,20 @@ impl QuadKernel {
                 0
             };
         }
-        // Authority: per axis the rotor minimising margin_i / |Q⁻¹_ik| is found by
-        // cross-multiplication (no division), then one division; (1, 0) stands for +∞ and
-        // entries with |Q⁻¹_ik| ≤ 1e-15 are skipped, as in the model.
+        (f, var, bad)
+    }
+
+    /// Authority per axis and lane: the rotor minimising margin_i / |Q⁻¹_ik| is found by
+    /// cross-multiplication (no division), then one division; (1, 0) stands for +∞ and
+    /// entries with |Q⁻¹_ik| ≤ 1e-15 are skipped, as in the model.
+    #[inline(always)]
+    fn authority(
+        &self,
+        f: &[[f64; LANES]; 4],
+        inv: &[[[f64; LANES]; 4]; 4],
+        bad: &[u8; LANES],
+    ) -> [[f64; LANES]; 3] {
+        const L: usize = LANES;
         let mut margin = [[0.0; L]; 4];
         for i in 0..4 {
             for l in 0..L {
@@ -605,7 +646,22 @@ impl QuadKernel {
                 auth[k][l] = if bad[l] == 0 { bm / bd } else { 0.0 };
             }
         }
-        // Stores through fixed-size block slices (no per-element bounds checks).
+        auth
+    }
+
+    /// Stores the block's rows, through fixed-size block slices (no per-element bounds
+    /// checks), with the hover joint statics (the drag moments) when asked for.
+    #[inline(always)]
+    fn store(
+        &self,
+        r: usize,
+        rows: &mut Rows<'_>,
+        f: &[[f64; LANES]; 4],
+        var: &[f64; LANES],
+        bad: &[u8; LANES],
+        auth: &[[f64; LANES]; 3],
+    ) {
+        const L: usize = LANES;
         let th: &mut [f64; 4 * L] = (&mut rows.th[r * 4..(r + L) * 4]).try_into().expect("block");
         let var_out: &mut [f64; L] = (&mut rows.var[r..r + L]).try_into().expect("block");
         let au: &mut [f64; 3 * L] = (&mut rows.au[r * 3..(r + L) * 3]).try_into().expect("block");
@@ -637,10 +693,23 @@ impl QuadKernel {
                 jt[3 * l + 2] = -t3;
             }
         }
-        *var_out = var;
-        *re = bad;
-        fallback
+        *var_out = *var;
+        *re = *bad;
     }
+}
+
+/// One block's kinematics, per lane: link direction cosines and sines, link origins, the CoG
+/// and the rotors in the root frame, m.
+#[derive(Default)]
+struct Kinematics {
+    cs: [[f64; LANES]; 4],
+    sn: [[f64; LANES]; 4],
+    ox: [[f64; LANES]; 4],
+    oy: [[f64; LANES]; 4],
+    gx: [f64; LANES],
+    gy: [f64; LANES],
+    rx: [[f64; LANES]; 4],
+    ry: [[f64; LANES]; 4],
 }
 
 #[cfg(test)]

@@ -338,9 +338,9 @@ pub fn evaluate_grasp(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
     use crate::params::RobotParams;
     use crate::planning::{PlanOptions, plan_pivot};
+    use nalgebra::Vector3;
 
     #[test]
     fn worst_load_is_the_largest_grasp_force_first_of_equal_ones() {

@@ -219,10 +219,37 @@ impl MultiQp {
         w_delta: &[[f64; 2]; 2],
         mg: f64,
     ) -> Result<Self> {
+        let nv = 2 * contacts.len() + 1;
+        let e = nv - 1;
+        let (p_dense, q_share) = Self::cost(contacts, opts, w_delta);
+        let (rows, a_dense, b, n_eq) = Self::constraints(contacts, pivot, opts, mg);
+        let nc = rows.len();
+        let spec = QpSpec {
+            nv,
+            p: p_dense.concat(),
+            a: a_dense.concat(),
+            b,
+            n_eq,
+            // The whole force block of P and the moment row's force entries stay in the
+            // pattern (for k = 1 exactly the single plan's).
+            moment_cols: e,
+            scale: mg.max(1.0),
+        };
+        let qp = IncrementalQp::new(spec, Dyn(nv + nc))
+            .map_err(|e| HydrusError::Numerical(format!("building the k-contact QP: {e}")))?;
+        Ok(Self { qp, q_share, rows, nv })
+    }
+
+    /// The quadratic cost: P = 2 (W_R + W_δ) on every grasp's force plus the load-sharing
+    /// term's quadratic part, and the sharing term's constant linear cost.
+    fn cost(
+        contacts: &[GraspContact],
+        opts: &MultiPlanOptions,
+        w_delta: &[[f64; 2]; 2],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
         let o = &opts.base;
         let k = contacts.len();
         let nv = 2 * k + 1;
-        let e = nv - 1;
         let h = add(&o.weights.w_r, w_delta);
         let h01 = (h[0][1] + h[1][0]) / 2.0;
         let mut p_dense = vec![vec![0.0; nv]; nv];
@@ -251,6 +278,22 @@ impl MultiQp {
                 }
             }
         }
+        (p_dense, q_share)
+    }
+
+    /// The constraint rows (their names, A, b) with the number of equalities first: the moment
+    /// (θ = 0 coefficients; rewritten each step), the force balance without a pivot, then the
+    /// pivot's and every grasp's inequalities.
+    fn constraints(
+        contacts: &[GraspContact],
+        pivot: &PivotContact,
+        opts: &MultiPlanOptions,
+        mg: f64,
+    ) -> (Vec<Row>, Vec<Vec<f64>>, Vec<f64>, usize) {
+        let o = &opts.base;
+        let k = contacts.len();
+        let nv = 2 * k + 1;
+        let e = nv - 1;
         let mut rows = Vec::new();
         let mut a_dense: Vec<Vec<f64>> = Vec::new();
         let mut b = Vec::new();
@@ -351,21 +394,7 @@ impl MultiQp {
             a[e] = 1.0;
             push(&mut rows, Row::MarginCap, a, o.min_margin);
         }
-        let nc = rows.len();
-        let spec = QpSpec {
-            nv,
-            p: p_dense.concat(),
-            a: a_dense.concat(),
-            b,
-            n_eq,
-            // The whole force block of P and the moment row's force entries stay in the
-            // pattern (for k = 1 exactly the single plan's).
-            moment_cols: e,
-            scale: mg.max(1.0),
-        };
-        let qp = IncrementalQp::new(spec, Dyn(nv + nc))
-            .map_err(|e| HydrusError::Numerical(format!("building the k-contact QP: {e}")))?;
-        Ok(Self { qp, q_share, rows, nv })
+        (rows, a_dense, b, n_eq)
     }
 
     /// Solves at the world grasp points `p` (relative to the pivot `p_p`), CoM `p_g`, with
