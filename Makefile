@@ -36,12 +36,13 @@ test-rust:  ## cargo tests of the pure crates (no Python needed)
 test-python:  ## pytest against the installed package
 	$(PY) -m pytest
 
-lint: install  ## rustfmt, clippy, ruff (check + format), mypy strict, stubtest of _core.pyi
+lint: install  ## rustfmt, clippy, ruff (check + format), mypy strict, no import cycle, stubtest
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --locked --release --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benchmarks examples
 	$(VENV)/bin/ruff format --check python tests benchmarks examples
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m mypy.stubtest hydrus_pivot._core --allowlist tests/stubtest_allowlist.txt
 
 fmt: install  ## format Rust and Python sources

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 import hydrus_pivot.envs  # noqa: F401  (registers HydrusPivot-v0)
-from hydrus_pivot.commands import write_json
+from hydrus_pivot.jsonio import write_json
 
 
 def rollout(env: gym.Env, seed: int, policy: Callable[[], np.ndarray]) -> tuple[float, bool]:

@@ -19,8 +19,8 @@ import pytest
 import hydrus_pivot as hp
 from conftest import CliRun, CommandRuns
 from hydrus_pivot import experiments
-from hydrus_pivot.cli import EXIT_CODES, build_parser
-from hydrus_pivot.commands import Command, Flags, registry
+from hydrus_pivot.cli import EXIT_CODES, build_parser, registry
+from hydrus_pivot.commands import Command, Flags
 
 RunCli = Callable[..., CliRun]
 

@@ -17,6 +17,7 @@ from hydrus_pivot import _core
 from hydrus_pivot.commands import Context, fmt_array
 from hydrus_pivot.experiments import RunResult, pivot
 from hydrus_pivot.experiments.common import in_phases, phase_index
+from hydrus_pivot.metrics import pivot_metrics
 
 
 @pytest.fixture(scope="module")
@@ -220,8 +221,8 @@ def test_saturation_is_judged_on_the_motor_thrust_not_the_ground_effect_gain(
         "ground_effect": gain,
         "thrust": motor * (0.99 * robot.thrust_max / motor[flying].max()) * gain,
     }
-    m = pivot._metrics(near, robot, box, 1.0, 0)
+    m = pivot_metrics(near, robot, box)
     assert m["max_thrust_n"] > robot.thrust_max
     assert not m["saturated"]
     at_limit = {**near, "thrust": motor * (robot.thrust_max / motor[flying].max()) * gain}
-    assert pivot._metrics(at_limit, robot, box, 1.0, 0)["saturated"]
+    assert pivot_metrics(at_limit, robot, box)["saturated"]

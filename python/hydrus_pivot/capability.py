@@ -38,7 +38,9 @@ import numpy as np
 
 from . import _core
 from .errors import InfeasibleError, InvalidParamsError, as_number, expect_type
+from .jsonio import write_json
 from .progress import progress_bar
+from .rundir import run_dir
 
 __all__ = [
     "BINDINGS",
@@ -366,9 +368,6 @@ def write_envelope(
     per shape) and ``capability.png`` into run folder ``out`` (complete or not at all)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from .commands import write_json
-    from .rundir import run_dir
 
     table = [r.row() for r in rows]
     with run_dir(out, overwrite=overwrite) as tmp:

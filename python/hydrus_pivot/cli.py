@@ -1,7 +1,8 @@
 """The ``hydrus-pivot`` command line: the registered commands, the shared flags, one printer.
 
-Each subcommand is declared where it is implemented (:mod:`hydrus_pivot.commands` for
-``model``, ``plan`` and ``optimize``; ``COMMAND`` in each experiment module); this module adds
+Each subcommand is declared where it is implemented (:mod:`hydrus_pivot.commands.builtin`
+for ``model``, ``plan`` and ``optimize``; ``COMMAND`` in each experiment module) and listed by
+:func:`registry`; this module adds
 the shared flag groups it asks for, resolves them into a :class:`~hydrus_pivot.commands.Context`,
 checks the run folder, runs it and prints its :class:`~hydrus_pivot.commands.Report`, and turns
 every way it can end into one exit code (:data:`EXIT_CODES`).
@@ -10,8 +11,10 @@ every way it can end into one exit code (:data:`EXIT_CODES`).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
+import pkgutil
 import re
 import sys
 import textwrap
@@ -19,9 +22,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import _core
-from .commands import Command, Context, Flags, Report, add_number, json_safe, registry
+from . import _core, experiments
+from .campaign.command import COMMANDS as CAMPAIGN_COMMANDS
+from .commands import Command, Context, Flags, Report, add_number
+from .commands.builtin import BUILTIN
 from .errors import HydrusError, InvalidParamsError, OutputError
+from .jsonio import json_safe
 from .rundir import check_out_dir, default_run_dir
 
 #: Exit code of a run stopped by Ctrl-C (SIGINT), as shells report it.
@@ -48,6 +54,23 @@ exit codes:
   130  interrupted (Ctrl-C): one line "hydrus-pivot: interrupted" on stderr;
      nothing of the run is left in the run folder
 """
+
+
+def registry() -> list[Command[Any]]:
+    """Every subcommand: ``model``, ``plan``, ``optimize``, then each experiment module's
+    ``COMMAND`` (the modules of :mod:`hydrus_pivot.experiments`, by name), then the campaign's
+    ``sweep`` and ``sweep-report`` (:mod:`hydrus_pivot.campaign.command`).
+
+    This is the one module that imports the experiments (and the campaign): the commands
+    they declare import only the framework, so the package has no import cycle."""
+    found: list[Command[Any]] = []
+    for info in sorted(pkgutil.iter_modules(experiments.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{experiments.__name__}.{info.name}")
+        command = getattr(module, "COMMAND", None)
+        if isinstance(command, Command):
+            found.append(command)
+    return [*BUILTIN, *found, *CAMPAIGN_COMMANDS]
+
 
 #: Parameter fields whose flag is not named after them (flag dest -> field).
 _FIELD_OF_FLAG = {"box_mass": "mass", "transform": "transform_to"}

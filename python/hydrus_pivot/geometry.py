@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .errors import InfeasibleError
 
 __all__ = [
     "GUARD_SAMPLES",
@@ -18,6 +19,7 @@ __all__ = [
     "box_pose_on_edge",
     "end_effector_points",
     "grasp_placement",
+    "grasp_shape",
     "guard_circle",
     "rotate",
 ]
@@ -138,3 +140,32 @@ def grasp_placement(
         InvalidParamsError: If the robot has no end effectors.
     """
     return _core.grasp_placement(model, q, box, theta)
+
+
+def grasp_shape(robot: _core.RobotParams, width: float, outer: float = 1.35) -> list[float]:
+    """A symmetric shape (a, b, a) whose end-effector spheres are ``width + 2 r`` apart.
+
+    The outer joints are fixed at ``outer`` rad and the middle one is solved by bisection, so
+    the spheres touch both faces of an object ``width`` m wide. (The grasp optimizer chooses the
+    best such shape for the pivot; a hovering, object-holding shape only needs one.)
+
+    Raises:
+        InfeasibleError: If no middle angle within the joint limits reaches the width.
+    """
+    if robot.n_links != 4 or not robot.has_end_effectors:
+        raise InfeasibleError("grasp_shape handles the 4-link robot with end effectors")
+    model = _core.RobotModel(robot)
+    radius = float(robot.to_dict()["end_effector"]["sphere_radius"])
+
+    def gap(b: float) -> float:
+        p = model.at([outer, b, outer]).ee_positions
+        assert p is not None
+        return float(np.linalg.norm(p[0] - p[1])) - (width + 2 * radius)
+
+    lo, hi = 0.2, robot.joint_max
+    if gap(lo) * gap(hi) > 0:
+        raise InfeasibleError(f"no shape with outer joints at {outer} rad reaches width {width} m")
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if gap(lo) * gap(mid) <= 0 else (mid, hi)
+    return [outer, 0.5 * (lo + hi), outer]

@@ -315,3 +315,20 @@ def optimize_grasp(
         loads=dict(raw["loads"]),
         inputs=inputs,
     )
+
+
+def grasp_json(result: GraspResult, robot: _core.RobotParams) -> dict[str, Any]:
+    """What ``grasp.json`` holds: the inputs, the optimizer's summary and the bare robot's hover
+    thrust in the chosen shape.
+
+    Two hover thrusts, named apart: ``bare_hover_thrust_n`` is the robot alone in the chosen
+    shape (no box); ``best.loaded_hover_thrust_n`` is the robot carrying its grasp force at the
+    plan step ``best.load_angle_deg`` (also under ``best.hover_thrust_n``, the same values).
+    """
+    return {
+        "inputs": result.inputs,
+        "q_rad": result.q_best.tolist(),
+        "q_deg": result.q_best_deg.tolist(),
+        "bare_hover_thrust_n": _core.RobotModel(robot).at(result.q_best).hover_thrust.tolist(),
+        **result.summary(),
+    }

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import matplotlib
 
@@ -22,14 +22,13 @@ from matplotlib.ticker import MaxNLocator
 
 from ._core import PHASES
 from .errors import InvalidParamsError, as_float_array, as_number
-from .experiments.common import RunResult, phase_index
 from .geometry import box_corners, end_effector_points, guard_circle, rotate
-from .recording import BOX_COLOR, ROBOT_COLORS
+from .grasp import GraspResult
+from .phases import phase_index
+from .planning import PivotPlan
+from .recording import BOX_COLOR, ROBOT_COLORS, thrust_to_pwm
+from .result import RunResult
 from .rundir import atomic_file
-
-if TYPE_CHECKING:
-    from .grasp import GraspResult
-    from .planning import PivotPlan
 
 __all__ = [
     "grasp_figure",
@@ -315,7 +314,6 @@ def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
     has a fourth panel (d): the estimated pivot edge and the one the force plan uses, relative
     to the believed edge, and the estimated gravity moment.
     """
-    from .recording import thrust_to_pwm
 
     t, phase = traj["time"], traj["ctrl_phase"]
     estimated = "ctrl_est_pivot_x" in traj and bool(np.isfinite(traj["ctrl_est_pivot_x"]).any())

@@ -24,6 +24,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from ..errors import InvalidParamsError
 from .factors import EXPERIMENTS
 from .worker import Task, execute, init_worker
 
@@ -143,8 +144,6 @@ def run_ray(tasks: Sequence[Task], workers: int | None, address: str | None) -> 
         import ray
         from ray.exceptions import RayError
     except ImportError:
-        from ..errors import InvalidParamsError
-
         raise InvalidParamsError(
             "invalid `backend` = 'ray': Ray is not installed (pip install 'hydrus-pivot[cluster]')"
         ) from None

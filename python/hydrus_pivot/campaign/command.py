@@ -8,6 +8,13 @@ from typing import Any
 
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
+from ..rundir import default_run_dir
+from .backends import BACKENDS
+from .presets import PRESETS, preset
+from .report import draw_report
+from .results import SPEC
+from .runner import KEEP_RUNS, run_campaign
+from .spec import CampaignSpec
 
 __all__ = ["COMMANDS", "SWEEP", "SWEEP_REPORT", "add_workers"]
 
@@ -20,9 +27,6 @@ def add_workers(p: argparse.ArgumentParser, default_text: str = "every core") ->
 
 
 def _sweep_arguments(p: argparse.ArgumentParser) -> None:
-    from .backends import BACKENDS
-    from .presets import PRESETS
-    from .runner import KEEP_RUNS
 
     p.add_argument(
         "spec",
@@ -66,9 +70,6 @@ def _sweep_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _spec(args: argparse.Namespace) -> Any:
-    from .presets import preset
-    from .results import SPEC
-    from .spec import CampaignSpec
 
     if args.preset and args.spec:
         raise InvalidParamsError("give a SPEC.toml or --preset, not both")
@@ -82,8 +83,6 @@ def _spec(args: argparse.Namespace) -> Any:
 
 
 def _sweep_run(args: argparse.Namespace, ctx: Context) -> Any:
-    from ..rundir import default_run_dir
-    from .runner import run_campaign
 
     spec = _spec(args)
     if args.address and args.backend != "ray":
@@ -149,7 +148,6 @@ def _report_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _report_run(args: argparse.Namespace, ctx: Context) -> Any:
-    from .report import draw_report
 
     return draw_report(args.dir)
 

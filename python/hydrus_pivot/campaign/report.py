@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import OutputError
 from .results import RESULTS, SPEC, read_rows
 from .spec import CampaignSpec
 
@@ -226,8 +227,6 @@ def draw_report(out: str | Path) -> Report:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..errors import OutputError
 
     out = Path(out)
     if not (out / RESULTS).is_file() or not (out / SPEC).is_file():

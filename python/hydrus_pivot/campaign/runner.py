@@ -17,7 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParamsError, OutputError
+from ..jsonio import write_json
+from ..progress import _enabled
+from ..rundir import check_out_dir
 from .backends import BACKENDS, Rows, default_workers, run_local, run_ray
+from .report import draw_report
 from .results import RESULTS, SPEC, SUMMARY, read_rows, summarize, write_rows
 from .spec import CampaignSpec, Row
 from .worker import Task
@@ -66,7 +70,6 @@ def _task(spec: CampaignSpec, row: Row, keep: str, out: Path, threads: int) -> T
 
 def _prepare(spec: CampaignSpec, out: Path, resume: bool) -> list[dict[str, Any]]:
     """Checks the folder; returns the rows finished earlier (``resume``)."""
-    from ..rundir import check_out_dir
 
     if not resume:
         if out.is_dir() and any(out.iterdir()):
@@ -96,8 +99,6 @@ def _backend_rows(backend: str, tasks: list[Task], workers: int, address: str | 
 
 def _bar(total: int, initial: int, desc: str) -> Any:
     from tqdm import tqdm
-
-    from ..progress import _enabled
 
     return tqdm(
         total=total, initial=initial, desc=desc, unit="run", disable=not _enabled(), smoothing=0.1
@@ -145,7 +146,6 @@ def run_campaign(
         OutputError: If ``out`` cannot be a campaign folder (not empty without ``resume``).
         KeyboardInterrupt: On Ctrl-C, once the finished rows are saved.
     """
-    from ..commands import write_json
 
     if backend not in BACKENDS:
         raise InvalidParamsError(f'invalid `backend` = {backend!r}: must be "local" or "ray"')
@@ -230,8 +230,6 @@ def run_campaign(
         summary = save(final=completed)
     plots: list[Path] = []
     if report and finished:
-        from .report import draw_report
-
         plots = draw_report(out).files
     finished.sort(key=lambda r: int(r["row"]))
     return CampaignResult(out, finished, summary, len(finished) - len(earlier), plots)

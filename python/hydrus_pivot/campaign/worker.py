@@ -18,6 +18,12 @@ from typing import Any, TypedDict
 
 import numpy as np
 
+from ..errors import InfeasibleError
+from ..jsonio import write_json
+from ..recording import use_recording_id
+from ..rundir import run_dir
+from .factors import build_kwargs, experiment_function
+
 __all__ = [
     "FAILURE_REASONS",
     "PIVOT_SLIDE_M",
@@ -167,9 +173,6 @@ def execute(task: Task) -> dict[str, Any]:
     ``run.rrd`` with the row's own recording id, plots), or ``error.json`` for a run that
     raised.
     """
-    from ..errors import InfeasibleError
-    from ..recording import use_recording_id
-    from .factors import build_kwargs, experiment_function
 
     os.environ["HYDRUS_PIVOT_PROGRESS"] = "0"
     # Read once, when the thread pool of the compiled code starts (at this process's first run).
@@ -215,9 +218,6 @@ def execute(task: Task) -> dict[str, Any]:
                 if result is not None and hasattr(result, "save"):
                     result.save(out, overwrite=True)
                 else:
-                    from ..commands import write_json
-                    from ..rundir import run_dir
-
                     with run_dir(out, overwrite=True) as tmp:
                         write_json(tmp / "error.json", {**row, "task": task})
         except Exception as e:  # the row's result stands; the folder is what failed

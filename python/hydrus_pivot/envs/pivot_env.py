@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 from collections import OrderedDict
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -29,10 +28,16 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from ..errors import InfeasibleError, InvalidParamsError, as_choice, as_number, expect_type
-from ..geometry import grasp_placement
-from ..grasp import optimize_grasp
-from ..planning import PivotPlan, plan_pivot
+from ..errors import (
+    InfeasibleError,
+    InvalidParamsError,
+    as_choice,
+    as_float_array,
+    as_number,
+    expect_type,
+)
+from ..recording import record_pivot
+from ..task import SQUEEZE_SAFETY, Task, prepare_task
 from .randomisation import Episode, check_ranges, draw
 from .reward import RewardWeights, step_reward
 from .spaces import (
@@ -53,18 +58,6 @@ _CARRYING = (1, 2, 3)
 _RETREAT, _DONE, _ABORTED = 5, 6, 7
 
 
-@dataclass(frozen=True)
-class Task:
-    """The plan and grasp a box is flown with (as ``pivot.run`` chooses them)."""
-
-    plan: PivotPlan
-    """The force plan (for the believed box)."""
-    q: FloatArray
-    """The grasp optimizer's joint angles, rad."""
-    pose: FloatArray
-    """The root frame's pose at the grasp, ``[x, y, z, qx, qy, qz, qw]``."""
-
-
 _TASKS: OrderedDict[str, Task] = OrderedDict()
 _TASK_CACHE_SIZE = 64
 
@@ -75,15 +68,14 @@ def task_for(
     box_model: _core.BoxParams | None,
     squeeze_safety: float,
 ) -> Task:
-    """The plan for the believed box and the optimizer's grasp on the true one, exactly as
-    :func:`~hydrus_pivot.experiments.pivot.run` makes them; cached per (robot, box, belief,
-    safety), so a reset with the same box does not optimise again.
+    """The plan for the believed box and the optimizer's grasp on the true one
+    (:func:`~hydrus_pivot.task.prepare_task`, as :func:`~hydrus_pivot.experiments.pivot.run`
+    makes them); cached per (robot, box, belief, safety), so a reset with the same box does not
+    optimise again.
 
     Raises:
         InfeasibleError: No plan or no grasp for this box.
     """
-    from ..experiments.pivot import GRASP_LOAD_CASE
-
     key = json.dumps(
         [
             robot.to_dict(),
@@ -96,10 +88,7 @@ def task_for(
     if key in _TASKS:
         _TASKS.move_to_end(key)
         return _TASKS[key]
-    plan = plan_pivot(box_model or box, robot=robot, squeeze_safety=squeeze_safety)
-    q = optimize_grasp(robot, box, plan, load_case=GRASP_LOAD_CASE).q_best
-    pose = grasp_placement(_core.RobotModel(robot), q, box)
-    task = Task(plan, np.asarray(q, dtype=np.float64), np.asarray(pose, dtype=np.float64))
+    task = prepare_task(robot, box, box_model, squeeze_safety)
     _TASKS[key] = task
     if len(_TASKS) > _TASK_CACHE_SIZE:
         _TASKS.popitem(last=False)
@@ -156,7 +145,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         sim: _core.SimParams | None = None,
         mission: dict[str, Any] | None = None,
         flight: _core.FlightParams | None = None,
-        squeeze_safety: float = 3.0,
+        squeeze_safety: float = SQUEEZE_SAFETY,
         randomize: dict[str, tuple[float, float]] | None = None,
         reward: RewardWeights | None = None,
         full_mission: bool = False,
@@ -336,7 +325,6 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         """With ``render_mode="rerun"``: writes (or streams) the episode recorded so far."""
         if self.render_mode != "rerun" or self._stepper is None:
             return None
-        from ..recording import record_pivot
 
         chunk = self._stepper.recording()
         if chunk is not None and len(chunk["time"]):
@@ -486,7 +474,6 @@ def _positive(field: str, value: object) -> float:
 
 def as_float_array_checked(field: str, value: object, n: int) -> FloatArray:
     """``value`` as ``n`` finite non-negative floats, or an error naming ``field``."""
-    from ..errors import as_float_array
 
     a = as_float_array(field, value)
     if a.shape != (n,) or not np.isfinite(a).all() or (a < 0).any():

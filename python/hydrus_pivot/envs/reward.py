@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..errors import InvalidParamsError
+
 __all__ = ["RewardWeights", "step_reward"]
 
 
@@ -45,7 +47,6 @@ class RewardWeights:
     """Penalty on a failure (abort, slide, goal missed)."""
 
     def __post_init__(self) -> None:
-        from ..errors import InvalidParamsError
 
         for name, value in vars(self).items():
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):

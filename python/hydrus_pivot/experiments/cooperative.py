@@ -57,12 +57,12 @@ from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
 from ..errors import InvalidParamsError
 from ..geometry import box_corners, rotate
-from ..grasp import optimize_grasp
-from ..planning import plan_pivot
+from ..metrics import pivot_metrics
+from ..phases import phase_index
 from ..progress import progress_bar
-from .common import RunResult, phase_index
-from .pivot import GRASP_LOAD_CASE
-from .pivot import _metrics as _robot_metrics
+from ..recording import record_cooperative
+from ..result import RunResult
+from ..task import SQUEEZE_SAFETY, prepare_task
 
 __all__ = [
     "AIR_BOX_MASS_KG",
@@ -168,7 +168,7 @@ def run(
     seed: int = 0,
     downwash_gain: float = 1.0,
     noise: bool = True,
-    squeeze_safety: float = 3.0,
+    squeeze_safety: float = SQUEEZE_SAFETY,
     mission: dict[str, Any] | None = None,
     max_duration: float = 90.0,
     sim: _core.SimParams | None = None,
@@ -220,8 +220,7 @@ def run(
     # The grasp shape: the optimizer's for one robot carrying its share of the box (half on
     # the ground; in the air the whole box, which A carries at the end).
     share = box if air else box.replace(mass=box.mass / 2)
-    share_plan = plan_pivot(share, robot=robot, squeeze_safety=squeeze_safety)
-    q = optimize_grasp(robot, share, share_plan, load_case=GRASP_LOAD_CASE).q_best
+    q = prepare_task(robot, share, squeeze_safety=squeeze_safety).grasp.q_best
     if air:
         layout = [{"q": np.asarray(q).tolist()}, {"q": np.asarray(q).tolist()}]
     else:
@@ -247,7 +246,8 @@ def run(
     plan: dict[str, Any] = out["plan"]
     points = np.asarray(out["grasp_box"])
     per = [
-        _robot_metrics(t, robot, box.replace(grasp_from_end=box.length - float(p[0])), wall, seed)
+        pivot_metrics(t, robot, box.replace(grasp_from_end=box.length - float(p[0])))
+        | {"wall_time_s": wall, "real_time_factor": float(t["time"][-1]) / wall, "seed": seed}
         for t, p in zip(trajs, points, strict=True)
     ]
     first = trajs[0]
@@ -346,7 +346,6 @@ def run(
         plot_cooperative(list(arrays.values()), path, title)
 
     def write_rrd(path: Any) -> None:
-        from ..recording import record_cooperative
 
         record_cooperative(path, list(arrays.values()), robot.to_dict(), box.to_dict())
 

@@ -31,8 +31,10 @@ import numpy as np
 from .. import _core
 from ..capability import lift_grasp
 from ..commands import Command, Context, Flags, Report, add_number, fmt_array
+from ..errors import InvalidParamsError
 from ..geometry import grasp_placement, rotate
 from ..progress import progress_bar
+from ..task import SQUEEZE_SAFETY
 from .common import RunResult, max_tilt_deg
 
 __all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "run"]
@@ -58,7 +60,7 @@ def run(
     rise_time: float = 4.0,
     hold_time: float = 6.0,
     hold_window: float = 3.0,
-    squeeze_safety: float = 3.0,
+    squeeze_safety: float = SQUEEZE_SAFETY,
     noise: bool = True,
     sim: _core.SimParams | None = None,
     flight: _core.FlightParams | None = None,
@@ -86,8 +88,6 @@ def run(
     robot = robot or _core.RobotParams.hydrus()
     box = box or _core.BoxParams.paper()
     if not (lift_height > 0 and rise_time > 0 and 0 < hold_window <= hold_time):
-        from ..errors import InvalidParamsError
-
         raise InvalidParamsError(
             f"invalid `lift_height` = {lift_height} / `rise_time` = {rise_time} / `hold_window` = "
             f"{hold_window}: need lift_height > 0, rise_time > 0, 0 < hold_window <= hold_time"

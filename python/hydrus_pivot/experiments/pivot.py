@@ -40,47 +40,41 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-from .. import _core
+from .. import _core, recording
 from ..commands import (
     Command,
     Context,
     Flags,
     Report,
     add_number,
+    add_squeeze_safety,
     fmt_array,
-    grasp_json,
-    write_json,
 )
-from ..geometry import grasp_placement, rotate
-from ..grasp import GraspResult, optimize_grasp
-from ..planning import PivotPlan, plan_pivot
+from ..grasp import grasp_json
+from ..jsonio import write_json
+from ..metrics import pivot_metrics
 from ..progress import progress_bar
-from .common import GraspSummary, RunResult, in_phases, max_tilt_deg, phase_index
+from ..result import GraspSummary, RunResult
+from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
 
 __all__ = ["COMMAND", "GRASP_LOAD_CASE", "run", "stream_to_viewer", "sweep"]
 
-#: The plan steps the mission's grasp must carry: every one (``hydrus-pivot optimize`` defaults
-#: to the same, so that it answers the configuration the mission flies).
-GRASP_LOAD_CASE: Literal["all", "worst"] = "all"
 
-
-def _choose_grasp(
-    robot: _core.RobotParams, box: _core.BoxParams, plan: PivotPlan
-) -> tuple[GraspResult, GraspSummary]:
-    """The grasp optimizer's configuration (Sec. IV), feasible at every step of the plan."""
-    result = optimize_grasp(robot, box, plan, load_case=GRASP_LOAD_CASE)
-    q = result.q_best
+def _grasp_summary(robot: _core.RobotParams, task: Task) -> GraspSummary:
+    """The grasp configuration the mission flies, as ``RunResult.grasp`` and the CLI show it."""
+    q = task.grasp.q_best
     model = _core.RobotModel(robot)
-    return result, {
+    return {
         "q": q,
         "q_deg": np.degrees(q).tolist(),
         "bare_hover_thrust_n": model.at(q).hover_thrust.tolist(),
-        "method": f"optimize_grasp (symmetric, 0.5 deg {result.inputs['method']}, every plan step)",
-        "optimizer": result.summary(),
+        "method": f"optimize_grasp (symmetric, 0.5 deg {task.grasp.inputs['method']}, "
+        "every plan step)",
+        "optimizer": task.grasp.summary(),
     }
 
 
@@ -94,7 +88,7 @@ def run(
     noise: bool = True,
     compensation: bool = True,
     admittance: bool = True,
-    squeeze_safety: float = 3.0,
+    squeeze_safety: float = SQUEEZE_SAFETY,
     box_model: _core.BoxParams | None = None,
     believed_pivot_offset: float = 0.0,
     disturbances: list[dict[str, Any]] | None = None,
@@ -144,11 +138,10 @@ def run(
     box = box or _core.BoxParams.paper()
     if mu is not None:
         box = box.replace(mu=float(mu))
-    plan = plan_pivot(box_model or box, robot=robot, squeeze_safety=squeeze_safety)
-    grasp_result, grasp = _choose_grasp(robot, box, plan)
+    task = prepare_task(robot, box, box_model, squeeze_safety)
+    plan, grasp_result, pose = task.plan, task.grasp, task.pose
+    grasp = _grasp_summary(robot, task)
     q = grasp["q"]
-    model = _core.RobotModel(robot)
-    pose = grasp_placement(model, q, box)
     sim = (sim or _core.SimParams()).replace(seed=seed, downwash_gain=downwash_gain, noise=noise)
     flight = (flight or _core.FlightParams.contact()).replace(compensation=compensation)
     params = {**(mission or {}), "admittance": admittance}
@@ -169,7 +162,12 @@ def run(
             squeeze_safety=float(squeeze_safety),
         )
     wall = time.perf_counter() - t0
-    metrics = _metrics(traj, robot, box, wall, seed)
+    t_end = float(traj["time"][-1])
+    metrics = pivot_metrics(traj, robot, box) | {
+        "wall_time_s": wall,
+        "real_time_factor": t_end / wall,
+        "seed": seed,
+    }
     inputs = {
         "robot": robot.to_dict(),
         "box": box.to_dict(),
@@ -213,9 +211,8 @@ def run(
         plot_pivot(arrays, path, title + f"max force error {err:.2f} N")
 
     def write_rrd(path: Any) -> None:
-        from ..recording import record_pivot
 
-        record_pivot(path, arrays, robot.to_dict(), box.to_dict(), plan.grasp_point)
+        recording.record_pivot(path, arrays, robot.to_dict(), box.to_dict(), plan.grasp_point)
 
     result.artifacts.update(
         {
@@ -252,11 +249,10 @@ def stream_to_viewer(result: RunResult) -> str | None:
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
         return "no display: neither DISPLAY nor WAYLAND_DISPLAY is set"
-    from ..recording import record_pivot
 
     assert result.plan is not None  # a pivot run always has its plan
     try:
-        record_pivot(
+        recording.record_pivot(
             None,
             result.trajectories["mission"],
             result.inputs["robot"],
@@ -268,96 +264,6 @@ def stream_to_viewer(result: RunResult) -> str | None:
         lines = str(e).strip().splitlines()
         return lines[0] if lines else type(e).__name__
     return None
-
-
-def _metrics(
-    traj: dict[str, Any], robot: _core.RobotParams, box: _core.BoxParams, wall: float, seed: int
-) -> dict[str, Any]:
-    t = traj["time"]
-    phase = traj["ctrl_phase"].astype(int)
-    pivoting = in_phases(phase, "pivot")
-    flying = ~in_phases(phase, "ground")
-    before_release = phase < phase_index("release")
-    err = traj["ctrl_force_error"][pivoting]
-    th_err = np.degrees(np.abs(traj["ctrl_theta_est"] - traj["box_angle"]))[pivoting]
-    # The pivot edge (box coordinates (0, 0)) and the grasp midpoint on the box.
-    half = np.array([box.length / 2, 0.0, box.height / 2])
-    edge = traj["box_position"] + rotate(
-        traj["box_quaternion"], np.broadcast_to(-half, (len(t), 3))
-    )
-    slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
-    nan = float("nan")
-    ee = robot.to_dict()["end_effector"]
-    ll = robot.link_length
-    n = robot.n_links
-    head = traj["link_position"][:, 0] + rotate(
-        traj["link_quaternion"][:, 0],
-        np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    tail = traj["link_position"][:, n - 1] + rotate(
-        traj["link_quaternion"][:, n - 1],
-        np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    mid = (head + tail) / 2
-    qb = traj["box_quaternion"]
-    inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
-    in_box = rotate(inv, mid - traj["box_position"])
-    moved = np.linalg.norm((in_box - in_box[0])[before_release], axis=1)
-    grasp_slip = float(moved.max()) if moved.size else nan
-    thrust = traj["thrust"][flying]
-    # The rotors' own thrust, before the ground-effect gain (which may lift the applied thrust
-    # above thrust_max near the ground while the motor is within its limits).
-    motor = thrust / traj["ground_effect"][flying]
-    target = np.c_[traj["ctrl_target_x"], traj["ctrl_target_y"], traj["ctrl_target_z"]]
-    deviation = np.linalg.norm(traj["robot_position"] - target, axis=1)
-
-    def drift(*phases: str) -> float:
-        sel = in_phases(phase, *phases)
-        return float(deviation[sel].max()) if sel.any() else float("nan")
-
-    abort = traj["abort_reason"]
-    final = float(np.degrees(traj["box_angle"][-1]))
-    # The pivot the last force plan used against the true edge, at the last pivoting sample.
-    last = int(np.flatnonzero(pivoting)[-1]) if pivoting.any() else len(t) - 1
-    est_pivot = [float(traj["ctrl_pivot_x"][last]), float(traj["ctrl_pivot_z"][last])]
-    pivot_err = float(np.hypot(est_pivot[0] - edge[last, 0], est_pivot[1] - edge[last, 2]))
-    moments = traj["ctrl_est_moment"][: last + 1]
-    moment = float(moments[-1]) if moments.size and np.isfinite(moments[-1]) else nan
-    true_moment = box.mass * robot.gravity * box.length / 2
-    grasp_lost = abort == "grasp lost" or grasp_slip > 0.02
-    success = bool(
-        traj["final_phase"] == "done" and final >= 88.0 and not grasp_lost and abort is None
-    )
-    return {
-        "success": success,
-        "final_phase": traj["final_phase"],
-        "abort_reason": abort,
-        "final_box_angle_deg": final,
-        "max_force_error_n": float(np.nanmax(err)) if err.size else float("nan"),
-        "rms_force_error_n": float(np.sqrt(np.nanmean(err**2))) if err.size else float("nan"),
-        "max_theta_error_deg": float(th_err.max()) if th_err.size else float("nan"),
-        "pivot_slip_m": float(slip.max()) if slip.size else nan,
-        "grasp_slip_m": grasp_slip,
-        "grasp_lost": bool(grasp_lost),
-        "max_thrust_n": float(thrust.max()) if thrust.size else nan,
-        "min_thrust_n": float(thrust.min()) if thrust.size else nan,
-        "saturated": bool(
-            (motor >= robot.thrust_max - 1e-9).any() or (motor <= robot.thrust_min + 1e-9).any()
-        ),
-        "max_tilt_deg": max_tilt_deg(traj),
-        "estimated_pivot_m": est_pivot,
-        "pivot_estimate_error_m": pivot_err,
-        "estimated_box_moment_nm": moment,
-        "box_moment_error_nm": moment - true_moment,
-        "replans": int(traj["replans"]),
-        "takeoff_drift_m": drift("takeoff", "hover"),
-        "release_drift_m": drift("release"),
-        "phase_times_s": {k: float(v) for k, v in traj["phase_times"].items()},
-        "sim_duration_s": float(t[-1]),
-        "wall_time_s": wall,
-        "real_time_factor": float(t[-1]) / wall,
-        "seed": seed,
-    }
 
 
 def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str, Any]]:
@@ -380,8 +286,6 @@ def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str,
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    from ..commands import add_squeeze_safety
-
     add_number(
         p,
         "--downwash-gain",

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..campaign import CampaignSpec, run_campaign
+from ..campaign.command import add_workers
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 from . import pivot
@@ -160,7 +162,6 @@ def ablation_spec(
     Returns:
         A :class:`~hydrus_pivot.campaign.CampaignSpec`.
     """
-    from ..campaign import CampaignSpec
 
     return CampaignSpec(
         name="robust-ablation",
@@ -303,7 +304,6 @@ def acceptance(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    from ..campaign.command import add_workers
 
     add_number(p, "--seeds", "noise seeds per cell (0..N-1)", lo=1, hi=100, integer=True, default=3)
     add_workers(p)
@@ -322,7 +322,6 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> Any:
-    from ..campaign import run_campaign
 
     spec = ablation_spec(args.seeds, args.case, args.controller)
     result = run_campaign(spec, ctx.out, workers=args.workers, keep_runs="failed")

@@ -17,6 +17,7 @@ from .. import _core
 
 __all__ = [
     "PivotStatics",
+    "angle_between",
     "balance_angle",
     "cheeseman_bennett",
     "edge_fall",
@@ -173,3 +174,10 @@ def cheeseman_bennett(height: float, radius: float, min_height_ratio: float) -> 
     """Ground-effect thrust factor 1 / (1 − (R / 4h)²), h clipped below ``min_height_ratio`` R."""
     h = max(height, min_height_ratio * radius)
     return 1.0 / (1.0 - (radius / (4.0 * h)) ** 2)
+
+
+def angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Rotation angle between ``[x, y, z, w]`` quaternions (rad), row-wise."""
+    dot = np.abs(np.sum(a * b, axis=-1)).clip(0.0, 1.0)
+    out: FloatArray = 2.0 * np.arccos(dot)
+    return out

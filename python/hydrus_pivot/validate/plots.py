@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-if TYPE_CHECKING:
-    from .checks import Check
+from .base import Check
+from .closed_form import angle_between
 
 __all__ = [
-    "angle_between",
     "plot_aero",
     "plot_flight",
     "plot_grasp",
@@ -21,13 +20,6 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Rotation angle between ``[x, y, z, w]`` quaternions (rad), row-wise."""
-    dot = np.abs(np.sum(a * b, axis=-1)).clip(0.0, 1.0)
-    out: FloatArray = 2.0 * np.arccos(dot)
-    return out
 
 
 def _axes(n: int = 1, width: float = 6.0) -> tuple[Any, Any]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..commands import write_json
+from ..jsonio import write_json
 from ..progress import progress_bar
 from ..rundir import run_dir
 from .checks import CHECKS, Check, Row, Setup

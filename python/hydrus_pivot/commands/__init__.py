@@ -1,0 +1,38 @@
+"""The ``hydrus-pivot`` subcommands.
+
+A subcommand is a :class:`Command`: its name and help, the shared flag groups it takes
+(:class:`Flags`: robot, box, seed, out, defined once in :mod:`hydrus_pivot.cli`), its own
+flags, how it runs from the parsed arguments and the :class:`Context` the shared groups resolve
+to, and the :class:`Report` it prints. ``model``, ``plan`` and ``optimize`` are declared in
+:mod:`~hydrus_pivot.commands.builtin`; every experiment declares its own as ``COMMAND`` in its
+module under :mod:`hydrus_pivot.experiments`, and :func:`hydrus_pivot.cli.registry` finds it
+there: adding an experiment touches that one file.
+"""
+
+from __future__ import annotations
+
+from .framework import (
+    JOINT_RANGE,
+    Command,
+    Context,
+    Flags,
+    Report,
+    add_number,
+    add_squeeze_safety,
+    default_of,
+    fmt_array,
+    number,
+)
+
+__all__ = [
+    "JOINT_RANGE",
+    "Command",
+    "Context",
+    "Flags",
+    "Report",
+    "add_number",
+    "add_squeeze_safety",
+    "default_of",
+    "fmt_array",
+    "number",
+]
