@@ -1,14 +1,12 @@
 //! The same seed gives a bit-identical trajectory; a different seed changes only the noise.
 
-mod common;
-
 use hydrus_core::RobotModel;
 use hydrus_sim::{OpenLoop, SimParams, Trajectory, run};
 use nalgebra::Vector3;
 
 fn rollout(seed: u64) -> Trajectory {
     let p = SimParams { seed, ..SimParams::default() };
-    let (mut w, q) = common::grasp_scene(&p);
+    let (mut w, q) = crate::common::grasp_scene(&p);
     let model = RobotModel::new(w.model().params().clone()).unwrap();
     let hover = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
     let steps = 1500;

@@ -1,9 +1,7 @@
 //! Invalid inputs and unsolvable problems must return errors, never a matrix.
 
-mod care_common;
-
-use care_common::Lcg;
-use care_common::hydrus_lqi;
+use crate::care_common::Lcg;
+use crate::care_common::hydrus_lqi;
 use hydrus_core::control::care::{CareError, solve_care};
 use nalgebra::DMatrix;
 

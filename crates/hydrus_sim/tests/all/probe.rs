@@ -2,9 +2,7 @@
 //! pivot, bad holds are refused before anything runs, and the read-backs return what the
 //! world was built from.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;

@@ -4,9 +4,7 @@
 //! contact forces the world measures balance the box's weight and moment. Robots collide with
 //! each other (and the world counts it); a held box stays put and then falls freely.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::control::Controller;
 use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::{BoxParams, HydrusError, Progress, RobotModel, RobotParams};

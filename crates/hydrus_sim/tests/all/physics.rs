@@ -1,9 +1,7 @@
 //! Physics of the simulated world against closed forms (each test can fail).
 
-mod common;
-
+use crate::common::*;
 use approx::assert_relative_eq;
-use common::*;
 use hydrus_core::control::{Command, JointMode};
 use hydrus_core::{BoxParams, RobotModel, RobotParams};
 use hydrus_sim::{BodyRef, Disturbance, InitialState, SimParams, SimWorld};

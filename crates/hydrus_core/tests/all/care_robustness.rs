@@ -1,9 +1,7 @@
 //! Analytic solutions, invariances and randomized stress tests (every `Ok`
 //! is re-verified independently; random generic systems must all succeed).
 
-mod care_common;
-
-use care_common::*;
+use crate::care_common::*;
 use hydrus_core::control::care::{CareError, Method, care_residual, solve_care, solve_lyapunov};
 use hydrus_core::linalg::spectral_abscissa;
 use nalgebra::DMatrix;

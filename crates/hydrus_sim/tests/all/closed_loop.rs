@@ -1,7 +1,5 @@
 //! The flight controller flying the simulated robot (sensor noise on).
 
-mod common;
-
 use hydrus_core::control::flight::{FlightController, FlightParams};
 use hydrus_core::control::reference::Reference;
 use hydrus_core::{RobotModel, RobotParams};

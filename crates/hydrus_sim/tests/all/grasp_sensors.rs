@@ -1,9 +1,7 @@
 //! A static squeeze on the flat box: the FT readings equal the contact forces, and the squeeze
 //! equals what the servo torques produce through the chain statics (5).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::RobotModel;
 use hydrus_sim::SimParams;
 use nalgebra::Vector3;

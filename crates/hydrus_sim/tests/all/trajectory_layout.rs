@@ -1,8 +1,6 @@
 //! Every recorded column holds what its name says (with and without a box).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::RobotParams;
 use hydrus_sim::{OpenLoop, SimParams, run};
 

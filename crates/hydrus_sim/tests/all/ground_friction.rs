@@ -5,10 +5,8 @@
 //! `μ_ground × SimParams::robot_friction`: a sideways push on the robot standing on its legs
 //! holds below that limit and, above it, accelerates the robot by `(F − μ m g) / m`.
 
-mod common;
-
+use crate::common::*;
 use approx::assert_relative_eq;
-use common::*;
 use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::{BodyRef, Disturbance, InitialState, SimWorld};
 use nalgebra::{UnitQuaternion, Vector3};

@@ -2,9 +2,7 @@
 //! force f_R(θ) applied at the grasp point (no robot) is in equilibrium, and the ground carries
 //! the planned f_e. A weaker force lets it fall back; too little friction lets the pivot slide.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::planning::{PlanOptions, plan_pivot};
 use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::{BodyRef, Disturbance, InitialState, SimWorld};

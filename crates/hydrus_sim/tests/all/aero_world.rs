@@ -1,9 +1,7 @@
 //! Downwash in the world: rotors hovering over the flat box press it onto the ground by the
 //! documented jet load (an independent fine-grid integral written here), and gain 0 removes it.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use hydrus_core::{BoxParams, RobotModel, RobotParams};
 use hydrus_sim::{InitialState, SimParams, SimWorld};
 use nalgebra::{UnitQuaternion, Vector3};
