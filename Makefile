@@ -33,8 +33,8 @@ test: install lint test-rust test-python  ## lint, then the full test suite (Rus
 test-rust:  ## cargo tests of the pure crates (no Python needed)
 	$(CARGO) test --locked --release --workspace --exclude hydrus_py
 
-test-python:  ## pytest against the installed package
-	$(PY) -m pytest
+test-python:  ## pytest against the installed package, on every core (a test file stays in one worker)
+	$(PY) -m pytest -n auto --dist loadfile
 
 lint: install  ## rustfmt, clippy, ruff (check + format), mypy strict, no import cycle, stubtest
 	$(CARGO) fmt --all --check

@@ -137,8 +137,20 @@ JUNK = st.one_of(
 )
 
 
+#: Strategies built by :func:`values_like`, by the value's repr, type and depth: a strategy is
+#: built once per template, not once per example (hypothesis re-validates every new one).
+_STRATEGIES: dict[tuple[str, str, int], st.SearchStrategy[Any]] = {}
+
+
 def values_like(v: Any, depth: int = 0) -> st.SearchStrategy[Any]:
     """Values of the kind of ``v`` (valid and invalid), or junk of another type."""
+    key = (repr(v), type(v).__name__, depth)
+    if key not in _STRATEGIES:
+        _STRATEGIES[key] = _values_like(v, depth)
+    return _STRATEGIES[key]
+
+
+def _values_like(v: Any, depth: int) -> st.SearchStrategy[Any]:
     if isinstance(v, bool):
         good: st.SearchStrategy[Any] = st.one_of(st.booleans(), st.just(np.bool_(True)))
     elif isinstance(v, int):
@@ -939,7 +951,11 @@ def test_sim_robot_wrong_type() -> None:
 
 
 def test_zz_at_least_ten_thousand_calls(request: pytest.FixtureRequest) -> None:
-    """The property tests above made at least 10^4 calls (when the whole file ran)."""
+    """The property tests above made at least 10^4 calls (when the whole file ran in this
+    process: serially, or with pytest-xdist's ``--dist loadfile``, as ``make test`` runs it)."""
+    dist = getattr(request.config.option, "dist", "no")
+    if getattr(request.config, "workerinput", None) is not None and dist not in ("loadfile",):
+        pytest.skip(f"--dist {dist} may split this file across workers; use --dist loadfile")
     here = request.node.path
     others = [i for i in request.session.items if i.path == here and i.name != request.node.name]
     if len(others) < 40:

@@ -280,7 +280,6 @@ impl Params for RobotParams {
         if n < 3 {
             return Err(HydrusError::invalid("links", format!("{n} links"), "need at least 3"));
         }
-        check_positive("link_length", self.link_length)?;
         for (i, link) in self.links.iter().enumerate() {
             let f = |name: &str| format!("links[{i}].{name}");
             check_positive(&f("mass"), link.mass)?;
@@ -308,10 +307,6 @@ impl Params for RobotParams {
                 ));
             }
         }
-        check_finite("m_f_rate", self.m_f_rate)?;
-        check_positive("gravity", self.gravity)?;
-        check_non_negative("thrust_min", self.thrust_min)?;
-        check_positive("thrust_max", self.thrust_max)?;
         if self.thrust_min >= self.thrust_max {
             return Err(HydrusError::invalid(
                 "thrust_min",
@@ -328,8 +323,6 @@ impl Params for RobotParams {
                 format!("must be < joint_max = {}", self.joint_max),
             ));
         }
-        check_positive("joint_effort", self.joint_effort)?;
-        check_positive("joint_velocity", self.joint_velocity)?;
         if self.baselink < 1 || self.baselink > n {
             return Err(HydrusError::invalid(
                 "baselink",
@@ -337,9 +330,6 @@ impl Params for RobotParams {
                 format!("must be a link number in 1..={n}"),
             ));
         }
-        check_positive("rotor_guard_radius", self.rotor_guard_radius)?;
-        check_positive("rotor_radius", self.rotor_radius)?;
-        check_positive("leg_length", self.leg_length)?;
         if let Some(ee) = &self.end_effector {
             check_non_negative("end_effector.arm_length", ee.arm_length)?;
             check_finite("end_effector.arm_angle", ee.arm_angle)?;
@@ -397,12 +387,6 @@ impl Params for BoxParams {
 
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
-        check_positive("length", self.length)?;
-        check_positive("width", self.width)?;
-        check_positive("height", self.height)?;
-        check_positive("mass", self.mass)?;
-        check_non_negative("mu", self.mu)?;
-        check_finite("grasp_from_end", self.grasp_from_end)?;
         if self.grasp_from_end <= 0.0 || self.grasp_from_end >= self.length {
             return Err(HydrusError::invalid(
                 "grasp_from_end",

@@ -2,9 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use hydrus_core::error::{
-    HydrusError, Result, check_non_negative as non_negative, check_positive as positive,
-};
+use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::params::{FieldRange, Params, range};
 
 /// Everything about the simulated world that is not the robot or the box.
@@ -139,49 +137,16 @@ impl Params for SimParams {
         range("ft_time_constant", 0.0, 1.0, "s"),
     ];
 
+    /// The ranges (each field's bounds, hence finite and of the right sign), then the solver
+    /// iterations, which the ranges cannot hold (an integer).
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
-        positive("dt", self.dt)?;
-        if self.dt > 0.02 {
-            return Err(HydrusError::invalid(
-                "dt",
-                self.dt,
-                "must be <= 0.02 s for stable contacts",
-            ));
-        }
         if self.solver_iterations == 0 || self.solver_iterations > 64 {
             return Err(HydrusError::invalid(
                 "solver_iterations",
                 self.solver_iterations,
                 "must be in 1..=64",
             ));
-        }
-        positive("contact_frequency", self.contact_frequency)?;
-        positive("contact_damping_ratio", self.contact_damping_ratio)?;
-        non_negative("robot_friction", self.robot_friction)?;
-        non_negative("rotor_time_constant", self.rotor_time_constant)?;
-        non_negative("servo_kp", self.servo_kp)?;
-        non_negative("servo_kd", self.servo_kd)?;
-        non_negative("downwash_gain", self.downwash_gain)?;
-        positive("jet_spread", self.jet_spread)?;
-        non_negative("box_drag_coefficient", self.box_drag_coefficient)?;
-        positive("air_density", self.air_density)?;
-        positive("aero_rate", self.aero_rate)?;
-        positive("ground_effect_min_height", self.ground_effect_min_height)?;
-        positive("mocap_rate", self.mocap_rate)?;
-        for (f, v) in [
-            ("mocap_position_noise", self.mocap_position_noise),
-            ("mocap_attitude_noise", self.mocap_attitude_noise),
-            ("mocap_velocity_noise", self.mocap_velocity_noise),
-            ("mocap_angular_velocity_noise", self.mocap_angular_velocity_noise),
-            ("gyro_noise", self.gyro_noise),
-            ("accel_noise", self.accel_noise),
-            ("encoder_resolution", self.encoder_resolution),
-            ("ft_force_noise", self.ft_force_noise),
-            ("ft_torque_noise", self.ft_torque_noise),
-            ("ft_time_constant", self.ft_time_constant),
-        ] {
-            non_negative(f, v)?;
         }
         Ok(())
     }

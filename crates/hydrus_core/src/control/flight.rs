@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::lqi::{LqiDesigner, LqiGains, LqiWeights};
 use crate::control::reference::{Reference, Setpoint};
 use crate::control::{Command, Controller, JointMode, Sensors};
-use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
+use crate::error::{HydrusError, Result};
 use crate::model::{Configuration, RobotModel, rot_z};
 use crate::params::{FieldRange, Params, range};
 
@@ -119,22 +119,11 @@ impl Params for FlightParams {
         range("attitude_filter_time_constant", 1e-4, 10.0, "s"),
     ];
 
+    /// The ranges (each field's bounds, hence finite and of the right sign) and the LQI
+    /// weights'.
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
-        self.lqi.validate()?;
-        let pos = check_positive;
-        pos("gain_rate", self.gain_rate)?;
-        pos("gain_recompute_threshold", self.gain_recompute_threshold)?;
-        for (k, v) in self.xy_pid.iter().enumerate() {
-            check_non_negative(&format!("xy_pid[{k}]"), *v)?;
-        }
-        pos("xy_acc_limit", self.xy_acc_limit)?;
-        pos("xy_integral_limit", self.xy_integral_limit)?;
-        pos("tilt_limit", self.tilt_limit)?;
-        pos("z_integral_limit", self.z_integral_limit)?;
-        pos("attitude_integral_limit", self.attitude_integral_limit)?;
-        pos("attitude_filter_time_constant", self.attitude_filter_time_constant)?;
-        check_finite("integration_height", self.integration_height)
+        self.lqi.validate()
     }
 }
 

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::interaction::{AdmittanceFrame, AdmittanceParams, ImpedanceParams};
 use crate::control::pivot_estimator::PivotEstimatorParams;
-use crate::error::{HydrusError, Result, check_non_negative, check_positive};
+use crate::error::{HydrusError, Result};
 use crate::params::{FieldRange, Params, range};
 
 /// Mission parameters (angles in degrees where the name says so).
@@ -201,56 +201,16 @@ impl Params for MissionParams {
         range("replan_moment_fraction", 1e-4, 1.0, "1"),
     ];
 
+    /// The ranges (each field's bounds, hence finite and of the right sign), the estimator's,
+    /// then what spans two fields: the end angle above the take-off angle.
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
-        let positive = [
-            ("takeoff_time", self.takeoff_time),
-            ("settle_force", self.settle_force),
-            ("pivot_rate_deg", self.pivot_rate_deg),
-            ("lookahead_deg", self.lookahead_deg),
-            ("release_time", self.release_time),
-            ("retreat_time", self.retreat_time),
-            ("phase_timeout", self.phase_timeout),
-            ("abort_tilt_deg", self.abort_tilt_deg),
-            ("grasp_lost_time", self.grasp_lost_time),
-            ("saturation_time", self.saturation_time),
-        ];
-        for (f, v) in positive {
-            check_positive(f, v)?;
-        }
-        let non_negative = [
-            ("ground_time", self.ground_time),
-            ("hover_time", self.hover_time),
-            ("release_opening", self.release_opening),
-            ("final_hover_time", self.final_hover_time),
-            ("grasp_lost_fraction", self.grasp_lost_fraction),
-            ("integration_margin", self.integration_margin),
-        ];
-        for (f, v) in non_negative {
-            check_non_negative(f, v)?;
-        }
         self.estimator.validate()?;
-        check_positive("replan_distance", self.replan_distance)?;
-        check_positive("replan_moment_fraction", self.replan_moment_fraction)?;
-        if !(0.0..90.0).contains(&self.takeoff_angle_deg) {
-            return Err(HydrusError::invalid(
-                "takeoff_angle_deg",
-                self.takeoff_angle_deg,
-                "must be in [0, 90)",
-            ));
-        }
         if !(self.end_angle_deg > self.takeoff_angle_deg && self.end_angle_deg <= 90.0) {
             return Err(HydrusError::invalid(
                 "end_angle_deg",
                 self.end_angle_deg,
                 "must be in (takeoff_angle_deg, 90]",
-            ));
-        }
-        if !self.retreat.iter().all(|v| v.is_finite()) {
-            return Err(HydrusError::invalid(
-                "retreat",
-                format!("{:?}", self.retreat),
-                "must be finite",
             ));
         }
         Ok(())
