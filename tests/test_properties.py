@@ -953,9 +953,11 @@ def test_sim_robot_wrong_type() -> None:
 def test_zz_at_least_ten_thousand_calls(request: pytest.FixtureRequest) -> None:
     """The property tests above made at least 10^4 calls (when the whole file ran in this
     process: serially, or with pytest-xdist's ``--dist loadfile``, as ``make test`` runs it)."""
-    dist = getattr(request.config.option, "dist", "no")
-    if getattr(request.config, "workerinput", None) is not None and dist not in ("loadfile",):
-        pytest.skip(f"--dist {dist} may split this file across workers; use --dist loadfile")
+    worker = getattr(request.config, "workerinput", None)
+    if worker is not None:
+        argv = " ".join(worker.get("mainargv", []))
+        if not re.search(r"--dist[= ]loadfile", argv):
+            pytest.skip("pytest-xdist may split this file across workers; use --dist loadfile")
     here = request.node.path
     others = [i for i in request.session.items if i.path == here and i.name != request.node.name]
     if len(others) < 40:
