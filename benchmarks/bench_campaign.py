@@ -91,7 +91,9 @@ def main() -> str:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         if ray is not None:
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+            from hydrus_pivot.campaign.backends import init_local_ray
+
+            init_local_ray(ray, 2)
             _campaign(_chunk(MUS[0]), "ray", 2, root / "ray-warm")  # Ray's workers started
         try:
             # Round by round, every way on the same 10 rows: a machine shared with other work

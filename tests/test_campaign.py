@@ -3,11 +3,13 @@ the Parquet table and the success map drawn from it."""
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import os
 import signal
+import subprocess
+import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -65,40 +67,89 @@ def _comparable(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 @pytest.fixture(scope="module")
-def ray_local() -> Iterator[None]:
-    """Ray started once for the module, locally with 2 CPUs."""
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
+def ray_local() -> Iterator[Any]:
+    """Ray started once for the module as the backend starts it: its own instance, 2 CPUs, on
+    the loopback address. Ray is part of the [test] extra: a missing Ray fails here."""
+    import ray
+
+    from hydrus_pivot.campaign.backends import init_local_ray
+
+    init_local_ray(ray, 2)
+    yield ray
     ray.shutdown()
 
 
+def _campaign_rows(root: Path, name: str, backend: str, workers: int) -> list[dict[str, Any]]:
+    result = run_campaign(
+        PIVOT_SPEC,
+        root / name,
+        workers=workers,
+        backend=backend,
+        keep_runs="all" if name == "w2" else "none",
+        report=name == "w2",
+    )
+    return result.rows
+
+
 @pytest.fixture(scope="module")
-def pivot_campaigns(
-    tmp_path_factory: pytest.TempPathFactory, ray_local: None
-) -> dict[str, list[dict[str, Any]]]:
+def pivot_campaigns(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[dict[str, Any]]]:
+    """The pivot spec on the local backend with 1 and 2 workers (no Ray involved)."""
     root = tmp_path_factory.mktemp("backends")
-    out = {}
-    for name, backend, workers in (("w1", "local", 1), ("w2", "local", 2), ("ray", "ray", 2)):
-        result = run_campaign(
-            PIVOT_SPEC,
-            root / name,
-            workers=workers,
-            backend=backend,
-            keep_runs="all" if name == "w2" else "none",
-            report=name == "w2",
-        )
-        out[name] = result.rows
+    out = {name: _campaign_rows(root, name, "local", w) for name, w in (("w1", 1), ("w2", 2))}
     out["dir"] = [{"path": str(root / "w2")}]
     return out
 
 
 @pytest.mark.slow
-def test_every_backend_gives_the_rows_of_pivot_run(
+def test_ray_gives_the_rows_of_the_local_backend(
+    pivot_campaigns: dict[str, list[dict[str, Any]]],
+    ray_local: Any,
+    tmp_path: Path,
+) -> None:
+    rows = _campaign_rows(tmp_path, "ray", "ray", 2)
+    assert _comparable(rows) == _comparable(pivot_campaigns["w1"])
+
+
+def _loopback(ip: str) -> bool:
+    """Whether ``ip`` is a loopback address (IPv4, IPv6, or IPv4 mapped into IPv6)."""
+    import ipaddress
+
+    a = ipaddress.ip_address(ip)
+    mapped = getattr(a, "ipv4_mapped", None)
+    return bool((mapped or a).is_loopback)
+
+
+def test_local_ray_listens_on_the_loopback_address_only(ray_local: Any) -> None:
+    """Every port the local Ray instance's processes listen on is bound to 127.0.0.1 (or the
+    IPv6 loopback): nothing answers on the machine's network address."""
+    import psutil
+
+    @ray_local.remote(num_cpus=0)
+    def pid() -> int:
+        import os
+
+        return os.getpid()
+
+    ray_local.get(pid.remote())  # a worker is up
+    ours = psutil.Process()
+    family = [ours, *ours.children(recursive=True)]
+    listening = [
+        c.laddr
+        for p in family
+        for c in p.net_connections(kind="inet")
+        if c.status == psutil.CONN_LISTEN
+    ]
+    assert listening, "Ray's processes listen on nothing: not the Ray this test meant"
+    exposed = [a for a in listening if not _loopback(a.ip)]
+    assert not exposed, f"ports on the network address: {exposed}"
+
+
+@pytest.mark.slow
+def test_one_and_two_local_workers_give_the_rows_of_pivot_run(
     pivot_campaigns: dict[str, list[dict[str, Any]]],
 ) -> None:
-    w1, w2, ray = (_comparable(pivot_campaigns[k]) for k in ("w1", "w2", "ray"))
-    assert len(w1) == 4 and w1 == w2 == ray
+    w1, w2 = (_comparable(pivot_campaigns[k]) for k in ("w1", "w2"))
+    assert len(w1) == 4 and w1 == w2
     # Row by row against the experiment called directly with the row's seed and values.
     rows = sorted(pivot_campaigns["w1"], key=lambda r: r["row"])
     flown = [r for r in rows if r["status"] != "infeasible"]
@@ -249,8 +300,12 @@ def test_resume_after_an_interrupt_gives_the_uninterrupted_table(tmp_path: Path)
             raise KeyboardInterrupt
 
     out = tmp_path / "cut"
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt) as stopped:
         run_campaign(HOVER_SPEC, out, workers=2, on_row=interrupt)
+    # The interrupt says how many rows it kept, where, and how to run the rest.
+    message = str(stopped.value)
+    assert f"kept 3 of {len(whole)} rows in {out / 'results.parquet'}" in message, message
+    assert "--resume" in message
     kept = read_rows(out / "results.parquet")
     assert len(kept) == 3 and sorted(r["row"] for r in kept) == sorted(seen)
     summary = json.loads((out / "summary.json").read_text())
@@ -287,7 +342,7 @@ def test_failing_and_killed_runs_become_rows(tmp_path: Path) -> None:
     markers.mkdir()
     spec = CampaignSpec(
         name="faults",
-        experiment="test_campaign:faulty",
+        experiment=faulty,
         fixed={"marker_dir": str(markers)},
         grid={"mode": ["ok", "raise", "nan", "kill_once", "kill", "ok2"]},
     )
@@ -350,13 +405,14 @@ def test_a_field_the_experiment_sets_from_its_own_keyword_is_that_keyword() -> N
     assert build_kwargs("pivot", {"mission.admittance": False}) == {"admittance": False}
 
 
-def test_the_believed_pivot_offset_factor(tmp_path: Path) -> None:
+def test_the_believed_pivot_offset_factor() -> None:
     spec = CampaignSpec(grid={"believed.pivot_offset": [0.0, 0.03]})
-    if "believed_pivot_offset" in inspect.signature(pivot.run).parameters:
-        assert len(spec.rows()) == 2
-    else:
-        with pytest.raises(InvalidParamsError, match=r"`believed\.pivot_offset`.*no "):
-            spec.rows()
+    assert len(spec.rows()) == 2
+    from hydrus_pivot.campaign import build_kwargs
+
+    assert build_kwargs("pivot", {"believed.pivot_offset": 0.03}) == {"believed_pivot_offset": 0.03}
+    with pytest.raises(InvalidParamsError, match=r"`believed\.pivot_offset`"):
+        CampaignSpec(experiment="hover", grid={"believed.pivot_offset": [0.03]}).rows()
 
 
 def test_sweep_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -402,3 +458,102 @@ def test_run_seeds_are_stable_and_the_spec_round_trips() -> None:
         != run_seed(8, {"box.mass": 1.0, "replicate": 0})
     )
     assert [r.run_seed for r in rows] == [r.run_seed for r in spec.rows()]
+
+
+def tiny(*, value: float = 1.0, seed: int = 0) -> dict[str, Any]:
+    """A test experiment: its metrics from its keyword and its seed."""
+    return {"success": True, "twice": 2 * value, "seed_mod": seed % 7}
+
+
+def broken(*, seed: int = 0) -> dict[str, Any]:
+    """A test experiment that always raises."""
+    raise RuntimeError("this experiment always breaks")
+
+
+@pytest.mark.parametrize("experiment", ["this:nothing", "os:system", "marker_module:run"])
+def test_a_spec_names_only_registered_experiments(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, experiment: str
+) -> None:
+    """A spec file is data: "module:function" is refused unless the module is allowed, and
+    nothing of it is imported (the module below would record its import)."""
+    marker = tmp_path / "imported"
+    (tmp_path / "marker_module.py").write_text(
+        f"from pathlib import Path\nPath({str(marker)!r}).write_text('x')\n"
+        "def run(*, seed=0):\n    return {'success': True}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = CampaignSpec.from_toml_str(f'experiment = "{experiment}"\nreplicates = 2\n')
+    module = experiment.split(":")[0]
+    with pytest.raises(InvalidParamsError, match=f"--allow-import {module}"):
+        run_campaign(spec, tmp_path / "out")
+    assert not marker.exists() and not (tmp_path / "out").exists()
+    # The command line says the same, exit 2, and names the flag.
+    path = tmp_path / "spec.toml"
+    path.write_text(spec.to_toml())
+    code = main(["sweep", str(path), "--out", str(tmp_path / "cli")])
+    assert code == 2 and not marker.exists() and not (tmp_path / "cli").exists()
+
+
+def test_an_allowed_module_and_a_function_from_python_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = 'experiment = "test_campaign:tiny"\n[grid]\nvalue = [1.0, 3.0]\n'
+    allowed = CampaignSpec.from_toml_str(text, allow_import=["test_campaign"])
+    rows = run_campaign(allowed, tmp_path / "a", workers=2, report=False).rows
+    assert sorted(r["twice"] for r in rows) == [2.0, 6.0]
+    # The function itself, from Python: the same rows, the spec written with its name.
+    direct = CampaignSpec(experiment=tiny, grid={"value": [1.0, 3.0]})
+    same = run_campaign(direct, tmp_path / "b", workers=1, report=False).rows
+    assert _comparable(same) == _comparable(rows)
+    assert 'experiment = "test_campaign:tiny"' in (tmp_path / "b" / "spec.toml").read_text()
+    # From the command line with --allow-import.
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    out = tmp_path / "cli"
+    argv = ["sweep", str(path), "--out", str(out), "--allow-import", "test_campaign"]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert _comparable(read_rows(out / "results.parquet")) == _comparable(rows)
+
+
+def test_a_campaign_whose_rows_raised_exits_3(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "spec.toml"
+    path.write_text('experiment = "test_campaign:broken"\nreplicates = 1\n')
+    out = tmp_path / "out"
+    argv = ["sweep", str(path), "--out", str(out), "--allow-import", "test_campaign"]
+    assert main(argv) == 3
+    text = capsys.readouterr().out
+    assert "1 rows raised an error or crashed" in text
+    assert read_rows(out / "results.parquet")[0]["status"] == "error"
+
+
+def test_an_empty_spec_is_refused() -> None:
+    with pytest.raises(InvalidParamsError, match="empty"):
+        CampaignSpec.from_toml_str("")
+    with pytest.raises(InvalidParamsError, match="empty"):
+        CampaignSpec.from_dict({})
+
+
+@pytest.mark.parametrize("guarded", [False, True])
+def test_a_script_without_the_main_guard_is_refused_at_once(tmp_path: Path, guarded: bool) -> None:
+    """The README's snippet pasted into a script: without the guard the worker processes would
+    run the script again; the call is refused at once, naming the guard. With it, it runs."""
+    call = (
+        "run_campaign(CampaignSpec(experiment='hover', fixed={'duration': 0.3, 'settle': 0.1}),"
+        f" {str(tmp_path / 'out')!r}, workers=2, report=False)"
+    )
+    body = f'if __name__ == "__main__":\n    {call}\n' if guarded else f"{call}\n"
+    script = tmp_path / "campaign_script.py"
+    script.write_text("from hydrus_pivot.campaign import CampaignSpec, run_campaign\n\n" + body)
+    t0 = time.perf_counter()
+    r = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    if guarded:
+        assert r.returncode == 0, r.stderr
+        assert len(read_rows(tmp_path / "out" / "results.parquet")) == 1
+        return
+    assert r.returncode != 0
+    assert 'if __name__ == "__main__":' in r.stderr and "line 3" in r.stderr, r.stderr
+    assert time.perf_counter() - t0 < 30 and not (tmp_path / "out").exists()

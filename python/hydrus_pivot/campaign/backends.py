@@ -28,7 +28,15 @@ from ..errors import InvalidParamsError
 from .factors import EXPERIMENTS
 from .worker import Task, execute, init_worker
 
-__all__ = ["BACKENDS", "Rows", "crashed", "default_workers", "run_local", "run_ray"]
+__all__ = [
+    "BACKENDS",
+    "Rows",
+    "crashed",
+    "default_workers",
+    "init_local_ray",
+    "run_local",
+    "run_ray",
+]
 
 #: What a backend yields: each task with its result, in completion order.
 Rows = Generator[tuple[Task, dict[str, Any]], None, None]
@@ -133,11 +141,36 @@ def run_local(tasks: Sequence[Task], workers: int) -> Rows:
         _stop(pool)
 
 
+def init_local_ray(ray: Any, cpus: int | None) -> None:
+    """Starts a Ray instance of this process's own with ``cpus`` CPUs (default: all): never one
+    it finds on the machine (``address="local"``), every server bound to the loopback address
+    and the dashboard off, so that nothing listens on the machine's network address (Ray's job
+    API has no authentication).
+
+    Ray turns a loopback ``_node_ip_address`` into the machine's address unless it runs in its
+    single-machine mode (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``, read when Ray is imported);
+    the mode is switched on for this start only, which then binds its GCS, raylet, workers and
+    agents to 127.0.0.1."""
+    constants = ray._private.ray_constants
+    before = constants.ENABLE_RAY_CLUSTER
+    constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(
+            address="local",
+            num_cpus=cpus,
+            include_dashboard=False,
+            log_to_driver=False,
+            _node_ip_address="127.0.0.1",
+        )
+    finally:
+        constants.ENABLE_RAY_CLUSTER = before
+
+
 def run_ray(tasks: Sequence[Task], workers: int | None, address: str | None) -> Rows:
     """Runs ``tasks`` as Ray tasks; yields each with its result.
 
     ``ray.init(address=address)`` joins an existing cluster (``"auto"``, ``"ray://host:10001"``);
-    with no address Ray starts locally with ``workers`` CPUs (default: all). A Ray already
+    with no address a Ray instance of its own starts (:func:`init_local_ray`). A Ray already
     initialised in this process is used as it is, and left running.
     """
     try:
@@ -150,7 +183,7 @@ def run_ray(tasks: Sequence[Task], workers: int | None, address: str | None) -> 
     started = False
     if not ray.is_initialized():
         if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            init_local_ray(ray, workers)
         else:
             ray.init(address=address, log_to_driver=False)
         started = True

@@ -61,6 +61,14 @@ def _sweep_arguments(p: argparse.ArgumentParser) -> None:
         "--resume", action="store_true", help="continue the campaign in --out: run the missing rows"
     )
     p.add_argument(
+        "--allow-import",
+        metavar="MODULE",
+        action="append",
+        help="let the spec's experiment name a function of MODULE (experiment = "
+        '"MODULE:function"); a spec names only the registered experiments otherwise. Repeatable '
+        "(default: none)",
+    )
+    p.add_argument(
         "--keep-runs",
         choices=KEEP_RUNS,
         default="failed",
@@ -76,9 +84,9 @@ def _spec(args: argparse.Namespace) -> Any:
     if args.preset:
         return preset(args.preset)
     if args.spec:
-        return CampaignSpec.from_toml(args.spec)
+        return CampaignSpec.from_toml(args.spec, args.allow_import or ())
     if args.resume and args.out:
-        return CampaignSpec.from_toml(Path(args.out) / SPEC)
+        return CampaignSpec.from_toml(Path(args.out) / SPEC, args.allow_import or ())
     raise InvalidParamsError("give a campaign spec: SPEC.toml or --preset NAME")
 
 
@@ -103,6 +111,7 @@ def _sweep_run(args: argparse.Namespace, ctx: Context) -> Any:
 
 def _sweep_summary(result: Any, args: argparse.Namespace, ctx: Context) -> Report:
     s = result.summary
+    broken = sum(s["status"].get(k, 0) for k in ("error", "crashed"))
     reasons = ", ".join(f"{k} {v}" for k, v in s["failure_reasons"].items()) or "none"
     status = ", ".join(f"{k} {v}" for k, v in s["status"].items())
     out = result.out
@@ -119,7 +128,9 @@ def _sweep_summary(result: Any, args: argparse.Namespace, ctx: Context) -> Repor
             + ", ".join(p.name for p in result.plots),
             f'query it: python -c "import duckdb; duckdb.sql(\\"SELECT status, count(*) '
             f"FROM '{out}/results.parquet' GROUP BY ALL\\\").show()\"",
-        ],
+        ]
+        + ([f"{broken} rows raised an error or crashed: see the `error` column"] if broken else []),
+        exit_code=3 if broken else 0,
     )
 
 
@@ -138,7 +149,8 @@ SWEEP: Command[Any] = Command(
         "Writes results.parquet (one row per run: factors, metrics, status, error, wall time, "
         "run seed), spec.toml (the resolved spec), summary.json, report.png, one success map "
         "per pair of grid factors, one line plot per factor and runs/ (the run folders "
-        "--keep-runs names)."
+        "--keep-runs names). Exits 3 when a row raised an error or crashed (a run that failed "
+        "its goal, or was infeasible, is a result, not an error)."
     ),
 )
 

@@ -29,17 +29,31 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from .. import _core
 from ..errors import HydrusError, InvalidParamsError
 
-__all__ = ["EXPERIMENTS", "build_kwargs", "experiment_function", "known_factors"]
+__all__ = [
+    "EXPERIMENTS",
+    "Experiment",
+    "build_kwargs",
+    "experiment_function",
+    "experiment_name",
+    "known_factors",
+]
 
-#: The built-in experiments a campaign can run (modules of :mod:`hydrus_pivot.experiments`).
-#: Any other ``"package.module:function"`` with keyword arguments is accepted too.
-EXPERIMENTS = ("pivot", "compensation", "admittance", "hover")
+#: The registered experiments a campaign spec may name (modules of
+#: :mod:`hydrus_pivot.experiments`, each with a ``run``). A spec is data: any other function
+#: runs only when given from Python (``CampaignSpec(experiment=fn)``) or when its module is
+#: allowed explicitly (``CampaignSpec.allow_import``, ``hydrus-pivot sweep --allow-import``).
+EXPERIMENTS = ("pivot", "compensation", "admittance", "hover", "lift", "cooperative", "robust")
+
+#: What a campaign runs: a registered experiment's name, ``"module:function"`` (with its module
+#: allowed) or a function (taking keywords and a ``seed``, returning a ``RunResult`` or a dict
+#: of metrics).
+Experiment = str | Callable[..., Any]
 
 #: ``run`` keywords that factors reach through a prefix, never by their own name.
 _STRUCTURED = {
@@ -79,28 +93,57 @@ _PUSH_FIELDS = ("force", "start", "duration", "direction", "body")
 PIVOT_OFFSET_KEYWORD = "believed_pivot_offset"
 
 
-def experiment_function(experiment: str) -> Callable[..., Any]:
-    """The ``run`` function of a built-in experiment, or ``"module:function"``.
+def experiment_function(
+    experiment: Experiment, allow_import: Sequence[str] = ()
+) -> Callable[..., Any]:
+    """The function a campaign runs for ``experiment``: a registered experiment's ``run``, the
+    function itself, or ``"module:function"`` when ``module`` is in ``allow_import``.
+
+    Nothing named by text is imported unless it is a registered experiment or its module is
+    allowed: a spec file is data and never runs code of its own choosing.
 
     Raises:
-        InvalidParamsError: Naming ``experiment`` when it is neither.
+        InvalidParamsError: Naming ``experiment`` when it is none of these, or names a module
+            that is not allowed (the message says how to allow it).
     """
+    if callable(experiment):
+        return experiment
+    allowed = ", ".join(f'"{e}"' for e in EXPERIMENTS)
+    if not isinstance(experiment, str):
+        raise InvalidParamsError(
+            f"invalid `experiment` = {experiment!r}: one of {allowed} or a function"
+        )
     if experiment in EXPERIMENTS:
         module = importlib.import_module(f"hydrus_pivot.experiments.{experiment}")
         fn: Callable[..., Any] = module.run
         return fn
     if ":" in experiment:
         mod, _, name = experiment.partition(":")
+        if mod not in allow_import:
+            raise InvalidParamsError(
+                f"invalid `experiment` = {experiment!r}: a campaign spec names one of the "
+                f"registered experiments ({allowed}); to run a function of your own, pass it "
+                f"from Python (CampaignSpec(experiment=fn)) or allow its module explicitly "
+                f"(CampaignSpec(allow_import=({mod!r},)), hydrus-pivot sweep --allow-import {mod})"
+            )
         try:
             found: object = getattr(importlib.import_module(mod), name)
         except (ImportError, AttributeError) as e:
             raise InvalidParamsError(f"invalid `experiment` = {experiment!r}: {e}") from None
         if callable(found):
             return found
-    allowed = ", ".join(f'"{e}"' for e in EXPERIMENTS)
+        raise InvalidParamsError(f"invalid `experiment` = {experiment!r}: not a function")
     raise InvalidParamsError(
-        f"invalid `experiment` = {experiment!r}: one of {allowed} or a 'module:function'"
+        f"invalid `experiment` = {experiment!r}: one of {allowed} or 'module:function' with "
+        "its module allowed"
     )
+
+
+def experiment_name(experiment: Experiment) -> str:
+    """How ``experiment`` is written in a spec: its registered name, or ``module:function``."""
+    if callable(experiment):
+        return f"{experiment.__module__}:{experiment.__qualname__}"
+    return experiment
 
 
 def _keywords(fn: Callable[..., Any]) -> dict[str, inspect.Parameter]:
@@ -111,7 +154,7 @@ def _keywords(fn: Callable[..., Any]) -> dict[str, inspect.Parameter]:
     }
 
 
-def known_factors(experiment: str) -> list[str]:
+def known_factors(experiment: Experiment) -> list[str]:
     """The factor names (or prefixes, ending in ``.``) an experiment takes, for messages."""
     kw = _keywords(experiment_function(experiment))
     names = [k for k in kw if k not in _STRUCTURED]
@@ -168,7 +211,7 @@ def _check_plain(name: str, value: Any, param: inspect.Parameter) -> Any:
     return value
 
 
-def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
+def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str, Any]:
     """The keywords of the experiment's ``run`` for the factor values ``values`` (fixed
     overrides and one row's factors together; the run seed is added by the caller as ``seed``).
 
@@ -190,7 +233,7 @@ def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
         "push": {},
     }
     plain: dict[str, Any] = {}
-    shadowed = _SHADOWED.get(experiment, {})
+    shadowed = _SHADOWED.get(experiment, {}) if isinstance(experiment, str) else {}
     values = {shadowed.get(name) or name: value for name, value in values.items()}
     for name, value in values.items():
         if name in shadowed or name == "sim.seed":
@@ -223,9 +266,11 @@ def build_kwargs(experiment: str, values: Mapping[str, Any]) -> dict[str, Any]:
             plain[name] = _check_plain(name, value, kw[name])
         else:
             known = ", ".join(known_factors(experiment))
-            raise _factor_error(name, value, f"unknown factor of {experiment} (known: {known})")
+            raise _factor_error(
+                name, value, f"unknown factor of {experiment_name(experiment)} (known: {known})"
+            )
     for name, field in (("downwash_gain", "downwash_gain"),):
-        if name in plain and name in _SHADOWED.get(experiment, {}).values():
+        if name in plain and name in shadowed.values():
             try:
                 _core.SimParams(**{field: plain[name]})
             except HydrusError as e:

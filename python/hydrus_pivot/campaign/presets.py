@@ -36,7 +36,7 @@ replicates = 2
     # the robot believes, flown by five controllers on the same three noise seeds.
     "robust-ablation": """
 name = "robust-ablation"
-experiment = "hydrus_pivot.experiments.robust:run"
+experiment = "robust"
 
 [grid]
 case = ["exact", "length+3cm", "length-3cm", "pivot+3cm", "mass+20%", "mass-20%", "mu0.4",

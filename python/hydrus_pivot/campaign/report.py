@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import OutputError
+from .factors import experiment_name
 from .results import RESULTS, SPEC, read_rows
 from .spec import CampaignSpec
 
@@ -235,7 +236,7 @@ def draw_report(out: str | Path) -> Report:
     rows = read_rows(out / RESULTS)
     report = Report()
     factors = _axes_factors(spec)
-    title = f"{spec.name}: {spec.experiment}, {len(rows)} runs"
+    title = f"{spec.name}: {experiment_name(spec.experiment)}, {len(rows)} runs"
     reasons = {str(r["failure_reason"]) for r in rows if r.get("failure_reason")}
     for a_i, a in enumerate(factors):
         for b in factors[a_i + 1 :]:

@@ -9,18 +9,23 @@ re-raises; ``resume=True`` on the same folder runs only the rows missing from th
 
 from __future__ import annotations
 
+import ast
 import contextlib
+import inspect
+import multiprocessing
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import InvalidParamsError, OutputError
+from ..errors import Interrupted, InvalidParamsError, OutputError
 from ..jsonio import write_json
 from ..progress import _enabled
 from ..rundir import check_out_dir
 from .backends import BACKENDS, Rows, default_workers, run_local, run_ray
+from .factors import experiment_name
 from .report import draw_report
 from .results import RESULTS, SPEC, SUMMARY, read_rows, summarize, write_rows
 from .spec import CampaignSpec, Row
@@ -56,7 +61,7 @@ class CampaignResult:
 def _task(spec: CampaignSpec, row: Row, keep: str, out: Path, threads: int) -> Task:
     values = {**spec.fixed, **{k: v for k, v in row.factors.items() if k != "replicate"}}
     return Task(
-        experiment=spec.experiment,
+        experiment=spec.runnable(),
         values=values,
         seed=row.run_seed,
         row=row.index,
@@ -105,6 +110,67 @@ def _bar(total: int, initial: int, desc: str) -> Any:
     )
 
 
+#: What the guard of a script that starts a campaign looks like.
+MAIN_GUARD = 'if __name__ == "__main__":'
+
+
+def _is_main_guard(node: ast.stmt) -> bool:
+    """Whether ``node`` is ``if __name__ == "__main__":`` (either operand order)."""
+    if not isinstance(node, ast.If) or not isinstance(node.test, ast.Compare):
+        return False
+    t = node.test
+    if len(t.ops) != 1 or not isinstance(t.ops[0], ast.Eq):
+        return False
+    sides = [t.left, t.comparators[0]]
+    names = [s.id for s in sides if isinstance(s, ast.Name)]
+    consts = [s.value for s in sides if isinstance(s, ast.Constant)]
+    return names == ["__name__"] and consts == ["__main__"]
+
+
+def unguarded_call() -> tuple[str, int] | None:
+    """The script and line when the caller reached here from a script's top level outside
+    ``if __name__ == "__main__":`` (a worker process of the local backend imports the script
+    again and would run that line again), else None."""
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if main is None or not isinstance(path, str) or not path.endswith(".py"):
+        return None
+    line = None
+    frame = inspect.currentframe()
+    while frame is not None:
+        if frame.f_globals is vars(main) and frame.f_code.co_name == "<module>":
+            line = frame.f_lineno
+        frame = frame.f_back
+    if line is None:
+        return None
+    try:
+        tree = ast.parse(Path(path).read_text(), filename=path)
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return None
+    for node in tree.body:
+        end = node.end_lineno or node.lineno
+        if node.lineno <= line <= end:
+            return None if _is_main_guard(node) else (path, line)
+    return None
+
+
+def _check_main_guard(backend: str) -> None:
+    """Refuses a campaign started where its local worker processes would start it again."""
+    why = (
+        "the campaign's worker processes import the script that starts it, and would run "
+        "that line again in every worker"
+    )
+    fix = f"put the call under `{MAIN_GUARD}` (see the README's campaign example)"
+    if multiprocessing.parent_process() is not None and backend == "local":
+        raise InvalidParamsError(f"run_campaign was called inside a campaign worker: {fix}")
+    where = unguarded_call() if backend == "local" else None
+    if where is not None:
+        raise InvalidParamsError(
+            f"run_campaign is called at the top level of {where[0]} (line {where[1]}) outside "
+            f"`{MAIN_GUARD}`: {why}; {fix}"
+        )
+
+
 def run_campaign(
     spec: CampaignSpec,
     out: str | Path,
@@ -144,11 +210,13 @@ def run_campaign(
         InvalidParamsError: For a bad spec (naming the factor), backend, ``workers`` or
             ``keep_runs``, or a ``resume`` with a different spec; before any run.
         OutputError: If ``out`` cannot be a campaign folder (not empty without ``resume``).
-        KeyboardInterrupt: On Ctrl-C, once the finished rows are saved.
+        Interrupted: On Ctrl-C (a ``KeyboardInterrupt``), once the finished rows are saved; its
+            message says how many rows were kept and how to run the rest.
     """
 
     if backend not in BACKENDS:
         raise InvalidParamsError(f'invalid `backend` = {backend!r}: must be "local" or "ray"')
+    _check_main_guard(backend)
     if keep_runs not in KEEP_RUNS:
         raise InvalidParamsError(
             f'invalid `keep_runs` = {keep_runs!r}: must be "none", "failed" or "all"'
@@ -187,7 +255,7 @@ def run_campaign(
             finished,
             len(rows),
             name=spec.name,
-            experiment=spec.experiment,
+            experiment=experiment_name(spec.experiment),
             backend=backend,
             workers=n_workers or None,
             wall_s=time.perf_counter() - t0,
@@ -199,7 +267,6 @@ def run_campaign(
     successes = sum(r["status"] == "success" for r in earlier)
     failures = len(earlier) - successes
     bar = _bar(len(rows), len(earlier), spec.name)
-    completed = False
     try:
         with contextlib.closing(_backend_rows(backend, tasks, n_workers, address)) as results:
             for task, result in results:
@@ -224,10 +291,21 @@ def run_campaign(
                     last = time.perf_counter()
                 if on_row is not None:
                     on_row(record)
-        completed = True
-    finally:
+    except KeyboardInterrupt as e:
         bar.close()
-        summary = save(final=completed)
+        save(final=False)
+        signal_name = getattr(e, "signal_name", "SIGINT")
+        raise Interrupted(
+            f"kept {len(finished)} of {len(rows)} rows in {out / RESULTS}; run the rest with "
+            f"`hydrus-pivot sweep --resume --out {out}` (or run_campaign(..., resume=True))",
+            signal_name,
+        ) from None
+    except BaseException:
+        bar.close()
+        save(final=False)
+        raise
+    bar.close()
+    summary = save(final=True)
     plots: list[Path] = []
     if report and finished:
         plots = draw_report(out).files

@@ -3,7 +3,7 @@
 A spec is written as TOML or built in Python; both give a :class:`CampaignSpec`::
 
     name = "mass-mu"
-    experiment = "pivot"      # or compensation, admittance, hover, "module:function"
+    experiment = "pivot"      # or another registered experiment (factors.EXPERIMENTS)
     seed = 0                  # the campaign seed
     replicates = 3            # runs per factor combination (factor column `replicate`)
 
@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidParamsError
-from .factors import build_kwargs, experiment_function
+from .factors import EXPERIMENTS, Experiment, build_kwargs, experiment_function, experiment_name
 
 __all__ = ["CampaignSpec", "Draw", "Row", "canonical", "run_seed"]
 
@@ -208,9 +208,12 @@ class CampaignSpec:
     """A campaign: what to run, over which factors, how often, with which seed.
 
     Attributes:
-        experiment: ``"pivot"``, ``"compensation"``, ``"admittance"``, ``"hover"`` or
-            ``"module:function"`` (a function taking keywords and a ``seed``, returning a
-            :class:`~hydrus_pivot.experiments.RunResult` or a dict of metrics).
+        experiment: A registered experiment (:data:`~hydrus_pivot.campaign.factors.EXPERIMENTS`:
+            ``"pivot"``, ``"compensation"``, ...), a function (taking keywords and a ``seed``,
+            returning a :class:`~hydrus_pivot.result.RunResult` or a dict of metrics; it must be
+            importable by the worker processes: defined at a module's top level), or
+            ``"module:function"`` with ``module`` in ``allow_import``. A spec file names only
+            registered experiments unless its module is allowed.
         fixed: Factor values shared by every row (factor names as in the grid).
         grid: Grid factors, name -> levels, crossed (the first name varies slowest).
         draws: Randomly drawn factors, name -> :class:`Draw` (or ``{uniform = [lo, hi]}``).
@@ -220,9 +223,12 @@ class CampaignSpec:
         replicates: Runs per factor combination, the ``replicate`` column 0..n-1.
         seed: The campaign seed (the draws and every run seed derive from it).
         name: A label (folder names, titles).
+        allow_import: Modules whose functions ``experiment`` may name as
+            ``"module:function"``: the caller's explicit trust (``--allow-import``), not part of
+            the spec's data (never written to ``spec.toml``).
     """
 
-    experiment: str = "pivot"
+    experiment: Experiment = "pivot"
     fixed: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, list[Any]] = field(default_factory=dict)
     draws: dict[str, Draw] = field(default_factory=dict)
@@ -231,17 +237,24 @@ class CampaignSpec:
     replicates: int = 1
     seed: int = 0
     name: str = "campaign"
+    allow_import: tuple[str, ...] = ()
 
     # --- construction --------------------------------------------------------------------
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> CampaignSpec:
+    def from_dict(cls, d: Mapping[str, Any], allow_import: Sequence[str] = ()) -> CampaignSpec:
         """From the TOML layout (nested tables or dotted keys); checks the layout, not the
-        values (:meth:`rows` does).
+        values (:meth:`rows` does). ``allow_import`` is :attr:`allow_import`.
 
         Raises:
-            InvalidParamsError: For unknown keys or a malformed grid, draw or range.
+            InvalidParamsError: For unknown keys, an empty spec (no factor and no replicates,
+                which would run one default row) or a malformed grid, draw or range.
         """
+        if not d:
+            raise InvalidParamsError(
+                "invalid campaign spec: it is empty; name the `experiment` and its factors "
+                "([fixed], [grid], [draws]) or `replicates`"
+            )
         known = {"experiment", "fixed", "grid", "draws", "replicates", "seed", "name"}
         extra = sorted(set(d) - known)
         if extra:
@@ -278,10 +291,11 @@ class CampaignSpec:
             replicates=_int_field("replicates", d.get("replicates", 1), 1),
             seed=_int_field("seed", d.get("seed", 0), 0),
             name=name,
+            allow_import=tuple(allow_import),
         )
 
     @classmethod
-    def from_toml_str(cls, text: str) -> CampaignSpec:
+    def from_toml_str(cls, text: str, allow_import: Sequence[str] = ()) -> CampaignSpec:
         """From TOML text (:meth:`from_dict`).
 
         Raises:
@@ -291,21 +305,23 @@ class CampaignSpec:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise InvalidParamsError(f"invalid campaign spec: {e}") from None
-        return cls.from_dict(data)
+        return cls.from_dict(data, allow_import)
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> CampaignSpec:
+    def from_toml(cls, path: str | Path, allow_import: Sequence[str] = ()) -> CampaignSpec:
         """From a TOML file (:meth:`from_dict`).
 
         Raises:
-            InvalidParamsError: Naming ``path`` when it cannot be read, else as
-                :meth:`from_toml_str`.
+            InvalidParamsError: Naming ``path`` when it cannot be read or holds a bad spec.
         """
         try:
             text = Path(path).read_text()
         except (OSError, UnicodeDecodeError) as e:
             raise InvalidParamsError(f"cannot read the campaign spec {path}: {e}") from None
-        return cls.from_toml_str(text)
+        try:
+            return cls.from_toml_str(text, allow_import)
+        except InvalidParamsError as e:
+            raise InvalidParamsError(f"{path}: {e}") from None
 
     # --- output --------------------------------------------------------------------------
 
@@ -317,7 +333,7 @@ class CampaignSpec:
             draws.update({k: {d.dist: [d.a, d.b]} for k, d in self.draws.items()})
         return {
             "name": self.name,
-            "experiment": self.experiment,
+            "experiment": experiment_name(self.experiment),
             "seed": self.seed,
             "replicates": self.replicates,
             "fixed": dict(self.fixed),
@@ -362,6 +378,17 @@ class CampaignSpec:
             columns[name] = x
         return [{k: float(v[i]) for k, v in columns.items()} for i in range(n)]
 
+    def runnable(self) -> Experiment:
+        """What the rows run: a registered experiment's name, or the function (also for an
+        allowed ``"module:function"``, imported here, in the process that trusts it).
+
+        Raises:
+            InvalidParamsError: For an experiment that is neither registered nor allowed.
+        """
+        if isinstance(self.experiment, str) and self.experiment in EXPERIMENTS:
+            return self.experiment
+        return experiment_function(self.experiment, self.allow_import)
+
     def check(self) -> None:
         """Checks the layout: the experiment, the method, a factor given twice, draws without
         samples (values are checked by :meth:`rows`).
@@ -369,7 +396,7 @@ class CampaignSpec:
         Raises:
             InvalidParamsError: Naming the field or factor.
         """
-        experiment_function(self.experiment)
+        self.runnable()
         if self.method not in METHODS:
             raise InvalidParamsError(
                 f'invalid `draws.method` = {self.method!r}: must be "random" or "lhs"'
@@ -417,7 +444,7 @@ class CampaignSpec:
                 values = {**dict(zip(self.grid, levels, strict=True)), **drawn}
                 key = canonical(values)
                 if key not in checked:
-                    build_kwargs(self.experiment, {**self.fixed, **values})
+                    build_kwargs(self.runnable(), {**self.fixed, **values})
                     checked.add(key)
                 for rep in range(self.replicates):
                     factors = {**values, REPLICATE: rep}

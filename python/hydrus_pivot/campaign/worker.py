@@ -22,7 +22,7 @@ from ..errors import InfeasibleError
 from ..jsonio import write_json
 from ..recording import use_recording_id
 from ..rundir import run_dir
-from .factors import build_kwargs, experiment_function
+from .factors import Experiment, build_kwargs, experiment_function, experiment_name
 
 __all__ = [
     "FAILURE_REASONS",
@@ -59,7 +59,8 @@ class Task(TypedDict):
     """What a worker needs to run one row (picklable plain data).
 
     Attributes:
-        experiment: The spec's experiment.
+        experiment: What the row runs: a registered experiment's name or the function itself
+            (pickled by reference: the worker imports its module).
         values: The fixed overrides and the row's factor values (no ``replicate``).
         seed: The row's run seed.
         row: The row's index.
@@ -71,7 +72,7 @@ class Task(TypedDict):
             worker: the cores divided among the workers, so that they do not oversubscribe.
     """
 
-    experiment: str
+    experiment: Experiment
     values: dict[str, Any]
     seed: int
     row: int
@@ -219,7 +220,8 @@ def execute(task: Task) -> dict[str, Any]:
                     result.save(out, overwrite=True)
                 else:
                     with run_dir(out, overwrite=True) as tmp:
-                        write_json(tmp / "error.json", {**row, "task": task})
+                        named = {**task, "experiment": experiment_name(task["experiment"])}
+                        write_json(tmp / "error.json", {**row, "task": named})
         except Exception as e:  # the row's result stands; the folder is what failed
             note = f"the run folder {out} was not written: {type(e).__name__}: {e}"
             row["error"] = f"{row['error']}; {note}" if row["error"] else note

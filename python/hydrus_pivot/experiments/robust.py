@@ -165,7 +165,7 @@ def ablation_spec(
 
     return CampaignSpec(
         name="robust-ablation",
-        experiment="hydrus_pivot.experiments.robust:run",
+        experiment="robust",
         grid={
             "case": list(cases or CASES),
             "controller": list(controllers or CONTROLLERS),
