@@ -101,6 +101,91 @@ def test_sigint_to_a_long_cli_hover_exits_130_within_a_second(tmp_path: Path) ->
     assert [p.name for p in tmp_path.iterdir()] == []
 
 
+def _long_hover(out: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "hydrus_pivot.cli",
+            "hover",
+            "--duration",
+            "1000",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_sigterm_is_handled_as_sigint_exit_143_and_nothing_left(tmp_path: Path) -> None:
+    """SIGTERM (kill, a scheduler) ends the run as Ctrl-C does: one line, exit 143, and no
+    hidden temporary folder left beside the run folder."""
+    out = tmp_path / "run"
+    proc = _long_hover(out)
+    try:
+        time.sleep(4.0)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, stderr
+    assert stderr.strip().splitlines() == ["hydrus-pivot: terminated"], stderr
+    assert stdout == "" and "Traceback" not in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [], "a partial folder was left"
+
+
+def test_stale_partial_folders_of_dead_processes_are_removed(tmp_path: Path) -> None:
+    """A run killed outright (kill -9) leaves its hidden folder; the next run into the same
+    folder removes it, and keeps one of a process that is still running."""
+    from hydrus_pivot.rundir import run_dir
+
+    out = tmp_path / "run"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".run.partial-{dead.pid}-1"
+    stale.mkdir()
+    (stale / "metrics.json").write_text("{}")
+    live = tmp_path / f".run.partial-{os.getppid()}-2"
+    live.mkdir()
+    with run_dir(out) as tmp:
+        (tmp / "a.txt").write_text("a")
+    assert not stale.exists(), "the dead process's folder was kept"
+    assert live.exists(), "a running process's folder was removed"
+    assert (out / "a.txt").read_text() == "a"
+
+
+def test_an_interrupt_after_the_run_folder_is_complete_changes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Ctrl-C (or SIGTERM) while the report is being made, once the run folder is written, is
+    ignored: the report is printed and the exit code is the run's, not 130."""
+    from hydrus_pivot import cli
+    from hydrus_pivot.commands import builtin
+
+    summary = builtin.PLAN.summary
+
+    def late(*args: object) -> object:
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)  # the signals are delivered to this (the main) thread
+        return summary(*args)  # type: ignore[arg-type]
+
+    plan = builtin.PLAN.__class__(**{**builtin.PLAN.__dict__, "summary": late})
+    monkeypatch.setattr(builtin, "BUILTIN", [builtin.MODEL, plan, builtin.OPTIMIZE])
+    monkeypatch.setattr(cli, "BUILTIN", [builtin.MODEL, plan, builtin.OPTIMIZE])
+    before = signal.getsignal(signal.SIGINT)
+    code = cli.main(["plan", "--out", str(tmp_path / "plan")])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "Pivot force plan" in captured.out and captured.err == ""
+    assert (tmp_path / "plan" / "plan.npz").exists()
+    assert signal.getsignal(signal.SIGINT) is before  # restored after an in-process call
+
+
 def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
     import io
 

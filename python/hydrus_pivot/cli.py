@@ -16,8 +16,10 @@ import json
 import os
 import pkgutil
 import re
+import signal
 import sys
 import textwrap
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -26,12 +28,14 @@ from . import _core, experiments
 from .campaign.command import COMMANDS as CAMPAIGN_COMMANDS
 from .commands import Command, Context, Flags, Report, add_number
 from .commands.builtin import BUILTIN
-from .errors import HydrusError, InvalidParamsError, OutputError
+from .errors import HydrusError, Interrupted, InvalidParamsError, OutputError
 from .jsonio import json_safe
 from .rundir import check_out_dir, default_run_dir
 
 #: Exit code of a run stopped by Ctrl-C (SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
+#: Exit code of a run stopped by SIGTERM (``kill``, a job scheduler), as shells report it.
+EXIT_TERMINATED = 143
 
 #: The exit codes, as ``hydrus-pivot --help`` lists them.
 EXIT_CODES = """\
@@ -52,7 +56,11 @@ exit codes:
      (the default controller missed the acceptance); the report is printed and
      the run folder written
   130  interrupted (Ctrl-C): one line "hydrus-pivot: interrupted" on stderr;
-     nothing of the run is left in the run folder
+     nothing of the run is left in the run folder (a campaign keeps its
+     finished rows and says how many)
+  143  terminated (SIGTERM): as 130, the line "hydrus-pivot: terminated"
+  An interrupt that arrives once the run folder is complete changes nothing:
+  the report is printed and the exit code is the run's.
 """
 
 
@@ -254,7 +262,11 @@ def _run(argv: Sequence[str]) -> int:
         ctx = _context(args, command)
         if Flags.OUT in command.flags:
             check_out_dir(ctx.out, overwrite=ctx.overwrite)
-        report = command.summary(command.run(args, ctx), args, ctx)
+        result = command.run(args, ctx)
+        # The run folder is complete: an interrupt from here on must not turn the run's
+        # result into 130 (nor print a traceback at the interpreter's exit).
+        _ignore_signals()
+        report = command.summary(result, args, ctx)
     except OutputError as e:
         print(f"hydrus-pivot: error: {e}", file=sys.stderr)
         return 2
@@ -270,24 +282,58 @@ def _run(argv: Sequence[str]) -> int:
     return report.exit_code
 
 
+#: The signals a run stops on, and what the command line calls each.
+_STOPS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Interrupted("", "SIGTERM")
+
+
+def _ignore_signals() -> None:
+    """From here on SIGINT and SIGTERM change nothing (in the main thread only)."""
+    if threading.current_thread() is threading.main_thread():
+        for sig in _STOPS:
+            signal.signal(sig, signal.SIG_IGN)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hydrus-pivot``; returns the exit code (:data:`EXIT_CODES`).
 
     Bad command lines exit through argparse (``SystemExit(2)``). Ctrl-C prints one line and
-    returns 130; a closed standard output (``hydrus-pivot model | head -1``) ends quietly.
+    returns 130, SIGTERM likewise with 143, both leaving no partial run folder behind; once the
+    run folder is complete both are ignored. A closed standard output (``hydrus-pivot model |
+    head -1``) ends quietly. Called with ``argv`` (in-process, e.g. from tests) the signal
+    handlers are restored when it returns; as the process's own entry point they stay ignored
+    until it exits.
     """
+    own = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    saved = {sig: signal.getsignal(sig) for sig in _STOPS} if main_thread else {}
     try:
+        if main_thread:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGTERM, _on_sigterm)
         return _run(argv)
-    except KeyboardInterrupt:
-        print("hydrus-pivot: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as e:
+        terminated = getattr(e, "signal_name", "SIGINT") == "SIGTERM"
+        detail = f": {e}" if str(e) else ""
+        word = "terminated" if terminated else "interrupted"
+        print(f"hydrus-pivot: {word}{detail}", file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (e.g. `| head -1`): not an error. Point stdout at /dev/null so
         # that the interpreter's final flush does not fail again.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    finally:
+        if own:
+            _ignore_signals()
+        else:
+            for sig, handler in saved.items():
+                signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

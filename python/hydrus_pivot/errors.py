@@ -7,6 +7,7 @@ from typing import Any
 __all__ = [
     "HydrusError",
     "InfeasibleError",
+    "Interrupted",
     "InvalidParamsError",
     "OutputError",
     "as_choice",
@@ -84,3 +85,13 @@ def as_float_array(field: str, value: object) -> Any:
         raise InvalidParamsError(
             f"invalid `{field}` = {value!r}: must be an array of numbers"
         ) from None
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (SIGINT) or SIGTERM once it had saved what it could; its message
+    says what was kept (e.g. the finished rows of a campaign), and :attr:`signal_name` which
+    signal stopped it."""
+
+    def __init__(self, message: str = "", signal_name: str = "SIGINT") -> None:
+        super().__init__(message)
+        self.signal_name = signal_name

@@ -9,6 +9,7 @@ every other file in the folder is kept.
 
 from __future__ import annotations
 
+import glob
 import os
 import shutil
 import time
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["atomic_file", "check_out_dir", "default_run_dir", "run_dir"]
+__all__ = ["atomic_file", "check_out_dir", "default_run_dir", "remove_stale", "run_dir"]
 
 
 @contextmanager
@@ -113,13 +114,41 @@ def _temporary(out: Path) -> Path:
     return _existing_ancestor(out) / f".{out.name}.partial-{unique}"
 
 
+def _alive(pid: int) -> bool:
+    """Whether a process with id ``pid`` exists (one of another user's counts as alive)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(out: str | Path) -> list[Path]:
+    """Removes the temporary folders of ``out`` (``.<name>.partial-<pid>-…``) whose process is
+    gone: what a run killed outright (``kill -9``, a power cut) left behind. A folder of a
+    process still running is kept. Returns what was removed."""
+    out = Path(out)
+    base = _existing_ancestor(out)
+    removed = []
+    for path in base.glob(f".{glob.escape(out.name)}.partial-*"):
+        pid = path.name.rsplit(".partial-", 1)[1].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
 @contextmanager
 def run_dir(out: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
     """Yields a temporary folder next to ``out``; moves its files into ``out`` on success.
 
     ``out`` is created when it does not exist (with its parents, once the run has completed).
-    On an exception (also KeyboardInterrupt) the temporary folder is removed and ``out`` and its
-    parents are left as they were.
+    On an exception (also KeyboardInterrupt, and SIGTERM in the command line) the temporary
+    folder is removed and ``out`` and its parents are left as they were; the temporary folders
+    of earlier runs into ``out`` whose process is gone are removed first
+    (:func:`remove_stale`).
 
     Args:
         out: The run folder.
@@ -131,6 +160,7 @@ def run_dir(out: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
     """
     out = Path(out)
     check_out_dir(out, overwrite=overwrite)
+    remove_stale(out)
     tmp = _temporary(out)
     tmp.mkdir()
     try:
