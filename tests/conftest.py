@@ -110,3 +110,24 @@ def command_runs(tmp_path_factory: pytest.TempPathFactory) -> CommandRuns:
             dirs[name] = root / name
             results[name] = CliRun(code, out.getvalue(), err.getvalue())
     return CommandRuns(root, dirs, results)
+
+
+def check_pivot_acceptance(m: dict) -> None:
+    """The pivot mission's acceptance (Sec. VII-C): upright, grasp and pivot edge held, no
+    saturation, force and angle errors within 2 N and 2 deg while pivoting."""
+    assert m["success"], m
+    assert m["final_box_angle_deg"] >= 88.0
+    assert not m["grasp_lost"]
+    assert m["pivot_slip_m"] <= 0.01
+    assert not m["saturated"]
+    assert m["max_force_error_n"] <= 2.0
+    assert m["max_theta_error_deg"] <= 2.0
+
+
+def check_lift_acceptance(m: dict, lift_height: float = 0.3) -> None:
+    """The lift's acceptance: the box's lowest corner within the tolerance of the lift height
+    over the hold, the grasp held (under 2 cm of slip in the box), no saturation."""
+    assert m["success"], m
+    assert m["min_clearance_m"] >= lift_height - m["clearance_tolerance_m"]
+    assert m["grasp_slip_m"] < 0.02 and not m["grasp_lost"]
+    assert not m["saturated"]

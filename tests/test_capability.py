@@ -8,16 +8,19 @@ rotor and sphere positions (numpy), the named constraint against the limits them
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hydrus_pivot as hp
+from conftest import CliRun, check_lift_acceptance, check_pivot_acceptance
 from hydrus_pivot import _core, capability
 from hydrus_pivot.cli import main
 from hydrus_pivot.planning import plan_pivot
 
+RunCli = Callable[..., CliRun]
 ROBOT = hp.RobotParams.hydrus()
 BOX = hp.BoxParams.paper()
 
@@ -124,13 +127,10 @@ def test_bad_input_names_the_field() -> None:
 def test_confirmation_in_simulation(quad_limits: capability.Limits) -> None:
     from hydrus_pivot.experiments import lift, pivot
 
-    m = pivot.run(box=BOX.replace(mass=0.95 * quad_limits.pivot_kg)).metrics
-    assert m["success"], m
+    check_pivot_acceptance(pivot.run(box=BOX.replace(mass=0.95 * quad_limits.pivot_kg)).metrics)
     with pytest.raises(hp.InfeasibleError, match=r"torque limit|thrust out of limits"):
         pivot.run(box=BOX.replace(mass=1.10 * quad_limits.pivot_kg))
-    m = lift.run(box=BOX.replace(mass=0.95 * quad_limits.lift_kg)).metrics
-    assert m["success"], m
-    assert m["min_clearance_m"] >= 0.3 - lift.CLEARANCE_TOLERANCE_M
+    check_lift_acceptance(lift.run(box=BOX.replace(mass=0.95 * quad_limits.lift_kg)).metrics)
     with pytest.raises(hp.InfeasibleError, match=quad_limits.lift_binding):
         lift.run(box=BOX.replace(mass=1.10 * quad_limits.lift_kg))
 
@@ -147,14 +147,37 @@ def test_cli_capability_and_lift(tmp_path: Path) -> None:
     table = pq.read_table(out / "capability.parquet")
     assert table.num_rows == len(data["shapes"])
     assert (out / "capability.png").stat().st_size > 0
-    assert main(["lift", "--box-mass", "0.5", "--out", str(tmp_path / "lift")]) == 0
+
+
+@pytest.mark.slow
+def test_lift_runs_on_its_defaults_and_writes_its_recording(tmp_path: Path) -> None:
+    from hydrus_pivot.experiments import lift
+
+    out = tmp_path / "lift"
+    assert main(["lift", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    check_lift_acceptance(m)
+    assert m["inputs"]["box"]["mass"] == lift.LIFT_BOX_MASS_KG
+    assert {"lift.png", "run.rrd", "trajectory.npz"} <= {p.name for p in out.iterdir()}
+    assert (out / "lift.png").stat().st_size > 10_000 and (out / "run.rrd").stat().st_size > 0
+
+
+def test_a_box_too_heavy_to_lift_names_the_limit_and_the_flag(
+    run_cli: RunCli, quad_limits: capability.Limits, tmp_path: Path
+) -> None:
+    r = run_cli("lift", "--box-mass", "1.06", "--out", str(tmp_path / "heavy"))
+    assert r.code == 1, r.err
+    line = r.err.strip()
+    assert "\n" not in line
+    assert "lift limit of this robot" in line and f"{quad_limits.lift_kg:.2f} kg" in line
+    assert "--box-mass" in line
+    assert not (tmp_path / "heavy").exists()
 
 
 @pytest.mark.slow
 def test_hexa_pivot_runs_end_to_end(tmp_path: Path) -> None:
     assert main(["pivot", "--n-links", "6", "--out", str(tmp_path / "hexa")]) == 0
-    m = json.loads((tmp_path / "hexa" / "metrics.json").read_text())
-    assert m["success"]
+    check_pivot_acceptance(json.loads((tmp_path / "hexa" / "metrics.json").read_text()))
 
 
 def test_core_refuses_a_bad_box() -> None:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import hydrus_pivot as hp
-from conftest import CliRun
+from conftest import CliRun, check_pivot_acceptance
 from hydrus_pivot import _core
 from hydrus_pivot.commands import Context, fmt_array
 from hydrus_pivot.experiments import RunResult, pivot
@@ -25,25 +25,15 @@ def default_run() -> RunResult:
     return pivot.run(seed=0)
 
 
-def _check_acceptance(m: dict) -> None:
-    assert m["success"], m
-    assert m["final_box_angle_deg"] >= 88.0
-    assert not m["grasp_lost"]
-    assert m["pivot_slip_m"] <= 0.01
-    assert not m["saturated"]
-    assert m["max_force_error_n"] <= 2.0
-    assert m["max_theta_error_deg"] <= 2.0
-
-
 def test_default_mission_succeeds(default_run: RunResult) -> None:
-    _check_acceptance(default_run.metrics)
+    check_pivot_acceptance(default_run.metrics)
     phases = default_run.metrics["phase_times_s"]
     assert list(phases) == ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done"]
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_mission_succeeds_for_other_seeds(seed: int) -> None:
-    _check_acceptance(pivot.run(seed=seed).metrics)
+    check_pivot_acceptance(pivot.run(seed=seed).metrics)
 
 
 def test_box_angle_estimate_tracks_the_truth(default_run: RunResult) -> None:

@@ -16,6 +16,7 @@ from .errors import InfeasibleError
 __all__ = [
     "GUARD_SAMPLES",
     "box_corners",
+    "box_lowest",
     "box_pose_on_edge",
     "end_effector_points",
     "grasp_placement",
@@ -169,3 +170,15 @@ def grasp_shape(robot: _core.RobotParams, width: float, outer: float = 1.35) -> 
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if gap(lo) * gap(mid) <= 0 else (mid, hi)
     return [outer, 0.5 * (lo + hi), outer]
+
+
+def box_lowest(traj: dict[str, Any], box: dict[str, Any] | Any) -> FloatArray:
+    """Height of the box's lowest corner above the ground at every sample of a trajectory
+    (``box_position``, ``box_quaternion``), m; ``box`` is ``BoxParams`` or its dict."""
+    d = box if isinstance(box, dict) else box.to_dict()
+    half = np.array([d["length"], d["width"], d["height"]]) / 2
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    pos, quat = np.asarray(traj["box_position"]), np.asarray(traj["box_quaternion"])
+    z = [pos[:, 2] + rotate(quat, np.broadcast_to(c, pos.shape))[:, 2] for c in signs * half]
+    lowest: FloatArray = np.min(z, axis=0)
+    return lowest

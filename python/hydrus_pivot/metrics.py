@@ -12,7 +12,7 @@ from . import _core
 from .geometry import rotate
 from .phases import in_phases, phase_index
 
-__all__ = ["max_tilt_deg", "pivot_metrics"]
+__all__ = ["grasp_in_box", "max_tilt_deg", "pivot_metrics"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -23,6 +23,25 @@ def max_tilt_deg(traj: dict[str, FloatArray], link: int = 1) -> float:
     x, y = q[:, 0], q[:, 1]
     cos_tilt = 1.0 - 2.0 * (x * x + y * y)
     return float(np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0))).max())
+
+
+def grasp_in_box(traj: dict[str, Any], robot: _core.RobotParams) -> FloatArray:
+    """The end-effector spheres' midpoint in the box's frame (centre origin) at every sample,
+    m: constant while the grasp holds, so its travel is the grasp's slip on the box."""
+    t = traj["time"]
+    ee = robot.to_dict()["end_effector"]
+    ll, n = robot.link_length, robot.n_links
+    head = traj["link_position"][:, 0] + rotate(
+        traj["link_quaternion"][:, 0],
+        np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
+    )
+    tail = traj["link_position"][:, n - 1] + rotate(
+        traj["link_quaternion"][:, n - 1],
+        np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
+    )
+    inv = traj["box_quaternion"] * np.array([-1.0, -1.0, -1.0, 1.0])
+    out: FloatArray = rotate(inv, (head + tail) / 2 - traj["box_position"])
+    return out
 
 
 def pivot_metrics(
@@ -50,21 +69,7 @@ def pivot_metrics(
     )
     slip = np.linalg.norm((edge - edge[0])[before_release][:, :2], axis=1)
     nan = float("nan")
-    ee = robot.to_dict()["end_effector"]
-    ll = robot.link_length
-    n = robot.n_links
-    head = traj["link_position"][:, 0] + rotate(
-        traj["link_quaternion"][:, 0],
-        np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    tail = traj["link_position"][:, n - 1] + rotate(
-        traj["link_quaternion"][:, n - 1],
-        np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    mid = (head + tail) / 2
-    qb = traj["box_quaternion"]
-    inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
-    in_box = rotate(inv, mid - traj["box_position"])
+    in_box = grasp_in_box(traj, robot)
     moved = np.linalg.norm((in_box - in_box[0])[before_release], axis=1)
     grasp_slip = float(moved.max()) if moved.size else nan
     thrust = traj["thrust"][flying]

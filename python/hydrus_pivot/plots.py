@@ -981,3 +981,44 @@ def plot_scene_frames(
     """
     fig = scene_frames_figure(trajs, robot, box, times=times, title=title, elev=elev, azim=azim)
     return _save(fig, path, dpi=110)
+
+
+def plot_lift(
+    result: RunResult, events: Mapping[str, float], lift_height: float, path: str | Path
+) -> Path:
+    """The lift: the box's lowest corner above the ground against the goal, the grasp's slip in
+    the box and the rotor thrust versus time, the rise and the hold marked."""
+    from . import figstyle
+    from ._core import BoxParams, RobotParams
+    from .geometry import box_lowest
+    from .metrics import grasp_in_box
+
+    traj = result.trajectories["lift"]
+    m, inputs = result.metrics, result.inputs
+    box = BoxParams.from_dict(inputs["box"])
+    robot = RobotParams.from_dict(inputs["robot"])
+    t = traj["time"]
+    fig, axes = figstyle.subplots(3, 1, sharex=True)
+    axes[0].plot(t, box_lowest(traj, box) * 100, color=_rgb(BOX_COLOR), label="lowest corner")
+    goal = (lift_height - m["clearance_tolerance_m"]) * 100
+    axes[0].axhline(goal, color="k", ls=":", lw=1.0, label="goal (lowest allowed)")
+    axes[0].axhline(lift_height * 100, color="0.5", ls="--", lw=0.8, label="lift height")
+    axes[0].set_ylabel(figstyle.label("box clearance", "cm"))
+    in_box = grasp_in_box(traj, robot)
+    axes[1].plot(t, np.linalg.norm(in_box - in_box[0], axis=1) * 1000, color="C2", label="slip")
+    axes[1].set_ylabel(figstyle.label("grasp slip", "mm"))
+    for i in range(traj["thrust"].shape[1]):
+        axes[2].plot(t, traj["thrust"][:, i], lw=0.9, label=f"rotor {i + 1}")
+    axes[2].axhline(robot.thrust_max, color="k", ls=":", lw=0.8, label="thrust limit")
+    axes[2].set_ylabel(figstyle.label("rotor thrust", "N"))
+    axes[2].set_xlabel(figstyle.label("time", "s"))
+    verdict = "success" if m["success"] else "failed"
+    axes[0].set_title(
+        f"Lift of the {box.mass:g} kg box: lowest corner {m['min_clearance_m'] * 100:.1f} cm "
+        f"over the hold, slip {m['grasp_slip_m'] * 1000:.1f} mm ({verdict})"
+    )
+    for ax in axes:
+        _events(ax, list(events.values()), list(events))
+        ax.grid(alpha=0.3)
+        figstyle.legend_outside(ax)
+    return figstyle.save(fig, path)

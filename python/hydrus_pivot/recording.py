@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._core import PHASES
-from .geometry import end_effector_points, guard_circle, rotate
+from .geometry import box_lowest, end_effector_points, guard_circle, rotate
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
@@ -218,6 +218,112 @@ def _log_scene(rec: Any, box: dict[str, Any]) -> None:
     )
 
 
+def _stream(
+    path: str | Path | None,
+    kind: str,
+    recording_id: str | None,
+    spawn: bool = False,
+    layout: bool = True,
+) -> Any:
+    """A recording stream of a run of ``kind`` with the project's application id, saving to
+    ``path`` (or streaming to a spawned viewer); ``layout``: with the pivot's default
+    blueprint (:func:`blueprint`), else the viewer's own layout."""
+    import rerun as rr
+
+    rid = recording_id or _RECORDING_ID.get() or f"{kind}-{uuid.uuid4().hex[:12]}"
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    bp = blueprint() if layout else None
+    if spawn:
+        rec.spawn(default_blueprint=bp)
+    else:
+        assert path is not None
+        rec.save(str(path), default_blueprint=bp)
+    return rec
+
+
+def _log_robot(
+    rec: Any,
+    columns: Any,
+    traj: dict[str, Any],
+    robot: dict[str, Any],
+    base: str,
+    colors: tuple[list[int], list[int]],
+    contacts: str,
+    thrust_arrows: bool,
+) -> None:
+    """Logs one robot under ``base``: its links with their rotor guards (``colors``: link,
+    guard), optionally the rotor thrust arrows (2 cm per N), the end-effector spheres and the
+    contact forces on them under ``contacts`` (5 cm per N)."""
+    import rerun as rr
+
+    t = np.asarray(traj["time"], dtype=np.float64)
+    n = len(robot["links"])
+    ll = robot["link_length"]
+    lq, lp = traj["link_quaternion"], traj["link_position"]
+    for i in range(n):
+        entity = f"{base}/link_{i + 1}"
+        rec.log(
+            entity,
+            rr.Boxes3D(
+                centers=[[ll / 2, 0, 0]], half_sizes=[[ll / 2, 0.015, 0.01]], colors=[colors[0]]
+            ),
+            static=True,
+        )
+        circle = guard_circle(robot, i)
+        rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[colors[1]]), static=True)
+        columns(entity, rr.Transform3D.columns(translation=lp[:, i], quaternion=lq[:, i]))
+    if thrust_arrows:
+        for i in range(n):
+            rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
+            origin = lp[:, i] + rotate(lq[:, i], np.broadcast_to(rotor, (len(t), 3)))
+            axis = rotate(lq[:, i], np.broadcast_to([0.0, 0.0, 1.0], (len(t), 3)))
+            vectors = axis * traj["thrust"][:, i : i + 1] * 0.02
+            columns(f"{base}/thrust_{i + 1}", rr.Arrows3D.columns(origins=origin, vectors=vectors))
+    ee = robot["end_effector"]
+    for k, (link, p) in enumerate(end_effector_points(robot)):
+        name = ("head", "tail")[k]
+        pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
+        columns(f"{base}/ee_{name}", rr.Points3D.columns(positions=pos))
+        rec.log(
+            f"{base}/ee_{name}",
+            rr.Points3D.from_fields(radii=[ee["sphere_radius"]], colors=[[240, 240, 240]]),
+            static=True,
+        )
+        columns(
+            f"{contacts}/ee_{name}",
+            rr.Arrows3D.columns(origins=pos, vectors=traj["ee_force"][:, k] * 0.05),
+        )
+
+
+def _log_box(rec: Any, columns: Any, traj: dict[str, Any], box: dict[str, Any]) -> None:
+    """The static scene (:func:`_log_scene`), the box's pose and the ground's reaction on it."""
+    import rerun as rr
+
+    _log_scene(rec, box)
+    columns(
+        "world/box",
+        rr.Transform3D.columns(translation=traj["box_position"], quaternion=traj["box_quaternion"]),
+    )
+    columns(
+        "world/contacts/ground",
+        rr.Arrows3D.columns(
+            origins=np.nan_to_num(traj["ground_point"]), vectors=traj["ground_force"] * 0.05
+        ),
+    )
+
+
+def _log_thrust(columns: Any, traj: dict[str, Any], base: str = "plots") -> None:
+    """Each rotor's thrust (N) and PWM duty (%) as time series under ``base``."""
+    import rerun as rr
+
+    for i in range(traj["thrust"].shape[1]):
+        columns(f"{base}/thrust/rotor_{i + 1}", rr.Scalars.columns(scalars=traj["thrust"][:, i]))
+        columns(
+            f"{base}/pwm/rotor_{i + 1}",
+            rr.Scalars.columns(scalars=thrust_to_pwm(traj["thrust"][:, i])),
+        )
+
+
 def record_pivot(
     path: str | Path | None,
     traj: dict[str, Any],
@@ -246,91 +352,23 @@ def record_pivot(
     import rerun as rr
 
     t = np.asarray(traj["time"], dtype=np.float64)
-    n = len(robot["links"])
-    bp = blueprint()
-    rid = recording_id or _RECORDING_ID.get() or f"pivot-{uuid.uuid4().hex[:12]}"
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
-    if spawn:
-        rec.spawn(default_blueprint=bp)
-        out = None
-    else:
-        assert path is not None
-        out = Path(path)
-        rec.save(str(out), default_blueprint=bp)
+    rec = _stream(path, "pivot", recording_id, spawn)
+    out = None if spawn else Path(str(path))
     t_ns = sim_time_ns(t)
     idx = [rr.TimeColumn("sim_time", duration=t_ns)]
 
     def columns(entity: str, cols: Any) -> None:
         rec.send_columns(entity, indexes=idx, columns=cols)
 
-    _log_scene(rec, box)
-    columns(
-        "world/box",
-        rr.Transform3D.columns(translation=traj["box_position"], quaternion=traj["box_quaternion"]),
-    )
-    # The robot's links with their rotor guards.
-    ll = robot["link_length"]
-    for i in range(n):
-        entity = f"world/robot/link_{i + 1}"
-        rec.log(
-            entity,
-            rr.Boxes3D(
-                centers=[[ll / 2, 0, 0]],
-                half_sizes=[[ll / 2, 0.015, 0.01]],
-                colors=[[60, 120, 220]],
-            ),
-            static=True,
-        )
-        circle = guard_circle(robot, i)
-        rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[[120, 170, 240]]), static=True)
-        columns(
-            entity,
-            rr.Transform3D.columns(
-                translation=traj["link_position"][:, i], quaternion=traj["link_quaternion"][:, i]
-            ),
-        )
-    # Rotor thrust arrows (2 cm per N along each link's z).
-    lq, lp = traj["link_quaternion"], traj["link_position"]
-    for i in range(n):
-        rotor = np.asarray(robot["links"][i]["rotor"], dtype=np.float64)
-        origin = lp[:, i] + rotate(lq[:, i], np.broadcast_to(rotor, (len(t), 3)))
-        axis = rotate(lq[:, i], np.broadcast_to([0.0, 0.0, 1.0], (len(t), 3)))
-        columns(
-            f"world/robot/thrust_{i + 1}",
-            rr.Arrows3D.columns(origins=origin, vectors=axis * traj["thrust"][:, i : i + 1] * 0.02),
-        )
-    # End-effector spheres and contact forces (5 cm per N), ground reaction at the pivot.
-    ee = robot["end_effector"]
-    for k, (link, p) in enumerate(end_effector_points(robot)):
-        name = ("head", "tail")[k]
-        pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
-        columns(f"world/robot/ee_{name}", rr.Points3D.columns(positions=pos))
-        rec.log(
-            f"world/robot/ee_{name}",
-            rr.Points3D.from_fields(radii=[ee["sphere_radius"]], colors=[[240, 240, 240]]),
-            static=True,
-        )
-        columns(
-            f"world/contacts/ee_{name}",
-            rr.Arrows3D.columns(origins=pos, vectors=traj["ee_force"][:, k] * 0.05),
-        )
-    ground_point = np.nan_to_num(traj["ground_point"])
-    columns(
-        "world/contacts/ground",
-        rr.Arrows3D.columns(origins=ground_point, vectors=traj["ground_force"] * 0.05),
-    )
+    _log_box(rec, columns, traj, box)
+    colors = ([60, 120, 220], [120, 170, 240])
+    _log_robot(rec, columns, traj, robot, "world/robot", colors, "world/contacts", True)
     path_w = np.c_[plan_grasp_point[:, 0], np.zeros(len(plan_grasp_point)), plan_grasp_point[:, 1]]
     rec.log(
         "world/plan/grasp_path", rr.LineStrips3D([path_w], colors=[[80, 220, 120]]), static=True
     )
     _record_estimate(rec, columns, traj)
-    # Time series.
-    for i in range(n):
-        columns(f"plots/thrust/rotor_{i + 1}", rr.Scalars.columns(scalars=traj["thrust"][:, i]))
-        columns(
-            f"plots/pwm/rotor_{i + 1}",
-            rr.Scalars.columns(scalars=thrust_to_pwm(traj["thrust"][:, i])),
-        )
+    _log_thrust(columns, traj)
     for name in ("x", "z"):
         columns(
             f"plots/force/{name}/measured", rr.Scalars.columns(scalars=traj[f"ctrl_f_hat_{name}"])
@@ -369,6 +407,48 @@ def record_pivot(
     return out
 
 
+def record_lift(
+    path: str | Path,
+    traj: dict[str, Any],
+    robot: dict[str, Any],
+    box: dict[str, Any],
+    lift_height: float,
+    *,
+    recording_id: str | None = None,
+) -> Path:
+    """Writes a lift's recording: the scene of :func:`record_pivot` (the box, the ground's
+    reaction, the robot with its thrust arrows, end effectors and contact forces) and the time
+    series ``plots/thrust``, ``plots/pwm``, ``plots/box_clearance/{lowest,goal}`` (the box's
+    lowest corner above the ground and the goal ``lift_height``, m) and
+    ``plots/squeeze/{head,tail}`` (the FT sensors' force, N).
+
+    Returns:
+        The path written.
+    """
+    import rerun as rr
+
+    rec = _stream(path, "lift", recording_id, layout=False)
+    t = np.asarray(traj["time"], dtype=np.float64)
+    idx = [rr.TimeColumn("sim_time", duration=sim_time_ns(t))]
+
+    def columns(entity: str, cols: Any) -> None:
+        rec.send_columns(entity, indexes=idx, columns=cols)
+
+    _log_box(rec, columns, traj, box)
+    colors = ([60, 120, 220], [120, 170, 240])
+    _log_robot(rec, columns, traj, robot, "world/robot", colors, "world/contacts", True)
+    _log_thrust(columns, traj)
+    lowest = box_lowest(traj, box)
+    columns("plots/box_clearance/lowest", rr.Scalars.columns(scalars=lowest))
+    columns("plots/box_clearance/goal", rr.Scalars.columns(scalars=np.full(len(t), lift_height)))
+    for name in ("head", "tail"):
+        force = np.linalg.norm(traj[f"ft_{name}"][:, :3], axis=1)
+        columns(f"plots/squeeze/{name}", rr.Scalars.columns(scalars=force))
+    rec.flush()
+    rec.disconnect()
+    return Path(path)
+
+
 def record_cooperative(
     path: str | Path,
     trajs: list[dict[str, Any]],
@@ -396,64 +476,22 @@ def record_cooperative(
     """
     import rerun as rr
 
-    rid = recording_id or _RECORDING_ID.get() or f"cooperative-{uuid.uuid4().hex[:12]}"
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    rec = _stream(path, "cooperative", recording_id, layout=False)
     out = Path(path)
-    rec.save(str(out))
     t = np.asarray(trajs[0]["time"], dtype=np.float64)
     idx = [rr.TimeColumn("sim_time", duration=sim_time_ns(t))]
 
     def columns(entity: str, cols: Any) -> None:
         rec.send_columns(entity, indexes=idx, columns=cols)
 
-    _log_scene(rec, box)
     first = trajs[0]
-    columns(
-        "world/box",
-        rr.Transform3D.columns(
-            translation=first["box_position"], quaternion=first["box_quaternion"]
-        ),
-    )
-    columns(
-        "world/contacts/ground",
-        rr.Arrows3D.columns(
-            origins=np.nan_to_num(first["ground_point"]), vectors=first["ground_force"] * 0.05
-        ),
-    )
+    _log_box(rec, columns, first, box)
     columns("plots/box_angle", rr.Scalars.columns(scalars=np.degrees(first["box_angle"])))
     n = len(robot["links"])
-    ll = robot["link_length"]
-    ee = robot["end_effector"]
-    local = end_effector_points(robot)
     for r, traj in enumerate(trajs):
         color = list(ROBOT_COLORS[r % len(ROBOT_COLORS)])
         base = f"world/robot_{r}"
-        lq, lp = traj["link_quaternion"], traj["link_position"]
-        for i in range(n):
-            entity = f"{base}/link_{i + 1}"
-            rec.log(
-                entity,
-                rr.Boxes3D(
-                    centers=[[ll / 2, 0, 0]], half_sizes=[[ll / 2, 0.015, 0.01]], colors=[color]
-                ),
-                static=True,
-            )
-            circle = guard_circle(robot, i)
-            rec.log(f"{entity}/guard", rr.LineStrips3D([circle], colors=[color]), static=True)
-            columns(entity, rr.Transform3D.columns(translation=lp[:, i], quaternion=lq[:, i]))
-        for k, (link, p) in enumerate(local):
-            name = ("head", "tail")[k]
-            pos = lp[:, link] + rotate(lq[:, link], np.broadcast_to(p, (len(t), 3)))
-            columns(f"{base}/ee_{name}", rr.Points3D.columns(positions=pos))
-            rec.log(
-                f"{base}/ee_{name}",
-                rr.Points3D.from_fields(radii=[ee["sphere_radius"]], colors=[[240, 240, 240]]),
-                static=True,
-            )
-            columns(
-                f"{base}/contacts/ee_{name}",
-                rr.Arrows3D.columns(origins=pos, vectors=traj["ee_force"][:, k] * 0.05),
-            )
+        _log_robot(rec, columns, traj, robot, base, (color, color), f"{base}/contacts", False)
         for i in range(n):
             columns(
                 f"plots/robot_{r}/thrust/rotor_{i + 1}",

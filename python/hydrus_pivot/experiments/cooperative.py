@@ -56,7 +56,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
 from ..errors import InvalidParamsError
-from ..geometry import box_corners, rotate
+from ..geometry import box_lowest, rotate
 from ..metrics import pivot_metrics
 from ..phases import phase_index
 from ..progress import progress_bar
@@ -253,10 +253,7 @@ def run(
     first = trajs[0]
     k = len(trajs)
     shape = box.to_dict()
-    lowest = min(
-        float(box_corners(shape, p, q)[:, 2].min())
-        for p, q in zip(first["box_position"], first["box_quaternion"], strict=True)
-    )
+    lowest = float(box_lowest(first, shape).min())
     on_ground = bool(np.abs(first["ground_force"]).max() > 0.0)
     if air:
         slip = _point_motion(first, box, out["pivot_box"])

@@ -29,26 +29,43 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..capability import lift_grasp
+from ..capability import lift_grasp, limits
 from ..commands import Command, Context, Flags, Report, add_number, fmt_array
-from ..errors import InvalidParamsError
-from ..geometry import grasp_placement, rotate
+from ..errors import InfeasibleError, InvalidParamsError
+from ..geometry import box_lowest, grasp_placement, rotate
+from ..metrics import grasp_in_box
 from ..progress import progress_bar
+from ..recording import record_lift
 from ..task import SQUEEZE_SAFETY
 from .common import RunResult, max_tilt_deg
 
-__all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "run"]
+__all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "LIFT_BOX_MASS_KG", "run"]
 
 #: How far below ``lift_height`` the box's lowest corner may hang and still count as lifted, m
 #: (the position loop's steady sag under a load it is told about).
 CLEARANCE_TOLERANCE_M = 0.03
 
 
-def _corners(box: _core.BoxParams) -> np.ndarray:
-    h = np.array([box.length, box.width, box.height]) / 2
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    corners: np.ndarray = signs * h
-    return corners
+#: The default box of the lift: the paper's shape at a mass the quad lifts (its lift limit for
+#: that shape is 0.76 kg, physics.md §12; the paper's 1.06 kg is pivoted, not lifted).
+LIFT_BOX_MASS_KG = 0.5
+
+
+def _lift_grasp(
+    robot: _core.RobotParams, box: _core.BoxParams, squeeze_safety: float
+) -> list[float]:
+    """The analysis' lift configuration; for a box too heavy to lift, the error names the
+    robot's lift limit for this box shape and how to ask for a lighter box."""
+    try:
+        return lift_grasp(robot, box, squeeze_safety=squeeze_safety)
+    except InfeasibleError as e:
+        lim = limits(robot, box, squeeze_safety=squeeze_safety)
+        raise InfeasibleError(
+            f"{e}; the lift limit of this robot for a {box.length} x {box.width} x "
+            f"{box.height} m box is {lim.lift_kg:.2f} kg ({lim.lift_binding} beyond it): lift a "
+            f"lighter box (box.mass, --box-mass below {lim.lift_kg:.2f}) or pivot this one "
+            "(hydrus-pivot pivot)"
+        ) from None
 
 
 def run(
@@ -69,7 +86,7 @@ def run(
 
     Args:
         robot: Robot parameters (default: the HYDRUS quad with end effectors).
-        box: The box (default: the paper's).
+        box: The box (default: the paper's shape at :data:`LIFT_BOX_MASS_KG`).
         seed: Noise seed.
         lift_height: Rise of the CoG target, m (the box's clearance goal).
         rise_time: Duration of the rise, s.
@@ -83,16 +100,16 @@ def run(
     Raises:
         InvalidParamsError: For bad inputs.
         InfeasibleError: Before take-off when the lift analysis finds the box too heavy,
-            naming the binding reason.
+            naming the binding reason and the robot's lift limit for the box shape.
     """
     robot = robot or _core.RobotParams.hydrus()
-    box = box or _core.BoxParams.paper()
+    box = box or _core.BoxParams.paper().replace(mass=LIFT_BOX_MASS_KG)
     if not (lift_height > 0 and rise_time > 0 and 0 < hold_window <= hold_time):
         raise InvalidParamsError(
             f"invalid `lift_height` = {lift_height} / `rise_time` = {rise_time} / `hold_window` = "
             f"{hold_window}: need lift_height > 0, rise_time > 0, 0 < hold_window <= hold_time"
         )
-    q = lift_grasp(robot, box, squeeze_safety=squeeze_safety)
+    q = _lift_grasp(robot, box, squeeze_safety)
     model = _core.RobotModel(robot)
     held = box.replace(grasp_from_end=box.length / 2)
     pose = grasp_placement(model, q, held)
@@ -144,7 +161,19 @@ def run(
         "grasp_rule": "the box's centre of mass (grasp_from_end = length / 2)",
     }
     arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
-    return RunResult("lift", metrics, {"lift": arrays}, inputs)
+    result = RunResult("lift", metrics, {"lift": arrays}, inputs)
+    events = {"rise": t_up, "hold": t_top}
+
+    def write_plot(path: Any) -> None:
+        from ..plots import plot_lift
+
+        plot_lift(result, events, lift_height, path)
+
+    def write_rrd(path: Any) -> None:
+        record_lift(path, arrays, robot.to_dict(), box.to_dict(), lift_height)
+
+    result.artifacts.update({"lift.png": write_plot, "run.rrd": write_rrd})
+    return result
 
 
 def _metrics(
@@ -157,26 +186,13 @@ def _metrics(
     t_up: float,
 ) -> dict[str, Any]:
     t = traj["time"]
-    qb, pb = traj["box_quaternion"], traj["box_position"]
-    corners = _corners(box)
-    z = np.stack([pb[:, 2] + rotate(qb, np.broadcast_to(k, pb.shape))[:, 2] for k in corners], 1)
-    lowest = z.min(axis=1)
+    qb = traj["box_quaternion"]
+    lowest = box_lowest(traj, box)
     hold = t >= duration - window
     # Box tilt: angle of its z axis from the vertical.
     x, y = qb[:, 0], qb[:, 1]
     tilt = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
-    ee = robot.to_dict()["end_effector"]
-    n, ll = robot.n_links, robot.link_length
-    head = traj["link_position"][:, 0] + rotate(
-        traj["link_quaternion"][:, 0],
-        np.broadcast_to([-ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    tail = traj["link_position"][:, n - 1] + rotate(
-        traj["link_quaternion"][:, n - 1],
-        np.broadcast_to([ll + ee["arm_length"], 0.0, ee["height"]], (len(t), 3)),
-    )
-    inv = qb * np.array([-1.0, -1.0, -1.0, 1.0])
-    in_box = rotate(inv, (head + tail) / 2 - pb)
+    in_box = grasp_in_box(traj, robot)
     slip = float(np.linalg.norm(in_box - in_box[0], axis=1).max())
     flying = t >= t_up
     thrust = traj["thrust"][flying]
@@ -217,14 +233,22 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _box(args: argparse.Namespace, ctx: Context) -> _core.BoxParams:
+    """The box of the command line: ``--box`` / ``--box-mass`` when given, else the lift's
+    default (the paper's shape at :data:`LIFT_BOX_MASS_KG`)."""
+    if args.box is None and args.box_mass is None:
+        return ctx.box.replace(mass=LIFT_BOX_MASS_KG)
+    return ctx.box
+
+
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(ctx.robot, ctx.box, seed=ctx.seed, lift_height=args.lift_height)
+    result = run(ctx.robot, _box(args, ctx), seed=ctx.seed, lift_height=args.lift_height)
     result.save(ctx.out, overwrite=ctx.overwrite)
     return result
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
-    m, box = result.metrics, ctx.box
+    m, box = result.metrics, _box(args, ctx)
     verdict = "SUCCESS" if m["success"] else "FAILED"
     return Report(
         f"Lifting the {box.mass} kg box {args.lift_height} m clear of the ground: {verdict}",
@@ -243,7 +267,10 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
                 f"(saturated: {'yes' if m['saturated'] else 'no'})",
             ),
         ],
-        notes=[f"wrote {ctx.out}/ metrics.json, trajectory.npz"],
+        notes=[
+            f"wrote {ctx.out}/ metrics.json, trajectory.npz, lift.png, run.rrd",
+            f"open the recording with: rerun {ctx.out}/run.rrd",
+        ],
         exit_code=0 if m["success"] else 3,
     )
 
@@ -259,8 +286,11 @@ COMMAND: Command[RunResult] = Command(
         "Lifting the box: the robot starts on the ground grasping the box lying flat at its "
         "centre of mass, in the configuration of the lift analysis (hydrus-pivot capability), "
         "squeezes, takes off with contact wrench compensation and raises the box by --lift-height "
-        "clear of the ground, then holds. Refused before takeoff when the box is heavier than "
-        "the lift limit (naming the binding constraint). Writes metrics.json and "
-        "trajectory.npz. Exits 3 when the run failed."
+        "clear of the ground, then holds. The box is the paper's shape at "
+        f"{LIFT_BOX_MASS_KG} kg unless --box or --box-mass says otherwise. Refused before "
+        "takeoff when the box is heavier than the lift limit (naming the limit for its shape "
+        "and the binding constraint). Writes metrics.json, trajectory.npz, lift.png (the "
+        "box's clearance, the rotor thrusts, the squeeze) and run.rrd. Exits 3 when the run "
+        "failed."
     ),
 )
