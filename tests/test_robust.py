@@ -18,7 +18,7 @@ from conftest import CliRun
 from hydrus_pivot import _core
 from hydrus_pivot.errors import InvalidParamsError
 from hydrus_pivot.experiments import pivot
-from hydrus_pivot.experiments.common import RunResult
+from hydrus_pivot.experiments.common import RunResult, in_phases
 
 BOX = _core.BoxParams.paper()
 #: The paper's x/z admittance without estimation (the mission before the estimator).
@@ -58,12 +58,15 @@ def test_the_estimate_finds_the_true_pivot_and_moment(runs: dict[str, RunResult]
     assert paper["pivot_estimate_error_m"] == pytest.approx(0.03, abs=1e-3)
     assert paper["replans"] == 0 and np.isnan(paper["estimated_box_moment_nm"])
     assert m["pivot_estimate_error_m"] < 5e-3 and m["replans"] >= 1
-    # m g L/2 of the true box; the believed box's is 3 % larger.
+    # The estimate the controller last used (its own signal, not the metric) against the true
+    # box's gravity moment about its edge flat on the ground, m g L/2: the believed box's is
+    # 3 % larger, the heavier belief's 20 %.
     true_moment = BOX.mass * _core.RobotParams.hydrus().gravity * BOX.length / 2
-    assert m["estimated_box_moment_nm"] == pytest.approx(m["box_moment_error_nm"] + true_moment)
-    assert abs(m["box_moment_error_nm"]) < 0.02 * true_moment
-    h = runs["heavier"].metrics
-    assert abs(h["box_moment_error_nm"]) < 0.03 * true_moment < 0.2 * true_moment
+    for name, bound in (("longer", 0.02), ("heavier", 0.03)):
+        traj = runs[name].trajectories["mission"]
+        pivoting = np.flatnonzero(in_phases(traj["ctrl_phase"], "pivot"))
+        estimate = float(traj["ctrl_est_moment"][pivoting[-1]])
+        assert abs(estimate - true_moment) < bound * true_moment, (name, estimate, true_moment)
 
 
 @pytest.mark.slow
@@ -99,8 +102,8 @@ def test_new_mission_parameters_are_checked_naming_the_field() -> None:
         _core.MissionParams.from_dict({"estimator": {"noise": -1.0}})
     with pytest.raises(InvalidParamsError, match="believed_pivot_offset"):
         pivot.run(believed_pivot_offset=float("nan"), max_duration=1.0)
-    d = _core.MissionParams().to_dict()
-    assert d["admittance_frame"] in ("world_xz", "pivot_polar")
+    # The default is the paper's x-z frame (docs/physics.md §8.7).
+    assert _core.MissionParams().to_dict()["admittance_frame"] == "world_xz"
 
 
 @pytest.mark.slow
@@ -181,3 +184,39 @@ def test_the_preset_is_the_ablation_spec_and_the_command_checks_its_flags(
     assert len(rows) == len(robust.CASES) * len(robust.CONTROLLERS) * 3
     r: CliRun = run_cli("robust", "--case", "sideways", "--out", str(out_dir))
     assert r.code == 2 and "--case" in r.err and not out_dir.exists()
+
+
+def _light_threshold_kg() -> float:
+    """The lightest paper-shaped box whose estimates the mission uses: m g L/2 at
+    ``min_moment_snr`` × ``moment_noise`` (docs/physics.md §8.7)."""
+    est = _core.MissionParams().to_dict()["estimator"]
+    g = _core.RobotParams.hydrus().gravity
+    return float(est["min_moment_snr"] * est["moment_noise"] / (g * BOX.length / 2))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mass", [0.011, 0.05, 0.1, 0.2, 0.5, "0.95 of the pivot limit"])
+def test_estimation_is_never_worse_than_the_paper_law_over_the_mass_range(
+    mass: float | str,
+) -> None:
+    """From the lightest box the robot accepts (0.01 kg) to its pivot limit: where the paper's
+    law succeeds, so does the mission with estimation, with a box angle error at most 1 deg
+    larger; a box below the threshold keeps the prior (no re-plan, no usable fit), a heavier
+    one uses the estimate."""
+    from hydrus_pivot import capability
+
+    if isinstance(mass, str):
+        mass = 0.95 * capability.limits(_core.RobotParams.hydrus(), BOX).pivot_kg
+    box = BOX.replace(mass=mass)
+    est = pivot.run(box=box)
+    paper = pivot.run(box=box, mission={"estimation": False})
+    m, p = est.metrics, paper.metrics
+    assert p["success"], p
+    assert m["success"], m
+    assert m["max_theta_error_deg"] <= p["max_theta_error_deg"] + 1.0, (m, p)
+    usable = est.trajectories["mission"]["ctrl_est_usable"]
+    if mass < _light_threshold_kg():
+        assert m["replans"] == 0 and not usable.any(), m
+    else:
+        assert m["replans"] >= 1 and usable.any(), m
+        assert m["max_theta_error_deg"] <= 2.0 and m["max_force_error_n"] <= 2.0, m

@@ -74,6 +74,11 @@ pub struct PivotEstimatorParams {
     /// No sample is used while the FT force across the pivot plane (world y) exceeds this, N:
     /// a push across the box moves the grasp point out of the plane its arc lies in.
     pub lateral_force: f64,
+    /// The estimate is used only for a box whose believed gravity moment `m g a` is at least
+    /// this many times `moment_noise`, 1: a lighter box's weight is within the FT sensor's
+    /// noise, its moment fit is noise and its grasp too weak to hold the point the arc fit
+    /// assumes fixed on the box, so the prior stands.
+    pub min_moment_snr: f64,
 }
 
 impl Default for PivotEstimatorParams {
@@ -92,6 +97,7 @@ impl Default for PivotEstimatorParams {
             moment_noise: 0.3,
             moment_interval: 0.02,
             lateral_force: 0.2,
+            min_moment_snr: 3.0,
         }
     }
 }
@@ -115,6 +121,13 @@ impl PivotEstimatorParams {
         ];
         for (f, v) in positive {
             check_positive(f, v)?;
+        }
+        if !(self.min_moment_snr.is_finite() && self.min_moment_snr >= 0.0) {
+            return Err(HydrusError::invalid(
+                "estimator.min_moment_snr",
+                self.min_moment_snr,
+                "must be finite and >= 0",
+            ));
         }
         if !(self.min_arc_deg.is_finite() && (0.0..=180.0).contains(&self.min_arc_deg)) {
             return Err(HydrusError::invalid(
@@ -403,6 +416,9 @@ pub struct PivotEstimator {
     moment: MomentFit,
     params: PivotEstimatorParams,
     last_time: Option<f64>,
+    /// Whether the believed box's gravity moment stands out of the FT noise
+    /// (`min_moment_snr`): else the estimate is never used.
+    conditioned: bool,
 }
 
 impl PivotEstimator {
@@ -424,11 +440,13 @@ impl PivotEstimator {
         check_positive("estimator prior radius", radius)?;
         let p = params;
         let sigma_m = p.moment_prior_fraction * moment_prior[0].abs().max(1e-3);
+        let conditioned = moment_prior[0].abs() * gravity >= p.min_moment_snr * p.moment_noise;
         Ok(Self {
             arc: ArcFit::new(pivot, radius, p.prior_sigma, p.noise, p.spacing, p.outlier_sigma),
             moment: MomentFit::new(moment_prior, sigma_m, p.moment_noise, gravity),
             params: params.clone(),
             last_time: None,
+            conditioned,
         })
     }
 
@@ -464,10 +482,19 @@ impl PivotEstimator {
         self.params.lateral_force
     }
 
-    /// Whether the arc fit is determined well enough to replace the prior.
+    /// Whether the believed box's gravity moment `m g a` is at least `min_moment_snr` times
+    /// the moment noise: the estimates of a lighter box are never used.
+    pub fn conditioned(&self) -> bool {
+        self.conditioned
+    }
+
+    /// Whether the arc fit is determined well enough to replace the prior: the box is
+    /// [`Self::conditioned`], the arc covers `min_arc_deg`, the posterior standard deviations
+    /// are below `max_sigma` and the estimate lies within `prior_gate` of the prior.
     pub fn usable(&self) -> bool {
         let p = &self.params;
-        self.arc.arc_deg() >= p.min_arc_deg
+        self.conditioned
+            && self.arc.arc_deg() >= p.min_arc_deg
             && self.arc.sigma().iter().all(|s| *s <= p.max_sigma)
             && self.arc.prior_distance() <= p.prior_gate
     }

@@ -98,6 +98,37 @@ fn at_the_motion_capture_noise_the_reported_sigma_covers_the_error() {
 }
 
 #[test]
+fn a_box_whose_moment_is_within_the_ft_noise_keeps_the_prior() {
+    // The 60° arc that makes the fit usable above; the believed moment term m a decides: m g a
+    // against min_moment_snr × moment_noise (3 × 0.3 N m = 0.9 N m, m a = 0.0917 kg m), just
+    // below and just above.
+    let p = PivotEstimatorParams { prior_sigma: [0.05; 3], ..PivotEstimatorParams::default() };
+    let threshold = p.min_moment_snr * p.moment_noise / 9.81;
+    let prior = [CENTRE[0] + 0.03, CENTRE[1] - 0.03];
+    for (ma, conditioned) in [(0.999 * threshold, false), (1.001 * threshold, true)] {
+        let mut e = PivotEstimator::new(&p, prior, RADIUS + 0.03, [ma, 0.0], 9.81).unwrap();
+        feed_arc(&mut e, 5.0, 60.0, 0.001, 4);
+        let est = e.estimate();
+        assert_eq!(e.conditioned(), conditioned, "m a = {ma}");
+        assert_eq!(est.usable, conditioned, "m a = {ma}: {est:?}");
+        if !conditioned {
+            assert_eq!((est.pivot, est.radius), (prior, RADIUS + 0.03));
+            // The fit itself ran (and found the circle): only its use is refused.
+            let (c, r) = e.arc().estimate();
+            assert!((c[0] - CENTRE[0]).hypot(c[1] - CENTRE[1]) < 0.01 && (r - RADIUS).abs() < 0.01);
+        }
+    }
+    // 0 switches the rule off: even a weightless belief uses the fit.
+    let off = PivotEstimatorParams { min_moment_snr: 0.0, ..p.clone() };
+    let mut e = PivotEstimator::new(&off, prior, RADIUS + 0.03, [0.0, 0.0], 9.81).unwrap();
+    feed_arc(&mut e, 5.0, 60.0, 0.001, 4);
+    assert!(e.estimate().usable);
+    let bad = PivotEstimatorParams { min_moment_snr: -1.0, ..p };
+    let err = PivotEstimator::new(&bad, prior, 1.0, [1.0, 0.0], 9.81).unwrap_err().to_string();
+    assert!(err.contains("estimator.min_moment_snr"), "{err}");
+}
+
+#[test]
 fn a_short_arc_keeps_the_prior() {
     let mut e = estimator();
     feed_arc(&mut e, 5.0, 2.0, 0.001, 3);

@@ -145,7 +145,8 @@ impl Estimator {
         let moved = e.usable
             && ((e.pivot[0] - pivot0[0]).hypot(e.pivot[1] - pivot0[1]) > params.replan_distance
                 || (e.radius - radius0).abs() > params.replan_distance);
-        let heavier = self.estimator.moment().samples() >= MOMENT_SAMPLES_TO_REPLAN
+        let heavier = self.estimator.conditioned()
+            && self.estimator.moment().samples() >= MOMENT_SAMPLES_TO_REPLAN
             && (ma - ma0).abs() > params.replan_moment_fraction * ma0.abs();
         if !(moved || heavier) {
             return None;

@@ -197,6 +197,7 @@ impl Params for MissionParams {
         range("estimator.moment_noise", 1e-4, 100.0, "N m"),
         range("estimator.moment_interval", 1e-3, 10.0, "s"),
         range("estimator.lateral_force", 1e-3, 100.0, "N"),
+        range("estimator.min_moment_snr", 0.0, 1e3, "1"),
         range("replan_distance", 1e-4, 1.0, "m"),
         range("replan_moment_fraction", 1e-4, 1.0, "1"),
     ];
