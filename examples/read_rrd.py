@@ -3,7 +3,8 @@
 A pivot run's ``RunResult.save`` (and ``hydrus-pivot pivot --out DIR``) writes ``run.rrd``:
 the 3-D scene under ``/world/...`` and time series under ``/plots/...``, all on the
 ``sim_time`` timeline. This script makes such a run (or reads the one you pass with ``--rrd``),
-lists the entities, and plots the true and the estimated box angle over time.
+lists the entities, and plots the true and the estimated box angle over time (in a cooperative
+run's recording, ``hydrus-pivot cooperative``, each robot's estimate).
 
 Usage: python examples/read_rrd.py [OUT_DIR] [--rrd PATH/run.rrd]
 Writes OUT_DIR/box_angle.png (and OUT_DIR/run when no --rrd is given); prints one summary line.
@@ -59,17 +60,28 @@ def main() -> None:
 
         rrd = pivot.run(seed=0).save(out / "run") / "run.rrd"
 
-    entities = sorted({c.entity_path for c in RrdReader(str(rrd)).store().stream().to_chunks()})
+    entities = sorted(
+        {str(c.entity_path) for c in RrdReader(str(rrd)).store().stream().to_chunks()}
+    )
     print(f"{rrd}: {len(entities)} entities, e.g. {entities[:4]}", file=sys.stderr)
 
     entity = "/plots/box_angle/true"  # degrees; try "/plots/thrust/rotor_1" (N)
     t, angle = read_scalar(rrd, entity)
-    t_est, est = read_scalar(rrd, "/plots/box_angle/estimated")
+    # The controller's estimate: one series in a pivot run, one per robot in a cooperative run
+    # (under /plots/box_angle/estimated/robot_<r>).
+    estimates = [e for e in entities if e.startswith("/plots/box_angle/estimated")]
+    if not estimates:
+        raise SystemExit(f"no box angle estimate under /plots/box_angle/estimated in {rrd}")
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(t, angle, label="true")
-    # The controller estimates the angle from the robot's position: valid until the release.
-    ax.plot(t_est, est, "--", label="estimated by the controller")
+    est_samples = 0
+    for e in estimates:
+        t_est, est = read_scalar(rrd, e)
+        est_samples += len(t_est)
+        who = e.removeprefix("/plots/box_angle/estimated").strip("/").replace("_", " ")
+        # The controller estimates the angle from the robot's position: valid until the release.
+        ax.plot(t_est, est, "--", label=f"estimated by the controller {who}".strip())
     ax.set_xlabel("sim time [s]")
     ax.set_ylabel("box angle [deg]")
     ax.legend()
@@ -81,7 +93,7 @@ def main() -> None:
     print(
         f"read_rrd: entity={entity} samples={len(t)} t_end_s={t[-1]:.2f} "
         f"final_deg={angle[-1]:.2f} max_deg={angle.max():.2f} "
-        f"estimate_samples={len(t_est)}"
+        f"estimate_samples={est_samples}"
     )
 
 

@@ -17,10 +17,14 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
-import hydrus_pivot.envs  # noqa: F401  (registers HydrusPivot-v0)
+try:
+    import gymnasium as gym
+except ImportError:
+    sys.exit("this example needs the [rl] extra (Gymnasium): pip install 'hydrus-pivot[rl]'")
+
+import hydrus_pivot  # noqa: F401  (registers HydrusPivot-v0)
 from hydrus_pivot.jsonio import write_json
 
 

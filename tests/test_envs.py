@@ -231,6 +231,9 @@ def test_bad_actions_and_options_are_clear_errors() -> None:
         env.step(np.array([0.0, math.nan, 0.0, 0.0]))
     with pytest.raises(hp.InvalidParamsError, match="shape"):
         env.step(np.zeros(3))
+    with pytest.raises(hp.InvalidParamsError, match=r"outside the action space \[-1, 1\]"):
+        env.step(np.full(4, 100.0))
+    env.step(np.full(4, np.float32(1.0) + np.float32(1e-7)))  # float32 rounding is accepted
     with pytest.raises(hp.InvalidParamsError, match="options"):
         env.reset(options={"colour": 1})
 
@@ -303,19 +306,90 @@ def test_rerun_render_writes_the_episode(tmp_path: Path) -> None:
     assert {"/world/box", "/plots/box_angle/estimated"} <= entities
 
 
-def test_registered_through_the_module_form_without_a_prior_import() -> None:
-    """A fresh interpreter makes the env by ``module:id`` (Gymnasium imports the module), and
-    the package's ``gymnasium.envs`` entry point is the registration function."""
-    code = (
-        "import gymnasium as gym\n"
-        "from importlib.metadata import entry_points\n"
-        "(ep,) = [e for e in entry_points(group='gymnasium.envs') if e.name == 'hydrus_pivot']\n"
-        "assert ep.value == 'hydrus_pivot.envs.registration:register_envs'\n"
-        "env = gym.make('hydrus_pivot.envs:HydrusPivot-v0')\n"
-        "print(type(env.unwrapped).__name__)\n"
-    )
+def _fresh(code: str) -> str:
+    """Runs ``code`` in a fresh interpreter; returns its stdout (fails on a non-zero exit)."""
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=120
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip() == "HydrusPivotEnv"
+    return out.stdout.strip()
+
+
+@pytest.mark.parametrize(
+    "imports",
+    [
+        "import hydrus_pivot\nimport gymnasium as gym\n",
+        "import gymnasium as gym\nimport hydrus_pivot\n",
+    ],
+    ids=["hydrus_pivot first", "gymnasium first"],
+)
+def test_import_hydrus_pivot_registers_the_env_in_either_order(imports: str) -> None:
+    code = imports + "print(type(gym.make('HydrusPivot-v0').unwrapped).__name__)\n"
+    assert _fresh(code) == "HydrusPivotEnv"
+
+
+def test_import_hydrus_pivot_alone_does_not_import_gymnasium() -> None:
+    code = "import sys, hydrus_pivot\nprint('gymnasium' in sys.modules)\n"
+    assert _fresh(code) == "False"
+
+
+def test_registered_through_the_module_form_without_a_prior_import() -> None:
+    """A fresh interpreter makes the env by ``module:id`` (Gymnasium imports the module)."""
+    code = (
+        "import gymnasium as gym\n"
+        "env = gym.make('hydrus_pivot.envs:HydrusPivot-v0')\n"
+        "print(type(env.unwrapped).__name__)\n"
+    )
+    assert _fresh(code) == "HydrusPivotEnv"
+
+
+def _box_pixels(frame: np.ndarray) -> np.ndarray:
+    """The (row, column) of every pixel of the drawn box's colour (its faces blended over the
+    white background or the grey ground)."""
+    from hydrus_pivot.recording import BOX_COLOR
+
+    rgb = frame.astype(float)
+    # The box's hue: red over green over blue, as (200, 150, 80) faded towards white or grey.
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    ratio = np.asarray(BOX_COLOR, float) / 255.0
+    mask = (r - b > 40) & (g - b > 15) & (r > g)
+    assert ratio[0] > ratio[1] > ratio[2]
+    return np.argwhere(mask)
+
+
+def test_rgb_array_render_draws_the_scene_as_it_moves() -> None:
+    """``render_mode="rgb_array"``: ``check_env``'s render check passes, every frame is the same
+    uint8 image size, and the box's pixels rise in the image as the box turns upright."""
+    env = gym.make("HydrusPivot-v0", render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    env.reset(seed=0)
+    first = env.render()
+    assert isinstance(first, np.ndarray) and first.dtype == np.uint8
+    assert first.ndim == 3 and first.shape[2] == 3 and first.shape[0] > 300
+    angle = 0.0
+    while angle < math.radians(30):
+        _, _, term, trunc, info = env.step(np.zeros(4))
+        assert not (term or trunc), info
+        angle = float(info["box_angle"][0])
+    later = env.render()
+    assert isinstance(later, np.ndarray) and later.shape == first.shape
+    box0, box1 = _box_pixels(first), _box_pixels(later)
+    assert len(box0) > 500 and len(box1) > 500
+    # Image rows grow downwards: the turning box's pixels reach higher (smaller rows).
+    assert box1[:, 0].min() < box0[:, 0].min() - 20, (box0[:, 0].min(), box1[:, 0].min())
+
+
+def test_no_render_mode_renders_nothing_and_vector_envs_take_rgb_array() -> None:
+    env = HydrusPivotEnv()
+    env.reset(seed=0)
+    assert env.render() is None
+    # Stable-Baselines3's make_vec_env makes each env with render_mode="rgb_array".
+    vec = gym.vector.SyncVectorEnv(
+        [lambda: gym.make("HydrusPivot-v0", render_mode="rgb_array")] * 2
+    )
+    obs, _ = vec.reset(seed=0)
+    obs, reward, *_ = vec.step(np.zeros((2, 4)))
+    assert obs.shape[0] == 2 and np.isfinite(reward).all()
+    vec.close()

@@ -245,3 +245,32 @@ def test_summary_line_is_deterministic(tmp_path: Path) -> None:
     first = _run("force_plan_other_box.py", tmp_path / "a")
     second = _run("force_plan_other_box.py", tmp_path / "b")
     assert first == second
+
+
+def test_read_rrd_reads_a_cooperative_recording(tmp_path: Path) -> None:
+    """``read_rrd.py --rrd`` on a cooperative run's recording: the true angle and each robot's
+    estimate (while it carries the box) are read and plotted."""
+    from hydrus_pivot.experiments import cooperative
+
+    run = cooperative.run(max_duration=6.0).save(tmp_path / "coop")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(EXAMPLES_DIR / "read_rrd.py"),
+            str(tmp_path),
+            "--rrd",
+            str(run / "run.rrd"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    m = re.fullmatch(EXAMPLES["read_rrd.py"].pattern, proc.stdout.strip())
+    assert m, proc.stdout
+    samples, est = int(m["samples"]), int(m["est_samples"])
+    # Two robots, each estimating over the 6 s it carries the box: about twice the samples.
+    assert 600 <= samples <= 601 and est == pytest.approx(2 * samples, rel=0.02)
+    assert (tmp_path / "box_angle.png").is_file()

@@ -8,7 +8,7 @@ Units are SI throughout (m, kg, s, N, rad); the world frame is z up; see docs/ar
 
 from __future__ import annotations
 
-from . import errors
+from . import _gym_hook, errors
 from ._core import (
     BoxParams,
     Configuration,
@@ -49,3 +49,5 @@ __all__ = [
     "optimize_grasp",
     "plan_pivot",
 ]
+
+_gym_hook.install()

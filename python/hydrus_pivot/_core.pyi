@@ -1104,6 +1104,11 @@ class PivotStepper:
         """The states recorded since the last call (the trajectory keys of
         ``Sim.run_mission``, with ``phase_times``, ``abort_reason`` and ``final_phase``), or
         None when not recording."""
+    def scene(self) -> dict[str, Any]:
+        """The scene now, world frame: ``time`` s, ``link_position`` (n lists of 3), m, and
+        ``link_quaternion`` (n lists [x, y, z, w]) of each link frame, ``box_position`` m and
+        ``box_quaternion`` of the box centre, ``box_angle`` rad (None without a box); the
+        columns :func:`hydrus_pivot.plots.scene_segments` reads, one sample."""
     @property
     def finished(self) -> bool:
         """Whether the mission is over (done or aborted, after its final hover)."""

@@ -835,8 +835,13 @@ def scene_frames_figure(
     title: str | None = None,
     elev: float = 20.0,
     azim: float = -60.0,
+    limits: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+    size: tuple[float, float] = (4.6, 5.0),
 ) -> Figure:
     """The figure of :func:`plot_scene_frames`, laid out but not saved (the caller closes it).
+
+    ``limits`` = (lower, upper) corners of the drawn world box, m (default: what the frames
+    show, padded); ``size`` the width of one frame and the height, in.
 
     Raises:
         InvalidParamsError: As :func:`plot_scene_frames` (before any figure is made).
@@ -865,14 +870,17 @@ def scene_frames_figure(
             for s in scenes
         ]
     )
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    pad = 0.05 * float(np.max(hi - lo)) + 1e-3
-    lo, hi = lo - pad, hi + pad
-    lo[2] = min(lo[2], 0.0)
+    if limits is None:
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        pad = 0.05 * float(np.max(hi - lo)) + 1e-3
+        lo, hi = lo - pad, hi + pad
+        lo[2] = min(lo[2], 0.0)
+    else:
+        lo, hi = (as_float_array("limits", v).reshape(3) for v in limits)
     colors = [_rgb(c) for c in ROBOT_COLORS]
     box_color = _rgb(BOX_COLOR)
     # A fixed layout: the constrained one does not see the 3-D axes' labels (it clips them).
-    fig = plt.figure(figsize=(4.6 * len(frames), 5.0))
+    fig = plt.figure(figsize=(size[0] * len(frames), size[1]))
     fig.subplots_adjust(left=0.0, right=0.97, bottom=0.1, top=0.9, wspace=0.12)
     for f, (k, scene) in enumerate(zip(frames, scenes, strict=True)):
         ax = fig.add_subplot(1, len(frames), f + 1, projection="3d")
@@ -937,6 +945,31 @@ def scene_frames_figure(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def scene_image(
+    traj: Mapping[str, Any],
+    robot: Mapping[str, Any],
+    box: Mapping[str, Any],
+    limits: tuple[npt.ArrayLike, npt.ArrayLike],
+    *,
+    dpi: int = 100,
+) -> npt.NDArray[np.uint8]:
+    """The scene at the last sample of ``traj`` (the columns of :func:`scene_segments`), drawn
+    as :func:`plot_scene_frames` draws a frame within fixed ``limits`` (lower and upper world
+    corners, m), as an RGB image: a ``(height, width, 3)`` uint8 array (460 × 500 pixels at
+    ``dpi`` 100). The frames of a video, e.g. ``render_mode="rgb_array"`` of the Gymnasium env.
+    """
+    last = {k: np.asarray(traj[k])[-1:] for k in (*_scene_shapes(0), "box_angle") if k in traj}
+    t = float(last["time"][0])
+    fig = scene_frames_figure([last], robot, box, times=[t], limits=limits)
+    try:
+        fig.set_dpi(dpi)
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
+        return np.ascontiguousarray(rgba[..., :3])
+    finally:
+        plt.close(fig)
 
 
 def plot_scene_frames(

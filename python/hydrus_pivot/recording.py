@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from ._core import PHASES
 from .geometry import box_lowest, end_effector_points, guard_circle, rotate
+from .phases import phase_index
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
@@ -461,7 +462,8 @@ def record_cooperative(
     ``world/robot_<r>/`` (links with their rotor guards, end-effector spheres, the contact
     forces on them under ``world/robot_<r>/contacts/``), the ground's reaction under
     ``world/contacts/ground``; time series under ``plots/robot_<r>/`` (thrust, the force on the
-    box against the plan) and ``plots/box_angle``.
+    box against the plan), ``plots/box_angle/true`` and each robot's estimate while it carries
+    the box, ``plots/box_angle/estimated/robot_<r>`` (degrees).
 
     Args:
         path: The ``.rrd`` file to write.
@@ -486,9 +488,16 @@ def record_cooperative(
 
     first = trajs[0]
     _log_box(rec, columns, first, box)
-    columns("plots/box_angle", rr.Scalars.columns(scalars=np.degrees(first["box_angle"])))
+    columns("plots/box_angle/true", rr.Scalars.columns(scalars=np.degrees(first["box_angle"])))
     n = len(robot["links"])
     for r, traj in enumerate(trajs):
+        # Each robot's θ̂ while it carries the box (after the release it follows the retreat).
+        held = np.asarray(traj["ctrl_phase"]) < phase_index("release")
+        rec.send_columns(
+            f"plots/box_angle/estimated/robot_{r}",
+            indexes=[rr.TimeColumn("sim_time", duration=sim_time_ns(t[held]))],
+            columns=rr.Scalars.columns(scalars=np.degrees(traj["ctrl_theta_est"][held])),
+        )
         color = list(ROBOT_COLORS[r % len(ROBOT_COLORS)])
         base = f"world/robot_{r}"
         _log_robot(rec, columns, traj, robot, base, (color, color), f"{base}/contacts", False)

@@ -167,6 +167,28 @@ impl PyPivotStepper {
         Ok(Some(d))
     }
 
+    fn scene<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let env = self.env()?;
+        let w = env.world();
+        let quat = |q: &nalgebra::UnitQuaternion<f64>| [q.i, q.j, q.k, q.w];
+        let (links, rotations): (Vec<[f64; 3]>, Vec<[f64; 4]>) = (0..w.model().n_links())
+            .map(|i| {
+                let (p, q) = w.link_pose(i);
+                ([p.x, p.y, p.z], quat(&q))
+            })
+            .unzip();
+        let d = PyDict::new(py);
+        d.set_item("time", w.time())?;
+        d.set_item("link_position", links)?;
+        d.set_item("link_quaternion", rotations)?;
+        if let Some(b) = w.box_state() {
+            d.set_item("box_position", [b.position.x, b.position.y, b.position.z])?;
+            d.set_item("box_quaternion", quat(&b.orientation))?;
+        }
+        d.set_item("box_angle", w.box_angle())?;
+        Ok(d)
+    }
+
     #[getter]
     fn finished(&self) -> PyResult<bool> {
         Ok(self.env()?.finished())

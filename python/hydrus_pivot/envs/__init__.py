@@ -3,8 +3,8 @@
 ``HydrusPivot-v0`` (:class:`HydrusPivotEnv`): the pivot mission with a learned residual on the
 model-based controller (``action_mode="residual"``, the default) or learned set points
 (``"setpoint"``); 100 Hz control over the 1 kHz simulation, one Rust call per env step.
-:class:`HydrusPivotVectorEnv` steps N worlds in one Rust call. Importing this package registers
-the id; the ``gymnasium.envs`` entry point does so for ``gymnasium.make`` alone.
+:class:`HydrusPivotVectorEnv` steps N worlds in one Rust call. ``import hydrus_pivot`` registers
+the id (on Gymnasium's import when that comes later), as does importing this package.
 """
 
 from __future__ import annotations

@@ -54,6 +54,8 @@ __all__ = ["HydrusPivotEnv", "Task", "task_for"]
 FloatArray = npt.NDArray[np.float64]
 
 #: Mission phases by number (``_core.PHASES``): carrying the box, released, aborted.
+#: How far beyond [-1, 1] an action component may lie (float32 rounding) before it is refused.
+ACTION_TOLERANCE = 1e-6
 _CARRYING = (1, 2, 3)
 _RETREAT, _DONE, _ABORTED = 5, 6, 7
 
@@ -122,9 +124,10 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         slide_limit: Travel of the pivot edge on the ground that ends the episode, m.
         residual_scale: Scale of the residual action (default
             :data:`~hydrus_pivot.envs.spaces.RESIDUAL_SCALE`).
-        render_mode: None or ``"rerun"``: record every env step and write the episode's Rerun
-            recording (the entity layout of ``run.rrd``) when it ends or :meth:`render` is
-            called.
+        render_mode: None (no rendering), ``"rgb_array"`` (:meth:`render` returns the scene
+            now as an RGB image, the frames ``gymnasium.wrappers.RecordVideo`` writes) or
+            ``"rerun"`` (record every env step and write the episode's Rerun recording, the
+            entity layout of ``run.rrd``, when it ends or :meth:`render` is called).
         rerun_path: Where ``"rerun"`` writes (episode ``k`` to ``<stem>_<k>.rrd``); None streams
             to a spawned viewer.
 
@@ -132,7 +135,10 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         InvalidParamsError: For any bad argument, naming it, before anything runs.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rerun"], "render_fps": 100}  # noqa: RUF012
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": ["rgb_array", "rerun"],
+        "render_fps": 100,
+    }
 
     def __init__(
         self,
@@ -158,7 +164,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self.action_mode = as_choice("action_mode", action_mode, ("residual", "setpoint"))
         self.observation_mode = as_choice("observation_mode", observation_mode, ("flat", "dict"))
         if render_mode is not None:
-            as_choice("render_mode", render_mode, ("rerun",))
+            as_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
         self.render_mode = render_mode
         for field, value, cls in (
             ("robot", robot, _core.RobotParams),
@@ -213,6 +219,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._episodes = 0
         self._chunks: list[dict[str, Any]] = []
         self._done = False
+        self._view: tuple[FloatArray, FloatArray] = (np.zeros(3), np.ones(3))
 
     # -- episode --------------------------------------------------------------------------
 
@@ -285,6 +292,8 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         self._edge = self._edge0
         self._theta = v[at["box_angle"]]
         self._mu = episode.box.mu
+        if self.render_mode == "rgb_array":
+            self._view = _view_limits(stepper.scene(), episode.box)
         com = truth[self._truth_slices["robot_com"]]
         yaw = _core.grasp_yaw(self._model, task.q) + self._model.at(task.q).cog_yaw
         self._grasp_setpoint = np.concatenate([com, [yaw], task.q])
@@ -321,8 +330,22 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         a = 2.0 * (sp - self._sp_lo) / (self._sp_hi - self._sp_lo) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
-    def render(self) -> None:
-        """With ``render_mode="rerun"``: writes (or streams) the episode recorded so far."""
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """With ``render_mode="rgb_array"``: the scene now as a ``(height, width, 3)`` uint8
+        image (:func:`hydrus_pivot.plots.scene_image`, the same view every frame of the
+        episode). With ``"rerun"``: writes (or streams) the episode recorded so far; None.
+        Without a render mode: None.
+
+        Raises:
+            gymnasium.error.ResetNeeded: For ``"rgb_array"`` before :meth:`reset`.
+        """
+        if self.render_mode == "rgb_array":
+            from ..plots import scene_image
+
+            scene = self._require().scene()
+            traj = {k: np.asarray([v]) for k, v in scene.items() if v is not None}
+            assert self._episode is not None
+            return scene_image(traj, self.robot.to_dict(), self._episode.box.to_dict(), self._view)
         if self.render_mode != "rerun" or self._stepper is None:
             return None
 
@@ -370,6 +393,11 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             )
         if not np.isfinite(a).all():
             raise InvalidParamsError(f"invalid `action` = {a.tolist()}: must be finite")
+        if (np.abs(a) > 1.0 + ACTION_TOLERANCE).any():
+            raise InvalidParamsError(
+                f"invalid `action` = {a.tolist()}: outside the action space [-1, 1] (clip it, "
+                "e.g. with gymnasium.wrappers.ClipAction)"
+            )
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         if self.action_mode == "residual":
             return a * self.residual_scale, None
@@ -455,6 +483,20 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         info["sim_time"] = time
         info["factors"] = dict(self._episode.factors) if self._episode else {}
         return info
+
+
+def _view_limits(scene: dict[str, Any], box: _core.BoxParams) -> tuple[FloatArray, FloatArray]:
+    """The world box an ``"rgb_array"`` episode is drawn in (lower, upper corners, m): the
+    robot and the box at the start, 0.4 m around them, from the ground to the upright box
+    with the robot above it."""
+    pts = np.asarray(scene["link_position"], dtype=np.float64).reshape(-1, 3)
+    if scene.get("box_position") is not None:
+        pts = np.vstack([pts, np.asarray(scene["box_position"], dtype=np.float64)])
+    lo, hi = pts.min(axis=0) - 0.4, pts.max(axis=0) + 0.4
+    lo[0] = min(lo[0], -0.4)
+    lo[2] = 0.0
+    hi[2] = max(hi[2], box.length + 0.8)
+    return lo, hi
 
 
 def _slices(layout: list[tuple[str, int]]) -> dict[str, slice]:

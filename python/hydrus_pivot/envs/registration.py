@@ -1,8 +1,9 @@
 """Registration of ``HydrusPivot-v0`` with Gymnasium.
 
-:func:`register_envs` is the package's ``gymnasium.envs`` entry point (Gymnasium calls it when
-it is imported, so ``gymnasium.make("HydrusPivot-v0")`` works without importing this package)
-and runs on ``import hydrus_pivot.envs``; it is idempotent.
+:func:`register_envs` runs on ``import hydrus_pivot`` (at once when Gymnasium is imported, else
+on Gymnasium's import: ``hydrus_pivot._gym_hook``) and on ``import hydrus_pivot.envs``; it is
+idempotent. Gymnasium 1.x has no plugin entry point, so without importing ``hydrus_pivot`` the
+id is ``gymnasium.make("hydrus_pivot:HydrusPivot-v0")``.
 """
 
 from __future__ import annotations
