@@ -14,6 +14,7 @@ from collections.abc import Callable
 from importlib import import_module
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import hydrus_pivot as hp
@@ -115,6 +116,40 @@ def test_a_bad_parameter_file_exits_two_naming_the_field(run_cli: RunCli, tmp_pa
     assert r.code == 2 and "missing: length, width, height, mu, grasp_from_end" in r.err
 
 
+@pytest.mark.parametrize(
+    ("text", "flags", "words"),
+    [
+        # A misspelt key, a broken document, and a bad value with an override flag beside it:
+        # each names --box and the file, on one line; the file is checked before --box-mass.
+        ("widht = 1\n", [], ["`widht`"]),
+        ("mass = \n", [], ["line 1"]),
+        (None, ["--box-mass", "1.0"], ["`mass` = -1"]),
+    ],
+    ids=["misspelt-key", "broken-toml", "bad-value-with-override"],
+)
+def test_a_parameter_file_error_names_the_flag_and_the_file(
+    run_cli: RunCli, tmp_path: Path, text: str | None, flags: list[str], words: list[str]
+) -> None:
+    box = tmp_path / "box.toml"
+    paper = hp.BoxParams.paper().to_toml()
+    box.write_text(text if text is not None else paper.replace("mass = 1.06", "mass = -1.06"))
+    r = run_cli("plan", "--box", str(box), *flags, "--out", str(tmp_path / "run"))
+    assert r.code == 2, r.err
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1, r.err
+    assert lines[0].startswith(f"hydrus-pivot: error: --box: {box}: "), lines[0]
+    assert "--box-mass" not in lines[0] and "|" not in lines[0], lines[0]
+    assert all(w in lines[0] for w in words), lines[0]
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_parameter_file_error_from_python_names_the_file(tmp_path: Path) -> None:
+    robot = tmp_path / "robot.toml"
+    robot.write_text("n_links = [\n")
+    with pytest.raises(hp.InvalidParamsError, match=f"^{re.escape(str(robot))}: invalid `toml`"):
+        hp.RobotParams.from_toml(robot)
+
+
 @functools.cache
 def _parser() -> argparse.ArgumentParser:
     return build_parser()
@@ -188,6 +223,31 @@ def test_admittance_command(command_runs: CommandRuns) -> None:
     assert r.code == 0, r.err
     assert (out / "admittance.png").exists()
     assert json.loads((out / "metrics.json").read_text())["goal_met"] is True
+    # The summary's numbers are those of the trajectory, push by push (not a mix of the worse
+    # of two pushes): each push's travel and rest, and where the run ends.
+    with np.load(out / "trajectory.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    rows = re.findall(
+        r"push ([+-])x\s+moved ([\d.]+) cm, came back ([\d.]+) cm, rests ([\d.]+) cm", r.out
+    )
+    ends = [float(v) for v in re.findall(r"end of run\s+([\d.]+) cm from its start", r.out)]
+    assert len(rows) == 4 and len(ends) == 2, r.out
+    for i, mode in enumerate(("admittance", "position")):
+        t, x = arrays[f"{mode}/time"], arrays[f"{mode}/robot_position"][:, 0]
+        for (sign, moved, back, rests), (start, quiet_end) in zip(
+            rows[2 * i : 2 * i + 2], ((2.0, 9.0), (9.0, 16.0)), strict=True
+        ):
+            s = 1.0 if sign == "+" else -1.0
+            x0, x1 = np.interp(start, t, x), np.interp(start + 3.0, t, x)
+            assert float(moved) == pytest.approx((x1 - x0) * s * 100, abs=0.06)
+            quiet = (t >= quiet_end - 0.5) & (t <= quiet_end)
+            assert float(rests) == pytest.approx(np.mean(np.abs(x[quiet] - x0)) * 100, abs=0.06)
+            # What came back cannot exceed the travel by more than an overshoot past the start.
+            assert float(back) <= float(moved) + float(rests) + 0.1
+        last = t >= t[-1] - 0.5
+        assert ends[i] == pytest.approx(np.mean(np.abs(x[last] - x[0])) * 100, abs=0.06)
+    # The admittance follows both opposite pushes: it ends near its start (the plot's picture).
+    assert ends[0] < 2.0
 
 
 def test_every_experiment_module_is_a_registered_command() -> None:

@@ -7,12 +7,14 @@ world, the statics, the k = 1 equivalence and the grasp-loss abort are tested in
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hydrus_pivot as hp
+from conftest import CliRun
 from hydrus_pivot.cli import main
 from hydrus_pivot.experiments import cooperative, pivot
 from hydrus_pivot.experiments.common import RunResult, phase_index
@@ -26,6 +28,18 @@ def test_one_quad_refuses_the_cooperative_box_before_take_off() -> None:
     assert COOP_BOX.mass >= 1.3 * 1.48
     with pytest.raises(hp.InfeasibleError, match=r"torque limit|thrust out of limits"):
         pivot.run(box=COOP_BOX)
+
+
+def test_a_box_too_heavy_for_two_robots_is_named_with_its_own_mass(
+    run_cli: Callable[..., CliRun], tmp_path: Path
+) -> None:
+    # The grasp search sees one robot's half (25 kg); the message names the box the user gave.
+    r = run_cli("cooperative", "--box-mass", "50", "--out", str(tmp_path / "run"))
+    assert r.code == 1, r.err
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1, r.err
+    assert "the 50 kg box" in lines[0] and "its half, 25 kg" in lines[0], lines[0]
+    assert not (tmp_path / "run").exists()
 
 
 def _box_balances(result: RunResult) -> None:

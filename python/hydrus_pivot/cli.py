@@ -156,7 +156,7 @@ def _add_out_flags(p: argparse.ArgumentParser, command: str) -> None:
 def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     """Robot parameters from ``--robot PATH`` or the preset flags (the preset without them)."""
     if getattr(args, "robot", None):
-        robot = _core.RobotParams.from_toml(args.robot)
+        robot = _from_file(_core.RobotParams, args.robot, "--robot")
         if getattr(args, "no_end_effectors", False):
             robot = robot.replace(end_effector=None)
         return robot
@@ -166,10 +166,22 @@ def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     return _core.RobotParams.hydrus(**preset)
 
 
+def _from_file(cls: Any, path: str, flag: str) -> Any:
+    """``cls.from_toml(path)``; an invalid file is an error of ``flag`` naming the file.
+
+    The file is validated on its own, before any override flag is applied, so that a bad value
+    in the file is never blamed on a flag (``--box neg.toml --box-mass 1.0``).
+    """
+    try:
+        return cls.from_toml(path)
+    except InvalidParamsError as e:
+        raise InvalidParamsError(f"{flag}: {e}") from None
+
+
 def _box_from_args(args: argparse.Namespace) -> _core.BoxParams:
     """Box parameters from ``--box PATH`` and the override flags (the paper's without them)."""
     path = getattr(args, "box", None)
-    box = _core.BoxParams.from_toml(path) if path else _core.BoxParams.paper()
+    box = _from_file(_core.BoxParams, path, "--box") if path else _core.BoxParams.paper()
     changes = {
         key: value
         for flag, key in (("box_mass", "mass"), ("mu", "mu"))
@@ -241,7 +253,10 @@ def _naming_the_flag(message: str, parser: argparse.ArgumentParser, argv: Sequen
     """``message`` prefixed with the flag given on the command line whose field it names.
 
     Parameter errors name the field (``invalid `n_links` = 2: ...``); the user typed a flag.
+    A message that already names its flag (``--box: FILE: ...``) is returned as it is.
     """
+    if message.startswith("--"):
+        return message
     fields = re.findall(r"`([^`]+)`", message)
     if not fields:
         return message

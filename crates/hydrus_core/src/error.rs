@@ -91,7 +91,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
 /// Parses TOML into `T`; a bad field is named by its path.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
     let de = toml::Deserializer::parse(text).map_err(|e| {
-        HydrusError::invalid("toml", "<document>", e.to_string().trim().to_string())
+        HydrusError::invalid("toml", "<document>", one_line(&e.to_string()))
     })?;
     serde_path_to_error::deserialize(de).map_err(path_error)
 }
@@ -107,8 +107,8 @@ pub fn path_error<E: Display>(e: serde_path_to_error::Error<E>) -> HydrusError {
 /// type names and the JSON position (always line 1 of a generated document) go.
 fn plain_serde_reason(msg: &str) -> String {
     let mut m = msg.trim().to_string();
-    // serde_json appends " at line L column C"; TOML's positions ("at line L, column C" and a
-    // caret drawing) point into the user's file and stay.
+    // serde_json appends " at line L column C"; TOML's position ("at line L, column C") points
+    // into the user's file and stays, on one line with the reason (the caret drawing goes).
     if let Some(i) = m.rfind(" at line ") {
         let mut words = m[i + " at line ".len()..].split(' ');
         let numeric = |w: Option<&str>| w.is_some_and(|w| w.chars().all(|c| c.is_ascii_digit()));
@@ -125,7 +125,18 @@ fn plain_serde_reason(msg: &str) -> String {
     ] {
         m = m.replace(rust, plain);
     }
-    m
+    one_line(&m)
+}
+
+/// A parser message on one line: TOML's caret drawing (lines of `|`, `2 | text`, `^^^`) is
+/// dropped and the remaining lines are joined with ": ", so a CLI error stays one line.
+fn one_line(msg: &str) -> String {
+    let drawing = |l: &str| {
+        let t = l.trim_start().trim_start_matches(|c: char| c.is_ascii_digit()).trim_start();
+        t.is_empty() || t.starts_with('|')
+    };
+    let lines: Vec<&str> = msg.lines().filter(|l| !drawing(l)).map(str::trim).collect();
+    lines.join(": ")
 }
 
 #[cfg(test)]
@@ -149,5 +160,10 @@ mod tests {
         let e = parse_toml::<P>("seed = 1\nmu = \"x\"\n").unwrap_err().to_string();
         assert!(e.starts_with("invalid `mu`: "), "{e}");
         assert!(e.contains("line 2"), "{e}");
+        assert!(!e.contains('\n') && !e.contains('|'), "one line, no caret drawing: {e}");
+        assert!(e.ends_with("expected a number"), "{e}");
+        let e = parse_toml::<P>("seed = \nmu = 1\n").unwrap_err().to_string();
+        assert!(e.starts_with("invalid `toml`") && e.contains("line 1"), "{e}");
+        assert!(!e.contains('\n'), "one line: {e}");
     }
 }

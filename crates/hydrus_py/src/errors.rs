@@ -14,6 +14,18 @@ mod py {
 /// Converts a core error into the matching Python exception.
 pub fn to_py(e: HydrusError) -> PyErr {
     let msg = e.to_string();
+    with_message(e, msg)
+}
+
+/// A core error about the file at `path`, its message prefixed with the path (`PATH: invalid
+/// `widht`: ...`), so that an error from a parameter file names the file.
+pub fn to_py_in_file(path: &std::path::Path, e: HydrusError) -> PyErr {
+    let msg = format!("{}: {e}", path.display());
+    with_message(e, msg)
+}
+
+/// The Python exception of `e`'s kind carrying `msg`.
+fn with_message(e: HydrusError, msg: String) -> PyErr {
     match e {
         HydrusError::InvalidParams { .. } => py::InvalidParamsError::new_err(msg),
         HydrusError::Infeasible(_) => py::InfeasibleError::new_err(msg),

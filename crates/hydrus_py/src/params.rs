@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyType};
 
 use crate::conv;
-use crate::errors::{invalid, to_py};
+use crate::errors::{invalid, to_py, to_py_in_file};
 
 /// Keyword arguments as a JSON map (empty when there are none).
 pub(crate) fn kwargs_value(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<serde_json::Value> {
@@ -108,8 +108,10 @@ macro_rules! param_class {
 
             #[classmethod]
             fn from_toml(_cls: &Bound<'_, PyType>, path: &Bound<'_, PyAny>) -> PyResult<Self> {
-                let text = read_text(&conv::path(path, "path")?)?;
-                Ok(Self { inner: <$rust>::from_toml(&text).map_err(to_py)? })
+                let path = conv::path(path, "path")?;
+                let text = read_text(&path)?;
+                let inner = <$rust>::from_toml(&text).map_err(|e| to_py_in_file(&path, e))?;
+                Ok(Self { inner })
             }
 
             #[classmethod]

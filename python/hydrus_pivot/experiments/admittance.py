@@ -9,7 +9,9 @@ Metrics per mode (the worse of the two pushes; each push in ``pushes``): ``stead
 (slope of x over the last ``push_duration − 1`` s of the push), ``expected_velocity_mps`` (f/D_x),
 ``velocity_error_ratio``, ``displacement_m`` (during the push, along it), ``return_m`` (how far it
 moves back in the 3 s after the push), ``final_offset_m`` (mean distance from where the push
-started over the last 0.5 s before the next push or the end of the run), ``max_tilt_deg``.
+started over the last 0.5 s before the next push or the end of the run), ``end_offset_m`` (mean
+distance from the run's start over its last 0.5 s: the pushes are opposite, so an admittance that
+follows both ends near it), ``max_tilt_deg``.
 """
 
 from __future__ import annotations
@@ -156,6 +158,7 @@ def run(
             "expected_velocity_mps": force / damping,
             **worst,
             "displacement_m": min(p["displacement_m"] for p in per_push),
+            "end_offset_m": float(np.mean(np.abs(x[t >= duration - 0.5] - x[0]))),
             "max_tilt_deg": max_tilt_deg(traj),
             "pushes": per_push,
         }
@@ -214,6 +217,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
     rows = []
+    pushes = result.inputs["pushes"]
     for mode in ("admittance", "position"):
         mm = result.metrics["modes"][mode]
         v, fd, err = (
@@ -221,15 +225,18 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             mm["expected_velocity_mps"],
             mm["velocity_error_ratio"],
         )
-        moved, back, end = mm["displacement_m"], mm["return_m"], mm["final_offset_m"]
-        rows.append(
-            (
-                mode,
-                f"velocity {v:.3f} m/s (f/D {fd:.3f}, error {err * 100:.1f} %), "
-                f"moved {moved * 100:.1f} cm, returned {back * 100:.1f} cm, "
-                f"ends {end * 100:.1f} cm from start",
+        rows.append((mode, f"velocity {v:.3f} m/s (f/D {fd:.3f}, error {err * 100:.1f} %)"))
+        # Each push on its own row: its values belong together (the worse-of-two metrics do not).
+        for (_, sign), p in zip(pushes, mm["pushes"], strict=True):
+            rows.append(
+                (
+                    f"  push {'+x' if sign > 0 else '-x'}",
+                    f"moved {p['displacement_m'] * 100:.1f} cm, came back "
+                    f"{p['return_m'] * 100:.1f} cm, rests {p['final_offset_m'] * 100:.1f} cm "
+                    "from where the push began",
+                )
             )
-        )
+        rows.append(("  end of run", f"{mm['end_offset_m'] * 100:.1f} cm from its start"))
     rows.append(("goal met", "yes" if result.metrics["goal_met"] else "no"))
     return Report(
         "Admittance in a cooperative task, K_x = 0 (paper Sec. VII-B)",

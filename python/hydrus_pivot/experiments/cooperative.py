@@ -55,7 +55,7 @@ import numpy as np
 
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
-from ..errors import InvalidParamsError
+from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, rotate
 from ..metrics import pivot_metrics
 from ..phases import phase_index
@@ -220,7 +220,15 @@ def run(
     # The grasp shape: the optimizer's for one robot carrying its share of the box (half on
     # the ground; in the air the whole box, which A carries at the end).
     share = box if air else box.replace(mass=box.mass / 2)
-    q = prepare_task(robot, share, squeeze_safety=squeeze_safety).grasp.q_best
+    try:
+        q = prepare_task(robot, share, squeeze_safety=squeeze_safety).grasp.q_best
+    except InfeasibleError as e:
+        # The search saw one robot's share; the user gave the whole box.
+        carries = "the whole box" if air else f"its half, {share.mass:g} kg"
+        raise InfeasibleError(
+            f"the {box.mass:g} kg box cannot be pivoted by two robots ({mode} mode): the grasp "
+            f"of one robot carrying {carries}: {e}"
+        ) from None
     if air:
         layout = [{"q": np.asarray(q).tolist()}, {"q": np.asarray(q).tolist()}]
     else:
