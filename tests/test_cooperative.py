@@ -42,6 +42,22 @@ def test_a_box_too_heavy_for_two_robots_is_named_with_its_own_mass(
     assert not (tmp_path / "run").exists()
 
 
+def test_the_held_edge_bound_is_part_of_success(
+    run_cli: Callable[..., CliRun], tmp_path: Path
+) -> None:
+    # In the air 1 cm above the floor the held edge travels about 7 cm: the documented 3 cm
+    # bound fails the run (exit 3) and the report says why, though every mission finished.
+    r = run_cli("cooperative", "--mode", "air", "--height", "0.01", "--out", str(tmp_path / "a"))
+    m = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    assert m["pivot_slip_limit_m"] == cooperative.AIR_EDGE_TRAVEL_LIMIT_M == 0.03
+    assert all(rm["final_phase"] == "done" for rm in m["robots"])
+    assert m["pivot_slip_m"] > 0.03 and not m["success"], m["pivot_slip_m"]
+    assert r.code == 3 and "FAILED" in r.out
+    assert "failed: the held pivot edge moved" in r.out and m["failures"] == [
+        f"the held pivot edge moved {m['pivot_slip_m'] * 1000:.1f} mm > 30 mm"
+    ]
+
+
 def _box_balances(result: RunResult) -> None:
     """Equilibrium of the box while it turns slowly (5 deg/s): the two robots' contact forces,
     the ground's, the downwash and the weight balance on average over the pivot, to 1 % of m g

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -200,6 +201,62 @@ def test_npz_round_trip(plan: PivotPlan, tmp_path: Path) -> None:
     for name in PivotPlan._ARRAYS:
         np.testing.assert_array_equal(getattr(back, name), getattr(plan, name))
     assert back.status == plan.status and back.inputs == plan.inputs
+    exact = plan_pivot(BOX, solver="exact")
+    assert set(plan.status) | set(exact.status) <= {"Solved", "AlmostSolved", "Polished", "Exact"}
+
+
+def _rewritten(plan: PivotPlan, path: Path, **changes: object) -> Path:
+    """``plan`` written with some arrays replaced (``None`` drops one)."""
+    arrays: dict[str, object] = {n: getattr(plan, n) for n in PivotPlan._ARRAYS}
+    arrays |= {"status": np.array(plan.status), "inputs": np.array(json.dumps(plan.inputs))}
+    for name, value in changes.items():
+        if value is None:
+            del arrays[name]
+        else:
+            arrays[name] = value
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+    return path
+
+
+@pytest.mark.parametrize(
+    ("case", "words"),
+    [
+        ("random-bytes", "not an .npz (zip) archive"),
+        ("truncated-zip", "not an .npz (zip) archive|unreadable archive"),
+        ("missing-array", "missing arrays grasp_force"),
+        ("inputs-not-json", "invalid `inputs`: not JSON"),
+        ("banana-status", 'invalid `status[3]` = "banana"'),
+        ("short-status", "iterations/status"),
+        ("object-array", "unreadable archive"),
+    ],
+)
+def test_a_file_that_is_not_a_plan_is_an_error_naming_it(
+    plan: PivotPlan, tmp_path: Path, case: str, words: str
+) -> None:
+    path = tmp_path / f"{case}.npz"
+    if case == "random-bytes":
+        path.write_bytes(np.random.default_rng(0).bytes(4096))
+    elif case == "truncated-zip":
+        plan.to_npz(path)
+        path.write_bytes(path.read_bytes()[:300])
+    elif case == "missing-array":
+        _rewritten(plan, path, grasp_force=None)
+    elif case == "inputs-not-json":
+        _rewritten(plan, path, inputs=np.array("{not json"))
+    elif case == "banana-status":
+        status = list(plan.status)
+        status[3] = "banana"
+        _rewritten(plan, path, status=np.array(status))
+    elif case == "short-status":
+        _rewritten(plan, path, status=np.array(plan.status[:-1]))
+    else:
+        _rewritten(plan, path, angle=np.array([{"a": 1}] * len(plan.angle), dtype=object))
+    with pytest.raises(hp.InvalidParamsError, match=f"^{re.escape(str(path))}: ") as e:
+        PivotPlan.from_npz(path)
+    assert any(w in str(e.value) for w in words.split("|")), str(e.value)
+    assert "\n" not in str(e.value)
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        PivotPlan.from_npz(tmp_path / "nowhere.npz")
 
 
 def test_cli_plan_writes_the_run_folder(tmp_path: Path) -> None:

@@ -3,22 +3,25 @@ model reads its masses, inertias and contact geometry from the rapier world."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from collections.abc import Callable
 from pathlib import Path
 
+# MuJoCo is in the [test] extras: without it this file fails (it does not skip its checks).
+import mujoco
 import numpy as np
 import pytest
 
 import hydrus_pivot as hp
 from conftest import CliRun
 from hydrus_pivot import validate
+from hydrus_pivot.commands import Context
 from hydrus_pivot.errors import InvalidParamsError
+from hydrus_pivot.experiments.validate import COMMAND as validate_command
 from hydrus_pivot.geometry import box_pose_on_edge
 from hydrus_pivot.validate import checks
-
-mujoco = pytest.importorskip("mujoco")
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +82,25 @@ def test_without_mujoco_the_closed_form_checks_still_run() -> None:
     assert all(r.mujoco is None and r.closed is not None for r in c.rows)
     flight = checks.check_free_flight(checks.Setup(use_mujoco=False), True)
     assert flight.rows == [] and flight.mujoco == checks.NO_REFERENCE
-    md = validate.markdown(validate.Validation([c, flight], True, None, 0.0))
+    v = validate.Validation([c, flight], True, None, 0.0)
+    md = validate.markdown(v)
     assert "MuJoCo not installed" in md and "| n/a |" in md and "| 0/0 | not run" in md
+    # What ran passed, but the suite is incomplete: the report and the exit code say so.
+    assert v.passed and not v.complete and v.not_run() == [flight.title]
+    assert "INCOMPLETE (1 check not run, MuJoCo not installed)" in md
+    assert "every check passed" not in md
+    report = validate_command.summary((v, ["validation.md"]), argparse.Namespace(), _ctx())
+    assert report.exit_code == 3 and "INCOMPLETE" in report.title
+    assert dict(report.rows)[flight.title].startswith("not run (MuJoCo ")
+    assert f"not run: {flight.title}" in report.notes
+    # With MuJoCo and every check run, the same passing checks are a complete suite: exit 0.
+    full = validate.Validation([c], True, "3.3.0", 0.0)
+    summary = validate_command.summary((full, []), argparse.Namespace(), _ctx())
+    assert full.complete and summary.exit_code == 0 and "every check passed" in summary.title
+
+
+def _ctx() -> Context:
+    return Context(hp.RobotParams.hydrus(), hp.BoxParams.paper(), 0, Path("report"), False)
 
 
 def _mj_model(robot: hp.RobotParams, box: hp.BoxParams | None, **kw: object) -> object:
@@ -172,5 +192,8 @@ def test_validate_cli_refuses_a_nonempty_out_dir(
 ) -> None:
     (tmp_path / "x").write_text("keep")
     r = run_cli("validate", "--quick", "--out", str(tmp_path))
-    assert r.code != 0 and "x" in {p.name for p in tmp_path.iterdir()}
+    assert r.code == 2 and "x" in {p.name for p in tmp_path.iterdir()}
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:"), r.err
+    assert "--overwrite" in lines[0], lines[0]
     assert not (tmp_path / "validation.md").exists()

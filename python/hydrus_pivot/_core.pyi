@@ -766,7 +766,7 @@ class PivotPlan:
         """Interior-point iterations per step, shape (N,)."""
     @property
     def status(self) -> list[str]:
-        """Solver status per step."""
+        """How each step was solved: ``Solved``, ``AlmostSolved``, ``Polished`` or ``Exact``."""
     @property
     def solve_time(self) -> FloatArray:
         """Solver time per step, s, shape (N,)."""

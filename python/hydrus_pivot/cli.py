@@ -20,9 +20,9 @@ import signal
 import sys
 import textwrap
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from . import _core, experiments
 from .campaign.command import COMMANDS as CAMPAIGN_COMMANDS
@@ -52,9 +52,9 @@ exit codes:
      folder that cannot be created); checked before anything runs, the
      offending flag or file named on stderr, nothing written
   3  the run finished but missed its goal: pivot or lift (the mission aborted,
-     the box not upright or the grasp lost), validate (a check failed), robust
-     (the default controller missed the acceptance); the report is printed and
-     the run folder written
+     the box not upright or the grasp lost), validate (a check failed or did
+     not run: MuJoCo missing), robust (the default controller missed the
+     acceptance); the report is printed and the run folder written
   130  interrupted (Ctrl-C): one line "hydrus-pivot: interrupted" on stderr;
      nothing of the run is left in the run folder (a campaign keeps its
      finished rows and says how many)
@@ -153,10 +153,13 @@ def _add_out_flags(p: argparse.ArgumentParser, command: str) -> None:
     )
 
 
+_P = TypeVar("_P")
+
+
 def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     """Robot parameters from ``--robot PATH`` or the preset flags (the preset without them)."""
     if getattr(args, "robot", None):
-        robot = _from_file(_core.RobotParams, args.robot, "--robot")
+        robot = _from_file(_core.RobotParams.from_toml, args.robot, "--robot")
         if getattr(args, "no_end_effectors", False):
             robot = robot.replace(end_effector=None)
         return robot
@@ -166,14 +169,14 @@ def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     return _core.RobotParams.hydrus(**preset)
 
 
-def _from_file(cls: Any, path: str, flag: str) -> Any:
-    """``cls.from_toml(path)``; an invalid file is an error of ``flag`` naming the file.
+def _from_file(load: Callable[[str], _P], path: str, flag: str) -> _P:
+    """``load(path)`` (a ``from_toml``); an invalid file is an error of ``flag`` naming it.
 
     The file is validated on its own, before any override flag is applied, so that a bad value
     in the file is never blamed on a flag (``--box neg.toml --box-mass 1.0``).
     """
     try:
-        return cls.from_toml(path)
+        return load(path)
     except InvalidParamsError as e:
         raise InvalidParamsError(f"{flag}: {e}") from None
 
@@ -181,7 +184,7 @@ def _from_file(cls: Any, path: str, flag: str) -> Any:
 def _box_from_args(args: argparse.Namespace) -> _core.BoxParams:
     """Box parameters from ``--box PATH`` and the override flags (the paper's without them)."""
     path = getattr(args, "box", None)
-    box = _from_file(_core.BoxParams, path, "--box") if path else _core.BoxParams.paper()
+    box = _from_file(_core.BoxParams.from_toml, path, "--box") if path else _core.BoxParams.paper()
     changes = {
         key: value
         for flag, key in (("box_mass", "mass"), ("mu", "mu"))

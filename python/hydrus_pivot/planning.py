@@ -8,6 +8,7 @@ in metres, angles in radians unless the name ends in ``_deg``.
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -16,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from .errors import as_choice, as_float_array, as_number, expect_type
+from .errors import InvalidParamsError, as_choice, as_float_array, as_number, expect_type
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -173,12 +174,49 @@ class PivotPlan:
 
     @classmethod
     def from_npz(cls, path: str | Path) -> PivotPlan:
-        """Reads a plan written by :meth:`to_npz` (its arrays are checked again)."""
-        with np.load(Path(path), allow_pickle=False) as z:
-            arrays: dict[str, Any] = {name: np.array(z[name]) for name in cls._ARRAYS}
-            arrays["iterations"] = [int(i) for i in arrays["iterations"]]
-            core = _core.PivotPlan(**arrays, status=[str(s) for s in z["status"]])
-            return cls(core=core, inputs=json.loads(str(z["inputs"])))
+        """Reads a plan written by :meth:`to_npz` (its arrays are checked again).
+
+        Raises:
+            OSError: The file cannot be opened (``FileNotFoundError`` for a missing one).
+            InvalidParamsError: The file is not a plan: not an ``.npz`` archive, arrays missing
+                or malformed, ``inputs`` not JSON, a status not one of the solver's; the message
+                starts with the path.
+        """
+        path = Path(path)
+        with path.open("rb"):  # a missing or unreadable file is the OSError naming it
+            pass
+
+        def bad(reason: str) -> InvalidParamsError:
+            return InvalidParamsError(f"{path}: not a plan written by PivotPlan.to_npz: {reason}")
+
+        if not zipfile.is_zipfile(path):
+            raise bad("not an .npz (zip) archive")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = [n for n in (*cls._ARRAYS, "status", "inputs") if n not in z.files]
+                if missing:
+                    raise bad(f"missing arrays {', '.join(missing)}")
+                arrays: dict[str, Any] = {name: np.array(z[name]) for name in cls._ARRAYS}
+                status, inputs_text = np.array(z["status"]), np.array(z["inputs"])
+        except (zipfile.BadZipFile, ValueError, EOFError) as e:
+            raise bad(f"unreadable archive ({e})") from None
+        if status.dtype.kind != "U" or inputs_text.dtype.kind != "U" or inputs_text.ndim != 0:
+            raise bad("`status` and `inputs` must be text")
+        try:
+            inputs = json.loads(str(inputs_text))
+        except json.JSONDecodeError as e:
+            raise bad(f"invalid `inputs`: not JSON ({e})") from None
+        if not isinstance(inputs, dict):
+            raise bad("invalid `inputs`: not a JSON object")
+        iterations = arrays["iterations"]
+        if iterations.dtype.kind not in "iu" or (iterations < 0).any():
+            raise bad("invalid `iterations`: expected whole numbers >= 0")
+        arrays["iterations"] = [int(i) for i in iterations]
+        try:
+            core = _core.PivotPlan(**arrays, status=[str(s) for s in status])
+        except InvalidParamsError as e:
+            raise InvalidParamsError(f"{path}: {e}") from None
+        return cls(core=core, inputs=inputs)
 
 
 def plan_pivot(

@@ -90,9 +90,8 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
 
 /// Parses TOML into `T`; a bad field is named by its path.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
-    let de = toml::Deserializer::parse(text).map_err(|e| {
-        HydrusError::invalid("toml", "<document>", one_line(&e.to_string()))
-    })?;
+    let de = toml::Deserializer::parse(text)
+        .map_err(|e| HydrusError::invalid("toml", "<document>", one_line(&e.to_string())))?;
     serde_path_to_error::deserialize(de).map_err(path_error)
 }
 

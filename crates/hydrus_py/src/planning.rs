@@ -1,5 +1,6 @@
 //! `plan_pivot` and the `PivotPlan` it returns: the Rust plan, wrapped, read as numpy arrays.
 
+use hydrus_core::planning::force_plan::PLAN_STATUSES;
 use hydrus_core::planning::{
     ForceLimit, GraspContact, MultiPlan, MultiPlanOptions, PivotContact, PivotPlan, PlanOptions,
     PlanSolver, PlannerWeights, WarmStart, plan_pivot as core_plan, plan_pivot_multi as plan_multi,
@@ -74,6 +75,14 @@ impl PyPivotPlan {
                 "iterations/status",
                 format!("{} / {}", inner.iterations.len(), inner.status.len()),
                 &format!("expected {n} entries each"),
+            ));
+        }
+        let known = |s: &&String| PLAN_STATUSES.contains(&s.as_str());
+        if let Some((k, bad)) = inner.status.iter().enumerate().find(|(_, s)| !known(s)) {
+            return Err(invalid(
+                &format!("status[{k}]"),
+                format!("{bad:?}"),
+                &format!("expected one of {}", PLAN_STATUSES.join(", ")),
             ));
         }
         hydrus_core::control::mission::PivotTable::from(&inner).validate().map_err(to_py)?;

@@ -30,9 +30,12 @@ recording), ``cooperative.png`` (:func:`~hydrus_pivot.plots.plot_cooperative`) a
 (:func:`~hydrus_pivot.plots.plot_scene_frames`).
 
 Metrics: ``success`` (every robot's mission done, the box at ≥ 88°, no grasp lost, no abort, no
-robot touching another or the box with anything but its spheres, and in the air the box never
-on the ground), ``final_box_angle_deg``, ``pivot_slip_m`` (ground: travel of the pivot edge on
-the ground; air: travel of the edge A holds, in 3D), ``max_force_error_n`` (the worst robot's),
+robot touching another or the box with anything but its spheres, ``pivot_slip_m`` within
+``pivot_slip_limit_m`` (:data:`GROUND_SLIP_LIMIT_M` on the ground, :data:`AIR_EDGE_TRAVEL_LIMIT_M`
+in the air), and in the air the box never on the ground), ``final_box_angle_deg``,
+``pivot_slip_m`` (ground: travel of the pivot edge on the ground; air: travel of the edge A holds,
+in 3D), ``failures`` (why ``success`` is false, one phrase per broken rule),
+``max_force_error_n`` (the worst robot's; informative, not part of ``success``),
 ``saturated`` (any robot's motor thrust at a limit), ``max_utilisation`` (per turning robot, of
 its thrust envelope in the plan), ``robot_contact_steps`` and ``robot_contact_max_n`` (contacts
 between the robots), ``box_part_contact_n`` (largest force on the box of a robot part other
@@ -66,9 +69,11 @@ from ..task import SQUEEZE_SAFETY, prepare_task
 
 __all__ = [
     "AIR_BOX_MASS_KG",
+    "AIR_EDGE_TRAVEL_LIMIT_M",
     "COMMAND",
     "DEFAULT_BOX_MASS_KG",
     "DEFAULT_HEIGHT_M",
+    "GROUND_SLIP_LIMIT_M",
     "MODES",
     "ground_layout",
     "run",
@@ -83,6 +88,12 @@ AIR_BOX_MASS_KG = 0.8
 
 #: Height of the box's bottom above the ground at the start of the air mode, m.
 DEFAULT_HEIGHT_M = 0.5
+
+#: The largest travel of the pivot edge on the ground (ground mode) that is a success, m.
+GROUND_SLIP_LIMIT_M = 0.01
+
+#: The largest travel of the edge robot A holds (air mode, in 3-D) that is a success, m.
+AIR_EDGE_TRAVEL_LIMIT_M = 0.03
 
 #: The modes of :func:`run`.
 MODES = ("ground", "air")
@@ -269,12 +280,22 @@ def run(
         slip = max(m["pivot_slip_m"] for m in per)
     part = max(float(np.linalg.norm(t["robot_box_force"], axis=1).max()) for t in trajs)
     contact = out["robot_contact"]
-    success = bool(
-        all(m["success"] for m in per)
-        and contact["steps"] == 0
-        and part == 0.0
-        and not (air and on_ground)
-    )
+    slip_limit = AIR_EDGE_TRAVEL_LIMIT_M if air else GROUND_SLIP_LIMIT_M
+    failures = [
+        f"robot {r}: mission {m['final_phase']}, box at {m['final_box_angle_deg']:.1f} deg"
+        for r, m in enumerate(per)
+        if not m["success"]
+    ]
+    if not slip <= slip_limit:
+        what = "the held pivot edge moved" if air else "the pivot edge slid"
+        failures.append(f"{what} {slip * 1000:.1f} mm > {slip_limit * 1000:.0f} mm")
+    if contact["steps"] > 0:
+        failures.append(f"the robots touched each other in {int(contact['steps'])} steps")
+    if part > 0.0:
+        failures.append(f"a robot part other than the spheres pushed the box ({part:.2f} N)")
+    if air and on_ground:
+        failures.append("the box touched the ground")
+    success = not failures
     metrics: dict[str, Any] = {
         "success": success,
         "mode": mode,
@@ -282,6 +303,8 @@ def run(
         "box_mass_kg": box.mass,
         "final_box_angle_deg": per[0]["final_box_angle_deg"],
         "pivot_slip_m": slip,
+        "pivot_slip_limit_m": slip_limit,
+        "failures": failures,
         "max_force_error_n": max(m["max_force_error_n"] for m in per),
         "saturated": any(m["saturated"] for m in per),
         "max_utilisation": np.max(plan["utilisation"], axis=0).tolist(),
@@ -426,7 +449,8 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
         ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
         (
             "held pivot edge moved" if air else "pivot-edge slip",
-            f"{m['pivot_slip_m'] * 1000:.2f} mm",
+            f"{m['pivot_slip_m'] * 1000:.2f} mm (success within "
+            f"{m['pivot_slip_limit_m'] * 1000:.0f} mm)",
         ),
         (
             "box lowest / on the ground",
@@ -457,7 +481,8 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             f"wrote {out}/ metrics.json, run.rrd, cooperative.png, frames.png, trajectory.npz, "
             "plan.npz",
             f"open the recording with: rerun {out}/run.rrd",
-        ],
+        ]
+        + [f"failed: {f}" for f in m["failures"]],
         exit_code=0 if m["success"] else 3,
     )
 

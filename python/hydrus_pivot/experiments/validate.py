@@ -2,7 +2,8 @@
 
 Runs :func:`hydrus_pivot.validate.run` (the reduced set with ``--quick``) and writes the
 report into the run folder: ``validation.md``, ``validation.json`` and the plots. The exit code
-is 0 when every check passes and 3 otherwise.
+is 0 when every check ran (MuJoCo installed) and passed, and 3 otherwise: a check that did not run
+is named as such, and the suite is then incomplete.
 """
 
 from __future__ import annotations
@@ -33,16 +34,23 @@ def _summary(
 ) -> Report:
     v, files = result
     rows = [
-        (c.title, f"{sum(r.passed for r in c.rows)}/{len(c.rows)} {'pass' if c.passed else 'FAIL'}")
+        (
+            c.title,
+            f"{sum(r.passed for r in c.rows)}/{len(c.rows)} {'pass' if c.passed else 'FAIL'}"
+            if c.ran
+            else f"not run (MuJoCo {c.mujoco})",
+        )
         for c in v.checks
     ]
     rows.append(("MuJoCo", v.mujoco_version or "not installed (pip install .[validate])"))
     return Report(
-        f"Physics validation ({'quick' if v.quick else 'full'}): "
-        f"{'every check passed' if v.passed else 'FAILED'} in {v.wall_time_s:.1f} s",
+        f"Physics validation ({'quick' if v.quick else 'full'}): {v.status()} "
+        f"in {v.wall_time_s:.1f} s",
         rows,
-        notes=[f"wrote {ctx.out}/{', '.join(files)}"] + [f"failed: {f}" for f in v.failures()],
-        exit_code=0 if v.passed else 3,
+        notes=[f"wrote {ctx.out}/{', '.join(files)}"]
+        + [f"failed: {f}" for f in v.failures()]
+        + [f"not run: {t}" for t in v.not_run()],
+        exit_code=0 if v.ok else 3,
     )
 
 
@@ -58,6 +66,7 @@ COMMAND: Command[tuple[Validation, list[str]]] = Command(
         "flight, hover statics, downwash and ground effect) in hydrus_pivot's world and in "
         "MuJoCo (when installed: pip install .[validate]) against closed forms. Writes "
         "validation.md (a table per check with the tolerances and their reasons), "
-        "validation.json and one PNG per check with a plot. Exits 3 if a check fails."
+        "validation.json and one PNG per check with a plot. Exits 3 if a check fails or did not "
+        "run (the suite is complete only with MuJoCo)."
     ),
 )

@@ -130,6 +130,11 @@ class Check:
     plot: Callable[[Check, Any], None] | None = None
 
     @property
+    def ran(self) -> bool:
+        """The check compared something (a check against MuJoCo alone has no rows without it)."""
+        return bool(self.rows)
+
+    @property
     def passed(self) -> bool:
-        """Every row passed."""
+        """Every row passed (vacuously true for a check that did not run: see :attr:`ran`)."""
         return all(r.passed for r in self.rows)

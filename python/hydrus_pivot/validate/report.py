@@ -38,8 +38,35 @@ class Validation:
 
     @property
     def passed(self) -> bool:
-        """Every check passed."""
+        """Every check that ran passed."""
         return all(c.passed for c in self.checks)
+
+    @property
+    def complete(self) -> bool:
+        """Every check ran, with MuJoCo: the suite the report describes was run in full."""
+        return self.mujoco_version is not None and all(c.ran for c in self.checks)
+
+    @property
+    def ok(self) -> bool:
+        """Complete and passed: what exit code 0 means."""
+        return self.complete and self.passed
+
+    def not_run(self) -> list[str]:
+        """The titles of the checks that did not run."""
+        return [c.title for c in self.checks if not c.ran]
+
+    def status(self) -> str:
+        """One phrase: every check passed, or what failed and what did not run."""
+        parts = []
+        if not self.passed:
+            parts.append("SOME CHECKS FAILED")
+        if not self.complete:
+            missing = len(self.not_run())
+            parts.append(
+                f"INCOMPLETE ({missing} check{'s' * (missing != 1)} not run"
+                f"{', MuJoCo not installed' if self.mujoco_version is None else ''})"
+            )
+        return "; ".join(parts) or "every check passed"
 
     def failures(self) -> list[str]:
         """``"<check>: <quantity>"`` of every failing row."""
@@ -90,7 +117,7 @@ def _row_md(r: Row, mujoco: str) -> str:
 
 def markdown(v: Validation) -> str:
     """The report as Markdown: a summary, then per check its method and its table."""
-    status = "every check passed" if v.passed else "SOME CHECKS FAILED"
+    status = v.status()
     mj = f"MuJoCo {v.mujoco_version}" if v.mujoco_version else "MuJoCo not installed"
     lines = [
         "# hydrus_pivot physics validation",
@@ -130,6 +157,8 @@ def as_dict(v: Validation) -> dict[str, Any]:
     """The report as JSON-ready data."""
     return {
         "passed": v.passed,
+        "complete": v.complete,
+        "not_run": v.not_run(),
         "quick": v.quick,
         "mujoco_version": v.mujoco_version,
         "wall_time_s": v.wall_time_s,

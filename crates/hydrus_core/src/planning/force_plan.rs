@@ -211,6 +211,10 @@ fn check_psd(field: &str, w: &[[f64; 2]; 2]) -> Result<()> {
     Ok(())
 }
 
+/// The statuses a plan step can have: the interior-point solver's `Solved` / `AlmostSolved`, a
+/// stalled solve finished by the active-set polish (`Polished`), or the closed form (`Exact`).
+pub const PLAN_STATUSES: [&str; 4] = ["Solved", "AlmostSolved", "Polished", "Exact"];
+
 /// The sequential plan: one entry per angle step, θ ascending from 0 to 90°.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PivotPlan {
@@ -232,7 +236,7 @@ pub struct PivotPlan {
     pub squeeze_force: Vec<f64>,
     /// Interior-point iterations per step.
     pub iterations: Vec<u32>,
-    /// Solver status per step (`Solved` or `AlmostSolved`).
+    /// How each step was solved, one of [`PLAN_STATUSES`].
     pub status: Vec<String>,
     /// Solver time per step, s.
     pub solve_time: Vec<f64>,
