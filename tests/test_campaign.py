@@ -209,7 +209,8 @@ def test_each_kept_run_has_its_own_recording_id_and_the_shared_application_id(
 def test_parquet_reads_back_and_the_success_map_is_drawn_from_it(
     pivot_campaigns: dict[str, list[dict[str, Any]]],
 ) -> None:
-    duckdb = pytest.importorskip("duckdb")
+    import duckdb  # in the [test] extras: missing, this fails rather than skips
+
     out = Path(pivot_campaigns["dir"][0]["path"])
     table = pq.read_table(out / "results.parquet")
     assert table.num_rows == 4

@@ -131,9 +131,8 @@ def _check_rl(m: dict[str, Any], out: Path) -> None:
     import json
 
     assert int(m["episodes"]) >= 1
-    # The model-based controller pivots every seed; uniform residual noise does worse.
+    # The model-based controller pivots every seed; uniform residual noise earns less.
     assert float(m["b_ok"]) == 1.0
-    assert float(m["r_ok"]) <= float(m["b_ok"])
     assert float(m["r_ret"]) < float(m["b_ret"])
     # A success earns the progress (10 per 89°: at most 90°) and the bonus (10) less the
     # tracking costs, which stay below the bonus.

@@ -572,11 +572,10 @@ def test_bad_inputs_name_the_field(robot: hp.RobotParams, paper_plan: hp.PivotPl
 def test_best_is_a_valid_grasp_for_random_boxes(
     robot: hp.RobotParams, model: hp.RobotModel, width: float, mass: float, grasp: float
 ) -> None:
+    # Every box of this range (up to 1.4 kg, below the quad's 1.48 kg pivot limit) has a grasp:
+    # an infeasible one fails the test instead of being skipped.
     box = hp.BoxParams.paper().replace(width=width, mass=mass, grasp_from_end=grasp)
-    try:
-        res = optimize_grasp(model, box, resolution_deg=2.0)
-    except hp.InfeasibleError:
-        return
+    res = optimize_grasp(model, box, resolution_deg=2.0)
     q = res.q_best
     p = model.at(q).ee_positions
     assert p is not None

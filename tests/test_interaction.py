@@ -83,7 +83,19 @@ def test_impedance_beyond_the_effort_limit_saturates() -> None:
     assert np.abs(tau).max() <= 10.0 + 1e-9
     assert np.isclose(np.abs(tau).max(axis=0), 10.0).any(), "a joint sits at its limit"
     horizontal = np.linalg.norm(traj["ee_force"][steady][:, :, :2], axis=-1).mean()
-    assert horizontal < 60.0 * 0.8
+    # The closed form of the saturated squeeze: opposite forces f along the sphere line give
+    # joint j the torque f d_j (d_j: the line's distance from the joint); the joint with the
+    # longest lever saturates first, so f = effort / max d_j (9.96 N here, not the 60 N asked).
+    # The contact force also carries the bar's friction hold: within 10 %.
+    robot = hp.RobotParams.hydrus()
+    c = hp.RobotModel(robot).at(grasp_shape(robot, 0.26))
+    p, joints = np.asarray(c.ee_positions)[:, :2], np.asarray(c.link_origins)[1:, :2]
+    u = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
+    r = p[1] - joints
+    levers = np.abs(r[:, 0] * u[1] - r[:, 1] * u[0])
+    squeeze = robot.joint_effort / levers.max()
+    assert 9.0 < squeeze < 11.0
+    assert horizontal == pytest.approx(squeeze, rel=0.10), (horizontal, squeeze)
 
 
 def test_admittance_without_spring_moves_at_force_over_damping() -> None:

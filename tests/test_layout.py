@@ -4,11 +4,13 @@ numerical port that says so)."""
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+TESTS = ROOT / "tests"
 
 #: A file name with one of the project's source or document extensions, in backticks.
 CITED = re.compile(r"`([\w./-]+\.(?:rs|py|md|toml|json|pyi))`")
@@ -123,3 +125,83 @@ def test_the_function_measure_counts_a_body() -> None:
     src = 'fn a() {\n    let s = "}";\n    if x { y }\n}\nfn b();\n'
     src += "pub(crate) fn c(\n) -> u8 {\n 1\n}\n"
     assert rust_functions(src) == [("a", 4), ("c", 4)]
+
+
+# ----------------------------------------------------------------------- every test can fail
+
+#: Calls that check something: a name that asserts, raises or fails, in any namespace
+#: (``np.testing.assert_allclose``, ``pytest.raises``, ``pytest.fail``, ``check_...``).
+_CHECKING_CALL = re.compile(r"(^|_)(assert|raises|fail|check|refused|expect)", re.IGNORECASE)
+
+
+def _called_names(node: ast.AST) -> set[str]:
+    """The last name of every function called inside ``node`` (``a.b.c()`` gives ``c``)."""
+    names = set()
+    for n in ast.walk(node):
+        if isinstance(n, ast.Call):
+            f = n.func
+            while isinstance(f, ast.Call):
+                f = f.func
+            if isinstance(f, ast.Attribute):
+                names.add(f.attr)
+            elif isinstance(f, ast.Name):
+                names.add(f.id)
+    return names
+
+
+def _checks_directly(node: ast.AST) -> bool:
+    """An ``assert``, or a call whose name says it checks."""
+    return any(isinstance(n, ast.Assert) for n in ast.walk(node)) or any(
+        _CHECKING_CALL.search(name) for name in _called_names(node)
+    )
+
+
+#: Helpers that assert only on some paths, so that calling them checks nothing by itself.
+_NOT_A_CHECK = frozenset({"call"})
+
+
+def _tests_that_check_nothing(sources: dict[str, str]) -> list[str]:
+    """``file::test`` of every test function that neither asserts nor calls (transitively,
+    through the functions and fixtures of ``sources``) something that does."""
+    trees = {name: ast.parse(text) for name, text in sources.items()}
+    functions: dict[str, ast.AST] = {}
+    for tree in trees.values():
+        for n in ast.walk(tree):
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef):
+                functions.setdefault(n.name, n)
+    # test_properties' `call` asserts only about an error it catches: passing through it is not
+    # a check (a call that is accepted would pass whatever it returned).
+    checks = {n for n, f in functions.items() if _checks_directly(f) and n not in _NOT_A_CHECK}
+    changed = True
+    while changed:  # a helper that calls a helper that asserts checks too
+        changed = False
+        for name, f in functions.items():
+            if name not in checks and _called_names(f) & checks:
+                if name not in _NOT_A_CHECK:
+                    checks.add(name)
+                    changed = True
+    found = []
+    for file, tree in trees.items():
+        for n in tree.body:
+            if isinstance(n, ast.FunctionDef) and n.name.startswith("test_"):
+                fixtures = {a.arg for a in n.args.args}
+                if n.name not in checks and not fixtures & checks:
+                    found.append(f"{file}::{n.name}")
+    return found
+
+
+def test_every_test_function_checks_something() -> None:
+    sources = {p.name: p.read_text() for p in sorted(TESTS.glob("*.py"))}
+    assert _tests_that_check_nothing(sources) == []
+
+
+def test_the_check_finds_a_test_that_asserts_nothing() -> None:
+    source = (
+        "def helper(x):\n    assert x\n"
+        "def test_a():\n    helper(1)\n"
+        "def test_b():\n    call(1)\n"
+        "def test_c():\n    pytest.raises(ValueError, int, 'x')\n"
+        "def test_d(fixture_that_checks):\n    pass\n"
+        "def fixture_that_checks():\n    helper(2)\n"
+    )
+    assert _tests_that_check_nothing({"t.py": source}) == ["t.py::test_b"]

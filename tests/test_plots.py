@@ -109,7 +109,11 @@ def test_pivot_legends_do_not_cover_the_data(pivot_fig: Figure) -> None:
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
     legends = _legends(fig)
     panels = [a for a in fig.axes if a.get_ylabel().startswith("(")]
-    assert len(panels) in (3, 4)  # (d), the pivot estimate, with the estimation on
+    assert len(panels) == 4  # (a)-(c) and (d), the pivot estimate: the default run estimates
+    without = pivot.run(seed=0, mission={"estimation": False}).trajectories["mission"]
+    fig3 = _drawn(pivot_figure(without, "without the estimation"))
+    assert len([a for a in fig3.axes if a.get_ylabel().startswith("(")]) == 3
+    plt.close(fig3)
     assert len(legends) == len(panels) + 1  # each panel's and the phases'
     figure_box = fig.bbox
     for leg in legends:

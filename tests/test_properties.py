@@ -76,6 +76,13 @@ def failed(r: Any) -> bool:
     return isinstance(r, hp.HydrusError)
 
 
+def refused(fn: Callable[..., Any], *args: Any, field: str, **kw: Any) -> None:
+    """Asserts that ``fn(*args, **kw)`` raises an ``InvalidParamsError`` naming ``field``."""
+    r = call(fn, *args, **kw)
+    assert isinstance(r, hp.InvalidParamsError), f"accepted: {r!r}"
+    assert f"`{field}`" in str(r), str(r)
+
+
 def all_finite(x: Any) -> bool:
     """Whether every number in a nested structure of dicts, lists and arrays is finite."""
     if isinstance(x, dict):
@@ -320,15 +327,16 @@ def test_robot_preset(n_links: int, end_effectors: bool) -> None:
 
 
 def test_robot_preset_negative_links() -> None:
-    call(hp.RobotParams.hydrus, -1)
+    refused(hp.RobotParams.hydrus, -1, field="n_links")
 
 
 def test_robot_preset_wrong_type() -> None:
-    call(hp.RobotParams.hydrus, 4.0)
+    refused(hp.RobotParams.hydrus, 4.0, field="n_links")
 
 
 def test_interaction_empty_impedance() -> None:
-    call(hp.InteractionParams, impedance={"stiffness": [], "damping": []})
+    empty = {"stiffness": [], "damping": []}
+    refused(hp.InteractionParams, impedance=empty, field="impedance.stiffness")
 
 
 # --- TOML loaders ------------------------------------------------------------------------------
@@ -450,11 +458,11 @@ def test_from_toml_missing_file() -> None:
 
 
 def test_from_toml_str_not_a_string() -> None:
-    call(hp.BoxParams.from_toml_str, 5)
+    refused(hp.BoxParams.from_toml_str, 5, field="text")
 
 
 def test_from_toml_str_lone_surrogate() -> None:
-    call(hp.BoxParams.from_toml_str, "length = '\ud800'")
+    refused(hp.BoxParams.from_toml_str, "length = '\ud800'", field="text")
 
 
 # --- RobotModel --------------------------------------------------------------------------------
@@ -603,16 +611,31 @@ def test_model_from_wrong_type(robot: Any) -> None:
     assert isinstance(r, hp.InvalidParamsError)
 
 
-HANG = "import hydrus_pivot as hp; hp.RobotModel(hp.RobotParams.hydrus()).at({q})"
+HANG = (
+    "import hydrus_pivot as hp\n"
+    "try:\n"
+    "    hp.RobotModel(hp.RobotParams.hydrus()).at({q})\n"
+    "except hp.InvalidParamsError as e:\n"
+    "    print('refused:', e)\n"
+)
 
 
 def test_model_at_overflowing_joint_sum_hangs() -> None:
+    # In a child process with a timeout (it used to hang): it must refuse the angle, not hang,
+    # panic or raise anything else.
     q = [0.0, 1e300, 1.7976931348623157e308]
-    code = HANG.format(q=q)
     try:
-        subprocess.run([sys.executable, "-c", code], timeout=3, check=False)
+        out = subprocess.run(
+            [sys.executable, "-c", HANG.format(q=q)],
+            timeout=10,
+            check=False,
+            capture_output=True,
+            text=True,
+        )
     except subprocess.TimeoutExpired:
         pytest.fail("hung")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("refused: invalid `q[1]`"), out.stdout
 
 
 # --- the force planner -------------------------------------------------------------------------
@@ -743,15 +766,15 @@ def test_plan_pivot_bad_numbers(
 
 
 def test_plan_pivot_mu_str() -> None:
-    call(hp.plan_pivot, mu="a")
+    refused(hp.plan_pivot, mu="a", field="mu")
 
 
 def test_plan_pivot_solver_not_str() -> None:
-    call(hp.plan_pivot, solver=1)
+    refused(hp.plan_pivot, solver=1, field="solver")
 
 
 def test_plan_pivot_box_wrong_type() -> None:
-    call(hp.plan_pivot, 1)
+    refused(hp.plan_pivot, 1, field="box")
 
 
 # --- the grasp optimizer -----------------------------------------------------------------------
@@ -819,11 +842,21 @@ def test_optimize_grasp(
 
 
 def test_optimize_grasp_reference_q_junk() -> None:
-    call(hp.optimize_grasp, MODELS["quad"], plan=PLAN, resolution_deg=30.0, reference_q="")
+    model = MODELS["quad"]
+    refused(
+        hp.optimize_grasp,
+        model,
+        plan=PLAN,
+        resolution_deg=30.0,
+        reference_q="",
+        field="reference_q",
+    )
 
 
 def test_optimize_grasp_resolution_str() -> None:
-    call(hp.optimize_grasp, MODELS["quad"], plan=PLAN, resolution_deg="a")
+    refused(
+        hp.optimize_grasp, MODELS["quad"], plan=PLAN, resolution_deg="a", field="resolution_deg"
+    )
 
 
 # --- the simulator -----------------------------------------------------------------------------
@@ -934,17 +967,28 @@ def test_sim_run_open_loop(
         assert sim.steps == 0  # nothing is run
         return
     assert sim.steps == steps
-    assert len(r["time"]) == len(range(0, steps, record_every)) or len(r["time"]) <= steps
+    # One sample after every record_every-th step: steps // record_every of them.
+    n = steps // record_every
+    assert len(r["time"]) == n
+    dt = hp.SimParams().dt
+    np.testing.assert_allclose(r["time"], dt * record_every * np.arange(1, n + 1), rtol=1e-12)
     assert all_finite(r)
 
 
 def test_sim_run_open_loop_negative_record_every() -> None:
     sim = hp.Sim(ROBOT)
-    call(sim.run_open_loop, np.zeros((2, 4)), np.zeros(3), -1)
+    refused(sim.run_open_loop, np.zeros((2, 4)), np.zeros(3), -1, field="record_every")
+    assert sim.steps == 0
 
 
 def test_sim_robot_wrong_type() -> None:
-    call(hp.Sim, None)
+    # None is the documented default robot (the quad); a wrong type is refused naming it.
+    default, none = hp.Sim(), call(hp.Sim, None)
+    assert not failed(none)
+    a, b = none.state(), default.state()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    refused(hp.Sim, 4, field="robot")
+    refused(hp.Sim, hp.BoxParams(), field="robot")
 
 
 # --- the count ---------------------------------------------------------------------------------

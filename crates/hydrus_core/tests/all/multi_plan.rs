@@ -30,6 +30,7 @@ fn one_contact_is_the_single_plan_bit_for_bit() {
         (0.5, 0.0, 5.5, WarmStart::Zero, 10.0, 1.0),
         (0.02, 0.0, 0.0, WarmStart::Solve, 10.0, 1.0),
     ];
+    let mut skipped = Vec::new();
     for solver in [PlanSolver::Clarabel, PlanSolver::Exact] {
         for (mu, margin, normal, warm, wd, step) in cases {
             let b = BoxParams { mu, ..BoxParams::paper() };
@@ -54,7 +55,10 @@ fn one_contact_is_the_single_plan_bit_for_bit() {
             );
             let (s, m) = match (single, multi) {
                 (Ok(s), Ok(m)) => (s, m),
-                (Err(_), Err(HydrusError::Infeasible(_))) => continue,
+                (Err(_), Err(HydrusError::Infeasible(_))) => {
+                    skipped.push((mu, margin, normal, solver));
+                    continue;
+                }
                 (s, m) => panic!("μ {mu} {solver:?}: {:?} vs {:?}", s.err(), m.err()),
             };
             assert_eq!(s.angle, m.angle);
@@ -71,6 +75,12 @@ fn one_contact_is_the_single_plan_bit_for_bit() {
             }
         }
     }
+    // Both refuse exactly the two infeasible cases (a 5.5 N normal demand the ground cannot
+    // meet, μ = 0.02 too slippery), with each solver; the other 8 were compared step by step.
+    let refused = |solver| [(0.5, 0.0, 5.5, solver), (0.02, 0.0, 0.0, solver)];
+    let expected: Vec<_> =
+        refused(PlanSolver::Clarabel).into_iter().chain(refused(PlanSolver::Exact)).collect();
+    assert_eq!(skipped, expected);
 }
 
 /// The same QP written without substitution: variables (f_1 … f_k, f_p, ε), the force and
@@ -512,32 +522,6 @@ fn load_sharing_term_binds() {
     assert!(weak_peak(&shared) < inr - 0.01, "sharing leaves the weak robot on its envelope");
     assert!(spread(&shared) < 0.5 * spread(&even));
     assert_statics(&b, &shared);
-}
-
-/// Plan times, k = 1 against the single plan and k = 2 (printed; run with --nocapture).
-#[test]
-fn plan_times() {
-    let b = BoxParams::paper();
-    let o = MultiPlanOptions::new(base(&b));
-    let c = single_grasp(&b, &o.base);
-    let time = |f: &dyn Fn()| {
-        let t = std::time::Instant::now();
-        for _ in 0..20 {
-            f();
-        }
-        t.elapsed().as_secs_f64() / 20.0 * 1e3
-    };
-    let single = time(&|| {
-        plan_pivot(&b, &o.base).unwrap();
-    });
-    let k1 = time(&|| {
-        plan_pivot_multi(&b, &[c], &PivotContact::Ground, &o).unwrap();
-    });
-    let lim = GraspContact { limit: Some(quad_limit(1.0)), ..c };
-    let k2 = time(&|| {
-        plan_pivot_multi(&b, &[lim, lim], &PivotContact::Ground, &o).unwrap();
-    });
-    eprintln!("plan (91 steps): single {single:.2} ms, k = 1 {k1:.2} ms, k = 2 limited {k2:.2} ms");
 }
 
 #[test]

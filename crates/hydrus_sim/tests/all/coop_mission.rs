@@ -266,6 +266,9 @@ fn two_quads_pivot_a_box_too_heavy_for_one() {
             run.robot_contact
         );
         assert_eq!(run.robot_contact, (0, 0.0), "seed {seed}: the robots touched");
+        // Robot 1 hovers over the box: its jets must reach the top face, and by no more than
+        // the README's documented 0.8 N (Known limits of the cooperative pivot).
+        assert!(dw > 0.1 && dw <= 0.8, "seed {seed}: downwash on the box {dw:.3} N");
     }
 }
 
