@@ -295,65 +295,88 @@ MARKERS = {
 
 
 def plot_envelope(rows: list[Limits], path: Path, title: str) -> None:
-    """Max mass against box length (lift and pivot, one panel per cross-section, μ as line
-    style) and the pivot/lift ratio; the binding reason as the marker."""
+    """Max mass against box length (lift and pivot, one panel per cross-section) and the
+    pivot/lift ratio; the binding reason as the marker.
+
+    A capacity of zero (the box cannot be lifted or pivoted at all) is a marker on the axis,
+    never the end of a line: the line joins computed capacities only. The lift does not depend
+    on the ground friction μ and is drawn once; μ values whose pivot capacities are the same
+    share one line (their label lists them)."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
+
+    from . import figstyle
 
     sections = sorted({r.box.width for r in rows})
     mus = sorted({r.box.mu for r in rows})
     styles = ["-", "--", ":", "-."]
-    fig, axes = plt.subplots(
-        2, len(sections), figsize=(4.2 * len(sections), 7), squeeze=False, layout="constrained"
+    fig, axes = figstyle.subplots(
+        2,
+        len(sections),
+        width=max(4.2 * len(sections) + 2.6, 10.0),
+        panel_height=3.4,
+        squeeze=False,
+        sharex="col",
     )
+
+    def curve(
+        ax: Any, x: list[float], y: list[float], ls: str, color: str, binding: list[str], name: str
+    ) -> None:
+        y_line = [v if v > 0 else np.nan for v in y]
+        ax.plot(x, y_line, ls, color=color, lw=1.2, label=name)
+        for xi, yi, b in zip(x, y, binding, strict=True):
+            ax.plot(xi, yi, MARKERS[b], color=color, ms=6, mfc="none")
+
     for j, s in enumerate(sections):
         ax, axr = axes[0, j], axes[1, j]
-        for k, mu in enumerate(mus):
-            sel = sorted(
+        series = {
+            mu: sorted(
                 (r for r in rows if r.box.width == s and r.box.mu == mu), key=lambda r: r.box.length
             )
-            x = [r.box.length for r in sel]
+            for mu in mus
+        }
+        first = series[mus[0]]
+        x = [r.box.length for r in first]
+        lift = [r.lift_kg for r in first]
+        curve(ax, x, lift, "-", "C0", [r.lift_binding for r in first], "lift (any μ)")
+        groups: dict[tuple[float, ...], list[float]] = {}
+        for mu, sel in series.items():
+            groups.setdefault(tuple(r.pivot_kg for r in sel), []).append(mu)
+        for k, (_, group) in enumerate(groups.items()):
+            sel = series[group[0]]
             ls = styles[k % len(styles)]
-            for task, color in (("lift", "C0"), ("pivot", "C3")):
-                y = [getattr(r, f"{task}_kg") for r in sel]
-                ax.plot(x, y, ls, color=color, lw=1.2)
-                for xi, yi, r in zip(x, y, sel, strict=True):
-                    ax.plot(
-                        xi,
-                        yi,
-                        MARKERS[getattr(r, f"{task}_binding")],
-                        color=color,
-                        ms=6,
-                        mfc="none",
-                    )
-            ratio = [r.ratio if math.isfinite(r.ratio) else np.nan for r in sel]
-            axr.plot(x, ratio, ls, color="k", marker=".", label=f"μ = {mu}")
+            mu_label = ", ".join(f"{m:g}" for m in group)
+            binding = [r.pivot_binding for r in sel]
+            curve(ax, x, [r.pivot_kg for r in sel], ls, "C3", binding, f"pivot, μ = {mu_label}")
+            ratio = [r.ratio if math.isfinite(r.ratio) and r.ratio > 0 else np.nan for r in sel]
+            axr.plot(x, ratio, ls, color="k", marker=".", label=f"μ = {mu_label}")
         ax.axhline(1.2, color="0.5", lw=0.8)
-        ax.text(x[0] if rows else 0, 1.22, "paper's payload bound 1.2 kg", fontsize=7, color="0.4")
+        ax.text(x[0], 1.22, "paper's payload bound 1.2 kg", fontsize=7, color="0.4")
         ax.set_title(f"cross-section {s} × {s} m", fontsize=9)
         ax.set_ylabel("max box mass [kg]")
-        ax.grid(alpha=0.3)
-        axr.set_xlabel("box length [m]")
-        axr.set_ylabel("pivot / lift")
-        axr.grid(alpha=0.3)
-        axr.legend(fontsize=7)
-    handles = [Line2D([], [], color="C0", label="lift"), Line2D([], [], color="C3", label="pivot")]
-    handles += [
-        Line2D([], [], ls=styles[k % len(styles)], color="0.3", label=f"μ = {mu}")
-        for k, mu in enumerate(mus)
-    ]
-    handles += [
+        axr.set_ylabel("pivot / lift (where both > 0)")
+        for a in (ax, axr):
+            a.set_xlabel("box length [m]")
+            a.grid(alpha=0.3)
+            a.tick_params(labelbottom=True)
+            figstyle.legend_outside(a)
+    handles = [
         Line2D([], [], ls="", marker=m, color="0.2", mfc="none", label=f"binds: {b}")
         for b, m in MARKERS.items()
         if any(b in (r.lift_binding, r.pivot_binding) for r in rows)
     ]
-    fig.legend(handles=handles, loc="outside right center", fontsize=8)
+    fig.legend(
+        handles=handles,
+        loc="outside right upper",
+        fontsize=8,
+        frameon=False,
+        title="marker: what binds",
+        title_fontsize=8,
+    )
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figstyle.save(fig, path)
 
 
 def write_envelope(

@@ -106,12 +106,29 @@ def save(fig: Figure, path: str | Path, dpi: int = DPI) -> Path:
     return path
 
 
+def _undrawn_tick_labels(fig: Figure) -> set[int]:
+    """The ids of the tick labels matplotlib keeps but does not draw: those of ticks outside
+    their axis' view interval (the locator's spare ticks beyond the limits)."""
+    hidden = set()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):  # a 3-D axes has z
+            if axis is None:
+                continue
+            lo, hi = sorted(axis.get_view_interval())
+            slack = 1e-9 * max(abs(lo), abs(hi), 1.0)
+            for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                if not lo - slack <= tick.get_loc() <= hi + slack:
+                    hidden.update({id(tick.label1), id(tick.label2)})
+    return hidden
+
+
 def _texts(fig: Figure) -> list[Text]:
-    """Every visible, non-empty text of ``fig`` (titles, labels, tick labels, legends,
-    annotations)."""
+    """Every text of ``fig`` that is drawn (titles, labels, tick labels, legends,
+    annotations): visible, not empty, not the label of a tick outside the axis limits."""
+    undrawn = _undrawn_tick_labels(fig)
     out = []
     for t in fig.findobj(Text):
-        if not t.get_visible() or not t.get_text().strip():
+        if not t.get_visible() or not t.get_text().strip() or id(t) in undrawn:
             continue
         # A tick label of a hidden tick, or of an axis whose labels are switched off.
         axes = t.axes
@@ -148,7 +165,9 @@ def layout_problems(fig: Figure) -> list[str]:
     - a title, axis label or legend text drawn over another of them (tick labels aside);
     - a legend that covers a data point of any axes (a line vertex or a scatter point);
     - an axes with data but no label on its y axis (its unit untold), unless it is a
-      picture (equal aspect, no ticks) or shares the y axis of a labelled one.
+      picture (equal aspect, no ticks) or shares the y axis of a labelled one;
+    - an empty panel: an axes with nothing drawn and no text (a twin axes, which only scales
+      its sibling's data, aside).
     """
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
@@ -189,4 +208,9 @@ def layout_problems(fig: Figure) -> list[str]:
         labelled = any(s.get_ylabel() for s in shared)
         if len(_data_points(ax)) and not ax.get_ylabel() and not picture and not labelled:
             problems.append(f"an axes without a y label (its unit): {ax.get_title()!r}")
+        twin = len(ax.get_shared_x_axes().get_siblings(ax)) > 1 and any(
+            s.has_data() for s in ax.get_shared_x_axes().get_siblings(ax)
+        )
+        if ax.get_visible() and not ax.has_data() and not ax.texts and not twin:
+            problems.append(f"an empty panel: {ax.get_title() or ax.get_ylabel()!r}")
     return problems

@@ -20,6 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
+from . import figstyle
 from ._core import PHASES
 from .errors import InvalidParamsError, as_float_array, as_number
 from .geometry import box_corners, end_effector_points, guard_circle, rotate
@@ -28,7 +29,6 @@ from .phases import phase_index
 from .planning import PivotPlan
 from .recording import BOX_COLOR, ROBOT_COLORS, thrust_to_pwm
 from .result import RunResult
-from .rundir import atomic_file
 
 __all__ = [
     "grasp_figure",
@@ -49,16 +49,8 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _save(fig: Figure, path: str | Path, dpi: int) -> Path:
-    """Writes ``fig`` to ``path`` atomically and closes it: to a temporary file in the same
-    folder, then renamed over ``path`` (the format from the suffix, PNG without one); a
-    failed write leaves ``path`` as it was."""
-    path = Path(path)
-    try:
-        with atomic_file(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-    finally:
-        plt.close(fig)
-    return path
+    """Writes ``fig`` to ``path`` atomically and closes it (:func:`figstyle.save`)."""
+    return figstyle.save(fig, path, dpi)
 
 
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
@@ -75,7 +67,7 @@ def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
     box = plan.inputs["box"]
     mg = float(box["mass"]) * float(plan.inputs["gravity"])
     summary = plan.summary()
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
+    fig, axes = figstyle.subplots(3, 1, width=10.0, panel_height=3.0, sharex=True)
     ax = axes[0]
     ax.plot(deg, plan.grasp_force[:, 0], label=r"$f_{R,x}$ grasp (horizontal)", color="C0")
     ax.plot(deg, plan.grasp_force[:, 1], label=r"$f_{R,z}$ grasp (lift)", color="C1")
@@ -109,7 +101,7 @@ def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
         if np.isfinite(turn):
             a.axvline(turn, color="grey", lw=0.8, ls="--")
         a.grid(alpha=0.3)
-        a.legend(loc="best", fontsize=8)
+        figstyle.legend_outside(a)
     if np.isfinite(turn):
         axes[0].annotate(
             f"CoM over the pivot edge ({turn:.0f}°)",
@@ -139,7 +131,7 @@ def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> P
     inputs = result.inputs
     events = [inputs["attach_time"], inputs["release_time"]]
     labels = [f"grasp {inputs['payload_mass']} kg bar", "release"]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
+    fig, axes = figstyle.subplots(3, 1, width=11.0, panel_height=2.8, sharex=True)
     colors = {"compensated": "C0", "uncompensated": "C3"}
     for mode, traj in result.trajectories.items():
         t = traj["time"]
@@ -157,7 +149,7 @@ def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> P
                     lw=0.9,
                     label=f"{mode}: rotor {i + 1}",
                 )
-    axes[0].set_ylabel("position error |p - p_ref| [cm]")
+    axes[0].set_ylabel(r"position error $|p - p_{ref}|$ [cm]")
     axes[1].set_ylabel("height error [cm]")
     axes[2].set_ylabel("rotor thrust [N]")
     axes[2].set_xlabel("time [s]")
@@ -170,7 +162,7 @@ def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> P
     for ax in axes:
         _events(ax, events, labels)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2, loc="upper right")
+        figstyle.legend_outside(ax)
     return _save(fig, path, dpi=110)
 
 
@@ -179,7 +171,7 @@ def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     traj = result.trajectories["hover"]
     t = traj["time"]
     d = (traj["robot_position"] - cog) * 100
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    fig, axes = figstyle.subplots(3, 1, width=10.0, panel_height=2.6, sharex=True)
     for k, name in enumerate("xyz"):
         axes[0].plot(t, d[:, k], label=name)
     axes[0].set_ylabel("CoG position error [cm]")
@@ -197,14 +189,14 @@ def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     )
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        figstyle.legend_outside(ax)
     return _save(fig, path, dpi=110)
 
 
 def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     """Experiment B: position, velocity and measured force along x versus time, both modes."""
     inputs = result.inputs
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    fig, axes = figstyle.subplots(3, 1, width=10.0, panel_height=2.6, sharex=True)
     colors = {"admittance": "C0", "position": "C3"}
     for mode, traj in result.trajectories.items():
         t = traj["time"]
@@ -212,39 +204,52 @@ def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Pat
             t, (traj["robot_position"][:, 0] - cog[0]) * 100, color=colors[mode], label=mode
         )
         axes[1].plot(t, traj["robot_velocity"][:, 0], color=colors[mode], label=mode)
-        axes[2].plot(t, traj["ctrl_f_hat_x"], color=colors[mode], label=f"{mode}: measured f_x")
+        axes[2].plot(t, traj["ctrl_f_hat_x"], color=colors[mode], label=f"{mode}: measured $f_x$")
     v = inputs["force"] / inputs["damping"]
     for start, sign in inputs["pushes"]:
         end = start + inputs["push_duration"]
         for ax in axes:
             ax.axvspan(start, end, color="grey", alpha=0.15)
-        axes[1].hlines(sign * v, start, end, colors="k", linestyles=":", label="f / D_x")
+        axes[1].hlines(sign * v, start, end, colors="k", linestyles=":", label="$f / D_x$")
     axes[0].set_ylabel("x displacement [cm]")
     axes[1].set_ylabel("x velocity [m/s]")
     axes[2].set_ylabel("force on the robot, x [N]")
     axes[2].set_xlabel("time [s] (shaded: the human pushes the bar)")
     m = result.metrics["modes"]
-    axes[0].set_title(
-        f"Admittance (K_x = 0, D_x = {inputs['damping']} N s/m): velocity error "
-        f"{m['admittance']['velocity_error_ratio'] * 100:.0f} %, return "
-        f"{m['admittance']['return_m'] * 100:.1f} cm; position-only ends "
-        f"{m['position']['final_offset_m'] * 100:.1f} cm from its start"
+    adm, pos = m["admittance"], m["position"]
+    fig.suptitle(
+        f"Admittance ($K_x$ = 0, $D_x$ = {inputs['damping']} N s/m): velocity error "
+        f"{adm['velocity_error_ratio'] * 100:.0f} %, comes back at most "
+        f"{adm['return_m'] * 100:.1f} cm after a push, ends {adm['end_offset_m'] * 100:.1f} cm "
+        f"from its start\nposition control only: rests at most "
+        f"{pos['final_offset_m'] * 100:.1f} cm from where a push began",
+        fontsize=10,
     )
     for ax in axes:
         ax.grid(alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
         uniq = dict(zip(labels, handles, strict=True))
-        ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="upper right")
+        ax.legend(
+            uniq.values(),
+            uniq.keys(),
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            borderaxespad=0.0,
+            fontsize=figstyle.SMALL,
+            frameon=False,
+        )
     return _save(fig, path, dpi=110)
 
 
 #: Shading of the mission phases in :func:`plot_pivot`: phase name -> (legend label, colour).
 PHASE_COLORS = {
+    "ground": ("on the ground (grasping)", "#ede0f5"),
     "takeoff": ("take-off", "#f2d7a6"),
     "hover": ("hover", "#d8e8c8"),
     "pivot": ("admittance pivoting", "#cfe0f5"),
     "release": ("release", "#f0c8c8"),
     "retreat": ("retreat", "#e6e6e6"),
+    "done": ("done", "#f7f7f7"),
     "aborted": ("aborted", "#ff9a9a"),
 }
 
@@ -349,12 +354,16 @@ def pivot_figure(traj: dict[str, np.ndarray], title: str = "") -> Figure:
     _legend_above(ax, ncol=len(rotors), handles=rotors, title=_overlapping_rotors(thrust))
     ax = axes[1]
     _shade_phases(ax, t, phase, labels=False)
+    # The force on the box by the robot, as plan.png draws it: minus the force the FT sensors
+    # measure on the end effectors.
     for axis, color in (("x", "C0"), ("z", "C3")):
-        ax.plot(t, traj[f"ctrl_f_hat_{axis}"], color=color, label=f"measured $f_{axis}$")
-        ax.plot(t, traj[f"ctrl_f_plan_{axis}"], "--", color=color, label=f"planned $f_{axis}$")
+        ax.plot(t, -traj[f"ctrl_f_hat_{axis}"], color=color, label=f"measured $f_{{R,{axis}}}$")
+        ax.plot(
+            t, -traj[f"ctrl_f_plan_{axis}"], "--", color=color, label=f"planned $f_{{R,{axis}}}$"
+        )
     err = traj["ctrl_force_error"]
     ax.plot(t, err, color="k", lw=0.9, label=r"$|\hat f - f_d|$ (pivoting)")
-    ax.set_ylabel("(b) force on the end effectors [N]")
+    ax.set_ylabel("(b) force on the box by the robot [N]")
     _legend_above(ax, ncol=5)
     ax = axes[2]
     _shade_phases(ax, t, phase, labels=False)
@@ -489,9 +498,17 @@ def grasp_figure(result: GraspResult) -> Figure:
     free = result.free_joints
     q_deg = np.degrees(np.asarray(c["q"]))
     best = result.best_index
+    lattice = len(result.grid_values[0]) ** len(free) if free else len(feasible)
+    searched = len(np.unique(grid_point)) < lattice
+    how = (
+        f"{len(np.unique(grid_point))} of the {lattice} points of the "
+        f"{result.inputs['resolution_deg']}° lattice, searched coarse to fine"
+        if searched
+        else f"every point of the {result.inputs['resolution_deg']}° grid"
+    )
     title = (
-        f"Grasp landscape ({'symmetric' if result.inputs['symmetric'] else 'asymmetric'}, "
-        f"{result.inputs['resolution_deg']}° grid): best q = ("
+        f"Grasp landscape ({'symmetric' if result.inputs['symmetric'] else 'asymmetric'}; "
+        f"{how})\nbest q = ("
         + ", ".join(f"{v:.1f}" for v in result.q_best_deg)
         + f") deg, score J = {result.score_best:.4f} (lower is better)"
     )
@@ -501,15 +518,31 @@ def grasp_figure(result: GraspResult) -> Figure:
         best_at = np.full(len(gx) * len(gy), np.inf)
         np.minimum.at(best_at, grid_point, score)
         img = np.where(np.isfinite(best_at), best_at, np.nan).reshape(len(gx), len(gy))
-        fig, ax = plt.subplots(figsize=(7.5, 6), layout="constrained")
-        ax.set_facecolor("0.85")
-        mesh = ax.pcolormesh(gy, gx, img, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label="best feasible score J (lower is better; grey: none)")
+        fig, ax = figstyle.subplots(1, 1, width=9.0, panel_height=6.5, extra_height=0.9)
+        if searched:
+            # The evaluated candidates only: a lattice image would be all gaps.
+            cx, cy = q_deg[:, free[1]], q_deg[:, free[0]]
+            ax.scatter(
+                cx[~feasible], cy[~feasible], s=6, color="0.7", lw=0, label="infeasible candidate"
+            )
+            mesh = ax.scatter(
+                cx[feasible], cy[feasible], s=14, c=np.asarray(c["score"])[feasible], lw=0
+            )
+            colour = "score J of a feasible candidate (lower is better)"
+        else:
+            ax.set_facecolor("0.85")
+            mesh = ax.pcolormesh(gy, gx, img, shading="nearest", cmap="viridis")
+            colour = "best feasible score J (lower is better; grey: none)"
+        fig.colorbar(mesh, ax=ax, label=colour)
         ax.plot(q_deg[best, free[1]], q_deg[best, free[0]], "r*", ms=14, label="best")
+        # Room around the lattice, so that a best point on its edge shows whole.
+        pad = 0.04 * float(max(np.ptp(gx), np.ptp(gy), 1.0))
+        ax.set_xlim(gy.min() - pad, gy.max() + pad)
+        ax.set_ylim(gx.min() - pad, gx.max() + pad)
         ax.set_xlabel(f"q{free[1] + 1} [deg]")
         ax.set_ylabel(f"q{free[0] + 1} [deg]")
-        ax.set_title(title, fontsize=9)
-        ax.legend(loc="upper left", fontsize=8)
+        fig.suptitle(title, fontsize=10)
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.01), ncol=3, fontsize=8, frameon=False)
         return fig
     x = q_deg[:, free[0]] if free else np.zeros(len(feasible))
     # Infeasible candidates carry no control authority (reported as 0): their reward, and so
@@ -618,34 +651,35 @@ def plot_cooperative(trajs: list[dict[str, np.ndarray]], path: str | Path, title
     Returns:
         The path written.
     """
-    fig, axes = plt.subplots(len(trajs), 3, figsize=(15, 3.2 * len(trajs)), squeeze=False)
+    fig, axes = figstyle.subplots(
+        len(trajs), 3, width=16.0, panel_height=3.2, squeeze=False, sharex=True
+    )
     for r, (traj, row) in enumerate(zip(trajs, axes, strict=True)):
         t = traj["time"]
         for i in range(traj["thrust"].shape[1]):
             row[0].plot(t, traj["thrust"][:, i], lw=0.8, label=f"rotor {i + 1}")
-        row[0].set_ylabel(f"robot {r}\nthrust, N")
+        row[0].set_ylabel(f"robot {r}\nrotor thrust [N]")
         for name, color in (("x", "tab:blue"), ("z", "tab:red")):
             # The force the robot puts on the box is minus the force on its end effectors.
-            row[1].plot(t, -traj[f"ctrl_f_hat_{name}"], color=color, lw=0.8, label=f"f_{name}")
-            row[1].plot(
-                t, -traj[f"ctrl_f_plan_{name}"], color=color, ls="--", lw=1.0, label=f"plan {name}"
-            )
-        row[1].set_ylabel("force on the box, N")
+            measured, planned = -traj[f"ctrl_f_hat_{name}"], -traj[f"ctrl_f_plan_{name}"]
+            row[1].plot(t, measured, color=color, lw=0.8, label=f"$f_{{R,{name}}}$")
+            row[1].plot(t, planned, color=color, ls="--", lw=1.0, label=f"planned $f_{{R,{name}}}$")
+        row[1].set_ylabel("force on the box\nby the robot [N]")
         row[2].plot(t, np.degrees(traj["box_angle"]), color="k", lw=1.0, label="true")
-        row[2].plot(
-            t, np.degrees(traj["ctrl_theta_est"]), color="tab:green", lw=0.8, label="estimated"
-        )
-        row[2].set_ylabel("box angle, deg")
+        # The estimate is the grasp point's angle about the pivot: meaningless once released.
+        held = traj["ctrl_phase"].astype(int) <= phase_index("release")
+        estimate = np.where(held, np.degrees(traj["ctrl_theta_est"]), np.nan)
+        row[2].plot(t, estimate, color="tab:green", lw=0.8, label="estimated (until the release)")
+        row[2].set_ylabel("box angle [deg]")
         for ax in row:
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="best")
+            figstyle.legend_outside(ax)
     for ax in axes[-1]:
-        ax.set_xlabel("time, s")
+        ax.set_xlabel("time [s]")
     for label, ax in zip("abc", axes[0], strict=True):
         ax.set_title(f"({label})", loc="left")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
     return _save(fig, path, dpi=100)
 
 
@@ -1021,7 +1055,6 @@ def plot_lift(
 ) -> Path:
     """The lift: the box's lowest corner above the ground against the goal, the grasp's slip in
     the box and the rotor thrust versus time, the rise and the hold marked."""
-    from . import figstyle
     from ._core import BoxParams, RobotParams
     from .geometry import box_lowest
     from .metrics import grasp_in_box

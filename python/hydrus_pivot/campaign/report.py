@@ -140,6 +140,33 @@ def _label(v: Any) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
+#: The unit of a factor, by the last part of its name (``box.mass`` -> kg); a name not here
+#: is a pure number (μ, a gain, a seed).
+_UNITS = {
+    "mass": "kg",
+    "length": "m",
+    "width": "m",
+    "height": "m",
+    "pivot_offset": "m",
+    "grasp_from_end": "m",
+    "duration": "s",
+    "force": "N",
+    "step_deg": "deg",
+}
+
+
+def _factor_label(name: str) -> str:
+    """The axis label of a factor: its name and its unit (``box.mass [kg]``)."""
+    last = name.rsplit(".", 1)[-1]
+    unit = _UNITS.get(last) or ("deg" if last.endswith("_deg") else None)
+    return f"{name} [{unit}]" if unit else name
+
+
+def _is_seed(name: str) -> bool:
+    """A factor whose values are labels, not a scale: neighbours are unrelated runs."""
+    return "seed" in name.rsplit(".", 1)[-1] or name == "replicate"
+
+
 def _draw_map(axs: Any, m: Map, fig: Any) -> None:
     x, xs = m.x
     y, ys = m.y
@@ -153,7 +180,7 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
             text = f"{m.success_rate[j, i]:.0%}"
             if m.reason[j][i]:
                 text += f"\n{REASON_MARKS.get(str(m.reason[j][i]), '?')}"
-            ax.text(i, j, text, ha="center", va="center", fontsize=7)
+            ax.text(i, j, text, ha="center", va="center", fontsize=9)
     ax.set_title("success rate (letter: most common failure)")
     ax2 = axs[1]
     im2 = ax2.imshow(m.max_force_error_n, origin="lower", cmap="viridis", aspect="auto")
@@ -171,8 +198,8 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
     for a in axs:
         a.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45)
         a.set_yticks(range(len(ys)), [_label(v) for v in ys])
-        a.set_xlabel(x)
-        a.set_ylabel(y)
+        a.set_xlabel(_factor_label(x))
+        a.set_ylabel(_factor_label(y))
 
 
 def _title(title: str, reasons: set[str]) -> str:
@@ -187,23 +214,41 @@ def _draw_line(ax: Any, rows: list[dict[str, Any]], x: str, xs: list[Any]) -> No
         _stats(cells[(0, i)]) if (0, i) in cells else (math.nan, math.nan, None)
         for i in range(len(xs))
     ]
+    from matplotlib.ticker import MaxNLocator
+
     pos = xs if _numeric(xs) else list(range(len(xs)))
-    ax.plot(pos, [s[0] for s in stats], "o-", color="tab:green", label="success rate")
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_ylabel("success rate")
-    ax.set_xlabel(x)
-    if not _numeric(xs):
+    # Seeds are labels: no line from one to the next (it would draw a trend that is not there).
+    joined = "-" if _numeric(xs) and not _is_seed(x) else ""
+    rate = [100.0 * s[0] for s in stats]
+    ax.plot(pos, rate, "o" + joined, color="tab:green", label="success rate")
+    ax.set_ylim(-5.0, 105.0)
+    ax.set_ylabel("success rate [%]")
+    ax.set_xlabel(_factor_label(x))
+    if not _numeric(xs) or _is_seed(x):
         ax.set_xticks(pos, [_label(v) for v in xs])
+    elif all(float(v).is_integer() for v in xs):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
     forces = [s[1] for s in stats]
-    if all(math.isnan(f) for f in forces):
-        ax.legend(loc="best")
-        return
-    twin = ax.twinx()
-    twin.plot(pos, forces, "s--", color="tab:blue", label="largest max force error [N]")
-    twin.set_ylabel("max force error [N]")
-    lines = ax.get_lines() + twin.get_lines()
-    ax.legend(lines, [str(line.get_label()) for line in lines], loc="best")
+    lines = ax.get_lines()
+    if not all(math.isnan(f) for f in forces):
+        twin = ax.twinx()
+        twin.plot(
+            pos, forces, "s" + (joined and "--"), color="tab:blue", label="largest max force error"
+        )
+        twin.set_ylabel("max force error [N]")
+        lines += twin.get_lines()
+    # Above the axes, outside the data.
+    ax.legend(
+        lines,
+        [str(line.get_label()) for line in lines],
+        loc="lower left",
+        bbox_to_anchor=(0.0, 1.02),
+        ncol=2,
+        fontsize=8,
+        frameon=False,
+        borderaxespad=0.0,
+    )
 
 
 def _draw_reasons(ax: Any, rows: list[dict[str, Any]]) -> None:
@@ -229,6 +274,8 @@ def draw_report(out: str | Path) -> Report:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .. import figstyle
+
     out = Path(out)
     if not (out / RESULTS).is_file() or not (out / SPEC).is_file():
         raise OutputError(f"cannot draw the report of {out}: it holds no {RESULTS} and {SPEC}")
@@ -246,39 +293,48 @@ def draw_report(out: str | Path) -> Report:
             _draw_map(axs, m, fig)
             fig.suptitle(_title(title, reasons), fontsize=9)
             path = out / f"map_{a}__{b}.png"
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
+            figstyle.save(fig, path)
             report.files.append(path)
     for a in factors:
         fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
         _draw_line(ax, rows, a, spec.grid[a])
-        ax.set_title(f"{title}: over {a}", fontsize=9)
+        fig.suptitle(f"{title}: over {a}", fontsize=9)
         path = out / f"line_{a}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        figstyle.save(fig, path)
         report.files.append(path)
+    # The failure-reason panel only when some row failed (an empty one says nothing).
+    failed = any(r.get("failure_reason") for r in rows)
     if report.maps:
         fig, axs = plt.subplots(
             1,
-            3,
-            figsize=(17, 4.8),
+            3 if failed else 2,
+            figsize=(17 if failed else 12, 4.8),
             layout="constrained",
-            gridspec_kw={"width_ratios": [1.2, 1.2, 0.8]},
+            gridspec_kw={"width_ratios": [1.2, 1.2, 0.8] if failed else [1.0, 1.0]},
         )
         _draw_map(axs[:2], next(iter(report.maps.values())), fig)
-        _draw_reasons(axs[2], rows)
+        if failed:
+            _draw_reasons(axs[2], rows)
     else:
-        fig, axs = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
+        fig, axs = plt.subplots(
+            1,
+            2 if failed else 1,
+            figsize=(12 if failed else 8, 4.5),
+            layout="constrained",
+            squeeze=False,
+        )
+        axs = axs[0]
         if factors:
             _draw_line(axs[0], rows, factors[0], spec.grid[factors[0]])
         else:
             statuses = Counter(str(r["status"]) for r in rows)
             axs[0].bar(list(statuses), list(statuses.values()))
             axs[0].set_ylabel("rows")
-        _draw_reasons(axs[1], rows)
-    fig.suptitle(_title(title, reasons), fontsize=10)
+        if failed:
+            _draw_reasons(axs[1], rows)
+    every = "" if failed else ", every row succeeded"
+    fig.suptitle(_title(title, reasons) + every, fontsize=10)
     path = out / "report.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figstyle.save(fig, path)
     report.files.append(path)
     return report

@@ -239,6 +239,8 @@ def draw_ablation(results: str | Path | Sequence[Mapping[str, Any]], path: str |
     the 0.5° goal. Returns the PNG's path."""
     import matplotlib.pyplot as plt
 
+    from .. import figstyle
+
     rows = _rows(results)
     cases = [c for c in CASES if any(r["case"] == c for r in rows)]
     ctrls = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
@@ -263,10 +265,7 @@ def draw_ablation(results: str | Path | Sequence[Mapping[str, Any]], path: str |
     axs[0].legend(ncol=len(ctrls) + 1, loc="upper right", fontsize="small")
     axs[0].set_title("The box is not what the robot believes (bar: worst seed, −: best seed)")
     axs[1].set_xticks(x, [CASES[c] for c in cases], rotation=25, ha="right", fontsize="small")
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return figstyle.save(fig, path)
 
 
 #: The acceptance's goals for the default controller: (metric, limit, scale, label).

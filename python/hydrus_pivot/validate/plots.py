@@ -23,21 +23,24 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _axes(n: int = 1, width: float = 6.0) -> tuple[Any, Any]:
-    import matplotlib
+    from .. import figstyle
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
+    fig, ax = figstyle.subplots(1, n, width=max(width * n, 7.0), panel_height=4.0, squeeze=False)
     return fig, ax[0]
 
 
-def _save(fig: Any, path: Any) -> None:
-    import matplotlib.pyplot as plt
+def _ran(values: Any) -> bool:
+    """Whether an engine's series holds a value (MuJoCo's is None or NaN when it did not run)."""
+    if values is None:
+        return False
+    a = np.asarray(values, dtype=np.float64)
+    return bool(a.size and np.isfinite(a).any())
 
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+
+def _save(fig: Any, path: Any) -> None:
+    from .. import figstyle
+
+    figstyle.save(fig, path)
 
 
 def plot_statics(c: Check, path: Any) -> None:
@@ -60,7 +63,8 @@ def plot_statics(c: Check, path: Any) -> None:
             mfc="none",
             label=f"f_R,{comp} hydrus_pivot",
         )
-        ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
+        if _ran(s[f"mujoco_{comp}"]):
+            ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
     ax.set_xlabel("box angle θ [deg]")
     ax.set_ylabel("holding force [N]")
     ax.set_title("Box held on its pivot edge")
@@ -81,7 +85,7 @@ def plot_sliding(c: Check, path: Any) -> None:
             color=f"C{k}",
             label=f"θ = {cv['theta']}° hydrus_pivot",
         )
-        if cv["mujoco"]:
+        if _ran(cv["mujoco"]):
             ax.semilogy(
                 s["factors"],
                 np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6),
@@ -119,7 +123,7 @@ def plot_tipping(c: Check, path: Any) -> None:
             color=f"C{k}",
             label="hydrus_pivot",
         )
-        if cv["mujoco"] is not None:
+        if _ran(cv["mujoco"]):
             ax.plot(
                 cv["t"][5::10], np.degrees(cv["mujoco"][5::10]), "x", color=f"C{k}", label="MuJoCo"
             )
@@ -137,6 +141,8 @@ def plot_flight(c: Check, path: Any) -> None:
     """Check 4: CoM displacement, root attitude change and joint angles in both engines."""
     fig, axes = _axes(3, width=4.5)
     ours, mjr = c.series["ours"], c.series.get("mujoco")
+    if mjr is not None and not _ran(mjr.get("t")):
+        mjr = None
     for k, lab in enumerate("xyz"):
         axes[0].plot(
             ours["t"],
@@ -166,7 +172,7 @@ def plot_flight(c: Check, path: Any) -> None:
         axes[2].plot(ours["t"], np.degrees(ours["q"][:, j]), color=f"C{j}", label=f"q{j + 1}")
         if mjr is not None:
             axes[2].plot(mjr["t"], np.degrees(mjr["q"][:, j]), "--", color=f"C{j}")
-    axes[2].set_ylabel("joint angle [deg] (dashed: MuJoCo)")
+    axes[2].set_ylabel("joint angle [deg]" + (" (dashed: MuJoCo)" if mjr is not None else ""))
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
@@ -196,7 +202,7 @@ def plot_grasp(c: Check, path: Any) -> None:
     ax.semilogy(
         s["factors"], np.maximum(np.array(s["ours"]) * 1e3, 1e-4), "o-", label="hydrus_pivot"
     )
-    if "mujoco" in s:
+    if _ran(s.get("mujoco")):
         ax.semilogy(
             s["factors"], np.maximum(np.array(s["mujoco"]) * 1e3, 1e-4), "x--", label="MuJoCo"
         )
