@@ -418,8 +418,9 @@ def _estimate_panel(ax: Axes, traj: dict[str, np.ndarray]) -> None:
 
 
 def plot_pivot(traj: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
-    """The paper's Fig. 7 for a run: (a) rotor thrust and PWM, (b) end-effector force and its
-    deviation from the planner's target, (c) box angle true and estimated; phases shaded.
+    """The paper's Fig. 7 for a run: (a) rotor thrust and PWM, (b) the force on the box by the
+    robot (minus the end-effector force; the sign of :func:`plot_plan`) and its deviation from
+    the planner's target, (c) box angle true and estimated; phases shaded.
 
     Args:
         traj: The mission trajectory (``Sim.run_mission`` output).
