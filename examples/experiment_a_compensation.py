@@ -11,24 +11,14 @@ Writes OUT_DIR/run (metrics.json, trajectory.npz, compensation.png) and prints o
 
 from __future__ import annotations
 
-import argparse
 import sys
-import tempfile
-from pathlib import Path
-
-import matplotlib
 
 from hydrus_pivot.experiments import compensation
-
-# Plots go to files: the non-interactive backend works without a display.
-matplotlib.use("Agg")
+from hydrus_pivot.rundir import script_out_dir
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
-    args = parser.parse_args()
-    out = Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))
+    out = script_out_dir(__doc__)
 
     # Try a heavier payload, another hover height (height=...) or other event times
     # (attach_time=..., release_time=...).

@@ -11,24 +11,14 @@ Writes OUT_DIR/run (metrics.json, trajectory.npz, admittance.png) and prints one
 
 from __future__ import annotations
 
-import argparse
 import sys
-import tempfile
-from pathlib import Path
-
-import matplotlib
 
 from hydrus_pivot.experiments import admittance
-
-# Plots go to files: the non-interactive backend works without a display.
-matplotlib.use("Agg")
+from hydrus_pivot.rundir import script_out_dir
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
-    args = parser.parse_args()
-    out = Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))
+    out = script_out_dir(__doc__)
 
     force = 3.0  # N, the push
     damping = 20.0  # N s/m, the admittance damping D_x: the expected speed is force / damping

@@ -11,25 +11,15 @@ Writes OUT_DIR/plan.npz and OUT_DIR/plan.png and prints one summary line.
 
 from __future__ import annotations
 
-import argparse
 import sys
-import tempfile
-from pathlib import Path
-
-import matplotlib
 
 import hydrus_pivot as hp
 from hydrus_pivot import plots
-
-# Plots go to files: the non-interactive backend works without a display.
-matplotlib.use("Agg")
+from hydrus_pivot.rundir import script_out_dir
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
-    args = parser.parse_args()
-    out = Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))
+    out = script_out_dir(__doc__)
     out.mkdir(parents=True, exist_ok=True)
 
     # A shorter, thicker, lighter box on a grippier floor (lengths in m, mass in kg).

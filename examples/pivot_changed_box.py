@@ -11,25 +11,15 @@ prints one summary line.
 
 from __future__ import annotations
 
-import argparse
 import sys
-import tempfile
-from pathlib import Path
-
-import matplotlib
 
 import hydrus_pivot as hp
 from hydrus_pivot.experiments import pivot
-
-# Plots go to files: the non-interactive backend works without a display.
-matplotlib.use("Agg")
+from hydrus_pivot.rundir import script_out_dir
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
-    args = parser.parse_args()
-    out = Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))
+    out = script_out_dir(__doc__)
 
     # The paper's box is 1.08 x 0.26 x 0.26 m, 1.06 kg, mu = 0.5 on the ground. Make it 25 %
     # heavier and put it on a grippier floor. Every field of BoxParams can be replaced.

@@ -67,21 +67,7 @@ def test_an_exception_in_the_callback_stops_the_run() -> None:
 
 def test_sigint_to_a_long_cli_hover_exits_130_within_a_second(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "hydrus_pivot.cli",
-            "hover",
-            "--duration",
-            "1000",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = _long_hover(out)
     try:
         time.sleep(4.0)  # interpreter start-up, imports and well into the flight
         assert proc.poll() is None, proc.communicate()

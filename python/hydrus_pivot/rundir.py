@@ -19,7 +19,14 @@ from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["atomic_file", "check_out_dir", "default_run_dir", "remove_stale", "run_dir"]
+__all__ = [
+    "atomic_file",
+    "check_out_dir",
+    "default_run_dir",
+    "remove_stale",
+    "run_dir",
+    "script_out_dir",
+]
 
 
 @contextmanager
@@ -185,3 +192,16 @@ def run_dir(out: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def script_out_dir(doc: str, argv: list[str] | None = None) -> Path:
+    """The output folder of a script run as ``python script.py [OUT_DIR]`` (the examples):
+    ``OUT_DIR``, or a new temporary folder. ``doc`` is the script's docstring (its first line
+    is the ``--help`` description)."""
+    import argparse
+    import tempfile
+
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("out", nargs="?", help="output folder (default: a new temp dir)")
+    args = parser.parse_args(argv)
+    return Path(args.out or tempfile.mkdtemp(prefix="hydrus_pivot_"))

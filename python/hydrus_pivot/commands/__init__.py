@@ -11,28 +11,7 @@ there: adding an experiment touches that one file.
 
 from __future__ import annotations
 
-from .framework import (
-    JOINT_RANGE,
-    Command,
-    Context,
-    Flags,
-    Report,
-    add_number,
-    add_squeeze_safety,
-    default_of,
-    fmt_array,
-    number,
-)
+from . import framework
+from .framework import *  # noqa: F403  (the framework's public names, listed once there)
 
-__all__ = [
-    "JOINT_RANGE",
-    "Command",
-    "Context",
-    "Flags",
-    "Report",
-    "add_number",
-    "add_squeeze_safety",
-    "default_of",
-    "fmt_array",
-    "number",
-]
+__all__ = framework.__all__

@@ -29,6 +29,16 @@ def _axes(n: int = 1, width: float = 6.0) -> tuple[Any, Any]:
     return fig, ax[0]
 
 
+def _finish(fig: Any, ax: Any, path: Any, xlabel: str, ylabel: str, title: str) -> None:
+    """Labels, grid and legend of a one-panel check plot, then writes it."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
 def _ran(values: Any) -> bool:
     """Whether an engine's series holds a value (MuJoCo's is None or NaN when it did not run)."""
     if values is None:
@@ -65,12 +75,7 @@ def plot_statics(c: Check, path: Any) -> None:
         )
         if _ran(s[f"mujoco_{comp}"]):
             ax.plot(s["theta"], s[f"mujoco_{comp}"], "x", color=colour, label=f"f_R,{comp} MuJoCo")
-    ax.set_xlabel("box angle θ [deg]")
-    ax.set_ylabel("holding force [N]")
-    ax.set_title("Box held on its pivot edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish(fig, ax, path, "box angle θ [deg]", "holding force [N]", "Box held on its pivot edge")
 
 
 def plot_sliding(c: Check, path: Any) -> None:
@@ -95,12 +100,14 @@ def plot_sliding(c: Check, path: Any) -> None:
             )
     ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
     ax.axhline(s["threshold"] * 1e3, color="grey", ls=":", lw=0.8, label="slides above")
-    ax.set_xlabel("μ / (|f_e,x| / f_e,z)")
-    ax.set_ylabel("pivot drift [mm]")
-    ax.set_title("Onset of sliding at the pivot edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish(
+        fig,
+        ax,
+        path,
+        "μ / (|f_e,x| / f_e,z)",
+        "pivot drift [mm]",
+        "Onset of sliding at the pivot edge",
+    )
 
 
 def plot_tipping(c: Check, path: Any) -> None:
@@ -129,12 +136,7 @@ def plot_tipping(c: Check, path: Any) -> None:
             )
     ax.axhline(90, color="k", lw=0.8)
     ax.text(0.01, 90.3, "upright: the end face lands (the engines go on past the ODE)", fontsize=7)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("box angle θ [deg]")
-    ax.set_title("Box released on its edge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish(fig, ax, path, "time [s]", "box angle θ [deg]", "Box released on its edge")
 
 
 def plot_flight(c: Check, path: Any) -> None:
@@ -187,12 +189,7 @@ def plot_aero(c: Check, path: Any) -> None:
     fig, (ax,) = _axes()
     ax.plot(s["curve_h"], s["curve"], "-", label="Cheeseman–Bennett (clipped)")
     ax.plot(s["h"], s["ours"], "o", mfc="none", label="hydrus_pivot")
-    ax.set_xlabel("rotor height h [m]")
-    ax.set_ylabel("thrust factor T_IGE / T_OGE")
-    ax.set_title("Ground effect")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish(fig, ax, path, "rotor height h [m]", "thrust factor T_IGE / T_OGE", "Ground effect")
 
 
 def plot_grasp(c: Check, path: Any) -> None:
@@ -207,9 +204,6 @@ def plot_grasp(c: Check, path: Any) -> None:
             s["factors"], np.maximum(np.array(s["mujoco"]) * 1e3, 1e-4), "x--", label="MuJoCo"
         )
     ax.axvline(1.0, color="k", lw=0.8, label="W = 2 μ_ee f_n")
-    ax.set_xlabel("load W / (2 μ_ee f_n)")
-    ax.set_ylabel("box drop after the load [mm]")
-    ax.set_title("Grasp by friction")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish(
+        fig, ax, path, "load W / (2 μ_ee f_n)", "box drop after the load [mm]", "Grasp by friction"
+    )

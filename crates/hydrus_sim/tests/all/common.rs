@@ -87,3 +87,35 @@ pub fn grasp_scene(p: &SimParams) -> (SimWorld, Vec<f64>) {
     let q = init.q.clone();
     (SimWorld::new(&robot, Some(&b), p, &init).unwrap(), q)
 }
+
+/// The paper's box, its force plan (squeeze safety 3) and the optimizer's grasp, as
+/// `hydrus-pivot pivot` flies it: (robot, box, plan, mission).
+pub fn paper_mission()
+-> (RobotParams, BoxParams, hydrus_core::planning::PivotPlan, hydrus_sim::PivotMission) {
+    use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
+    use hydrus_core::planning::{PlanOptions, plan_pivot};
+    let robot = RobotParams::default();
+    let b = BoxParams::paper();
+    let options = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
+    let plan = plan_pivot(&b, &options).unwrap();
+    let model = RobotModel::new(robot.clone()).unwrap();
+    let loads = GraspLoad::every_step(&plan);
+    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
+    let mission = hydrus_sim::PivotMission::new(&plan, grasp.q_best().to_vec());
+    (robot, b, plan, mission)
+}
+
+/// Box `b` on its pivot edge at `theta` (the edge on the ground at the origin), the robot
+/// standing 5 m away with every joint at 90°.
+pub fn box_on_edge_world(b: &BoxParams, theta: f64, p: &SimParams) -> SimWorld {
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta);
+    let centre = rot * Vector3::new(b.length / 2.0, 0.0, b.height / 2.0);
+    let robot = RobotParams::default();
+    let init = InitialState {
+        q: vec![std::f64::consts::FRAC_PI_2; 3],
+        robot_position: Vector3::new(-5.0, 0.0, robot.leg_length),
+        robot_orientation: UnitQuaternion::identity(),
+        box_pose: Some((centre, rot)),
+    };
+    SimWorld::new(&robot, Some(b), p, &init).unwrap()
+}

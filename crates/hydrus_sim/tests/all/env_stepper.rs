@@ -4,26 +4,14 @@
 //! sequential stepping gives; a residual changes the flight, and a bad one is refused.
 
 use hydrus_core::control::mission::{Phase, Residual};
-use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
-use hydrus_core::planning::{PlanOptions, plan_pivot};
-use hydrus_core::{BoxParams, RobotModel, RobotParams};
+use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::env::{observation_layout, truth_layout};
 use hydrus_sim::{PivotEnv, PivotMission, SimParams, Trajectory, grasp_world, step_batch};
 
 /// The paper's box, its plan and the optimizer's grasp, as `hydrus-pivot pivot` flies it.
 fn setup() -> (RobotParams, BoxParams, PivotMission) {
-    let robot = RobotParams::default();
-    let b = BoxParams::paper();
-    let plan = plan_pivot(
-        &b,
-        &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() },
-    )
-    .unwrap();
-    let model = RobotModel::new(robot.clone()).unwrap();
-    let loads = GraspLoad::every_step(&plan);
-    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let q = grasp.q_best().to_vec();
-    (robot, b, PivotMission::new(&plan, q))
+    let (robot, b, _, mission) = crate::common::paper_mission();
+    (robot, b, mission)
 }
 
 fn env(robot: &RobotParams, b: &BoxParams, m: &PivotMission, record: bool) -> PivotEnv {

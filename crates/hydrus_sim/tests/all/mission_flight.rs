@@ -5,10 +5,7 @@
 //! A second flight with the same seed must give the same trajectory bit for bit.
 
 use hydrus_core::control::mission::Phase;
-use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
-use hydrus_core::planning::{PlanOptions, plan_pivot};
-use hydrus_core::{BoxParams, RobotModel, RobotParams};
-use hydrus_sim::{PivotMission, SimParams, grasp_world};
+use hydrus_sim::{SimParams, grasp_world};
 
 fn column<'a>(t: &'a hydrus_sim::Trajectory, name: &str) -> &'a [f64] {
     &t.columns().iter().find(|c| c.name == name).unwrap_or_else(|| panic!("no {name}")).data
@@ -16,18 +13,8 @@ fn column<'a>(t: &'a hydrus_sim::Trajectory, name: &str) -> &'a [f64] {
 
 #[test]
 fn the_paper_box_is_pivoted_upright() {
-    let robot = RobotParams::default();
-    let b = BoxParams::paper();
-    let plan = plan_pivot(
-        &b,
-        &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() },
-    )
-    .unwrap();
-    let model = RobotModel::new(robot.clone()).unwrap();
-    let loads = GraspLoad::every_step(&plan);
-    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let q = grasp.q_best().to_vec();
-    let mission = PivotMission::new(&plan, q.clone());
+    let (robot, b, _, mission) = crate::common::paper_mission();
+    let q = mission.q_grasp.clone();
 
     let fly = || {
         let mut world = grasp_world(&robot, &b, &SimParams::default(), &q).unwrap();

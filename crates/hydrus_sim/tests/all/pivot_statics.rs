@@ -5,7 +5,7 @@
 use crate::common::*;
 use hydrus_core::planning::{PlanOptions, plan_pivot};
 use hydrus_core::{BoxParams, RobotParams};
-use hydrus_sim::{BodyRef, Disturbance, InitialState, SimWorld};
+use hydrus_sim::{BodyRef, Disturbance};
 use nalgebra::{UnitQuaternion, Vector3};
 
 const Q0: [f64; 3] = [std::f64::consts::FRAC_PI_2; 3];
@@ -20,16 +20,8 @@ struct Outcome {
 fn hold(theta: f64, f: [f64; 2], mu: f64, seconds: f64) -> Outcome {
     let b = BoxParams { mu, ..BoxParams::paper() };
     let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta);
-    // The pivot edge (box coordinates (0, 0)) sits on the ground at the origin.
     let centre = rot * Vector3::new(b.length / 2.0, 0.0, b.height / 2.0);
-    let robot = RobotParams::default();
-    let init = InitialState {
-        q: Q0.to_vec(),
-        robot_position: Vector3::new(-5.0, 0.0, robot.leg_length),
-        robot_orientation: UnitQuaternion::identity(),
-        box_pose: Some((centre, rot)),
-    };
-    let mut w = SimWorld::new(&robot, Some(&b), &quiet(), &init).unwrap();
+    let mut w = box_on_edge_world(&b, theta, &quiet());
     w.add_disturbance(
         0,
         Disturbance {

@@ -6,24 +6,14 @@ use crate::common::*;
 use hydrus_core::{BoxParams, Progress, RobotModel, RobotParams};
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;
-use hydrus_sim::{BodyRef, InitialState, Load, SimWorld};
-use nalgebra::{UnitQuaternion, Vector3};
+use hydrus_sim::{BodyRef, Load, SimWorld};
+use nalgebra::Vector3;
 
 const Q0: [f64; 3] = [std::f64::consts::FRAC_PI_2; 3];
 
 /// The paper's box on its pivot edge at `theta`, the robot 5 m away.
 fn box_on_edge(theta: f64) -> SimWorld {
-    let b = BoxParams::paper();
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta);
-    let centre = rot * Vector3::new(b.length / 2.0, 0.0, b.height / 2.0);
-    let robot = RobotParams::default();
-    let init = InitialState {
-        q: Q0.to_vec(),
-        robot_position: Vector3::new(-5.0, 0.0, robot.leg_length),
-        robot_orientation: UnitQuaternion::identity(),
-        box_pose: Some((centre, rot)),
-    };
-    SimWorld::new(&robot, Some(&b), &quiet(), &init).unwrap()
+    box_on_edge_world(&BoxParams::paper(), theta, &quiet())
 }
 
 fn gains(b: &BoxParams) -> ([f64; 3], f64) {
