@@ -29,6 +29,10 @@ def _hover_world() -> tuple[hp.Sim, list[dict[str, object]]]:
 
 def test_sigint_stops_a_long_flight_promptly() -> None:
     world, keys = _hover_world()
+    # Python's own Ctrl-C handler, whatever this process inherited: a test run started in the
+    # background of a shell without job control inherits SIGINT ignored, and then Python never
+    # sees it (nor should a run stop on it).
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
     timer.start()
@@ -37,6 +41,7 @@ def test_sigint_stops_a_long_flight_promptly() -> None:
             world.run_flight(3000.0, keys)  # about 40 s of wall time if not stopped
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, inherited)
     elapsed = time.perf_counter() - t0
     assert elapsed < 0.5 + 1.0, f"stopped {elapsed - 0.5:.2f} s after SIGINT"
     # The world is still usable: it stopped where the run was interrupted.

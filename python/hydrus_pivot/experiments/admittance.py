@@ -26,7 +26,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
-from .common import RunResult, grasp_shape, hover_start, max_tilt_deg
+from .common import RunResult, grasp_shape, hover_start, max_tilt_deg, plot_on_save, saved
 
 __all__ = ["COMMAND", "run"]
 
@@ -186,13 +186,7 @@ def run(
         "interaction": modes,
     }
     result = RunResult("admittance", metrics, trajectories, inputs)
-
-    def plot(path: Any) -> None:
-        from ..plots import plot_admittance
-
-        plot_admittance(result, cog, path)
-
-    result.artifacts["admittance.png"] = plot
+    plot_on_save(result, "admittance.png", "plot_admittance", cog)
     return result
 
 
@@ -211,8 +205,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     result = run(ctx.robot, seed=ctx.seed, force=args.force)
-    result.save(ctx.out, overwrite=ctx.overwrite)
-    return result
+    return saved(result, ctx)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:

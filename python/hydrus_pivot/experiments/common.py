@@ -5,6 +5,7 @@ phases and the grasp shape are re-exported from where they live
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -16,6 +17,9 @@ from ..metrics import max_tilt_deg
 from ..phases import in_phases, phase_index
 from ..result import GraspSummary, RunResult
 
+if TYPE_CHECKING:
+    from ..commands import Context
+
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
@@ -26,6 +30,8 @@ __all__ = [
     "in_phases",
     "max_tilt_deg",
     "phase_index",
+    "plot_on_save",
+    "saved",
     "settle_time",
 ]
 
@@ -58,3 +64,21 @@ def settle_time(t: FloatArray, err: FloatArray, t0: float, window: float, band: 
     if last == len(ee) - 1:
         return math.inf
     return float(tt[last + 1]) - float(t0)
+
+
+def plot_on_save(result: RunResult, name: str, figure: str, *args: Any) -> None:
+    """Registers the PNG ``name`` of ``result``, drawn when it is saved by
+    ``hydrus_pivot.plots.<figure>(result, *args, path)`` (matplotlib is imported only then)."""
+
+    def draw(path: Any) -> None:
+        from .. import plots
+
+        getattr(plots, figure)(result, *args, path)
+
+    result.artifacts[name] = draw
+
+
+def saved(result: RunResult, ctx: Context) -> RunResult:
+    """``result`` after writing it to the command's run folder (``--out``, ``--overwrite``)."""
+    result.save(ctx.out, overwrite=ctx.overwrite)
+    return result

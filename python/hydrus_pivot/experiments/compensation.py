@@ -21,7 +21,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
-from .common import RunResult, hover_start, max_tilt_deg, settle_time
+from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, saved, settle_time
 
 __all__ = ["COMMAND", "run"]
 
@@ -140,13 +140,7 @@ def run(
         "flight": flight.to_dict(),
     }
     result = RunResult("compensation", metrics, trajectories, inputs)
-
-    def plot(path: Any) -> None:
-        from ..plots import plot_compensation
-
-        plot_compensation(result, cog, path)
-
-    result.artifacts["compensation.png"] = plot
+    plot_on_save(result, "compensation.png", "plot_compensation", cog)
     return result
 
 
@@ -165,8 +159,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     result = run(ctx.robot, seed=ctx.seed, payload_mass=args.payload_mass)
-    result.save(ctx.out, overwrite=ctx.overwrite)
-    return result
+    return saved(result, ctx)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:

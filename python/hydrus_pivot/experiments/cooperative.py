@@ -66,6 +66,7 @@ from ..progress import progress_bar
 from ..recording import record_cooperative
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
+from .common import saved
 
 __all__ = [
     "AIR_BOX_MASS_KG",
@@ -436,8 +437,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         noise=not args.no_noise,
         squeeze_safety=args.squeeze_safety,
     )
-    result.save(ctx.out, overwrite=ctx.overwrite)
-    return result
+    return saved(result, ctx)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:

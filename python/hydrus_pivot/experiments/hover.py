@@ -19,7 +19,7 @@ from .. import _core
 from ..commands import JOINT_RANGE, Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
 from ..progress import progress_bar
-from .common import RunResult, hover_start, max_tilt_deg
+from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, saved
 
 __all__ = ["COMMAND", "run"]
 
@@ -99,13 +99,7 @@ def run(
         "sim": sim.to_dict(),
     }
     result = RunResult("hover", metrics, {"hover": traj}, inputs)
-
-    def plot(path: Any) -> None:
-        from ..plots import plot_hover
-
-        plot_hover(result, cog, path)
-
-    result.artifacts["hover.png"] = plot
+    plot_on_save(result, "hover.png", "plot_hover", cog)
     return result
 
 
@@ -155,8 +149,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         transform_to=args.transform,
         seed=ctx.seed,
     )
-    result.save(ctx.out, overwrite=ctx.overwrite)
-    return result
+    return saved(result, ctx)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:

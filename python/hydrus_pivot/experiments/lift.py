@@ -37,7 +37,7 @@ from ..metrics import grasp_in_box
 from ..progress import progress_bar
 from ..recording import record_lift
 from ..task import SQUEEZE_SAFETY
-from .common import RunResult, max_tilt_deg
+from .common import RunResult, max_tilt_deg, saved
 
 __all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "LIFT_BOX_MASS_KG", "run"]
 
@@ -243,8 +243,7 @@ def _box(args: argparse.Namespace, ctx: Context) -> _core.BoxParams:
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     result = run(ctx.robot, _box(args, ctx), seed=ctx.seed, lift_height=args.lift_height)
-    result.save(ctx.out, overwrite=ctx.overwrite)
-    return result
+    return saved(result, ctx)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
