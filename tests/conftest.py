@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import settings
@@ -34,6 +37,27 @@ def model(robot: hp.RobotParams) -> hp.RobotModel:
 @pytest.fixture(scope="session")
 def bare_model() -> hp.RobotModel:
     return hp.RobotModel(hp.RobotParams.hydrus(end_effectors=False))
+
+
+#: Every parameter class of the public API.
+PARAM_CLASSES: list[Any] = [
+    hp.RobotParams,
+    hp.BoxParams,
+    hp.SimParams,
+    hp.FlightParams,
+    hp.MissionParams,
+    hp.InteractionParams,
+]
+
+
+def run_program(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m hydrus_pivot.cli ARGS`` as a separate process, its output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "hydrus_pivot.cli", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
 @dataclass(frozen=True)

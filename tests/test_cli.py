@@ -8,8 +8,6 @@ import json
 import math
 import pkgutil
 import re
-import subprocess
-import sys
 from collections.abc import Callable
 from importlib import import_module
 from pathlib import Path
@@ -18,7 +16,7 @@ import numpy as np
 import pytest
 
 import hydrus_pivot as hp
-from conftest import CliRun, CommandRuns
+from conftest import CliRun, CommandRuns, run_program
 from hydrus_pivot import experiments
 from hydrus_pivot.cli import EXIT_CODES, build_parser, registry
 from hydrus_pivot.commands import Command, Flags
@@ -55,12 +53,7 @@ def test_model_defaults_to_the_robots_default_shape(run_cli: RunCli) -> None:
 
 def test_the_module_runs_as_a_program_with_the_exit_code(out_dir: Path) -> None:
     # μ = 0: the ground would have to pull on the box, so there is no force plan (exit 1).
-    out = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--mu", "0", "--out", str(out_dir)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    out = run_program("plan", "--mu", "0", "--out", str(out_dir))
     assert out.returncode == 1, out.stderr
     assert out.stderr.startswith("hydrus-pivot: error:") and len(out.stderr.splitlines()) == 1
     assert not out_dir.exists()

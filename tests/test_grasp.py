@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hydrus_pivot as hp
+from conftest import run_program
 from hydrus_pivot.grasp import GraspWeights, optimize_grasp
 
 G = 9.80665
@@ -590,19 +589,12 @@ def test_best_is_a_valid_grasp_for_random_boxes(
     )
 
 
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", *args],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-
-
 def test_optimize_command_writes_json_and_png(tmp_path: Path, best: hp.GraspResult) -> None:
     out = tmp_path / "run"
     # The fixture's question: the paper plan's worst step at the planner's squeeze safety.
-    res = _run("optimize", "--squeeze-safety", "1.5", "--load-case", "worst", "--out", str(out))
+    res = run_program(
+        "optimize", "--squeeze-safety", "1.5", "--load-case", "worst", "--out", str(out)
+    )
     assert res.returncode == 0, res.stderr
     assert "best q" in res.stdout
     data = json.loads((out / "grasp.json").read_text())
@@ -610,14 +602,16 @@ def test_optimize_command_writes_json_and_png(tmp_path: Path, best: hp.GraspResu
     assert len(data["best"]["hover_thrust_n"]) == 4 and len(data["best"]["joint_torque_nm"]) == 3
     assert set(data["best"]["terms"]) == {"term_var", "term_mt", "term_sum", "term_tau"}
     assert (out / "grasp.png").stat().st_size > 10_000
-    asym = _run("optimize", "--asymmetric", "--resolution-deg", "3", "--out", str(tmp_path / "a"))
+    asym = run_program(
+        "optimize", "--asymmetric", "--resolution-deg", "3", "--out", str(tmp_path / "a")
+    )
     assert asym.returncode == 0, asym.stderr
     assert (tmp_path / "a" / "grasp.png").exists()
 
 
 def test_optimize_command_fails_with_one_line(tmp_path: Path) -> None:
     out = tmp_path / "heavy"
-    res = _run("optimize", "--box-mass", "4", "--out", str(out))
+    res = run_program("optimize", "--box-mass", "4", "--out", str(out))
     assert res.returncode == 1
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hydrus-pivot: error:")

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 import hydrus_pivot as hp
+from conftest import PARAM_CLASSES
 
 DATA = files("hydrus_pivot") / "data"
 
@@ -113,16 +114,6 @@ def test_box_validation_names_the_field(kwargs: dict[str, float], field: str) ->
 def test_missing_file_is_an_os_error(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError):
         hp.RobotParams.from_toml(tmp_path / "nope.toml")
-
-
-PARAM_CLASSES = [
-    hp.RobotParams,
-    hp.BoxParams,
-    hp.SimParams,
-    hp.FlightParams,
-    hp.MissionParams,
-    hp.InteractionParams,
-]
 
 
 def test_nested_replace_changes_only_what_it_names() -> None:

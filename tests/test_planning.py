@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from scipy.optimize import minimize
 
 import hydrus_pivot as hp
+from conftest import run_program
 from hydrus_pivot.planning import PivotPlan, PlannerWeights, plan_pivot
 
 G = 9.80665
@@ -35,6 +36,32 @@ def cross(a: np.ndarray, f: np.ndarray) -> float:
     return float(a[0] * f[1] - a[1] * f[0])
 
 
+def clarabel_qp(
+    hess: np.ndarray,
+    lin: np.ndarray,
+    a_eq: np.ndarray,
+    b_eq: np.ndarray,
+    a_in: np.ndarray,
+    b_in: np.ndarray,
+) -> np.ndarray:
+    """min ½ xᵀ H x + cᵀ x s.t. A_eq x = b_eq, A_in x <= b_in, by the Python Clarabel package
+    (the independent reference), to 1e-11."""
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
+    s = clarabel.DefaultSolver(
+        sp.triu(sp.csc_matrix(hess)).tocsc(),
+        lin,
+        sp.csc_matrix(np.vstack([a_eq, a_in])),
+        np.r_[b_eq, b_in],
+        [clarabel.ZeroConeT(len(b_eq)), clarabel.NonnegativeConeT(len(b_in))],
+        st,
+    )
+    sol = s.solve()
+    assert sol.status == clarabel.SolverStatus.Solved
+    return np.asarray(sol.x)
+
+
 def reduced_qp(box, mu, weights, prev, theta, solver: str) -> np.ndarray:
     """The same QP with f_e eliminated: variables (f_R,x, f_R,z, ε)."""
     mg = box.mass * G
@@ -49,20 +76,7 @@ def reduced_qp(box, mu, weights, prev, theta, solver: str) -> np.ndarray:
     a_in = np.array([[-1.0, mu, 1.0], [1.0, mu, 1.0], [0.0, 0.0, -1.0]])
     b_in = np.array([mu * mg, mu * mg, 0.0])
     if solver == "clarabel":
-        st = clarabel.DefaultSettings()
-        st.verbose = False
-        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
-        s = clarabel.DefaultSolver(
-            sp.triu(sp.csc_matrix(hess)).tocsc(),
-            lin,
-            sp.csc_matrix(np.vstack([a_eq, a_in])),
-            np.r_[b_eq, b_in],
-            [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(3)],
-            st,
-        )
-        sol = s.solve()
-        assert sol.status == clarabel.SolverStatus.Solved
-        return np.asarray(sol.x)
+        return clarabel_qp(hess, lin, a_eq, b_eq, a_in, b_in)
     res = minimize(
         lambda x: 0.5 * x @ hess @ x + lin @ x,
         x0=np.r_[prev, 0.0],
@@ -261,12 +275,7 @@ def test_a_file_that_is_not_a_plan_is_an_error_naming_it(
 
 def test_cli_plan_writes_the_run_folder(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    res = subprocess.run(
-        [sys.executable, "-m", "hydrus_pivot.cli", "plan", "--mu", "0.6", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    res = run_program("plan", "--mu", "0.6", "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == ["plan.json", "plan.npz", "plan.png"]
     meta = json.loads((out / "plan.json").read_text())
@@ -399,20 +408,7 @@ def full_qp(theta: float, prev: np.ndarray, share_weight: float, sides: int) -> 
             row[2 * i : 2 * i + 2] = n
             rows.append(row)
             rhs.append(r[i] * math.cos(math.pi / sides) + n @ c[i])
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
-    s = clarabel.DefaultSolver(
-        sp.triu(sp.csc_matrix(hess)).tocsc(),
-        lin,
-        sp.csc_matrix(np.vstack([a_eq, np.array(rows, dtype=float)])),
-        np.r_[b_eq, rhs],
-        [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(len(rows))],
-        st,
-    )
-    sol = s.solve()
-    assert sol.status == clarabel.SolverStatus.Solved
-    return np.asarray(sol.x)
+    return clarabel_qp(hess, lin, a_eq, b_eq, np.array(rows, dtype=float), np.asarray(rhs))
 
 
 @pytest.mark.parametrize("share_weight", [0.0, 100.0])

@@ -26,20 +26,13 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import hydrus_pivot as hp
+from conftest import PARAM_CLASSES
 
 CALLS = {"n": 0}
 """Calls made to the API under test in this session (checked by the last test)."""
 
 MIN_CALLS = 10_000
 
-PARAM_CLASSES: list[Any] = [
-    hp.RobotParams,
-    hp.BoxParams,
-    hp.SimParams,
-    hp.FlightParams,
-    hp.MissionParams,
-    hp.InteractionParams,
-]
 
 FIELD_IN_BACKTICKS = re.compile(r"`([^`]+)`")
 

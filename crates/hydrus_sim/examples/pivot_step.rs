@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
+use hydrus_core::planning::grasp_config::mission_grasp;
 use hydrus_core::planning::{PlanOptions, plan_pivot};
 use hydrus_core::{BoxParams, RobotModel, RobotParams};
 use hydrus_sim::{OpenLoop, SimParams, SimWorld, grasp_world, run};
@@ -23,10 +23,8 @@ pub fn world() -> (SimWorld, Vec<f64>, Vec<f64>) {
     let b = BoxParams::paper();
     let opts = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
     let plan = plan_pivot(&b, &opts).unwrap();
+    let q = mission_grasp(&robot, &b, &plan).unwrap();
     let model = RobotModel::new(robot.clone()).unwrap();
-    let loads = GraspLoad::every_step(&plan);
-    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let q = grasp.q_best().to_vec();
     let hover = model.at(&q, Vector3::zeros(), Vector3::zeros()).unwrap().hover_thrust;
     let thrust: Vec<f64> = hover.iter().map(|f| 0.8 * f).collect();
     let mut w = grasp_world(&robot, &b, &SimParams::default(), &q).unwrap();

@@ -105,28 +105,13 @@ def run(
 
 def _arguments(p: argparse.ArgumentParser) -> None:
     lo, hi = JOINT_RANGE
-    add_number(
-        p,
-        "--q",
-        "joint angles to hover in, one per joint",
-        unit="rad",
-        lo=lo,
-        hi=hi,
-        nargs="+",
-        metavar="RAD",
-        default_text="the robot's default shape",
-    )
-    add_number(
-        p,
-        "--transform",
-        "joint angles to morph to in flight, one per joint",
-        unit="rad",
-        lo=lo,
-        hi=hi,
-        nargs="+",
-        metavar="RAD",
-        default_text="none: no transformation",
-    )
+    for flag, what, default in (
+        ("--q", "joint angles to hover in, one per joint", "the robot's default shape"),
+        ("--transform", "joint angles to morph to in flight, one per joint", "none"),
+    ):
+        add_number(
+            p, flag, what, unit="rad", lo=lo, hi=hi, nargs="+", metavar="RAD", default_text=default
+        )
     add_number(p, "--duration", "simulated time", unit="s", lo=0, hi=3600, lo_open=True, fn=run)
     add_number(
         p,

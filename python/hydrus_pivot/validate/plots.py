@@ -83,21 +83,11 @@ def plot_sliding(c: Check, path: Any) -> None:
     s = c.series
     fig, (ax,) = _axes()
     for k, cv in enumerate(s["curves"]):
-        ax.semilogy(
-            s["factors"],
-            np.maximum(np.array(cv["ours"]) * 1e3, 1e-6),
-            "o-",
-            color=f"C{k}",
-            label=f"θ = {cv['theta']}° hydrus_pivot",
-        )
-        if _ran(cv["mujoco"]):
-            ax.semilogy(
-                s["factors"],
-                np.maximum(np.array(cv["mujoco"]) * 1e3, 1e-6),
-                "x--",
-                color=f"C{k}",
-                label=f"θ = {cv['theta']}° MuJoCo",
-            )
+        for engine, style, name in (("ours", "o-", "hydrus_pivot"), ("mujoco", "x--", "MuJoCo")):
+            if _ran(cv[engine]):
+                drift_mm = np.maximum(np.array(cv[engine]) * 1e3, 1e-6)
+                label = f"θ = {cv['theta']}° {name}"
+                ax.semilogy(s["factors"], drift_mm, style, color=f"C{k}", label=label)
     ax.axvline(1.0, color="k", lw=0.8, label="friction-cone bound")
     ax.axhline(s["threshold"] * 1e3, color="grey", ls=":", lw=0.8, label="slides above")
     _finish(

@@ -34,8 +34,8 @@ use crate::model::RobotModel;
 use crate::params::{BoxParams, Params};
 use crate::planning::force_plan::{PlanOptions, plan_pivot};
 use crate::planning::grasp_config::{
-    GraspCandidates, GraspLoad, GraspOptions, GraspOutcome, GraspReason, GraspTask, evaluate_grasp,
-    grasp_outcome,
+    GraspCandidates, GraspLoad, GraspOptions, GraspOutcome, GraspReason, GraspResult, GraspTask,
+    evaluate_grasp, grasp_outcome,
 };
 use crate::progress::Progress;
 
@@ -326,24 +326,36 @@ pub fn lift_check(
     opts.validate()?;
     let lb = lift_box(b);
     let load = lift_load(model, &lb, opts.squeeze_safety)?;
-    match grasp_outcome(model, &lb, &[load], &lift_options(opts), progress) {
-        Ok(GraspOutcome::Found(r)) => {
-            let q = r.q_best().to_vec();
-            let s = lift_statics(model, b, &q, opts)?;
-            Ok(Check {
-                mass: b.mass,
-                violation: s.violation,
-                q: Some(q),
-                counts: Vec::new(),
-                message: s.violation.map_or(String::new(), |v| format!("{v} at the best grasp")),
-            })
-        }
+    let outcome = grasp_outcome(model, &lb, &[load], &lift_options(opts), progress);
+    check_of(b.mass, outcome, |r| {
+        let q = r.q_best().to_vec();
+        let s = lift_statics(model, b, &q, opts)?;
+        Ok(Check {
+            mass: b.mass,
+            violation: s.violation,
+            q: Some(q),
+            counts: Vec::new(),
+            message: s.violation.map_or(String::new(), |v| format!("{v} at the best grasp")),
+        })
+    })
+}
+
+/// The [`Check`] of a grasp search at mass `mass`: `found` judges a configuration that was
+/// found; no feasible candidate binds at the most common reason, no configuration reaching the
+/// box binds at the geometry.
+fn check_of(
+    mass: f64,
+    outcome: Result<GraspOutcome>,
+    found: impl FnOnce(&GraspResult) -> Result<Check>,
+) -> Result<Check> {
+    match outcome {
+        Ok(GraspOutcome::Found(r)) => found(&r),
         Ok(GraspOutcome::NoneFeasible { candidates, message }) => {
             let counts = counts_of(&candidates);
-            Ok(Check { mass: b.mass, violation: Some(dominant(&counts)), q: None, counts, message })
+            Ok(Check { mass, violation: Some(dominant(&counts)), q: None, counts, message })
         }
         Err(HydrusError::Infeasible(message)) => Ok(Check {
-            mass: b.mass,
+            mass,
             violation: Some(Binding::Geometry),
             q: None,
             counts: Vec::new(),
@@ -398,27 +410,16 @@ pub fn pivot_check(
             });
         }
     };
-    match grasp_outcome(model, b, &loads, &pivot_options(opts), progress) {
-        Ok(GraspOutcome::Found(r)) => Ok(Check {
+    let outcome = grasp_outcome(model, b, &loads, &pivot_options(opts), progress);
+    check_of(b.mass, outcome, |r| {
+        Ok(Check {
             mass: b.mass,
             violation: None,
             q: Some(r.q_best().to_vec()),
             counts: Vec::new(),
             message: String::new(),
-        }),
-        Ok(GraspOutcome::NoneFeasible { candidates, message }) => {
-            let counts = counts_of(&candidates);
-            Ok(Check { mass: b.mass, violation: Some(dominant(&counts)), q: None, counts, message })
-        }
-        Err(HydrusError::Infeasible(message)) => Ok(Check {
-            mass: b.mass,
-            violation: Some(Binding::Geometry),
-            q: None,
-            counts: Vec::new(),
-            message,
-        }),
-        Err(e) => Err(e),
-    }
+        })
+    })
 }
 
 /// Which task a limit is for.

@@ -338,32 +338,24 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
     let w = &opts.weights;
     let zero = [[0.0; 2]; 2];
     let (p_r0, p_g0) = box_points(b, opts.grasp_from_end, 0.0);
-    let mut stepper = match opts.solver {
-        PlanSolver::Clarabel => Stepper::Clarabel(Box::new(single_qp(
-            opts.mu,
-            &w.w_r,
-            &w.w_delta,
-            opts.min_margin,
-            opts.min_normal,
-            mg,
-            p_r0,
-        )?)),
-        PlanSolver::Exact => Stepper::Exact,
-    };
-    let mut prev = [0.0, 0.0];
-    if opts.warm_start == WarmStart::Solve {
-        let mut first = match opts.solver {
+    let stepper_for = |w_delta: &[[f64; 2]; 2]| -> Result<Stepper> {
+        Ok(match opts.solver {
             PlanSolver::Clarabel => Stepper::Clarabel(Box::new(single_qp(
                 opts.mu,
                 &w.w_r,
-                &zero,
+                w_delta,
                 opts.min_margin,
                 opts.min_normal,
                 mg,
                 p_r0,
             )?)),
             PlanSolver::Exact => Stepper::Exact,
-        };
+        })
+    };
+    let mut stepper = stepper_for(&w.w_delta)?;
+    let mut prev = [0.0, 0.0];
+    if opts.warm_start == WarmStart::Solve {
+        let mut first = stepper_for(&zero)?;
         let single = PlannerWeights { w_delta: zero, ..w.clone() };
         prev = first.step(p_r0, p_g0, prev, &single, opts, mg, 0.0)?.f_r;
     }

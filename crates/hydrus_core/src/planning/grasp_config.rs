@@ -102,7 +102,8 @@ use space::{PointEval, Space};
 
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 use crate::model::RobotModel;
-use crate::params::{BoxParams, Params};
+use crate::params::{BoxParams, Params, RobotParams};
+use crate::planning::PivotPlan;
 use crate::progress::Progress;
 
 /// What every evaluation of a box shares: the region the robot must keep clear of (by the
@@ -203,6 +204,17 @@ pub fn optimize_grasp(
     opts: &GraspOptions,
 ) -> Result<GraspResult> {
     optimize_grasp_with(model, b, loads, opts, &Progress::new())
+}
+
+/// The mission's grasp for box `b` and its force plan: the best configuration (default
+/// options) feasible at every step of `plan` ([`GraspLoad::every_step`]), joint angles, rad.
+/// The plan may be of the box the robot believes; the grasp is on `b`, the box it grasps.
+///
+/// Errors: as [`optimize_grasp`].
+pub fn mission_grasp(robot: &RobotParams, b: &BoxParams, plan: &PivotPlan) -> Result<Vec<f64>> {
+    let model = RobotModel::new(robot.clone())?;
+    let loads = GraspLoad::every_step(plan);
+    Ok(optimize_grasp(&model, b, &loads, &GraspOptions::default())?.q_best().to_vec())
 }
 
 /// [`optimize_grasp`] reporting its progress (grid points evaluated) to `progress` and

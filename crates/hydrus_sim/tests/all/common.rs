@@ -92,16 +92,14 @@ pub fn grasp_scene(p: &SimParams) -> (SimWorld, Vec<f64>) {
 /// `hydrus-pivot pivot` flies it: (robot, box, plan, mission).
 pub fn paper_mission()
 -> (RobotParams, BoxParams, hydrus_core::planning::PivotPlan, hydrus_sim::PivotMission) {
-    use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
+    use hydrus_core::planning::grasp_config::mission_grasp;
     use hydrus_core::planning::{PlanOptions, plan_pivot};
     let robot = RobotParams::default();
     let b = BoxParams::paper();
     let options = PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(&robot, &b).unwrap() };
     let plan = plan_pivot(&b, &options).unwrap();
-    let model = RobotModel::new(robot.clone()).unwrap();
-    let loads = GraspLoad::every_step(&plan);
-    let grasp = optimize_grasp(&model, &b, &loads, &GraspOptions::default()).unwrap();
-    let mission = hydrus_sim::PivotMission::new(&plan, grasp.q_best().to_vec());
+    let q = mission_grasp(&robot, &b, &plan).unwrap();
+    let mission = hydrus_sim::PivotMission::new(&plan, q);
     (robot, b, plan, mission)
 }
 

@@ -5,9 +5,7 @@
 
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::mission::{AbortReason, MissionParams, Phase};
-use hydrus_core::planning::grasp_config::{
-    BodySide, GraspLoad, GraspOptions, grasp_placement, optimize_grasp,
-};
+use hydrus_core::planning::grasp_config::{BodySide, grasp_placement};
 use hydrus_core::planning::{
     GraspContact, MultiPlanOptions, PivotContact, PlanOptions, plan_pivot, plan_pivot_multi,
 };
@@ -113,16 +111,13 @@ fn pivot_slip(t: &Trajectory, b: &BoxParams) -> f64 {
 /// The grasp shape the optimizer picks for one quad and the paper's box (about the share each
 /// robot carries in these tests).
 fn paper_grasp(robot: &RobotParams) -> Vec<f64> {
-    let model = RobotModel::new(robot.clone()).unwrap();
     let paper = BoxParams::paper();
     let single = plan_pivot(
         &paper,
         &PlanOptions { squeeze_safety: 3.0, ..PlanOptions::new(robot, &paper).unwrap() },
     )
     .unwrap();
-    let loads = GraspLoad::every_step(&single);
-    let grasp = optimize_grasp(&model, &paper, &loads, &GraspOptions::default()).unwrap();
-    grasp.q_best().to_vec()
+    hydrus_core::planning::grasp_config::mission_grasp(robot, &paper, &single).unwrap()
 }
 
 /// The two-quad ground layout: robot A at the far end (L − 0.05 m, mid-thickness), its body

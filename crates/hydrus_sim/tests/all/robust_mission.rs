@@ -5,9 +5,8 @@
 
 use hydrus_core::control::interaction::AdmittanceFrame;
 use hydrus_core::control::mission::{MissionParams, Phase, PivotTable};
-use hydrus_core::planning::grasp_config::{GraspLoad, GraspOptions, optimize_grasp};
 use hydrus_core::planning::{PlanOptions, PlanSolver, plan_pivot};
-use hydrus_core::{BoxParams, RobotModel, RobotParams};
+use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::{PivotMission, SimParams, grasp_world};
 
 /// The mission for the paper box believed `dl` m longer, its plan options and the grasp shape.
@@ -21,10 +20,7 @@ fn setup(dl: f64) -> (RobotParams, BoxParams, PivotMission, PlanOptions, Vec<f64
         ..PlanOptions::new(&robot, &belief).unwrap()
     };
     let plan = plan_pivot(&belief, &options).unwrap();
-    let model = RobotModel::new(robot.clone()).unwrap();
-    let grasp = optimize_grasp(&model, &b, &GraspLoad::every_step(&plan), &GraspOptions::default())
-        .unwrap();
-    let q = grasp.q_best().to_vec();
+    let q = hydrus_core::planning::grasp_config::mission_grasp(&robot, &b, &plan).unwrap();
     let mut mission = PivotMission::new(&plan, q.clone());
     mission.box_model = Some(belief);
     mission.plan_options = Some(options.clone());
