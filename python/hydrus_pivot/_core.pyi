@@ -822,7 +822,8 @@ class Sim:
             thrust_cmd: Rotor thrust commands, N, shape (T, n). A non-positive command disarms
                 the rotor (its thrust decays to 0); positive ones saturate to the limits.
             joint_target: Joint targets of the servo PD, rad, (T, n-1) or (n-1,) for all steps.
-            record_every: Record every k-th step.
+            record_every: Record a sample after every k-th step (T' = T // k samples, the first
+                at time k·dt).
 
         Returns:
             The trajectory: arrays shaped (T', *shape), e.g. ``time`` (T',), ``link_position``
