@@ -7,13 +7,15 @@ matplotlib comes with it (about 1.5 s), which ``--help`` and ``model`` should no
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from .. import _core
+from ..errors import OutputError
 from ..grasp import GraspResult, grasp_json, optimize_grasp
 from ..jsonio import write_json
 from ..planning import PivotPlan, plan_pivot
-from ..rundir import run_dir
+from ..rundir import atomic_file, run_dir
 from ..task import GRASP_LOAD_CASE
 from .framework import (
     JOINT_RANGE,
@@ -46,11 +48,35 @@ def _model_arguments(p: argparse.ArgumentParser) -> None:
         default_text="the robot's default shape, 2π/n each, clamped",
     )
     p.add_argument("--json", action="store_true", help="print strict JSON instead of a table")
+    p.add_argument(
+        "--urdf",
+        metavar="FILE",
+        help="also write the robot at q as a URDF (links, joints, rotor and end-effector frames)",
+    )
+    p.add_argument(
+        "--mjcf", metavar="FILE", help="also write the robot at q as a MuJoCo model (MJCF)"
+    )
 
 
 def _model_run(args: argparse.Namespace, ctx: Context) -> _core.Configuration:
     q = args.q if args.q is not None else ctx.robot.default_shape()
-    return _core.RobotModel(ctx.robot).at(q)
+    c = _core.RobotModel(ctx.robot).at(q)
+    files = [(flag, Path(p), w) for flag, p, w in _model_files(args) if p]
+    for flag, path, _ in files:  # every file checked before any is written
+        if not path.parent.is_dir():
+            raise OutputError(f"{flag} {path}: the folder {path.parent} does not exist")
+    for _, path, write in files:
+        text = write(ctx.robot, q=list(q))
+        with atomic_file(path) as tmp:
+            tmp.write_text(text)
+    return c
+
+
+def _model_files(args: argparse.Namespace) -> list[tuple[str, str | None, Any]]:
+    """(flag, path or None, writer) of each file the model command can write."""
+    from ..interop import robot_mjcf, robot_urdf
+
+    return [("--urdf", args.urdf, robot_urdf), ("--mjcf", args.mjcf, robot_mjcf)]
 
 
 def _model_summary(c: _core.Configuration, args: argparse.Namespace, ctx: Context) -> Report:
@@ -90,6 +116,7 @@ def _model_summary(c: _core.Configuration, args: argparse.Namespace, ctx: Contex
             ("joint torque", f"{fmt_array(c.joint_torque)} N m"),
             ("feasible", "yes" if c.is_feasible else "no: " + str(c.infeasible_reason)),
         ],
+        notes=[f"wrote {path}" for path in (args.urdf, args.mjcf) if path],
         label_width=17,
     )
 
@@ -104,7 +131,8 @@ MODEL: Command[_core.Configuration] = Command(
     description=(
         "The robot model at one joint configuration: total mass, CoG and inertia, the hover "
         "thrust of each rotor (eq. 3), the control authority, the fc metrics, the joint torques "
-        "and whether it can hover. Prints a table (or JSON with --json); writes no files."
+        "and whether it can hover. Prints a table (or JSON with --json). Writes no run folder; "
+        "--urdf FILE and --mjcf FILE write the robot at q as a URDF or a MuJoCo model."
     ),
 )
 
