@@ -247,7 +247,8 @@ def test_every_experiment_module_is_a_registered_command() -> None:
     # What makes a new experiment one new file: its module's COMMAND is found by itself.
     found = registry()
     names = [c.name for c in found]
-    assert names[:3] == ["model", "plan", "optimize"] and len(set(names)) == len(names)
+    builtin = ["model", "plan", "optimize", "export"]
+    assert names[:4] == builtin and len(set(names)) == len(names)
     modules = {
         m.name: import_module(f"hydrus_pivot.experiments.{m.name}")
         for m in pkgutil.iter_modules(experiments.__path__)
@@ -257,7 +258,7 @@ def test_every_experiment_module_is_a_registered_command() -> None:
     for name in runnable:
         assert modules[name].COMMAND in found and modules[name].COMMAND.name == name
     # Then the campaign's commands (sweep, sweep-report), which run any of them.
-    assert names[3 : 3 + len(runnable)] == sorted(runnable)
+    assert names[4 : 4 + len(runnable)] == sorted(runnable)
 
 
 @pytest.mark.parametrize("command", registry(), ids=lambda c: c.name)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import json
 import os
 import pkgutil
@@ -210,7 +211,7 @@ def print_report(report: Report) -> None:
         print(json.dumps(json_safe(report.json), indent=2, allow_nan=False))
         return
     print(report.title)
-    width = report.label_width or max(len(label) for label, _ in report.rows) + 2
+    width = report.label_width or max((len(label) for label, _ in report.rows), default=0) + 2
     for label, value in report.rows:
         print(f"  {label.ljust(width)}{value}")
     for line in report.notes:
@@ -280,7 +281,14 @@ def _run(argv: Sequence[str]) -> int:
         ctx = _context(args, command)
         if Flags.OUT in command.flags:
             check_out_dir(ctx.out, overwrite=ctx.overwrite)
+        mcap = getattr(args, "mcap_out", False)
+        if mcap and importlib.util.find_spec("mcap_ros2") is None:
+            raise OutputError("--mcap needs the [ros] extra: pip install 'hydrus-pivot[ros]'")
         result = command.run(args, ctx)
+        if mcap:
+            from .rosbag import write_mcap
+
+            write_mcap(ctx.out)
         # The run folder is complete: an interrupt from here on must not turn the run's
         # result into 130 (nor print a traceback at the interpreter's exit).
         _ignore_signals()

@@ -317,4 +317,49 @@ OPTIMIZE: Command[GraspResult] = Command(
 
 
 #: The built-in commands, in the order ``hydrus-pivot --help`` lists them.
-BUILTIN: list[Command[Any]] = [MODEL, PLAN, OPTIMIZE]
+# --- export ------------------------------------------------------------------------------------
+
+
+def _export_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (trajectory.npz, metrics.json)")
+    p.add_argument(
+        "--mcap",
+        action="store_true",
+        required=True,
+        help="write a ROS 2 bag (MCAP: tf, joint states, wrenches, rotor thrust, phase, URDF)",
+    )
+    p.add_argument("--output", metavar="FILE", help="the .mcap file (default RUN_DIR/run.mcap)")
+
+
+def _export_run(args: argparse.Namespace, ctx: Context) -> Path:
+    from ..rosbag import write_mcap
+
+    return write_mcap(args.run_dir, args.output)
+
+
+def _export_summary(path: Path, args: argparse.Namespace, ctx: Context) -> Report:
+    size = f"{path.stat().st_size / 1e6:.1f} MB"
+    return Report(
+        f"Exported {args.run_dir} as a ROS 2 bag", [("size", size)], notes=[f"wrote {path}"]
+    )
+
+
+EXPORT: Command[Path] = Command(
+    "export",
+    "a run folder as a ROS 2 bag (MCAP) for Foxglove, rviz2 and ros2 bag",
+    Flags(0),
+    _export_arguments,
+    _export_run,
+    _export_summary,
+    description=(
+        "Reads a run folder (any command's trajectory.npz and metrics.json) and writes its "
+        "trajectory as a ROS 2 bag with standard messages: /tf (links and box), "
+        "/joint_states, /end_effector/{head,tail} and /ft/{head,tail} (WrenchStamped), "
+        "/ground_wrench, /rotor_thrust, /phase and /robot_description (the URDF), stamped "
+        "with the simulation clock. Writes RUN_DIR/run.mcap (or --output). Needs the [ros] "
+        "extra: pip install 'hydrus-pivot[ros]'."
+    ),
+)
+
+
+BUILTIN: list[Command[Any]] = [MODEL, PLAN, OPTIMIZE, EXPORT]

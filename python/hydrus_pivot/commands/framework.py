@@ -25,6 +25,7 @@ __all__ = [
     "Context",
     "Flags",
     "Report",
+    "add_mcap",
     "add_number",
     "add_squeeze_safety",
     "default_of",
@@ -209,6 +210,17 @@ def add_number(
 def fmt_array(values: Any, digits: int = 4) -> str:
     """An array printed with ``digits`` decimals, small values as 0."""
     return np.array2string(np.asarray(values, dtype=float), precision=digits, suppress_small=True)
+
+
+def add_mcap(p: argparse.ArgumentParser) -> None:
+    """``--mcap``: also write the run folder as a ROS 2 bag, ``run.mcap``
+    (:func:`hydrus_pivot.rosbag.write_mcap`; needs the ``[ros]`` extra)."""
+    p.add_argument(
+        "--mcap",
+        dest="mcap_out",
+        action="store_true",
+        help="also write run.mcap, the run as a ROS 2 bag (pip install 'hydrus-pivot[ros]')",
+    )
 
 
 def add_squeeze_safety(p: argparse.ArgumentParser) -> None:

@@ -57,7 +57,16 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, fmt_array
+from ..commands import (
+    Command,
+    Context,
+    Flags,
+    Report,
+    add_mcap,
+    add_number,
+    add_squeeze_safety,
+    fmt_array,
+)
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, rotate
 from ..metrics import pivot_metrics
@@ -397,6 +406,7 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    add_mcap(p)
     p.add_argument(
         "--mode",
         choices=list(MODES),

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..commands import JOINT_RANGE, Command, Context, Flags, Report, add_number
+from ..commands import JOINT_RANGE, Command, Context, Flags, Report, add_mcap, add_number
 from ..errors import InvalidParamsError
 from ..progress import progress_bar
 from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, saved
@@ -104,6 +104,7 @@ def run(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    add_mcap(p)
     lo, hi = JOINT_RANGE
     for flag, what, default in (
         ("--q", "joint angles to hover in, one per joint", "the robot's default shape"),

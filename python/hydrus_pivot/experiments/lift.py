@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import _core
 from ..capability import lift_grasp, limits
-from ..commands import Command, Context, Flags, Report, add_number, fmt_array
+from ..commands import Command, Context, Flags, Report, add_mcap, add_number, fmt_array
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, grasp_placement, rotate
 from ..metrics import grasp_in_box
@@ -221,6 +221,7 @@ def _metrics(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    add_mcap(p)
     add_number(
         p,
         "--lift-height",

@@ -50,6 +50,7 @@ from ..commands import (
     Context,
     Flags,
     Report,
+    add_mcap,
     add_number,
     add_squeeze_safety,
     fmt_array,
@@ -286,6 +287,7 @@ def sweep(seeds: range | list[int] = range(10), **kwargs: Any) -> list[dict[str,
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    add_mcap(p)
     add_number(
         p,
         "--downwash-gain",
