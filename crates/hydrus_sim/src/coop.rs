@@ -15,6 +15,7 @@ use hydrus_core::control::mission::{
     Coordination, Ending, Estimation, MissionController, MissionParams, MissionProfile, Phase,
     PivotTable, Start,
 };
+use hydrus_core::error::check_positive;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::grasp_config::{BodySide, grasp_pose_at};
 use hydrus_core::planning::{
@@ -208,9 +209,7 @@ impl CoopMission {
         height: f64,
         squeeze_safety: f64,
     ) -> Result<Self> {
-        if !(height.is_finite() && height > 0.0) {
-            return Err(HydrusError::invalid("height", height, "must be finite and > 0"));
-        }
+        check_positive("height", height)?;
         b.validate()?;
         let d = b.grasp_from_end;
         let grasps = [
@@ -443,13 +442,7 @@ impl CoopMission {
         record_every: usize,
         progress: &Progress,
     ) -> Result<CoopRun> {
-        if !(max_duration.is_finite() && max_duration > 0.0) {
-            return Err(HydrusError::invalid(
-                "max_duration",
-                max_duration,
-                "must be finite and > 0",
-            ));
-        }
+        check_positive("max_duration", max_duration)?;
         if record_every == 0 {
             return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
         }

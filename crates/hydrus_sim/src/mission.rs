@@ -11,6 +11,7 @@ use hydrus_core::control::mission::{
     Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Start,
 };
 use hydrus_core::control::reference::Reference;
+use hydrus_core::error::check_positive;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::planning::grasp_config::grasp_placement;
 use hydrus_core::planning::{PivotPlan, PlanOptions, PlanSolver};
@@ -90,9 +91,7 @@ impl PivotMission {
     /// [`HydrusError::InvalidParams`] when `safety` is not finite and positive or `world` holds
     /// no box.
     pub fn set_replan_squeeze_safety(&mut self, world: &SimWorld, safety: f64) -> Result<()> {
-        if !(safety.is_finite() && safety > 0.0) {
-            return Err(HydrusError::invalid("squeeze_safety", safety, "must be finite and > 0"));
-        }
+        check_positive("squeeze_safety", safety)?;
         let Some(belief) = self.box_model.as_ref().or(world.box_params()) else {
             return Err(HydrusError::invalid(
                 "box",
@@ -191,13 +190,7 @@ impl PivotMission {
         record_every: usize,
         progress: &Progress,
     ) -> Result<MissionRun> {
-        if !(max_duration.is_finite() && max_duration > 0.0) {
-            return Err(HydrusError::invalid(
-                "max_duration",
-                max_duration,
-                "must be finite and > 0",
-            ));
-        }
+        check_positive("max_duration", max_duration)?;
         let mut controller = self.controller(world)?;
         let steps = (max_duration / world.params().dt).round() as usize;
         let trajectory = run_with(world, &mut controller, steps, record_every, progress)?;

@@ -12,6 +12,7 @@ use hydrus_core::control::flight::{FlightController, FlightParams};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::reference::Reference;
 use hydrus_core::control::{Command, Controller, Sensors};
+use hydrus_core::error::check_positive;
 use hydrus_core::error::{HydrusError, Result};
 use hydrus_core::{Progress, RobotModel};
 
@@ -241,9 +242,7 @@ pub fn fly_with(
     record_every: usize,
     progress: &Progress,
 ) -> Result<(Trajectory, Vec<f64>)> {
-    if !(duration.is_finite() && duration > 0.0) {
-        return Err(HydrusError::invalid("duration", duration, "must be finite and > 0"));
-    }
+    check_positive("duration", duration)?;
     if record_every == 0 {
         return Err(HydrusError::invalid("record_every", 0, "must be >= 1"));
     }

@@ -5,6 +5,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
+use hydrus_core::error::check_positive;
 use hydrus_core::error::{HydrusError, Result};
 
 use super::World;
@@ -67,12 +68,8 @@ impl World {
             return Err(HydrusError::invalid("robot", robot, "no such robot"));
         };
         if let Event::AttachPayload { mass, radius, .. } = s.event {
-            if !(mass.is_finite() && mass > 0.0) {
-                return Err(HydrusError::invalid("event.mass", mass, "must be finite and > 0"));
-            }
-            if !(radius.is_finite() && radius > 0.0) {
-                return Err(HydrusError::invalid("event.radius", radius, "must be finite and > 0"));
-            }
+            check_positive("event.mass", mass)?;
+            check_positive("event.radius", radius)?;
             if rig.spheres.is_none() {
                 return Err(HydrusError::invalid(
                     "event",
