@@ -4,8 +4,10 @@ thrusts hold the robot still (an independent reader and independent kinematics).
 
 from __future__ import annotations
 
+import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -38,6 +40,30 @@ def _shape(robot: hp.RobotParams, k: int) -> list[float]:
     return list(q * (1.0, 0.7, 1.25)[k])
 
 
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, q)
+    return out.reshape(3, 3)
+
+
+def _lumped(m: mujoco.MjModel, link: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """Body ``link`` and the bodies fixed to it (no joint of their own), as MuJoCo read them,
+    merged in the link's frame with the parallel-axis theorem: (mass, CoM, inertia about it)."""
+    parts = [(link, np.eye(3), np.zeros(3))]
+    for b in range(m.nbody):
+        if m.body_parentid[b] == link and m.body_jntnum[b] == 0:
+            parts.append((b, _quat_matrix(m.body_quat[b]), np.asarray(m.body_pos[b])))
+    mass = sum(float(m.body_mass[b]) for b, _, _ in parts)
+    com = sum(m.body_mass[b] * (r @ m.body_ipos[b] + p) for b, r, p in parts) / mass
+    inertia = np.zeros((3, 3))
+    for b, r, p in parts:
+        ri = r @ _quat_matrix(m.body_iquat[b])
+        d = r @ m.body_ipos[b] + p - com
+        inertia += ri @ np.diag(m.body_inertia[b]) @ ri.T
+        inertia += m.body_mass[b] * (d @ d * np.eye(3) - np.outer(d, d))
+    return mass, com, inertia
+
+
 @pytest.mark.parametrize("n", list(ROBOTS))
 def test_mujoco_reads_every_link_mass_and_inertia_from_the_urdf(n: int) -> None:
     robot = ROBOTS[n]
@@ -45,15 +71,11 @@ def test_mujoco_reads_every_link_mass_and_inertia_from_the_urdf(n: int) -> None:
     bodies = hp.RobotModel(robot).link_bodies()
     total = 0.0
     for i, b in enumerate(bodies):
-        k = _body(m, f"link{i + 1}")
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, m.body_iquat[k])
-        rot = rot.reshape(3, 3)
-        inertia = rot @ np.diag(m.body_inertia[k]) @ rot.T
-        assert m.body_mass[k] == pytest.approx(b["mass"], rel=1e-12)
-        np.testing.assert_allclose(m.body_ipos[k], b["com"], atol=1e-12)
+        mass, com, inertia = _lumped(m, _body(m, f"link{i + 1}"))
+        assert mass == pytest.approx(b["mass"], rel=1e-12)
+        np.testing.assert_allclose(com, b["com"], atol=1e-12)
         np.testing.assert_allclose(inertia, b["inertia"], rtol=1e-6, atol=1e-12)
-        total += float(m.body_mass[k])
+        total += mass
     # The frames carry no mass: the total is the robot's.
     assert float(m.body_mass.sum()) == pytest.approx(total, rel=1e-12)
     assert total == pytest.approx(hp.RobotModel(robot).at(robot.default_shape()).total_mass)
@@ -137,3 +159,224 @@ def test_model_writes_the_urdf_and_the_mjcf(tmp_path: Path) -> None:
     )
     assert r.returncode == 2 and "--urdf" in r.stderr and len(r.stderr.splitlines()) == 1
     assert not (tmp_path / "m.xml").exists()
+
+
+# ----------------------------------------------------------------------------- URDF in
+
+
+@pytest.mark.parametrize("n", list(ROBOTS))
+def test_a_robot_read_from_its_urdf_is_the_robot(n: int, tmp_path: Path) -> None:
+    robot = ROBOTS[n]
+    assert hp.RobotParams.from_urdf(robot_urdf(robot)) == robot
+    path = tmp_path / "robot.urdf"
+    path.write_text(robot_urdf(robot, q=_shape(robot, 1)))  # any shape: the joints start at 0
+    assert hp.RobotParams.from_urdf(path) == robot
+    bare = hp.RobotParams.hydrus(n_links=n, end_effectors=False)
+    assert hp.RobotParams.from_urdf(robot_urdf(bare)) == bare
+
+
+def _xyz(v: Any) -> str:
+    return " ".join(repr(float(x)) for x in v)
+
+
+def _lab_layout_urdf(robot: hp.RobotParams) -> str:
+    """The robot as the lab's URDF lays it out, written here from the per-link table: each
+    link a frame body with the battery, the rotor and the end effector as fixed children
+    (each with its own mass), the frame's mass, CoM and inertia what is left of the table's
+    lumped values; the children's own frames turned (rpy) so their inertias must be rotated."""
+    d = robot.to_dict()
+    root = ET.Element("robot", name="lab_layout")
+
+    def inertial(link: ET.Element, mass: float, com: np.ndarray, tensor: np.ndarray) -> None:
+        e = ET.SubElement(link, "inertial")
+        ET.SubElement(e, "origin", xyz=_xyz(com), rpy="0 0 0")
+        ET.SubElement(e, "mass", value=repr(mass))
+        names = {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1), "iyz": (1, 2),
+                 "izz": (2, 2)}  # fmt: skip
+        ET.SubElement(e, "inertia", {k: repr(float(tensor[a, b])) for k, (a, b) in names.items()})
+
+    def child(
+        parent: str, name: str, xyz: np.ndarray, rpy: tuple[float, float, float]
+    ) -> ET.Element:
+        link = ET.SubElement(root, "link", name=name)
+        j = ET.SubElement(root, "joint", name=f"{name}_fixed", type="fixed")
+        ET.SubElement(j, "parent", link=parent)
+        ET.SubElement(j, "child", link=name)
+        ET.SubElement(j, "origin", xyz=_xyz(xyz), rpy=_xyz(rpy))
+        return link
+
+    def rz_ry(rpy: tuple[float, float, float]) -> np.ndarray:
+        r, p, y = rpy
+        rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+        ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+        rzm = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        return rzm @ ry @ rx
+
+    def shift(mass: float, dvec: np.ndarray) -> np.ndarray:
+        return mass * (dvec @ dvec * np.eye(3) - np.outer(dvec, dvec))
+
+    for i, lk in enumerate(d["links"]):
+        name = lk["name"]
+        m, c = lk["mass"], np.asarray(lk["com"])
+        ixx, iyy, izz, ixy, ixz, iyz = lk["inertia"]
+        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        # Two parts with their own inertia: the battery (a small box) and the rotor (a disc).
+        battery = c + np.array([0.03, 0.01, -0.01])
+        parts = [
+            ("battery", 0.2 * m, battery, (0.3, -0.2, 0.5), np.diag([2e-5, 3e-5, 4e-5])),
+            (
+                "rotor",
+                0.05 * m,
+                np.asarray(lk["rotor"]),
+                (0.0, 0.0, 0.7),
+                np.diag([1e-5, 2e-5, 2e-5]),
+            ),
+        ]
+        rest_mass = m - sum(p[1] for p in parts)
+        rest_com = (m * c - sum(p[1] * p[2] for p in parts)) / rest_mass
+        rest = inertia - shift(rest_mass, rest_com - c)
+        for _, pm, pc, rpy, own in parts:
+            r = rz_ry(rpy)
+            rest -= r @ own @ r.T + shift(pm, pc - c)
+        assert np.all(np.linalg.eigvalsh(rest) > 0), "the split leaves a physical frame body"
+        link = ET.SubElement(root, "link", name=name)
+        inertial(link, rest_mass, rest_com, rest)
+        for part, pm, pc, rpy, own in parts:
+            # The part's frame at its CoM, turned by rpy: its own inertia in its own axes.
+            inertial(child(name, f"{name}_{part}", pc, rpy), pm, np.zeros(3), own)
+        # The rotor frame (massless) and, on the end links, the end effectors.
+        child(name, f"thrust{i + 1}", np.asarray(lk["rotor"]), (0.0, 0.0, 0.0))
+        if i > 0:
+            j = ET.SubElement(root, "joint", name=f"joint{i}", type="revolute")
+            ET.SubElement(j, "parent", link=d["links"][i - 1]["name"])
+            ET.SubElement(j, "child", link=name)
+            ET.SubElement(j, "origin", xyz=f"{d['link_length']!r} 0 0", rpy="0 0 0")
+            ET.SubElement(j, "axis", xyz="0 0 1")
+            ET.SubElement(
+                j,
+                "limit",
+                lower=repr(d["joint_min"]),
+                upper=repr(d["joint_max"]),
+                effort=repr(d["joint_effort"]),
+                velocity=repr(d["joint_velocity"]),
+            )
+    ee = d["end_effector"]
+    a, al, h, r, m = (
+        ee["arm_length"],
+        ee["arm_angle"],
+        ee["height"],
+        ee["sphere_radius"],
+        ee["mass"],
+    )
+    ends = (
+        (d["links"][0]["name"], -a * np.cos(al)),
+        (d["links"][-1]["name"], d["link_length"] + a * np.cos(al)),
+    )
+    for k, (parent, x) in enumerate(ends):
+        e = child(parent, f"end_effector{k + 1}", np.array([x, a * np.sin(al), h]), (0, 0, 0))
+        inertial(e, m, np.zeros(3), 0.4 * m * r * r * np.eye(3))
+        col = ET.SubElement(ET.SubElement(e, "collision"), "geometry")
+        ET.SubElement(col, "sphere", radius=repr(r))
+    return ET.tostring(root, encoding="unicode")
+
+
+def test_the_labs_layout_lumps_to_the_labs_numbers() -> None:
+    # HYDRUS_MASS reference values (docs/physics.md §2.2): total 3.9646 kg with the end effectors
+    # (3.7246 kg bare); the lumped table must come back to 1e-9 and the hover thrusts with it.
+    lab = hp.RobotParams.hydrus()
+    read = hp.RobotParams.from_urdf(_lab_layout_urdf(lab))
+    for got, want in zip(read.to_dict()["links"], lab.to_dict()["links"], strict=True):
+        assert got["mass"] == pytest.approx(want["mass"], rel=1e-12)
+        np.testing.assert_allclose(got["com"], want["com"], atol=1e-12)
+        np.testing.assert_allclose(got["inertia"], want["inertia"], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(got["rotor"], want["rotor"], atol=1e-12)
+    q = lab.default_shape()
+    a, b = hp.RobotModel(read).at(q), hp.RobotModel(lab).at(q)
+    assert a.total_mass == pytest.approx(3.9646, abs=5e-5)
+    np.testing.assert_allclose(a.hover_thrust, b.hover_thrust, rtol=1e-9)
+    np.testing.assert_allclose(a.inertia, b.inertia, rtol=1e-9, atol=1e-12)
+
+
+def test_a_five_link_robot_described_only_in_urdf_pivots(tmp_path: Path) -> None:
+    path = tmp_path / "five.urdf"
+    path.write_text(robot_urdf(hp.RobotParams.hydrus(n_links=5)))
+    out = tmp_path / "run"
+    r = run_program("pivot", "--robot", str(path), "--box-mass", "0.5", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "SUCCESS" in r.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(metrics["inputs"]["robot"]["links"]) == 5
+    assert hp.RobotParams.from_dict(metrics["inputs"]["robot"]) == hp.RobotParams.hydrus(n_links=5)
+
+
+def _edit(urdf: str, old: str, new: str) -> str:
+    assert old in urdf, old
+    return urdf.replace(old, new, 1)
+
+
+QUAD = robot_urdf(hp.RobotParams.hydrus())
+
+#: The first joint's origin as robot_urdf writes it.
+_J1 = 'xyz="0.6 0.0 0.0" rpy="0.0 0.0 0.0"'
+_BRANCH = (
+    '<link name="spare" /><joint name="extra" type="revolute"><parent link="link2" />'
+    '<child link="spare" /><axis xyz="0 0 1" />'
+    '<limit lower="-1" upper="1" effort="1" velocity="1" /></joint></robot>'
+)
+
+
+def _renamed(urdf: str, old: str, new: str) -> str:
+    """``urdf`` with the link ``old`` renamed ``new`` (its element and the joints naming it)."""
+    return _edit(urdf, f'<link name="{old}">', f'<link name="{new}">').replace(
+        f'link="{old}"', f'link="{new}"'
+    )
+
+
+#: Bad URDF documents and the words the error must hold (the element and the attribute).
+BAD_URDF = {
+    "not-xml": ("<robot", "`urdf`"),
+    "not-urdf": ("<mujoco/>", "`urdf`"),
+    "zero-mass": (_edit(QUAD, '<mass value="1.04512" />', '<mass value="0" />'), "link 'link1'"),
+    "negative-mass": (
+        _edit(QUAD, '<mass value="0.69665" />', '<mass value="-1" />'),
+        "link 'link2': inertial/mass",
+    ),
+    "nan-mass": (
+        _edit(QUAD, '<mass value="0.69665" />', '<mass value="nan" />'),
+        "link 'link2': inertial/mass",
+    ),
+    "nan-origin": (_edit(QUAD, _J1, _J1.replace("0.6", "nan")), "joint 'joint1': origin/xyz"),
+    "tilted-axis": (
+        _edit(QUAD, '<axis xyz="0 0 1" />', '<axis xyz="1 0 0" />'),
+        "joint 'joint1': axis/xyz",
+    ),
+    "off-plane-joint": (
+        _edit(QUAD, _J1, _J1.replace('0.0" rpy', '0.1" rpy')),
+        "joint 'joint1': origin",
+    ),
+    "unequal-links": (_edit(QUAD, _J1, _J1.replace("0.6", "0.7")), "as long as"),
+    "missing-rotor": (_renamed(QUAD, "thrust3", "propeller3"), "thrust3"),
+    "unknown-link": (
+        _edit(QUAD, '<child link="link2" />', '<child link="link9" />'),
+        "joint 'joint1': child/link",
+    ),
+    "branch": (_edit(QUAD, "</robot>", _BRANCH), "link 'link2'"),
+    "one-end-effector": (_renamed(QUAD, "end_effector2", "gripper2"), "end_effector"),
+    "no-joints": ('<robot name="r"><link name="a" /></robot>', "chain"),
+    "unequal-limits": (_edit(QUAD, 'effort="10.0"', 'effort="5.0"'), "joint 'joint2': limit"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_URDF))
+def test_a_bad_urdf_is_an_error_naming_the_element(case: str, tmp_path: Path) -> None:
+    text, words = BAD_URDF[case]
+    with pytest.raises(hp.InvalidParamsError) as e:
+        hp.RobotParams.from_urdf(text)
+    assert words in str(e.value), str(e.value)
+    assert "\n" not in str(e.value)
+    # From the command line: exit 2, one line naming --robot and the file.
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    r = run_program("model", "--robot", str(path))
+    assert r.returncode == 2 and r.stderr.startswith(f"hydrus-pivot: error: --robot: {path}: ")
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr

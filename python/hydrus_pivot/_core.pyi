@@ -121,6 +121,24 @@ class RobotParams(_Params):
         Raises:
             InvalidParamsError: If ``n_links < 3``.
         """
+    @classmethod
+    def from_urdf(cls, source: str | PathLike[str], base: RobotParams | None = None) -> Self:
+        """A robot read from a URDF (the convention of docs/architecture.md §13): URDF text
+        (starting with ``<``) or the path of a file.
+
+        The chain of revolute joints about z gives the links (every fixed part lumped into its
+        link by the parallel-axis theorem), the link length and the joint limits; the frames
+        ``thrust1`` … the rotors, ``end_effector1``/``2`` the end effectors. What URDF does not
+        hold (thrust limits, drag rate, radii, leg length, baselink, gravity, rotor spin
+        directions, the spheres' friction) comes from ``base`` (None: the HYDRUS preset with
+        that many links).
+
+        Raises:
+            InvalidParamsError: Naming the element and attribute (``link 'link3': inertial/mass``)
+                for what is not URDF or not the convention; an error from a file starts with
+                its path.
+            OSError: The file cannot be read.
+        """
     @property
     def n_links(self) -> int:
         """Number of links n."""

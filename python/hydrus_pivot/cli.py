@@ -95,7 +95,11 @@ N_LINKS_RANGE = (3, 16)
 def _add_robot_flags(p: argparse.ArgumentParser) -> None:
     preset = _core.RobotParams.hydrus()
     g = p.add_argument_group("robot")
-    g.add_argument("--robot", metavar="PATH", help="robot parameters (TOML); default: HYDRUS quad")
+    g.add_argument(
+        "--robot",
+        metavar="PATH",
+        help="robot parameters (TOML), or a URDF (FILE.urdf); default: HYDRUS quad",
+    )
     add_number(
         g,
         "--n-links",
@@ -160,7 +164,9 @@ _P = TypeVar("_P")
 def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     """Robot parameters from ``--robot PATH`` or the preset flags (the preset without them)."""
     if getattr(args, "robot", None):
-        robot = _from_file(_core.RobotParams.from_toml, args.robot, "--robot")
+        # A URDF by its suffix (the convention of docs/architecture.md §13), else TOML.
+        load = _core.RobotParams.from_urdf if args.robot.lower().endswith(".urdf") else None
+        robot = _from_file(load or _core.RobotParams.from_toml, args.robot, "--robot")
         if getattr(args, "no_end_effectors", False):
             robot = robot.replace(end_effector=None)
         return robot

@@ -2,12 +2,14 @@
 and MJCF (MuJoCo).
 
 :func:`robot_urdf` writes the robot as a URDF, read from the same sources as the simulator so
-that no number can drift from it: the lumped link bodies of the robot model
-(:meth:`~hydrus_pivot._core.RobotModel.link_bodies`: mass, centre of mass and inertia per link,
-the end effectors included), the world's colliders (:meth:`~hydrus_pivot._core.Sim.colliders`)
-as collision and visual geometry, and the link frames of a world built at the shape ``q``.
+that no number can drift from it: each link's own mass, centre of mass and inertia
+(``RobotParams.links``), the end effectors as child links carrying their mass (the solid sphere
+the model lumps), the world's colliders (:meth:`~hydrus_pivot._core.Sim.colliders`) as collision
+and visual geometry; the link frames of a world built at ``q`` are checked against the chain.
+``RobotParams.from_urdf`` reads it back (and any URDF of the same convention, lumping fixed
+parts), so ``RobotParams.from_urdf(robot_urdf(r)) == r``.
 
-The convention (docs/architecture.md, interoperability):
+The convention (docs/architecture.md §13):
 
 - links ``link1`` … ``linkN`` in a chain, ``link1`` the root (URDF has no floating base: a tool
   adds its own), joined by revolute joints ``joint1`` … ``joint{N-1}`` about their z axes, the
@@ -15,8 +17,9 @@ The convention (docs/architecture.md, interoperability):
 - the rotors as massless fixed child frames ``thrust1`` … ``thrustN`` (the lab's names) at the
   rotor points, each with a ``<hydrus_rotor direction="±1"/>`` element (the spin direction σ_i
   of the drag moment; URDF readers ignore elements they do not know);
-- the end-effector sphere centres as massless fixed child frames ``end_effector1`` (on the
-  head link) and ``end_effector2`` (on the tail link);
+- the end-effector sphere centres as fixed child links ``end_effector1`` (on the head link)
+  and ``end_effector2`` (on the tail link), each with the end effector's mass as a solid sphere
+  and the sphere as its collision shape;
 - collision shapes: spheres and cylinders as such (rapier's cylinders run along y, URDF's along
   z: they are turned), boxes as boxes, and each capsule (URDF has none) as a cylinder with a
   sphere at each end.
@@ -110,6 +113,18 @@ def _collider(link: ET.Element, c: dict[str, Any]) -> None:
         _shape(link, "box", pos, rot, size=_num(2 * np.asarray(c["half_extents"])))
 
 
+def _inertial(link: ET.Element, mass: float, com: npt.ArrayLike, tensor: tuple[float, ...]) -> None:
+    """``<inertial>``: ``mass`` kg at ``com`` (link frame, m), ``tensor`` (ixx, ixy, ixz, iyy,
+    iyz, izz) about it in the link's axes, kg·m²."""
+    inertial = ET.SubElement(link, "inertial")
+    _origin(inertial, com)
+    ET.SubElement(inertial, "mass", value=repr(float(mass)))
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    ET.SubElement(
+        inertial, "inertia", {k: repr(float(v)) for k, v in zip(names, tensor, strict=True)}
+    )
+
+
 def _frame(robot_el: ET.Element, name: str, parent: str, xyz: npt.ArrayLike) -> ET.Element:
     """A massless frame ``name`` fixed to ``parent`` at ``xyz`` (parent frame, m)."""
     frame = ET.SubElement(robot_el, "link", name=name)
@@ -121,7 +136,8 @@ def _frame(robot_el: ET.Element, name: str, parent: str, xyz: npt.ArrayLike) -> 
 
 
 def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None = None) -> str:
-    """The robot as a URDF document (the convention of the module docs).
+    """The robot as a URDF document (the convention of the module docs); the inverse of
+    ``RobotParams.from_urdf`` (what URDF does not hold, such as the thrust limits, is not in it).
 
     Args:
         robot: The robot (default ``RobotParams.hydrus()``).
@@ -145,41 +161,29 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
     rot = [_rotation(x) for x in state["link_quaternion"]]
     angles = np.asarray(state["joint_angle"], dtype=np.float64)
     colliders = world.colliders()
-    bodies = _core.RobotModel(robot).link_bodies()
     root = ET.Element("robot", name=f"hydrus_{n}_link")
-    for i in range(n):
-        link = ET.SubElement(root, "link", name=f"link{i + 1}")
-        inertial = ET.SubElement(link, "inertial")
-        _origin(inertial, bodies[i]["com"])
-        ET.SubElement(inertial, "mass", value=repr(float(bodies[i]["mass"])))
-        m = np.asarray(bodies[i]["inertia"], dtype=np.float64)
-        ET.SubElement(
-            inertial,
-            "inertia",
-            {
-                k: repr(float(m[a, b]))
-                for k, (a, b) in {
-                    "ixx": (0, 0),
-                    "ixy": (0, 1),
-                    "ixz": (0, 2),
-                    "iyy": (1, 1),
-                    "iyz": (1, 2),
-                    "izz": (2, 2),
-                }.items()
-            },
-        )
+    for i, link_d in enumerate(d["links"]):
+        link = ET.SubElement(root, "link", name=str(link_d["name"]))
+        ixx, iyy, izz, ixy, ixz, iyz = link_d["inertia"]
+        _inertial(link, link_d["mass"], link_d["com"], (ixx, ixy, ixz, iyy, iyz, izz))
         for c in colliders:
-            if c["body"] == i:
+            if c["body"] == i and not c["end_effector"]:
                 _collider(link, c)
+    names = [str(link_d["name"]) for link_d in d["links"]]
     for i in range(1, n):
         joint = ET.SubElement(root, "joint", name=f"joint{i}", type="revolute")
-        ET.SubElement(joint, "parent", link=f"link{i}")
-        ET.SubElement(joint, "child", link=f"link{i + 1}")
-        # The child's frame at joint angle 0: the relative pose less the joint's own turn.
+        ET.SubElement(joint, "parent", link=names[i - 1])
+        ET.SubElement(joint, "child", link=names[i])
+        # The child's frame at joint angle 0: the world's relative pose less the joint's turn
+        # (the link length along x, no rotation: the model's chain).
         rel = rot[i - 1].T @ rot[i]
         cq, sq = math.cos(angles[i - 1]), math.sin(angles[i - 1])
         undo = np.array([[cq, sq, 0.0], [-sq, cq, 0.0], [0.0, 0.0, 1.0]])
-        _origin(joint, rot[i - 1].T @ (lp[i] - lp[i - 1]), rel @ undo)
+        offset = rot[i - 1].T @ (lp[i] - lp[i - 1])
+        if not (np.allclose(offset, [d["link_length"], 0, 0], atol=1e-9)
+                and np.allclose(rel @ undo, np.eye(3), atol=1e-9)):  # fmt: skip
+            raise AssertionError(f"the world's link {i + 1} is off the chain: {offset}")
+        _origin(joint, [d["link_length"], 0.0, 0.0])
         ET.SubElement(joint, "axis", xyz="0 0 1")
         ET.SubElement(
             joint,
@@ -190,13 +194,23 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
             velocity=repr(float(d["joint_velocity"])),
         )
     for i, link_d in enumerate(d["links"]):
-        frame = _frame(root, f"thrust{i + 1}", f"link{i + 1}", link_d["rotor"])
+        frame = _frame(root, f"thrust{i + 1}", names[i], link_d["rotor"])
         ET.SubElement(frame, "hydrus_rotor", direction=repr(float(link_d["rotor_direction"])))
     ee = d.get("end_effector")
     if ee is not None:
-        spheres = [c for c in colliders if c["end_effector"]]
-        for k, c in enumerate(sorted(spheres, key=lambda c: int(c["body"]))):
-            _frame(root, f"end_effector{k + 1}", f"link{int(c['body']) + 1}", c["position"])
+        # Each end effector: its mass as a solid sphere at the sphere centre (as the model lumps
+        # it), the sphere as its collision shape.
+        a, al, h = ee["arm_length"], ee["arm_angle"], ee["height"]
+        centres = [
+            (names[0], [-a * math.cos(al), a * math.sin(al), h]),
+            (names[-1], [d["link_length"] + a * math.cos(al), a * math.sin(al), h]),
+        ]
+        r, m = float(ee["sphere_radius"]), float(ee["mass"])
+        for k, (parent, centre) in enumerate(centres):
+            frame = _frame(root, f"end_effector{k + 1}", parent, centre)
+            j = 0.4 * m * r * r
+            _inertial(frame, m, [0.0, 0.0, 0.0], (j, 0.0, 0.0, j, 0.0, j))
+            _shape(frame, "sphere", np.zeros(3), np.eye(3), radius=repr(r))
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

@@ -17,6 +17,7 @@ pub mod model;
 pub mod params;
 pub mod planning;
 pub mod progress;
+pub mod urdf;
 
 pub use error::{HydrusError, Result};
 pub use model::{Configuration, Infeasibility, Part, RobotModel};

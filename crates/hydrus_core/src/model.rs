@@ -107,10 +107,10 @@ impl fmt::Display for Infeasibility {
 
 /// One lumped body per link, in its link frame (end-effector mass already merged in).
 #[derive(Debug, Clone)]
-struct Body {
-    mass: f64,
-    com: Vector3<f64>,
-    inertia: Matrix3<f64>,
+pub(crate) struct Body {
+    pub(crate) mass: f64,
+    pub(crate) com: Vector3<f64>,
+    pub(crate) inertia: Matrix3<f64>,
 }
 
 /// Everything the model knows at one joint vector (and optional external wrench).
@@ -556,7 +556,7 @@ fn planar_jacobian_into(
     }
 }
 
-fn merge(a: &Body, b: &Body) -> Body {
+pub(crate) fn merge(a: &Body, b: &Body) -> Body {
     let mass = a.mass + b.mass;
     let com = (a.com * a.mass + b.com * b.mass) / mass;
     let inertia = a.inertia

@@ -177,6 +177,28 @@ macro_rules! param_class {
 
 param_class!(PyRobotParams, RobotParams, "RobotParams", {
     #[classmethod]
+    #[pyo3(signature = (source, base = None))]
+    fn from_urdf(
+        _cls: &Bound<'_, PyType>,
+        source: &Bound<'_, PyAny>,
+        base: Option<PyRef<'_, PyRobotParams>>,
+    ) -> PyResult<Self> {
+        // URDF text (it starts with '<'), else a path to a file.
+        let text: Option<String> =
+            source.extract::<String>().ok().filter(|s| s.trim_start().starts_with('<'));
+        let base = base.as_ref().map(|b| &b.inner);
+        let inner = match text {
+            Some(t) => hydrus_core::urdf::robot_from_urdf(&t, base).map_err(to_py)?,
+            None => {
+                let path = conv::path(source, "source")?;
+                let t = read_text(&path)?;
+                hydrus_core::urdf::robot_from_urdf(&t, base).map_err(|e| to_py_in_file(&path, e))?
+            }
+        };
+        Ok(Self { inner })
+    }
+
+    #[classmethod]
     #[pyo3(signature = (n_links = None, end_effectors = None))]
     fn hydrus(
         _cls: &Bound<'_, PyType>,
