@@ -380,3 +380,47 @@ def test_a_bad_urdf_is_an_error_naming_the_element(case: str, tmp_path: Path) ->
     r = run_program("model", "--robot", str(path))
     assert r.returncode == 2 and r.stderr.startswith(f"hydrus-pivot: error: --robot: {path}: ")
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+@pytest.mark.parametrize("n", list(ROBOTS))
+def test_pybullet_reads_the_urdf_to_the_same_masses_and_inertias(n: int, tmp_path: Path) -> None:
+    # A second independent reader: Bullet's URDF importer, the inertias from the file, every
+    # URDF link a body of its own. (Bullet's URDF_MERGE_FIXED_LINKS gave link 1 principal
+    # moments of 0.024 kg m² where the parallel-axis theorem gives 0.042: not used.) Each link's
+    # mass and principal moments are the robot's.
+    import pybullet
+
+    robot = ROBOTS[n]
+    path = tmp_path / "robot.urdf"
+    path.write_text(robot_urdf(robot))
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        body = pybullet.loadURDF(
+            str(path), flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client
+        )
+        read: dict[str, tuple[float, np.ndarray]] = {}
+        names = ["link1"] + [
+            pybullet.getJointInfo(body, j, physicsClientId=client)[12].decode()
+            for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        ]
+        for index, name in enumerate(names):
+            info = pybullet.getDynamicsInfo(body, index - 1, physicsClientId=client)
+            read[name] = (info[0], np.sort(info[2]))
+    finally:
+        pybullet.disconnect(client)
+    d = robot.to_dict()
+    for lk in d["links"]:
+        ixx, iyy, izz, ixy, ixz, iyz = lk["inertia"]
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        mass, principal = read[lk["name"]]
+        assert mass == pytest.approx(lk["mass"], rel=1e-12)
+        np.testing.assert_allclose(principal, np.linalg.eigvalsh(tensor), rtol=1e-6)
+    ee = d["end_effector"]
+    for k in (1, 2):
+        mass, principal = read[f"end_effector{k}"]
+        assert mass == pytest.approx(ee["mass"], rel=1e-12)
+        np.testing.assert_allclose(principal, 0.4 * ee["mass"] * ee["sphere_radius"] ** 2)
+    assert all(read[f"thrust{k + 1}"][0] == 0.0 for k in range(n))  # massless frames
+    total = sum(mass for mass, _ in read.values())
+    total_model = hp.RobotModel(robot).at(robot.default_shape()).total_mass
+    assert total == pytest.approx(total_model, rel=1e-9)

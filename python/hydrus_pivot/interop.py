@@ -14,8 +14,9 @@ The convention (docs/architecture.md §13):
 - links ``link1`` … ``linkN`` in a chain, ``link1`` the root (URDF has no floating base: a tool
   adds its own), joined by revolute joints ``joint1`` … ``joint{N-1}`` about their z axes, the
   joint angle 0 the links in line, with the robot's joint limits, effort and velocity;
-- the rotors as massless fixed child frames ``thrust1`` … ``thrustN`` (the lab's names) at the
-  rotor points, each with a ``<hydrus_rotor direction="±1"/>`` element (the spin direction σ_i
+- the rotors as massless fixed child frames ``thrust1`` … ``thrustN`` (the lab's names; an
+  explicit zero inertial, as some readers give a link without one a mass of 1) at the rotor
+  points, each with a ``<hydrus_rotor direction="±1"/>`` element (the spin direction σ_i
   of the drag moment; URDF readers ignore elements they do not know);
 - the end-effector sphere centres as fixed child links ``end_effector1`` (on the head link)
   and ``end_effector2`` (on the tail link), each with the end effector's mass as a solid sphere
@@ -195,6 +196,8 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
         )
     for i, link_d in enumerate(d["links"]):
         frame = _frame(root, f"thrust{i + 1}", names[i], link_d["rotor"])
+        # Massless, said explicitly: some readers (Bullet) give a link without one a mass of 1.
+        _inertial(frame, 0.0, [0.0, 0.0, 0.0], (0.0,) * 6)
         ET.SubElement(frame, "hydrus_rotor", direction=repr(float(link_d["rotor_direction"])))
     ee = d.get("end_effector")
     if ee is not None:
