@@ -318,11 +318,22 @@ QUAD = robot_urdf(hp.RobotParams.hydrus())
 
 #: The first joint's origin as robot_urdf writes it.
 _J1 = 'xyz="0.6 0.0 0.0" rpy="0.0 0.0 0.0"'
+_LOOP = (
+    '<joint name="back" type="fixed"><parent link="link4" /><child link="link1" /></joint></robot>'
+)
 _BRANCH = (
     '<link name="spare" /><joint name="extra" type="revolute"><parent link="link2" />'
     '<child link="spare" /><axis xyz="0 0 1" />'
     '<limit lower="-1" upper="1" effort="1" velocity="1" /></joint></robot>'
 )
+
+
+def _without_inertial(urdf: str, link: str) -> str:
+    """``urdf`` with the ``<inertial>`` of ``link`` removed."""
+    start = urdf.index(f'<link name="{link}">')
+    a = urdf.index("<inertial>", start)
+    b = urdf.index("</inertial>", a) + len("</inertial>")
+    return urdf[:a] + urdf[b:]
 
 
 def _renamed(urdf: str, old: str, new: str) -> str:
@@ -364,6 +375,17 @@ BAD_URDF = {
     "one-end-effector": (_renamed(QUAD, "end_effector2", "gripper2"), "end_effector"),
     "no-joints": ('<robot name="r"><link name="a" /></robot>', "chain"),
     "unequal-limits": (_edit(QUAD, 'effort="10.0"', 'effort="5.0"'), "joint 'joint2': limit"),
+    "missing-inertial": (_without_inertial(QUAD, "link3"), "link 'link3': inertial/mass"),
+    "loop": (_edit(QUAD, "</robot>", _LOOP), "joint 'back': child/link"),
+    "grams": (
+        _edit(QUAD, '<mass value="0.88773" />', '<mass value="887.73" />'),
+        "links[2].mass",
+    ),
+    "negative-inertia": (
+        _edit(QUAD, 'ixx="0.00304369943"', 'ixx="-0.003"'),
+        "link 'link3': inertial/inertia",
+    ),
+    "unknown-rotor": (_renamed(QUAD, "thrust2", "thrust7"), "thrust"),
 }
 
 

@@ -161,6 +161,13 @@ pub fn robot_from_urdf(text: &str, base: Option<&RobotParams>) -> Result<RobotPa
             "expected one chain of revolute joints",
         ));
     };
+    if let Some(j) = robot.joints.iter().find(|j| j.child.link == root) {
+        return Err(invalid(
+            format!("joint '{}': child/link", j.name),
+            format!("{root:?}"),
+            "is the chain's first link: the joints close a loop",
+        ));
+    }
     let mut chain = vec![root];
     let mut joints: Vec<&urdf_rs::Joint> = Vec::new();
     loop {
