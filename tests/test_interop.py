@@ -446,3 +446,19 @@ def test_pybullet_reads_the_urdf_to_the_same_masses_and_inertias(n: int, tmp_pat
     total = sum(mass for mass, _ in read.values())
     total_model = hp.RobotModel(robot).at(robot.default_shape()).total_mass
     assert total == pytest.approx(total_model, rel=1e-9)
+
+
+def test_the_pivot_with_the_labs_layout_flies_as_the_toml_robot() -> None:
+    # The lumped URDF robot equals the table to rounding (1e-16 relative): the mission it flies
+    # is the TOML robot's to rounding grown over 27 s of closed loop (measured: 7e-9 N, 2e-10°).
+    from hydrus_pivot.experiments import pivot
+
+    lab = hp.RobotParams.hydrus()
+    read = hp.RobotParams.from_urdf(_lab_layout_urdf(lab))
+    ra, rb = pivot.run(lab, seed=0), pivot.run(read, seed=0)
+    a, b = ra.metrics, rb.metrics
+    assert a["success"] and b["success"]
+    assert b["final_box_angle_deg"] == pytest.approx(a["final_box_angle_deg"], abs=1e-6)
+    assert b["max_force_error_n"] == pytest.approx(a["max_force_error_n"], abs=1e-5)
+    assert ra.grasp is not None and rb.grasp is not None
+    np.testing.assert_allclose(rb.grasp["q"], ra.grasp["q"], atol=1e-9)
