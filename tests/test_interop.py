@@ -168,6 +168,7 @@ def test_model_writes_the_urdf_and_the_mjcf(tmp_path: Path) -> None:
 def test_a_robot_read_from_its_urdf_is_the_robot(n: int, tmp_path: Path) -> None:
     robot = ROBOTS[n]
     assert hp.RobotParams.from_urdf(robot_urdf(robot)) == robot
+    assert robot.to_urdf() == robot_urdf(robot) and robot.to_mjcf() == robot_mjcf(robot)
     path = tmp_path / "robot.urdf"
     path.write_text(robot_urdf(robot, q=_shape(robot, 1)))  # any shape: the joints start at 0
     assert hp.RobotParams.from_urdf(path) == robot

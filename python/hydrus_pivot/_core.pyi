@@ -121,6 +121,12 @@ class RobotParams(_Params):
         Raises:
             InvalidParamsError: If ``n_links < 3``.
         """
+    def to_urdf(self, q: ArrayLike | None = None) -> str:
+        """The robot as a URDF (:func:`hydrus_pivot.interop.robot_urdf`); the inverse of
+        :meth:`from_urdf`. ``q``: the shape the collision frames are checked at, rad."""
+    def to_mjcf(self, q: ArrayLike | None = None, box: BoxParams | None = None) -> str:
+        """The robot at ``q`` (rad), with ``box`` if given, as a MuJoCo model
+        (:func:`hydrus_pivot.interop.robot_mjcf`)."""
     @classmethod
     def from_urdf(cls, source: str | PathLike[str], base: RobotParams | None = None) -> Self:
         """A robot read from a URDF (the convention of docs/architecture.md §13): URDF text

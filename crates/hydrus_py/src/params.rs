@@ -176,6 +176,25 @@ macro_rules! param_class {
 }
 
 param_class!(PyRobotParams, RobotParams, "RobotParams", {
+    /// `hydrus_pivot.interop.robot_urdf(self, q)` (the URDF is written in Python).
+    #[pyo3(signature = (q = None))]
+    fn to_urdf(&self, py: Python<'_>, q: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+        let f = py.import("hydrus_pivot.interop")?.getattr("robot_urdf")?;
+        f.call1((self.clone(), q))?.extract()
+    }
+
+    /// `hydrus_pivot.interop.robot_mjcf(self, q, box)`.
+    #[pyo3(signature = (q = None, r#box = None))]
+    fn to_mjcf(
+        &self,
+        py: Python<'_>,
+        q: Option<&Bound<'_, PyAny>>,
+        r#box: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<String> {
+        let f = py.import("hydrus_pivot.interop")?.getattr("robot_mjcf")?;
+        f.call1((self.clone(), q, r#box))?.extract()
+    }
+
     #[classmethod]
     #[pyo3(signature = (source, base = None))]
     fn from_urdf(
