@@ -11,7 +11,7 @@ PY := $(VENV)/bin/python
 CARGO ?= cargo
 PIP := $(PY) -m pip install --quiet -c constraints.txt
 
-.PHONY: help venv install install-dev test test-rust test-python lint fmt bench golden constraints clean
+.PHONY: help venv install install-dev test test-rust test-python lint fmt bench profile golden constraints clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -53,6 +53,9 @@ fmt: install  ## format Rust and Python sources
 bench: install  ## side-by-side benchmarks against the peers (numpy, SciPy, cvxpy, MuJoCo, ...)
 	$(PIP) --no-build-isolation -e '.[test,bench]'
 	$(PY) benchmarks/run_all.py
+
+profile:  ## instructions per physics step by stage (callgrind; load-independent)
+	$(PY) benchmarks/profile_step.py
 
 golden: install  ## re-take the golden digests (tests/golden/digests.json) on purpose
 	$(PY) tests/test_golden.py --write
