@@ -129,7 +129,7 @@ fn plain_serde_reason(msg: &str) -> String {
 
 /// A parser message on one line: TOML's caret drawing (lines of `|`, `2 | text`, `^^^`) is
 /// dropped and the remaining lines are joined with ": ", so a CLI error stays one line.
-fn one_line(msg: &str) -> String {
+pub(crate) fn one_line(msg: &str) -> String {
     let drawing = |l: &str| {
         let t = l.trim_start().trim_start_matches(|c: char| c.is_ascii_digit()).trim_start();
         t.is_empty() || t.starts_with('|')

@@ -25,7 +25,7 @@ use std::collections::HashMap;
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use crate::error::{HydrusError, Result};
+use crate::error::{HydrusError, Result, one_line};
 use crate::model::{Body, inertia_matrix, merge};
 use crate::params::{EndEffectorParams, LinkParams, Params, RobotParams};
 
@@ -382,8 +382,4 @@ fn end_effectors(
         mass,
         friction: defaults.friction,
     }))
-}
-
-fn one_line(msg: &str) -> String {
-    msg.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(": ")
 }

@@ -61,6 +61,7 @@ from ..metrics import pivot_metrics
 from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
+from .common import saved
 
 __all__ = ["COMMAND", "GRASP_LOAD_CASE", "run", "stream_to_viewer", "sweep"]
 
@@ -398,7 +399,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         admittance=not args.no_admittance,
         squeeze_safety=args.squeeze_safety,
     )
-    result.save(ctx.out, overwrite=ctx.overwrite)
+    saved(result, ctx)
     if args.spawn:
         problem = stream_to_viewer(result)
         if problem is not None:
