@@ -5,6 +5,7 @@ thrusts hold the robot still (an independent reader and independent kinematics).
 from __future__ import annotations
 
 import json
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
@@ -463,3 +464,64 @@ def test_the_pivot_with_the_labs_layout_flies_as_the_toml_robot() -> None:
     assert b["max_force_error_n"] == pytest.approx(a["max_force_error_n"], abs=1e-5)
     assert ra.grasp is not None and rb.grasp is not None
     np.testing.assert_allclose(rb.grasp["q"], ra.grasp["q"], atol=1e-9)
+
+
+def test_another_urdfs_frame_names_map_onto_the_convention(tmp_path: Path) -> None:
+    robot = ROBOTS[6]
+    text = robot_urdf(robot)
+    for k in range(1, 7):
+        text = _renamed(text, f"thrust{k}", f"prop_{k}_link")
+    text = _renamed(_renamed(text, "end_effector1", "gripper_l"), "end_effector2", "gripper_r")
+    names = {"rotor": "prop_{k}_link", "end_effectors": ["gripper_l", "gripper_r"]}
+    assert hp.RobotParams.from_urdf(text, names=names) == robot
+    with pytest.raises(hp.InvalidParamsError, match="thrust1"):
+        hp.RobotParams.from_urdf(text)  # the lab's names are not there
+    for bad, field in (
+        ({"rotor": "prop"}, "names.rotor"),
+        ({"end_effectors": ["a", "a"]}, "names.end_effectors"),
+        ({"rotors": "x{k}"}, "names"),
+    ):
+        with pytest.raises(hp.InvalidParamsError, match=f"`{re.escape(field)}`"):
+            hp.RobotParams.from_urdf(text, names=bad)
+    # The same from the command line, the names in a TOML beside the URDF.
+    urdf, toml = tmp_path / "hexa.urdf", tmp_path / "names.toml"
+    urdf.write_text(text)
+    toml.write_text('rotor = "prop_{k}_link"\nend_effectors = ["gripper_l", "gripper_r"]\n')
+    r = run_program("model", "--robot", str(urdf), "--urdf-names", str(toml))
+    assert r.returncode == 0 and "HYDRUS 6-link model (with end effectors)" in r.stdout, r.stderr
+    r = run_program("model", "--robot", str(urdf))
+    assert r.returncode == 2 and "thrust1" in r.stderr
+
+
+@pytest.mark.parametrize("k", [0, 1, 2])
+def test_the_mjcf_holds_the_masses_and_its_rotors_hold_the_hover(k: int) -> None:
+    # MuJoCo's compiled to_mjcf(): each link body's mass and inertia are the model's lumped
+    # ones, and the model's hover thrusts at MuJoCo's rotor sites, with the actuators' own drag
+    # gear, leave no net force but the weight's and no roll or pitch moment.
+    robot = ROBOTS[4]
+    q = _shape(robot, k)
+    m = mujoco.MjModel.from_xml_string(robot.to_mjcf(q))
+    data = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, data)
+    mujoco.mj_comPos(m, data)
+    bodies = hp.RobotModel(robot).link_bodies()
+    for i, b in enumerate(bodies):
+        body = _body(m, f"link{i}")
+        assert m.body_mass[body] == pytest.approx(b["mass"], rel=1e-12)
+        rot = _quat_matrix(m.body_iquat[body])
+        np.testing.assert_allclose(rot @ np.diag(m.body_inertia[body]) @ rot.T, b["inertia"],
+                                   rtol=1e-6, atol=1e-12)  # fmt: skip
+    root = _body(m, "link0")
+    np.testing.assert_allclose(data.qpos[7 : 7 + len(q)], q, atol=1e-12)  # joints at q
+    com, mass = data.subtree_com[root], float(m.body_subtreemass[root])
+    c = hp.RobotModel(robot).at(q)
+    force, torque = np.zeros(3), np.zeros(3)
+    for i, f in enumerate(c.hover_thrust):
+        site = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{i}"))
+        axis = data.site_xmat[site].reshape(3, 3)[:, 2]
+        gear = m.actuator_gear[int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rotor{i}"))]
+        force += f * axis
+        torque += np.cross(data.site_xpos[site] - com, f * axis) + f * gear[5] * axis
+    weight = mass * robot.gravity
+    np.testing.assert_allclose(force, [0.0, 0.0, weight], atol=1e-9 * weight)
+    np.testing.assert_allclose(torque[:2], 0.0, atol=1e-9)

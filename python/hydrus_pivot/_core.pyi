@@ -128,7 +128,12 @@ class RobotParams(_Params):
         """The robot at ``q`` (rad), with ``box`` if given, as a MuJoCo model
         (:func:`hydrus_pivot.interop.robot_mjcf`)."""
     @classmethod
-    def from_urdf(cls, source: str | PathLike[str], base: RobotParams | None = None) -> Self:
+    def from_urdf(
+        cls,
+        source: str | PathLike[str],
+        base: RobotParams | None = None,
+        names: dict[str, Any] | None = None,
+    ) -> Self:
         """A robot read from a URDF (the convention of docs/architecture.md §13): URDF text
         (starting with ``<``) or the path of a file.
 
@@ -137,7 +142,8 @@ class RobotParams(_Params):
         ``thrust1`` … the rotors, ``end_effector1``/``2`` the end effectors. What URDF does not
         hold (thrust limits, drag rate, radii, leg length, baselink, gravity, rotor spin
         directions, the spheres' friction) comes from ``base`` (None: the HYDRUS preset with
-        that many links).
+        that many links). ``names`` maps another URDF's frame names: ``{"rotor": "prop_{k}",
+        "end_effectors": ["ee_left", "ee_right"]}`` (either key may be left out).
 
         Raises:
             InvalidParamsError: Naming the element and attribute (``link 'link3': inertial/mass``)

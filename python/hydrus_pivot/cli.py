@@ -21,6 +21,7 @@ import signal
 import sys
 import textwrap
 import threading
+import tomllib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -100,6 +101,12 @@ def _add_robot_flags(p: argparse.ArgumentParser) -> None:
         metavar="PATH",
         help="robot parameters (TOML), or a URDF (FILE.urdf); default: HYDRUS quad",
     )
+    g.add_argument(
+        "--urdf-names",
+        metavar="PATH",
+        help="with --robot FILE.urdf: a TOML naming its rotor and end-effector frames "
+        '(rotor = "prop_{k}", end_effectors = ["a", "b"]); default: thrust{k}, end_effector1/2',
+    )
     add_number(
         g,
         "--n-links",
@@ -165,8 +172,13 @@ def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     """Robot parameters from ``--robot PATH`` or the preset flags (the preset without them)."""
     if getattr(args, "robot", None):
         # A URDF by its suffix (the convention of docs/architecture.md §13), else TOML.
-        load = _core.RobotParams.from_urdf if args.robot.lower().endswith(".urdf") else None
-        robot = _from_file(load or _core.RobotParams.from_toml, args.robot, "--robot")
+        if args.robot.lower().endswith(".urdf"):
+            names = _urdf_names(getattr(args, "urdf_names", None))
+            robot = _from_file(
+                lambda p: _core.RobotParams.from_urdf(p, names=names), args.robot, "--robot"
+            )
+        else:
+            robot = _from_file(_core.RobotParams.from_toml, args.robot, "--robot")
         if getattr(args, "no_end_effectors", False):
             robot = robot.replace(end_effector=None)
         return robot
@@ -174,6 +186,17 @@ def _robot_from_args(args: argparse.Namespace) -> _core.RobotParams:
     if hasattr(args, "n_links"):
         preset = {"n_links": args.n_links, "end_effectors": not args.no_end_effectors}
     return _core.RobotParams.hydrus(**preset)
+
+
+def _urdf_names(path: str | None) -> dict[str, Any] | None:
+    """The frame names of ``--urdf-names FILE.toml`` (None: the convention's own)."""
+    if path is None:
+        return None
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise InvalidParamsError(f"--urdf-names: {path}: not TOML: {e}") from None
 
 
 def _from_file(load: Callable[[str], _P], path: str, flag: str) -> _P:

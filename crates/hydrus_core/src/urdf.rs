@@ -19,6 +19,9 @@
 //!   length, the baselink, gravity, the spheres' friction) comes from `base`, and so do the
 //!   rotor spin directions (URDF has no element for them).
 //!
+//! Another URDF's names for the rotor and end-effector frames map onto these with
+//! [`UrdfNames`] ([`robot_from_urdf_with`]).
+//!
 //! Errors name the element and the attribute: `link 'link3': inertial/mass`.
 
 use std::collections::HashMap;
@@ -28,6 +31,62 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use crate::error::{HydrusError, Result, one_line};
 use crate::model::{Body, inertia_matrix, merge};
 use crate::params::{EndEffectorParams, LinkParams, Params, RobotParams};
+
+/// The names of the frames the convention reads (the lab's by default); a TOML of them maps
+/// another URDF's names: `rotor = "prop_{k}"`, `end_effectors = ["gripper_l", "gripper_r"]`.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UrdfNames {
+    /// Rotor k's frame, with `{k}` standing for k = 1 … n (default `thrust{k}`).
+    pub rotor: String,
+    /// The end-effector links on the first and on the last link of the chain (default
+    /// `end_effector1`, `end_effector2`).
+    pub end_effectors: [String; 2],
+}
+
+impl Default for UrdfNames {
+    fn default() -> Self {
+        Self {
+            rotor: "thrust{k}".into(),
+            end_effectors: ["end_effector1".into(), "end_effector2".into()],
+        }
+    }
+}
+
+impl UrdfNames {
+    /// Checks the names: the rotor's has one `{k}`, the end effectors' differ and none is empty.
+    pub fn validate(&self) -> Result<()> {
+        if self.rotor.matches("{k}").count() != 1 {
+            return Err(invalid(
+                "names.rotor".into(),
+                format!("{:?}", self.rotor),
+                "needs one {k}",
+            ));
+        }
+        let [a, b] = &self.end_effectors;
+        if a.is_empty() || b.is_empty() || a == b {
+            return Err(invalid(
+                "names.end_effectors".into(),
+                format!("{:?}", self.end_effectors),
+                "must be two different, non-empty link names",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Rotor k's frame name (k from 1).
+    fn rotor_name(&self, k: usize) -> String {
+        self.rotor.replace("{k}", &k.to_string())
+    }
+
+    /// Whether `name` is the frame of some rotor.
+    fn is_rotor(&self, name: &str) -> bool {
+        let (pre, post) = self.rotor.split_once("{k}").unwrap_or((&self.rotor, ""));
+        name.strip_prefix(pre)
+            .and_then(|r| r.strip_suffix(post))
+            .is_some_and(|k| !k.is_empty() && k.bytes().all(|c| c.is_ascii_digit()))
+    }
+}
 
 /// How far a joint origin may be from the convention (m, rad) before it is refused.
 const TOLERANCE: f64 = 1e-9;
@@ -112,6 +171,16 @@ fn sphere_radius(link: &urdf_rs::Link) -> Option<f64> {
 /// that is not URDF, a branch or a missing chain, a joint off the convention, missing, negative
 /// or non-finite values, a missing or unknown rotor frame, end effectors that do not mirror.
 pub fn robot_from_urdf(text: &str, base: Option<&RobotParams>) -> Result<RobotParams> {
+    robot_from_urdf_with(text, base, &UrdfNames::default())
+}
+
+/// [`robot_from_urdf`] with the frames named by `names`.
+pub fn robot_from_urdf_with(
+    text: &str,
+    base: Option<&RobotParams>,
+    names: &UrdfNames,
+) -> Result<RobotParams> {
+    names.validate()?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| invalid("urdf".into(), "<document>", &one_line(&e.to_string())))?;
     if robot.links.is_empty() {
@@ -208,7 +277,7 @@ pub fn robot_from_urdf(text: &str, base: Option<&RobotParams>) -> Result<RobotPa
     let (length, (joint_min, joint_max, joint_effort, joint_velocity)) = chain_joints(&joints)?;
     // Lump every chain link's fixed descendants.
     let lumped: Vec<Lumped> =
-        chain.iter().map(|name| lump(name, &links, &children)).collect::<Result<_>>()?;
+        chain.iter().map(|name| lump(name, &links, &children, names)).collect::<Result<_>>()?;
     let mut out = base.clone();
     out.link_length = length;
     out.joint_min = joint_min;
@@ -224,14 +293,14 @@ pub fn robot_from_urdf(text: &str, base: Option<&RobotParams>) -> Result<RobotPa
                 "the link and its fixed parts weigh nothing",
             )
         })?;
-        let rotor = format!("thrust{}", i + 1);
+        let rotor = names.rotor_name(i + 1);
         let (rot, p) = l.frames.get(&rotor).ok_or_else(|| {
             invalid(format!("{what}: {rotor}"), "missing", "every link needs its rotor frame")
         })?;
         if (rot.column(2) - Vector3::z()).norm() > TOLERANCE {
             return Err(invalid(format!("link '{rotor}'"), "tilted", "must thrust along z"));
         }
-        if let Some(extra) = l.frames.keys().find(|k| k.starts_with("thrust") && **k != rotor) {
+        if let Some(extra) = l.frames.keys().find(|k| names.is_rotor(k) && **k != rotor) {
             return Err(invalid(
                 format!("{what}: {extra}"),
                 "unknown rotor",
@@ -248,7 +317,7 @@ pub fn robot_from_urdf(text: &str, base: Option<&RobotParams>) -> Result<RobotPa
             rotor_direction: base.links[i].rotor_direction,
         };
     }
-    out.end_effector = end_effectors(&lumped, out.link_length, base)?;
+    out.end_effector = end_effectors(&lumped, out.link_length, base, names)?;
     out.validate()?;
     Ok(out)
 }
@@ -311,6 +380,7 @@ fn lump(
     name: &str,
     links: &HashMap<&str, &urdf_rs::Link>,
     children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
+    names: &UrdfNames,
 ) -> Result<Lumped> {
     let mut out = Lumped { body: add(None, inertial_body(links[name])?), ..Default::default() };
     let mut stack: Vec<(&str, Matrix3<f64>, Vector3<f64>)> =
@@ -324,7 +394,7 @@ fn lump(
             let (crot, cpos) = (rot * r, rot * t + pos);
             let child = links[j.child.link.as_str()];
             let body = moved(&inertial_body(child)?, &crot, &cpos);
-            if child.name.starts_with("end_effector") {
+            if names.end_effectors.contains(&child.name) {
                 out.ee.insert(child.name.clone(), (body.mass, sphere_radius(child)));
             } else {
                 out.body = add(out.body.take(), body);
@@ -336,27 +406,32 @@ fn lump(
     Ok(out)
 }
 
-/// The end effectors from the frames `end_effector1` (first link) and `end_effector2` (last).
+/// The end effectors from the frames `names.end_effectors` (on the first and the last link).
 fn end_effectors(
     lumped: &[Lumped],
     length: f64,
     base: &RobotParams,
+    names: &UrdfNames,
 ) -> Result<Option<EndEffectorParams>> {
+    let [head_name, tail_name] = &names.end_effectors;
     let (head, tail) = (&lumped[0], &lumped[lumped.len() - 1]);
-    let found = (head.frames.get("end_effector1"), tail.frames.get("end_effector2"));
+    let found = (head.frames.get(head_name), tail.frames.get(tail_name));
     let ((_, h), (_, t)) = match found {
         (None, None) => return Ok(None),
         (Some(h), Some(t)) => (h, t),
         _ => {
             return Err(invalid(
-                "link 'end_effector1'/'end_effector2'".into(),
+                format!("link '{head_name}'/'{tail_name}'"),
                 "one of two",
-                "both end effectors or neither (end_effector1 on the first link, 2 on the last)",
+                &format!(
+                    "both end effectors or neither ({head_name} on the first link, {tail_name} \
+                     on the last)"
+                ),
             ));
         }
     };
-    let (mass, radius) = head.ee["end_effector1"];
-    let (tail_mass, tail_radius) = tail.ee["end_effector2"];
+    let (mass, radius) = head.ee[head_name];
+    let (tail_mass, tail_radius) = tail.ee[tail_name];
     // The head arm along (-cos a, sin a) from the origin, the tail's along (cos a, sin a) from
     // the far end, both at the same height.
     let arm = (h.x.hypot(h.y), (t.x - length).hypot(t.y));
@@ -368,9 +443,9 @@ fn end_effectors(
         && radius == tail_radius;
     if !mirrored {
         return Err(invalid(
-            "link 'end_effector2'".into(),
+            format!("link '{tail_name}'"),
             format!("{t:?}"),
-            "must mirror end_effector1 (arm, angle, height, mass, sphere)",
+            &format!("must mirror {head_name} (arm, angle, height, mass, sphere)"),
         ));
     }
     let defaults = base.end_effector.clone().unwrap_or_default();

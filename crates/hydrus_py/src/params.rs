@@ -196,22 +196,29 @@ param_class!(PyRobotParams, RobotParams, "RobotParams", {
     }
 
     #[classmethod]
-    #[pyo3(signature = (source, base = None))]
+    #[pyo3(signature = (source, base = None, names = None))]
     fn from_urdf(
         _cls: &Bound<'_, PyType>,
         source: &Bound<'_, PyAny>,
         base: Option<PyRef<'_, PyRobotParams>>,
+        names: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let names: hydrus_core::urdf::UrdfNames = match names {
+            Some(n) if !n.is_none() => serde_json::from_value(conv::to_value(n, "names")?)
+                .map_err(|e| invalid("names", "<dict>", &e.to_string()))?,
+            _ => Default::default(),
+        };
         // URDF text (it starts with '<'), else a path to a file.
         let text: Option<String> =
             source.extract::<String>().ok().filter(|s| s.trim_start().starts_with('<'));
         let base = base.as_ref().map(|b| &b.inner);
         let inner = match text {
-            Some(t) => hydrus_core::urdf::robot_from_urdf(&t, base).map_err(to_py)?,
+            Some(t) => hydrus_core::urdf::robot_from_urdf_with(&t, base, &names).map_err(to_py)?,
             None => {
                 let path = conv::path(source, "source")?;
                 let t = read_text(&path)?;
-                hydrus_core::urdf::robot_from_urdf(&t, base).map_err(|e| to_py_in_file(&path, e))?
+                hydrus_core::urdf::robot_from_urdf_with(&t, base, &names)
+                    .map_err(|e| to_py_in_file(&path, e))?
             }
         };
         Ok(Self { inner })
