@@ -5,7 +5,7 @@ and MJCF (MuJoCo).
 that no number can drift from it: each link's own mass, centre of mass and inertia
 (``RobotParams.links``), the end effectors as child links carrying their mass (the solid sphere
 the model lumps), the world's colliders (:meth:`~hydrus_pivot._core.Sim.colliders`) as collision
-and visual geometry; the link frames of a world built at ``q`` are checked against the chain.
+and visual geometry, the joints at the model's link length.
 ``RobotParams.from_urdf`` reads it back (and any URDF of the same convention, lumping fixed
 parts), so ``RobotParams.from_urdf(robot_urdf(r)) == r``.
 
@@ -142,9 +142,9 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
 
     Args:
         robot: The robot (default ``RobotParams.hydrus()``).
-        q: The shape the collision geometry and joint frames are read at, rad, shape (n-1,)
-            (default the robot's rest shape). The URDF's joint angles start at 0: a reader
-            sets them to ``q`` itself.
+        q: A shape the world must accept, rad, shape (n-1,) (default the robot's rest shape).
+            The URDF does not depend on it: its joint angles start at 0 and a reader sets them
+            (the colliders are read in their links' frames).
 
     Returns:
         The URDF text (SI units: m, kg, kg·m², rad, N·m, rad/s).
@@ -156,12 +156,7 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
     robot = robot or _core.RobotParams.hydrus()
     d = robot.to_dict()
     n = robot.n_links
-    world = _core.Sim(robot, None, _core.SimParams(noise=False), q0=q)
-    state = world.state()
-    lp = np.asarray(state["link_position"], dtype=np.float64)
-    rot = [_rotation(x) for x in state["link_quaternion"]]
-    angles = np.asarray(state["joint_angle"], dtype=np.float64)
-    colliders = world.colliders()
+    colliders = _core.Sim(robot, None, _core.SimParams(noise=False), q0=q).colliders()
     root = ET.Element("robot", name=f"hydrus_{n}_link")
     for i, link_d in enumerate(d["links"]):
         link = ET.SubElement(root, "link", name=str(link_d["name"]))
@@ -175,15 +170,8 @@ def robot_urdf(robot: _core.RobotParams | None = None, q: npt.ArrayLike | None =
         joint = ET.SubElement(root, "joint", name=f"joint{i}", type="revolute")
         ET.SubElement(joint, "parent", link=names[i - 1])
         ET.SubElement(joint, "child", link=names[i])
-        # The child's frame at joint angle 0: the world's relative pose less the joint's turn
-        # (the link length along x, no rotation: the model's chain).
-        rel = rot[i - 1].T @ rot[i]
-        cq, sq = math.cos(angles[i - 1]), math.sin(angles[i - 1])
-        undo = np.array([[cq, sq, 0.0], [-sq, cq, 0.0], [0.0, 0.0, 1.0]])
-        offset = rot[i - 1].T @ (lp[i] - lp[i - 1])
-        if not (np.allclose(offset, [d["link_length"], 0, 0], atol=1e-9)
-                and np.allclose(rel @ undo, np.eye(3), atol=1e-9)):  # fmt: skip
-            raise AssertionError(f"the world's link {i + 1} is off the chain: {offset}")
+        # The child's frame at joint angle 0: the link length along x, no rotation (the
+        # model's chain; tests/test_interop.py checks the frames against MuJoCo's kinematics).
         _origin(joint, [d["link_length"], 0.0, 0.0])
         ET.SubElement(joint, "axis", xyz="0 0 1")
         ET.SubElement(
