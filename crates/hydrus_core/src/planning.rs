@@ -1,6 +1,7 @@
 //! Offline planning: the pivot force plan (Sec. V), its k-contact generalisation and the grasp
 //! configuration (Sec. IV).
 
+pub mod approach;
 pub mod capability;
 pub mod force_plan;
 pub mod grasp_config;
