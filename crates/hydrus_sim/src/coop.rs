@@ -425,6 +425,7 @@ impl CoopMission {
                     pivot,
                     grasp_box: [a - pa, bb - pb],
                     estimation,
+                    standing_cog_z: None,
                 },
             )?;
             out.push(c);

@@ -49,7 +49,7 @@ pub fn observation_layout(n: usize) -> Vec<(&'static str, usize)> {
         ("plan_force", 2),
         ("plan_point", 2),
         ("plan_squeeze", 1),
-        ("phase", Phase::ALL.len()),
+        ("phase", Phase::GRASPED.len()),
     ]
 }
 
@@ -177,7 +177,7 @@ impl PivotEnv {
         out.extend(p);
         out.push(squeeze);
         let phase = self.controller().phase();
-        out.extend(Phase::ALL.iter().map(|p| if *p == phase { 1.0 } else { 0.0 }));
+        out.extend(Phase::GRASPED.iter().map(|p| if *p == phase { 1.0 } else { 0.0 }));
     }
 
     /// Writes the true state (layout [`truth_layout`]) into `out`, replacing its contents.

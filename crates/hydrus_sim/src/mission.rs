@@ -8,11 +8,14 @@
 use hydrus_core::control::flight::{FlightController, FlightParams, INTEGRATE_ALWAYS};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::mission::{
-    Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Start,
+    Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Regrasp, Start,
 };
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::check_positive;
 use hydrus_core::error::{HydrusError, Result};
+use hydrus_core::planning::approach::{
+    ApproachParams, ApproachStart, BoxEnd, BoxPose, plan_approach,
+};
 use hydrus_core::planning::grasp_config::grasp_placement;
 use hydrus_core::planning::{PivotPlan, PlanOptions, PlanSolver};
 use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
@@ -59,6 +62,22 @@ pub struct PivotMission {
     /// The planner's options for re-planning on the estimate (`MissionParams::estimation`);
     /// `None`: [`PlanOptions::new`] for the robot and the believed box with the exact solver.
     pub plan_options: Option<PlanOptions>,
+    /// The grasp from flight before the ground phase; `None`: the robot starts grasped.
+    pub approach: Option<ApproachSpec>,
+}
+
+/// What the grasp from flight starts from besides the world: the robot is wherever the world
+/// holds it (hovering or standing away from the box).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApproachSpec {
+    /// The approach path's, the closing's and the verification's settings.
+    pub params: ApproachParams,
+    /// The box end to grasp.
+    pub end: BoxEnd,
+    /// Pivot once the grasp verified (else hold it standing).
+    pub then_pivot: bool,
+    /// Where the robot believes the box lies minus where it lies, world (x, y), m.
+    pub box_offset: [f64; 2],
 }
 
 /// A flown mission: the recording and the controller's final state.
@@ -80,6 +99,7 @@ impl PivotMission {
             box_model: None,
             believed_pivot_offset: 0.0,
             plan_options: None,
+            approach: None,
         }
     }
 
@@ -155,7 +175,16 @@ impl PivotMission {
                 ..PlanOptions::new(world.model().params(), belief)?
             },
         };
-        mission_controller(
+        let regrasp = match &self.approach {
+            Some(a) => Some(self.regrasp(world, a, belief)?),
+            None => None,
+        };
+        let pivot = match &self.approach {
+            Some(a) => pivot + Vector3::new(a.box_offset[0], a.box_offset[1], 0.0),
+            None => pivot,
+        };
+        let standing_cog_z = regrasp.as_ref().map(|g| g.plan.landed_cog.z);
+        let c = mission_controller(
             &world.rig(),
             RobotMission {
                 table: self.table.clone(),
@@ -166,8 +195,48 @@ impl PivotMission {
                 pivot,
                 grasp_box,
                 estimation: Some((belief, options, Estimation::Replan)),
+                standing_cog_z,
             },
-        )
+        )?;
+        match regrasp {
+            Some(g) => {
+                let yaw = g.plan.grasp_root.1.euler_angles().2;
+                c.with_regrasp(g, yaw)
+            }
+            None => Ok(c),
+        }
+    }
+
+    /// The grasp from flight of `a` from where `world` holds the robot to the box it holds,
+    /// believed to be box `belief` lying `a.box_offset` from where it lies.
+    fn regrasp(&self, world: &SimWorld, a: &ApproachSpec, belief: &BoxParams) -> Result<Regrasp> {
+        for (i, v) in a.box_offset.iter().enumerate() {
+            if !(v.is_finite() && v.abs() <= 1.0) {
+                return Err(HydrusError::invalid(
+                    format!("approach.box_offset[{i}]"),
+                    v,
+                    "must be finite and within ±1 m",
+                ));
+            }
+        }
+        let bs = world.box_state().expect("checked by the caller");
+        let yaw = bs.orientation.euler_angles().2;
+        if a.then_pivot && (a.end != BoxEnd::Far || yaw.abs() > 1e-6) {
+            return Err(HydrusError::Infeasible(format!(
+                "the pivot after the grasp turns the box about world y: it needs the far end of a                  box along world +x (end '{}', box yaw {:.3} rad)",
+                a.end.name(),
+                yaw
+            )));
+        }
+        let pose =
+            BoxPose { x: bs.position.x + a.box_offset[0], y: bs.position.y + a.box_offset[1], yaw };
+        let rig = world.rig();
+        let (root, rot) = rig.link_pose(0);
+        let start =
+            ApproachStart { root, yaw: rot.euler_angles().2, q: rig.sensors().joint_angle.clone() };
+        let model = world.model();
+        let plan = plan_approach(model, belief, pose, a.end, &self.q_grasp, &start, &a.params)?;
+        Regrasp::new(model, plan, a.params.clone(), a.then_pivot)
     }
 
     /// Flies the mission in `world` for at most `max_duration` s (it stops once the mission is
@@ -218,6 +287,9 @@ pub struct RobotMission<'a> {
     /// The box the controller believes, the planner's options and what the estimation does
     /// (`None`: no estimation).
     pub estimation: Option<(&'a BoxParams, PlanOptions, Estimation)>,
+    /// The CoG height standing on the ground when that is not where the robot starts (the grasp
+    /// from flight), m; `None`: the start's.
+    pub standing_cog_z: Option<f64>,
 }
 
 /// The mission controller of `robot` for `m`: its flight controller holding the robot's start
@@ -235,7 +307,9 @@ pub fn mission_controller(robot: &RobotView<'_>, m: RobotMission<'_>) -> Result<
     let start_cog = robot.robot_com().1;
     fp.integration_height = match m.profile.start {
         Start::Airborne => INTEGRATE_ALWAYS,
-        Start::Ground => fp.integration_height.max(start_cog.z + m.params.integration_margin),
+        Start::Ground => fp
+            .integration_height
+            .max(m.standing_cog_z.unwrap_or(start_cog.z) + m.params.integration_margin),
     };
     let q0 = robot.sensors().joint_angle.clone();
     let hold = Reference::hold([start_cog.x, start_cog.y, start_cog.z], 0.0, m.q_grasp.to_vec());

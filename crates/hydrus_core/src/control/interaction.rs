@@ -322,7 +322,7 @@ impl InteractionController {
     }
 
     /// The two FT readings rotated into the world with the estimated attitude and shape.
-    fn measured_forces(&self, s: &Sensors) -> [Vector3<f64>; 2] {
+    pub(crate) fn measured_forces(&self, s: &Sensors) -> [Vector3<f64>; 2] {
         let cfg = self.flight.configuration();
         let n = cfg.link_yaws.len();
         let b = self.flight.model().params().baselink - 1;

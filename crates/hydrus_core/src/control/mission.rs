@@ -38,6 +38,7 @@ mod estimation;
 mod params;
 mod phases;
 mod profile;
+mod regrasp;
 mod residual;
 mod signals;
 mod table;
@@ -58,6 +59,7 @@ pub use params::MissionParams;
 pub use phases::Phase;
 use phases::{MIN_FINAL_HOVER, opening};
 pub use profile::{AngleSource, Coordination, Ending, Estimation, MissionProfile, Start};
+pub use regrasp::{GraspCheck, Regrasp};
 pub use residual::Residual;
 use signals::SignalBlock;
 pub use signals::{MISSION_SIGNALS, Signal};
@@ -105,6 +107,7 @@ pub struct MissionController {
     signals: SignalBlock,
     estimation: Option<Estimator>,
     residual: Residual,
+    regrasp: Option<Regrasp>,
 }
 
 impl MissionController {
@@ -165,6 +168,7 @@ impl MissionController {
             signals,
             estimation: None,
             residual: Residual::default(),
+            regrasp: None,
         })
     }
 
@@ -186,6 +190,22 @@ impl MissionController {
         let e = Estimator::new(&self.params, belief, options, pivot, self.grasp_box, mode)?;
         self.estimation = Some(e);
         Ok(self)
+    }
+
+    /// Starts the mission away from the box with the grasp from flight of `regrasp` (phases
+    /// `Approach` → `Descend` → `Close` → `Verify` before `Ground`), the grasp's root frame at
+    /// yaw `grasp_yaw` (world, rad) once standing around the box.
+    pub fn with_regrasp(mut self, regrasp: Regrasp, grasp_yaw: f64) -> Result<Self> {
+        self.set_grasp_yaw(grasp_yaw)?;
+        self.regrasp = Some(regrasp);
+        self.phase = Phase::Approach;
+        self.transitions = vec![(0.0, Phase::Approach)];
+        Ok(self)
+    }
+
+    /// The grasp from flight's state (`None` for a mission that starts grasped).
+    pub fn regrasp_state(&self) -> Option<&Regrasp> {
+        self.regrasp.as_ref()
     }
 
     /// The mission's shape.
@@ -258,6 +278,13 @@ impl MissionController {
         residual.check(self.q_grasp.len())?;
         self.residual = residual;
         Ok(())
+    }
+
+    /// Aborts for `reason` at `t`: the grip opens where the robot is.
+    fn abort_with(&mut self, reason: AbortReason, t: f64) {
+        self.abort = Some(reason);
+        self.hold = Some(self.inter.flight().estimate().cog);
+        self.enter(Phase::Aborted, t);
     }
 
     /// The abort condition of this update, if any.
@@ -352,6 +379,10 @@ impl Controller for MissionController {
             Phase::Retreat => self.retreat(t),
             Phase::Done => self.done(),
             Phase::Aborted => self.aborted(t),
+            Phase::Approach => self.approach(t, dt),
+            Phase::Descend => self.descend(t, dt),
+            Phase::Close => self.close(t, dt, s),
+            Phase::Verify => self.verify(t, dt, s),
         };
         let sp = self.residual.apply(phase, sp);
         let (admittance, impedance) = self.modes(phase);
@@ -364,15 +395,16 @@ impl Controller for MissionController {
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
-        if self.phase == Phase::Ground && self.profile.start == Start::Ground {
+        if let Some(g) = &self.regrasp {
+            let k = g.thrust_scale(phase, t);
+            cmd.thrust.iter_mut().for_each(|f| *f *= k); // idle while standing on the box
+        } else if self.phase == Phase::Ground && self.profile.start == Start::Ground {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
         }
         if !self.phase.is_over()
             && let Some(reason) = self.check_abort(s, cmd).or(self.coordination.abort)
         {
-            self.abort = Some(reason);
-            self.hold = Some(self.inter.flight().estimate().cog);
-            self.enter(Phase::Aborted, t);
+            self.abort_with(reason, t);
         }
         self.log(f_d);
     }

@@ -75,7 +75,7 @@ fn zero_residual_reproduces_the_mission_and_the_batch_the_single_env() {
     assert_eq!(obs.len(), observation_layout(n).iter().map(|(_, w)| w).sum::<usize>());
     assert!(obs.iter().all(|x| x.is_finite()));
     // The phase is one-hot: exactly one 1 in the last 8 entries.
-    assert_eq!(obs[obs.len() - Phase::ALL.len()..].iter().sum::<f64>(), 1.0);
+    assert_eq!(obs[obs.len() - Phase::GRASPED.len()..].iter().sum::<f64>(), 1.0);
 
     // A bad residual is refused before anything runs.
     let t = a.world().time();

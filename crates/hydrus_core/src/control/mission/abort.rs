@@ -16,6 +16,10 @@ pub enum AbortReason {
     ThrustSaturation = 3,
     /// A phase took too long.
     Timeout = 4,
+    /// The grasp from flight closed to its limit without both spheres touching the box.
+    NoContact = 5,
+    /// The grasp from flight did not verify in its attempts.
+    GraspNotVerified = 6,
 }
 
 impl AbortReason {
@@ -26,6 +30,8 @@ impl AbortReason {
             Self::Tilt => "tilt too large",
             Self::ThrustSaturation => "thrust saturating",
             Self::Timeout => "phase timeout",
+            Self::NoContact => "no contact",
+            Self::GraspNotVerified => "grasp not verified",
         }
     }
 }
@@ -71,7 +77,7 @@ impl AbortMonitor {
             return Some(AbortReason::Tilt);
         }
         let saturated = x.thrust.iter().any(|f| *f >= x.thrust_max - SATURATION_TOLERANCE);
-        if saturated && x.phase != Phase::Ground {
+        if saturated && !matches!(x.phase, Phase::Ground | Phase::Close | Phase::Verify) {
             let since = *self.saturated_since.get_or_insert(t);
             if t - since > p.saturation_time {
                 return Some(AbortReason::ThrustSaturation);

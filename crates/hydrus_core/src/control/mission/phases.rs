@@ -28,11 +28,36 @@ pub enum Phase {
     Done = 6,
     /// Aborted: the grip opened, holding position.
     Aborted = 7,
+    /// Flying the approach path with the grasp open (the grasp from flight).
+    Approach = 8,
+    /// Descending onto the legs around the box end until the touch-down.
+    Descend = 9,
+    /// Closing the joints onto the box faces and raising the squeeze.
+    Close = 10,
+    /// Holding the squeeze and checking the grasp.
+    Verify = 11,
 }
 
 impl Phase {
     /// Every phase in the order of its number (the value logged in `ctrl_phase`).
-    pub const ALL: [Phase; 8] = [
+    pub const ALL: [Phase; 12] = [
+        Self::Ground,
+        Self::TakeOff,
+        Self::Hover,
+        Self::Pivot,
+        Self::Release,
+        Self::Retreat,
+        Self::Done,
+        Self::Aborted,
+        Self::Approach,
+        Self::Descend,
+        Self::Close,
+        Self::Verify,
+    ];
+
+    /// The phases of a mission that starts grasped (the first eight; the learning
+    /// environment's observation has one entry per phase of these).
+    pub const GRASPED: [Phase; 8] = [
         Self::Ground,
         Self::TakeOff,
         Self::Hover,
@@ -45,8 +70,10 @@ impl Phase {
 
     /// Lower-case name.
     pub fn name(self) -> &'static str {
-        ["ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted"]
-            [self as usize]
+        [
+            "ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted",
+            "approach", "descend", "close", "verify",
+        ][self as usize]
     }
 
     /// The phases in which the robot carries the turning box: take-off, hover, pivot.
@@ -183,6 +210,9 @@ impl MissionController {
     /// Done: hovers at the end of the retreat. Ending with [`Ending::Hold`]: holds the box at
     /// the pivot's last set point with the grasp, the squeeze and the planned force of θ_cmd.
     pub(super) fn done(&self) -> Setpoint {
+        if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) {
+            return self.hold_grasp();
+        }
         if self.profile.ending == Ending::Hold {
             let (f_r, _, squeeze) = self.table.at(self.theta_cmd);
             let here = self.hold.unwrap_or_else(|| self.cog_at(self.theta_cmd));
@@ -224,6 +254,9 @@ impl MissionController {
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
             Phase::Pivot => (p.admittance, true),
             Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
+            Phase::Done if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) => (false, true),
+            Phase::Approach | Phase::Descend => (false, false),
+            Phase::Close | Phase::Verify => (false, true),
             Phase::Release | Phase::Retreat | Phase::Done | Phase::Aborted => (false, false),
         }
     }
@@ -297,7 +330,7 @@ pub(super) fn opening(model: &RobotModel, q: &[f64], opening: f64) -> Result<Vec
         .collect())
 }
 
-fn smoothstep(x: f64) -> f64 {
+pub(super) fn smoothstep(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
