@@ -47,6 +47,7 @@ PARAM_CLASSES: list[Any] = [
     hp.FlightParams,
     hp.MissionParams,
     hp.InteractionParams,
+    hp.ApproachParams,
 ]
 
 

@@ -171,6 +171,7 @@ BAD_VALUES = {"nan": "nan", "inf": "inf", "negative": "-1", "huge": "1e300", "ty
 ALLOWED = {
     ("--q", "negative"): "a joint angle may be negative",
     ("--transform", "negative"): "a joint angle may be negative",
+    ("--start", "negative"): "a start position or yaw may be negative",
 }
 
 
@@ -192,9 +193,12 @@ def test_bad_numbers_exit_two_naming_the_flag(
     if (flag, case) in ALLOWED:
         pytest.skip(ALLOWED[flag, case])
     value = BAD_VALUES[case]
-    r = run_cli(
-        command, f"{flag}={value}", *(["--out", str(out_dir)] if command != "model" else [])
+    action = next(a for c, f, a in _numeric_flags() if (c, f) == (command, flag))
+    # A flag of a fixed number of values (--start X Y Z YAW) gets the value that many times.
+    given = (
+        [flag, *[value] * action.nargs] if isinstance(action.nargs, int) else [f"{flag}={value}"]
     )
+    r = run_cli(command, *given, *(["--out", str(out_dir)] if command != "model" else []))
     assert r.code == 2, (r.out, r.err)
     assert f"argument {flag}: '{value}'" in r.err and r.out == ""
     assert not out_dir.exists()
@@ -256,9 +260,12 @@ def test_every_experiment_module_is_a_registered_command() -> None:
     runnable = [name for name, module in modules.items() if hasattr(module, "run")]
     assert {"admittance", "compensation", "hover", "pivot"} <= set(runnable)
     for name in runnable:
-        assert modules[name].COMMAND in found and modules[name].COMMAND.name == name
+        # The command's name is its module's, or the module name's first word when the module
+        # says more (experiments.grasp_approach is `hydrus-pivot grasp`).
+        command = modules[name].COMMAND
+        assert command in found and command.name in (name, name.split("_")[0])
     # Then the campaign's commands (sweep, sweep-report), which run any of them.
-    assert names[4 : 4 + len(runnable)] == sorted(runnable)
+    assert names[4 : 4 + len(runnable)] == [modules[n].COMMAND.name for n in sorted(runnable)]
 
 
 @pytest.mark.parametrize("command", registry(), ids=lambda c: c.name)

@@ -60,7 +60,8 @@ def test_observation_holds_no_true_state_and_info_does() -> None:
     layout = dict(envs.spaces.observation_layout(env.robot))
     assert "box_angle" not in layout and "box_angle" in info
     assert info["phase"] in hp._core.PHASES
-    phase = obs[-len(hp._core.PHASES) :]
+    # One entry per phase of a mission that starts grasped (the first ones of PHASES).
+    phase = obs[-layout["phase"] :]
     assert phase.sum() == 1.0 and hp._core.PHASES[int(np.argmax(phase))] == info["phase"]
 
 

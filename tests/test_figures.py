@@ -34,6 +34,7 @@ COMMANDS: dict[str, tuple[list[str], list[str]]] = {
     "admittance": (["admittance"], ["admittance.png"]),
     "pivot": (["pivot"], ["grasp.png", "pivot.png"]),
     "lift": (["lift"], ["lift.png"]),
+    "grasp": (["grasp"], ["grasp_approach.png", "frames.png"]),
     "cooperative": (["cooperative"], ["cooperative.png", "frames.png"]),
     "cooperative-air": (["cooperative", "--mode", "air"], ["cooperative.png", "frames.png"]),
     "capability": (["capability", "--quick"], ["capability.png"]),

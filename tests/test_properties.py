@@ -401,7 +401,9 @@ def test_from_toml_str(cls: Any, data: st.DataObject) -> None:
 
 
 # InteractionParams' defaults are empty TOML (both parts None): no line to drop.
-@pytest.mark.parametrize("cls", PARAM_CLASSES[:-1], ids=lambda c: c.__name__)
+@pytest.mark.parametrize(
+    "cls", [c for c in PARAM_CLASSES if c is not hp.InteractionParams], ids=lambda c: c.__name__
+)
 @settings(FAST, max_examples=60)
 @given(data=st.data())
 def test_toml_missing_keys_take_their_defaults(cls: Any, data: st.DataObject) -> None:

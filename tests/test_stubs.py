@@ -38,6 +38,7 @@ def test_parameter_stubs_list_every_field_in_order() -> None:
         "FlightParams",
         "MissionParams",
         "InteractionParams",
+        "ApproachParams",
     }
     for name, declared in stubs.items():
         runtime = list(getattr(hp._core, name)().to_dict())

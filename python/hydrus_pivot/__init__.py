@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from . import _gym_hook, errors
 from ._core import (
+    ApproachParams,
     BoxParams,
     Configuration,
     FlightParams,
@@ -27,6 +28,7 @@ from .grasp import GraspResult, GraspWeights, optimize_grasp
 from .planning import PivotPlan, PlannerWeights, plan_pivot
 
 __all__ = [
+    "ApproachParams",
     "BoxParams",
     "Configuration",
     "FlightParams",

@@ -548,6 +548,49 @@ def grasp_placement(
             for a bad ``q``.
     """
 
+def plan_approach(
+    model: RobotModel,
+    box: BoxParams,
+    q_grasp: ArrayLike,
+    start_root: ArrayLike,
+    start_yaw: float,
+    start_q: ArrayLike,
+    box_pose: ArrayLike | None = None,
+    end: str = "far",
+    params: ApproachParams | dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Plans the grasp from flight's approach (docs/physics.md §14); releases the GIL.
+
+    Args:
+        model: The robot.
+        box: The box, lying flat.
+        q_grasp: The grasp shape the closing aims at, rad, (n-1,).
+        start_root: The root frame's start position, world, m, (3,).
+        start_yaw: The root frame's start yaw, rad (level).
+        start_q: The start shape, rad, (n-1,).
+        box_pose: The box centre and axis yaw ``(x, y, yaw)`` (m, rad); default where a world
+            puts it (its pivot edge at the origin).
+        end: ``"far"`` (the +x end) or ``"near"``.
+        params: Approach settings.
+
+    Returns:
+        ``time`` (K,) s, ``position`` (K, 3) CoG m, ``yaw`` (K,) CoG-frame rad, ``joints``
+        (K, n-1) rad: the keyframes; ``q_open``, ``q_grasp``; ``descent_start``,
+        ``touchdown_time``, ``duration`` s; ``landed_cog`` m, ``landed_yaw`` rad;
+        ``grasp_root`` ``[x, y, z, qx, qy, qz, qw]``; ``grasp_points``, ``face_normals``
+        (2, 3); ``clearance_time``, ``clearance``, ``sphere_clearance`` (samples, m);
+        ``min_clearance`` m, ``peak_tilt`` rad, ``transit_z``, ``gate_z`` m.
+
+    Raises:
+        InvalidParamsError: For bad inputs (naming the field).
+        InfeasibleError: A box the open shape cannot straddle (naming ``box.width``), spheres
+            that standing miss the side faces (``box.height``), a start inside the box, or a
+            path closer to the box than ``margin``.
+    """
+
+def max_separation(model: RobotModel) -> float:
+    """The widest the two end-effector spheres open over the joint limits, centre to centre, m."""
+
 def grasp_yaw(model: RobotModel, q: ArrayLike) -> float:
     """Root yaw of the grasp, rad: the sphere line along world y, the CoG on the +x side.
 
@@ -743,6 +786,64 @@ class InteractionParams(_Params):
     """Task-space admittance (fields as ``MissionParams.admittance_params``)."""
 
 @final
+class ApproachParams(_Params):
+    """Settings of the grasp from flight (docs/physics.md §14): the approach path, the
+    closing and the verification."""
+
+    opening: float
+    """Gap between each sphere and its box face in the open shape, m."""
+    margin: float
+    """Smallest distance any part but the spheres keeps from the box along the path, m (beams taken
+    ``beam_radius`` thick, guards ``rotor_guard_radius``)."""
+    transit_height: float
+    """Height of the robot's lowest point above the box top while it reshapes and transits, m."""
+    speed: float
+    """Peak speed of the rise and the transit, m/s."""
+    descent_speed: float
+    """Peak speed of the descent, m/s."""
+    yaw_rate: float
+    """Yaw rate of the reshaping, at most, rad/s."""
+    tilt_limit: float
+    """Tilt the path's accelerations may need, at most, rad."""
+    beam_radius: float
+    """Radius of the link beams and arms for the clearance, m."""
+    push_depth: float
+    """How far below the standing height the descent's reference ends, m."""
+    descent_tolerance: float
+    """Low over the box, the descent waits while the CoG estimate is farther than this from its
+    reference horizontally, m."""
+    standing_tolerance: float
+    """A touch-down this far above the standing height is on something else: the attempt is
+    repeated, m."""
+    touch_error: float
+    """Touch-down: the CoG estimate this far above the descending reference, m ..."""
+    touch_speed: float
+    """... with a vertical speed below this, m/s ..."""
+    touch_window: float
+    """... for this long, s."""
+    thrust_ramp: float
+    """Time the thrust takes to go idle after the touch-down, s."""
+    contact_force: float
+    """Contact: an FT force magnitude above this, N."""
+    close_time: float
+    """Time the closing takes from the open shape to the closed limit, s."""
+    squeeze_time: float
+    """Time the squeeze rises to the plan's once both spheres touch, s."""
+    verify_time: float
+    """Time the squeeze must hold for the grasp to verify, s."""
+    squeeze_tolerance: float
+    """Largest relative error of the squeeze (mean normal force) against the plan's."""
+    slip_limit: float
+    """Largest drift of either sphere during the verification, m."""
+    normal_limit_deg: float
+    """Largest angle by which a contact force may leave the friction cone about its face normal,
+    deg."""
+    max_attempts: int
+    """Attempts at closing the grasp before the mission aborts."""
+    retry_lift: float
+    """Height above the standing CoG a retry lifts to before it descends again, m."""
+
+@final
 class PivotPlan:
     """The sequential force plan from :func:`plan_pivot`, one row per box angle (frozen).
 
@@ -921,6 +1022,10 @@ class Sim:
         progress: Callable[[int, int], object] | None = None,
         believed_pivot_offset: float = 0.0,
         squeeze_safety: float | None = None,
+        approach: ApproachParams | dict[str, Any] | None = None,
+        end: str = "far",
+        then_pivot: bool = False,
+        box_offset: ArrayLike | None = None,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.
@@ -944,6 +1049,13 @@ class Sim:
                 believes it); within ±1 m.
             squeeze_safety: The plan's squeeze safety factor, for re-planning on the estimate
                 (``MissionParams.estimation``); default the planner's 1.5.
+            approach: With it the robot starts away from the box (hovering or standing) and
+                grasps it from flight first (phases ``approach``, ``descend``, ``close``,
+                ``verify``; docs/physics.md §14); None: it starts grasped.
+            end: The box end the grasp from flight takes, ``"far"`` or ``"near"``.
+            then_pivot: After the grasp from flight verified, pivot (the far end of a box along
+                world x only); else hold the grasp standing.
+            box_offset: Where the robot believes the box lies minus where it lies, (x, y), m.
 
         Returns:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
@@ -951,7 +1063,10 @@ class Sim:
             ``final_phase``, ``gain_updates``, ``replans`` (int: force plans re-solved on the
             estimate) and ``estimated_box`` (the box of the final plan with estimation, else
             None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's
-            state (NaN without).
+            state (NaN without). With ``approach`` also ``approach``: ``plan`` (as
+            :func:`plan_approach` returns it), ``attempts``, ``closed_at``, ``touchdown_at``
+            (s or None), ``check`` (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and
+            ``failures`` (time, reason) of each failed attempt.
         """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""

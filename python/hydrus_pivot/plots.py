@@ -1089,3 +1089,60 @@ def plot_lift(
         ax.grid(alpha=0.3)
         figstyle.legend_outside(ax)
     return figstyle.save(fig, path)
+
+
+def plot_grasp_approach(
+    result: RunResult, plan: Mapping[str, Any], clearance: FloatArray, path: str | Path
+) -> Path:
+    """The grasp from flight: joint angles against the plan, the contact forces (each sphere,
+    the other robot parts on the box), the squeeze against the plan's, and the clearance of
+    the parts other than the spheres to the box (planned, and ``clearance`` measured from the
+    world's poses at every sample, m)."""
+    traj = result.trajectories["mission"]
+    t = traj["time"]
+    m = result.metrics
+    fig, axes = figstyle.subplots(4, 1, width=11.0, panel_height=2.5, sharex=True)
+    for j in range(traj["joint_angle"].shape[1]):
+        (line,) = axes[0].plot(t, np.degrees(traj["joint_angle"][:, j]), label=f"joint {j + 1}")
+        axes[0].plot(
+            plan["time"],
+            np.degrees(plan["joints"][:, j]),
+            "--",
+            color=line.get_color(),
+            lw=0.8,
+            label=f"joint {j + 1}: plan",
+        )
+    axes[0].set_ylabel("joint angle [deg]")
+    f = np.linalg.norm(traj["ee_force"], axis=-1)
+    axes[1].plot(t, f[:, 0], label="head sphere")
+    axes[1].plot(t, f[:, 1], label="tail sphere")
+    axes[1].plot(t, np.linalg.norm(traj["robot_box_force"], axis=1), label="other parts on the box")
+    axes[1].plot(t, traj["robot_ground_force"][:, 2], lw=0.8, label="ground on the robot (z)")
+    axes[1].set_ylabel("contact force [N]")
+    normals = np.asarray(plan["face_normals"])
+    squeeze = (traj["ee_force"][:, 0] @ normals[0] + traj["ee_force"][:, 1] @ normals[1]) / 2
+    axes[2].plot(t, squeeze, label="measured (mean normal force)")
+    axes[2].plot(t, traj["ctrl_squeeze_cmd"], "--", label="command")
+    plan_squeeze = float(result.plan.squeeze_force[0]) if result.plan is not None else np.nan
+    axes[2].axhline(plan_squeeze, color="k", lw=0.8, ls=":", label="plan")
+    axes[2].set_ylabel("squeeze [N]")
+    axes[3].plot(t, np.minimum(clearance, 1.0) * 100, label="measured (world poses)")
+    axes[3].plot(
+        plan["clearance_time"],
+        np.minimum(plan["clearance"], 1.0) * 100,
+        "--",
+        label="planned (from the start of the approach)",
+    )
+    margin = result.inputs["approach"]["margin"]
+    axes[3].axhline(margin * 100, color="C3", lw=0.8, ls=":", label="margin")
+    axes[3].set_ylabel("clearance [cm]")
+    axes[3].set_xlabel("time [s]")
+    ok = "closed" if m["grasp_closed"] else "not closed"
+    axes[0].set_title(
+        f"Grasp from flight: {ok} in {m['grasp_attempts']} attempt(s), box moved "
+        f"{m['box_disturbance_m'] * 1000:.1f} mm"
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        figstyle.legend_outside(ax)
+    return _save(fig, path, dpi=110)

@@ -5,6 +5,7 @@
 
 use pyo3::prelude::*;
 
+mod approach;
 mod capability;
 mod control;
 mod conv;
@@ -43,6 +44,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<params::PyFlightParams>()?;
     m.add_class::<params::PyMissionParams>()?;
     m.add_class::<params::PyInteractionParams>()?;
+    m.add_class::<params::PyApproachParams>()?;
+    m.add_function(wrap_pyfunction!(approach::plan_approach, m)?)?;
+    m.add_function(wrap_pyfunction!(approach::max_separation, m)?)?;
     m.add_class::<sim::PySim>()?;
     m.add_function(wrap_pyfunction!(coop::fly_cooperative, m)?)?;
     m.add_class::<env::PyPivotStepper>()?;

@@ -9,6 +9,7 @@ use hydrus_core::Params;
 use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
+use hydrus_core::planning::approach::ApproachParams;
 use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::SimParams;
 use pyo3::prelude::*;
@@ -280,3 +281,5 @@ param_class!(PyFlightParams, FlightParams, "FlightParams", {
 param_class!(PyMissionParams, MissionParams, "MissionParams", {});
 
 param_class!(PyInteractionParams, InteractionParams, "InteractionParams", {});
+
+param_class!(PyApproachParams, ApproachParams, "ApproachParams", {});
