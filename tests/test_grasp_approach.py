@@ -3,7 +3,10 @@ its refusals, and flown grasps from hovering and landed starts (docs/physics.md 
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -108,13 +111,10 @@ def test_a_hovering_start_grasps_in_one_attempt_without_touching_the_box(yaw: fl
     assert m["squeeze_error_fraction"] <= 0.10
     assert m["final_phase"] == "done"
     assert m["robot_box_contact_n"] == 0.0  # no part but the spheres touched the box
-    # Measured from the world's poses, with the beams taken 2 cm thick: no beam's centre line
-    # came over the box (the plan keeps 2 cm; tracking takes up to about that).
-    assert m["min_clearance_m"] > -_core.ApproachParams().beam_radius
-    # The landing's error along the box decides the spheres' position on the faces: within
-    # 1 cm from a start on the box's axis; from a turned start the descent ends up to 2.7 cm
-    # off (the descent waits within descent_tolerance = 1.5 cm, the touch-down drifts more).
-    assert m["ee_position_error_m"] <= (0.01 if yaw == 0.0 else 0.03)
+    # Measured from the world's poses (beams 2 cm thick, guards their radius): clear of the
+    # box all the way (the plan keeps 3 cm).
+    assert m["min_clearance_m"] > 0.0
+    assert m["ee_position_error_m"] <= 0.01
 
 
 def test_a_landed_start_then_pivot_turns_the_box_upright() -> None:
@@ -125,9 +125,7 @@ def test_a_landed_start_then_pivot_turns_the_box_upright() -> None:
     assert pm["abort_reason"] is None and pm["final_phase"] == "done", pm
     assert pm["final_box_angle_deg"] > 85.0
     assert not pm["grasp_lost"]
-    # The force error after a grasp from flight: 1.87 N (the grasped start's 0.52-0.65 N; see
-    # docs/physics.md §14).
-    assert pm["max_force_error_n"] <= 2.5
+    assert pm["max_force_error_n"] <= 1.0  # from a grasped start: 0.52-0.65 N
 
 
 def test_a_wrong_belief_of_where_the_box_is_still_closes_on_the_faces() -> None:
@@ -145,3 +143,61 @@ def test_a_missing_box_is_no_contact_not_a_grasp(
     m = r.metrics
     assert not m["grasp_closed"]
     assert m["abort_reason"] == "no contact"
+
+
+def test_a_box_knocked_during_the_descent_is_detected_and_the_grasp_given_up() -> None:
+    # 5 N across the box for 1 s as the robot descends: it slides 0.2 m under the robot, which
+    # then touches down on it, above the standing height, at every attempt.
+    push = {"body": "box", "force": [0.0, 5.0, 0.0], "start": 21.0, "end": 22.0}
+    r = ga.run(seed=0, disturbances=[push])
+    m = r.metrics
+    assert m["box_disturbance_m"] > 0.05  # the push moved it
+    assert not m["grasp_closed"]
+    limit = _core.ApproachParams().max_attempts
+    assert m["grasp_attempts"] == limit and len(m["failures"]) == limit
+    assert m["abort_reason"] == "grasp not verified"
+
+
+def test_the_near_end_is_approached_from_the_other_side(
+    paper_task: tuple[_core.RobotParams, _core.BoxParams, np.ndarray],
+) -> None:
+    robot, box, q = paper_task
+    far = _plan(robot, box, q)
+    near = _plan(robot, box, q, start=(-1.5, 0.3, 1.0), end="near")
+    # The near end's landing is the far end's mirrored through the box centre.
+    centre = np.array([box.length / 2, 0.0])
+    np.testing.assert_allclose(
+        near["landed_cog"][:2] - centre, -(far["landed_cog"][:2] - centre), atol=1e-9
+    )
+    assert near["min_clearance"] >= _core.ApproachParams().margin
+    r = ga.run(start=(-1.5, 0.0, 1.0, math.pi), end="near", seed=5)
+    assert r.metrics["grasp_closed"] and r.metrics["robot_box_contact_n"] == 0.0
+
+
+def test_the_grasp_command_writes_its_run_folder_and_recording(
+    run_cli: Any, tmp_path: Path
+) -> None:
+    from rerun.chunk import RrdReader
+
+    out = tmp_path / "grasp"
+    r = run_cli("grasp", "--landed", "--then-pivot", "--out", str(out), "--seed", "1")
+    assert r.code == 0, r.err
+    assert "Grasp from flight" in r.out and "pivot" in r.out
+    names = sorted(p.name for p in out.iterdir())
+    expected = ["frames.png", "grasp_approach.png", "metrics.json", "run.rrd", "trajectory.npz"]
+    assert names == expected
+    meta = json.loads((out / "metrics.json").read_text())
+    for key in (
+        "grasp_closed",
+        "grasp_attempts",
+        "approach_time_s",
+        "min_clearance_m",
+        "box_disturbance_m",
+        "ee_position_error_m",
+        "squeeze_error_fraction",
+    ):
+        assert key in meta, key
+    assert meta["grasp_closed"] is True and meta["pivot"]["success"] is True
+    store = RrdReader(str(out / "run.rrd")).store()
+    paths = {c.entity_path for c in store.stream().to_chunks()}
+    assert {"/world/plan/approach_path", "/world/box", "/world/contacts/ee_head"} <= paths

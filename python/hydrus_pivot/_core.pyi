@@ -810,8 +810,8 @@ class ApproachParams(_Params):
     push_depth: float
     """How far below the standing height the descent's reference ends, m."""
     descent_tolerance: float
-    """Low over the box, the descent waits while the CoG estimate is farther than this from its
-    reference horizontally, m."""
+    """The descent begins once the CoG estimate has stayed this close to the landing spot
+    horizontally, m; low over the box, a drift beyond ``margin`` fails the attempt."""
     standing_tolerance: float
     """A touch-down this far above the standing height is on something else: the attempt is
     repeated, m."""
@@ -822,7 +822,10 @@ class ApproachParams(_Params):
     touch_window: float
     """... for this long, s."""
     thrust_ramp: float
-    """Time the thrust takes to go idle after the touch-down, s."""
+    """Time the thrust takes to go from hover to ``closing_lift`` after the touch-down, and
+    from it to idle once both spheres touch, s."""
+    closing_lift: float
+    """Fraction of the hover thrust the rotors keep while the joints close (the legs slide)."""
     contact_force: float
     """Contact: an FT force magnitude above this, N."""
     close_time: float
@@ -842,6 +845,9 @@ class ApproachParams(_Params):
     """Attempts at closing the grasp before the mission aborts."""
     retry_lift: float
     """Height above the standing CoG a retry lifts to before it descends again, m."""
+    xy_pid: list[float]
+    """The flight controller's x/y PID gains while flying the approach ``[k_p, k_i, k_d]``,
+    1/s², 1/s³, 1/s; the mission's own return at the touch-down."""
 
 @final
 class PivotPlan:

@@ -334,6 +334,7 @@ def record_pivot(
     *,
     spawn: bool = False,
     recording_id: str | None = None,
+    approach_path: FloatArray | None = None,
 ) -> Path | None:
     """Writes the pivot mission's recording (or streams it to a spawned viewer).
 
@@ -346,6 +347,8 @@ def record_pivot(
         spawn: Open the Rerun viewer and stream to it instead of writing a file.
         recording_id: Recording id (default: the one set by :func:`use_recording_id`, else a
             new random one, so that two runs never merge into one recording in the viewer).
+        approach_path: The grasp from flight's planned CoG path, world, m, (K, 3), drawn as
+            ``world/plan/approach_path``.
 
     Returns:
         The path written, or None when streaming.
@@ -354,6 +357,12 @@ def record_pivot(
 
     t = np.asarray(traj["time"], dtype=np.float64)
     rec = _stream(path, "pivot", recording_id, spawn)
+    if approach_path is not None:
+        rec.log(
+            "world/plan/approach_path",
+            rr.LineStrips3D([np.asarray(approach_path)], colors=[[230, 160, 40]]),
+            static=True,
+        )
     out = None if spawn else Path(str(path))
     t_ns = sim_time_ns(t)
     idx = [rr.TimeColumn("sim_time", duration=t_ns)]

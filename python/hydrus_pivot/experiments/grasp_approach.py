@@ -340,7 +340,14 @@ def run(
         plot_scene_frames([arrays], robot.to_dict(), box.to_dict(), path, title=title)
 
     def write_rrd(path: Any) -> None:
-        recording.record_pivot(path, arrays, robot.to_dict(), box.to_dict(), task.plan.grasp_point)
+        recording.record_pivot(
+            path,
+            arrays,
+            robot.to_dict(),
+            box.to_dict(),
+            task.plan.grasp_point,
+            approach_path=np.asarray(plan["position"]),
+        )
 
     result.artifacts.update(
         {"grasp_approach.png": write_plot, "frames.png": write_frames, "run.rrd": write_rrd}

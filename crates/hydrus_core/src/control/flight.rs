@@ -277,6 +277,17 @@ impl FlightController {
         &self.model
     }
 
+    /// Sets the x/y PID gains (`[k_p, k_i, k_d]`, 1/s², 1/s³, 1/s) from the next tick on: a
+    /// gain schedule of an outer state machine (the grasp from flight flies free between
+    /// contacts). Each gain must be finite and within the parameters' range.
+    pub fn set_xy_pid(&mut self, pid: [f64; 3]) -> Result<()> {
+        let mut p = self.params.clone();
+        p.xy_pid = pid;
+        p.validate()?;
+        self.params = p;
+        Ok(())
+    }
+
     /// The parameters.
     pub fn params(&self) -> &FlightParams {
         &self.params

@@ -197,7 +197,7 @@ impl MissionController {
     /// yaw `grasp_yaw` (world, rad) once standing around the box.
     pub fn with_regrasp(mut self, regrasp: Regrasp, grasp_yaw: f64) -> Result<Self> {
         self.set_grasp_yaw(grasp_yaw)?;
-        self.regrasp = Some(regrasp);
+        self.start_regrasp(regrasp)?;
         self.phase = Phase::Approach;
         self.transitions = vec![(0.0, Phase::Approach)];
         Ok(self)

@@ -115,9 +115,9 @@ pub struct ApproachParams {
     /// How far below the standing height the descent's reference ends, m (the legs press on
     /// the ground; the touch-down is detected before).
     pub push_depth: f64,
-    /// Once the robot is low enough to reach the box, the descent's reference waits while the
-    /// CoG estimate is farther than this from it horizontally, m (it goes on once the robot is
-    /// back over the landing spot).
+    /// The descent begins once the CoG estimate has stayed this close to the landing spot
+    /// horizontally, m (at the transit height); below it, a drift beyond `margin` fails the
+    /// attempt.
     pub descent_tolerance: f64,
     /// A touch-down this far above the standing height is on something else (the box): the
     /// attempt is repeated, m.
@@ -128,8 +128,12 @@ pub struct ApproachParams {
     pub touch_speed: f64,
     /// ... for this long, s.
     pub touch_window: f64,
-    /// Time the thrust takes to go idle after the touch-down, s.
+    /// Time the thrust takes to go from hover to `closing_lift` after the touch-down, and from
+    /// it to idle once both spheres touch, s.
     pub thrust_ramp: f64,
+    /// Fraction of the hover thrust the rotors keep while the joints close (the legs then
+    /// slide as the shape changes instead of dragging the closing off the grasp), 1.
+    pub closing_lift: f64,
     /// Contact: an FT force magnitude above this, N.
     pub contact_force: f64,
     /// Time the closing takes from the open shape to the closed limit, s.
@@ -149,13 +153,16 @@ pub struct ApproachParams {
     pub max_attempts: u32,
     /// Height above the standing CoG a retry lifts to before it descends again, m.
     pub retry_lift: f64,
+    /// The flight controller's x/y PID gains while flying the approach (`[k_p, k_i, k_d]`,
+    /// 1/s², 1/s³, 1/s); the mission's own (the contact gains) return at the touch-down.
+    pub xy_pid: [f64; 3],
 }
 
 impl Default for ApproachParams {
     fn default() -> Self {
         Self {
             opening: 0.04,
-            margin: 0.02,
+            margin: 0.03,
             transit_height: 0.15,
             speed: 0.4,
             descent_speed: 0.15,
@@ -163,12 +170,13 @@ impl Default for ApproachParams {
             tilt_limit: 0.12,
             beam_radius: 0.02,
             push_depth: 0.08,
-            descent_tolerance: 0.015,
+            descent_tolerance: 0.006,
             standing_tolerance: 0.03,
             touch_error: 0.012,
             touch_speed: 0.03,
             touch_window: 0.15,
             thrust_ramp: 0.4,
+            closing_lift: 0.85,
             contact_force: 0.4,
             close_time: 3.0,
             squeeze_time: 0.8,
@@ -178,6 +186,7 @@ impl Default for ApproachParams {
             normal_limit_deg: 3.0,
             max_attempts: 3,
             retry_lift: 0.12,
+            xy_pid: [3.0, 1.0, 3.5],
         }
     }
 }
@@ -200,6 +209,7 @@ impl Params for ApproachParams {
         range("touch_speed", 0.001, 1.0, "m/s"),
         range("touch_window", 0.0, 5.0, "s"),
         range("thrust_ramp", 0.0, 5.0, "s"),
+        range("closing_lift", 0.0, 0.98, "1"),
         range("contact_force", 0.01, 50.0, "N"),
         range("close_time", 0.1, 60.0, "s"),
         range("squeeze_time", 0.0, 10.0, "s"),
@@ -208,6 +218,7 @@ impl Params for ApproachParams {
         range("slip_limit", 1e-4, 0.1, "m"),
         range("normal_limit_deg", 0.1, 90.0, "deg"),
         range("retry_lift", 0.0, 2.0, "m"),
+        range("xy_pid[*]", 0.0, 1000.0, "1/s^2, 1/s^3, 1/s"),
     ];
 
     fn validate(&self) -> Result<()> {

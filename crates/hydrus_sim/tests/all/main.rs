@@ -8,6 +8,7 @@ mod closed_loop;
 mod coop_mission;
 mod determinism;
 mod env_stepper;
+mod grasp_flight;
 mod grasp_sensors;
 mod ground_friction;
 mod mission_flight;

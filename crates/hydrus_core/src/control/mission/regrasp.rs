@@ -25,6 +25,14 @@ use crate::planning::approach::{ApproachParams, ApproachPlan, toward_separation}
 /// The closed limit: the spheres this many radii apart (centre to centre), or the joint limits.
 const CLOSED_SEPARATION_RADII: f64 = 2.2;
 
+/// Half-width of the central difference of the path's velocity for the acceleration
+/// feed-forward, s: longer than the keyframe spacing of the transit (its velocity is constant
+/// between keyframes), so that the difference follows the smooth profile, not its steps.
+const FEEDFORWARD_STEP: f64 = 0.5;
+
+/// How long the robot must stay over the landing spot before it descends, s.
+const SETTLE_TIME: f64 = 0.3;
+
 /// Duration of a retry's reopening, s.
 const REOPEN_TIME: f64 = 1.0;
 
@@ -108,6 +116,23 @@ impl VerifyWindow {
     }
 }
 
+/// The closing's joint targets at fraction `k` of its path: from the open shape to the grasp
+/// shape (reached at `at_grasp`, the fraction of the separation's change there), then on to
+/// the closed limit; each piece straight in joint space, so that a box where the plan believes
+/// it is touched at the grasp shape.
+fn closing_path(open: &[f64], grasp: &[f64], limit: &[f64], at_grasp: f64, k: f64) -> Vec<f64> {
+    let lerp = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+    };
+    if k < at_grasp {
+        lerp(open, grasp, k / at_grasp)
+    } else if at_grasp < 1.0 {
+        lerp(grasp, limit, (k - at_grasp) / (1.0 - at_grasp))
+    } else {
+        grasp.to_vec()
+    }
+}
+
 /// The first check of `c` that fails against `p`.
 fn failure(c: &GraspCheck, p: &ApproachParams) -> &'static str {
     if c.squeeze_error > p.squeeze_tolerance {
@@ -135,11 +160,19 @@ pub struct Regrasp {
     touched_at: f64,
     close: f64,
     q_limit: Vec<f64>,
+    /// The fraction of the closing path at the grasp shape.
+    at_grasp: f64,
+    /// The CoG standing in the grasp shape with the spheres on the faces, world, m.
+    grasp_cog: Vector3<f64>,
     q_target: Vec<f64>,
     contact_at: Option<f64>,
     verify: Option<VerifyWindow>,
     /// The squeeze command over the plan's, from the force feedback.
     squeeze_scale: f64,
+    /// Since when the robot has been over the landing spot at the end of the transit, s.
+    settled_since: Option<f64>,
+    /// The flight controller's own x/y gains (restored at the touch-down).
+    contact_pid: [f64; 3],
     /// When the grasp verified, s.
     pub closed_at: Option<f64>,
     /// When the last touch-down was detected, s.
@@ -158,8 +191,16 @@ impl Regrasp {
         params: ApproachParams,
         then_pivot: bool,
     ) -> Result<Self> {
+        use crate::params::Params;
+        params.validate()?;
         let r = model.params().end_effector.as_ref().map_or(0.0, |e| e.sphere_radius);
         let (q_limit, _) = toward_separation(model, &plan.q_grasp, CLOSED_SEPARATION_RADII * r);
+        let sep = |q: &[f64]| crate::planning::grasp_config::separation(model, q);
+        let (s_open, s_grasp, s_limit) = (sep(&plan.q_open), sep(&plan.q_grasp), sep(&q_limit));
+        let at_grasp = ((s_open - s_grasp) / (s_open - s_limit)).clamp(0.0, 1.0);
+        let (root, rot) = plan.grasp_root;
+        let grasp_cog =
+            root + rot * model.at(&plan.q_grasp, Vector3::zeros(), Vector3::zeros())?.cog;
         Ok(Self {
             reference: plan.reference.clone(),
             descent_start: plan.descent_start,
@@ -173,9 +214,13 @@ impl Regrasp {
             touched_at: 0.0,
             close: 0.0,
             q_limit,
+            at_grasp,
+            grasp_cog,
             contact_at: None,
             verify: None,
             squeeze_scale: 1.0,
+            settled_since: None,
+            contact_pid: [0.0; 3],
             closed_at: None,
             touchdown_at: None,
             check: None,
@@ -196,11 +241,22 @@ impl Regrasp {
     /// The rotors' thrust scale in `phase` at `t`: 1 in the air, ramping to 0 after the
     /// touch-down, 0 while the robot stands on the box.
     pub(super) fn thrust_scale(&self, phase: Phase, t: f64) -> f64 {
-        match phase {
-            Phase::Close if self.params.thrust_ramp > 0.0 => {
-                1.0 - smoothstep((t - self.touched_at) / self.params.thrust_ramp)
+        let ramp = |since: f64| {
+            if self.params.thrust_ramp > 0.0 {
+                smoothstep((t - since) / self.params.thrust_ramp)
+            } else {
+                1.0
             }
-            Phase::Close | Phase::Verify | Phase::Ground => 0.0,
+        };
+        let light = self.params.closing_lift;
+        match phase {
+            // Closing, the rotors carry `closing_lift` of the weight so that the legs slide as
+            // the shape changes; once both spheres touch, they go idle.
+            Phase::Close => match self.contact_at {
+                None => 1.0 - (1.0 - light) * ramp(self.touched_at),
+                Some(tc) => light * (1.0 - ramp(tc)),
+            },
+            Phase::Verify | Phase::Ground => 0.0,
             Phase::Done if !self.then_pivot => 0.0,
             _ => 1.0,
         }
@@ -217,27 +273,68 @@ impl MissionController {
         Setpoint { joints: joints.to_vec(), ee_force: [Vector3::zeros(); 2], squeeze, ..sp }
     }
 
+    /// The path's set point at `clock` with the reference's horizontal acceleration fed
+    /// forward through the position loop: the position set point leads by `a / k_p` (the loop
+    /// has no acceleration input; without it the robot lags the transit by ~`a_peak / k_p`,
+    /// 9 cm at the default speed).
+    fn path_setpoint(&self, reference: &Reference, clock: f64) -> Setpoint {
+        let kp = self.inter.flight().params().xy_pid[0];
+        let mut sp = reference.at(clock);
+        let h = FEEDFORWARD_STEP;
+        let (t0, t1) = ((clock - h).max(0.0), clock + h);
+        let a = (reference.at(t1).velocity - reference.at(t0).velocity) / (t1 - t0);
+        if kp > 0.0 {
+            sp.position.x += a.x / kp;
+            sp.position.y += a.y / kp;
+        }
+        sp
+    }
+
     /// Approach: the planned path up to the descent.
     pub(super) fn approach(&mut self, t: f64, dt: f64) -> Setpoint {
+        let est = *self.inter.flight().estimate();
         let g = self.rg();
-        g.clock += dt;
-        let sp = g.reference.at(g.clock);
-        if g.clock >= g.descent_start {
+        g.clock = (g.clock + dt).min(g.descent_start);
+        let (reference, clock) = (std::mem::take(&mut g.reference), g.clock);
+        // Waiting over the landing spot, the reference stands still: no feed-forward.
+        let sp = if clock < g.descent_start {
+            self.path_setpoint(&reference, clock)
+        } else {
+            reference.at(clock)
+        };
+        let g = self.rg();
+        g.reference = reference;
+        // Over the landing spot at the end of the transit, the descent waits until the robot
+        // has stayed within `descent_tolerance` of it for SETTLE_TIME.
+        let over = (est.cog.xy() - sp.position.xy()).norm() < g.params.descent_tolerance;
+        if g.clock < g.descent_start || !over {
+            g.settled_since = None;
+        } else if t - *g.settled_since.get_or_insert(t) >= SETTLE_TIME {
             self.enter(Phase::Descend, t);
         }
         sp
     }
 
-    /// Descend: the path's descent, waiting while the robot is off its track horizontally,
-    /// until the touch-down is detected; a touch-down above the standing height (on the box)
-    /// is a failed attempt.
+    /// Descend: the path's descent until the touch-down is detected. A robot that drifts
+    /// more than `margin` off the landing spot low over the box, or that
+    /// touches down above the standing height (on the box), fails the attempt.
     pub(super) fn descend(&mut self, t: f64, dt: f64) -> Setpoint {
         let est = *self.inter.flight().estimate();
         let g = self.rg();
+        g.clock += dt;
         let sp = g.reference.at(g.clock);
         let high = sp.position.z > g.plan.gate_z;
-        if high || (est.cog.xy() - sp.position.xy()).norm() < g.params.descent_tolerance {
-            g.clock += dt;
+        // Off by the margin, a part may reach the box.
+        let off = (est.cog.xy() - sp.position.xy()).norm() > g.params.margin;
+        if !high && off && g.touch_since.is_none() {
+            g.failures.push((t, "drifted off the landing spot"));
+            if g.attempts >= g.params.max_attempts {
+                self.abort_with(AbortReason::GraspNotVerified, t);
+            } else {
+                let q = g.plan.q_open.clone();
+                self.retry(t, est.cog, &q);
+            }
+            return sp;
         }
         let p = &g.params;
         // Only low enough to reach the box or the ground can anything hold the robot up.
@@ -262,6 +359,7 @@ impl MissionController {
                 self.retry(t, est.cog, &q);
             }
         } else if t - *g.touch_since.get_or_insert(t) >= p.touch_window {
+            let contact_pid = g.contact_pid;
             g.touched_at = t;
             g.touchdown_at = Some(t);
             g.close = 0.0;
@@ -269,6 +367,8 @@ impl MissionController {
             g.verify = None;
             g.q_target = g.plan.q_open.clone();
             self.hold = Some(est.cog);
+            // Unreachable error: the gains were the controller's own.
+            let _ = self.inter.flight_mut().set_xy_pid(contact_pid);
             self.enter(Phase::Close, t);
         }
         sp
@@ -294,9 +394,18 @@ impl MissionController {
     pub(super) fn close(&mut self, t: f64, dt: f64, s: &Sensors) -> Setpoint {
         let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
         let (_, _, squeeze_plan) = self.table.at(0.0);
-        let yaw = self.yaw;
+        let grasp_yaw = self.yaw;
         let g = self.rg();
         let p = g.params.clone();
+        // The CoG and yaw references follow the shape from the open landing to the grasp's.
+        let f = (g.close / g.at_grasp.max(1e-9)).min(1.0);
+        let open = g.plan.landed_cog;
+        let mut position = open + (g.grasp_cog - open) * f;
+        position.z = here.z;
+        let turn = (grasp_yaw - g.plan.landed_yaw + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        let yaw = grasp_yaw - turn * (1.0 - f);
         let touching = s.ft.iter().all(|w| w.force.norm() > p.contact_force);
         let mut squeeze = 0.0;
         let mut next = None;
@@ -309,7 +418,7 @@ impl MissionController {
                 g.close = (g.close + dt / p.close_time).min(1.0);
                 let k = g.close;
                 g.q_target =
-                    g.plan.q_open.iter().zip(&g.q_limit).map(|(a, b)| a + (b - a) * k).collect();
+                    closing_path(&g.plan.q_open, &g.plan.q_grasp, &g.q_limit, g.at_grasp, k);
                 if k >= 1.0 {
                     next = Some(Err(AbortReason::NoContact));
                 }
@@ -332,7 +441,7 @@ impl MissionController {
             None => {}
         }
         let sp = Setpoint {
-            position: here,
+            position,
             velocity: Vector3::zeros(),
             yaw,
             joints: vec![],
@@ -436,7 +545,11 @@ impl MissionController {
         }
         g.descent_start = REOPEN_TIME + rise;
         g.clock = 0.0;
+        g.settled_since = None;
         g.touch_since = None;
+        let pid = g.params.xy_pid;
+        // Validated with the parameters.
+        let _ = self.inter.flight_mut().set_xy_pid(pid);
         self.enter(Phase::Approach, t);
     }
 
@@ -455,6 +568,14 @@ impl MissionController {
             ee_force: [Vector3::zeros(); 2],
             squeeze,
         }
+    }
+
+    /// Flies the approach with its own x/y gains, keeping the controller's for the contact.
+    pub(super) fn start_regrasp(&mut self, mut g: Regrasp) -> Result<()> {
+        g.contact_pid = self.inter.flight().params().xy_pid;
+        self.inter.flight_mut().set_xy_pid(g.params.xy_pid)?;
+        self.regrasp = Some(g);
+        Ok(())
     }
 
     /// The mission's yaw and CoG offset for the grasp shape at root yaw `yaw`.
