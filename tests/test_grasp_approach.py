@@ -201,3 +201,44 @@ def test_the_grasp_command_writes_its_run_folder_and_recording(
     store = RrdReader(str(out / "run.rrd")).store()
     paths = {c.entity_path for c in store.stream().to_chunks()}
     assert {"/world/plan/approach_path", "/world/box", "/world/contacts/ee_head"} <= paths
+
+
+def test_pivot_release_and_grasp_the_upright_box_again_in_one_recording() -> None:
+    r = ga.run(start="landed", then_pivot=True, then_regrasp=True, seed=0)
+    m = r.metrics
+    assert m["grasp_closed"] and m["pivot"]["success"]
+    again = m["regrasp"]
+    assert again["grasp_closed"] and again["grasp_attempts"] == 1, again
+    assert again["squeeze_error_fraction"] <= 0.10
+    assert m["robot_box_contact_n"] == 0.0 and m["final_phase"] == "done"
+    traj = r.trajectories["mission"]
+    phase = traj["ctrl_phase"].astype(int)
+    names = [hp._core.PHASES[k] for k in phase[np.r_[0, np.flatnonzero(np.diff(phase)) + 1]]]
+    # One recording: the grasp, the pivot, the release, and the grasp again.
+    first = ["approach", "descend", "close", "verify", "ground", "takeoff", "hover", "pivot"]
+    assert names[: len(first)] == first
+    assert names[len(first) :] == [
+        "release",
+        "retreat",
+        "approach",
+        "descend",
+        "close",
+        "verify",
+        "done",
+    ]
+    # The box still stands upright, on the edge it pivoted about.
+    assert math.degrees(traj["box_angle"][-1]) > 85.0
+
+
+def test_an_upright_box_is_straddled_across_its_footprint(
+    paper_task: tuple[_core.RobotParams, _core.BoxParams, np.ndarray],
+) -> None:
+    robot, box, q = paper_task
+    pose = (-box.height / 2, 0.0, 0.0)
+    plan = _plan(robot, box, q, start=(1.5, 0.0, 1.6), box_pose=pose, upright=True)
+    # The grasp point is grasp_from_end in from the footprint's +x face, at standing height.
+    np.testing.assert_allclose(plan["grasp_points"][:, 0], -box.grasp_from_end, atol=1e-9)
+    # The transit clears the upright box's top (its length).
+    assert plan["transit_z"] > box.length
+    with pytest.raises(hp.InvalidParamsError, match="then_regrasp"):
+        ga.run(then_regrasp=True)

@@ -558,6 +558,7 @@ def plan_approach(
     box_pose: ArrayLike | None = None,
     end: str = "far",
     params: ApproachParams | dict[str, Any] | None = None,
+    upright: bool = False,
 ) -> dict[str, Any]:
     """Plans the grasp from flight's approach (docs/physics.md §14); releases the GIL.
 
@@ -572,6 +573,8 @@ def plan_approach(
             puts it (its pivot edge at the origin).
         end: ``"far"`` (the +x end) or ``"near"``.
         params: Approach settings.
+        upright: The box stands on an end face (as a pivot leaves it): the footprint is
+            ``height × width``, ``box_pose`` its centre and the yaw of its x axis.
 
     Returns:
         ``time`` (K,) s, ``position`` (K, 3) CoG m, ``yaw`` (K,) CoG-frame rad, ``joints``
@@ -1032,6 +1035,7 @@ class Sim:
         end: str = "far",
         then_pivot: bool = False,
         box_offset: ArrayLike | None = None,
+        then_regrasp: bool = False,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.
@@ -1062,6 +1066,8 @@ class Sim:
             then_pivot: After the grasp from flight verified, pivot (the far end of a box along
                 world x only); else hold the grasp standing.
             box_offset: Where the robot believes the box lies minus where it lies, (x, y), m.
+            then_regrasp: After the pivot's release and retreat, grasp the upright box again
+                from flight at the end now on the ground (needs ``then_pivot``).
 
         Returns:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
@@ -1072,7 +1078,9 @@ class Sim:
             state (NaN without). With ``approach`` also ``approach``: ``plan`` (as
             :func:`plan_approach` returns it), ``attempts``, ``closed_at``, ``touchdown_at``
             (s or None), ``check`` (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and
-            ``failures`` (time, reason) of each failed attempt.
+            ``failures`` (time, reason) of each failed attempt; ``chained`` (a list of the
+            same for the grasps after the pivot) and ``chain_error`` (why the chained grasp
+            could not be planned, or None).
         """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""

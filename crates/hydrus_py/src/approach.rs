@@ -1,6 +1,7 @@
 //! The approach planner of the grasp from flight (`plan_approach`, `max_separation`) and the
 //! mission's `approach` argument.
 
+use hydrus_core::control::mission::Regrasp;
 use hydrus_core::planning::approach::{
     ApproachParams, ApproachPlan, ApproachStart, BoxEnd, BoxPose, max_separation as core_max,
     plan_approach as core_plan,
@@ -25,6 +26,7 @@ pub(crate) fn approach_arg(
     approach: Option<&Bound<'_, PyAny>>,
     end: &str,
     then_pivot: bool,
+    then_regrasp: bool,
     box_offset: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Option<ApproachSpec>> {
     let Some(a) = approach.filter(|a| !a.is_none()) else { return Ok(None) };
@@ -36,7 +38,13 @@ pub(crate) fn approach_arg(
         }
         _ => [0.0, 0.0],
     };
-    Ok(Some(ApproachSpec { params, end: end_arg(end)?, then_pivot, box_offset: offset }))
+    Ok(Some(ApproachSpec {
+        params,
+        end: end_arg(end)?,
+        then_pivot,
+        box_offset: offset,
+        then_regrasp,
+    }))
 }
 
 /// The plan as a dict of arrays (see `_core.pyi`).
@@ -78,9 +86,30 @@ pub(crate) fn plan_dict<'py>(py: Python<'py>, p: &ApproachPlan) -> PyResult<Boun
     Ok(d)
 }
 
+/// One grasp from flight's outcome as a dict (see `Sim.run_mission` in `_core.pyi`).
+pub(crate) fn regrasp_dict<'py>(py: Python<'py>, g: &Regrasp) -> PyResult<Bound<'py, PyDict>> {
+    let a = PyDict::new(py);
+    a.set_item("plan", plan_dict(py, &g.plan)?)?;
+    a.set_item("attempts", g.attempts())?;
+    a.set_item("closed_at", g.closed_at)?;
+    a.set_item("touchdown_at", g.touchdown_at)?;
+    a.set_item("failures", g.failures.clone())?;
+    match g.check {
+        Some(c) => {
+            let cd = PyDict::new(py);
+            cd.set_item("squeeze_error", c.squeeze_error)?;
+            cd.set_item("normal_angle_deg", c.normal_angle_deg)?;
+            cd.set_item("slip_m", c.slip)?;
+            a.set_item("check", cd)?;
+        }
+        None => a.set_item("check", py.None())?,
+    }
+    Ok(a)
+}
+
 /// Plans the approach (see `_core.pyi`).
 #[pyfunction]
-#[pyo3(signature = (model, r#box, q_grasp, start_root, start_yaw, start_q, box_pose = None, end = "far", params = None))]
+#[pyo3(signature = (model, r#box, q_grasp, start_root, start_yaw, start_q, box_pose = None, end = "far", params = None, upright = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan_approach<'py>(
     py: Python<'py>,
@@ -93,6 +122,7 @@ pub fn plan_approach<'py>(
     box_pose: Option<&Bound<'py, PyAny>>,
     end: &str,
     params: Option<&Bound<'py, PyAny>>,
+    upright: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = &model.inner;
     let b = &r#box.inner;
@@ -107,10 +137,10 @@ pub fn plan_approach<'py>(
     let pose = match box_pose {
         Some(p) if !p.is_none() => {
             let v = conv::vector(p, "box_pose", 3)?;
-            BoxPose { x: v[0], y: v[1], yaw: v[2] }
+            BoxPose { x: v[0], y: v[1], yaw: v[2], upright }
         }
         // Where a world puts a box without a pose: flat with its pivot edge at the origin.
-        _ => BoxPose { x: b.length / 2.0, y: 0.0, yaw: 0.0 },
+        _ => BoxPose { x: b.length / 2.0, y: 0.0, yaw: 0.0, upright },
     };
     let p = params_arg::<_, PyApproachParams>(params, "params", ApproachParams::default)?;
     let end = end_arg(end)?;

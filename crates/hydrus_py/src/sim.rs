@@ -346,7 +346,7 @@ impl PySim {
     }
 
     /// Runs the pivot mission (see `_core.pyi`).
-    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None, believed_pivot_offset = 0.0, squeeze_safety = None, approach = None, end = "far", then_pivot = false, box_offset = None))]
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None, believed_pivot_offset = 0.0, squeeze_safety = None, approach = None, end = "far", then_pivot = false, box_offset = None, then_regrasp = false))]
     fn run_mission<'py>(
         &self,
         py: Python<'py>,
@@ -364,9 +364,11 @@ impl PySim {
         end: &str,
         then_pivot: bool,
         box_offset: Option<&Bound<'py, PyAny>>,
+        then_regrasp: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let every = record_every_arg(record_every)?;
-        let spec = crate::approach::approach_arg(approach, end, then_pivot, box_offset)?;
+        let spec =
+            crate::approach::approach_arg(approach, end, then_pivot, then_regrasp, box_offset)?;
         let mut world = self.world()?;
         let mut m = mission_arg(
             &world,
@@ -384,23 +386,15 @@ impl PySim {
         let ctl = run.controller;
         let d = mission_dict(py, run.trajectory, &ctl)?;
         d.set_item("estimated_box", ctl.estimated_box().map(PyBoxParams::from))?;
-        if let Some(g) = ctl.regrasp_state() {
-            let a = PyDict::new(py);
-            a.set_item("plan", crate::approach::plan_dict(py, &g.plan)?)?;
-            a.set_item("attempts", g.attempts())?;
-            a.set_item("closed_at", g.closed_at)?;
-            a.set_item("touchdown_at", g.touchdown_at)?;
-            a.set_item("failures", g.failures.clone())?;
-            if let Some(c) = g.check {
-                let cd = PyDict::new(py);
-                cd.set_item("squeeze_error", c.squeeze_error)?;
-                cd.set_item("normal_angle_deg", c.normal_angle_deg)?;
-                cd.set_item("slip_m", c.slip)?;
-                a.set_item("check", cd)?;
-            } else {
-                a.set_item("check", py.None())?;
-            }
-            d.set_item("approach", a)?;
+        let grasps: Vec<_> = ctl.earlier_grasps().iter().chain(ctl.regrasp_state()).collect();
+        if let Some((first, later)) = grasps.split_first() {
+            d.set_item("approach", crate::approach::regrasp_dict(py, first)?)?;
+            let chained: Vec<_> = later
+                .iter()
+                .map(|g| crate::approach::regrasp_dict(py, g))
+                .collect::<PyResult<_>>()?;
+            d.set_item("chained", chained)?;
+            d.set_item("chain_error", ctl.chain_error())?;
         }
         Ok(d)
     }

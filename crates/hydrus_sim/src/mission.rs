@@ -8,7 +8,7 @@
 use hydrus_core::control::flight::{FlightController, FlightParams, INTEGRATE_ALWAYS};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::mission::{
-    Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Regrasp, Start,
+    Chain, Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Regrasp, Start,
 };
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::check_positive;
@@ -78,6 +78,9 @@ pub struct ApproachSpec {
     pub then_pivot: bool,
     /// Where the robot believes the box lies minus where it lies, world (x, y), m.
     pub box_offset: [f64; 2],
+    /// After the pivot, release and retreat: grasp the upright box again from flight, at the
+    /// end now on the ground, from the same side (needs `then_pivot`).
+    pub then_regrasp: bool,
 }
 
 /// A flown mission: the recording and the controller's final state.
@@ -198,13 +201,29 @@ impl PivotMission {
                 standing_cog_z,
             },
         )?;
-        match regrasp {
+        let c = match regrasp {
             Some(g) => {
                 let yaw = g.plan.grasp_root.1.euler_angles().2;
-                c.with_regrasp(g, yaw)
+                c.with_regrasp(g, yaw)?
             }
-            None => Ok(c),
-        }
+            None => c,
+        };
+        Ok(match &self.approach {
+            // The pivot leaves the box standing on its end face about the believed pivot edge:
+            // its footprint spans `height` towards −x from the edge.
+            Some(a) if a.then_regrasp => c.with_chain(Chain {
+                belief: belief.clone(),
+                pose: BoxPose {
+                    x: pivot.x - belief.height / 2.0,
+                    y: pivot.y,
+                    yaw: 0.0,
+                    upright: true,
+                },
+                end: BoxEnd::Far,
+                params: a.params.clone(),
+            }),
+            _ => c,
+        })
     }
 
     /// The grasp from flight of `a` from where `world` holds the robot to the box it holds,
@@ -221,6 +240,13 @@ impl PivotMission {
         }
         let bs = world.box_state().expect("checked by the caller");
         let yaw = bs.orientation.euler_angles().2;
+        if a.then_regrasp && !a.then_pivot {
+            return Err(HydrusError::invalid(
+                "then_regrasp",
+                true,
+                "the grasp after the pivot needs then_pivot",
+            ));
+        }
         if a.then_pivot && (a.end != BoxEnd::Far || yaw.abs() > 1e-6) {
             return Err(HydrusError::Infeasible(format!(
                 "the pivot after the grasp turns the box about world y: it needs the far end of a                  box along world +x (end '{}', box yaw {:.3} rad)",
@@ -228,8 +254,12 @@ impl PivotMission {
                 yaw
             )));
         }
-        let pose =
-            BoxPose { x: bs.position.x + a.box_offset[0], y: bs.position.y + a.box_offset[1], yaw };
+        let pose = BoxPose {
+            x: bs.position.x + a.box_offset[0],
+            y: bs.position.y + a.box_offset[1],
+            yaw,
+            upright: false,
+        };
         let rig = world.rig();
         let (root, rot) = rig.link_pose(0);
         let start =

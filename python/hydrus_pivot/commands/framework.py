@@ -184,14 +184,20 @@ def add_number(
     default_text: str | None = None,
     nargs: str | None = None,
     metavar: str | None = None,
+    within: tuple[Any, str] | None = None,
 ) -> None:
     """Adds a numeric flag whose help ends in its unit, its default and its range.
+
+    ``within=(ParamsClass, "field")`` takes ``lo`` and ``hi`` from the class's ``ranges()``
+    (the range the parameter object enforces).
 
     The default is ``fn``'s default for the parameter named like the flag (``--step-deg`` ->
     ``step_deg``, or ``param``) when ``fn`` is given, else ``default``; ``default_text`` says it
     in words where the value is not a number (e.g. "the box's"). The help reads
     ``"<help>, <unit> (default X; lo <= x <= hi)"``.
     """
+    if within is not None:
+        lo, hi = within[0].ranges()[within[1]][:2]
     if fn is not None:
         default = default_of(fn, param or flag.lstrip("-").replace("-", "_"))
     shown = default_text if default_text is not None else "%(default)s"

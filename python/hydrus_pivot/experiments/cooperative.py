@@ -418,8 +418,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "--box-mass",
         "box mass, the paper's box shape",
         unit="kg",
-        lo=_core.BoxParams.ranges()["mass"][0],
-        hi=_core.BoxParams.ranges()["mass"][1],
+        within=(_core.BoxParams, "mass"),
         default=None,
         default_text=f"{DEFAULT_BOX_MASS_KG} on the ground, {AIR_BOX_MASS_KG} in the air",
     )

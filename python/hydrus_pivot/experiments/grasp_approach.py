@@ -49,7 +49,7 @@ def _rot_z(yaw: float) -> FloatArray:
 
 class _Geometry:
     """The robot's parts in numpy from ``RobotParams.to_dict()``: link frames from the joint
-    angles, the lumped CoG, rotor guards, end-effector spheres (docs/physics.md §2)."""
+    angles, rotor guards, end-effector spheres (docs/physics.md §2)."""
 
     def __init__(self, robot: Mapping[str, Any]) -> None:
         self.d = robot
@@ -61,13 +61,6 @@ class _Geometry:
         self.head = np.array([-a * math.cos(al), a * math.sin(al), h])
         self.tail = np.array([self.l + a * math.cos(al), a * math.sin(al), h])
         self.r = float(ee["sphere_radius"])
-        m = np.array([lk["mass"] for lk in links], dtype=float)
-        com = np.array([lk["com"] for lk in links], dtype=float)
-        for i, p in ((0, self.head), (self.n - 1, self.tail)):
-            total = m[i] + ee["mass"]
-            com[i] = (com[i] * m[i] + p * ee["mass"]) / total
-            m[i] = total
-        self.m, self.com = m, com
         self.rotor = np.array([lk["rotor"] for lk in links], dtype=float)
         self.base = int(robot["baselink"]) - 1
         self.guard = float(robot["rotor_guard_radius"])
@@ -99,11 +92,12 @@ class _Geometry:
             "spheres": spheres,
         }
 
-    def at_cog(self, cog: FloatArray, yaw: float, q: Sequence[float]) -> dict[str, FloatArray]:
-        """The parts in the world for the CoG at ``cog`` with the CoG frame at ``yaw``."""
+    def at_cog(
+        self, cog: FloatArray, yaw: float, q: Sequence[float], c: FloatArray
+    ) -> dict[str, FloatArray]:
+        """The parts in the world for the CoG at ``cog`` with the CoG frame at ``yaw``, the CoG
+        at ``c`` in the root frame (the model's)."""
         o, yaws = self.frames(q)
-        pts = np.array([o[i] + _rot_z(float(yaws[i])) @ self.com[i] for i in range(self.n)])
-        c = self.m @ pts / self.m.sum()
         root_yaw = yaw - yaws[self.base]
         r = _rot_z(root_yaw)
         root = cog - r @ c
@@ -161,17 +155,19 @@ def path_clearance(
     beam_radius: float = 0.02,
 ) -> FloatArray:
     """The clearance of the parts other than the spheres at every keyframe of an approach plan
-    (``plan_approach``'s dict), recomputed in numpy from the robot's parameters, m, (K,).
+    (``plan_approach``'s dict), recomputed in numpy from the robot's parameters (the parts, the
+    distances; the CoG in the root frame is the model's), m, (K,).
 
     Below the standing height the legs hold the robot where it landed (as the planner takes it).
     """
     g = _Geometry(robot.to_dict())
+    model = _core.RobotModel(robot)
     bd = box.to_dict()
     landed = np.asarray(plan["landed_cog"])
     out = []
     for p, yaw, q in zip(plan["position"], plan["yaw"], plan["joints"], strict=True):
         cog = landed if p[2] < landed[2] else np.asarray(p)
-        parts = g.at_cog(cog, float(yaw), q)
+        parts = g.at_cog(cog, float(yaw), q, np.asarray(model.at(q).cog))
         lowest = _lowest(g, parts)
         parts = {**parts, "guard_radius": np.array(g.guard), "radius": np.array(g.r)}
         out.append(_clearance(parts, bd, box_pose, beam_radius, lowest)[0])
@@ -238,6 +234,7 @@ def run(
     end: str = "far",
     seed: int = 0,
     then_pivot: bool = False,
+    then_regrasp: bool = False,
     box_offset: tuple[float, float] = (0.0, 0.0),
     approach: dict[str, Any] | None = None,
     noise: bool = True,
@@ -257,6 +254,8 @@ def run(
         end: The box end to grasp, ``"far"`` or ``"near"``.
         seed: Noise seed.
         then_pivot: Pivot the box once the grasp verified (the far end only).
+        then_regrasp: After the pivot's release and retreat, grasp the upright box again from
+            flight at the end now on the ground (the regrasp; needs ``then_pivot``).
         box_offset: Where the robot believes the box lies minus where it lies, (x, y), m.
         approach: Overrides of ``ApproachParams`` fields.
         noise: Sensor noise on/off.
@@ -300,6 +299,7 @@ def run(
             end=end,
             then_pivot=then_pivot,
             box_offset=list(box_offset),
+            then_regrasp=then_regrasp,
         )
     wall = time.perf_counter() - t0
     box_pose = (box.length / 2.0, 0.0, 0.0)
@@ -316,6 +316,7 @@ def run(
         "end": end,
         "seed": seed,
         "then_pivot": then_pivot,
+        "then_regrasp": then_regrasp,
         "box_offset": list(box_offset),
         "approach": params.to_dict(),
         "noise": noise,
@@ -422,6 +423,18 @@ def _metrics(
         "final_phase": traj["final_phase"],
         "phase_times": traj["phase_times"],
     }
+    if traj.get("chained"):
+        g = traj["chained"][0]
+        check = g["check"]
+        out["regrasp"] = {
+            "grasp_closed": g["closed_at"] is not None,
+            "grasp_attempts": int(g["attempts"]),
+            "touchdown_at_s": g["touchdown_at"],
+            "closed_at_s": g["closed_at"],
+            "squeeze_error_fraction": None if check is None else float(check["squeeze_error"]),
+            "failures": [{"time_s": t_, "reason": r} for t_, r in g["failures"]],
+        }
+    out["chain_error"] = traj.get("chain_error")
     if then_pivot:
         # The pivot's metrics over the run from the verified grasp on (they read a mission that
         # starts grasped).
@@ -452,13 +465,17 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         help="the box end to grasp (default %(default)s)",
     )
     p.add_argument("--then-pivot", action="store_true", help="pivot the box once grasped")
+    p.add_argument(
+        "--then-regrasp",
+        action="store_true",
+        help="after the pivot, release and grasp the upright box again (with --then-pivot)",
+    )
     add_number(
         p,
         "--opening",
         "gap between each sphere and its box face in the open shape",
         unit="m",
-        lo=_core.ApproachParams.ranges()["opening"][0],
-        hi=_core.ApproachParams.ranges()["opening"][1],
+        within=(_core.ApproachParams, "opening"),
         default=_core.ApproachParams().opening,
     )
     add_squeeze_safety(p)
@@ -474,6 +491,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         end=args.end,
         seed=ctx.seed,
         then_pivot=args.then_pivot,
+        then_regrasp=args.then_regrasp,
         approach={"opening": args.opening},
         noise=not args.no_noise,
         squeeze_safety=args.squeeze_safety,

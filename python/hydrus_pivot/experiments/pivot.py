@@ -293,8 +293,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         p,
         "--downwash-gain",
         "scale of the rotor downwash force on the box (0 off, 1 the model's), dimensionless",
-        lo=_core.SimParams.ranges()["downwash_gain"][0],
-        hi=_core.SimParams.ranges()["downwash_gain"][1],
+        within=(_core.SimParams, "downwash_gain"),
         fn=run,
     )
     add_squeeze_safety(p)
@@ -331,8 +330,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "--believed-mu",
         "box-ground friction coefficient the planner believes",
         unit="dimensionless",
-        lo=_core.BoxParams.ranges()["mu"][0],
-        hi=_core.BoxParams.ranges()["mu"][1],
+        within=(_core.BoxParams, "mu"),
         default=None,
         default_text="the true box's",
     )

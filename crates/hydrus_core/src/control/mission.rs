@@ -59,7 +59,7 @@ pub use params::MissionParams;
 pub use phases::Phase;
 use phases::{MIN_FINAL_HOVER, opening};
 pub use profile::{AngleSource, Coordination, Ending, Estimation, MissionProfile, Start};
-pub use regrasp::{GraspCheck, Regrasp};
+pub use regrasp::{Chain, GraspCheck, Regrasp};
 pub use residual::Residual;
 use signals::SignalBlock;
 pub use signals::{MISSION_SIGNALS, Signal};
@@ -108,6 +108,14 @@ pub struct MissionController {
     estimation: Option<Estimator>,
     residual: Residual,
     regrasp: Option<Regrasp>,
+    /// The grasp from flight after the pivot, until it starts.
+    chain: Option<Chain>,
+    /// The grasps from flight that are over (the current one is `regrasp`).
+    grasps: Vec<Regrasp>,
+    /// Why the chained grasp could not be planned.
+    chain_error: Option<String>,
+    /// The encoders' joint angles of the last update, rad.
+    q_now: Vec<f64>,
 }
 
 impl MissionController {
@@ -169,6 +177,10 @@ impl MissionController {
             estimation: None,
             residual: Residual::default(),
             regrasp: None,
+            chain: None,
+            grasps: Vec::new(),
+            chain_error: None,
+            q_now: q_grasp.to_vec(),
         })
     }
 
@@ -203,9 +215,28 @@ impl MissionController {
         Ok(self)
     }
 
-    /// The grasp from flight's state (`None` for a mission that starts grasped).
+    /// The grasp from flight's state (`None` for a mission that starts grasped): the current
+    /// or last one.
     pub fn regrasp_state(&self) -> Option<&Regrasp> {
         self.regrasp.as_ref()
+    }
+
+    /// The grasps from flight that are over before the current one, in order.
+    pub fn earlier_grasps(&self) -> &[Regrasp] {
+        &self.grasps
+    }
+
+    /// Grasps the box again from flight after the pivot's release and retreat, as `chain`
+    /// says (instead of ending the mission).
+    #[must_use]
+    pub fn with_chain(mut self, chain: Chain) -> Self {
+        self.chain = Some(chain);
+        self
+    }
+
+    /// Why the chained grasp could not be planned (the mission then ended after the retreat).
+    pub fn chain_error(&self) -> Option<&str> {
+        self.chain_error.as_deref()
     }
 
     /// The mission's shape.
@@ -364,6 +395,9 @@ impl Controller for MissionController {
         }
         let dt = self.last_time.map_or(FIRST_DT, |t0| (t - t0).max(MIN_DT));
         self.last_time = Some(t);
+        if self.q_now.len() == s.joint_angle.len() {
+            self.q_now.copy_from_slice(&s.joint_angle);
+        }
         self.theta_est = self.estimate_theta();
         if self.estimation.is_some() {
             self.estimate_step(t);

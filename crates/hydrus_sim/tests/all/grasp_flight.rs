@@ -29,15 +29,22 @@ fn hovering_world(robot: &RobotParams, b: &BoxParams) -> SimWorld {
     w
 }
 
+/// The default grasp from flight of the far end, then the pivot or not.
+fn far_end(then_pivot: bool) -> Option<ApproachSpec> {
+    let params = ApproachParams::default();
+    Some(ApproachSpec {
+        params,
+        end: BoxEnd::Far,
+        then_pivot,
+        box_offset: [0.0, 0.0],
+        then_regrasp: false,
+    })
+}
+
 #[test]
 fn a_hovering_robot_grasps_the_far_end_and_pivots_it_upright() {
     let (robot, b, _, mut mission) = paper_mission();
-    mission.approach = Some(ApproachSpec {
-        params: ApproachParams::default(),
-        end: BoxEnd::Far,
-        then_pivot: true,
-        box_offset: [0.0, 0.0],
-    });
+    mission.approach = far_end(true);
     let mut world = hovering_world(&robot, &b);
     let run = mission.fly(&mut world, 90.0, 10).unwrap();
     let c = &run.controller;
@@ -58,12 +65,7 @@ fn a_hovering_robot_grasps_the_far_end_and_pivots_it_upright() {
 #[test]
 fn the_grasp_from_flight_is_deterministic() {
     let (robot, b, _, mut mission) = paper_mission();
-    mission.approach = Some(ApproachSpec {
-        params: ApproachParams::default(),
-        end: BoxEnd::Far,
-        then_pivot: false,
-        box_offset: [0.0, 0.0],
-    });
+    mission.approach = far_end(false);
     let fly = || {
         let mut world = hovering_world(&robot, &b);
         mission.fly(&mut world, 40.0, 50).unwrap().trajectory

@@ -57,16 +57,7 @@ impl Phase {
 
     /// The phases of a mission that starts grasped (the first eight; the learning
     /// environment's observation has one entry per phase of these).
-    pub const GRASPED: [Phase; 8] = [
-        Self::Ground,
-        Self::TakeOff,
-        Self::Hover,
-        Self::Pivot,
-        Self::Release,
-        Self::Retreat,
-        Self::Done,
-        Self::Aborted,
-    ];
+    pub const GRASPED: &'static [Phase] = Self::ALL.split_at(8).0;
 
     /// Lower-case name.
     pub fn name(self) -> &'static str {
@@ -202,7 +193,12 @@ impl MissionController {
         let elapsed = self.elapsed(t);
         let sp = self.retreated(smoothstep(elapsed / self.params.retreat_time));
         if elapsed >= self.params.retreat_time {
-            self.enter(Phase::Done, t);
+            let q = std::mem::take(&mut self.q_now);
+            let chained = self.start_chain(t, &q);
+            self.q_now = q;
+            if !chained {
+                self.enter(Phase::Done, t);
+            }
         }
         sp
     }

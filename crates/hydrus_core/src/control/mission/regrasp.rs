@@ -20,7 +20,10 @@ use crate::control::Sensors;
 use crate::control::reference::{Keyframe, Reference, Setpoint};
 use crate::error::Result;
 use crate::model::{RobotModel, rot_z};
-use crate::planning::approach::{ApproachParams, ApproachPlan, toward_separation};
+use crate::params::BoxParams;
+use crate::planning::approach::{
+    ApproachParams, ApproachPlan, ApproachStart, BoxEnd, BoxPose, plan_approach, toward_separation,
+};
 
 /// The closed limit: the spheres this many radii apart (centre to centre), or the joint limits.
 const CLOSED_SEPARATION_RADII: f64 = 2.2;
@@ -116,6 +119,19 @@ impl VerifyWindow {
     }
 }
 
+/// A set point standing still at `position` (CoG, world, m) and `yaw` (rad) with joint targets
+/// `joints` (rad) and the squeeze `squeeze` (N), no planned force.
+fn standing(position: Vector3<f64>, yaw: f64, joints: Vec<f64>, squeeze: f64) -> Setpoint {
+    Setpoint {
+        position,
+        velocity: Vector3::zeros(),
+        yaw,
+        joints,
+        ee_force: [Vector3::zeros(); 2],
+        squeeze,
+    }
+}
+
 /// The closing's joint targets at fraction `k` of its path: from the open shape to the grasp
 /// shape (reached at `at_grasp`, the fraction of the separation's change there), then on to
 /// the closed limit; each piece straight in joint space, so that a box where the plan believes
@@ -142,6 +158,20 @@ fn failure(c: &GraspCheck, p: &ApproachParams) -> &'static str {
     } else {
         "a sphere slipped"
     }
+}
+
+/// A grasp from flight that follows the pivot's release and retreat: of the box `belief`,
+/// standing where the pivot left it (`pose`), at its end `end`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    /// The box the robot believes.
+    pub belief: BoxParams,
+    /// Where it believes the box stands.
+    pub pose: BoxPose,
+    /// The end to grasp.
+    pub end: BoxEnd,
+    /// The approach's settings.
+    pub params: ApproachParams,
 }
 
 /// The state of the grasp from flight.
@@ -266,11 +296,6 @@ impl Regrasp {
 impl MissionController {
     fn rg(&mut self) -> &mut Regrasp {
         self.regrasp.as_mut().expect("an approach phase runs only with a regrasp")
-    }
-
-    /// A set point of the grasp from flight: no planned force.
-    fn grasp_setpoint(&self, sp: Setpoint, joints: &[f64], squeeze: f64) -> Setpoint {
-        Setpoint { joints: joints.to_vec(), ee_force: [Vector3::zeros(); 2], squeeze, ..sp }
     }
 
     /// The path's set point at `clock` with the reference's horizontal acceleration fed
@@ -440,15 +465,7 @@ impl MissionController {
             Some(Err(reason)) => self.abort_with(reason, t),
             None => {}
         }
-        let sp = Setpoint {
-            position,
-            velocity: Vector3::zeros(),
-            yaw,
-            joints: vec![],
-            ee_force: [Vector3::zeros(); 2],
-            squeeze: 0.0,
-        };
-        self.grasp_setpoint(sp, &q, squeeze)
+        standing(position, yaw, q, squeeze)
     }
 
     /// The sphere centres the robot's own estimate puts them at (pose and encoders), world, m.
@@ -499,15 +516,7 @@ impl MissionController {
                 }
             }
         }
-        let sp = Setpoint {
-            position: here,
-            velocity: Vector3::zeros(),
-            yaw,
-            joints: vec![],
-            ee_force: [Vector3::zeros(); 2],
-            squeeze: 0.0,
-        };
-        self.grasp_setpoint(sp, &q, command)
+        standing(here, yaw, q, command)
     }
 
     /// Another attempt: reopen where the robot stands, lift by `retry_lift` and descend again
@@ -558,16 +567,8 @@ impl MissionController {
         let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
         let (_, _, squeeze) = self.table.at(0.0);
         let scale = self.regrasp.as_ref().map_or(1.0, |g| g.squeeze_scale);
-        let squeeze = squeeze * scale;
         let q = self.regrasp.as_ref().map_or(self.q_grasp.clone(), |g| g.q_target.clone());
-        Setpoint {
-            position: here,
-            velocity: Vector3::zeros(),
-            yaw: self.yaw,
-            joints: q,
-            ee_force: [Vector3::zeros(); 2],
-            squeeze,
-        }
+        standing(here, self.yaw, q, squeeze * scale)
     }
 
     /// Flies the approach with its own x/y gains, keeping the controller's for the contact.
@@ -576,6 +577,47 @@ impl MissionController {
         self.inter.flight_mut().set_xy_pid(g.params.xy_pid)?;
         self.regrasp = Some(g);
         Ok(())
+    }
+
+    /// After the pivot's retreat: plans the chained grasp from where the robot is and starts
+    /// it (phase `Approach`); `false` (the mission ends) when there is none or it cannot be
+    /// planned (the reason in [`MissionController::chain_error`]).
+    pub(super) fn start_chain(&mut self, t: f64, q_now: &[f64]) -> bool {
+        let Some(c) = self.chain.take() else { return false };
+        let model = self.inter.flight().model().clone();
+        let e = *self.inter.flight().estimate();
+        let planned = model.at(q_now, Vector3::zeros(), Vector3::zeros()).and_then(|cfg| {
+            let root_rot =
+                e.attitude * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -cfg.cog_yaw);
+            let start = ApproachStart {
+                root: e.cog - root_rot * cfg.cog,
+                yaw: root_rot.euler_angles().2,
+                q: q_now.to_vec(),
+            };
+            let plan =
+                plan_approach(&model, &c.belief, c.pose, c.end, &self.q_grasp, &start, &c.params)?;
+            let yaw = plan.grasp_root.1.euler_angles().2;
+            Ok((Regrasp::new(&model, plan, c.params.clone(), false)?, yaw))
+        });
+        match planned.and_then(|(g, yaw)| {
+            self.set_grasp_yaw(yaw)?;
+            Ok(g)
+        }) {
+            Ok(g) => {
+                if let Some(done) = self.regrasp.take() {
+                    self.grasps.push(done);
+                }
+                if self.start_regrasp(g).is_err() {
+                    return false;
+                }
+                self.enter(Phase::Approach, t);
+                true
+            }
+            Err(err) => {
+                self.chain_error = Some(err.to_string());
+                false
+            }
+        }
     }
 
     /// The mission's yaw and CoG offset for the grasp shape at root yaw `yaw`.
