@@ -167,6 +167,7 @@ def _docs_ranges() -> dict[str, dict[str, tuple[float, float, str]]]:
     """The tables of docs/physics.md §10, by class."""
     text = (Path(__file__).parents[1] / "docs" / "physics.md").read_text()
     section = text[text.index("## §10 Parameter ranges") :]
+    section = section[: section.index("\n## ", 1)] if "\n## " in section[1:] else section
     tables: dict[str, dict[str, tuple[float, float, str]]] = {}
     current = ""
     for line in section.splitlines():

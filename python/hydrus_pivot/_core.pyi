@@ -1082,6 +1082,21 @@ class Sim:
             same for the grasps after the pivot) and ``chain_error`` (why the chained grasp
             could not be planned, or None).
         """
+    def add_faults(self, faults: list[dict[str, Any]]) -> None:
+        """Injects faults into the robot from the next step on (docs/physics.md §15).
+
+        Args:
+            faults: Each a dict of ``kind`` (``rotor``, ``rotor_stuck``, ``motor_lag``,
+                ``mocap_dropout``, ``mocap_latency``, ``mocap_outlier``, ``ft_bias``,
+                ``ft_drift``, ``ft_spike``, ``ft_saturation``, ``ft_dropout``, ``gyro_bias``,
+                ``encoder_bias``, ``servo_stall``, ``servo_compliance``, ``command_latency``),
+                ``start`` (s), an optional ``duration`` (s; default to the end) and the kind's
+                settings (e.g. ``rotor`` and ``efficiency`` in [0, 1]).
+
+        Raises:
+            InvalidParamsError: For an unknown kind or setting, a missing, non-finite or
+                out-of-range value (naming ``faults[i].key``); then none of them is added.
+        """
     def set_rotor_state(self, thrust: ArrayLike) -> None:
         """Sets the rotors' lagged thrust (N, shape (n,)), e.g. to start spun up at hover."""
     def add_disturbance(

@@ -8,6 +8,7 @@ use hydrus_core::control::mission::{MissionController, MissionParams};
 use hydrus_core::control::reference::{Keyframe, Reference};
 use hydrus_core::{HydrusError, RobotParams};
 use hydrus_sim::convert::xyzw;
+use hydrus_sim::faults::Fault;
 use hydrus_sim::probe::{BoxHold, hold_box};
 use hydrus_sim::world::ShapeReadback;
 use hydrus_sim::{
@@ -397,6 +398,27 @@ impl PySim {
             d.set_item("chain_error", ctl.chain_error())?;
         }
         Ok(d)
+    }
+
+    /// Injects faults (see `_core.pyi`).
+    fn add_faults(&self, faults: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = conv::to_value(faults, "faults")?;
+        let Some(list) = v.as_array() else {
+            return Err(crate::errors::invalid("faults", "<object>", "expected a list of dicts"));
+        };
+        let mut world = self.world()?;
+        let n = world.model().n_links();
+        // Every spec is checked before any is added: nothing half-added on a bad one.
+        let parsed = list
+            .iter()
+            .enumerate()
+            .map(|(i, f)| Fault::from_value(f, n, &format!("faults[{i}]")))
+            .collect::<hydrus_core::Result<Vec<_>>>()
+            .map_err(to_py)?;
+        for f in parsed {
+            world.add_fault(0, f).map_err(to_py)?;
+        }
+        Ok(())
     }
 
     fn set_rotor_state(&self, thrust: &Bound<'_, PyAny>) -> PyResult<()> {

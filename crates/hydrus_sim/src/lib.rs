@@ -10,6 +10,7 @@ pub mod aero;
 pub mod convert;
 pub mod coop;
 pub mod env;
+pub mod faults;
 pub mod mission;
 pub mod params;
 pub mod probe;

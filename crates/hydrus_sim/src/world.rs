@@ -144,8 +144,13 @@ impl World {
         self.apply_scheduled_events(t);
         self.reset_forces();
         for (r, cmd) in cmds.iter().enumerate() {
-            self.drive_rotors(r, cmd);
-            self.drive_servos(r, cmd);
+            // A command latency fault hands the actuators an older command.
+            let delayed = self.robots[r].faults.delayed_command(t, cmd);
+            let late = delayed.as_ref().unwrap_or(cmd);
+            self.drive_rotors(r, late);
+            self.drive_servos(r, late);
+            // The recorded command is the controller's, not the one the actuators got.
+            self.robots[r].thrust_cmd.copy_from_slice(&cmd.thrust);
         }
         self.apply_downwash();
         self.apply_loads(t);
@@ -172,6 +177,26 @@ impl World {
                 .map_err(|e| if several { e.under(&format!("commands[{i}]")) } else { e })?;
         }
         Ok(())
+    }
+
+    /// Injects `fault` into robot `r` from the next step on (its random stream drawn from the
+    /// robot's sensor seed and the fault's number).
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] for a bad robot index.
+    pub fn add_fault(&mut self, r: usize, fault: crate::faults::Fault) -> Result<()> {
+        let k = self.robots.len();
+        let Some(rig) = self.robots.get_mut(r) else {
+            return Err(HydrusError::invalid("robot", r, format!("expected < {k}")));
+        };
+        let seed = rig.params.seed;
+        rig.faults.add(fault, seed);
+        Ok(())
+    }
+
+    /// The faults injected into robot `r`, in the order they were added.
+    pub fn faults(&self, r: usize) -> Vec<crate::faults::Fault> {
+        self.robots.get(r).map_or_else(Vec::new, |rig| rig.faults.faults().cloned().collect())
     }
 
     /// Robot `r` of this world, read-only (what a controller's sensors and a recording read).

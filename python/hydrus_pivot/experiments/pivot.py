@@ -55,6 +55,7 @@ from ..commands import (
     add_squeeze_safety,
     fmt_array,
 )
+from ..errors import InvalidParamsError
 from ..grasp import grasp_json
 from ..jsonio import write_json
 from ..metrics import pivot_metrics
@@ -94,6 +95,7 @@ def run(
     box_model: _core.BoxParams | None = None,
     believed_pivot_offset: float = 0.0,
     disturbances: list[dict[str, Any]] | None = None,
+    faults: list[dict[str, Any]] | None = None,
     mission: dict[str, Any] | None = None,
     max_duration: float = 80.0,
     sim: _core.SimParams | None = None,
@@ -123,6 +125,10 @@ def run(
         disturbances: Scripted external wrenches, each the keywords of
             :meth:`Sim.add_disturbance` (e.g. ``{"body": "box", "force": [0, 2, 0], "start":
             10, "end": 12}``: a 2 N gust across the box for 2 s).
+        faults: Faults to inject, each a dict of ``kind``, ``start`` (s), an optional
+            ``duration`` (s) and the kind's settings (``Sim.add_faults``; e.g. ``{"kind":
+            "rotor", "rotor": 1, "efficiency": 0.7, "start": 12.0}``). Detection and responses
+            are not built yet: the metrics list each fault with ``detected_at_s`` None.
         mission: Overrides of the mission parameters (``MissionParams`` fields).
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (seed, downwash and noise arguments override).
@@ -150,6 +156,7 @@ def run(
     world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
     for d in disturbances or []:
         world.add_disturbance(**d)
+    world.add_faults(list(faults or []))
     t0 = time.perf_counter()
     with progress_bar("pivot mission") as progress:
         traj = world.run_mission(
@@ -166,6 +173,7 @@ def run(
     wall = time.perf_counter() - t0
     t_end = float(traj["time"][-1])
     metrics = pivot_metrics(traj, robot, box) | {
+        "faults": [fault_metrics(f) for f in faults or []],
         "wall_time_s": wall,
         "real_time_factor": t_end / wall,
         "seed": seed,
@@ -185,6 +193,7 @@ def run(
             {k: (np.asarray(v).tolist() if not isinstance(v, str) else v) for k, v in d.items()}
             for d in disturbances or []
         ],
+        "faults": [dict(f) for f in faults or []],
         "mission": params,
         "max_duration": max_duration,
         "sim": sim.to_dict(),
@@ -238,6 +247,44 @@ def run(
 
         result.after_save.append(stream)
     return result
+
+
+def fault_metrics(spec: dict[str, Any]) -> dict[str, Any]:
+    """One injected fault as the metrics list it: its kind, start and duration (s), and when it
+    was detected (None: the controller has no detector for it yet)."""
+    return {
+        "kind": spec["kind"],
+        "start": float(spec["start"]),
+        "duration": spec.get("duration"),
+        "detected_at_s": None,
+        "detection_delay_s": None,
+    }
+
+
+def parse_fault(text: str) -> dict[str, Any]:
+    """A fault spec from the command line's ``KIND:KEY=VAL,KEY=VAL`` (a vector as ``a/b/c``),
+    e.g. ``rotor:rotor=1,efficiency=0.7,start=12``.
+
+    Raises:
+        InvalidParamsError: For text that is not of that form (naming it).
+    """
+    kind, _, rest = text.partition(":")
+    spec: dict[str, Any] = {"kind": kind.strip()}
+    for item in filter(None, (p.strip() for p in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise InvalidParamsError(
+                f"invalid --fault {text!r}: expected KIND:KEY=VAL,... (at {item!r})"
+            )
+        try:
+            parts = [float(v) for v in value.split("/")]
+        except ValueError:
+            raise InvalidParamsError(
+                f"invalid --fault {text!r}: {key}={value!r} is not a number"
+            ) from None
+        number = int(parts[0]) if key in ("rotor", "sensor", "joint") else parts[0]
+        spec[key] = parts if len(parts) > 1 else number
+    return spec
 
 
 def stream_to_viewer(result: RunResult) -> str | None:
@@ -359,11 +406,28 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         f"MissionParams.estimation, {_core.MissionParams().to_dict()['estimation']})",
     )
     p.add_argument(
+        "--fault",
+        action="append",
+        type=_fault_arg,
+        default=None,
+        metavar="KIND:KEY=VAL,...",
+        help="inject a fault (repeatable), e.g. rotor:rotor=1,efficiency=0.7,start=12 or "
+        "ft_bias:sensor=0,force=0.5/0/0,start=8,duration=3 (kinds and settings: "
+        "docs/physics.md §15)",
+    )
+    p.add_argument(
         "--spawn",
         action="store_true",
         help="after writing the run folder, also stream the recording to a spawned Rerun "
         "viewer (no viewer: a one-line warning, the exit code unchanged)",
     )
+
+
+def _fault_arg(text: str) -> dict[str, Any]:
+    try:
+        return parse_fault(text)
+    except InvalidParamsError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _believed_box(args: argparse.Namespace, box: _core.BoxParams) -> _core.BoxParams | None:
@@ -396,6 +460,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
         compensation=not args.no_compensation,
         admittance=not args.no_admittance,
         squeeze_safety=args.squeeze_safety,
+        faults=args.fault or [],
     )
     saved(result, ctx)
     if args.spawn:

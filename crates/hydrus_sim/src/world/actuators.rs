@@ -74,13 +74,21 @@ impl World {
         let p = &self.params;
         let rig = &mut self.robots[r];
         let rp = rig.model.params();
-        let alpha = rig.rotors.alpha;
+        let t = self.step as f64 * p.dt;
         for i in 0..rig.links.len() {
             rig.thrust_cmd[i] = cmd.thrust[i];
             let armed = cmd.thrust[i] > 0.0;
+            let alpha = match rig.faults.motor_lag(t, i) {
+                Some(tau) if tau > 0.0 => 1.0 - (-p.dt / tau).exp(),
+                Some(_) => 1.0,
+                None => rig.rotors.alpha,
+            };
             let m = &mut rig.rotors.motor[i];
             *m += alpha * (cmd.thrust[i].max(0.0) - *m);
-            let motor = if armed { m.clamp(rp.thrust_min, rp.thrust_max) } else { m.max(0.0) };
+            let healthy = if armed { m.clamp(rp.thrust_min, rp.thrust_max) } else { m.max(0.0) };
+            // A weak rotor gives a fraction of it, a stuck one its own thrust.
+            let (k, stuck) = rig.faults.rotor(t, i);
+            let motor = stuck.unwrap_or(healthy * k);
             let rb = &self.physics.bodies[rig.links[i]];
             let axis = *rb.rotation() * Vector::Z;
             let at = *rb.position() * Vector::from(rp.links[i].rotor);
@@ -109,11 +117,17 @@ impl World {
         let p = &self.params;
         let rig = &mut self.robots[r];
         let effort = rig.model.params().joint_effort;
+        let t = self.step as f64 * p.dt;
         for j in 0..rig.joints.len() {
             let (q, qd) = rig.joint_truth[j];
-            let tau = match cmd.joint_mode {
-                JointMode::Position => p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd,
-                JointMode::Torque => cmd.joint_torque[j],
+            let (stall, k) = rig.faults.servo(t, j, q);
+            let tau = match (stall, cmd.joint_mode) {
+                // A stalled servo holds its angle whatever it is told.
+                (Some(q0), _) => p.servo_kp * (q0 - q) - p.servo_kd * qd,
+                (None, JointMode::Position) => {
+                    k * (p.servo_kp * (cmd.joint_target[j] - q) - p.servo_kd * qd)
+                }
+                (None, JointMode::Torque) => cmd.joint_torque[j],
             }
             .clamp(-effort, effort);
             rig.joint_torque[j] = tau;

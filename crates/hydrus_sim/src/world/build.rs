@@ -16,6 +16,7 @@ use super::actuators::RotorState;
 use super::rig::{RobotRig, RobotSpec, robot_seed};
 use super::{Contacts, Scene, World};
 use crate::convert::{mat_to_g, pose, to_g};
+use crate::faults::FaultSet;
 use crate::params::SimParams;
 use crate::sensors::{ForceTorque, Imu, Mocap};
 
@@ -156,6 +157,7 @@ impl World {
                 imu: Imu::new(&p),
                 ft: [ForceTorque::new(&p, 0), ForceTorque::new(&p, 1)],
                 sensors: Sensors::default(),
+                faults: FaultSet::default(),
                 params: p,
                 model,
                 links,

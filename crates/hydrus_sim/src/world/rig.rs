@@ -13,6 +13,7 @@ use super::contacts::{Contacts, PairWrench};
 use super::loads::Load;
 use super::{BodyState, World};
 use crate::convert::{rot_to_n, to_n};
+use crate::faults::FaultSet;
 use crate::params::SimParams;
 use crate::sensors::{ForceTorque, Imu, Mocap};
 
@@ -70,6 +71,8 @@ pub(super) struct RobotRig {
     pub(super) imu: Imu,
     pub(super) ft: [ForceTorque; 2],
     pub(super) sensors: Sensors,
+    /// The faults injected into this robot (none in a healthy run).
+    pub(super) faults: FaultSet,
 }
 
 /// One robot of a [`World`] seen on its own: its state, sensors and contacts, with the box and

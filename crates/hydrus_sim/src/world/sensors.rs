@@ -24,7 +24,7 @@ impl World {
         let p = &rig.params;
         let truth = Truth { position, orientation, velocity, angular_velocity };
         let fresh = rig.mocap.update(step, t, &truth, p);
-        let imu = rig.imu.sample(&truth, rig.model.params().gravity, p);
+        let mut imu = rig.imu.sample(&truth, rig.model.params().gravity, p);
         let mut ft = [Wrench::default(); 2];
         for k in 0..2 {
             let truth = Wrench {
@@ -35,8 +35,21 @@ impl World {
         }
         let s = &mut rig.sensors;
         s.time = t;
-        s.mocap = rig.mocap.sample();
-        s.mocap_fresh = fresh;
+        if rig.faults.is_empty() {
+            s.mocap = rig.mocap.sample();
+            s.mocap_fresh = fresh;
+        } else {
+            // A sensor fault changes the reading, never the state it reads.
+            let delivered = rig.faults.mocap(t, p.dt, fresh, rig.mocap.sample());
+            s.mocap_fresh = delivered.is_some();
+            if let Some(m) = delivered {
+                s.mocap = m;
+            }
+            for (k, w) in ft.iter_mut().enumerate() {
+                *w = rig.faults.ft(t, p.dt, k, *w);
+            }
+            imu.gyro += rig.faults.gyro_bias(t);
+        }
         s.imu = imu;
         s.joint_angle.clear();
         s.joint_rate.clear();
@@ -44,7 +57,7 @@ impl World {
         for (j, &h) in rig.joints.iter().enumerate() {
             let (q, qd) = joint_angle_rate(&self.physics, &rig.links, j, h);
             rig.joint_truth[j] = (q, qd);
-            s.joint_angle.push(encoder(q, p.encoder_resolution));
+            s.joint_angle.push(encoder(q, p.encoder_resolution) + rig.faults.encoder_bias(t, j));
             s.joint_rate.push(encoder(qd, rate_resolution));
         }
         s.ft = ft;

@@ -1,0 +1,227 @@
+"""Fault injection (docs/physics.md §15): each fault changes what it names and nothing else,
+faults are deterministic, bad specs are refused naming the field, and the pivot mission takes
+them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import hydrus_pivot as hp
+from hydrus_pivot import _core
+from hydrus_pivot.experiments import pivot
+from hydrus_pivot.task import prepare_task
+
+STEPS = 600  # 0.6 s of 1 ms steps
+START = 0.3  # every fault starts here, s
+
+#: The trajectory columns the physics writes (the state), and those the sensors write.
+PHYSICS = ("link_position", "link_quaternion", "joint_angle", "box_position", "ee_force")
+SENSORS = ("mocap_position", "imu_gyro", "encoder", "ft_head", "ft_tail")
+
+
+@pytest.fixture(scope="module")
+def scene() -> tuple[_core.RobotParams, _core.BoxParams, np.ndarray, np.ndarray]:
+    robot, box = _core.RobotParams.hydrus(), _core.BoxParams.paper()
+    task = prepare_task(robot, box)
+    return robot, box, task.q, task.pose
+
+
+def _run(scene: Any, faults: list[dict[str, Any]], seed: int = 0) -> dict[str, np.ndarray]:
+    """The grasped pivot scene open loop: the rotors at 80 % of hover, the joints held."""
+    robot, box, q, pose = scene
+    hover = np.asarray(_core.RobotModel(robot).at(q).hover_thrust)
+    world = _core.Sim(robot, box, _core.SimParams(seed=seed), q0=q, robot_pose=pose)
+    world.set_rotor_state(0.8 * hover)
+    world.add_faults(faults)
+    thrust = np.tile(0.8 * hover, (STEPS, 1))
+    thrust[STEPS // 2 :] *= 1.05  # a change the command latency must delay
+    return world.run_open_loop(thrust, q)
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.array_equal(a.view(np.uint64), b.view(np.uint64)))
+
+
+@pytest.fixture(scope="module")
+def healthy(scene: Any) -> dict[str, np.ndarray]:
+    return _run(scene, [])
+
+
+#: Each sensor fault and the one sensor column it changes.
+SENSOR_FAULTS = {
+    "mocap_dropout": ({"kind": "mocap_dropout", "duration": 0.1}, "mocap_position"),
+    "mocap_latency": ({"kind": "mocap_latency", "latency": 0.02}, "mocap_position"),
+    "mocap_outlier": ({"kind": "mocap_outlier", "jump": 0.05, "rate": 50.0}, "mocap_position"),
+    "ft_bias": ({"kind": "ft_bias", "sensor": 0, "force": [0.5, 0.0, 0.0]}, "ft_head"),
+    "ft_drift": ({"kind": "ft_drift", "sensor": 1, "rate": [0.0, 0.2, 0.0]}, "ft_tail"),
+    "ft_spike": ({"kind": "ft_spike", "sensor": 0, "magnitude": 5.0, "rate": 20.0}, "ft_head"),
+    "ft_saturation": ({"kind": "ft_saturation", "sensor": 1, "limit": 0.1}, "ft_tail"),
+    "ft_dropout": ({"kind": "ft_dropout", "sensor": 0}, "ft_head"),
+    "gyro_bias": ({"kind": "gyro_bias", "bias": [0.01, 0.0, 0.0]}, "imu_gyro"),
+    "encoder_bias": ({"kind": "encoder_bias", "joint": 1, "bias": 0.02}, "encoder"),
+}
+
+
+@pytest.mark.parametrize("name", list(SENSOR_FAULTS))
+def test_a_sensor_fault_changes_its_reading_and_nothing_the_physics_writes(
+    scene: Any, healthy: dict[str, np.ndarray], name: str
+) -> None:
+    spec, column = SENSOR_FAULTS[name]
+    faulty = _run(scene, [{**spec, "start": START}])
+    for c in PHYSICS:  # open loop: no controller reacts, so the state is the healthy one
+        assert _same(faulty[c], healthy[c]), c
+    before = healthy["time"] < START - 1e-9
+    for c in SENSORS:
+        assert _same(faulty[c][before], healthy[c][before]), c
+        if c != column:
+            assert _same(faulty[c], healthy[c]), f"{name} changed {c}"
+    assert not _same(faulty[column], healthy[column]), f"{name} left {column} alone"
+
+
+def test_the_sensor_faults_do_what_they_say(scene: Any, healthy: dict[str, np.ndarray]) -> None:
+    t = healthy["time"]
+    on = (t >= START) & (t < START + 0.1)
+    held = _run(scene, [{"kind": "mocap_dropout", "start": START, "duration": 0.1}])
+    assert np.ptp(held["mocap_position"][on], axis=0).max() == 0.0  # the last sample, held
+    bias = _run(scene, [{"kind": "ft_bias", "sensor": 0, "force": [0.5, 0, 0], "start": START}])
+    after = t >= START
+    np.testing.assert_allclose(
+        bias["ft_head"][after, 0] - healthy["ft_head"][after, 0], 0.5, rtol=0, atol=1e-12
+    )
+    sat = _run(scene, [{"kind": "ft_saturation", "sensor": 1, "limit": 0.1, "start": START}])
+    assert np.abs(sat["ft_tail"][after, :3]).max() <= 0.1 + 1e-12
+    assert np.abs(healthy["ft_tail"][after, :3]).max() > 0.1  # the limit bites
+    late = _run(scene, [{"kind": "mocap_latency", "latency": 0.02, "start": 0.0}])
+    # 100 Hz samples 20 ms late: the sample at t is the healthy one of t - 20 ms.
+    k = np.searchsorted(t, 0.4)
+    j = np.searchsorted(t, 0.38)
+    np.testing.assert_array_equal(late["mocap_position"][k], healthy["mocap_position"][j])
+
+
+def test_a_weak_rotor_changes_the_thrust_of_that_rotor_from_its_start(
+    scene: Any, healthy: dict[str, np.ndarray]
+) -> None:
+    faulty = _run(scene, [{"kind": "rotor", "rotor": 1, "efficiency": 0.7, "start": START}])
+    t = healthy["time"]
+    before = t < START - 1e-9
+    for c in (*PHYSICS, *SENSORS, "thrust"):
+        assert _same(faulty[c][before], healthy[c][before]), c
+    k = np.searchsorted(t, START + 1e-9)  # the first step that starts at START or later
+    ratio = faulty["thrust"][k, 1] / healthy["thrust"][k, 1]
+    assert ratio == pytest.approx(0.7, rel=1e-9)
+    assert _same(faulty["thrust"][k, [0, 2, 3]], healthy["thrust"][k, [0, 2, 3]])
+
+
+def test_actuator_faults_change_the_actuators(scene: Any, healthy: dict[str, np.ndarray]) -> None:
+    t = healthy["time"]
+    after = t >= START + 0.05
+    stuck = _run(scene, [{"kind": "rotor_stuck", "rotor": 2, "thrust": 3.0, "start": START}])
+    # The ground effect scales what the motor gives: the motor's share is the stuck thrust.
+    factor = stuck["ground_effect"][after, 2]
+    np.testing.assert_allclose(stuck["thrust"][after, 2] / factor, 3.0, rtol=1e-12)
+    stall = _run(scene, [{"kind": "servo_stall", "joint": 0, "start": START}])
+    assert not _same(stall["joint_torque"], healthy["joint_torque"])
+    late = _run(scene, [{"kind": "command_latency", "latency": 0.05, "start": 0.0}])
+    change = STEPS // 2  # the command steps up at this step; it reaches the rotors 50 ms late
+    rise = np.flatnonzero(np.diff(late["thrust_cmd"][:, 0]) > 0)
+    assert rise.size and rise[0] + 1 == change  # the recorded command is the controller's
+    applied = np.flatnonzero(np.diff(late["thrust"][:, 0]) > 1e-3)
+    healthy_applied = np.flatnonzero(np.diff(healthy["thrust"][:, 0]) > 1e-3)
+    assert applied[0] - healthy_applied[0] == 50
+
+
+def test_faults_are_deterministic_and_seeded(scene: Any) -> None:
+    spikes = [
+        {"kind": "ft_spike", "sensor": 0, "magnitude": 5.0, "rate": 30.0, "start": START},
+        {"kind": "mocap_outlier", "jump": 0.05, "rate": 30.0, "start": START},
+    ]
+    a, b = _run(scene, spikes), _run(scene, spikes)
+    for c in a:
+        assert _same(a[c], b[c]), c
+    other = _run(scene, spikes, seed=1)
+    assert not _same(a["ft_head"], other["ft_head"])
+
+
+@pytest.mark.parametrize(
+    ("spec", "field"),
+    [
+        ({"kind": "laser", "start": 1.0}, "faults[0].kind"),
+        ({"kind": "rotor", "rotor": 1, "efficiency": 1.5, "start": 1.0}, "faults[0].efficiency"),
+        ({"kind": "mocap_dropout", "start": 1.0, "duration": -1.0}, "faults[0].duration"),
+        ({"kind": "rotor", "rotor": 1, "efficiency": float("nan"), "start": 1.0}, "efficiency"),
+        ({"kind": "ft_bias", "sensor": 2, "force": [0, 0, 0], "start": 1.0}, "faults[0].sensor"),
+        ({"kind": "gyro_bias", "bias": [0, 0, 0], "start": 1.0, "gain": 2}, "faults[0].gain"),
+    ],
+)
+def test_bad_fault_specs_are_refused_naming_the_field(
+    scene: Any, spec: dict[str, Any], field: str
+) -> None:
+    robot, box, q, pose = scene
+    world = _core.Sim(robot, box, q0=q, robot_pose=pose)
+    good = {"kind": "mocap_dropout", "start": 0.5}
+    with pytest.raises(hp.InvalidParamsError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        world.add_faults([spec] if field.startswith("faults[0]") else [spec, good])
+    with pytest.raises(hp.InvalidParamsError, match=r"faults\[1\]"):
+        world.add_faults([good, spec])
+
+
+def test_nothing_is_half_added_when_a_spec_is_bad(
+    scene: Any, healthy: dict[str, np.ndarray]
+) -> None:
+    robot, box, q, pose = scene
+    hover = np.asarray(_core.RobotModel(robot).at(q).hover_thrust)
+    world = _core.Sim(robot, box, _core.SimParams(seed=0), q0=q, robot_pose=pose)
+    world.set_rotor_state(0.8 * hover)
+    bad = {"kind": "rotor", "rotor": 9, "efficiency": 0.5, "start": 0.0}
+    with pytest.raises(hp.InvalidParamsError):
+        world.add_faults([{"kind": "ft_bias", "sensor": 0, "force": [9, 9, 9], "start": 0}, bad])
+    thrust = np.tile(0.8 * hover, (STEPS, 1))
+    thrust[STEPS // 2 :] *= 1.05
+    clean = world.run_open_loop(thrust, q)
+    assert _same(clean["ft_head"], healthy["ft_head"])
+
+
+def test_the_pivot_mission_takes_faults_and_lists_them() -> None:
+    fault = {"kind": "rotor", "rotor": 1, "efficiency": 0.8, "start": 12.0}
+    r = pivot.run(seed=0, faults=[fault])
+    assert r.metrics["faults"] == [
+        {
+            "kind": "rotor",
+            "start": 12.0,
+            "duration": None,
+            "detected_at_s": None,
+            "detection_delay_s": None,
+        }
+    ]
+    healthy = pivot.run(seed=0)
+    thrust, clean = r.trajectories["mission"]["thrust"], healthy.trajectories["mission"]["thrust"]
+    n = min(len(thrust), len(clean))
+    t = r.trajectories["mission"]["time"][:n]
+    before = t < 12.0
+    assert _same(thrust[:n][before], clean[:n][before])
+    assert not _same(thrust[:n], clean[:n])
+
+
+def test_the_cli_fault_flag_parses_kind_and_settings() -> None:
+    spec = pivot.parse_fault("ft_bias:sensor=0,force=0.5/0/0,start=8,duration=3")
+    assert spec == {
+        "kind": "ft_bias",
+        "sensor": 0,
+        "force": [0.5, 0.0, 0.0],
+        "start": 8.0,
+        "duration": 3.0,
+    }
+    with pytest.raises(hp.InvalidParamsError, match="not a number"):
+        pivot.parse_fault("rotor:efficiency=high")
+
+
+def test_a_bad_fault_flag_exits_two_naming_it(run_cli: Any, tmp_path: Any) -> None:
+    out = tmp_path / "run"
+    r = run_cli("pivot", "--fault", "rotor:efficiency=high", "--out", str(out))
+    assert r.code == 2 and "--fault" in r.err and "not a number" in r.err
+    r = run_cli("pivot", "--fault", "rotor:rotor=1,efficiency=1.5,start=3", "--out", str(out))
+    assert r.code == 2 and "faults[0].efficiency" in r.err, (r.code, r.err)
+    assert not out.exists()
