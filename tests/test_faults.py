@@ -192,8 +192,9 @@ def test_the_pivot_mission_takes_faults_and_lists_them() -> None:
             "kind": "rotor",
             "start": 12.0,
             "duration": None,
-            "detected_at_s": None,
+            "detected_at_s": None,  # no detector for a weak rotor yet
             "detection_delay_s": None,
+            "response": "none",
         }
     ]
     healthy = pivot.run(seed=0)
@@ -225,3 +226,42 @@ def test_a_bad_fault_flag_exits_two_naming_it(run_cli: Any, tmp_path: Any) -> No
     r = run_cli("pivot", "--fault", "rotor:rotor=1,efficiency=1.5,start=3", "--out", str(out))
     assert r.code == 2 and "faults[0].efficiency" in r.err, (r.code, r.err)
     assert not out.exists()
+
+
+#: Each detected kind, the fault that shows it and the longest detection delay allowed, s.
+DETECTED = {
+    "mocap_dropout": ({"kind": "mocap_dropout", "start": 12.0, "duration": 0.1}, 0.025),
+    "mocap_latency": ({"kind": "mocap_latency", "latency": 0.02, "start": 8.0}, 0.025),
+    "mocap_outlier": ({"kind": "mocap_outlier", "jump": 0.05, "rate": 2.0, "start": 8.0}, 5.0),
+    "ft_spike": (
+        {"kind": "ft_spike", "sensor": 0, "magnitude": 5.0, "rate": 2.0, "start": 8.0},
+        5.0,
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(DETECTED))
+def test_the_monitor_detects_and_rides_through(name: str) -> None:
+    spec, delay = DETECTED[name]
+    m = pivot.run(seed=0, faults=[spec]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and 0.0 <= f["detection_delay_s"] <= delay, f
+    assert f["response"] == "ride_through"
+    assert m["success"] and m["max_force_error_n"] <= 1.5
+
+
+def test_a_healthy_mission_detects_nothing() -> None:
+    r = pivot.run(seed=0)
+    assert r.trajectories["mission"] is not None
+    assert r.metrics["faults"] == []
+
+
+def test_a_stale_sample_is_predicted_through_a_dropout() -> None:
+    # Without the monitor the estimate would freeze at the last sample while the robot moves:
+    # the mission's recorded CoG estimate keeps moving through the 300 ms dropout.
+    r = pivot.run(seed=0, faults=[{"kind": "mocap_dropout", "start": 12.0, "duration": 0.3}])
+    traj = r.trajectories["mission"]
+    t, est = traj["time"], traj["ctrl_est_x"]
+    during = (t > 12.05) & (t < 12.3)
+    assert np.ptp(est[during]) > 1e-4
+    assert np.ptp(traj["mocap_position"][during][:, 0]) == 0.0  # the sensor held its sample

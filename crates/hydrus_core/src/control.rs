@@ -6,6 +6,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 pub mod care;
+pub mod fault_monitor;
 pub mod flight;
 pub mod interaction;
 pub mod lqi;

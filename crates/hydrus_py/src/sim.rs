@@ -148,6 +148,8 @@ pub fn mission_dict<'py>(
     d.set_item("final_phase", ctl.phase().name())?;
     d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
     d.set_item("replans", ctl.replans())?;
+    let detections: Vec<(&str, f64)> = ctl.detections().iter().map(|d| (d.kind, d.time)).collect();
+    d.set_item("detections", detections)?;
     Ok(d)
 }
 

@@ -390,6 +390,8 @@ struct FaultState {
     held: Option<Wrench>,
     /// The angle a stalled servo holds, rad.
     stall_angle: Option<f64>,
+    /// When the last motion-capture sample came, s (the outliers' rate is per second of them).
+    last_sample: Option<f64>,
 }
 
 impl FaultSet {
@@ -502,10 +504,13 @@ impl FaultSet {
                     }
                 }
                 FaultKind::MocapOutlier { jump, rate } => {
-                    if let (Some(x), Some(rng)) = (out.as_mut(), s.rng.as_mut())
-                        && rng.random::<f64>() < rate * dt
-                    {
-                        x.position += random_direction(rng) * jump;
+                    if let (Some(x), Some(rng)) = (out.as_mut(), s.rng.as_mut()) {
+                        // Each sample is an outlier with the chance of one in its period.
+                        let period = s.last_sample.map_or(dt, |t0| t - t0);
+                        s.last_sample = Some(t);
+                        if rng.random::<f64>() < rate * period {
+                            x.position += random_direction(rng) * jump;
+                        }
                     }
                 }
                 _ => {}

@@ -173,7 +173,7 @@ def run(
     wall = time.perf_counter() - t0
     t_end = float(traj["time"][-1])
     metrics = pivot_metrics(traj, robot, box) | {
-        "faults": [fault_metrics(f) for f in faults or []],
+        "faults": [fault_metrics(f, traj["detections"]) for f in faults or []],
         "wall_time_s": wall,
         "real_time_factor": t_end / wall,
         "seed": seed,
@@ -249,15 +249,31 @@ def run(
     return result
 
 
-def fault_metrics(spec: dict[str, Any]) -> dict[str, Any]:
-    """One injected fault as the metrics list it: its kind, start and duration (s), and when it
-    was detected (None: the controller has no detector for it yet)."""
+#: The fault monitor's detection of each fault kind it detects (docs/physics.md §15).
+DETECTED_AS = {
+    "mocap_dropout": "mocap_stale",
+    "mocap_latency": "mocap_stale",
+    "mocap_outlier": "mocap_outlier",
+    "ft_spike": "ft_spike",
+}
+
+
+def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> dict[str, Any]:
+    """One injected fault as the metrics list it: its kind, start and duration (s), when the
+    controller's fault monitor detected it (the first detection of its kind from its start;
+    None: not detected, or a kind without a detector yet) and the response (``ride_through``
+    for a detected motion-capture or FT fault, else ``none``)."""
+    start = float(spec["start"])
+    name = DETECTED_AS.get(spec["kind"])
+    seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
+    at = min(seen) if seen else None
     return {
         "kind": spec["kind"],
-        "start": float(spec["start"]),
+        "start": start,
         "duration": spec.get("duration"),
-        "detected_at_s": None,
-        "detection_delay_s": None,
+        "detected_at_s": at,
+        "detection_delay_s": None if at is None else at - start,
+        "response": "ride_through" if at is not None else "none",
     }
 
 

@@ -45,6 +45,7 @@ mod table;
 
 use nalgebra::Vector3;
 
+use crate::control::fault_monitor::{Detection, FaultMonitor};
 use crate::control::interaction::InteractionController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
@@ -116,6 +117,10 @@ pub struct MissionController {
     chain_error: Option<String>,
     /// The encoders' joint angles of the last update, rad.
     q_now: Vec<f64>,
+    /// Fault detection and ride-through on the sensors.
+    faults: FaultMonitor,
+    /// The sensors after the monitor (its buffers reused every tick).
+    clean: Sensors,
 }
 
 impl MissionController {
@@ -181,6 +186,8 @@ impl MissionController {
             grasps: Vec::new(),
             chain_error: None,
             q_now: q_grasp.to_vec(),
+            faults: FaultMonitor::default(),
+            clean: Sensors::default(),
         })
     }
 
@@ -389,6 +396,36 @@ impl MissionController {
 
 impl Controller for MissionController {
     fn update(&mut self, s: &Sensors, cmd: &mut Command) {
+        let mut clean = std::mem::take(&mut self.clean);
+        self.faults.filter(s, &mut clean);
+        self.tick(&clean, cmd);
+        self.clean = clean;
+    }
+
+    fn signal_names(&self) -> &[&'static str] {
+        &self.signals.names
+    }
+
+    fn signals(&self) -> &[f64] {
+        &self.signals.values
+    }
+
+    fn finished(&self) -> bool {
+        matches!(self.phase, Phase::Done | Phase::Aborted)
+            && self.last_time.is_some_and(|t| {
+                t - self.phase_start >= self.params.final_hover_time.max(MIN_FINAL_HOVER)
+            })
+    }
+}
+
+impl MissionController {
+    /// What the fault monitor detected so far (kind and time of each episode).
+    pub fn detections(&self) -> &[Detection] {
+        self.faults.detections()
+    }
+
+    /// One update on the monitor's readings.
+    fn tick(&mut self, s: &Sensors, cmd: &mut Command) {
         let t = s.time;
         if self.last_time.is_none() {
             self.inter.flight_mut().observe(s); // a valid estimate for the first set point
@@ -441,20 +478,5 @@ impl Controller for MissionController {
             self.abort_with(reason, t);
         }
         self.log(f_d);
-    }
-
-    fn signal_names(&self) -> &[&'static str] {
-        &self.signals.names
-    }
-
-    fn signals(&self) -> &[f64] {
-        &self.signals.values
-    }
-
-    fn finished(&self) -> bool {
-        matches!(self.phase, Phase::Done | Phase::Aborted)
-            && self.last_time.is_some_and(|t| {
-                t - self.phase_start >= self.params.final_hover_time.max(MIN_FINAL_HOVER)
-            })
     }
 }
