@@ -265,3 +265,25 @@ def test_a_stale_sample_is_predicted_through_a_dropout() -> None:
     during = (t > 12.05) & (t < 12.3)
     assert np.ptp(est[during]) > 1e-4
     assert np.ptp(traj["mocap_position"][during][:, 0]) == 0.0  # the sensor held its sample
+
+
+@pytest.mark.parametrize(("timeout", "angle"), [(8.0, 0.0), (16.0, 90.0)])
+def test_an_abort_with_the_box_up_sets_it_down_before_the_grip_opens(
+    timeout: float, angle: float
+) -> None:
+    # A phase timeout mid-pivot: before the tipping angle (76.5° for the paper box) the plan
+    # runs back and lays the box down; past it, it runs on and stands the box up.
+    r = pivot.run(seed=0, mission={"phase_timeout": timeout})
+    m = r.metrics
+    assert m["abort_reason"] == "phase timeout" and not m["success"]
+    assert m["response"] == "set_down" and m["outcome"] == "safe_abort"
+    assert m["box_drop_height_m"] <= 0.01  # resting on the ground when the grip opened
+    assert m["final_box_angle_deg"] == pytest.approx(angle, abs=2.0)
+    phases = list(m["phase_times_s"])
+    assert phases[-2:] == ["set_down", "aborted"]
+
+
+def test_a_healthy_pivot_is_a_success_and_lets_go_of_a_standing_box() -> None:
+    m = pivot.run(seed=0).metrics
+    assert m["outcome"] == "success" and m["response"] == "none"
+    assert m["box_drop_height_m"] <= 0.01

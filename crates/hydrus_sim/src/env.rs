@@ -177,7 +177,9 @@ impl PivotEnv {
         out.extend(p);
         out.push(squeeze);
         let phase = self.controller().phase();
-        out.extend(Phase::GRASPED.iter().map(|p| if *p == phase { 1.0 } else { 0.0 }));
+        // A set-down is the abort's first part: it shows as `aborted`.
+        let shown = if phase == Phase::SetDown { Phase::Aborted } else { phase };
+        out.extend(Phase::GRASPED.iter().map(|p| if *p == shown { 1.0 } else { 0.0 }));
     }
 
     /// Writes the true state (layout [`truth_layout`]) into `out`, replacing its contents.

@@ -349,7 +349,7 @@ pub fn mission_controller(robot: &RobotView<'_>, m: RobotMission<'_>) -> Result<
         admittance: Some(m.params.interaction_admittance()),
     };
     let inter = InteractionController::new(flight, &ip)?;
-    let c = MissionController::new(
+    let mut c = MissionController::new(
         inter,
         m.table,
         m.params,
@@ -359,6 +359,10 @@ pub fn mission_controller(robot: &RobotView<'_>, m: RobotMission<'_>) -> Result<
         m.pivot,
         m.grasp_box,
     )?;
+    if let Some((belief, _, _)) = &m.estimation {
+        // Past 90° − atan(h / L) the CoG is beyond the pivot edge: a set-down stands it up.
+        c.set_tip_angle(std::f64::consts::FRAC_PI_2 - belief.height.atan2(belief.length));
+    }
     match m.estimation {
         Some((belief, options, mode)) => c.with_estimation(belief, options, mode),
         None => Ok(c),

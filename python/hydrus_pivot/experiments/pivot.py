@@ -56,9 +56,11 @@ from ..commands import (
     fmt_array,
 )
 from ..errors import InvalidParamsError
+from ..geometry import box_lowest
 from ..grasp import grasp_json
 from ..jsonio import write_json
 from ..metrics import pivot_metrics
+from ..phases import in_phases
 from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
@@ -172,12 +174,18 @@ def run(
         )
     wall = time.perf_counter() - t0
     t_end = float(traj["time"][-1])
-    metrics = pivot_metrics(traj, robot, box) | {
-        "faults": [fault_metrics(f, traj["detections"]) for f in faults or []],
-        "wall_time_s": wall,
-        "real_time_factor": t_end / wall,
-        "seed": seed,
-    }
+    fault_rows = [fault_metrics(f, traj["detections"]) for f in faults or []]
+    metrics = pivot_metrics(traj, robot, box)
+    metrics = (
+        metrics
+        | safety_metrics(traj, box, metrics["success"], fault_rows)
+        | {
+            "faults": fault_rows,
+            "wall_time_s": wall,
+            "real_time_factor": t_end / wall,
+            "seed": seed,
+        }
+    )
     inputs = {
         "robot": robot.to_dict(),
         "box": box.to_dict(),
@@ -275,6 +283,39 @@ def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> 
         "detection_delay_s": None if at is None else at - start,
         "response": "ride_through" if at is not None else "none",
     }
+
+
+#: The highest the box's lowest point may be when the grip opens for an abort to be safe, m.
+SAFE_DROP_HEIGHT = 0.01
+
+
+def safety_metrics(
+    traj: dict[str, Any], box: _core.BoxParams, success: bool, faults: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """How the run ended for what it carried: ``response`` (``set_down`` when the mission set
+    the box down after an abort, ``ride_through`` when it rode a detected fault through, else
+    ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m;
+    None if it never opened) and ``outcome`` (``success``; ``safe_abort``: aborted with the box
+    at most :data:`SAFE_DROP_HEIGHT` up when let go and every state finite; else ``unsafe``)."""
+    phase = np.asarray(traj["ctrl_phase"]).astype(int)
+    opened = np.flatnonzero(in_phases(phase, "release", "aborted"))
+    drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
+    finite = all(
+        bool(np.isfinite(traj[c]).all()) for c in ("link_position", "box_position", "thrust")
+    )
+    if in_phases(phase, "set_down").any():
+        response = "set_down"
+    elif any(f["response"] == "ride_through" for f in faults):
+        response = "ride_through"
+    else:
+        response = "none"
+    if success and finite:
+        outcome = "success"
+    elif finite and drop is not None and drop <= SAFE_DROP_HEIGHT:
+        outcome = "safe_abort"
+    else:
+        outcome = "unsafe"
+    return {"response": response, "box_drop_height_m": drop, "outcome": outcome}
 
 
 def parse_fault(text: str) -> dict[str, Any]:

@@ -119,6 +119,10 @@ pub struct MissionController {
     q_now: Vec<f64>,
     /// Fault detection and ride-through on the sensors.
     faults: FaultMonitor,
+    /// Where a set-down takes the box, rad.
+    set_down_angle: f64,
+    /// Past this box angle a set-down stands the box up, rad.
+    tip_angle: f64,
     /// The sensors after the monitor (its buffers reused every tick).
     clean: Sensors,
 }
@@ -187,6 +191,8 @@ impl MissionController {
             chain_error: None,
             q_now: q_grasp.to_vec(),
             faults: FaultMonitor::default(),
+            set_down_angle: 0.0,
+            tip_angle: std::f64::consts::FRAC_PI_2,
             clean: Sensors::default(),
         })
     }
@@ -318,11 +324,30 @@ impl MissionController {
         Ok(())
     }
 
-    /// Aborts for `reason` at `t`: the grip opens where the robot is.
+    /// Aborts for `reason` at `t`. With the box off its support (a phase that carries it, the
+    /// grasp not lost) it is set down first ([`Phase::SetDown`]: back to the ground, or on to
+    /// standing past the tipping angle); otherwise the grip opens where the robot is.
     fn abort_with(&mut self, reason: AbortReason, t: f64) {
         self.abort = Some(reason);
+        if self.phase.carries_box() && reason != AbortReason::GraspLost {
+            self.set_down_angle =
+                if self.theta_est >= self.tip_angle { std::f64::consts::FRAC_PI_2 } else { 0.0 };
+            self.theta_cmd = self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2);
+            self.settled_since = None;
+            self.enter(Phase::SetDown, t);
+            return;
+        }
         self.hold = Some(self.inter.flight().estimate().cog);
         self.enter(Phase::Aborted, t);
+    }
+
+    /// The box angle past which its CoG is beyond the pivot edge, so that a set-down stands it
+    /// up instead of laying it down, rad (default 90°: always down; the believed box's
+    /// `90° − atan(height / length)` from the mission's assembly).
+    pub fn set_tip_angle(&mut self, angle: f64) {
+        if angle.is_finite() {
+            self.tip_angle = angle.clamp(0.0, std::f64::consts::FRAC_PI_2);
+        }
     }
 
     /// The abort condition of this update, if any.
@@ -454,6 +479,7 @@ impl MissionController {
             Phase::Descend => self.descend(t, dt),
             Phase::Close => self.close(t, dt, s),
             Phase::Verify => self.verify(t, dt, s),
+            Phase::SetDown => self.set_down(t, dt),
         };
         let sp = self.residual.apply(phase, sp);
         let (admittance, impedance) = self.modes(phase);

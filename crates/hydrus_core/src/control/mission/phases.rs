@@ -36,11 +36,14 @@ pub enum Phase {
     Close = 10,
     /// Holding the squeeze and checking the grasp.
     Verify = 11,
+    /// After an abort with the box off its support: the plan run back (or on past the tipping
+    /// angle) until the box rests, then the grip opens ([`Phase::Aborted`]).
+    SetDown = 12,
 }
 
 impl Phase {
     /// Every phase in the order of its number (the value logged in `ctrl_phase`).
-    pub const ALL: [Phase; 12] = [
+    pub const ALL: [Phase; 13] = [
         Self::Ground,
         Self::TakeOff,
         Self::Hover,
@@ -53,6 +56,7 @@ impl Phase {
         Self::Descend,
         Self::Close,
         Self::Verify,
+        Self::SetDown,
     ];
 
     /// The phases of a mission that starts grasped (the first eight; the learning
@@ -63,7 +67,7 @@ impl Phase {
     pub fn name(self) -> &'static str {
         [
             "ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted",
-            "approach", "descend", "close", "verify",
+            "approach", "descend", "close", "verify", "set_down",
         ][self as usize]
     }
 
@@ -72,14 +76,18 @@ impl Phase {
         matches!(self, Self::TakeOff | Self::Hover | Self::Pivot)
     }
 
-    /// The phases after the grip opened or the mission gave up, where no abort is checked.
+    /// The phases after the grip opened or the mission gave up (a set-down included), where
+    /// no abort is checked.
     pub fn is_over(self) -> bool {
-        matches!(self, Self::Release | Self::Retreat | Self::Done | Self::Aborted)
+        matches!(self, Self::Release | Self::Retreat | Self::Done | Self::Aborted | Self::SetDown)
     }
 }
 
 /// The window over which the hover's contact force must stay within `settle_force`, s.
 pub(super) const SETTLE_WINDOW: f64 = 0.5;
+
+/// How close θ̂ must come to the set-down angle for the box to rest there, rad (1.5°).
+const SET_DOWN_TOLERANCE: f64 = 1.5 * std::f64::consts::PI / 180.0;
 
 /// Step of the finite difference of the CoG reference along the plan, rad.
 const ANGLE_STEP: f64 = 1e-3;
@@ -178,6 +186,43 @@ impl MissionController {
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
     }
 
+    /// Set-down: θ_cmd runs at `pivot_rate_deg` towards the set-down angle (0, or 90° past the
+    /// tipping angle), at most `lookahead_deg` from θ̂, with the planned force at θ̂; once θ̂
+    /// has stayed within [`SET_DOWN_TOLERANCE`] of it for [`SETTLE_WINDOW`], the grip opens
+    /// ([`Phase::Aborted`]) where the robot is.
+    pub(super) fn set_down(&mut self, t: f64, dt: f64) -> Setpoint {
+        let p = &self.params;
+        let (rate, ahead) = (p.pivot_rate_deg.to_radians(), p.lookahead_deg.to_radians());
+        let target = self.set_down_angle;
+        let step = rate * dt;
+        let next = if target < self.theta_cmd {
+            (self.theta_cmd - step).max(target).max(self.theta_est - ahead)
+        } else {
+            (self.theta_cmd + step).min(target).min(self.theta_est + ahead)
+        };
+        let moving = (next - self.theta_cmd).abs() > 0.0;
+        let v = if moving {
+            let d = (next - self.theta_cmd).signum();
+            (self.cog_at(next + d * ANGLE_STEP) - self.cog_at(next)) / ANGLE_STEP * rate
+        } else {
+            Vector3::zeros()
+        };
+        self.theta_cmd = next;
+        let there = (self.theta_est - target).abs() < SET_DOWN_TOLERANCE && next == target;
+        match self.settled_since {
+            Some((t0, _)) if there && t - t0 >= SETTLE_WINDOW => {
+                self.hold = Some(self.inter.flight().estimate().cog);
+                self.enter(Phase::Aborted, t);
+            }
+            Some(_) if there => {}
+            _ => self.settled_since = there.then_some((t, Vector3::zeros())),
+        }
+        let (f_r, _, squeeze) =
+            self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
     /// Release: opens the grip while holding position; ends after `release_time`.
     pub(super) fn release(&mut self, t: f64) -> Setpoint {
         let sp = self.open_grip(t);
@@ -248,7 +293,7 @@ impl MissionController {
         match phase {
             Phase::Ground => (false, true),
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
-            Phase::Pivot => (p.admittance, true),
+            Phase::Pivot | Phase::SetDown => (p.admittance, true),
             Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
             Phase::Done if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) => (false, true),
             Phase::Approach | Phase::Descend => (false, false),
