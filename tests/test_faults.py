@@ -287,3 +287,36 @@ def test_a_healthy_pivot_is_a_success_and_lets_go_of_a_standing_box() -> None:
     m = pivot.run(seed=0).metrics
     assert m["outcome"] == "success" and m["response"] == "none"
     assert m["box_drop_height_m"] <= 0.01
+
+
+def test_a_campaign_varies_the_fault_by_kind_and_severity(tmp_path: Any) -> None:
+    from hydrus_pivot.campaign import CampaignSpec, preset, run_campaign
+
+    spec = CampaignSpec.from_toml_str(
+        """
+name = "faults-small"
+experiment = "pivot"
+seed = 0
+[grid]
+"fault.kind" = ["mocap_dropout", "rotor"]
+"fault.severity" = ["realistic"]
+"fault.onset" = ["early_pivot"]
+"""
+    )
+    result = run_campaign(spec, out=tmp_path / "c", workers=1)
+    rows = {r["fault.kind"]: r for r in result.rows}
+    assert rows["mocap_dropout"]["response"] == "ride_through"
+    assert rows["rotor"]["response"] == "none"
+    assert all(r["outcome"] in ("success", "safe_abort") for r in result.rows)
+    full = preset("faults")
+    assert len(full.rows()) == 15 * 3 * 3 * 3  # kinds x severities x onsets x replicates
+    from hydrus_pivot.faults import fault_spec
+
+    assert fault_spec("rotor", "realistic", "hover") == {
+        "kind": "rotor",
+        "start": 4.0,
+        "rotor": 1,
+        "efficiency": 0.8,
+    }
+    with pytest.raises(hp.InvalidParamsError, match="severity"):
+        fault_spec("rotor", "awful")

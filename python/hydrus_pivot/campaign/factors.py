@@ -12,6 +12,9 @@ A factor is named by a dotted path:
 - ``push.force`` (N, a number along ``push.direction``, default world +y, or a 3-vector),
   ``push.start`` (s, default 10) and ``push.duration`` (s, default 2): one scripted push on
   ``push.body`` (default ``"box"``);
+- ``fault.kind``, ``fault.severity`` (``mild``, ``realistic``, ``severe``) and ``fault.onset``
+  (``hover``, ``early_pivot``, ``late_pivot`` or s): one injected fault
+  (:func:`hydrus_pivot.faults.fault_spec`);
 - ``sim.<field>``, ``flight.<field>``, ``mission.<field>`` — any field of
   :class:`SimParams`, :class:`FlightParams` or :class:`MissionParams`, nested fields by further
   dots (``flight.lqi.z``, ``mission.admittance_params.stiffness``);
@@ -34,6 +37,7 @@ from typing import Any
 
 from .. import _core
 from ..errors import HydrusError, InvalidParamsError
+from ..faults import fault_spec
 
 __all__ = [
     "EXPERIMENTS",
@@ -64,6 +68,7 @@ _STRUCTURED = {
     "flight",
     "mission",
     "disturbances",
+    "faults",
     "seed",
     "spawn",
 }
@@ -88,6 +93,7 @@ _CONTACT_FLIGHT = ("pivot", "admittance")
 #: Defaults of a push (``push.*``) that names only its force.
 PUSH_DEFAULTS: dict[str, Any] = {"start": 10.0, "duration": 2.0, "direction": [0.0, 1.0, 0.0]}
 _PUSH_FIELDS = ("force", "start", "duration", "direction", "body")
+_FAULT_FIELDS = ("kind", "severity", "onset")
 
 #: The ``run`` keyword the ``believed.pivot_offset`` factor maps to.
 PIVOT_OFFSET_KEYWORD = "believed_pivot_offset"
@@ -169,6 +175,8 @@ def known_factors(experiment: Experiment) -> list[str]:
         prefixes.append("mission.")
     if "disturbances" in kw:
         prefixes.append("push.")
+    if "faults" in kw:
+        prefixes.append("fault.")
     return prefixes + names
 
 
@@ -231,6 +239,7 @@ def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str,
         "flight": {},
         "mission": {},
         "push": {},
+        "fault": {},
     }
     plain: dict[str, Any] = {}
     shadowed = _SHADOWED.get(experiment, {}) if isinstance(experiment, str) else {}
@@ -246,7 +255,9 @@ def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str,
             raise _factor_error(name, value, why)
         head, _, rest = name.partition(".")
         if rest and head in groups:
-            needs = {"believed": "box_model", "push": "disturbances"}.get(head, head)
+            needs = {"believed": "box_model", "push": "disturbances", "fault": "faults"}.get(
+                head, head
+            )
             if needs not in kw:
                 raise _factor_error(name, value, f"the {experiment} experiment takes no `{needs}`")
             if head == "believed" and rest == "pivot_offset":
@@ -261,6 +272,8 @@ def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str,
                 continue
             if head == "push" and rest not in _PUSH_FIELDS:
                 raise _factor_error(name, value, f"a push has {', '.join(_PUSH_FIELDS)}")
+            if head == "fault" and rest not in _FAULT_FIELDS:
+                raise _factor_error(name, value, f"a fault has {', '.join(_FAULT_FIELDS)}")
             _merge(groups[head], _nest(rest.split("."), value))
         elif name in kw and name not in _STRUCTURED:
             plain[name] = _check_plain(name, value, kw[name])
@@ -315,6 +328,11 @@ def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str,
         out["mission"] = groups["mission"]
     if groups["push"]:
         out["disturbances"] = [build("push", lambda: _push(groups["push"]))]
+    if groups["fault"]:
+        f = groups["fault"]
+        if "kind" not in f:
+            raise _factor_error("fault", f, "a fault needs `fault.kind`")
+        out["faults"] = [build("fault", lambda: fault_spec(**f))]
     return out
 
 

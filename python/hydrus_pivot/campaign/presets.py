@@ -44,6 +44,22 @@ case = ["exact", "length+3cm", "length-3cm", "pivot+3cm", "mass+20%", "mass-20%"
 controller = ["position", "paper_xz", "polar", "polar_est", "default"]
 noise_seed = [0, 1, 2]
 """,
+    # Faults (docs/physics.md §15): every kind at three severities from three onsets, three
+    # seeds each (405 runs; outcome and response per row, the success map by kind and
+    # severity in the report).
+    "faults": """
+name = "faults"
+experiment = "pivot"
+seed = 0
+replicates = 3
+
+[grid]
+"fault.kind" = ["rotor", "motor_lag", "mocap_dropout", "mocap_latency", "mocap_outlier",
+                "ft_bias", "ft_drift", "ft_spike", "ft_saturation", "ft_dropout", "gyro_bias",
+                "encoder_bias", "servo_stall", "servo_compliance", "command_latency"]
+"fault.severity" = ["mild", "realistic", "severe"]
+"fault.onset" = ["hover", "early_pivot", "late_pivot"]
+""",
 }
 
 
