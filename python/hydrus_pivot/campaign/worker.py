@@ -150,15 +150,20 @@ def failure_reason(status: str, metrics: dict[str, Any]) -> str | None:
     return "goal not reached"
 
 
+#: Trajectory columns that are NaN by design while what they describe does not exist.
+_NAN_BY_DESIGN = ("ground_point",)
+
+
 def _nonfinite(result: Any) -> str | None:
     """The first trajectory array holding NaN or inf, as ``mode/key`` (None if all finite).
 
     The controller's own signals (``ctrl_*``) are left out: they are NaN by design where they
-    do not apply (the force error outside the pivot).
+    do not apply (the force error outside the pivot); so is ``ground_point``, NaN while the box
+    touches no ground (a box knocked or tossed into the air).
     """
     for mode, traj in getattr(result, "trajectories", {}).items():
         for key, value in traj.items():
-            if key.startswith("ctrl_"):
+            if key.startswith("ctrl_") or key in _NAN_BY_DESIGN:
                 continue
             if isinstance(value, np.ndarray) and value.dtype.kind == "f":
                 if not np.isfinite(value).all():

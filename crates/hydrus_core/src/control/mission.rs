@@ -123,6 +123,8 @@ pub struct MissionController {
     set_down_angle: f64,
     /// Past this box angle a set-down stands the box up, rad.
     tip_angle: f64,
+    /// The angle the set-down has to cover, rad.
+    set_down_span: f64,
     /// The sensors after the monitor (its buffers reused every tick).
     clean: Sensors,
 }
@@ -193,6 +195,7 @@ impl MissionController {
             faults: FaultMonitor::default(),
             set_down_angle: 0.0,
             tip_angle: std::f64::consts::FRAC_PI_2,
+            set_down_span: 0.0,
             clean: Sensors::default(),
         })
     }
@@ -333,6 +336,7 @@ impl MissionController {
             self.set_down_angle =
                 if self.theta_est >= self.tip_angle { std::f64::consts::FRAC_PI_2 } else { 0.0 };
             self.theta_cmd = self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2);
+            self.set_down_span = (self.theta_cmd - self.set_down_angle).abs();
             self.settled_since = None;
             self.enter(Phase::SetDown, t);
             return;

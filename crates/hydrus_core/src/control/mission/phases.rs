@@ -89,6 +89,12 @@ pub(super) const SETTLE_WINDOW: f64 = 0.5;
 /// How close θ̂ must come to the set-down angle for the box to rest there, rad (1.5°).
 const SET_DOWN_TOLERANCE: f64 = 1.5 * std::f64::consts::PI / 180.0;
 
+/// Time a set-down may take beyond its run back before a box near its rest is let go, s.
+const SET_DOWN_GRACE: f64 = 5.0;
+
+/// How close to its rest a late set-down lets the box go, rad (5°).
+const SET_DOWN_LOOSE: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
 /// Step of the finite difference of the CoG reference along the plan, rad.
 const ANGLE_STEP: f64 = 1e-3;
 
@@ -208,7 +214,16 @@ impl MissionController {
             Vector3::zeros()
         };
         self.theta_cmd = next;
-        let there = (self.theta_est - target).abs() < SET_DOWN_TOLERANCE && next == target;
+        let off = (self.theta_est - target).abs();
+        // Given the time the run back should take and SET_DOWN_GRACE more, a box within
+        // SET_DOWN_LOOSE of the ground (or of standing) is let go: a fall of a few degrees on
+        // its edge, not a drop.
+        let late = self.elapsed(t) > self.set_down_span / rate + SET_DOWN_GRACE;
+        if late && off < SET_DOWN_LOOSE && next == target {
+            self.hold = Some(self.inter.flight().estimate().cog);
+            self.enter(Phase::Aborted, t);
+        }
+        let there = off < SET_DOWN_TOLERANCE && next == target;
         match self.settled_since {
             Some((t0, _)) if there && t - t0 >= SETTLE_WINDOW => {
                 self.hold = Some(self.inter.flight().estimate().cog);
@@ -293,7 +308,9 @@ impl MissionController {
         match phase {
             Phase::Ground => (false, true),
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
-            Phase::Pivot | Phase::SetDown => (p.admittance, true),
+            Phase::Pivot => (p.admittance, true),
+            // The set-down trusts position over force (the force sensor may be what failed).
+            Phase::SetDown => (false, true),
             Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
             Phase::Done if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) => (false, true),
             Phase::Approach | Phase::Descend => (false, false),
