@@ -309,7 +309,7 @@ seed = 0
     assert rows["rotor"]["response"] == "none"
     assert all(r["outcome"] in ("success", "safe_abort") for r in result.rows)
     full = preset("faults")
-    assert len(full.rows()) == 15 * 3 * 3 * 3  # kinds x severities x onsets x replicates
+    assert len(full.rows()) == 16 * 3 * 3 * 3  # kinds x severities x onsets x replicates
     from hydrus_pivot.faults import fault_spec
 
     assert fault_spec("rotor", "realistic", "hover") == {
@@ -320,3 +320,35 @@ seed = 0
     }
     with pytest.raises(hp.InvalidParamsError, match="severity"):
         fault_spec("rotor", "awful")
+
+
+def test_a_steady_wind_pushes_the_box_with_its_quadratic_drag(scene: Any) -> None:
+    # The robot far away, the box alone on the ground in 3 m/s across it: the ground's
+    # friction holds it against ½ ρ C_d A v² with A = length × height seen along y.
+    robot, box, q, _ = scene
+    far = [-5.0, 0.0, robot.leg_length, 0.0, 0.0, 0.0, 1.0]
+    world = _core.Sim(robot, box, _core.SimParams(seed=0, noise=False), q0=q, robot_pose=far)
+    world.add_faults([{"kind": "wind", "mean": [0.0, 3.0, 0.0], "gust": 0.0, "start": 0.0}])
+    traj = world.run_open_loop(np.zeros((400, 4)), q)
+    expected = 0.5 * 1.225 * 1.05 * box.length * box.height * 3.0**2
+    friction_y = traj["ground_force"][-100:, 1].mean()
+    assert friction_y == pytest.approx(-expected, rel=1e-3)
+    assert np.abs(traj["box_position"][-1] - traj["box_position"][0]).max() < 1e-4  # held
+
+
+def test_gusts_are_seeded_and_have_their_standard_deviation() -> None:
+    robot, box = _core.RobotParams.hydrus(), _core.BoxParams.paper()
+    far = [-5.0, 0.0, robot.leg_length, 0.0, 0.0, 0.0, 1.0]
+    q = [np.pi / 2] * 3
+
+    def friction(seed: int) -> np.ndarray:
+        world = _core.Sim(robot, box, _core.SimParams(seed=seed, noise=False), q0=q, robot_pose=far)
+        world.add_faults(
+            [{"kind": "wind", "mean": [0.0, 0.0, 0.0], "gust": 2.0, "scale": 1.0, "start": 0.0}]
+        )
+        return world.run_open_loop(np.zeros((3000, 4)), q)["ground_force"][:, :2]
+
+    a, b, c = friction(0), friction(0), friction(1)
+    assert _same(a, b) and not _same(a, c)
+    # Zero-mean gusts: the friction they call for averages out but is not zero.
+    assert np.abs(a).max() > 0.1

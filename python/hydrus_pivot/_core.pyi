@@ -1089,7 +1089,8 @@ class Sim:
             faults: Each a dict of ``kind`` (``rotor``, ``rotor_stuck``, ``motor_lag``,
                 ``mocap_dropout``, ``mocap_latency``, ``mocap_outlier``, ``ft_bias``,
                 ``ft_drift``, ``ft_spike``, ``ft_saturation``, ``ft_dropout``, ``gyro_bias``,
-                ``encoder_bias``, ``servo_stall``, ``servo_compliance``, ``command_latency``),
+                ``encoder_bias``, ``servo_stall``, ``servo_compliance``, ``command_latency``,
+                ``wind``),
                 ``start`` (s), an optional ``duration`` (s; default to the end) and the kind's
                 settings (e.g. ``rotor`` and ``efficiency`` in [0, 1]).
 

@@ -46,6 +46,8 @@ SEVERITIES: dict[str, dict[str, dict[str, Any]]] = {
     "servo_stall": _levels((0.5, 2.0, 1e5), lambda k: {"joint": 1, "duration": k}),
     "servo_compliance": _levels((0.7, 0.5, 0.2), lambda k: {"joint": 1, "factor": k}),
     "command_latency": _levels((0.005, 0.01, 0.03), lambda k: {"latency": k}),
+    # Gusts of σ (peaks about 2–3 σ) on a mean wind across the box, 10 m length scale.
+    "wind": _levels((0.5, 1.0, 2.0), lambda k: {"mean": [0.0, 1.0, 0.0], "gust": k, "scale": 10.0}),
 }
 
 

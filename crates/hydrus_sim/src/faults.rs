@@ -24,11 +24,13 @@
 //! | `servo_stall` | `joint` | the servo holds the angle it had at the start, whatever it is told |
 //! | `servo_compliance` | `joint`, `factor` ∈ [0, 1] | the servo's position gains × `factor` |
 //! | `command_latency` | `latency` s | the actuators get each command `latency` late |
+//! | `wind` | `mean` [m/s; 3], `gust` σ m/s, `scale` m (10) | drag of the wind on the links and the box |
 
 use nalgebra::Vector3;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde_json::Value;
 
 use hydrus_core::control::{Command, MocapSample, Wrench};
@@ -144,6 +146,15 @@ pub enum FaultKind {
         /// The delay, s.
         latency: f64,
     },
+    /// Wind on the robot's links and the box: a mean and Dryden-like gusts.
+    Wind {
+        /// The mean wind, world, m/s.
+        mean: Vector3<f64>,
+        /// The gusts' standard deviation per axis, m/s.
+        gust: f64,
+        /// The gusts' length scale, m (their correlation time is scale / airspeed).
+        scale: f64,
+    },
 }
 
 impl FaultKind {
@@ -166,12 +177,13 @@ impl FaultKind {
             Self::ServoStall { .. } => "servo_stall",
             Self::ServoCompliance { .. } => "servo_compliance",
             Self::CommandLatency { .. } => "command_latency",
+            Self::Wind { .. } => "wind",
         }
     }
 }
 
 /// Every kind's name and the settings it takes (besides `kind`, `start`, `duration`).
-pub const KINDS: [(&str, &[&str]); 16] = [
+pub const KINDS: [(&str, &[&str]); 17] = [
     ("rotor", &["rotor", "efficiency", "ramp"]),
     ("rotor_stuck", &["rotor", "thrust"]),
     ("motor_lag", &["rotor", "time_constant"]),
@@ -188,6 +200,7 @@ pub const KINDS: [(&str, &[&str]); 16] = [
     ("servo_stall", &["joint"]),
     ("servo_compliance", &["joint", "factor"]),
     ("command_latency", &["latency"]),
+    ("wind", &["mean", "gust", "scale"]),
 ];
 
 /// One scheduled fault.
@@ -295,6 +308,11 @@ impl Fault {
                 joint: r.index("joint", joints)?,
                 factor: r.number("factor", 0.0, 1.0)?,
             },
+            "wind" => FaultKind::Wind {
+                mean: r.vector("mean", 30.0)?,
+                gust: r.number("gust", 0.0, 20.0)?,
+                scale: r.optional("scale", 10.0, 0.1, 1e3)?,
+            },
             _ => FaultKind::CommandLatency { latency: r.number("latency", 0.0, MAX_LATENCY)? },
         };
         Ok(Self { kind, start, duration })
@@ -392,6 +410,8 @@ struct FaultState {
     stall_angle: Option<f64>,
     /// When the last motion-capture sample came, s (the outliers' rate is per second of them).
     last_sample: Option<f64>,
+    /// The wind's gust, world, m/s.
+    gust: Vector3<f64>,
 }
 
 impl FaultSet {
@@ -551,6 +571,28 @@ impl FaultSet {
             }
         }
         out
+    }
+
+    /// The wind at `t` (the sum of the active wind faults), world, m/s; `None` without one.
+    /// Each gust follows a first-order Gauss–Markov process per axis (the Dryden model's
+    /// low-frequency shape): `g ← a g + σ √(1 − a²) n`, `a = exp(−V dt / L)` with the airspeed
+    /// `V = max(|mean|, 1 m/s)`, so its standard deviation stays σ.
+    pub(crate) fn wind(&mut self, t: f64, dt: f64) -> Option<Vector3<f64>> {
+        let mut total: Option<Vector3<f64>> = None;
+        for (f, s) in &mut self.faults {
+            let FaultKind::Wind { mean, gust, scale } = f.kind else { continue };
+            if !f.active(t) {
+                continue;
+            }
+            let a = (-(mean.norm().max(1.0)) * dt / scale).exp();
+            let k = gust * (1.0 - a * a).sqrt();
+            if let Some(rng) = s.rng.as_mut() {
+                let n = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+                s.gust = s.gust * a + n * k;
+            }
+            *total.get_or_insert_with(Vector3::zeros) += mean + s.gust;
+        }
+        total
     }
 
     /// The gyro's extra reading at `t`, rad/s.
