@@ -679,6 +679,7 @@ mod tests {
                         json!([0.1, 0.0, 0.0])
                     }
                     "bias" if kind == "gyro_bias" => json!([0.01, 0.0, 0.0]),
+                    "mean" => json!([1.0, 0.0, 0.0]),
                     "rotor" | "sensor" | "joint" => json!(1),
                     _ => json!(0.5),
                 };
