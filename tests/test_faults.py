@@ -352,3 +352,22 @@ def test_gusts_are_seeded_and_have_their_standard_deviation() -> None:
     assert _same(a, b) and not _same(a, c)
     # Zero-mean gusts: the friction they call for averages out but is not zero.
     assert np.abs(a).max() > 0.1
+
+
+def test_the_gym_env_randomises_faults_per_episode_from_its_seed() -> None:
+    from hydrus_pivot.envs import HydrusPivotEnv
+
+    env = HydrusPivotEnv(fault_kinds=["mocap_dropout", "rotor"], fault_severity="severe")
+    _, info = env.reset(seed=3)
+    again = HydrusPivotEnv(fault_kinds=["mocap_dropout", "rotor"], fault_severity="severe")
+    _, info_again = again.reset(seed=3)
+    assert info["faults"] == info_again["faults"] and len(info["faults"]) == 1
+    (fault,) = info["faults"]
+    assert fault["kind"] in ("mocap_dropout", "rotor") and 4.0 <= fault["start"] <= 17.0
+    # An explicit fault for one episode, on top of the randomised one.
+    _, info = env.reset(
+        seed=3, options={"faults": [{"kind": "rotor", "rotor": 0, "efficiency": 0.6, "start": 0.0}]}
+    )
+    assert info["faults"][0]["efficiency"] == 0.6 and len(info["faults"]) == 2
+    with pytest.raises(hp.InvalidParamsError, match="fault kind"):
+        HydrusPivotEnv(fault_kinds=["laser"])

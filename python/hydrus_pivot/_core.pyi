@@ -1244,6 +1244,8 @@ class PivotStepper:
         ``plan_force_error`` (|f̂ − f_d| against the plan at θ̂, N), ``force_error`` (the
         mission's logged error, NaN outside the pivot), ``phase``, ``abort_reason`` (numbers).
         """
+    def add_faults(self, faults: list[dict[str, Any]]) -> None:
+        """Injects faults into the episode's robot (as :meth:`Sim.add_faults`)."""
     def add_disturbance(
         self,
         body: str | int,

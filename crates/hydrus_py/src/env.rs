@@ -131,6 +131,16 @@ impl PyPivotStepper {
         self.env()?.world_mut().add_disturbance(0, d).map_err(to_py)
     }
 
+    /// Injects faults (see `_core.pyi`).
+    fn add_faults(&self, faults: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut env = self.env()?;
+        let n = env.world().model().n_links();
+        for f in crate::sim::faults_arg(faults, n)? {
+            env.world_mut().add_fault(0, f).map_err(to_py)?;
+        }
+        Ok(())
+    }
+
     #[pyo3(signature = (residual = None, setpoint = None))]
     fn step<'py>(
         &self,

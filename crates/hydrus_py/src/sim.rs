@@ -167,6 +167,20 @@ pub fn trajectory_dict<'py>(py: Python<'py>, t: Trajectory) -> PyResult<Bound<'p
     Ok(d)
 }
 
+/// A list of fault specs (dicts) for a robot of `n` links, each checked (errors name
+/// `faults[i].key`).
+pub(crate) fn faults_arg(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Fault>> {
+    let v = conv::to_value(obj, "faults")?;
+    let Some(list) = v.as_array() else {
+        return Err(crate::errors::invalid("faults", "<object>", "expected a list of dicts"));
+    };
+    list.iter()
+        .enumerate()
+        .map(|(i, f)| Fault::from_value(f, n, &format!("faults[{i}]")))
+        .collect::<hydrus_core::Result<Vec<_>>>()
+        .map_err(to_py)
+}
+
 /// The keywords of `Sim.add_disturbance` as a [`Disturbance`] (see `_core.pyi`).
 pub(crate) fn disturbance_arg(
     body: &Bound<'_, PyAny>,
@@ -404,20 +418,9 @@ impl PySim {
 
     /// Injects faults (see `_core.pyi`).
     fn add_faults(&self, faults: &Bound<'_, PyAny>) -> PyResult<()> {
-        let v = conv::to_value(faults, "faults")?;
-        let Some(list) = v.as_array() else {
-            return Err(crate::errors::invalid("faults", "<object>", "expected a list of dicts"));
-        };
         let mut world = self.world()?;
-        let n = world.model().n_links();
         // Every spec is checked before any is added: nothing half-added on a bad one.
-        let parsed = list
-            .iter()
-            .enumerate()
-            .map(|(i, f)| Fault::from_value(f, n, &format!("faults[{i}]")))
-            .collect::<hydrus_core::Result<Vec<_>>>()
-            .map_err(to_py)?;
-        for f in parsed {
+        for f in faults_arg(faults, world.model().n_links())? {
             world.add_fault(0, f).map_err(to_py)?;
         }
         Ok(())

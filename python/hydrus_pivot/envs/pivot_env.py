@@ -36,6 +36,7 @@ from ..errors import (
     as_number,
     expect_type,
 )
+from ..faults import fault_spec
 from ..recording import record_pivot
 from ..task import SQUEEZE_SAFETY, Task, prepare_task
 from .randomisation import Episode, check_ranges, draw
@@ -97,6 +98,10 @@ def task_for(
     return task
 
 
+#: When a randomised fault starts (``fault_kinds``): uniform over the hover and the pivot, s.
+FAULT_TIMES = (4.0, 17.0)
+
+
 class HydrusPivotEnv(gym.Env[Any, Any]):
     """Aerial pivoting with HYDRUS (see the module docs and the README's "Learning" section).
 
@@ -130,6 +135,13 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             entity layout of ``run.rrd``, when it ends or :meth:`render` is called).
         rerun_path: Where ``"rerun"`` writes (episode ``k`` to ``<stem>_<k>.rrd``); None streams
             to a spawned viewer.
+        faults: Faults injected in every episode (``Sim.add_faults`` specs);
+            ``reset(options={"faults": […]})`` replaces them for one episode.
+        fault_kinds: Randomised faults: each episode draws one of these kinds
+            (:data:`hydrus_pivot.faults.SEVERITIES`) at ``fault_severity``, starting at a time
+            drawn from :data:`FAULT_TIMES` (s), on top of ``faults``. ``info["faults"]`` at the
+            reset lists the episode's faults.
+        fault_severity: ``"mild"``, ``"realistic"`` or ``"severe"``.
 
     Raises:
         InvalidParamsError: For any bad argument, naming it, before anything runs.
@@ -160,6 +172,9 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         residual_scale: tuple[float, float, float, float] = RESIDUAL_SCALE,
         render_mode: str | None = None,
         rerun_path: str | Path | None = None,
+        faults: list[dict[str, Any]] | None = None,
+        fault_kinds: list[str] | None = None,
+        fault_severity: str = "realistic",
     ) -> None:
         self.action_mode = as_choice("action_mode", action_mode, ("residual", "setpoint"))
         self.observation_mode = as_choice("observation_mode", observation_mode, ("flat", "dict"))
@@ -198,6 +213,11 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         scale = as_float_array_checked("residual_scale", residual_scale, 4)
         self.residual_scale = scale
         self.rerun_path = Path(rerun_path) if rerun_path is not None else None
+        self.faults = [dict(f) for f in faults or []]
+        self.fault_kinds = list(fault_kinds or [])
+        self.fault_severity = fault_severity
+        for kind in self.fault_kinds:  # checked now, not at the first reset
+            fault_spec(kind, fault_severity)
         self.observation_space = observation_space(self.robot, self.observation_mode)
         self._flat_space = observation_space(self.robot, "flat")
         self.action_space = action_space(self.robot, self.action_mode)
@@ -241,10 +261,11 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         """
         super().reset(seed=seed)
         options = dict(options or {})
-        unknown = set(options) - {"randomize", "box"}
+        unknown = set(options) - {"randomize", "box", "faults"}
         if unknown:
             raise InvalidParamsError(
-                f"invalid `options` keys {sorted(unknown)}: known are 'randomize' and 'box'"
+                f"invalid `options` keys {sorted(unknown)}: known are 'randomize', 'box' and "
+                "'faults'"
             )
         ranges = (
             check_ranges(options["randomize"], "options.randomize")
@@ -281,6 +302,13 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         )
         for push in episode.pushes:
             stepper.add_disturbance(**push)
+        faults = [dict(f) for f in options.get("faults", self.faults)]
+        if self.fault_kinds:
+            kind = self.fault_kinds[int(self.np_random.integers(len(self.fault_kinds)))]
+            onset = float(self.np_random.uniform(*FAULT_TIMES))
+            faults.append(fault_spec(kind, self.fault_severity, onset))
+        stepper.add_faults(faults)
+        self._faults = faults
         self._stepper = stepper
         self._chunks = []
         self._done = False
@@ -297,7 +325,9 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         com = truth[self._truth_slices["robot_com"]]
         yaw = _core.grasp_yaw(self._model, task.q) + self._model.at(task.q).cog_yaw
         self._grasp_setpoint = np.concatenate([com, [yaw], task.q])
-        return self._observation(obs), self._info(truth, v, None, False, float(obs[0]))
+        info = self._info(truth, v, None, False, float(obs[0]))
+        info["faults"] = self._faults
+        return self._observation(obs), info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """One env step: ``substeps`` physics steps in Rust with this action (clipped to
