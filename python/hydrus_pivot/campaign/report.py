@@ -167,9 +167,14 @@ def _is_seed(name: str) -> bool:
     return "seed" in name.rsplit(".", 1)[-1] or name == "replicate"
 
 
+#: Columns beyond which a map's cells print smaller and its x labels stand upright.
+_MANY_COLUMNS = 8
+
+
 def _draw_map(axs: Any, m: Map, fig: Any) -> None:
     x, xs = m.x
     y, ys = m.y
+    many = len(xs) > _MANY_COLUMNS
     ax = axs[0]
     im = ax.imshow(m.success_rate, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
     fig.colorbar(im, ax=ax, label="success rate")
@@ -180,7 +185,7 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
             text = f"{m.success_rate[j, i]:.0%}"
             if m.reason[j][i]:
                 text += f"\n{REASON_MARKS.get(str(m.reason[j][i]), '?')}"
-            ax.text(i, j, text, ha="center", va="center", fontsize=9)
+            ax.text(i, j, text, ha="center", va="center", fontsize=6 if many else 9)
     ax.set_title("success rate (letter: most common failure)")
     ax2 = axs[1]
     im2 = ax2.imshow(m.max_force_error_n, origin="lower", cmap="viridis", aspect="auto")
@@ -196,7 +201,14 @@ def _draw_map(axs: Any, m: Map, fig: Any) -> None:
             transform=ax2.transAxes,
         )
     for a in axs:
-        a.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45)
+        # Labels end under their column (anchored at their right end).
+        a.set_xticks(
+            range(len(xs)),
+            [_label(v) for v in xs],
+            rotation=90 if many else 45,
+            ha="center" if many else "right",
+            rotation_mode="default" if many else "anchor",
+        )
         a.set_yticks(range(len(ys)), [_label(v) for v in ys])
         a.set_xlabel(_factor_label(x))
         a.set_ylabel(_factor_label(y))
@@ -289,7 +301,8 @@ def draw_report(out: str | Path) -> Report:
         for b in factors[a_i + 1 :]:
             m = success_map(rows, a, spec.grid[a], b, spec.grid[b])
             report.maps[(a, b)] = m
-            fig, axs = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
+            width = max(12.0, 0.55 * len(m.x[1]) * 2 + 4)
+            fig, axs = plt.subplots(1, 2, figsize=(width, 4.8), layout="constrained")
             _draw_map(axs, m, fig)
             fig.suptitle(_title(title, reasons), fontsize=9)
             path = out / f"map_{a}__{b}.png"
