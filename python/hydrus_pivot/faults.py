@@ -1,5 +1,6 @@
-"""Faults by name, severity and onset: the specs the campaign factors ``fault.kind``,
-``fault.severity`` and ``fault.onset`` stand for (docs/physics.md §15).
+"""Faults by name, severity and onset (the specs the campaign factors ``fault.kind``,
+``fault.severity`` and ``fault.onset`` stand for), the command line's fault specs, and what a
+run's metrics say about its faults and how it ended (docs/physics.md §15).
 
 Each kind has three severities: ``mild``, ``realistic`` (what the literature and the lab report
 for the hardware: a 100 ms motion-capture dropout, +20 ms latency, a 0.5 N FT bias, 5 N spikes,
@@ -13,9 +14,24 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import InvalidParamsError
+import numpy as np
 
-__all__ = ["LEVELS", "ONSETS", "SEVERITIES", "fault_spec"]
+from . import _core
+from .errors import InvalidParamsError
+from .geometry import box_lowest
+from .phases import in_phases
+
+__all__ = [
+    "DETECTED_AS",
+    "LEVELS",
+    "ONSETS",
+    "SAFE_DROP_HEIGHT",
+    "SEVERITIES",
+    "fault_metrics",
+    "fault_spec",
+    "parse_fault",
+    "safety_metrics",
+]
 
 #: Onset times of the default pivot mission, s.
 ONSETS: dict[str, float] = {"hover": 4.0, "early_pivot": 7.0, "late_pivot": 17.0}
@@ -75,3 +91,90 @@ def fault_spec(
     else:
         start = float(onset)
     return {"kind": kind, "start": start, **levels[severity]}
+
+
+#: The fault monitor's detection of each fault kind it detects (docs/physics.md §15).
+DETECTED_AS = {
+    "mocap_dropout": "mocap_stale",
+    "mocap_latency": "mocap_stale",
+    "mocap_outlier": "mocap_outlier",
+    "ft_spike": "ft_spike",
+}
+
+
+def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> dict[str, Any]:
+    """One injected fault as the metrics list it: its kind, start and duration (s), when the
+    controller's fault monitor detected it (the first detection of its kind from its start;
+    None: not detected, or a kind without a detector yet) and the response (``ride_through``
+    for a detected motion-capture or FT fault, else ``none``)."""
+    start = float(spec["start"])
+    name = DETECTED_AS.get(spec["kind"])
+    seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
+    at = min(seen) if seen else None
+    return {
+        "kind": spec["kind"],
+        "start": start,
+        "duration": spec.get("duration"),
+        "detected_at_s": at,
+        "detection_delay_s": None if at is None else at - start,
+        "response": "ride_through" if at is not None else "none",
+    }
+
+
+#: The highest the box's lowest point may be when the grip opens for an abort to be safe, m.
+SAFE_DROP_HEIGHT = 0.01
+
+
+def safety_metrics(
+    traj: dict[str, Any], box: _core.BoxParams, success: bool, faults: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """How the run ended for what it carried: ``response`` (``set_down`` when the mission set
+    the box down after an abort, ``ride_through`` when it rode a detected fault through, else
+    ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m;
+    None if it never opened) and ``outcome`` (``success``; ``safe_abort``: aborted with the box
+    at most :data:`SAFE_DROP_HEIGHT` up when let go and every state finite; else ``unsafe``)."""
+    phase = np.asarray(traj["ctrl_phase"]).astype(int)
+    opened = np.flatnonzero(in_phases(phase, "release", "aborted"))
+    drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
+    finite = all(
+        bool(np.isfinite(traj[c]).all()) for c in ("link_position", "box_position", "thrust")
+    )
+    if in_phases(phase, "set_down").any():
+        response = "set_down"
+    elif any(f["response"] == "ride_through" for f in faults):
+        response = "ride_through"
+    else:
+        response = "none"
+    if success and finite:
+        outcome = "success"
+    elif finite and drop is not None and drop <= SAFE_DROP_HEIGHT:
+        outcome = "safe_abort"
+    else:
+        outcome = "unsafe"
+    return {"response": response, "box_drop_height_m": drop, "outcome": outcome}
+
+
+def parse_fault(text: str) -> dict[str, Any]:
+    """A fault spec from the command line's ``KIND:KEY=VAL,KEY=VAL`` (a vector as ``a/b/c``),
+    e.g. ``rotor:rotor=1,efficiency=0.7,start=12``.
+
+    Raises:
+        InvalidParamsError: For text that is not of that form (naming it).
+    """
+    kind, _, rest = text.partition(":")
+    spec: dict[str, Any] = {"kind": kind.strip()}
+    for item in filter(None, (p.strip() for p in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise InvalidParamsError(
+                f"invalid --fault {text!r}: expected KIND:KEY=VAL,... (at {item!r})"
+            )
+        try:
+            parts = [float(v) for v in value.split("/")]
+        except ValueError:
+            raise InvalidParamsError(
+                f"invalid --fault {text!r}: {key}={value!r} is not a number"
+            ) from None
+        number = int(parts[0]) if key in ("rotor", "sensor", "joint") else parts[0]
+        spec[key] = parts if len(parts) > 1 else number
+    return spec

@@ -24,6 +24,7 @@ from .. import _core, recording
 from ..commands import Command, Context, Flags, Report, add_mcap, add_number, add_squeeze_safety
 from ..commands.framework import number
 from ..errors import InfeasibleError, InvalidParamsError
+from ..geometry import end_effector_points
 from ..metrics import pivot_metrics
 from ..phases import in_phases
 from ..progress import progress_bar
@@ -52,15 +53,11 @@ class _Geometry:
     angles, rotor guards, end-effector spheres (docs/physics.md §2)."""
 
     def __init__(self, robot: Mapping[str, Any]) -> None:
-        self.d = robot
         self.l = float(robot["link_length"])
         links = robot["links"]
         self.n = len(links)
-        ee = robot["end_effector"]
-        a, al, h = ee["arm_length"], ee["arm_angle"], ee["height"]
-        self.head = np.array([-a * math.cos(al), a * math.sin(al), h])
-        self.tail = np.array([self.l + a * math.cos(al), a * math.sin(al), h])
-        self.r = float(ee["sphere_radius"])
+        (_, self.head), (_, self.tail) = end_effector_points(dict(robot))
+        self.r = float(robot["end_effector"]["sphere_radius"])
         self.rotor = np.array([lk["rotor"] for lk in links], dtype=float)
         self.base = int(robot["baselink"]) - 1
         self.guard = float(robot["rotor_guard_radius"])
@@ -91,6 +88,25 @@ class _Geometry:
             "guards": np.array([at(i, self.rotor[i]) for i in range(self.n)]),
             "spheres": spheres,
         }
+
+    def recorded(self, traj: Mapping[str, Any], k: int) -> dict[str, FloatArray]:
+        """The parts at sample ``k`` of a recorded run, from its link poses (level links)."""
+        quat = traj["link_quaternion"][k]
+        yaws = 2.0 * np.arctan2(quat[:, 2], quat[:, 3])
+        return self.parts(traj["link_position"][k], yaws)
+
+    def clearance(
+        self,
+        parts: dict[str, FloatArray],
+        box: Mapping[str, Any],
+        box_pose: Sequence[float],
+        beam: float,
+    ) -> float:
+        """The clearance of the parts other than the spheres to the box, m (:func:`_clearance`
+        with this robot's radii and lowest point)."""
+        lowest = _lowest(self, parts)
+        sized = {**parts, "guard_radius": np.array(self.guard), "radius": np.array(self.r)}
+        return _clearance(sized, box, box_pose, beam, lowest)[0]
 
     def at_cog(
         self, cog: FloatArray, yaw: float, q: Sequence[float], c: FloatArray
@@ -168,9 +184,7 @@ def path_clearance(
     for p, yaw, q in zip(plan["position"], plan["yaw"], plan["joints"], strict=True):
         cog = landed if p[2] < landed[2] else np.asarray(p)
         parts = g.at_cog(cog, float(yaw), q, np.asarray(model.at(q).cog))
-        lowest = _lowest(g, parts)
-        parts = {**parts, "guard_radius": np.array(g.guard), "radius": np.array(g.r)}
-        out.append(_clearance(parts, bd, box_pose, beam_radius, lowest)[0])
+        out.append(g.clearance(parts, bd, box_pose, beam_radius))
     return np.array(out)
 
 
@@ -191,15 +205,8 @@ def measured_clearance(
     link poses, m, one per sample."""
     g = _Geometry(robot.to_dict())
     bd = box.to_dict()
-    pos, quat = traj["link_position"], traj["link_quaternion"]
-    yaws = 2.0 * np.arctan2(quat[..., 2], quat[..., 3])  # level links: a yaw each
-    out = np.empty(len(pos))
-    for k in range(len(pos)):
-        parts = g.parts(pos[k], yaws[k])
-        lowest = _lowest(g, parts)
-        parts = {**parts, "guard_radius": np.array(g.guard), "radius": np.array(g.r)}
-        out[k] = _clearance(parts, bd, box_pose, beam_radius, lowest)[0]
-    return out
+    n = len(traj["link_position"])
+    return np.array([g.clearance(g.recorded(traj, k), bd, box_pose, beam_radius) for k in range(n)])
 
 
 def _start_pose(
@@ -398,10 +405,7 @@ def _metrics(
     ee_err = None
     if closed_at is not None:
         k = int(np.searchsorted(t, closed_at))
-        g = _Geometry(robot.to_dict())
-        quat = traj["link_quaternion"][k]
-        yaws = 2.0 * np.arctan2(quat[:, 2], quat[:, 3])
-        spheres = g.parts(traj["link_position"][k], yaws)["spheres"]
+        spheres = _Geometry(robot.to_dict()).recorded(traj, k)["spheres"]
         ee_err = float(np.linalg.norm(spheres - np.asarray(plan["grasp_points"]), axis=1).max())
     check = a["check"]
     touch = a["touchdown_at"]

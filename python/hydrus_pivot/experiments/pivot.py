@@ -56,11 +56,10 @@ from ..commands import (
     fmt_array,
 )
 from ..errors import InvalidParamsError
-from ..geometry import box_lowest
+from ..faults import fault_metrics, parse_fault, safety_metrics
 from ..grasp import grasp_json
 from ..jsonio import write_json
 from ..metrics import pivot_metrics
-from ..phases import in_phases
 from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
@@ -255,93 +254,6 @@ def run(
 
         result.after_save.append(stream)
     return result
-
-
-#: The fault monitor's detection of each fault kind it detects (docs/physics.md §15).
-DETECTED_AS = {
-    "mocap_dropout": "mocap_stale",
-    "mocap_latency": "mocap_stale",
-    "mocap_outlier": "mocap_outlier",
-    "ft_spike": "ft_spike",
-}
-
-
-def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> dict[str, Any]:
-    """One injected fault as the metrics list it: its kind, start and duration (s), when the
-    controller's fault monitor detected it (the first detection of its kind from its start;
-    None: not detected, or a kind without a detector yet) and the response (``ride_through``
-    for a detected motion-capture or FT fault, else ``none``)."""
-    start = float(spec["start"])
-    name = DETECTED_AS.get(spec["kind"])
-    seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
-    at = min(seen) if seen else None
-    return {
-        "kind": spec["kind"],
-        "start": start,
-        "duration": spec.get("duration"),
-        "detected_at_s": at,
-        "detection_delay_s": None if at is None else at - start,
-        "response": "ride_through" if at is not None else "none",
-    }
-
-
-#: The highest the box's lowest point may be when the grip opens for an abort to be safe, m.
-SAFE_DROP_HEIGHT = 0.01
-
-
-def safety_metrics(
-    traj: dict[str, Any], box: _core.BoxParams, success: bool, faults: list[dict[str, Any]]
-) -> dict[str, Any]:
-    """How the run ended for what it carried: ``response`` (``set_down`` when the mission set
-    the box down after an abort, ``ride_through`` when it rode a detected fault through, else
-    ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m;
-    None if it never opened) and ``outcome`` (``success``; ``safe_abort``: aborted with the box
-    at most :data:`SAFE_DROP_HEIGHT` up when let go and every state finite; else ``unsafe``)."""
-    phase = np.asarray(traj["ctrl_phase"]).astype(int)
-    opened = np.flatnonzero(in_phases(phase, "release", "aborted"))
-    drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
-    finite = all(
-        bool(np.isfinite(traj[c]).all()) for c in ("link_position", "box_position", "thrust")
-    )
-    if in_phases(phase, "set_down").any():
-        response = "set_down"
-    elif any(f["response"] == "ride_through" for f in faults):
-        response = "ride_through"
-    else:
-        response = "none"
-    if success and finite:
-        outcome = "success"
-    elif finite and drop is not None and drop <= SAFE_DROP_HEIGHT:
-        outcome = "safe_abort"
-    else:
-        outcome = "unsafe"
-    return {"response": response, "box_drop_height_m": drop, "outcome": outcome}
-
-
-def parse_fault(text: str) -> dict[str, Any]:
-    """A fault spec from the command line's ``KIND:KEY=VAL,KEY=VAL`` (a vector as ``a/b/c``),
-    e.g. ``rotor:rotor=1,efficiency=0.7,start=12``.
-
-    Raises:
-        InvalidParamsError: For text that is not of that form (naming it).
-    """
-    kind, _, rest = text.partition(":")
-    spec: dict[str, Any] = {"kind": kind.strip()}
-    for item in filter(None, (p.strip() for p in rest.split(","))):
-        key, eq, value = item.partition("=")
-        if not eq or not key:
-            raise InvalidParamsError(
-                f"invalid --fault {text!r}: expected KIND:KEY=VAL,... (at {item!r})"
-            )
-        try:
-            parts = [float(v) for v in value.split("/")]
-        except ValueError:
-            raise InvalidParamsError(
-                f"invalid --fault {text!r}: {key}={value!r} is not a number"
-            ) from None
-        number = int(parts[0]) if key in ("rotor", "sensor", "joint") else parts[0]
-        spec[key] = parts if len(parts) > 1 else number
-    return spec
 
 
 def stream_to_viewer(result: RunResult) -> str | None:

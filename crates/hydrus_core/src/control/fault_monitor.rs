@@ -14,8 +14,6 @@
 //!
 //! Each detection is logged once per episode of the fault (kind and time).
 
-use nalgebra::Vector3;
-
 use crate::control::{MocapSample, Sensors, Wrench};
 
 /// The age beyond which a motion-capture sample counts as stale, s (2.5 periods at 100 Hz).
@@ -136,14 +134,10 @@ impl FaultMonitor {
     }
 }
 
-/// The position of a motion-capture sample `age` s after its stamp, predicted by its velocity.
-pub fn predicted(m: &MocapSample, age: f64) -> Vector3<f64> {
-    m.position + m.velocity * age
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     fn sensors(t: f64, x: f64, fresh: bool, stamp: f64) -> Sensors {
         let mut s = Sensors { time: t, mocap_fresh: fresh, ..Sensors::default() };

@@ -6,6 +6,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{HydrusError, Result};
 
+/// The smooth step `3x² − 2x³` of `x` clamped to [0, 1] (zero slope at both ends): the profile
+/// of the mission's ramps and the approach path's segments.
+pub fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 /// One keyframe. Position, yaw and joint targets interpolate linearly between keyframes; the
 /// planned end-effector forces hold their value from one keyframe to the next (a contact appears
 /// or disappears at an instant).

@@ -30,7 +30,7 @@
 
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
-use crate::control::reference::{Keyframe, Reference};
+use crate::control::reference::{Keyframe, Reference, smoothstep};
 use crate::error::{HydrusError, Result};
 use crate::model::{RobotModel, rot_z};
 use crate::params::{BoxParams, Params};
@@ -269,11 +269,6 @@ struct Pose {
 /// The shortest time of the smooth profile over `d` m at peak speed `v` and acceleration `a`.
 fn profile_time(d: f64, v: f64, a: f64) -> f64 {
     (1.5 * d / v).max((6.0 * d / a).sqrt()).max(MIN_SEGMENT)
-}
-
-fn smooth(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
 
 fn lerp_pose(a: &Pose, b: &Pose, s: f64) -> Pose {
@@ -530,15 +525,15 @@ fn sample_path(
         peak_acc = peak_acc.max(if name == "reshape" { 0.0 } else { 6.0 * d / (dur * dur) });
         if name == "descend" {
             descent_start = t;
-            touchdown_time = t + dur * invert_smooth(touch_fraction);
+            touchdown_time = t + dur * invert_smoothstep(touch_fraction);
         }
         for k in 1..=KEYS_PER_SEGMENT {
             let tau = k as f64 / KEYS_PER_SEGMENT as f64;
-            keys.push(key(t + dur * tau, &lerp_pose(a, b2, smooth(tau))));
+            keys.push(key(t + dur * tau, &lerp_pose(a, b2, smoothstep(tau))));
         }
         for k in 1..=CLEARANCE_SAMPLES {
             let tau = k as f64 / CLEARANCE_SAMPLES as f64;
-            let x = lerp_pose(a, b2, smooth(tau));
+            let x = lerp_pose(a, b2, smoothstep(tau));
             // Below the standing height the legs hold the robot where it landed.
             let cog = if x.cog.z < landed.z { landed } else { x.cog };
             let (parts, spheres) = check.at(cog, x.yaw, &x.q)?;
@@ -592,11 +587,11 @@ fn check_inputs(
 }
 
 /// τ with `s(τ) = f` on [0, 1] (bisection).
-fn invert_smooth(f: f64) -> f64 {
+fn invert_smoothstep(f: f64) -> f64 {
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..60 {
         let mid = (lo + hi) / 2.0;
-        if smooth(mid) < f {
+        if smoothstep(mid) < f {
             lo = mid;
         } else {
             hi = mid;
@@ -638,7 +633,7 @@ mod tests {
     #[test]
     fn smooth_inverts() {
         for f in [0.0, 0.2, 0.5, 0.93, 1.0] {
-            assert!((smooth(invert_smooth(f)) - f).abs() < 1e-9);
+            assert!((smoothstep(invert_smoothstep(f)) - f).abs() < 1e-9);
         }
     }
 }

@@ -169,9 +169,8 @@ impl World {
         let dt = self.params.dt;
         for r in 0..self.robots.len() {
             let Some(w) = self.robots[r].faults.wind(t, dt) else { continue };
-            let links = self.robots[r].links.clone();
-            for h in links {
-                let rb = &mut self.physics.bodies[h];
+            for i in 0..self.robots[r].links.len() {
+                let rb = &mut self.physics.bodies[self.robots[r].links[i]];
                 let rel = w - to_n(rb.linvel());
                 rb.add_force(to_g(&drag(rel, LINK_DRAG_COEFFICIENT * LINK_AREA)), true);
             }

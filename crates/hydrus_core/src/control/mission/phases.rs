@@ -388,7 +388,4 @@ pub(super) fn opening(model: &RobotModel, q: &[f64], opening: f64) -> Result<Vec
         .collect())
 }
 
-pub(super) fn smoothstep(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
+pub(super) use crate::control::reference::smoothstep;
