@@ -32,6 +32,7 @@ from .result import RunResult
 
 __all__ = [
     "grasp_figure",
+    "plot_tumble",
     "pivot_figure",
     "plot_admittance",
     "plot_compensation",
@@ -251,6 +252,11 @@ PHASE_COLORS = {
     "retreat": ("retreat", "#e6e6e6"),
     "done": ("done", "#f7f7f7"),
     "aborted": ("aborted", "#ff9a9a"),
+    "lower": ("lowering (hold-back)", "#b9d3ee"),
+    "approach": ("grasp from flight", "#fbf3c4"),
+    "descend": ("grasp from flight", "#fbf3c4"),
+    "close": ("grasp from flight", "#fbf3c4"),
+    "verify": ("grasp from flight", "#fbf3c4"),
 }
 
 
@@ -1141,6 +1147,68 @@ def plot_grasp_approach(
     axes[0].set_title(
         f"Grasp from flight: {ok} in {m['grasp_attempts']} attempt(s), box moved "
         f"{m['box_disturbance_m'] * 1000:.1f} mm"
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        figstyle.legend_outside(ax)
+    return _save(fig, path, dpi=110)
+
+
+def plot_tumble(
+    result: RunResult,
+    plan: Mapping[str, Any],
+    path: str | Path,
+) -> Path:
+    """A tumble sequence in the style of the paper's Fig. 7, over the whole flight: the box
+    angle (true, estimated, commanded; the plan's CoG-over-edge and release angles), the
+    contact force on the box against the plan (x, z), the force error with each tumble's
+    largest, and the box centre along x against the sequence planner's prediction; the
+    mission phases shaded, the switch from e₀ to e₁ marked."""
+    traj = result.trajectories["mission"]
+    t = traj["time"]
+    m = result.metrics
+    fig, axes = figstyle.subplots(4, 1, width=11.0, panel_height=2.5, sharex=True)
+    for k, ax in enumerate(axes):
+        _shade_phases(ax, t, traj["ctrl_phase"], labels=k == 0)
+    true = np.degrees(traj["box_angle"])
+    # box_angle is the long axis's elevation (0-90°); past the switch the tumble's angle is
+    # 180° minus it until the box lies again.
+    axes[0].plot(t, np.degrees(traj["ctrl_theta_est"]), label="θ̂ (estimated)")
+    axes[0].plot(t, np.degrees(traj["ctrl_theta_cmd"]), "--", lw=0.8, label="θ_cmd")
+    axes[0].plot(t, true, ":", color="k", lw=0.8, label="box axis elevation (true)")
+    for a, name in ((plan["top_angle"], "CoG over e₁"), (plan["release_angle"], "release")):
+        axes[0].axhline(math.degrees(a), color="0.4", lw=0.6, ls="-.", label=name)
+    axes[0].set_ylabel("box angle [deg]")
+    f_box = -np.c_[traj["ctrl_f_hat_x"], traj["ctrl_f_hat_z"]]
+    f_plan = -np.c_[traj["ctrl_f_d_x"], traj["ctrl_f_d_z"]]
+    for j, axis in enumerate("xz"):
+        (line,) = axes[1].plot(t, f_box[:, j], lw=0.9, label=f"f_R,{axis} measured")
+        axes[1].plot(t, f_plan[:, j], "--", color=line.get_color(), lw=0.9, label=f"f_R,{axis} plan")
+    axes[1].set_ylabel("force on the box [N]")
+    axes[2].plot(t, traj["ctrl_force_error"], lw=0.8, color="C3", label="|f̂ − f_d|")
+    for k, row in enumerate(m["tumbles"]):
+        axes[2].axvspan(*row["switch_s"], color="k", alpha=0.15, lw=0, label="switch" if k == 0 else None)
+        axes[2].annotate(
+            f"tumble {k + 1}: {row['max_force_error_n']:.2f} N "
+            f"({row['max_force_error_off_switch_n']:.2f} N off the switch)",
+            (row["start_s"], 0.95),
+            xycoords=("data", "axes fraction"),
+            va="top",
+            fontsize=7,
+        )
+    axes[2].set_ylabel("force error [N]")
+    axes[3].plot(t, traj["box_position"][:, 0], label="box centre x")
+    seq = result.inputs["sequence"]
+    for k, step in enumerate(seq["steps"]):
+        axes[3].axhline(
+            step["after"]["x"], color="0.3", lw=0.7, ls="--", label="predicted" if k == 0 else None
+        )
+    axes[3].set_ylabel("x [m]")
+    axes[3].set_xlabel("time [s]")
+    ok = "success" if m["success"] else "not a success"
+    axes[0].set_title(
+        f"Tumbling: {m['tumbles_done']} tumble(s), box moved {m['box_displacement_m']:.2f} m "
+        f"(off the prediction by {m['final_position_error_m'] * 100:.1f} cm): {ok}"
     )
     for ax in axes:
         ax.grid(alpha=0.3)

@@ -7,6 +7,7 @@ pub mod force_plan;
 pub mod grasp_config;
 pub mod multi_plan;
 mod qp;
+pub mod tumble;
 
 pub use force_plan::{PivotPlan, PlanOptions, PlanSolver, PlannerWeights, WarmStart, plan_pivot};
 pub use grasp_config::{

@@ -18,6 +18,7 @@ mod model;
 mod params;
 mod planning;
 mod sim;
+mod tumble;
 
 /// The compiled module.
 #[pymodule]
@@ -47,6 +48,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<params::PyApproachParams>()?;
     m.add_function(wrap_pyfunction!(approach::plan_approach, m)?)?;
     m.add_function(wrap_pyfunction!(approach::max_separation, m)?)?;
+    m.add_class::<params::PyTumbleParams>()?;
+    m.add_function(wrap_pyfunction!(tumble::plan_tumble, m)?)?;
+    m.add_function(wrap_pyfunction!(tumble::plan_tumble_sequence, m)?)?;
     m.add_class::<sim::PySim>()?;
     m.add_function(wrap_pyfunction!(coop::fly_cooperative, m)?)?;
     m.add_class::<env::PyPivotStepper>()?;

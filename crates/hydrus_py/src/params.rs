@@ -10,6 +10,7 @@ use hydrus_core::control::flight::FlightParams;
 use hydrus_core::control::interaction::InteractionParams;
 use hydrus_core::control::mission::MissionParams;
 use hydrus_core::planning::approach::ApproachParams;
+use hydrus_core::planning::tumble::TumbleParams;
 use hydrus_core::{BoxParams, RobotParams};
 use hydrus_sim::SimParams;
 use pyo3::prelude::*;
@@ -283,3 +284,5 @@ param_class!(PyMissionParams, MissionParams, "MissionParams", {});
 param_class!(PyInteractionParams, InteractionParams, "InteractionParams", {});
 
 param_class!(PyApproachParams, ApproachParams, "ApproachParams", {});
+
+param_class!(PyTumbleParams, TumbleParams, "TumbleParams", {});

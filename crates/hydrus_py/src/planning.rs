@@ -340,7 +340,7 @@ pub fn plan_pivot_multi<'py>(
         min_normal,
         solver,
     )?;
-    let opts = MultiPlanOptions { base, share_weight, polygon_sides };
+    let opts = MultiPlanOptions { base, share_weight, polygon_sides, tilt_limit: None };
     let plan = py.detach(|| plan_multi(&b, &contacts, &pivot, &opts)).map_err(to_py)?;
     multi_plan_dict(py, &plan, k)
 }

@@ -144,6 +144,9 @@ pub fn mission_dict<'py>(
         phases.set_item(p.name(), *t)?;
     }
     d.set_item("phase_times", phases)?;
+    let transitions: Vec<(f64, &str)> =
+        ctl.transitions().iter().map(|(t, p)| (*t, p.name())).collect();
+    d.set_item("transitions", transitions)?;
     d.set_item("abort_reason", ctl.abort_reason().map(|r| r.name()))?;
     d.set_item("final_phase", ctl.phase().name())?;
     d.set_item("gain_updates", conv::to_array1(py, ctl.interaction().flight().gain_updates()))?;
@@ -363,7 +366,7 @@ impl PySim {
     }
 
     /// Runs the pivot mission (see `_core.pyi`).
-    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None, believed_pivot_offset = 0.0, squeeze_safety = None, approach = None, end = "far", then_pivot = false, box_offset = None, then_regrasp = false))]
+    #[pyo3(signature = (max_duration, plan, q_grasp, mission = None, flight = None, record_every = 10, box_model = None, progress = None, believed_pivot_offset = 0.0, squeeze_safety = None, approach = None, end = "far", then_pivot = false, box_offset = None, then_regrasp = false, tumble = None, tumbles = 1, stand_up = false, regrasp = None))]
     fn run_mission<'py>(
         &self,
         py: Python<'py>,
@@ -382,8 +385,13 @@ impl PySim {
         then_pivot: bool,
         box_offset: Option<&Bound<'py, PyAny>>,
         then_regrasp: bool,
+        tumble: Option<&Bound<'py, PyAny>>,
+        tumbles: i64,
+        stand_up: bool,
+        regrasp: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let every = record_every_arg(record_every)?;
+        let tumble = crate::tumble::tumble_arg(tumble, tumbles, stand_up, regrasp)?;
         let spec =
             crate::approach::approach_arg(approach, end, then_pivot, then_regrasp, box_offset)?;
         let mut world = self.world()?;
@@ -398,13 +406,22 @@ impl PySim {
             squeeze_safety,
         )?;
         m.approach = spec;
+        m.tumble = tumble;
         let w: &mut SimWorld = &mut world;
         let run = watched(py, progress, |p| m.fly_with(w, max_duration, every, p))?;
         let ctl = run.controller;
         let d = mission_dict(py, run.trajectory, &ctl)?;
         d.set_item("estimated_box", ctl.estimated_box().map(PyBoxParams::from))?;
         let grasps: Vec<_> = ctl.earlier_grasps().iter().chain(ctl.regrasp_state()).collect();
-        if let Some((first, later)) = grasps.split_first() {
+        if let Some(t) = ctl.tumble_state() {
+            d.set_item("tumble", crate::tumble::state_dict(py, t)?)?;
+            let regrasps: Vec<_> = grasps
+                .iter()
+                .map(|g| crate::approach::regrasp_dict(py, g))
+                .collect::<PyResult<_>>()?;
+            d.set_item("regrasps", regrasps)?;
+            d.set_item("chain_error", ctl.chain_error())?;
+        } else if let Some((first, later)) = grasps.split_first() {
             d.set_item("approach", crate::approach::regrasp_dict(py, first)?)?;
             let chained: Vec<_> = later
                 .iter()

@@ -8,7 +8,8 @@
 use hydrus_core::control::flight::{FlightController, FlightParams, INTEGRATE_ALWAYS};
 use hydrus_core::control::interaction::{InteractionController, InteractionParams};
 use hydrus_core::control::mission::{
-    Chain, Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Regrasp, Start,
+    Chain, Estimation, MissionController, MissionParams, MissionProfile, PivotTable, Regrasp,
+    Start, Tumble,
 };
 use hydrus_core::control::reference::Reference;
 use hydrus_core::error::check_positive;
@@ -17,6 +18,7 @@ use hydrus_core::planning::approach::{
     ApproachParams, ApproachStart, BoxEnd, BoxPose, plan_approach,
 };
 use hydrus_core::planning::grasp_config::grasp_placement;
+use hydrus_core::planning::tumble::{TumbleParams, TumblePlan, plan_tumble};
 use hydrus_core::planning::{PivotPlan, PlanOptions, PlanSolver};
 use hydrus_core::{BoxParams, Params, Progress, RobotModel, RobotParams};
 use nalgebra::Vector3;
@@ -64,6 +66,21 @@ pub struct PivotMission {
     pub plan_options: Option<PlanOptions>,
     /// The grasp from flight before the ground phase; `None`: the robot starts grasped.
     pub approach: Option<ApproachSpec>,
+    /// Tumble the box instead of standing it up; `None`: the pivot.
+    pub tumble: Option<TumbleSpec>,
+}
+
+/// A tumble mission's settings (docs/physics.md §16).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TumbleSpec {
+    /// The tumble planner's settings.
+    pub params: TumbleParams,
+    /// Tumbles to fly (the grasp from flight between two).
+    pub tumbles: usize,
+    /// A stand-up (the pivot to 90°) after the last tumble.
+    pub stand_up: bool,
+    /// The grasp from flight's settings between tumbles.
+    pub approach: ApproachParams,
 }
 
 /// What the grasp from flight starts from besides the world: the robot is wherever the world
@@ -103,6 +120,34 @@ impl PivotMission {
             believed_pivot_offset: 0.0,
             plan_options: None,
             approach: None,
+            tumble: None,
+        }
+    }
+
+    /// The tumble plan the mission flies for the box it believes in `world` (its planner
+    /// options those of the pivot, solved with Clarabel).
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] without a tumble or a box; those of [`plan_tumble`]
+    /// (a box the robot cannot tumble is refused naming the phase and the limit).
+    pub fn tumble_plan(&self, world: &SimWorld) -> Result<TumblePlan> {
+        let (Some(spec), Some(b)) = (&self.tumble, world.box_params()) else {
+            return Err(HydrusError::invalid("tumble", "None", "needs a tumble and a box"));
+        };
+        let belief = self.box_model.as_ref().unwrap_or(b);
+        let options = PlanOptions { solver: PlanSolver::Clarabel, ..self.options(world, belief)? };
+        plan_tumble(world.model(), belief, &self.q_grasp, &options, &spec.params)
+    }
+
+    /// The planner's options for the believed box `belief`: [`PivotMission::plan_options`] or
+    /// [`PlanOptions::new`] with the exact solver.
+    fn options(&self, world: &SimWorld, belief: &BoxParams) -> Result<PlanOptions> {
+        match &self.plan_options {
+            Some(o) => Ok(o.clone()),
+            None => Ok(PlanOptions {
+                solver: PlanSolver::Exact,
+                ..PlanOptions::new(world.model().params(), belief)?
+            }),
         }
     }
 
@@ -171,13 +216,24 @@ impl PivotMission {
         let pivot = grasp_world
             - bs.orientation
                 * Vector3::new(grasp_box[0] - self.believed_pivot_offset, 0.0, grasp_box[1]);
-        let options = match &self.plan_options {
-            Some(o) => o.clone(),
-            None => PlanOptions {
-                solver: PlanSolver::Exact,
-                ..PlanOptions::new(world.model().params(), belief)?
-            },
+        let options = self.options(world, belief)?;
+        let tumble = match &self.tumble {
+            Some(spec) => {
+                if self.approach.as_ref().is_some_and(|a| a.then_regrasp) {
+                    return Err(HydrusError::invalid(
+                        "then_regrasp",
+                        true,
+                        "a tumble regrasps between its tumbles itself",
+                    ));
+                }
+                let plan = self.tumble_plan(world)?;
+                let t =
+                    Tumble::new(&plan, belief, spec.tumbles, spec.stand_up, spec.approach.clone())?;
+                Some((PivotTable::from(&plan), t))
+            }
+            None => None,
         };
+        let mode = if tumble.is_some() { Estimation::Off } else { Estimation::Replan };
         let regrasp = match &self.approach {
             Some(a) => Some(self.regrasp(world, a, belief)?),
             None => None,
@@ -197,7 +253,7 @@ impl PivotMission {
                 q_grasp: &self.q_grasp,
                 pivot,
                 grasp_box,
-                estimation: Some((belief, options, Estimation::Replan)),
+                estimation: Some((belief, options, mode)),
                 standing_cog_z,
             },
         )?;
@@ -206,6 +262,10 @@ impl PivotMission {
                 let yaw = g.plan.grasp_root.1.euler_angles().2;
                 c.with_regrasp(g, yaw)?
             }
+            None => c,
+        };
+        let c = match tumble {
+            Some((table, t)) => c.with_tumble(table, t)?,
             None => c,
         };
         Ok(match &self.approach {
@@ -221,6 +281,7 @@ impl PivotMission {
                 },
                 end: BoxEnd::Far,
                 params: a.params.clone(),
+                then_pivot: false,
             }),
             _ => c,
         })

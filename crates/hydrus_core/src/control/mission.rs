@@ -42,6 +42,7 @@ mod regrasp;
 mod residual;
 mod signals;
 mod table;
+mod tumble;
 
 use nalgebra::Vector3;
 
@@ -65,6 +66,7 @@ pub use residual::Residual;
 use signals::SignalBlock;
 pub use signals::{MISSION_SIGNALS, Signal};
 pub use table::PivotTable;
+pub use tumble::{MAX_TUMBLES, Tumble};
 
 /// The time step of the first update, before there is a previous one, s (the physics step).
 const FIRST_DT: f64 = 0.001;
@@ -127,6 +129,8 @@ pub struct MissionController {
     set_down_span: f64,
     /// The sensors after the monitor (its buffers reused every tick).
     clean: Sensors,
+    /// Tumbling instead of pivoting upright.
+    tumble: Option<Tumble>,
 }
 
 impl MissionController {
@@ -197,6 +201,7 @@ impl MissionController {
             tip_angle: std::f64::consts::FRAC_PI_2,
             set_down_span: 0.0,
             clean: Sensors::default(),
+            tumble: None,
         })
     }
 
@@ -333,9 +338,20 @@ impl MissionController {
     fn abort_with(&mut self, reason: AbortReason, t: f64) {
         self.abort = Some(reason);
         if self.phase.carries_box() && reason != AbortReason::GraspLost {
-            self.set_down_angle =
-                if self.theta_est >= self.tip_angle { std::f64::consts::FRAC_PI_2 } else { 0.0 };
-            self.theta_cmd = self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2);
+            let half = std::f64::consts::FRAC_PI_2;
+            self.set_down_angle = match &self.tumble {
+                // Past 90° on e₁: back onto the end face, or past e₁ on to the release.
+                Some(tb) if self.theta_est > half => {
+                    if self.theta_est >= tb.top_angle {
+                        tb.release_angle
+                    } else {
+                        half
+                    }
+                }
+                _ if self.theta_est >= self.tip_angle => half,
+                _ => 0.0,
+            };
+            self.theta_cmd = self.theta_est.clamp(0.0, self.angle_max());
             self.set_down_span = (self.theta_cmd - self.set_down_angle).abs();
             self.settled_since = None;
             self.enter(Phase::SetDown, t);
@@ -375,7 +391,7 @@ impl MissionController {
     /// the planned force `f_d` and its error, the plan's pivot and the estimator's state.
     fn log(&mut self, f_d: Vector3<f64>) {
         self.signals.set_inner(self.inter.signals());
-        let err = if self.phase == Phase::Pivot {
+        let err = if self.phase.follows_plan() {
             (self.inter.force_estimate() - f_d).norm()
         } else {
             f64::NAN
@@ -474,7 +490,7 @@ impl MissionController {
             Phase::Ground => self.ground(t),
             Phase::TakeOff => self.takeoff(t),
             Phase::Hover => self.hover(t),
-            Phase::Pivot => self.pivot(t, dt),
+            Phase::Pivot | Phase::Lower => self.pivot(t, dt),
             Phase::Release => self.release(t),
             Phase::Retreat => self.retreat(t),
             Phase::Done => self.done(),
@@ -489,7 +505,7 @@ impl MissionController {
         let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;
         self.inter.impedance_enabled = impedance;
-        self.inter.polar_centre = Some(self.pivot + self.cog_offset);
+        self.inter.polar_centre = Some(self.active_edge() + self.cog_offset);
         if !impedance {
             cmd.joint_mode = JointMode::Position;
         }

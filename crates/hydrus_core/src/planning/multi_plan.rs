@@ -112,12 +112,16 @@ pub struct MultiPlanOptions {
     pub share_weight: f64,
     /// Sides of the polygons that stand for the discs (≥ 4, default 16).
     pub polygon_sides: usize,
+    /// Largest tilt from vertical of each limited grasp's thrust `f_i − c_i`, rad (in (0, π/2));
+    /// `None`: the disc alone. A multirotor whose rotors all point along its body z pushes
+    /// sideways only by tilting: `|F_x| ≤ tan(α) F_z` (two rows per grasp).
+    pub tilt_limit: Option<f64>,
 }
 
 impl MultiPlanOptions {
     /// Defaults around `base`.
     pub fn new(base: PlanOptions) -> Self {
-        Self { base, share_weight: 100.0, polygon_sides: 16 }
+        Self { base, share_weight: 100.0, polygon_sides: 16, tilt_limit: None }
     }
 }
 
@@ -161,6 +165,7 @@ enum Row {
     MinMargin,
     GroundNormal,
     GraspLimit(usize),
+    GraspTilt(usize),
     GraspFriction(usize),
     PivotLimit,
     PivotFriction,
@@ -176,6 +181,7 @@ impl Row {
             Row::MinMargin => "the friction margin ε ≥ ε_min".into(),
             Row::GroundNormal => "the ground normal force ≥ N_min".into(),
             Row::GraspLimit(i) => format!("grasp {i}'s force limit"),
+            Row::GraspTilt(i) => format!("grasp {i}'s tilt limit"),
             Row::GraspFriction(i) => format!("grasp {i}'s end-effector friction"),
             Row::PivotLimit => "the pivot grasp's force limit".into(),
             Row::PivotFriction => "the pivot grasp's end-effector friction".into(),
@@ -361,6 +367,16 @@ impl MultiQp {
                     let bi = l.radius * inr + n[0] * l.center[0] + n[1] * l.center[1];
                     push(&mut rows, Row::GraspLimit(i), a, bi);
                 }
+                if let Some(alpha) = opts.tilt_limit {
+                    // ±(f_x − c_x) − tan α (f_z − c_z) ≤ 0.
+                    let t = alpha.tan();
+                    for sx in [1.0, -1.0] {
+                        let mut a = vec![0.0; nv];
+                        a[2 * i] = sx;
+                        a[2 * i + 1] = -t;
+                        push(&mut rows, Row::GraspTilt(i), a, sx * l.center[0] - t * l.center[1]);
+                    }
+                }
             }
             if let Some(nmax) = c.squeeze_max {
                 for n in &normals {
@@ -450,7 +466,7 @@ impl MultiQp {
     }
 }
 
-fn validate(
+pub(crate) fn validate(
     b: &BoxParams,
     contacts: &[GraspContact],
     pivot: &PivotContact,
@@ -463,6 +479,11 @@ fn validate(
     check_non_negative("share_weight", opts.share_weight)?;
     if opts.polygon_sides < 4 {
         return Err(HydrusError::invalid("polygon_sides", opts.polygon_sides, "must be >= 4"));
+    }
+    if let Some(a) = opts.tilt_limit
+        && !(a > 0.0 && a < std::f64::consts::FRAC_PI_2)
+    {
+        return Err(HydrusError::invalid("tilt_limit", a, "must be in (0, pi/2) rad"));
     }
     let check = |name: String, c: &GraspContact| -> Result<()> {
         check_finite(&format!("{name}.point[0]"), c.point[0])?;
@@ -515,6 +536,26 @@ pub fn plan_pivot_multi(
     validate(b, contacts, pivot, opts)?;
     let o = &opts.base;
     let n = o.n_steps()?;
+    let angles: Vec<f64> =
+        (0..n).map(|step| (step as f64 * o.step_deg).min(90.0).to_radians()).collect();
+    plan_span(b, contacts, pivot, [0.0, 0.0], &angles, opts, None)
+}
+
+/// Alg. 1 with the k-contact QP over the box angles `angles` (rad, ascending), the box turning
+/// about its point `ground_point` (box coordinates, m) where it rests on the ground (for
+/// [`PivotContact::Ground`]; a grasp pivot has its own point). `start`: the forces the first
+/// step's δ term pulls towards (N, one per grasp); `None` starts as the options' warm start
+/// says. The inputs must have been validated.
+pub(crate) fn plan_span(
+    b: &BoxParams,
+    contacts: &[GraspContact],
+    pivot: &PivotContact,
+    ground_point: [f64; 2],
+    angles: &[f64],
+    opts: &MultiPlanOptions,
+    start: Option<&[[f64; 2]]>,
+) -> Result<MultiPlan> {
+    let o = &opts.base;
     let mg = b.mass * o.gravity;
     let w = &o.weights;
     let k = contacts.len();
@@ -528,25 +569,29 @@ pub fn plan_pivot_multi(
     };
     let pivot_box = match pivot {
         PivotContact::Grasp(g) => g.point,
-        _ => [0.0, 0.0],
+        PivotContact::Ground => ground_point,
+        PivotContact::None => [0.0, 0.0],
     };
     let mut prev = vec![[0.0; 2]; k];
-    if o.warm_start == WarmStart::Solve {
-        let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, 0.0)).collect();
+    let theta0 = angles.first().copied().unwrap_or(0.0);
+    if let Some(f) = start {
+        prev.copy_from_slice(f);
+    } else if o.warm_start == WarmStart::Solve {
+        let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, theta0)).collect();
         let single = PlannerWeights { w_delta: zero, ..w.clone() };
         prev = if exact {
-            let st = exact_step(p[0], rot(com, 0.0), prev[0], &single, o, mg)
-                .ok_or_else(|| infeasible(0.0, "the ground friction cone and margins".into()))?;
+            let st = exact_step(p[0], rot(com, theta0), prev[0], &single, o, mg)
+                .ok_or_else(|| infeasible(theta0, "the ground friction cone and margins".into()))?;
             vec![st.f_r]
         } else {
             let mut first = MultiQp::new(contacts, pivot, opts, &zero, mg)?;
-            step_qp(&mut first, &p, rot(pivot_box, 0.0), rot(com, 0.0), &prev, &single, mg, 0.0)?;
+            let (pp, pg) = (rot(pivot_box, theta0), rot(com, theta0));
+            step_qp(&mut first, &p, pp, pg, &prev, &single, mg, theta0)?;
             (0..k).map(|i| [first.qp.x()[2 * i], first.qp.x()[2 * i + 1]]).collect()
         };
     }
     let mut plan = MultiPlan::default();
-    for step in 0..n {
-        let theta = (step as f64 * o.step_deg).min(90.0).to_radians();
+    for &theta in angles {
         let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, theta)).collect();
         let p_g = rot(com, theta);
         let p_p = rot(pivot_box, theta);

@@ -12,3 +12,4 @@ mod lqi_closed_loop;
 mod multi_plan;
 mod pivot_estimator;
 mod statics_balance;
+mod tumble;

@@ -19,3 +19,4 @@ mod pivot_statics;
 mod probe;
 mod robust_mission;
 mod trajectory_layout;
+mod tumble;

@@ -233,6 +233,7 @@ impl MissionController {
         }
         let e = self.inter.flight().estimate();
         let g = e.cog + e.attitude * self.grasp_in_c - self.pivot;
-        g.z.atan2(g.x) - self.grasp_box[1].atan2(self.grasp_box[0])
+        let theta0 = g.z.atan2(g.x) - self.grasp_box[1].atan2(self.grasp_box[0]);
+        self.tumble_theta(g, theta0)
     }
 }

@@ -39,11 +39,14 @@ pub enum Phase {
     /// After an abort with the box off its support: the plan run back (or on past the tipping
     /// angle) until the box rests, then the grip opens ([`Phase::Aborted`]).
     SetDown = 12,
+    /// A tumble's lowering: past the box's CoG over its second edge e₁, the plan's hold-back
+    /// force lowers it towards the release angle.
+    Lower = 13,
 }
 
 impl Phase {
     /// Every phase in the order of its number (the value logged in `ctrl_phase`).
-    pub const ALL: [Phase; 13] = [
+    pub const ALL: [Phase; 14] = [
         Self::Ground,
         Self::TakeOff,
         Self::Hover,
@@ -57,6 +60,7 @@ impl Phase {
         Self::Close,
         Self::Verify,
         Self::SetDown,
+        Self::Lower,
     ];
 
     /// The phases of a mission that starts grasped (the first eight; the learning
@@ -67,13 +71,18 @@ impl Phase {
     pub fn name(self) -> &'static str {
         [
             "ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted",
-            "approach", "descend", "close", "verify", "set_down",
+            "approach", "descend", "close", "verify", "set_down", "lower",
         ][self as usize]
     }
 
-    /// The phases in which the robot carries the turning box: take-off, hover, pivot.
+    /// The phases in which the robot carries the turning box: take-off, hover, pivot, lower.
     pub fn carries_box(self) -> bool {
-        matches!(self, Self::TakeOff | Self::Hover | Self::Pivot)
+        matches!(self, Self::TakeOff | Self::Hover | Self::Pivot | Self::Lower)
+    }
+
+    /// The phases that follow the force plan with the admittance: pivot, lower.
+    pub fn follows_plan(self) -> bool {
+        matches!(self, Self::Pivot | Self::Lower)
     }
 
     /// The phases after the grip opened or the mission gave up (a set-down included), where
@@ -164,8 +173,12 @@ impl MissionController {
     }
 
     /// Pivot: θ_cmd advances at `pivot_rate_deg` (at most `lookahead_deg` ahead of θ̂) along
-    /// the plan, with the planned force at θ̂; ends when θ̂ reaches `end_angle_deg`.
+    /// the plan, with the planned force at θ̂; ends when θ̂ reaches `end_angle_deg`. A tumble's
+    /// pivot and lowering run [`MissionController::tumble_pivot`] instead.
     pub(super) fn pivot(&mut self, t: f64, dt: f64) -> Setpoint {
+        if self.tumble.is_some() {
+            return self.tumble_pivot(t, dt);
+        }
         let p = &self.params;
         let rate = p.pivot_rate_deg.to_radians();
         let cap = self.theta_est + p.lookahead_deg.to_radians();
@@ -174,12 +187,7 @@ impl MissionController {
         self.theta_cmd = self.theta_cmd.max(next);
         let (f_r, _, squeeze) =
             self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
-        let v = if moving {
-            (self.cog_at(self.theta_cmd + ANGLE_STEP) - self.cog_at(self.theta_cmd)) / ANGLE_STEP
-                * rate
-        } else {
-            Vector3::zeros()
-        };
+        let v = self.plan_velocity(moving, rate);
         if self.theta_est >= self.params.end_angle_deg.to_radians() {
             self.hold = Some(self.cog_at(self.theta_cmd));
             let next = match self.profile.ending {
@@ -190,6 +198,16 @@ impl MissionController {
         }
         let position = self.cog_at(self.theta_cmd);
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// The CoG reference's velocity at θ_cmd advancing at `rate` (rad/s) when `moving`.
+    pub(super) fn plan_velocity(&self, moving: bool, rate: f64) -> Vector3<f64> {
+        if moving {
+            (self.cog_at(self.theta_cmd + ANGLE_STEP) - self.cog_at(self.theta_cmd)) / ANGLE_STEP
+                * rate
+        } else {
+            Vector3::zeros()
+        }
     }
 
     /// Set-down: θ_cmd runs at `pivot_rate_deg` towards the set-down angle (0, or 90° past the
@@ -232,8 +250,7 @@ impl MissionController {
             Some(_) if there => {}
             _ => self.settled_since = there.then_some((t, Vector3::zeros())),
         }
-        let (f_r, _, squeeze) =
-            self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+        let (f_r, _, squeeze) = self.table.at(self.theta_est.clamp(0.0, self.angle_max()));
         let position = self.cog_at(self.theta_cmd);
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
     }
@@ -308,7 +325,7 @@ impl MissionController {
         match phase {
             Phase::Ground => (false, true),
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
-            Phase::Pivot => (p.admittance, true),
+            Phase::Pivot | Phase::Lower => (p.admittance, true),
             // The set-down trusts position over force (the force sensor may be what failed).
             Phase::SetDown => (false, true),
             Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
@@ -331,12 +348,12 @@ impl MissionController {
     }
 
     /// CoG reference for box angle θ.
-    fn cog_at(&self, theta: f64) -> Vector3<f64> {
+    pub(super) fn cog_at(&self, theta: f64) -> Vector3<f64> {
         let (_, p, _) = self.table.at(theta);
         self.pivot + Vector3::new(p[0], 0.0, p[1]) + self.cog_offset
     }
 
-    fn setpoint(
+    pub(super) fn setpoint(
         &self,
         position: Vector3<f64>,
         velocity: Vector3<f64>,

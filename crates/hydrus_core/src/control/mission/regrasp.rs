@@ -172,6 +172,8 @@ pub struct Chain {
     pub end: BoxEnd,
     /// The approach's settings.
     pub params: ApproachParams,
+    /// Pivot (a tumble's next) once the grasp verified; else hold it standing.
+    pub then_pivot: bool,
 }
 
 /// The state of the grasp from flight.
@@ -597,7 +599,7 @@ impl MissionController {
             let plan =
                 plan_approach(&model, &c.belief, c.pose, c.end, &self.q_grasp, &start, &c.params)?;
             let yaw = plan.grasp_root.1.euler_angles().2;
-            Ok((Regrasp::new(&model, plan, c.params.clone(), false)?, yaw))
+            Ok((Regrasp::new(&model, plan, c.params.clone(), c.then_pivot)?, yaw))
         });
         match planned.and_then(|(g, yaw)| {
             self.set_grasp_yaw(yaw)?;
@@ -610,6 +612,7 @@ impl MissionController {
                 if self.start_regrasp(g).is_err() {
                     return false;
                 }
+                self.next_tumble();
                 self.enter(Phase::Approach, t);
                 true
             }

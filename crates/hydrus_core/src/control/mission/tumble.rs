@@ -1,0 +1,316 @@
+//! Tumbling (docs/physics.md §16): the mission runs a tumble plan
+//! ([`plan_tumble`](crate::planning::tumble::plan_tumble)) through both pivot edges. `Pivot`
+//! turns the box about e₀ to 90°, where it stands on its end face, and on about e₁ until its CoG
+//! is over e₁ (the plan's push); `Lower` follows the hold-back force down to the release angle;
+//! `Release` opens the grasp (the box falls the rest about e₁) and `Retreat` lifts away. With
+//! more tumbles to go, the grasp from flight takes the far end of the box where the tumble laid
+//! it (`L + H` towards −x, upside down, the same axis) and the next tumble follows.
+//!
+//! θ̂ comes from the robot's CoG estimate about e₀ up to 90° and about e₁ past it; the mission's
+//! pivot edge stays e₀ (the plan's grasp points are relative to it), the admittance's polar
+//! centre follows the active edge. A tumble runs without the online estimation (its arc fit
+//! has one circle; past 90° the grasp point turns about another centre).
+
+use nalgebra::Vector3;
+
+use super::MissionController;
+use super::phases::{Phase, smoothstep};
+use super::regrasp::Chain;
+use super::table::PivotTable;
+use crate::control::reference::Setpoint;
+use crate::error::{HydrusError, Result};
+use crate::params::BoxParams;
+use crate::planning::approach::{ApproachParams, BoxEnd, BoxPose};
+use crate::planning::tumble::TumblePlan;
+
+/// Most tumbles one mission flies.
+pub const MAX_TUMBLES: usize = 20;
+
+/// A tumble mission's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tumble {
+    /// θ at which the box's CoG is over e₁ (the pivot's end, the lowering's start), rad.
+    pub top_angle: f64,
+    /// θ at which the grasp opens, rad.
+    pub release_angle: f64,
+    /// The box the robot believes.
+    belief: BoxParams,
+    /// Tumbles to fly.
+    total: usize,
+    /// A stand-up (the pivot to 90°) after the last tumble.
+    stand_up: bool,
+    /// When the stand-up's pivot ended, s.
+    pub stood_up: Option<f64>,
+    /// The grasp from flight's settings between tumbles.
+    approach: ApproachParams,
+    /// Each release: (time s, θ̂ rad, the tumble's e₀ world m).
+    pub releases: Vec<(f64, f64, Vector3<f64>)>,
+    /// Each switch from e₀ to e₁: (start of the dwell, its end), s.
+    pub switches: Vec<(f64, f64)>,
+    /// The dwell at the switch, s.
+    switch_time: f64,
+    /// θ_cmd's rate past the switch, rad/s.
+    over_rate: f64,
+    /// When the current tumble's dwell began, s.
+    switch_start: Option<f64>,
+    /// Whether the current tumble is past its switch (the plan's e₁ branch).
+    switched: bool,
+}
+
+impl Tumble {
+    /// `tumbles` tumbles (at most [`MAX_TUMBLES`]; at least one unless `stand_up`) of the
+    /// believed box `belief` along `plan`, then a stand-up if `stand_up`, regrasping with
+    /// `approach` between them.
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] for a number of tumbles out of range.
+    pub fn new(
+        plan: &TumblePlan,
+        belief: &BoxParams,
+        tumbles: usize,
+        stand_up: bool,
+        approach: ApproachParams,
+    ) -> Result<Self> {
+        let least = usize::from(!stand_up);
+        if !(least..=MAX_TUMBLES).contains(&tumbles) {
+            return Err(HydrusError::invalid(
+                "tumbles",
+                tumbles,
+                format!("must be in {least}..={MAX_TUMBLES}"),
+            ));
+        }
+        Ok(Self {
+            top_angle: plan.top_angle,
+            release_angle: plan.release_angle,
+            belief: belief.clone(),
+            total: tumbles,
+            stand_up,
+            stood_up: None,
+            approach,
+            releases: Vec::new(),
+            switches: Vec::new(),
+            switch_time: plan.switch_time,
+            over_rate: plan.over_rate_deg.to_radians(),
+            switch_start: None,
+            switched: false,
+        })
+    }
+
+    /// Tumbles to fly in all.
+    pub fn total(&self) -> usize {
+        self.total
+    }
+
+    /// Whether a stand-up follows the last tumble.
+    pub fn stand_up(&self) -> bool {
+        self.stand_up
+    }
+
+    /// Whether the current pivot is the final stand-up.
+    fn standing_up(&self) -> bool {
+        self.stand_up && self.releases.len() >= self.total
+    }
+}
+
+/// How far past 90° the table puts the plan's row of e₁ at 90°, rad (the table's angles rise
+/// strictly; the mission looks up each branch on its side of the switch).
+const SWITCH_GAP: f64 = 1e-9;
+
+impl From<&TumblePlan> for PivotTable {
+    /// The mission's lookup table of a tumble plan: its angles (e₁'s row at 90° moved
+    /// [`SWITCH_GAP`] past it), grasp forces, grasp points (relative to where e₀ starts) and
+    /// squeeze.
+    fn from(plan: &TumblePlan) -> Self {
+        let half = std::f64::consts::FRAC_PI_2;
+        let angle = plan
+            .angle
+            .iter()
+            .zip(&plan.edge)
+            .map(|(a, e)| if *e == 1 && *a <= half { half + SWITCH_GAP } else { *a })
+            .collect();
+        Self {
+            angle,
+            grasp_force: plan.grasp_force.clone(),
+            grasp_point: plan.grasp_point.clone(),
+            squeeze: plan.squeeze_force.clone(),
+        }
+    }
+}
+
+impl MissionController {
+    /// A tumble's pivot and lowering: as the pivot (θ_cmd at `pivot_rate_deg`, at most
+    /// `lookahead_deg` ahead of θ̂, the planned force at θ̂), with θ_cmd held at 90° until the
+    /// box stands on its end face (θ̂ within the pivot's `90° − end_angle_deg` of it); there
+    /// the force blends from e₀'s branch to e₁'s over `switch_time` and θ_cmd goes on. The
+    /// pivot ends when the CoG is over e₁ (on into `Lower`), the lowering as close to the
+    /// release angle as the pivot ends short of 90°.
+    pub(super) fn tumble_pivot(&mut self, t: f64, dt: f64) -> Setpoint {
+        let half = std::f64::consts::FRAC_PI_2;
+        if self.tumble.as_ref().is_some_and(Tumble::standing_up) {
+            return self.stand_up_pivot(t, dt);
+        }
+        let margin = (90.0 - self.params.end_angle_deg).max(0.0).to_radians();
+        let cap = self.theta_est + self.params.lookahead_deg.to_radians();
+        let pivot_rate = self.params.pivot_rate_deg.to_radians();
+        let Some(tb) = self.tumble.as_mut() else { unreachable!("a tumble's pivot") };
+        let rate = if tb.switched { tb.over_rate } else { pivot_rate };
+        let (top, release) = (tb.top_angle, tb.release_angle);
+        let limit = if tb.switched { release } else { half };
+        let next = (self.theta_cmd + rate * dt).min(cap).min(limit);
+        let moving = next > self.theta_cmd;
+        self.theta_cmd =
+            if tb.switch_start.is_some() && !tb.switched { half } else { self.theta_cmd.max(next) };
+        let lookup = if tb.switched {
+            self.theta_est.clamp(half + SWITCH_GAP, release)
+        } else {
+            self.theta_est.clamp(0.0, half)
+        };
+        let (mut f_r, _, squeeze) = self.table.at(lookup);
+        // Once begun, the dwell runs to its end whatever θ̂ does (the box rocks on its face).
+        let dwelling = !tb.switched
+            && (tb.switch_start.is_some()
+                || (self.theta_cmd >= half && self.theta_est >= half - margin));
+        if dwelling {
+            let t0 = *tb.switch_start.get_or_insert(t);
+            let s = if tb.switch_time > 0.0 { smoothstep((t - t0) / tb.switch_time) } else { 1.0 };
+            let (f_over, _, _) = self.table.at(half + SWITCH_GAP);
+            f_r = [f_r[0] + (f_over[0] - f_r[0]) * s, f_r[1] + (f_over[1] - f_r[1]) * s];
+            if s >= 1.0 {
+                tb.switched = true;
+                tb.switches.push((t0, t));
+            }
+        }
+        let switched = tb.switched;
+        let v = if dwelling { Vector3::zeros() } else { self.plan_velocity(moving, rate) };
+        if self.phase == Phase::Pivot && switched && self.theta_est >= top {
+            self.enter(Phase::Lower, t);
+        } else if self.phase == Phase::Lower && self.theta_est >= release - margin {
+            self.hold = Some(self.cog_at(self.theta_cmd));
+            self.tumble_released(t);
+            self.enter(Phase::Release, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// The final stand-up: the pivot's own law on the e₀ branch, ending at `end_angle_deg`.
+    fn stand_up_pivot(&mut self, t: f64, dt: f64) -> Setpoint {
+        let half = std::f64::consts::FRAC_PI_2;
+        let rate = self.params.pivot_rate_deg.to_radians();
+        let cap = self.theta_est + self.params.lookahead_deg.to_radians();
+        let next = (self.theta_cmd + rate * dt).min(cap).min(half);
+        let moving = next > self.theta_cmd;
+        self.theta_cmd = self.theta_cmd.max(next);
+        let (f_r, _, squeeze) = self.table.at(self.theta_est.clamp(0.0, half));
+        let v = self.plan_velocity(moving, rate);
+        if self.theta_est >= self.params.end_angle_deg.to_radians() {
+            self.hold = Some(self.cog_at(self.theta_cmd));
+            if let Some(tb) = self.tumble.as_mut() {
+                tb.stood_up = Some(t);
+            }
+            self.enter(Phase::Release, t);
+        }
+        let position = self.cog_at(self.theta_cmd);
+        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// Tumbles the box along `table` (a [`TumblePlan`]'s, [`PivotTable::from`]) as `tumble`
+    /// says instead of pivoting it upright; the online estimation is switched off.
+    ///
+    /// # Errors
+    /// Those of [`PivotTable::validate`]; [`HydrusError::InvalidParams`] for a table that does
+    /// not reach the release angle.
+    pub fn with_tumble(mut self, table: PivotTable, tumble: Tumble) -> Result<Self> {
+        table.validate()?;
+        let last = table.angle.last().copied().unwrap_or(0.0);
+        if (last - tumble.release_angle).abs() > 1e-9 {
+            return Err(HydrusError::invalid(
+                "tumble.release_angle",
+                tumble.release_angle,
+                format!("the table ends at {last} rad"),
+            ));
+        }
+        self.table = table;
+        self.estimation = None;
+        self.tumble = Some(tumble);
+        Ok(self)
+    }
+
+    /// The largest box angle of the plan, rad: 90°, or a tumble's release angle.
+    pub(super) fn angle_max(&self) -> f64 {
+        self.tumble.as_ref().map_or(std::f64::consts::FRAC_PI_2, |tb| tb.release_angle)
+    }
+
+    /// The tumble's state (`None` for a pivot mission).
+    pub fn tumble_state(&self) -> Option<&Tumble> {
+        self.tumble.as_ref()
+    }
+
+    /// World position of the tumble's second edge e₁, m (the box along world +x).
+    pub(super) fn edge_one(&self, height: f64) -> Vector3<f64> {
+        self.pivot - Vector3::new(height, 0.0, 0.0)
+    }
+
+    /// The pivot edge the box turns about now, world, m: e₁ once the switch is over.
+    pub(super) fn active_edge(&self) -> Vector3<f64> {
+        match &self.tumble {
+            Some(tb) if tb.switched => self.edge_one(tb.belief.height),
+            _ => self.pivot,
+        }
+    }
+
+    /// θ̂ about e₁ from the grasp point `g` relative to e₀ (world, m) once the switch is over;
+    /// `theta0` (rad, about e₀) before it.
+    pub(super) fn tumble_theta(&self, g: Vector3<f64>, theta0: f64) -> f64 {
+        match &self.tumble {
+            Some(tb) if tb.switched => {
+                let h = tb.belief.height;
+                let (gx, gz) = (g.x + h, g.z);
+                let (bx, bz) = (self.grasp_box[0], self.grasp_box[1] - h);
+                gz.atan2(gx) - bz.atan2(bx)
+            }
+            _ => theta0,
+        }
+    }
+
+    /// The lowering reached the release at `t`: counts the tumble and, with more to go, sets
+    /// the grasp from flight of the laid box's far end to follow the retreat.
+    pub(super) fn tumble_released(&mut self, t: f64) {
+        let (theta, pivot) = (self.theta_est, self.pivot);
+        let Some(tb) = self.tumble.as_mut() else { return };
+        tb.releases.push((t, theta, pivot));
+        if tb.releases.len() >= tb.total && !tb.stand_up {
+            return;
+        }
+        let b = &tb.belief;
+        // Laid L + H towards −x: its centre H + L/2 behind where e₀ was.
+        let pose = BoxPose {
+            x: pivot.x - b.height - b.length / 2.0,
+            y: pivot.y,
+            yaw: 0.0,
+            upright: false,
+        };
+        self.chain = Some(Chain {
+            belief: b.clone(),
+            pose,
+            end: BoxEnd::Far,
+            params: tb.approach.clone(),
+            then_pivot: true,
+        });
+    }
+
+    /// The next tumble's geometry once its grasp from flight starts: e₀ moves `L + H` towards
+    /// −x and the box angle starts again from 0.
+    pub(super) fn next_tumble(&mut self) {
+        let Some(tb) = &self.tumble else { return };
+        self.pivot.x -= tb.belief.length + tb.belief.height;
+        self.theta_cmd = 0.0;
+        self.theta_est = 0.0;
+        self.settled_since = None;
+        self.ready = false;
+        if let Some(tb) = self.tumble.as_mut() {
+            tb.switch_start = None;
+            tb.switched = false;
+        }
+    }
+}

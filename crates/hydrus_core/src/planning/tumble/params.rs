@@ -1,0 +1,76 @@
+//! The tumble planner's settings and their ranges.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::params::{FieldRange, Params, range};
+
+/// Settings of [`plan_tumble`](super::plan_tumble) (docs/physics.md §16).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TumbleParams {
+    /// Largest tilt of the robot's thrust from vertical the plan may ask for, deg: a multirotor
+    /// whose rotors all point along its body z pushes sideways only by tilting (the mission
+    /// aborts at `abort_tilt_deg`, 30° by default).
+    pub tilt_limit_deg: f64,
+    /// Total rotor thrust the plan keeps in reserve below `n · thrust_max`, N.
+    pub thrust_margin: f64,
+    /// Clearance the robot's parts (beams, guards, feet) keep from the box and its feet from the
+    /// ground while it lowers the box, m: the grasp opens at the last angle that keeps it.
+    pub release_margin: f64,
+    /// Largest angular speed of a released box at touch-down the plan accepts, rad/s (the free
+    /// fall about the pivot edge from the release angle).
+    pub max_drop_rate: f64,
+    /// Step of the clearance samples over the lowering, deg.
+    pub clearance_step_deg: f64,
+    /// Factor on the plan's W_δ over the over phase (1: the up phase's). The lowering's gravity
+    /// moment grows along a lever arm that points up and back, so the δ term's lag drags the
+    /// force sideways, towards the ground cone's edge: with W_δ = 10 I the ground force of the
+    /// paper box reaches 0.41 of its normal at 161° (the cone is 0.5), with 0.1 of it 0.08.
+    pub over_smoothing: f64,
+    /// How long the mission holds the box standing on its end face at 90° while the planned
+    /// force changes from the hold-back on e₀ to the push on e₁, s.
+    pub switch_time: f64,
+    /// Rate of θ_cmd past the switch (the push and the lowering), deg/s (the pivot's
+    /// `pivot_rate_deg` before it).
+    pub over_rate_deg: f64,
+    /// Least squeeze per end effector, N: where the planned force passes near zero (the CoG
+    /// over an edge) the plan's `|f_R| / (2 μ_ee) · safety` would leave the box to the
+    /// friction of a light touch (the paper box slipped out of a 1 N squeeze at 110°).
+    pub min_squeeze: f64,
+}
+
+impl Default for TumbleParams {
+    fn default() -> Self {
+        Self {
+            tilt_limit_deg: 20.0,
+            thrust_margin: 4.0,
+            release_margin: 0.02,
+            max_drop_rate: 4.0,
+            clearance_step_deg: 0.25,
+            over_smoothing: 0.1,
+            switch_time: 1.0,
+            over_rate_deg: 5.0,
+            min_squeeze: 3.0,
+        }
+    }
+}
+
+impl Params for TumbleParams {
+    const NAME: &'static str = "TumbleParams";
+    const RANGES: &'static [FieldRange] = &[
+        range("tilt_limit_deg", 1.0, 60.0, "deg"),
+        range("thrust_margin", 0.0, 100.0, "N"),
+        range("release_margin", 0.0, 0.5, "m"),
+        range("max_drop_rate", 0.01, 100.0, "rad/s"),
+        range("clearance_step_deg", 0.01, 5.0, "deg"),
+        range("over_smoothing", 0.0, 10.0, "1"),
+        range("switch_time", 0.0, 30.0, "s"),
+        range("over_rate_deg", 0.1, 90.0, "deg/s"),
+        range("min_squeeze", 0.0, 100.0, "N"),
+    ];
+
+    fn validate(&self) -> Result<()> {
+        self.check_ranges()
+    }
+}
