@@ -48,6 +48,7 @@ PARAM_CLASSES: list[Any] = [
     hp.MissionParams,
     hp.InteractionParams,
     hp.ApproachParams,
+    hp.TumbleParams,
 ]
 
 

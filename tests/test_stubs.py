@@ -39,6 +39,7 @@ def test_parameter_stubs_list_every_field_in_order() -> None:
         "MissionParams",
         "InteractionParams",
         "ApproachParams",
+        "TumbleParams",
     }
     for name, declared in stubs.items():
         runtime = list(getattr(hp._core, name)().to_dict())

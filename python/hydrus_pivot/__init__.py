@@ -20,6 +20,7 @@ from ._core import (
     RobotParams,
     Sim,
     SimParams,
+    TumbleParams,
     __version__,
 )
 from .errors import HydrusError, InfeasibleError, InvalidParamsError
@@ -45,6 +46,7 @@ __all__ = [
     "RobotParams",
     "Sim",
     "SimParams",
+    "TumbleParams",
     "__version__",
     "box_pose_on_edge",
     "errors",

@@ -591,6 +591,60 @@ def plan_approach(
             path closer to the box than ``margin``.
     """
 
+def plan_tumble(
+    robot: RobotParams,
+    box: BoxParams,
+    q_grasp: ArrayLike,
+    squeeze_safety: float | None = None,
+    params: TumbleParams | dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Plans a tumble (docs/physics.md §16): the force plan 0 → 90° about e₀ and on about e₁ to
+    the release angle, Clarabel on the k-contact QP with the robot's thrust disc and tilt cone;
+    releases the GIL.
+
+    Args:
+        robot: The robot (its weight, thrust limit and parts for the clearance).
+        box: The box, lying flat.
+        q_grasp: The grasp shape, rad, (n-1,).
+        squeeze_safety: The squeeze's safety factor (default the planner's).
+        params: Tumble settings.
+
+    Returns:
+        ``angle`` rad (90° twice, once per edge), ``edge`` (0 or 1), ``grasp_force``,
+        ``ground_force``, ``grasp_point``, ``box_com`` (N, 2) (world x–z relative to where e₀
+        starts; N, m), ``friction_residual`` N, ``squeeze_force`` N, ``tilt`` rad,
+        ``utilisation``, ``edge_moment`` N·m, ``regime`` (``lift``, ``hold_back``, ``push``
+        per step), ``tip_angle`` and ``top_angle`` (CoG over e₀ and e₁, rad),
+        ``release_angle`` rad, ``lands_grasped``, ``release_limit`` (what sets the release),
+        ``clearance`` (K, 2) (θ rad, m), ``drop`` (``fall_angle`` rad, ``com_drop`` m,
+        ``angular_speed`` rad/s, ``end_speed`` m/s), ``displacement`` (L + H, m), ``steps``.
+
+    Raises:
+        InvalidParamsError: Naming the field for a bad input.
+        InfeasibleError: Naming the phase (``up``, ``over``) and the limit: the thrust disc,
+            the tilt cone, the ground cone, the clearance before the CoG is over e₁, the drop.
+    """
+
+def plan_tumble_sequence(
+    box: BoxParams,
+    start: ArrayLike | None = None,
+    tumbles: int | None = None,
+    distance: float | None = None,
+) -> dict[str, Any]:
+    """The tumbles (and a final stand-up) that move a box lying at ``start`` (centre x, y m and
+    axis yaw rad; default with its near edge at the origin) towards its near end by ``tumbles``
+    tumbles or about ``distance`` m (docs/physics.md §16).
+
+    Returns:
+        ``tumbles``, ``stand_up``, ``direction`` (unit x, y), ``steps`` (each ``stand_up``,
+        ``pivot`` (x, y) m and ``after`` pose), ``final_pose`` (``x``, ``y`` m, ``yaw`` rad,
+        ``upright``), ``displacement`` m, ``goal_error`` m (distance left, signed).
+
+    Raises:
+        InvalidParamsError: Naming the field: neither or both of ``tumbles`` and ``distance``,
+            a negative or non-finite distance, more than 50 tumbles.
+    """
+
 def max_separation(model: RobotModel) -> float:
     """The widest the two end-effector spheres open over the joint limits, centre to centre, m."""
 
@@ -605,6 +659,31 @@ def grasp_yaw(model: RobotModel, q: ArrayLike) -> float:
         InvalidParamsError: If the robot has no end effectors (naming ``robot.end_effector``) or
             for a bad ``q``.
     """
+
+@final
+class TumbleParams(_Params):
+    """Settings of the tumble planner and of the tumble's switch and lowering
+    (docs/physics.md §16)."""
+
+    tilt_limit_deg: float
+    """Largest tilt of the robot's thrust from vertical the plan may ask for, deg."""
+    thrust_margin: float
+    """Total rotor thrust the plan keeps in reserve below ``n · thrust_max``, N."""
+    release_margin: float
+    """Clearance the robot's parts keep from the box and its feet from the ground while it lowers
+    the box, m: the grasp opens at the last angle that keeps it."""
+    max_drop_rate: float
+    """Largest angular speed at touch-down of a released box the plan accepts, rad/s."""
+    clearance_step_deg: float
+    """Step of the clearance samples over the lowering, deg."""
+    over_smoothing: float
+    """Factor on the plan's W_δ over the over phase (1: the up phase's)."""
+    switch_time: float
+    """Dwell at 90° while the planned force changes from e₀'s branch to e₁'s, s."""
+    over_rate_deg: float
+    """Rate of θ_cmd past the switch, deg/s."""
+    min_squeeze: float
+    """Least squeeze per end effector, N."""
 
 @final
 class SimParams(_Params):
@@ -1036,6 +1115,10 @@ class Sim:
         then_pivot: bool = False,
         box_offset: ArrayLike | None = None,
         then_regrasp: bool = False,
+        tumble: TumbleParams | dict[str, Any] | None = None,
+        tumbles: int = 1,
+        stand_up: bool = False,
+        regrasp: ApproachParams | dict[str, Any] | None = None,
     ) -> dict[str, Any]:
         """Flies the pivot mission (``hydrus_core::control::mission``) until it is done or
         aborted, or for ``max_duration`` s; releases the GIL.
@@ -1068,6 +1151,14 @@ class Sim:
             box_offset: Where the robot believes the box lies minus where it lies, (x, y), m.
             then_regrasp: After the pivot's release and retreat, grasp the upright box again
                 from flight at the end now on the ground (needs ``then_pivot``).
+            tumble: With it the mission tumbles the box end over end instead of standing it up
+                (docs/physics.md §16): the plan is :func:`plan_tumble`'s for the believed box
+                (the estimation is off), phases ``pivot`` (through the switch at 90°) and
+                ``lower``, then ``release`` and ``retreat``, and the grasp from flight of the
+                laid box's far end before each next tumble.
+            tumbles: How many tumbles (0 ..= 20; 0 only with ``stand_up``).
+            stand_up: After the last tumble, grasp the far end again and pivot the box upright.
+            regrasp: The grasp from flight's settings between tumbles (``ApproachParams``).
 
         Returns:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
@@ -1080,7 +1171,11 @@ class Sim:
             (s or None), ``check`` (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and
             ``failures`` (time, reason) of each failed attempt; ``chained`` (a list of the
             same for the grasps after the pivot) and ``chain_error`` (why the chained grasp
-            could not be planned, or None).
+            could not be planned, or None). ``transitions``: every (time s, phase entered).
+            With ``tumble`` also ``tumble`` (``tumbles``, ``stand_up``, ``stood_up`` s or None,
+            ``top_angle`` and ``release_angle`` rad, ``releases`` (time s, θ̂ rad, e₀'s x m) and
+            ``switches`` (start, end of each dwell at 90°, s)) and ``regrasps`` (each grasp from
+            flight between tumbles as ``approach`` above).
         """
     def add_faults(self, faults: list[dict[str, Any]]) -> None:
         """Injects faults into the robot from the next step on (docs/physics.md §15).

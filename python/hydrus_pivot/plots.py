@@ -32,7 +32,6 @@ from .result import RunResult
 
 __all__ = [
     "grasp_figure",
-    "plot_tumble",
     "pivot_figure",
     "plot_admittance",
     "plot_compensation",
@@ -42,6 +41,7 @@ __all__ = [
     "plot_pivot",
     "plot_plan",
     "plot_scene_frames",
+    "plot_tumble",
     "scene_frames_figure",
     "scene_segments",
 ]
@@ -1183,11 +1183,15 @@ def plot_tumble(
     f_plan = -np.c_[traj["ctrl_f_d_x"], traj["ctrl_f_d_z"]]
     for j, axis in enumerate("xz"):
         (line,) = axes[1].plot(t, f_box[:, j], lw=0.9, label=f"f_R,{axis} measured")
-        axes[1].plot(t, f_plan[:, j], "--", color=line.get_color(), lw=0.9, label=f"f_R,{axis} plan")
+        axes[1].plot(
+            t, f_plan[:, j], "--", color=line.get_color(), lw=0.9, label=f"f_R,{axis} plan"
+        )
     axes[1].set_ylabel("force on the box [N]")
     axes[2].plot(t, traj["ctrl_force_error"], lw=0.8, color="C3", label="|f̂ − f_d|")
     for k, row in enumerate(m["tumbles"]):
-        axes[2].axvspan(*row["switch_s"], color="k", alpha=0.15, lw=0, label="switch" if k == 0 else None)
+        axes[2].axvspan(
+            *row["switch_s"], color="k", alpha=0.15, lw=0, label="switch" if k == 0 else None
+        )
         axes[2].annotate(
             f"tumble {k + 1}: {row['max_force_error_n']:.2f} N "
             f"({row['max_force_error_off_switch_n']:.2f} N off the switch)",

@@ -95,7 +95,9 @@ def _edges_world(traj: Mapping[str, Any], box: _core.BoxParams) -> FloatArray:
     out = np.empty((n, 4, 3))
     for k, (sx, sz) in enumerate(((-1, -1), (-1, 1), (1, -1), (1, 1))):
         body = np.array([sx * box.length / 2, 0.0, sz * box.height / 2])
-        out[:, k] = traj["box_position"] + rotate(traj["box_quaternion"], np.broadcast_to(body, (n, 3)))
+        out[:, k] = traj["box_position"] + rotate(
+            traj["box_quaternion"], np.broadcast_to(body, (n, 3))
+        )
     return out
 
 
@@ -140,7 +142,7 @@ def tumble_metrics(
     omega = np.linalg.norm(traj["box_angular_velocity"], axis=1)
     ground = np.linalg.norm(traj["ground_force"], axis=1)
     pivots = [tt for tt, name in traj["transitions"] if name == "pivot"]
-    rows = []
+    rows: list[dict[str, Any]] = []
     for k, (t_rel, theta_rel, pivot_x) in enumerate(state["releases"]):
         start = pivots[k] if k < len(pivots) else t[0]
         window = (t >= start) & (t <= t_rel)
@@ -157,12 +159,17 @@ def tumble_metrics(
                 "release_angle_deg": math.degrees(theta_rel),
                 "max_force_error_n": float(np.nanmax(err[sel])) if sel.any() else math.nan,
                 "max_force_error_off_switch_n": (
-                    float(np.nanmax(err[sel & off_switch])) if (sel & off_switch).any() else math.nan
+                    float(np.nanmax(err[sel & off_switch]))
+                    if (sel & off_switch).any()
+                    else math.nan
                 ),
                 "max_edge_slip_m": max(
-                    _slip(edges, up, (pivot_x, 0.0)), _slip(edges, over, (pivot_x - box.height, 0.0))
+                    _slip(edges, up, (pivot_x, 0.0)),
+                    _slip(edges, over, (pivot_x - box.height, 0.0)),
                 ),
-                "max_drop_angular_speed_rad_s": float(omega[fall].max()) if fall.any() else math.nan,
+                "max_drop_angular_speed_rad_s": float(omega[fall].max())
+                if fall.any()
+                else math.nan,
                 "max_landing_ground_force_n": float(ground[fall].max()) if fall.any() else math.nan,
                 "switch_s": [float(switch[0]), float(switch[1])],
             }
@@ -191,7 +198,8 @@ def tumble_metrics(
     )
 
     def worst(key: str) -> float:
-        vals = [r[key] for r in rows if not math.isnan(r[key])]
+        vals = [float(r[key]) for r in rows]
+        vals = [v for v in vals if not math.isnan(v)]
         return max(vals) if vals else math.nan
 
     joules = energy(traj, robot)
@@ -257,9 +265,7 @@ def run(
             message names the phase and the limit).
     """
     if tumbles is not None and distance is not None:
-        raise InvalidParamsError(
-            f"tumbles: {tumbles} with distance {distance} (give one of them)"
-        )
+        raise InvalidParamsError(f"tumbles: {tumbles} with distance {distance} (give one of them)")
     robot = robot or _core.RobotParams.hydrus()
     box = box or _core.BoxParams.paper()
     start = (box.length / 2.0, 0.0, 0.0)
@@ -380,11 +386,14 @@ def _jsonable(v: Any) -> Any:
 
 def _arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument(
+    add_number(
+        g,
         "--tumbles",
-        type=int,
-        metavar="N",
-        help="how many tumbles (default 2; 0 <= N <= 50)",
+        "how many tumbles (0 only with a distance's stand-up)",
+        lo=0,
+        hi=50,
+        integer=True,
+        default_text="2",
     )
     add_number(
         g,
@@ -401,12 +410,10 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    if args.tumbles is not None and not 0 <= args.tumbles <= 50:
-        raise InvalidParamsError(f"tumbles: {args.tumbles} (must be in 0..=50)")
     result = run(
         ctx.robot,
         ctx.box,
-        tumbles=args.tumbles,
+        tumbles=None if args.tumbles is None else int(args.tumbles),
         distance=args.distance,
         seed=ctx.seed,
         noise=not args.no_noise,
@@ -423,7 +430,8 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
         (
             "box moved",
             f"{m['box_displacement_m']:.3f} m (predicted {m['predicted_displacement_m']:.3f} m; "
-            f"off by {m['final_position_error_m'] * 100:.1f} cm, yaw {m['final_yaw_error_deg']:.1f} deg)",
+            f"off by {m['final_position_error_m'] * 100:.1f} cm, "
+            f"yaw {m['final_yaw_error_deg']:.1f} deg)",
         ),
         (
             "max force error",
@@ -442,7 +450,10 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             f"{m['total_time_s']:.1f} s, {m['energy_j'] / 1000:.1f} kJ "
             f"({m['energy_per_metre_j_m'] / 1000:.2f} kJ/m)",
         ),
-        ("lifting instead", "feasible" if m["lift_feasible"] else "infeasible: " + m["lift_message"]),
+        (
+            "lifting instead",
+            "feasible" if m["lift_feasible"] else "infeasible: " + m["lift_message"],
+        ),
     ]
     return Report(
         "Tumble",

@@ -261,6 +261,70 @@ fn clearance_at(
     }
 }
 
+/// Where a tumble's grasp opens (see [`plan_tumble`]).
+struct Release {
+    angle: f64,
+    limit: &'static str,
+    lands: bool,
+    clearance: Vec<[f64; 2]>,
+    drop: DropPrediction,
+}
+
+/// The release: the last angle of the lowering that keeps the clearance, and the drop from it.
+fn release_of(
+    model: &RobotModel,
+    b: &BoxParams,
+    q_grasp: &[f64],
+    gravity: f64,
+    params: &TumbleParams,
+) -> Result<Release> {
+    let (_, top) = tip_angles(b);
+    let (parts, feet_below) = parts(model, q_grasp, b)?;
+    let half = std::f64::consts::FRAC_PI_2;
+    let step = params.clearance_step_deg.to_radians();
+    let n_clear = ((std::f64::consts::PI - half) / step).ceil() as usize;
+    let mut clearance = Vec::with_capacity(n_clear + 1);
+    let (mut release, mut limit_name, mut lands) = (std::f64::consts::PI, "none", true);
+    for k in 0..=n_clear {
+        let theta = (half + k as f64 * step).min(std::f64::consts::PI);
+        let (d, what) = clearance_at(b, &parts, feet_below, theta);
+        clearance.push([theta, d]);
+        if lands && d < params.release_margin {
+            lands = false;
+            release = (theta - step).max(half);
+            limit_name = what;
+        }
+    }
+    if release <= top {
+        return Err(HydrusError::Infeasible(format!(
+            "tumble over phase: {limit_name} come within release_margin = {} m at θ = {:.1}°, \
+             before the box's CoG is over its edge e₁ at {:.1}° (released there it falls back)",
+            params.release_margin,
+            release.to_degrees() + params.clearance_step_deg,
+            top.to_degrees()
+        )));
+    }
+    let drop = if lands {
+        DropPrediction { fall_angle: 0.0, com_drop: 0.0, angular_speed: 0.0, end_speed: 0.0 }
+    } else {
+        free_fall(b, gravity, release)
+    };
+    if drop.angular_speed > params.max_drop_rate {
+        return Err(HydrusError::Infeasible(format!(
+            "tumble release: {limit_name} come within release_margin = {} m at θ = {:.1}°; \
+             released there the box falls {:.1}° and lands at {:.2} rad/s, more than \
+             max_drop_rate = {} rad/s",
+            params.release_margin,
+            release.to_degrees(),
+            drop.fall_angle.to_degrees(),
+            drop.angular_speed,
+            params.max_drop_rate
+        )));
+    }
+
+    Ok(Release { angle: release, limit: limit_name, lands, clearance, drop })
+}
+
 /// Plans the tumble of box `b` by the robot `model` grasping at `q_grasp` (rad): the force plan
 /// through both edges (the options' μ, μ_ee, step, weights, margins), the release angle and the
 /// predicted drop (see the module docs).
@@ -303,49 +367,8 @@ pub fn plan_tumble(
     validate_span(b, &[contact], &PivotContact::Ground, &mopts)?;
     let (tip, top) = tip_angles(b);
 
-    // The release: the last angle of the lowering that keeps the clearance.
-    let (parts, feet_below) = parts(model, q_grasp, b)?;
-    let half = std::f64::consts::FRAC_PI_2;
-    let step = params.clearance_step_deg.to_radians();
-    let n_clear = ((std::f64::consts::PI - half) / step).ceil() as usize;
-    let mut clearance = Vec::with_capacity(n_clear + 1);
-    let (mut release, mut limit_name, mut lands) = (std::f64::consts::PI, "none", true);
-    for k in 0..=n_clear {
-        let theta = (half + k as f64 * step).min(std::f64::consts::PI);
-        let (d, what) = clearance_at(b, &parts, feet_below, theta);
-        clearance.push([theta, d]);
-        if lands && d < params.release_margin {
-            lands = false;
-            release = (theta - step).max(half);
-            limit_name = what;
-        }
-    }
-    if release <= top {
-        return Err(HydrusError::Infeasible(format!(
-            "tumble over phase: {limit_name} come within release_margin = {} m at θ = {:.1}°, \
-             before the box's CoG is over its edge e₁ at {:.1}° (released there it falls back)",
-            params.release_margin,
-            release.to_degrees() + params.clearance_step_deg,
-            top.to_degrees()
-        )));
-    }
-    let drop = if lands {
-        DropPrediction { fall_angle: 0.0, com_drop: 0.0, angular_speed: 0.0, end_speed: 0.0 }
-    } else {
-        free_fall(b, opts.gravity, release)
-    };
-    if drop.angular_speed > params.max_drop_rate {
-        return Err(HydrusError::Infeasible(format!(
-            "tumble release: {limit_name} come within release_margin = {} m at θ = {:.1}°; \
-             released there the box falls {:.1}° and lands at {:.2} rad/s, more than \
-             max_drop_rate = {} rad/s",
-            params.release_margin,
-            release.to_degrees(),
-            drop.fall_angle.to_degrees(),
-            drop.angular_speed,
-            params.max_drop_rate
-        )));
-    }
+    let release = release_of(model, b, q_grasp, opts.gravity, params)?;
+    let Release { angle: release, limit: limit_name, lands, clearance, drop } = release;
 
     // The force plan: up about e₀ on the options' grid, over about e₁ to the release.
     let n = opts.n_steps()?;
