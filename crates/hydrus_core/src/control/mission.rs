@@ -90,7 +90,10 @@ pub struct MissionController {
     grasp_in_c: Vector3<f64>,
     /// Yaw of the CoG frame, world, rad.
     yaw: f64,
+    /// The shape the pivot holds, rad: the planned grasp, or the one a grasp from flight closed at.
     q_grasp: Vec<f64>,
+    /// The planned grasp shape (what each grasp from flight aims at), rad.
+    q_planned: Vec<f64>,
     q_open: Vec<f64>,
     phase: Phase,
     phase_start: f64,
@@ -175,6 +178,7 @@ impl MissionController {
             grasp_in_c,
             yaw: yaw + c.cog_yaw,
             q_grasp: q_grasp.to_vec(),
+            q_planned: q_grasp.to_vec(),
             q_open,
             phase: Phase::Ground,
             phase_start: 0.0,

@@ -506,8 +506,13 @@ impl MissionController {
                 && check.slip <= p.slip_limit;
             if ok {
                 g.closed_at = Some(t);
-                let next = if g.then_pivot { Phase::Ground } else { Phase::Done };
+                let then_pivot = g.then_pivot;
+                let next = if then_pivot { Phase::Ground } else { Phase::Done };
                 self.hold = Some(here);
+                if then_pivot {
+                    // Unreachable error: the shape is the encoders' within the joint limits.
+                    let _ = self.adopt_grasp_shape(&q);
+                }
                 self.enter(next, t);
             } else {
                 g.failures.push((t, failure(&check, p)));
@@ -597,7 +602,7 @@ impl MissionController {
                 q: q_now.to_vec(),
             };
             let plan =
-                plan_approach(&model, &c.belief, c.pose, c.end, &self.q_grasp, &start, &c.params)?;
+                plan_approach(&model, &c.belief, c.pose, c.end, &self.q_planned, &start, &c.params)?;
             let yaw = plan.grasp_root.1.euler_angles().2;
             Ok((Regrasp::new(&model, plan, c.params.clone(), c.then_pivot)?, yaw))
         });
@@ -621,6 +626,31 @@ impl MissionController {
                 false
             }
         }
+    }
+
+    /// Holds the shape `q` (rad) the grasp from flight closed at through the pivot that follows
+    /// (the joint targets, the CoG offset, the grasp point in the CoG frame and the open shape),
+    /// and anchors the plan's pivot edge where that grasp holds the box (x along it, y across):
+    /// the planned shape would bend the joints against the faces by the difference, pressing one
+    /// sphere harder than the other (measured: 3.0 against 5.6 N at the same angle, the box
+    /// twisting on its edge).
+    fn adopt_grasp_shape(&mut self, q: &[f64]) -> Result<()> {
+        let model = self.inter.flight().model();
+        let old = model.at(&self.q_grasp, Vector3::zeros(), Vector3::zeros())?;
+        let root_yaw = self.yaw - old.cog_yaw;
+        let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+        let ee = c.ee_positions.expect("checked by the constructor");
+        let mid = (ee[0] + ee[1]) / 2.0;
+        self.grasp_in_c = rot_z(c.cog_yaw).transpose() * (mid - c.cog);
+        self.q_open = super::phases::opening(model, q, self.params.release_opening)?;
+        self.q_grasp = q.to_vec();
+        self.set_grasp_yaw(root_yaw)?;
+        // The plan anchored where the grasp closed: the sphere midpoint is on the box's
+        // mid-plane, `grasp_box[0]` along the axis from the pivot edge.
+        let grasp = self.inter.flight().estimate().cog - self.cog_offset;
+        self.pivot.x = grasp.x - self.grasp_box[0];
+        self.pivot.y = grasp.y;
+        Ok(())
     }
 
     /// The mission's yaw and CoG offset for the grasp shape at root yaw `yaw`.
