@@ -601,8 +601,15 @@ impl MissionController {
                 yaw: root_rot.euler_angles().2,
                 q: q_now.to_vec(),
             };
-            let plan =
-                plan_approach(&model, &c.belief, c.pose, c.end, &self.q_planned, &start, &c.params)?;
+            let plan = plan_approach(
+                &model,
+                &c.belief,
+                c.pose,
+                c.end,
+                &self.q_planned,
+                &start,
+                &c.params,
+            )?;
             let yaw = plan.grasp_root.1.euler_angles().2;
             Ok((Regrasp::new(&model, plan, c.params.clone(), c.then_pivot)?, yaw))
         });
