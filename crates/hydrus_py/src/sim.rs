@@ -412,22 +412,19 @@ impl PySim {
         let ctl = run.controller;
         let d = mission_dict(py, run.trajectory, &ctl)?;
         d.set_item("estimated_box", ctl.estimated_box().map(PyBoxParams::from))?;
-        let grasps: Vec<_> = ctl.earlier_grasps().iter().chain(ctl.regrasp_state()).collect();
+        let grasps: Vec<_> = ctl
+            .earlier_grasps()
+            .iter()
+            .chain(ctl.regrasp_state())
+            .map(|g| crate::approach::regrasp_dict(py, g))
+            .collect::<PyResult<_>>()?;
         if let Some(t) = ctl.tumble_state() {
             d.set_item("tumble", crate::tumble::state_dict(py, t)?)?;
-            let regrasps: Vec<_> = grasps
-                .iter()
-                .map(|g| crate::approach::regrasp_dict(py, g))
-                .collect::<PyResult<_>>()?;
-            d.set_item("regrasps", regrasps)?;
+            d.set_item("regrasps", grasps)?;
             d.set_item("chain_error", ctl.chain_error())?;
         } else if let Some((first, later)) = grasps.split_first() {
-            d.set_item("approach", crate::approach::regrasp_dict(py, first)?)?;
-            let chained: Vec<_> = later
-                .iter()
-                .map(|g| crate::approach::regrasp_dict(py, g))
-                .collect::<PyResult<_>>()?;
-            d.set_item("chained", chained)?;
+            d.set_item("approach", first)?;
+            d.set_item("chained", later)?;
             d.set_item("chain_error", ctl.chain_error())?;
         }
         Ok(d)
