@@ -120,3 +120,19 @@ def test_one_tumble_from_the_command_line_lands_where_the_sequence_planner_puts_
     assert "Tumble" in r.out and "success" in r.out
     bad = run_cli("tumble", "--tumbles", "-1", "--out", str(tmp_path / "bad"))
     assert bad.code != 0 and "tumbles" in bad.err
+
+
+def test_a_distance_between_tumbles_ends_with_a_stand_up(run_cli: Any, tmp_path: Path) -> None:
+    # 2.1 m: one tumble (1.34 m) and a stand-up ((L + H) / 2 = 0.67 m) come closest (2.01 m).
+    out = tmp_path / "run"
+    r = run_cli("tumble", "--distance", "2.1", "--out", str(out))
+    assert r.code == 0, r.out + r.err
+    m = json.loads((out / "metrics.json").read_text())
+    m = m.get("metrics", m)
+    assert m["tumbles_done"] == 1 and m["stand_up_done"] and m["success"]
+    assert m["predicted_displacement_m"] == pytest.approx(2.01)
+    assert m["final_position_error_m"] < 0.03 and m["final_yaw_error_deg"] < 2.0
+    traj = np.load(out / "trajectory.npz")
+    angle = traj[next(k for k in traj.files if k.endswith("box_angle"))]
+    # Standing on its end face at the end: the long axis vertical.
+    assert abs(abs(math.degrees(angle[-1])) - 90.0) < 2.0

@@ -112,9 +112,11 @@ def _slip(edges: FloatArray, sel: npt.NDArray[np.bool_], near: Sequence[float]) 
     return float(np.linalg.norm((track - track[0])[:, :2], axis=1).max())
 
 
-def _axis_yaw_deg(traj: Mapping[str, Any], i: int) -> float:
-    """Angle of the box's long axis from world x in the ground plane, deg, folded to [0, 90]."""
-    axis = rotate(traj["box_quaternion"][i : i + 1], np.array([[1.0, 0.0, 0.0]]))[0]
+def _axis_yaw_deg(traj: Mapping[str, Any], i: int, upright: bool = False) -> float:
+    """Angle from world x in the ground plane of the box's footprint axis, deg, folded to
+    [0, 90]: its long axis lying, its thickness axis standing on an end face."""
+    body = [0.0, 0.0, 1.0] if upright else [1.0, 0.0, 0.0]
+    axis = rotate(traj["box_quaternion"][i : i + 1], np.array([body]))[0]
     yaw = abs(math.degrees(math.atan2(axis[1], axis[0]))) % 180.0
     return min(yaw, 180.0 - yaw)
 
@@ -181,7 +183,7 @@ def tumble_metrics(
     direction = np.asarray(sequence["direction"], dtype=np.float64)
     moved = float(np.dot(traj["box_position"][-1, :2] - traj["box_position"][0, :2], direction))
     pos_err = math.hypot(float(pos[0]) - final["x"], float(pos[1]) - final["y"])
-    yaw_err = _axis_yaw_deg(traj, len(t) - 1)
+    yaw_err = _axis_yaw_deg(traj, len(t) - 1, bool(final["upright"]))
     end = [tt for tt, name in traj["transitions"] if name in ("done", "aborted")]
     total = float(end[-1]) if end else float(t[-1])
     want = int(sequence["tumbles"])
