@@ -136,3 +136,18 @@ def test_a_distance_between_tumbles_ends_with_a_stand_up(run_cli: Any, tmp_path:
     angle = traj[next(k for k in traj.files if k.endswith("box_angle"))]
     # Standing on its end face at the end: the long axis vertical.
     assert abs(abs(math.degrees(angle[-1])) - 90.0) < 2.0
+
+
+def test_two_tumbles_leave_the_box_where_the_sequence_planner_puts_it() -> None:
+    r = tumble.run(tumbles=2, seed=0)
+    m = r.metrics
+    seq = r.inputs["sequence"]
+    assert m["success"] and m["tumbles_done"] == 2 and len(r.trajectories["mission"]["time"]) > 0
+    end = r.trajectories["mission"]["box_position"][-1]
+    assert math.hypot(end[0] - seq["final_pose"]["x"], end[1] - seq["final_pose"]["y"]) < 0.05
+    assert m["box_displacement_m"] == pytest.approx(2 * 1.34, abs=0.05)
+    assert m["final_yaw_error_deg"] < 3.0 and m["max_edge_slip_m"] < 0.005
+    # Every tumble away from the switch within the force error the pivot keeps.
+    assert all(t["max_force_error_off_switch_n"] < 1.0 for t in m["tumbles"])
+    # The energy per metre is the induced power's integral over the displacement.
+    assert m["energy_per_metre_j_m"] == pytest.approx(m["energy_j"] / m["box_displacement_m"])
