@@ -147,6 +147,7 @@ def test_two_tumbles_leave_the_box_where_the_sequence_planner_puts_it() -> None:
     assert math.hypot(end[0] - seq["final_pose"]["x"], end[1] - seq["final_pose"]["y"]) < 0.05
     assert m["box_displacement_m"] == pytest.approx(2 * 1.34, abs=0.05)
     assert m["final_yaw_error_deg"] < 3.0 and m["max_edge_slip_m"] < 0.005
+    assert 0.0 <= m["max_corner_lift_m"] < 0.01
     # Every tumble away from the switch within the force error the pivot keeps.
     assert all(t["max_force_error_off_switch_n"] < 1.0 for t in m["tumbles"])
     # The energy per metre is the induced power's integral over the displacement.

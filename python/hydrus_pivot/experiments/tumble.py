@@ -90,26 +90,34 @@ def energy(traj: Mapping[str, Any], robot: _core.RobotParams) -> float:
 
 
 def _edges_world(traj: Mapping[str, Any], box: _core.BoxParams) -> FloatArray:
-    """The four edges of the box parallel to its width, world (T, 4, 3), m: body (±L/2, ±H/2)."""
+    """The corners of the box's four edges parallel to its width, world (T, 4, 2, 3), m: body
+    (±L/2, ∓W/2, ±H/2), the two ends of each edge."""
     n = len(traj["time"])
-    out = np.empty((n, 4, 3))
+    out = np.empty((n, 4, 2, 3))
     for k, (sx, sz) in enumerate(((-1, -1), (-1, 1), (1, -1), (1, 1))):
-        body = np.array([sx * box.length / 2, 0.0, sz * box.height / 2])
-        out[:, k] = traj["box_position"] + rotate(
-            traj["box_quaternion"], np.broadcast_to(body, (n, 3))
-        )
+        for j, sy in enumerate((-1, 1)):
+            body = np.array([sx * box.length / 2, sy * box.width / 2, sz * box.height / 2])
+            out[:, k, j] = traj["box_position"] + rotate(
+                traj["box_quaternion"], np.broadcast_to(body, (n, 3))
+            )
     return out
 
 
-def _slip(edges: FloatArray, sel: npt.NDArray[np.bool_], near: Sequence[float]) -> float:
-    """Largest horizontal drift over ``sel`` of the edge that starts nearest ``near`` (x, z), m."""
+def _slip(
+    edges: FloatArray, sel: npt.NDArray[np.bool_], near: Sequence[float]
+) -> tuple[float, float]:
+    """Over ``sel``, for the edge that starts nearest ``near`` (x, z): how far its corner that
+    drifts less moves along the floor (a slide moves both; the box rolling onto one corner
+    moves only the other), m, and how high its higher corner lifts, m."""
     idx = np.nonzero(sel)[0]
     if idx.size == 0:
-        return 0.0
-    first = edges[idx[0]]
+        return 0.0, 0.0
+    first = edges[idx[0]].mean(axis=1)
     k = int(np.argmin(np.hypot(first[:, 0] - near[0], first[:, 2] - near[1])))
     track = edges[idx, k]
-    return float(np.linalg.norm((track - track[0])[:, :2], axis=1).max())
+    drift = np.linalg.norm((track - track[0])[:, :, :2], axis=2).max(axis=0)
+    lift = float((track[:, :, 2].max(axis=1) - track[:, :, 2].min(axis=1)).max())
+    return float(drift.min()), lift
 
 
 def _axis_yaw_deg(traj: Mapping[str, Any], i: int, upright: bool = False) -> float:
@@ -153,6 +161,10 @@ def tumble_metrics(
         up = window & (t < switch[0])
         over = window & (t >= switch[1])
         fall = (t > t_rel) & (t <= t_rel + LANDING_WINDOW)
+        slips = (
+            _slip(edges, up, (pivot_x, 0.0)),
+            _slip(edges, over, (pivot_x - box.height, 0.0)),
+        )
         rows.append(
             {
                 "start_s": float(start),
@@ -165,10 +177,8 @@ def tumble_metrics(
                     if (sel & off_switch).any()
                     else math.nan
                 ),
-                "max_edge_slip_m": max(
-                    _slip(edges, up, (pivot_x, 0.0)),
-                    _slip(edges, over, (pivot_x - box.height, 0.0)),
-                ),
+                "max_edge_slip_m": max(slips[0][0], slips[1][0]),
+                "max_corner_lift_m": max(slips[0][1], slips[1][1]),
                 "max_drop_angular_speed_rad_s": float(omega[fall].max())
                 if fall.any()
                 else math.nan,
@@ -216,6 +226,7 @@ def tumble_metrics(
         "max_force_error_n": worst("max_force_error_n"),
         "max_force_error_off_switch_n": worst("max_force_error_off_switch_n"),
         "max_edge_slip_m": worst("max_edge_slip_m"),
+        "max_corner_lift_m": worst("max_corner_lift_m"),
         "max_drop_angular_speed_rad_s": worst("max_drop_angular_speed_rad_s"),
         "max_landing_ground_force_n": worst("max_landing_ground_force_n"),
         "total_time_s": total,
@@ -440,7 +451,11 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             f"{m['max_force_error_n']:.2f} N ({m['max_force_error_off_switch_n']:.2f} N away "
             f"from the switch at 90 deg)",
         ),
-        ("max edge slip", f"{m['max_edge_slip_m'] * 1000:.1f} mm"),
+        (
+            "max edge slip",
+            f"{m['max_edge_slip_m'] * 1000:.1f} mm "
+            f"(corner lifted {m['max_corner_lift_m'] * 1000:.1f} mm)",
+        ),
         (
             "release / drop",
             f"{m['planned_release_angle_deg']:.1f} deg ({m['release_limit']}); lands at "
