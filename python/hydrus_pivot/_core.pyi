@@ -669,6 +669,8 @@ class TumbleParams(_Params):
     """Largest tilt of the robot's thrust from vertical the plan may ask for, deg."""
     thrust_margin: float
     """Total rotor thrust the plan keeps in reserve below ``n · thrust_max``, N."""
+    rotor_margin: float
+    """Each rotor's reserve inside ``[thrust_min, thrust_max]`` at every step of the plan, N."""
     release_margin: float
     """Clearance the robot's parts keep from the box and its feet from the ground while it lowers
     the box, m: the grasp opens at the last angle that keeps it."""

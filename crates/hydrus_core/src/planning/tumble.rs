@@ -447,5 +447,48 @@ pub fn plan_tumble(
             plan.regime.push(regime);
         }
     }
+    check_rotors(model, q_grasp, &plan, params)?;
     Ok(plan)
+}
+
+/// Every step's rotor thrusts at the grasp shape with the plan's force and squeeze on the
+/// spheres (the statics of the grasp configuration's check, docs/physics.md §9.2): each within
+/// `[thrust_min + rotor_margin, thrust_max − rotor_margin]`; the thrust disc of the QP bounds
+/// only their sum.
+fn check_rotors(model: &RobotModel, q: &[f64], plan: &TumblePlan, p: &TumbleParams) -> Result<()> {
+    let rp = model.params();
+    let c0 = model.at(q, Vector3::zeros(), Vector3::zeros())?;
+    let Some(pos) = c0.ee_positions else {
+        return Err(HydrusError::invalid("robot.end_effector", "None", "tumbling grasps"));
+    };
+    let (h, t) = (pos[0], pos[1]);
+    let u = (h - t).normalize();
+    // x' away from the box: the side of the grasp line the CoG is on.
+    let mut e = Vector3::new(-u.y, u.x, 0.0);
+    if (c0.cog - (h + t) / 2.0).dot(&e) < 0.0 {
+        e = -e;
+    }
+    let (lo, hi) = (rp.thrust_min + p.rotor_margin, rp.thrust_max - p.rotor_margin);
+    let rc = crate::model::rot_z(c0.cog_yaw);
+    for k in 0..plan.angle.len() {
+        let [fx, fz] = plan.grasp_force[k];
+        let base = e * (-fx / 2.0) + Vector3::new(0.0, 0.0, -fz / 2.0);
+        let squeeze = plan.squeeze_force[k];
+        let forces = [base + u * squeeze, base - u * squeeze];
+        let f = forces[0] + forces[1];
+        let tau = (h - c0.cog).cross(&forces[0]) + (t - c0.cog).cross(&forces[1]);
+        let c = model.at(q, rc.transpose() * f, rc.transpose() * tau)?;
+        if let Some((i, thrust)) =
+            c.hover_thrust.iter().enumerate().find(|(_, f)| !(lo..=hi).contains(*f))
+        {
+            let phase = if plan.edge[k] == 0 { "up" } else { "over" };
+            return Err(HydrusError::Infeasible(format!(
+                "tumble {phase} phase: rotor {i} needs {thrust:.2} N at θ = {:.1}°, outside \
+                 [{lo:.2}, {hi:.2}] N (thrust_min/thrust_max within rotor_margin = {} N)",
+                plan.angle[k].to_degrees(),
+                p.rotor_margin
+            )));
+        }
+    }
+    Ok(())
 }

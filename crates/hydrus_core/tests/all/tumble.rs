@@ -192,6 +192,20 @@ fn a_tumble_the_robot_cannot_fly_is_refused_naming_the_phase() {
     let peak =
         |p: &hydrus_core::planning::tumble::TumblePlan| p.tilt.iter().copied().fold(0.0, f64::max);
     assert!(peak(&free).to_degrees() > 2.5 && peak(&plan).to_degrees() <= 2.5 + 1e-9);
+    // Each rotor within its limits at every step: a 2 kg box at the paper box's grasp needs
+    // more than thrust_max of the outer rotor lifting the far end, though the thrust disc (the
+    // sum) holds.
+    let heavy = BoxParams { mass: 2.0, ..b.clone() };
+    let o = PlanOptions {
+        squeeze_safety: 3.0,
+        ..PlanOptions::new(&RobotParams::default(), &heavy).unwrap()
+    };
+    let err =
+        plan_tumble(&model, &heavy, &q, &o, &TumbleParams::default()).unwrap_err().to_string();
+    assert!(err.contains("tumble up phase: rotor") && err.contains("outside"), "{err}");
+    let loose = TumbleParams { rotor_margin: 0.0, thrust_margin: 0.0, ..TumbleParams::default() };
+    let err = plan_tumble(&model, &heavy, &q, &o, &loose).unwrap_err().to_string();
+    assert!(err.contains("rotor"), "{err}");
     let bad = TumbleParams { tilt_limit_deg: f64::NAN, ..TumbleParams::default() };
     let err = plan_tumble(&model, &b, &q, &opts, &bad).unwrap_err().to_string();
     assert!(err.contains("tilt_limit_deg"), "{err}");

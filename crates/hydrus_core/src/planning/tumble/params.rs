@@ -15,6 +15,8 @@ pub struct TumbleParams {
     pub tilt_limit_deg: f64,
     /// Total rotor thrust the plan keeps in reserve below `n · thrust_max`, N.
     pub thrust_margin: f64,
+    /// Each rotor's reserve inside `[thrust_min, thrust_max]` at every step of the plan, N.
+    pub rotor_margin: f64,
     /// Clearance the robot's parts (beams, guards, feet) keep from the box and its feet from the
     /// ground while it lowers the box, m: the grasp opens at the last angle that keeps it.
     pub release_margin: f64,
@@ -45,6 +47,7 @@ impl Default for TumbleParams {
         Self {
             tilt_limit_deg: 20.0,
             thrust_margin: 4.0,
+            rotor_margin: 0.5,
             release_margin: 0.02,
             max_drop_rate: 4.0,
             clearance_step_deg: 0.25,
@@ -61,6 +64,7 @@ impl Params for TumbleParams {
     const RANGES: &'static [FieldRange] = &[
         range("tilt_limit_deg", 1.0, 60.0, "deg"),
         range("thrust_margin", 0.0, 100.0, "N"),
+        range("rotor_margin", 0.0, 10.0, "N"),
         range("release_margin", 0.0, 0.5, "m"),
         range("max_drop_rate", 0.01, 100.0, "rad/s"),
         range("clearance_step_deg", 0.01, 5.0, "deg"),
