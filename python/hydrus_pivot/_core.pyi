@@ -684,6 +684,11 @@ class TumbleParams(_Params):
     """Dwell at 90° while the planned force changes from e₀'s branch to e₁'s, s."""
     over_rate_deg: float
     """Rate of θ_cmd past the switch, deg/s."""
+    lift_band_deg: float
+    """Half-width of the band about 90° over which the grasp takes ``lift_share`` of the box's
+    weight, deg (0: off)."""
+    lift_share: float
+    """Fraction of the box's weight the grasp carries at 90° within ``lift_band_deg``."""
     min_squeeze: float
     """Least squeeze per end effector, N."""
 

@@ -424,25 +424,45 @@ pub fn plan_tumble(
             let theta = span.angle[s];
             let pp = span.pivot_point[s];
             let world = |p: [f64; 2]| [p[0] - pp[0] + ew[0], p[1] - pp[1] + ew[1]];
-            let f = span.grasp_force[s][0];
             let com = world(span.box_com[s]);
             let moment = (com[0] - ew[0]) * mg;
+            let grasp = world(span.grasp_point[s][0]);
+            let (mut f, mut ground, mut eps) =
+                (span.grasp_force[s][0], span.pivot_force[s], span.friction_residual[s]);
+            let off = (theta - std::f64::consts::FRAC_PI_2).abs();
+            let band = params.lift_band_deg.to_radians();
+            if band > 0.0 && off < band {
+                // Through the switch the grasp takes `lift_share` of the weight: along the
+                // lever arm (f + t r keeps the moment), smoothly over the band.
+                let w = crate::control::reference::smoothstep(1.0 - off / band);
+                let r = [grasp[0] - ew[0], grasp[1] - ew[1]];
+                let target = f[1] + (params.lift_share * mg - f[1]).max(0.0) * w;
+                if r[1].abs() > 1e-9 {
+                    let t = (target - f[1]) / r[1];
+                    f = [f[0] + t * r[0], f[1] + t * r[1]];
+                }
+                ground = [-f[0], mg - f[1]];
+                eps = (-ground[0] + opts.mu * ground[1]).min(ground[0] + opts.mu * ground[1]);
+            }
             let regime = match (moment >= 0.0, edge) {
                 (false, _) => Regime::HoldBack,
                 (true, 0) => Regime::Lift,
                 (true, _) => Regime::Push,
             };
             let thrust_vec = [f[0] - limit.center[0], f[1] - limit.center[1]];
+            let squeeze = f[0].hypot(f[1]) / (2.0 * opts.mu_ee) * opts.squeeze_safety;
             plan.angle.push(theta);
             plan.edge.push(edge);
             plan.grasp_force.push(f);
-            plan.ground_force.push(span.pivot_force[s]);
-            plan.friction_residual.push(span.friction_residual[s]);
-            plan.grasp_point.push(world(span.grasp_point[s][0]));
+            plan.ground_force.push(ground);
+            plan.friction_residual.push(eps);
+            plan.grasp_point.push(grasp);
             plan.box_com.push(com);
-            plan.squeeze_force.push(span.squeeze_force[s][0].max(params.min_squeeze));
+            plan.squeeze_force.push(squeeze.max(params.min_squeeze));
             plan.tilt.push(thrust_vec[0].abs().atan2(thrust_vec[1]));
-            plan.utilisation.push(span.utilisation[s][0]);
+            plan.utilisation.push(
+                (thrust_vec[0].hypot(thrust_vec[1]) / limit.radius).max(span.utilisation[s][0]),
+            );
             plan.edge_moment.push(moment);
             plan.regime.push(regime);
         }

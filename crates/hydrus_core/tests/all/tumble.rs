@@ -241,3 +241,40 @@ fn the_sequence_reaches_the_goal_in_tumbles_of_l_plus_h() {
     let err = plan_sequence(&b, up, TumbleGoal::Tumbles(1)).unwrap_err().to_string();
     assert!(err.contains("start.upright"), "{err}");
 }
+
+/// With the lift band the grasp carries `lift_share` of the weight at 90°: both 90° rows hold
+/// their edge's moment with `f_z = share m g`, so the step between them is the closed form
+/// `H / (L − d) (1 − share) m g`, against `H / (L − d) (m g − f_z)` of the plan's own `f_z`.
+#[test]
+fn the_lift_band_shrinks_the_step_at_the_switch_as_the_statics_say() {
+    let b = BoxParams::paper();
+    let (model, q, opts) = setup(&b);
+    let mg = b.mass * opts.gravity;
+    let lever = b.height / (b.length - b.grasp_from_end);
+    let at_90 = |p: &hydrus_core::planning::tumble::TumblePlan| {
+        let k: Vec<usize> = (0..p.angle.len())
+            .filter(|&k| (p.angle[k] - std::f64::consts::FRAC_PI_2).abs() < 1e-12)
+            .collect();
+        (p.grasp_force[k[0]], p.grasp_force[k[1]])
+    };
+    let plain = plan_tumble(&model, &b, &q, &opts, &TumbleParams::default()).unwrap();
+    let (a, c) = at_90(&plain);
+    assert!(((a[0] - c[0]) - lever * (mg - (a[1] + c[1]) / 2.0)).abs() < 0.05, "{a:?} {c:?}");
+    let share = 0.6;
+    let p = TumbleParams { lift_band_deg: 6.0, lift_share: share, ..TumbleParams::default() };
+    let lifted = plan_tumble(&model, &b, &q, &opts, &p).unwrap();
+    let (a, c) = at_90(&lifted);
+    assert!((a[1] - share * mg).abs() < 1e-9 && (c[1] - share * mg).abs() < 1e-9);
+    assert!(((a[0] - c[0]) - lever * (1.0 - share) * mg).abs() < 1e-9, "{a:?} {c:?}");
+    // Every step still balances its edge's moment.
+    for k in 0..lifted.angle.len() {
+        let ew = edge_world(&b, lifted.edge[k]);
+        let r = [lifted.grasp_point[k][0] - ew[0], lifted.grasp_point[k][1] - ew[1]];
+        let f = lifted.grasp_force[k];
+        assert!((r[0] * f[1] - r[1] * f[0] - lifted.edge_moment[k]).abs() < 1e-8, "step {k}");
+    }
+    // Too much of the weight: a rotor leaves its limits, refused naming it.
+    let p = TumbleParams { lift_band_deg: 6.0, lift_share: 0.95, ..TumbleParams::default() };
+    let err = plan_tumble(&model, &b, &q, &opts, &p).unwrap_err().to_string();
+    assert!(err.contains("rotor"), "{err}");
+}

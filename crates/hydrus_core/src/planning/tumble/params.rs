@@ -36,6 +36,14 @@ pub struct TumbleParams {
     /// Rate of θ_cmd past the switch (the push and the lowering), deg/s (the pivot's
     /// `pivot_rate_deg` before it).
     pub over_rate_deg: f64,
+    /// Half-width of the band about 90° over which the grasp takes `lift_share` of the box's
+    /// weight, deg (0: off, the default). At 90° the box's support changes edge and the grasp
+    /// force steps by `H / (L − d) · (m g − f_z)` in x (2.1 N for the paper box); carrying
+    /// `lift_share` of the weight there shrinks the step to that fraction of the rest (0.84 N at
+    /// 0.6), at the cost of thrust near the rotors' limits (measured in docs/physics.md §16).
+    pub lift_band_deg: f64,
+    /// Fraction of the box's weight the grasp carries at 90° within `lift_band_deg`.
+    pub lift_share: f64,
     /// Least squeeze per end effector, N: where the planned force passes near zero (the CoG
     /// over an edge) the plan's `|f_R| / (2 μ_ee) · safety` would leave the box to the
     /// friction of a light touch (the paper box slipped out of a 1 N squeeze at 110°).
@@ -55,6 +63,8 @@ impl Default for TumbleParams {
             switch_time: 1.0,
             over_rate_deg: 5.0,
             min_squeeze: 3.0,
+            lift_band_deg: 0.0,
+            lift_share: 0.5,
         }
     }
 }
@@ -72,6 +82,8 @@ impl Params for TumbleParams {
         range("switch_time", 0.0, 30.0, "s"),
         range("over_rate_deg", 0.1, 90.0, "deg/s"),
         range("min_squeeze", 0.0, 100.0, "N"),
+        range("lift_band_deg", 0.0, 45.0, "deg"),
+        range("lift_share", 0.0, 1.0, "1"),
     ];
 
     fn validate(&self) -> Result<()> {
