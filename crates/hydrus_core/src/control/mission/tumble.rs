@@ -6,9 +6,10 @@
 //! more tumbles to go, the grasp from flight takes the far end of the box where the tumble laid
 //! it (`L + H` towards −x, upside down, the same axis) and the next tumble follows.
 //!
-//! θ̂ comes from the robot's CoG estimate about e₀ up to 90° and about e₁ past it; the mission's
-//! pivot edge stays e₀ (the plan's grasp points are relative to it), the admittance's polar
-//! centre follows the active edge. A tumble runs without the online estimation (its arc fit
+//! θ̂ comes from the robot's CoG estimate about e₀ until the switch (the dwell at 90°) is over
+//! and about e₁ after it; the mission's pivot edge stays e₀ (the plan's grasp points are
+//! relative to it), the admittance's polar centre follows the active edge. A stand-up after the
+//! last tumble is the pivot's own law on the e₀ branch. A tumble runs without the online estimation (its arc fit
 //! has one circle; past 90° the grasp point turns about another centre).
 
 use nalgebra::Vector3;
