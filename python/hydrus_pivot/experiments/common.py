@@ -5,6 +5,7 @@ phases and the grasp shape are re-exported from where they live
 from __future__ import annotations
 
 import math
+import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -15,6 +16,7 @@ from ..errors import InfeasibleError
 from ..geometry import grasp_shape
 from ..metrics import max_tilt_deg
 from ..phases import in_phases, phase_index
+from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 
 if TYPE_CHECKING:
@@ -25,6 +27,7 @@ FloatArray = npt.NDArray[np.float64]
 __all__ = [
     "GraspSummary",
     "RunResult",
+    "fly_mission",
     "grasp_shape",
     "hover_start",
     "in_phases",
@@ -34,6 +37,26 @@ __all__ = [
     "saved",
     "settle_time",
 ]
+
+
+def fly_mission(
+    world: _core.Sim,
+    label: str,
+    max_duration: float,
+    plan: _core.PivotPlan,
+    q: npt.ArrayLike,
+    mission: dict[str, Any] | None = None,
+    flight: _core.FlightParams | None = None,
+    **kwargs: Any,
+) -> tuple[dict[str, Any], float]:
+    """``world.run_mission`` with a progress bar named ``label``: the trajectory and the wall
+    time it took, s (``kwargs`` are :meth:`Sim.run_mission`'s keywords)."""
+    t0 = time.perf_counter()
+    with progress_bar(label) as progress:
+        traj = world.run_mission(
+            max_duration, plan, q, mission, flight, progress=progress, **kwargs
+        )
+    return traj, time.perf_counter() - t0
 
 
 def hover_start(

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -27,10 +26,9 @@ from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import end_effector_points
 from ..metrics import pivot_metrics
 from ..phases import in_phases
-from ..progress import progress_bar
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import saved
+from .common import fly_mission, saved
 
 __all__ = ["COMMAND", "measured_clearance", "path_clearance", "run"]
 
@@ -292,23 +290,19 @@ def run(
         world.set_rotor_state(np.asarray(model.at(q0).hover_thrust))
     for d in disturbances or []:
         world.add_disturbance(**d)
-    t0 = time.perf_counter()
-    with progress_bar("grasp from flight") as progress:
-        traj = world.run_mission(
-            max_duration,
-            task.plan.core,
-            task.q,
-            None,
-            None,
-            progress=progress,
-            squeeze_safety=float(squeeze_safety),
-            approach=params,
-            end=end,
-            then_pivot=then_pivot,
-            box_offset=list(box_offset),
-            then_regrasp=then_regrasp,
-        )
-    wall = time.perf_counter() - t0
+    traj, wall = fly_mission(
+        world,
+        "grasp from flight",
+        max_duration,
+        task.plan.core,
+        task.q,
+        squeeze_safety=float(squeeze_safety),
+        approach=params,
+        end=end,
+        then_pivot=then_pivot,
+        box_offset=list(box_offset),
+        then_regrasp=then_regrasp,
+    )
     box_pose = (box.length / 2.0, 0.0, 0.0)
     clearance = measured_clearance(traj, robot, box_pose, box)
     metrics = _metrics(traj, robot, box, clearance, then_pivot) | {

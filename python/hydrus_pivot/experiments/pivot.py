@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -60,10 +59,9 @@ from ..faults import fault_metrics, parse_fault, safety_metrics
 from ..grasp import grasp_json
 from ..jsonio import write_json
 from ..metrics import pivot_metrics
-from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
-from .common import saved
+from .common import fly_mission, saved
 
 __all__ = ["COMMAND", "GRASP_LOAD_CASE", "run", "stream_to_viewer", "sweep"]
 
@@ -158,20 +156,18 @@ def run(
     for d in disturbances or []:
         world.add_disturbance(**d)
     world.add_faults(list(faults or []))
-    t0 = time.perf_counter()
-    with progress_bar("pivot mission") as progress:
-        traj = world.run_mission(
-            max_duration,
-            plan.core,
-            q,
-            params,
-            flight,
-            box_model=box_model,
-            progress=progress,
-            believed_pivot_offset=float(believed_pivot_offset),
-            squeeze_safety=float(squeeze_safety),
-        )
-    wall = time.perf_counter() - t0
+    traj, wall = fly_mission(
+        world,
+        "pivot mission",
+        max_duration,
+        plan.core,
+        q,
+        params,
+        flight,
+        box_model=box_model,
+        believed_pivot_offset=float(believed_pivot_offset),
+        squeeze_safety=float(squeeze_safety),
+    )
     t_end = float(traj["time"][-1])
     fault_rows = [fault_metrics(f, traj["detections"]) for f in faults or []]
     metrics = pivot_metrics(traj, robot, box)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -26,10 +25,9 @@ from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_
 from ..errors import InvalidParamsError
 from ..geometry import rotate
 from ..phases import in_phases
-from ..progress import progress_bar
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import saved
+from .common import fly_mission, saved
 
 __all__ = ["COMMAND", "DEFAULT_MISSION", "energy", "plan", "run", "tumble_metrics"]
 
@@ -299,22 +297,19 @@ def run(
     sim = _core.SimParams().replace(seed=seed, noise=noise, downwash_gain=downwash_gain)
     world = _core.Sim(robot, box, sim, q0=task.q, robot_pose=task.pose)
     duration = max_duration if max_duration is not None else 75.0 * (n + int(stand_up))
-    t0 = time.perf_counter()
-    with progress_bar("tumble mission") as progress:
-        traj = world.run_mission(
-            duration,
-            task.plan.core,
-            task.q,
-            params,
-            None,
-            progress=progress,
-            squeeze_safety=float(squeeze_safety),
-            tumble=tparams,
-            tumbles=n,
-            stand_up=stand_up,
-            regrasp=aparams,
-        )
-    wall = time.perf_counter() - t0
+    traj, wall = fly_mission(
+        world,
+        "tumble mission",
+        duration,
+        task.plan.core,
+        task.q,
+        params,
+        squeeze_safety=float(squeeze_safety),
+        tumble=tparams,
+        tumbles=n,
+        stand_up=stand_up,
+        regrasp=aparams,
+    )
     metrics = tumble_metrics(traj, robot, box, sequence) | {
         "planned_release_angle_deg": math.degrees(tplan["release_angle"]),
         "planned_drop_angular_speed_rad_s": tplan["drop"]["angular_speed"],
