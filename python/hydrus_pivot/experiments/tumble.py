@@ -24,6 +24,7 @@ from .. import _core, recording
 from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety
 from ..errors import InvalidParamsError
 from ..geometry import rotate
+from ..jsonio import json_safe
 from ..phases import in_phases
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
@@ -335,7 +336,7 @@ def run(
         "downwash_gain": downwash_gain,
         "squeeze_safety": squeeze_safety,
         "max_duration": duration,
-        "sequence": _jsonable(sequence),
+        "sequence": json_safe(sequence),
     }
     arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
     result = RunResult("tumble", metrics, {"mission": arrays}, inputs, plan=task.plan)
@@ -380,16 +381,6 @@ def _frame_times(traj: Mapping[str, Any], metrics: Mapping[str, Any]) -> list[fl
         first["release_s"] + LANDING_WINDOW,
         float(t[-1]),
     ]
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_jsonable(x) for x in v]
-    return v
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:

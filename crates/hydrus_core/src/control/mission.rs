@@ -74,6 +74,18 @@ const FIRST_DT: f64 = 0.001;
 /// The smallest time step an update takes, s (two updates at the same time).
 const MIN_DT: f64 = 1e-6;
 
+/// For the grasp shape evaluated in `c` with its root frame at yaw `yaw` (world, rad): the CoG
+/// minus the sphere midpoint, world, m (the level robot), and the midpoint minus the CoG in the
+/// CoG frame C, m.
+fn grasp_offsets(c: &crate::model::Configuration, yaw: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let ee = c.ee_positions.expect("checked: the mission grasps with the end effectors");
+    let mid = (ee[0] + ee[1]) / 2.0;
+    (
+        crate::model::rot_z(yaw) * (c.cog - mid),
+        crate::model::rot_z(c.cog_yaw).transpose() * (mid - c.cog),
+    )
+}
+
 /// The pivot mission controller.
 pub struct MissionController {
     inter: InteractionController,
@@ -154,17 +166,14 @@ impl MissionController {
         params.validate()?;
         let model: &RobotModel = inter.flight().model();
         let c = model.at(q_grasp, Vector3::zeros(), Vector3::zeros())?;
-        let Some(ee) = c.ee_positions else {
+        if c.ee_positions.is_none() {
             return Err(HydrusError::invalid(
                 "robot.end_effector",
                 "None",
                 "the mission grasps with the end effectors",
             ));
-        };
-        let rot = crate::model::rot_z(yaw);
-        let mid = (ee[0] + ee[1]) / 2.0;
-        let cog_offset = rot * (c.cog - mid);
-        let grasp_in_c = crate::model::rot_z(c.cog_yaw).transpose() * (mid - c.cog);
+        }
+        let (cog_offset, grasp_in_c) = grasp_offsets(&c, yaw);
         let q_open = opening(model, q_grasp, params.release_opening)?;
         let signals = SignalBlock::new(inter.signal_names());
         Ok(Self {

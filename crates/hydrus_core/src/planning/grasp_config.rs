@@ -95,6 +95,7 @@ pub use options::{
 pub use placement::{BodySide, grasp_placement, grasp_pose_at, grasp_yaw};
 pub use results::{GraspCandidates, GraspOutcome, GraspReason, GraspResult, ReferenceScales};
 pub use scoring::reference_scales;
+pub(crate) use scoring::{grasp_frame, sphere_wrench};
 
 use layout::{Layout, grid_axis};
 use scoring::{Ctx, Scratch};

@@ -211,7 +211,8 @@ fn polygon(m: usize) -> (Vec<[f64; 2]>, f64) {
     (n, (std::f64::consts::PI / m as f64).cos())
 }
 
-fn rot(point: [f64; 2], theta: f64) -> [f64; 2] {
+/// `point` (x, z) turned by `theta` (rad) about the origin.
+pub(crate) fn rot(point: [f64; 2], theta: f64) -> [f64; 2] {
     let (s, c) = theta.sin_cos();
     [point[0] * c - point[1] * s, point[0] * s + point[1] * c]
 }

@@ -31,9 +31,10 @@ pub use params::TumbleParams;
 pub use sequence::{TumbleGoal, TumbleSequence, TumbleStep, plan_sequence};
 
 use super::PlanOptions;
-use super::grasp_config::grasp_placement;
+use super::grasp_config::{grasp_frame, grasp_placement, sphere_wrench};
 use super::multi_plan::{
-    ForceLimit, GraspContact, MultiPlanOptions, PivotContact, plan_span, validate as validate_span,
+    ForceLimit, GraspContact, MultiPlanOptions, PivotContact, plan_span, rot,
+    validate as validate_span,
 };
 use crate::error::{HydrusError, Result};
 use crate::model::RobotModel;
@@ -154,9 +155,9 @@ pub fn active_edge(theta: f64) -> u8 {
     u8::from(theta > std::f64::consts::FRAC_PI_2)
 }
 
-fn rot(p: [f64; 2], theta: f64) -> [f64; 2] {
-    let (s, c) = theta.sin_cos();
-    [p[0] * c - p[1] * s, p[0] * s + p[1] * c]
+/// The grasp point in box coordinates, m: `grasp_from_end` from the far end, mid-thickness.
+fn grasp_box_point(b: &BoxParams) -> [f64; 2] {
+    [b.length - b.grasp_from_end, b.height / 2.0]
 }
 
 /// World x–z (relative to e₀'s start) of the box point `point` (box coordinates, m) at θ (rad).
@@ -192,7 +193,7 @@ fn parts(model: &RobotModel, q: &[f64], b: &BoxParams) -> Result<(Vec<PartSample
     let p = model.params();
     let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
     let (root, rot_q) = grasp_placement(model, q, b, 0.0)?;
-    let g = box_point_world(b, [b.length - b.grasp_from_end, b.height / 2.0], 0.0);
+    let g = box_point_world(b, grasp_box_point(b), 0.0);
     let grasp = Vector3::new(g[0], 0.0, g[1]);
     let world = |v: Vector3<f64>| root + rot_q * v - grasp;
     let mut out = Vec::new();
@@ -247,7 +248,7 @@ fn clearance_at(
     feet_below: f64,
     theta: f64,
 ) -> (f64, &'static str) {
-    let g = box_point_world(b, [b.length - b.grasp_from_end, b.height / 2.0], theta);
+    let g = box_point_world(b, grasp_box_point(b), theta);
     let grasp = Vector3::new(g[0], 0.0, g[1]);
     let to_box = parts
         .iter()
@@ -356,10 +357,7 @@ pub fn plan_tumble(
         ));
     }
     let limit = ForceLimit::thrust(weight, thrust);
-    let contact = GraspContact {
-        limit: Some(limit),
-        ..GraspContact::at([b.length - b.grasp_from_end, b.height / 2.0])
-    };
+    let contact = GraspContact { limit: Some(limit), ..GraspContact::at(grasp_box_point(b)) };
     let mopts = MultiPlanOptions {
         tilt_limit: Some(params.tilt_limit_deg.to_radians()),
         ..MultiPlanOptions::new(PlanOptions { grasp_from_end: b.grasp_from_end, ..opts.clone() })
@@ -460,9 +458,7 @@ pub fn plan_tumble(
             plan.box_com.push(com);
             plan.squeeze_force.push(squeeze.max(params.min_squeeze));
             plan.tilt.push(thrust_vec[0].abs().atan2(thrust_vec[1]));
-            plan.utilisation.push(
-                (thrust_vec[0].hypot(thrust_vec[1]) / limit.radius).max(span.utilisation[s][0]),
-            );
+            plan.utilisation.push(thrust_vec[0].hypot(thrust_vec[1]) / limit.radius);
             plan.edge_moment.push(moment);
             plan.regime.push(regime);
         }
@@ -478,26 +474,14 @@ pub fn plan_tumble(
 fn check_rotors(model: &RobotModel, q: &[f64], plan: &TumblePlan, p: &TumbleParams) -> Result<()> {
     let rp = model.params();
     let c0 = model.at(q, Vector3::zeros(), Vector3::zeros())?;
-    let Some(pos) = c0.ee_positions else {
+    if c0.ee_positions.is_none() {
         return Err(HydrusError::invalid("robot.end_effector", "None", "tumbling grasps"));
-    };
-    let (h, t) = (pos[0], pos[1]);
-    let u = (h - t).normalize();
-    // x' away from the box: the side of the grasp line the CoG is on.
-    let mut e = Vector3::new(-u.y, u.x, 0.0);
-    if (c0.cog - (h + t) / 2.0).dot(&e) < 0.0 {
-        e = -e;
     }
+    let (_, e, u, _) = grasp_frame(&c0);
     let (lo, hi) = (rp.thrust_min + p.rotor_margin, rp.thrust_max - p.rotor_margin);
-    let rc = crate::model::rot_z(c0.cog_yaw);
     for k in 0..plan.angle.len() {
-        let [fx, fz] = plan.grasp_force[k];
-        let base = e * (-fx / 2.0) + Vector3::new(0.0, 0.0, -fz / 2.0);
-        let squeeze = plan.squeeze_force[k];
-        let forces = [base + u * squeeze, base - u * squeeze];
-        let f = forces[0] + forces[1];
-        let tau = (h - c0.cog).cross(&forces[0]) + (t - c0.cog).cross(&forces[1]);
-        let c = model.at(q, rc.transpose() * f, rc.transpose() * tau)?;
+        let (_, f, tau) = sphere_wrench(&c0, e, u, plan.grasp_force[k], plan.squeeze_force[k]);
+        let c = model.at(q, f, tau)?;
         if let Some((i, thrust)) =
             c.hover_thrust.iter().enumerate().find(|(_, f)| !(lo..=hi).contains(*f))
         {

@@ -174,9 +174,10 @@ impl MissionController {
 
     /// Pivot: θ_cmd advances at `pivot_rate_deg` (at most `lookahead_deg` ahead of θ̂) along
     /// the plan, with the planned force at θ̂; ends when θ̂ reaches `end_angle_deg`. A tumble's
-    /// pivot and lowering run [`MissionController::tumble_pivot`] instead.
+    /// pivot and lowering run [`MissionController::tumble_pivot`] instead; its final stand-up is
+    /// this pivot.
     pub(super) fn pivot(&mut self, t: f64, dt: f64) -> Setpoint {
-        if self.tumble.is_some() {
+        if self.tumble.as_ref().is_some_and(|tb| !tb.standing_up()) {
             return self.tumble_pivot(t, dt);
         }
         let p = &self.params;
@@ -190,6 +191,9 @@ impl MissionController {
         let v = self.plan_velocity(moving, rate);
         if self.theta_est >= self.params.end_angle_deg.to_radians() {
             self.hold = Some(self.cog_at(self.theta_cmd));
+            if let Some(tb) = self.tumble.as_mut() {
+                tb.stood_up = Some(t); // a tumble's final stand-up
+            }
             let next = match self.profile.ending {
                 Ending::Hold => Phase::Done,
                 Ending::ReleaseAndRetreat => Phase::Release,

@@ -19,7 +19,7 @@ use super::phases::{Phase, smoothstep};
 use crate::control::Sensors;
 use crate::control::reference::{Keyframe, Reference, Setpoint};
 use crate::error::Result;
-use crate::model::{RobotModel, rot_z};
+use crate::model::RobotModel;
 use crate::params::BoxParams;
 use crate::planning::approach::{
     ApproachParams, ApproachPlan, ApproachStart, BoxEnd, BoxPose, plan_approach, toward_separation,
@@ -645,10 +645,6 @@ impl MissionController {
         let model = self.inter.flight().model();
         let old = model.at(&self.q_grasp, Vector3::zeros(), Vector3::zeros())?;
         let root_yaw = self.yaw - old.cog_yaw;
-        let c = model.at(q, Vector3::zeros(), Vector3::zeros())?;
-        let ee = c.ee_positions.expect("checked by the constructor");
-        let mid = (ee[0] + ee[1]) / 2.0;
-        self.grasp_in_c = rot_z(c.cog_yaw).transpose() * (mid - c.cog);
         self.q_open = super::phases::opening(model, q, self.params.release_opening)?;
         self.q_grasp = q.to_vec();
         self.set_grasp_yaw(root_yaw)?;
@@ -660,13 +656,12 @@ impl MissionController {
         Ok(())
     }
 
-    /// The mission's yaw and CoG offset for the grasp shape at root yaw `yaw`.
+    /// The mission's yaw, CoG offset and grasp point in frame C for the grasp shape at root yaw
+    /// `yaw`.
     pub(super) fn set_grasp_yaw(&mut self, yaw: f64) -> Result<()> {
         let model = self.inter.flight().model();
         let c = model.at(&self.q_grasp, Vector3::zeros(), Vector3::zeros())?;
-        let ee = c.ee_positions.expect("checked by the constructor");
-        let mid = (ee[0] + ee[1]) / 2.0;
-        self.cog_offset = rot_z(yaw) * (c.cog - mid);
+        (self.cog_offset, self.grasp_in_c) = super::grasp_offsets(&c, yaw);
         self.yaw = yaw + c.cog_yaw;
         Ok(())
     }

@@ -108,7 +108,7 @@ impl Tumble {
     }
 
     /// Whether the current pivot is the final stand-up.
-    fn standing_up(&self) -> bool {
+    pub(super) fn standing_up(&self) -> bool {
         self.stand_up && self.releases.len() >= self.total
     }
 }
@@ -147,9 +147,6 @@ impl MissionController {
     /// release angle as the pivot ends short of 90°.
     pub(super) fn tumble_pivot(&mut self, t: f64, dt: f64) -> Setpoint {
         let half = std::f64::consts::FRAC_PI_2;
-        if self.tumble.as_ref().is_some_and(Tumble::standing_up) {
-            return self.stand_up_pivot(t, dt);
-        }
         let margin = (90.0 - self.params.end_angle_deg).max(0.0).to_radians();
         let cap = self.theta_est + self.params.lookahead_deg.to_radians();
         let pivot_rate = self.params.pivot_rate_deg.to_radians();
@@ -188,27 +185,6 @@ impl MissionController {
         } else if self.phase == Phase::Lower && self.theta_est >= release - margin {
             self.hold = Some(self.cog_at(self.theta_cmd));
             self.tumble_released(t);
-            self.enter(Phase::Release, t);
-        }
-        let position = self.cog_at(self.theta_cmd);
-        self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
-    }
-
-    /// The final stand-up: the pivot's own law on the e₀ branch, ending at `end_angle_deg`.
-    fn stand_up_pivot(&mut self, t: f64, dt: f64) -> Setpoint {
-        let half = std::f64::consts::FRAC_PI_2;
-        let rate = self.params.pivot_rate_deg.to_radians();
-        let cap = self.theta_est + self.params.lookahead_deg.to_radians();
-        let next = (self.theta_cmd + rate * dt).min(cap).min(half);
-        let moving = next > self.theta_cmd;
-        self.theta_cmd = self.theta_cmd.max(next);
-        let (f_r, _, squeeze) = self.table.at(self.theta_est.clamp(0.0, half));
-        let v = self.plan_velocity(moving, rate);
-        if self.theta_est >= self.params.end_angle_deg.to_radians() {
-            self.hold = Some(self.cog_at(self.theta_cmd));
-            if let Some(tb) = self.tumble.as_mut() {
-                tb.stood_up = Some(t);
-            }
             self.enter(Phase::Release, t);
         }
         let position = self.cog_at(self.theta_cmd);

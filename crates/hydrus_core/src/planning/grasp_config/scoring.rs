@@ -67,23 +67,46 @@ pub(super) fn variance(v: &[f64]) -> f64 {
     v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n
 }
 
-impl Ctx<'_> {
-    /// The grasp frame of an evaluated configuration: sphere midpoint m, unit e (x', away from
-    /// the box) and u (y', tail → head), and x' of the CoG.
-    fn frame(&self, c: &Configuration) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>, f64) {
-        let pos = c.ee_positions.expect("checked: the robot has end effectors");
-        let (h, t) = (pos[0].xy(), pos[1].xy());
-        let m = (h + t) / 2.0;
-        let u = (h - t).normalize();
-        let mut e = Vector2::new(-u.y, u.x);
-        let mut xc = (c.cog.xy() - m).dot(&e);
-        if xc < 0.0 {
-            e = -e;
-            xc = -xc;
-        }
-        (m, e, u, xc)
+/// The grasp frame of an evaluated configuration: sphere midpoint m, unit e (x', away from the
+/// box) and u (y', tail → head), and x' of the CoG (all in the root frame's plane).
+pub(crate) fn grasp_frame(c: &Configuration) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>, f64) {
+    let pos = c.ee_positions.expect("checked: the robot has end effectors");
+    let (h, t) = (pos[0].xy(), pos[1].xy());
+    let m = (h + t) / 2.0;
+    let u = (h - t).normalize();
+    let mut e = Vector2::new(-u.y, u.x);
+    let mut xc = (c.cog.xy() - m).dot(&e);
+    if xc < 0.0 {
+        e = -e;
+        xc = -xc;
     }
+    (m, e, u, xc)
+}
 
+/// The two spheres' forces on the robot for the grasp force `grasp_force` (x along `e`, z up,
+/// N) on the box and the squeeze `squeeze` (N) along `u`, and their wrench about the CoG in
+/// frame C (force, torque): the load of [`Ctx::evaluate`] and of the tumble's rotor check.
+pub(crate) fn sphere_wrench(
+    c: &Configuration,
+    e: Vector2<f64>,
+    u: Vector2<f64>,
+    grasp_force: [f64; 2],
+    squeeze: f64,
+) -> ([Vector3<f64>; 2], Vector3<f64>, Vector3<f64>) {
+    let pos = c.ee_positions.expect("checked: the robot has end effectors");
+    let [fx, fz] = grasp_force;
+    let e3 = Vector3::new(e.x, e.y, 0.0);
+    let u3 = Vector3::new(u.x, u.y, 0.0);
+    let base = e3 * (-fx / 2.0) + Vector3::new(0.0, 0.0, -fz / 2.0);
+    let forces = [base + u3 * squeeze, base - u3 * squeeze];
+    let f_root = forces[0] + forces[1];
+    let cog = c.cog;
+    let tau_root = (pos[0] - cog).cross(&forces[0]) + (pos[1] - cog).cross(&forces[1]);
+    let rc = rot_z(c.cog_yaw);
+    (forces, rc.transpose() * f_root, rc.transpose() * tau_root)
+}
+
+impl Ctx<'_> {
     /// Whether a link, arm or guard touches the box strip (or the CoG sits over the grasp line).
     fn box_collision(
         &self,
@@ -126,33 +149,20 @@ impl Ctx<'_> {
         let n = model.n_links();
         let zero = Vector3::zeros();
         model.evaluate_into(q, zero, zero, &mut s.cfg)?;
-        let (m, e, u, xc) = self.frame(&s.cfg);
+        let (m, e, u, xc) = grasp_frame(&s.cfg);
         let geometric = match s.cfg.infeasibility {
             Some(Infeasibility::JointLimit { .. }) => Some(GraspReason::JointLimit),
             Some(Infeasibility::SelfCollision { .. }) => Some(GraspReason::SelfCollision),
             _ => self.box_collision(&s.cfg, m, e, u, xc).then_some(GraspReason::BoxCollision),
         };
-        let pos = s.cfg.ee_positions.expect("checked");
         let (lo, hi) =
             (p.thrust_min + self.opts.thrust_margin, p.thrust_max - self.opts.thrust_margin);
         let w = &self.opts.weights;
         let mut reported: Option<Row> = None;
         for (k, load) in self.loads.iter().enumerate() {
-            let [fx, fz] = load.grasp_force;
-            let e3 = Vector3::new(e.x, e.y, 0.0);
-            let u3 = Vector3::new(u.x, u.y, 0.0);
-            let base = e3 * (-fx / 2.0) + Vector3::new(0.0, 0.0, -fz / 2.0);
-            let forces = [base + u3 * load.squeeze_force, base - u3 * load.squeeze_force];
-            let f_root = forces[0] + forces[1];
-            let cog = s.cfg.cog;
-            let tau_root = (pos[0] - cog).cross(&forces[0]) + (pos[1] - cog).cross(&forces[1]);
-            let rc = rot_z(s.cfg.cog_yaw);
-            model.evaluate_into(
-                q,
-                rc.transpose() * f_root,
-                rc.transpose() * tau_root,
-                &mut s.cfg,
-            )?;
+            let (forces, f_c, tau_c) =
+                sphere_wrench(&s.cfg, e, u, load.grasp_force, load.squeeze_force);
+            model.evaluate_into(q, f_c, tau_c, &mut s.cfg)?;
             let c = &s.cfg;
             let mut reason = geometric;
             if reason.is_none() {
