@@ -11,9 +11,7 @@ use std::f64::consts::FRAC_PI_2;
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
 
 mod protocol;
-pub use protocol::{FieldRange, Params, merge, range};
-
-use std::f64::consts::PI;
+pub use protocol::{FieldRange, Params, merge, range_table_names, ranges_of};
 
 /// Standard gravity used by the lab's model code, m/s².
 pub const GRAVITY: f64 = 9.80665;
@@ -249,30 +247,6 @@ impl Params for RobotParams {
     const NAME: &'static str = "RobotParams";
     const COMPLETE_DOCUMENTS: bool = true;
     const OPTIONAL_PARTS: &'static [&'static str] = &["end_effector"];
-    const RANGES: &'static [FieldRange] = &[
-        range("link_length", 0.05, 3.0, "m"),
-        range("links[*].mass", 0.001, 50.0, "kg"),
-        range("links[*].com[*]", -5.0, 5.0, "m"),
-        range("links[*].inertia[*]", -100.0, 100.0, "kg m^2"),
-        range("links[*].rotor[*]", -5.0, 5.0, "m"),
-        range("m_f_rate", -1.0, 1.0, "m"),
-        range("gravity", 0.1, 50.0, "m/s^2"),
-        range("thrust_min", 0.0, 1000.0, "N"),
-        range("thrust_max", 0.01, 1000.0, "N"),
-        range("joint_min", -PI, PI, "rad"),
-        range("joint_max", -PI, PI, "rad"),
-        range("joint_effort", 0.01, 1000.0, "N m"),
-        range("joint_velocity", 0.01, 100.0, "rad/s"),
-        range("rotor_guard_radius", 0.01, 2.0, "m"),
-        range("rotor_radius", 0.01, 2.0, "m"),
-        range("leg_length", 0.001, 2.0, "m"),
-        range("end_effector.arm_length", 0.0, 2.0, "m"),
-        range("end_effector.arm_angle", -PI, PI, "rad"),
-        range("end_effector.height", -1.0, 1.0, "m"),
-        range("end_effector.sphere_radius", 0.001, 0.5, "m"),
-        range("end_effector.mass", 0.0, 10.0, "kg"),
-        range("end_effector.friction", 0.01, 5.0, "1"),
-    ];
 
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
@@ -376,14 +350,6 @@ impl BoxParams {
 impl Params for BoxParams {
     const NAME: &'static str = "BoxParams";
     const COMPLETE_DOCUMENTS: bool = true;
-    const RANGES: &'static [FieldRange] = &[
-        range("length", 0.05, 10.0, "m"),
-        range("width", 0.02, 5.0, "m"),
-        range("height", 0.02, 5.0, "m"),
-        range("mass", 0.01, 50.0, "kg"),
-        range("mu", 0.0, 3.0, "1"),
-        range("grasp_from_end", 0.001, 10.0, "m"),
-    ];
 
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;
@@ -410,6 +376,19 @@ fn inertia_is_positive_definite(i: &[f64; 6]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_bad_range_row_is_named() {
+        let bad = |text: &str| protocol::parse_ranges(text).unwrap_err();
+        assert!(bad("X = [[\"a\", 2.0, 1.0, \"m\"]]").contains("X[0]"));
+        assert!(bad("X = [[\"a\", 1.0, 2.0, \"m\"], [\"b\", 1.0]]").contains("X[1]"));
+        assert!(bad("X = 3").contains("X is no list"));
+        let ok = protocol::parse_ranges("X = [[\"a\", 0, 1e4, \"N\"]]").unwrap();
+        assert_eq!(
+            ok["X"][0],
+            FieldRange { field: "a".into(), lo: 0.0, hi: 1e4, unit: "N".into() }
+        );
+    }
 
     #[test]
     fn defaults_validate_and_round_trip_through_toml_and_json() {

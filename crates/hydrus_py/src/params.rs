@@ -131,8 +131,8 @@ macro_rules! param_class {
             #[classmethod]
             fn ranges<'py>(_cls: &Bound<'py, PyType>) -> PyResult<Bound<'py, PyDict>> {
                 let d = PyDict::new(_cls.py());
-                for r in <$rust>::RANGES {
-                    d.set_item(r.field, (r.lo, r.hi, r.unit))?;
+                for r in <$rust as Params>::ranges() {
+                    d.set_item(&r.field, (r.lo, r.hi, &r.unit))?;
                 }
                 Ok(d)
             }

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use hydrus_core::error::{HydrusError, Result};
-use hydrus_core::params::{FieldRange, Params, range};
+use hydrus_core::params::Params;
 
 /// Everything about the simulated world that is not the robot or the box.
 ///
@@ -110,32 +110,6 @@ impl Default for SimParams {
 
 impl Params for SimParams {
     const NAME: &'static str = "SimParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("dt", 1e-5, 0.02, "s"),
-        range("contact_frequency", 1.0, 1000.0, "Hz"),
-        range("contact_damping_ratio", 0.01, 100.0, "1"),
-        range("robot_friction", 0.0, 3.0, "1"),
-        range("rotor_time_constant", 0.0, 1.0, "s"),
-        range("servo_kp", 0.0, 1e4, "N m/rad"),
-        range("servo_kd", 0.0, 1e3, "N m s/rad"),
-        range("downwash_gain", 0.0, 10.0, "1"),
-        range("jet_spread", 0.01, 1.0, "m/m"),
-        range("box_drag_coefficient", 0.0, 5.0, "1"),
-        range("air_density", 0.1, 5.0, "kg/m^3"),
-        range("aero_rate", 1.0, 1e4, "Hz"),
-        range("ground_effect_min_height", 0.01, 10.0, "rotor radii"),
-        range("mocap_rate", 1.0, 1000.0, "Hz"),
-        range("mocap_position_noise", 0.0, 0.1, "m"),
-        range("mocap_attitude_noise", 0.0, 0.2, "rad"),
-        range("mocap_velocity_noise", 0.0, 1.0, "m/s"),
-        range("mocap_angular_velocity_noise", 0.0, 2.0, "rad/s"),
-        range("gyro_noise", 0.0, 2.0, "rad/s"),
-        range("accel_noise", 0.0, 10.0, "m/s^2"),
-        range("encoder_resolution", 0.0, 0.1, "rad"),
-        range("ft_force_noise", 0.0, 10.0, "N"),
-        range("ft_torque_noise", 0.0, 1.0, "N m"),
-        range("ft_time_constant", 0.0, 1.0, "s"),
-    ];
 
     /// The ranges (each field's bounds, hence finite and of the right sign), then the solver
     /// iterations, which the ranges cannot hold (an integer).

@@ -22,7 +22,7 @@ use crate::control::reference::{Reference, Setpoint};
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
 use crate::model::{Configuration, RobotModel, rot_z};
-use crate::params::{FieldRange, Params, range};
+use crate::params::Params;
 
 /// An integration height below any height a robot reaches, m: the integrators run from the
 /// start (the default, and a robot that starts in the air).
@@ -102,22 +102,6 @@ impl FlightParams {
 
 impl Params for FlightParams {
     const NAME: &'static str = "FlightParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("lqi.z[*]", 1e-6, 1e7, "1"),
-        range("lqi.roll_pitch[*]", 1e-6, 1e7, "1"),
-        range("lqi.yaw[*]", 1e-6, 1e7, "1"),
-        range("lqi.r", 1e-6, 1e4, "1"),
-        range("gain_rate", 0.1, 1000.0, "Hz"),
-        range("gain_recompute_threshold", 1e-4, 1.0, "rad"),
-        range("xy_pid[*]", 0.0, 1000.0, "1/s^2, 1/s^3, 1/s"),
-        range("xy_acc_limit", 0.01, 50.0, "m/s^2"),
-        range("xy_integral_limit", 0.001, 100.0, "m s"),
-        range("tilt_limit", 0.01, 1.5, "rad"),
-        range("z_integral_limit", 0.001, 100.0, "m s"),
-        range("attitude_integral_limit", 0.001, 100.0, "rad s"),
-        range("integration_height", INTEGRATE_ALWAYS, 1000.0, "m"),
-        range("attitude_filter_time_constant", 1e-4, 10.0, "s"),
-    ];
 
     /// The ranges (each field's bounds, hence finite and of the right sign) and the LQI
     /// weights'.

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::flight::FlightController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
-use crate::params::{FieldRange, Params, range};
+use crate::params::Params;
 
 /// Joint-impedance gains: stiffness and damping matrices ((n−1) × (n−1), row-major).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -177,15 +177,6 @@ pub struct InteractionParams {
 
 impl Params for InteractionParams {
     const NAME: &'static str = "InteractionParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("admittance.stiffness[*]", 0.0, 1e4, "N/m"),
-        range("admittance.damping[*]", 0.01, 1e4, "N s/m"),
-        range("admittance.ft_time_constant", 0.0, 1.0, "s"),
-        range("admittance.max_speed", 0.001, 5.0, "m/s"),
-        range("admittance.force_deadband", 0.0, 50.0, "N"),
-        range("impedance.stiffness[*][*]", -1e4, 1e4, "N m/rad"),
-        range("impedance.damping[*][*]", -1e4, 1e4, "N m s/rad"),
-    ];
 
     /// Checks what does not depend on the robot; the impedance gains' length is checked
     /// against the joint count when the controller is built.

@@ -6,6 +6,9 @@
 //! and implements [`Params::validate`]. Everything else comes from the trait's default methods,
 //! so a new field needs an edit in one place: the struct (and its `Default`).
 
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -14,26 +17,79 @@ use crate::error::{HydrusError, Result, parse_json, parse_toml, path_error};
 
 /// The physical range of one numeric field: values outside `[lo, hi]` are refused.
 ///
-/// The ranges are generous (they bound what the models are meant for, not what the paper
-/// used) and are listed, with their units, in docs/physics.md §10 (a test keeps that table and
-/// these in step).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Every type's ranges live in one table, `params/ranges.toml` (its header says how it reads);
+/// docs/physics.md §10 lists them with their units (a test keeps that table and these in step).
+#[derive(Debug, Clone, PartialEq)]
 pub struct FieldRange {
     /// Dotted path of the field; `[*]` stands for every element of an array (`xy_pid[*]`),
     /// and a path under an optional part (`end_effector.mass`) is checked when the part is
     /// there.
-    pub field: &'static str,
+    pub field: String,
     /// Smallest allowed value.
     pub lo: f64,
     /// Largest allowed value.
     pub hi: f64,
     /// Unit, as written in the docs (`m`, `kg`, `N`, `1` for dimensionless).
-    pub unit: &'static str,
+    pub unit: String,
 }
 
-/// `FieldRange { field, lo, hi, unit }`, shorter.
-pub const fn range(field: &'static str, lo: f64, hi: f64, unit: &'static str) -> FieldRange {
-    FieldRange { field, lo, hi, unit }
+/// The table of `params/ranges.toml`, by type name.
+type RangeTable = HashMap<String, Vec<FieldRange>>;
+
+/// Parses `params/ranges.toml`; an error names the type and the row.
+pub(crate) fn parse_ranges(text: &str) -> std::result::Result<RangeTable, String> {
+    let doc: toml::Table = toml::from_str(text).map_err(|e| format!("ranges.toml: {e}"))?;
+    let mut table = RangeTable::new();
+    for (name, rows) in doc {
+        let rows = rows.as_array().ok_or_else(|| format!("ranges.toml: {name} is no list"))?;
+        let parsed = rows
+            .iter()
+            .enumerate()
+            .map(|(k, row)| {
+                parse_row(row).ok_or_else(|| format!("ranges.toml: {name}[{k}] = {row}"))
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        table.insert(name, parsed);
+    }
+    Ok(table)
+}
+
+/// `[field, lo, hi, unit]` with `lo <= hi`.
+fn parse_row(row: &toml::Value) -> Option<FieldRange> {
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    match row.as_array()?.as_slice() {
+        [field, lo, hi, unit] => {
+            let r = FieldRange {
+                field: field.as_str()?.to_owned(),
+                lo: number(lo)?,
+                hi: number(hi)?,
+                unit: unit.as_str()?.to_owned(),
+            };
+            (r.lo <= r.hi).then_some(r)
+        }
+        _ => None,
+    }
+}
+
+/// The whole table of `params/ranges.toml`.
+fn range_table() -> &'static RangeTable {
+    static TABLE: OnceLock<RangeTable> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        // Built into the library and parsed by its unit tests: it cannot fail at run time.
+        parse_ranges(include_str!("ranges.toml")).expect("params/ranges.toml parses")
+    })
+}
+
+/// The ranges of the type named `name` (none for a type the table does not list).
+pub fn ranges_of(name: &str) -> &'static [FieldRange] {
+    range_table().get(name).map_or(&[], Vec::as_slice)
+}
+
+/// The type names `params/ranges.toml` lists, sorted (a test checks each is a parameter type).
+pub fn range_table_names() -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = range_table().keys().map(String::as_str).collect();
+    names.sort_unstable();
+    names
 }
 
 /// A typed, validated parameter set (robot, box, simulator, controller, mission).
@@ -43,8 +99,11 @@ pub trait Params:
     /// The type's name as users see it (the Python class name), for messages.
     const NAME: &'static str;
 
-    /// The physical range of each numeric field (checked by [`Params::check_ranges`]).
-    const RANGES: &'static [FieldRange] = &[];
+    /// The physical range of each numeric field (checked by [`Params::check_ranges`]), from
+    /// `params/ranges.toml`.
+    fn ranges() -> &'static [FieldRange] {
+        ranges_of(Self::NAME)
+    }
 
     /// Whether a document (TOML file, JSON, dict) must give every field. True for the robot
     /// and the box: a file describing a physical object that left out its mass would otherwise
@@ -78,18 +137,18 @@ pub trait Params:
         ))
     }
 
-    /// The range of `field` (as written in [`Params::RANGES`]).
-    fn range_of(field: &str) -> Option<FieldRange> {
-        Self::RANGES.iter().find(|r| r.field == field).copied()
+    /// The range of `field` (as written in [`Params::ranges`]).
+    fn range_of(field: &str) -> Option<&'static FieldRange> {
+        Self::ranges().iter().find(|r| r.field == field)
     }
 
-    /// Checks every field of [`Params::RANGES`]: finite and inside its range, or an error
+    /// Checks every field of [`Params::ranges`]: finite and inside its range, or an error
     /// naming the field, the value and the range with its unit.
     fn check_ranges(&self) -> Result<()> {
         let value = self.to_value();
-        for r in Self::RANGES {
+        for r in Self::ranges() {
             let mut found = Vec::new();
-            lookup(&value, r.field, String::new(), &mut found);
+            lookup(&value, &r.field, String::new(), &mut found);
             for (path, v) in found {
                 // JSON has no NaN or infinity: a non-finite number serialises to null.
                 if v.is_null() {

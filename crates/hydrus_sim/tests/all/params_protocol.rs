@@ -4,8 +4,10 @@
 
 use hydrus_core::Params;
 use hydrus_core::control::flight::FlightParams;
-use hydrus_core::control::interaction::InteractionParams;
+use hydrus_core::control::interaction::{AdmittanceParams, ImpedanceParams, InteractionParams};
 use hydrus_core::control::mission::MissionParams;
+use hydrus_core::planning::approach::ApproachParams;
+use hydrus_core::planning::tumble::TumbleParams;
 use hydrus_core::{BoxParams, HydrusError, RobotParams};
 use hydrus_sim::SimParams;
 use serde_json::json;
@@ -75,16 +77,16 @@ fn nested(path: &str, v: f64) -> serde_json::Value {
     path.rsplit('.').fold(json!(v), |inner, key| json!({ key: inner }))
 }
 
-/// Every plain (array-free) field of `RANGES` refuses a value just outside each end of its
+/// Every plain (array-free) field of `Params::ranges` refuses a value just outside each end of its
 /// range, with the field and the range in the message, and accepts both ends.
 fn ranges_are_enforced<P: Params>(p: P) {
-    for r in P::RANGES.iter().filter(|r| !r.field.contains('[')) {
+    for r in P::ranges().iter().filter(|r| !r.field.contains('[')) {
         let outside = [r.lo - (r.lo.abs() * 0.5 + 1.0), r.hi + (r.hi.abs() * 0.5 + 1.0)];
         for v in outside {
-            let e = p.replace(&nested(r.field, v)).unwrap_err();
+            let e = p.replace(&nested(&r.field, v)).unwrap_err();
             match &e {
                 HydrusError::InvalidParams { field, reason, .. } => {
-                    assert_eq!(field, r.field, "{}: {e}", P::NAME);
+                    assert_eq!(field, &r.field, "{}: {e}", P::NAME);
                     assert!(reason.contains(&format!("[{}, {}]", r.lo, r.hi)), "{e}");
                 }
                 other => panic!("{}.{}: {other}", P::NAME, r.field),
@@ -92,7 +94,8 @@ fn ranges_are_enforced<P: Params>(p: P) {
         }
         // The ends themselves pass the range check (other rules may still refuse them).
         for v in [r.lo, r.hi] {
-            if let Err(HydrusError::InvalidParams { reason, .. }) = p.replace(&nested(r.field, v)) {
+            if let Err(HydrusError::InvalidParams { reason, .. }) = p.replace(&nested(&r.field, v))
+            {
                 assert!(
                     !reason.starts_with("must be in ["),
                     "{}.{} = {v}: {reason}",
@@ -111,6 +114,9 @@ fn physical_ranges_are_enforced_with_the_range_in_the_message() {
     ranges_are_enforced(SimParams::default());
     ranges_are_enforced(FlightParams::default());
     ranges_are_enforced(MissionParams::default());
+    ranges_are_enforced(InteractionParams::default());
+    ranges_are_enforced(ApproachParams::default());
+    ranges_are_enforced(TumbleParams::default());
     let e = SimParams::default().replace(&json!({"downwash_gain": 1e9})).unwrap_err();
     assert_eq!(e.to_string(), "invalid `downwash_gain` = 1000000000: must be in [0, 10]");
     let e = BoxParams::default().replace(&json!({"width": 1e-9})).unwrap_err();
@@ -118,6 +124,56 @@ fn physical_ranges_are_enforced_with_the_range_in_the_message() {
     // Array elements are named by index.
     let e = FlightParams::default().replace(&json!({"xy_pid": [1.0, -2.0, 1.0]})).unwrap_err();
     assert!(e.to_string().starts_with("invalid `xy_pid[1]` = -2: must be in [0, 1000]"), "{e}");
+}
+
+/// How many numbers the dotted path (`a.b[*].c`, `m[*][*]`) names in `v`.
+fn count_at(v: &serde_json::Value, path: &str) -> usize {
+    let (head, rest) = path.split_once('.').unwrap_or((path, ""));
+    let key = head.trim_end_matches("[*]");
+    let depth = (head.len() - key.len()) / 3;
+    let mut level: Vec<&serde_json::Value> = v.get(key).into_iter().collect();
+    for _ in 0..depth {
+        level = level.into_iter().filter_map(|c| c.as_array()).flatten().collect();
+    }
+    level
+        .into_iter()
+        .map(|c| if rest.is_empty() { usize::from(c.is_number()) } else { count_at(c, rest) })
+        .sum()
+}
+
+/// Every row of `params/ranges.toml` names numbers of its type's defaults (a misspelt path
+/// would check nothing), and every type it lists is a parameter type.
+fn ranges_name_fields<P: Params>(p: &P) -> &'static str {
+    let value = p.to_value();
+    assert!(!P::ranges().is_empty(), "{} has no ranges", P::NAME);
+    for r in P::ranges() {
+        assert!(count_at(&value, &r.field) > 0, "{}.{} names no number", P::NAME, r.field);
+    }
+    P::NAME
+}
+
+#[test]
+fn the_range_table_names_every_type_and_field() {
+    let mut names = vec![
+        ranges_name_fields(&RobotParams::default()),
+        ranges_name_fields(&BoxParams::default()),
+        ranges_name_fields(&SimParams::default()),
+        ranges_name_fields(&FlightParams::default()),
+        ranges_name_fields(&MissionParams::default()),
+        ranges_name_fields(&InteractionParams {
+            admittance: Some(AdmittanceParams::default()),
+            impedance: Some(ImpedanceParams::diagonal(3, 1.0, 0.1)),
+        }),
+        ranges_name_fields(&ApproachParams::default()),
+        ranges_name_fields(&TumbleParams::default()),
+    ];
+    names.sort_unstable();
+    assert_eq!(hydrus_core::params::range_table_names(), names);
+    assert_eq!(count_at(&json!({"a": [{"b": 1}, {"b": 2.5}, {"c": 3}]}), "a[*].b"), 2);
+    assert_eq!(count_at(&json!({"m": [[1, 2], [3, 4]]}), "m[*][*]"), 4);
+    // The table writes the flight controller's "integrate always" height as a number.
+    let lo = FlightParams::range_of("integration_height").map(|r| r.lo);
+    assert_eq!(lo, Some(hydrus_core::control::flight::INTEGRATE_ALWAYS));
 }
 
 /// A robot or box document must give every field (a box file with only its length used to be

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::interaction::{AdmittanceFrame, AdmittanceParams, ImpedanceParams};
 use crate::control::pivot_estimator::PivotEstimatorParams;
 use crate::error::{HydrusError, Result};
-use crate::params::{FieldRange, Params, range};
+use crate::params::Params;
 
 /// Mission parameters (angles in degrees where the name says so).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -158,49 +158,6 @@ impl MissionParams {
 
 impl Params for MissionParams {
     const NAME: &'static str = "MissionParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("ground_time", 0.0, 60.0, "s"),
-        range("takeoff_angle_deg", 0.0, 45.0, "deg"),
-        range("takeoff_time", 0.1, 60.0, "s"),
-        range("hover_time", 0.0, 60.0, "s"),
-        range("settle_force", 0.01, 50.0, "N"),
-        range("pivot_rate_deg", 0.1, 90.0, "deg/s"),
-        range("lookahead_deg", 0.01, 45.0, "deg"),
-        range("end_angle_deg", 1.0, 90.0, "deg"),
-        range("release_time", 0.01, 60.0, "s"),
-        range("release_opening", 0.0, 1.5, "rad"),
-        range("retreat[*]", -5.0, 5.0, "m"),
-        range("retreat_time", 0.1, 60.0, "s"),
-        range("final_hover_time", 0.0, 60.0, "s"),
-        range("phase_timeout", 0.1, 3600.0, "s"),
-        range("abort_tilt_deg", 1.0, 90.0, "deg"),
-        range("grasp_lost_fraction", 0.0, 1.0, "1"),
-        range("grasp_lost_time", 0.001, 60.0, "s"),
-        range("saturation_time", 0.001, 60.0, "s"),
-        range("admittance_params.stiffness[*]", 0.0, 1e4, "N/m"),
-        range("admittance_params.damping[*]", 0.01, 1e4, "N s/m"),
-        range("admittance_params.ft_time_constant", 0.0, 1.0, "s"),
-        range("admittance_params.max_speed", 0.001, 5.0, "m/s"),
-        range("admittance_params.force_deadband", 0.0, 50.0, "N"),
-        range("impedance_gains[*]", 0.0, 1e4, "N m/rad, N m s/rad"),
-        range("integration_margin", 0.0, 1.0, "m"),
-        range("polar_stiffness[*]", 0.0, 1e4, "N/m"),
-        range("polar_damping[*]", 0.01, 1e4, "N s/m"),
-        range("estimator.prior_sigma[*]", 1e-4, 1.0, "m"),
-        range("estimator.noise", 1e-5, 0.1, "m"),
-        range("estimator.spacing", 1e-4, 0.1, "m"),
-        range("estimator.min_arc_deg", 0.0, 90.0, "deg"),
-        range("estimator.max_sigma", 1e-5, 1.0, "m"),
-        range("estimator.prior_gate", 0.1, 100.0, "1"),
-        range("estimator.outlier_sigma", 1.0, 100.0, "1"),
-        range("estimator.moment_prior_fraction", 1e-3, 10.0, "1"),
-        range("estimator.moment_noise", 1e-4, 100.0, "N m"),
-        range("estimator.moment_interval", 1e-3, 10.0, "s"),
-        range("estimator.lateral_force", 1e-3, 100.0, "N"),
-        range("estimator.min_moment_snr", 0.0, 1e3, "1"),
-        range("replan_distance", 1e-4, 1.0, "m"),
-        range("replan_moment_fraction", 1e-4, 1.0, "1"),
-    ];
 
     /// The ranges (each field's bounds, hence finite and of the right sign), the estimator's,
     /// then what spans two fields: the end angle above the take-off angle.

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{HydrusError, Result};
-use crate::params::{FieldRange, Params, range};
+use crate::params::Params;
 
 /// The most attempts at a grasp [`ApproachParams::max_attempts`] allows.
 pub const MAX_ATTEMPTS: u32 = 20;
@@ -139,33 +139,6 @@ impl Default for ApproachParams {
 
 impl Params for ApproachParams {
     const NAME: &'static str = "ApproachParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("opening", 0.005, 0.5, "m"),
-        range("margin", 0.0, 0.5, "m"),
-        range("transit_height", 0.02, 5.0, "m"),
-        range("speed", 0.01, 5.0, "m/s"),
-        range("descent_speed", 0.01, 2.0, "m/s"),
-        range("yaw_rate", 0.01, 10.0, "rad/s"),
-        range("tilt_limit", 0.01, 0.8, "rad"),
-        range("beam_radius", 0.0, 0.2, "m"),
-        range("push_depth", 0.0, 0.2, "m"),
-        range("descent_tolerance", 0.001, 0.5, "m"),
-        range("standing_tolerance", 0.001, 0.5, "m"),
-        range("touch_error", 0.001, 0.2, "m"),
-        range("touch_speed", 0.001, 1.0, "m/s"),
-        range("touch_window", 0.0, 5.0, "s"),
-        range("thrust_ramp", 0.0, 5.0, "s"),
-        range("closing_lift", 0.0, 0.98, "1"),
-        range("contact_force", 0.01, 50.0, "N"),
-        range("close_time", 0.1, 60.0, "s"),
-        range("squeeze_time", 0.0, 10.0, "s"),
-        range("verify_time", 0.01, 10.0, "s"),
-        range("squeeze_tolerance", 0.001, 1.0, "1"),
-        range("slip_limit", 1e-4, 0.1, "m"),
-        range("normal_limit_deg", 0.1, 90.0, "deg"),
-        range("retry_lift", 0.0, 2.0, "m"),
-        range("xy_pid[*]", 0.0, 1000.0, "1/s^2, 1/s^3, 1/s"),
-    ];
 
     fn validate(&self) -> Result<()> {
         self.check_ranges()?;

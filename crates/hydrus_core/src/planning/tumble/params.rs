@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::params::{FieldRange, Params, range};
+use crate::params::Params;
 
 /// Settings of [`plan_tumble`](super::plan_tumble) (docs/physics.md §16).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,20 +71,6 @@ impl Default for TumbleParams {
 
 impl Params for TumbleParams {
     const NAME: &'static str = "TumbleParams";
-    const RANGES: &'static [FieldRange] = &[
-        range("tilt_limit_deg", 1.0, 60.0, "deg"),
-        range("thrust_margin", 0.0, 100.0, "N"),
-        range("rotor_margin", 0.0, 10.0, "N"),
-        range("release_margin", 0.0, 0.5, "m"),
-        range("max_drop_rate", 0.01, 100.0, "rad/s"),
-        range("clearance_step_deg", 0.01, 5.0, "deg"),
-        range("over_smoothing", 0.0, 10.0, "1"),
-        range("switch_time", 0.0, 30.0, "s"),
-        range("over_rate_deg", 0.1, 90.0, "deg/s"),
-        range("min_squeeze", 0.0, 100.0, "N"),
-        range("lift_band_deg", 0.0, 45.0, "deg"),
-        range("lift_share", 0.0, 1.0, "1"),
-    ];
 
     fn validate(&self) -> Result<()> {
         self.check_ranges()
