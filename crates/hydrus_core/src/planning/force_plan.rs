@@ -357,13 +357,14 @@ pub fn plan_pivot(b: &BoxParams, opts: &PlanOptions) -> Result<PivotPlan> {
     if opts.warm_start == WarmStart::Solve {
         let mut first = stepper_for(&zero)?;
         let single = PlannerWeights { w_delta: zero, ..w.clone() };
-        prev = first.step(p_r0, p_g0, prev, &single, opts, mg, 0.0)?.f_r;
+        let at = StepAt { p_r: p_r0, p_g: p_g0, prev, mg };
+        prev = first.step(at, &single, opts, 0.0)?.f_r;
     }
     let mut plan = PivotPlan::default();
     for k in 0..n {
         let theta = (k as f64 * opts.step_deg).min(90.0).to_radians();
         let (p_r, p_g) = box_points(b, opts.grasp_from_end, theta);
-        let st = stepper.step(p_r, p_g, prev, w, opts, mg, theta)?;
+        let st = stepper.step(StepAt { p_r, p_g, prev, mg }, w, opts, theta)?;
         let (f_r, f_e) = (st.f_r, st.f_e);
         // The ground only pushes, whatever the solver's tolerances let through.
         if f_e[1] < opts.min_normal - 1e-9 * mg.max(1.0) {
@@ -400,17 +401,27 @@ enum Stepper {
     Exact,
 }
 
+/// What one step of the sequential plan solves at: the grasp point `p_r` and the box's CoM
+/// `p_g` relative to the pivot (m), the previous step's grasp force `prev` (N) and the box's
+/// weight `mg` (N).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepAt {
+    pub(crate) p_r: [f64; 2],
+    pub(crate) p_g: [f64; 2],
+    pub(crate) prev: [f64; 2],
+    pub(crate) mg: f64,
+}
+
 impl Stepper {
+    /// The step at box angle `theta` (rad, for the messages).
     fn step(
         &mut self,
-        p_r: [f64; 2],
-        p_g: [f64; 2],
-        prev: [f64; 2],
+        at: StepAt,
         w: &PlannerWeights,
         opts: &PlanOptions,
-        mg: f64,
         theta: f64,
     ) -> Result<StepResult> {
+        let StepAt { p_r, p_g, prev, mg } = at;
         match self {
             Stepper::Clarabel(qp) => {
                 solve_single(qp, p_r, p_g, prev, &w.w_delta, w.v_eps, mg)
@@ -433,22 +444,15 @@ impl Stepper {
                     solve_time: sol.solve_time,
                 })
             }
-            Stepper::Exact => exact_step(p_r, p_g, prev, w, opts, mg)
-                .ok_or_else(|| margin_infeasible(theta, opts)),
+            Stepper::Exact => exact_step(at, w, opts).ok_or_else(|| margin_infeasible(theta, opts)),
         }
     }
 }
 
 /// Closed-form solution of one step (see [`PlanSolver::Exact`]); `None` if `ε ≥ ε_min` and
 /// `f_e,z ≥ N_min` cannot both hold at this angle.
-pub(crate) fn exact_step(
-    p_r: [f64; 2],
-    p_g: [f64; 2],
-    prev: [f64; 2],
-    w: &PlannerWeights,
-    opts: &PlanOptions,
-    mg: f64,
-) -> Option<StepResult> {
+pub(crate) fn exact_step(at: StepAt, w: &PlannerWeights, opts: &PlanOptions) -> Option<StepResult> {
+    let StepAt { p_r, p_g, prev, mg } = at;
     let mu = opts.mu;
     // (8): a · f = c with a = (−p_R,z, p_R,x); particular solution f0 and direction d ⟂ a.
     let a = [-p_r[1], p_r[0]];

@@ -48,7 +48,7 @@ use clarabel::solver::SolverStatus;
 use nalgebra::Dyn;
 
 use super::force_plan::{
-    MU_IMPLIES_NORMAL, PlanOptions, PlanSolver, PlannerWeights, WarmStart, add, exact_step,
+    MU_IMPLIES_NORMAL, PlanOptions, PlanSolver, PlannerWeights, StepAt, WarmStart, add, exact_step,
 };
 use super::qp::{IncrementalQp, QpSpec};
 use crate::error::{HydrusError, Result, check_finite, check_non_negative, check_positive};
@@ -581,7 +581,8 @@ pub(crate) fn plan_span(
         let p: Vec<[f64; 2]> = contacts.iter().map(|c| rot(c.point, theta0)).collect();
         let single = PlannerWeights { w_delta: zero, ..w.clone() };
         prev = if exact {
-            let st = exact_step(p[0], rot(com, theta0), prev[0], &single, o, mg)
+            let at = StepAt { p_r: p[0], p_g: rot(com, theta0), prev: prev[0], mg };
+            let st = exact_step(at, &single, o)
                 .ok_or_else(|| infeasible(theta0, "the ground friction cone and margins".into()))?;
             vec![st.f_r]
         } else {
@@ -598,7 +599,8 @@ pub(crate) fn plan_span(
         let p_p = rot(pivot_box, theta);
         let (f, eps, iterations, status, solve_time) = match qp.as_mut() {
             None => {
-                let st = exact_step(p[0], p_g, prev[0], w, o, mg).ok_or_else(|| {
+                let at = StepAt { p_r: p[0], p_g, prev: prev[0], mg };
+                let st = exact_step(at, w, o).ok_or_else(|| {
                     infeasible(theta, "the ground friction cone and margins".into())
                 })?;
                 (vec![st.f_r], st.eps, st.iterations, st.status, st.solve_time)
