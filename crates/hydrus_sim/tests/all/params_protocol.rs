@@ -107,16 +107,30 @@ fn ranges_are_enforced<P: Params>(p: P) {
     }
 }
 
+/// The ranges are enforced ([`ranges_are_enforced`]) and name fields of the defaults
+/// ([`ranges_name_fields`]), for every type the table lists.
+fn ranges_hold<P: Params>(p: P) -> &'static str {
+    ranges_are_enforced(p.clone());
+    ranges_name_fields(&p)
+}
+
 #[test]
 fn physical_ranges_are_enforced_with_the_range_in_the_message() {
-    ranges_are_enforced(RobotParams::default());
-    ranges_are_enforced(BoxParams::default());
-    ranges_are_enforced(SimParams::default());
-    ranges_are_enforced(FlightParams::default());
-    ranges_are_enforced(MissionParams::default());
-    ranges_are_enforced(InteractionParams::default());
-    ranges_are_enforced(ApproachParams::default());
-    ranges_are_enforced(TumbleParams::default());
+    let mut names = vec![
+        ranges_hold(RobotParams::default()),
+        ranges_hold(BoxParams::default()),
+        ranges_hold(SimParams::default()),
+        ranges_hold(FlightParams::default()),
+        ranges_hold(MissionParams::default()),
+        ranges_hold(InteractionParams {
+            admittance: Some(AdmittanceParams::default()),
+            impedance: Some(ImpedanceParams::diagonal(3, 1.0, 0.1)),
+        }),
+        ranges_hold(ApproachParams::default()),
+        ranges_hold(TumbleParams::default()),
+    ];
+    names.sort_unstable();
+    assert_eq!(hydrus_core::params::range_table_names(), names);
     let e = SimParams::default().replace(&json!({"downwash_gain": 1e9})).unwrap_err();
     assert_eq!(e.to_string(), "invalid `downwash_gain` = 1000000000: must be in [0, 10]");
     let e = BoxParams::default().replace(&json!({"width": 1e-9})).unwrap_err();
@@ -153,22 +167,7 @@ fn ranges_name_fields<P: Params>(p: &P) -> &'static str {
 }
 
 #[test]
-fn the_range_table_names_every_type_and_field() {
-    let mut names = vec![
-        ranges_name_fields(&RobotParams::default()),
-        ranges_name_fields(&BoxParams::default()),
-        ranges_name_fields(&SimParams::default()),
-        ranges_name_fields(&FlightParams::default()),
-        ranges_name_fields(&MissionParams::default()),
-        ranges_name_fields(&InteractionParams {
-            admittance: Some(AdmittanceParams::default()),
-            impedance: Some(ImpedanceParams::diagonal(3, 1.0, 0.1)),
-        }),
-        ranges_name_fields(&ApproachParams::default()),
-        ranges_name_fields(&TumbleParams::default()),
-    ];
-    names.sort_unstable();
-    assert_eq!(hydrus_core::params::range_table_names(), names);
+fn range_paths_walk_arrays_and_the_table_writes_integrate_always() {
     assert_eq!(count_at(&json!({"a": [{"b": 1}, {"b": 2.5}, {"c": 3}]}), "a[*].b"), 2);
     assert_eq!(count_at(&json!({"m": [[1, 2], [3, 4]]}), "m[*][*]"), 4);
     // The table writes the flight controller's "integrate always" height as a number.
