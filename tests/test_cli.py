@@ -311,3 +311,59 @@ def test_top_level_help_lists_the_commands_and_the_exit_codes(run_cli: RunCli) -
     assert EXIT_CODES in r.out
     for code in ("0", "1", "2", "3", "130"):
         assert f"\n  {code}  " in EXIT_CODES
+
+
+def test_a_command_takes_its_help_from_its_run_docstring() -> None:
+    def _run(args: argparse.Namespace, ctx: object) -> None:
+        """the one line
+
+        What it does, over
+        two lines."""
+
+    c = Command("x", Flags(0), lambda p: None, _run, lambda r, a, c: None)  # type: ignore[arg-type]
+    assert (c.help, c.description) == ("the one line", "What it does, over two lines.")
+    given = Command("x", Flags(0), lambda p: None, _run, lambda r, a, c: None, help="h")  # type: ignore[arg-type]
+    assert given.help == "h" and given.description.startswith("What it does")
+    with pytest.raises(ValueError, match="'y': its run function has no docstring"):
+        Command("y", Flags(0), lambda p: None, lambda a, c: None, lambda r, a, c: None)
+    # Every registered command says what it does in both places.
+    assert all(c.help and c.description for c in registry())
+
+
+def test_run_with_flags_passes_the_flags_named_like_the_keywords(tmp_path: Path) -> None:
+    from hydrus_pivot.commands import Context
+    from hydrus_pivot.experiments.common import run_with_flags
+
+    seen: dict[str, object] = {}
+
+    class Saved:
+        def save(self, out: Path, overwrite: bool = False) -> None:
+            seen["saved"] = (out, overwrite)
+
+    def fn(
+        robot: str,
+        *,
+        seed: int = 0,
+        noise: bool = True,
+        height: float = 1.0,
+        duration: float = 5.0,
+        mode: str = "a",
+    ) -> Saved:
+        seen.update(
+            robot=robot, seed=seed, noise=noise, height=height, duration=duration, mode=mode
+        )
+        return Saved()
+
+    ctx = Context(hp.RobotParams(), hp.BoxParams(), seed=7, out=tmp_path, overwrite=True)
+    # `robot` is positional: the --robot flag's path never reaches it; `duration` has no flag.
+    args = argparse.Namespace(robot="r.toml", seed=7, no_noise=True, height=2.5, mode="b")
+    run_with_flags(fn, args, ctx, "the robot", mode="given")  # type: ignore[arg-type]
+    assert seen == {
+        "robot": "the robot",
+        "seed": 7,
+        "noise": False,
+        "height": 2.5,
+        "duration": 5.0,
+        "mode": "given",
+        "saved": (tmp_path, True),
+    }

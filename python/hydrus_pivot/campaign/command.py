@@ -91,6 +91,18 @@ def _spec(args: argparse.Namespace) -> Any:
 
 
 def _sweep_run(args: argparse.Namespace, ctx: Context) -> Any:
+    """a campaign: every row of a spec's factors, on every core or a Ray cluster
+
+    Runs a campaign: the experiment of SPEC.toml (or --preset) once per row of its factors
+    (grids, random draws, replicates), each row with its own run seed, on local worker
+    processes or a Ray cluster, with a progress bar. A failing run is a row with its status
+    and error. Ctrl-C keeps the finished rows; --resume runs the missing ones. Writes
+    results.parquet (one row per run: factors, metrics, status, error, wall time, run seed),
+    spec.toml (the resolved spec), summary.json, report.png, one success map per pair of
+    grid factors, one line plot per factor and runs/ (the run folders --keep-runs names).
+    Exits 3 when a row raised an error or crashed (a run that failed its goal, or was
+    infeasible, is a result, not an error).
+    """
 
     spec = _spec(args)
     if args.address and args.backend != "ray":
@@ -134,25 +146,7 @@ def _sweep_summary(result: Any, args: argparse.Namespace, ctx: Context) -> Repor
     )
 
 
-SWEEP: Command[Any] = Command(
-    "sweep",
-    "a campaign: every row of a spec's factors, on every core or a Ray cluster",
-    Flags(0),
-    _sweep_arguments,
-    _sweep_run,
-    _sweep_summary,
-    description=(
-        "Runs a campaign: the experiment of SPEC.toml (or --preset) once per row of its "
-        "factors (grids, random draws, replicates), each row with its own run seed, on local "
-        "worker processes or a Ray cluster, with a progress bar. A failing run is a row with "
-        "its status and error. Ctrl-C keeps the finished rows; --resume runs the missing ones. "
-        "Writes results.parquet (one row per run: factors, metrics, status, error, wall time, "
-        "run seed), spec.toml (the resolved spec), summary.json, report.png, one success map "
-        "per pair of grid factors, one line plot per factor and runs/ (the run folders "
-        "--keep-runs names). Exits 3 when a row raised an error or crashed (a run that failed "
-        "its goal, or was infeasible, is a result, not an error)."
-    ),
-)
+SWEEP: Command[Any] = Command("sweep", Flags(0), _sweep_arguments, _sweep_run, _sweep_summary)
 
 
 def _report_arguments(p: argparse.ArgumentParser) -> None:
@@ -160,6 +154,12 @@ def _report_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _report_run(args: argparse.Namespace, ctx: Context) -> Any:
+    """redraw a campaign's plots from its results.parquet
+
+    Redraws the plots of a campaign folder from its results.parquet and spec.toml. Writes
+    report.png, map_<a>__<b>.png per pair of grid factors (success rate with the most common
+    failure reason, largest force error) and line_<a>.png per grid factor.
+    """
 
     return draw_report(args.dir)
 
@@ -172,17 +172,7 @@ def _report_summary(result: Any, args: argparse.Namespace, ctx: Context) -> Repo
 
 
 SWEEP_REPORT: Command[Any] = Command(
-    "sweep-report",
-    "redraw a campaign's plots from its results.parquet",
-    Flags(0),
-    _report_arguments,
-    _report_run,
-    _report_summary,
-    description=(
-        "Redraws the plots of a campaign folder from its results.parquet and spec.toml. "
-        "Writes report.png, map_<a>__<b>.png per pair of grid factors (success rate with the "
-        "most common failure reason, largest force error) and line_<a>.png per grid factor."
-    ),
+    "sweep-report", Flags(0), _report_arguments, _report_run, _report_summary
 )
 
 #: The campaign's subcommands, in the order of ``hydrus-pivot --help``.

@@ -59,6 +59,13 @@ def _model_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _model_run(args: argparse.Namespace, ctx: Context) -> _core.Configuration:
+    """mass properties, hover thrust and feasibility at q
+
+    The robot model at one joint configuration: total mass, CoG and inertia, the hover
+    thrust of each rotor (eq. 3), the control authority, the fc metrics, the joint torques
+    and whether it can hover. Prints a table (or JSON with --json). Writes no run folder;
+    --urdf FILE and --mjcf FILE write the robot at q as a URDF or a MuJoCo model.
+    """
     q = args.q if args.q is not None else ctx.robot.default_shape()
     c = _core.RobotModel(ctx.robot).at(q)
     files = [(flag, Path(p), w) for flag, p, w in _model_files(args) if p]
@@ -122,18 +129,7 @@ def _model_summary(c: _core.Configuration, args: argparse.Namespace, ctx: Contex
 
 
 MODEL: Command[_core.Configuration] = Command(
-    "model",
-    "mass properties, hover thrust and feasibility at q",
-    Flags.ROBOT,
-    _model_arguments,
-    _model_run,
-    _model_summary,
-    description=(
-        "The robot model at one joint configuration: total mass, CoG and inertia, the hover "
-        "thrust of each rotor (eq. 3), the control authority, the fc metrics, the joint torques "
-        "and whether it can hover. Prints a table (or JSON with --json). Writes no run folder; "
-        "--urdf FILE and --mjcf FILE write the robot at q as a URDF or a MuJoCo model."
-    ),
+    "model", Flags.ROBOT, _model_arguments, _model_run, _model_summary
 )
 
 
@@ -162,6 +158,13 @@ def _plan_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _plan_run(args: argparse.Namespace, ctx: Context) -> PivotPlan:
+    """the sequential grasp-force plan over the pivot (Sec. V)
+
+    The sequential grasp-force QP over the pivot (Sec. V, Alg. 1): the force of the end
+    effectors on the box and the ground's force at every box angle from 0 to 90 deg, for the
+    robot that grasps it. Writes plan.npz (every array and the inputs), plan.json (the
+    inputs and the summary: peak forces, margins) and plan.png.
+    """
     plan = plan_pivot(
         ctx.box,
         robot=ctx.robot,
@@ -201,18 +204,7 @@ def _plan_summary(plan: PivotPlan, args: argparse.Namespace, ctx: Context) -> Re
 
 
 PLAN: Command[PivotPlan] = Command(
-    "plan",
-    "the sequential grasp-force plan over the pivot (Sec. V)",
-    Flags.ROBOT | Flags.BOX | Flags.OUT,
-    _plan_arguments,
-    _plan_run,
-    _plan_summary,
-    description=(
-        "The sequential grasp-force QP over the pivot (Sec. V, Alg. 1): the force of the end "
-        "effectors on the box and the ground's force at every box angle from 0 to 90 deg, for "
-        "the robot that grasps it. Writes plan.npz (every array and the inputs), plan.json "
-        "(the inputs and the summary: peak forces, margins) and plan.png."
-    ),
+    "plan", Flags.ROBOT | Flags.BOX | Flags.OUT, _plan_arguments, _plan_run, _plan_summary
 )
 
 
@@ -251,6 +243,15 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _optimize_run(args: argparse.Namespace, ctx: Context) -> GraspResult:
+    """the grasp configuration for the box (Sec. IV)
+
+    The grasp configuration optimizer (Sec. IV): on a grid of joint angles whose end
+    effectors touch the box's sides, the feasible shape with the best score J (thrust
+    variance, control authority, joint torques) under the force plan. With the defaults it
+    answers the configuration `hydrus-pivot pivot` flies. Writes grasp.json (the best
+    candidate, the counts per infeasibility reason, the scales, the inputs) and grasp.png
+    (the score landscape).
+    """
     plan = plan_pivot(ctx.box, robot=ctx.robot, squeeze_safety=args.squeeze_safety)
     result = optimize_grasp(
         ctx.robot,
@@ -300,19 +301,10 @@ def _optimize_summary(result: GraspResult, args: argparse.Namespace, ctx: Contex
 
 OPTIMIZE: Command[GraspResult] = Command(
     "optimize",
-    "the grasp configuration for the box (Sec. IV)",
     Flags.ROBOT | Flags.BOX | Flags.OUT,
     _optimize_arguments,
     _optimize_run,
     _optimize_summary,
-    description=(
-        "The grasp configuration optimizer (Sec. IV): on a grid of joint angles whose end "
-        "effectors touch the box's sides, the feasible shape with the best score J (thrust "
-        "variance, control authority, joint torques) under the force plan. With the defaults "
-        "it answers the configuration `hydrus-pivot pivot` flies. Writes grasp.json (the best "
-        "candidate, the counts per infeasibility reason, the scales, the inputs) and grasp.png "
-        "(the score landscape)."
-    ),
 )
 
 
@@ -332,6 +324,15 @@ def _export_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _export_run(args: argparse.Namespace, ctx: Context) -> Path:
+    """a run folder as a ROS 2 bag (MCAP) for Foxglove, rviz2 and ros2 bag
+
+    Reads a run folder (any command's trajectory.npz and metrics.json) and writes its
+    trajectory as a ROS 2 bag with standard messages: /tf (links and box), /joint_states,
+    /end_effector/{head,tail} and /ft/{head,tail} (WrenchStamped), /ground_wrench,
+    /rotor_thrust, /phase and /robot_description (the URDF), stamped with the simulation
+    clock. Writes RUN_DIR/run.mcap (or --output). Needs the [ros] extra: pip install
+    'hydrus-pivot[ros]'.
+    """
     from ..rosbag import write_mcap
 
     return write_mcap(args.run_dir, args.output)
@@ -344,22 +345,7 @@ def _export_summary(path: Path, args: argparse.Namespace, ctx: Context) -> Repor
     )
 
 
-EXPORT: Command[Path] = Command(
-    "export",
-    "a run folder as a ROS 2 bag (MCAP) for Foxglove, rviz2 and ros2 bag",
-    Flags(0),
-    _export_arguments,
-    _export_run,
-    _export_summary,
-    description=(
-        "Reads a run folder (any command's trajectory.npz and metrics.json) and writes its "
-        "trajectory as a ROS 2 bag with standard messages: /tf (links and box), "
-        "/joint_states, /end_effector/{head,tail} and /ft/{head,tail} (WrenchStamped), "
-        "/ground_wrench, /rotor_thrust, /phase and /robot_description (the URDF), stamped "
-        "with the simulation clock. Writes RUN_DIR/run.mcap (or --output). Needs the [ros] "
-        "extra: pip install 'hydrus-pivot[ros]'."
-    ),
-)
+EXPORT: Command[Path] = Command("export", Flags(0), _export_arguments, _export_run, _export_summary)
 
 
 BUILTIN: list[Command[Any]] = [MODEL, PLAN, OPTIMIZE, EXPORT]

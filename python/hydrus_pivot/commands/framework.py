@@ -31,6 +31,7 @@ __all__ = [
     "default_of",
     "fmt_array",
     "number",
+    "run_report",
 ]
 
 R = TypeVar("R")
@@ -94,28 +95,65 @@ class Report:
     json: dict[str, Any] | None = None
 
 
+def run_report(
+    title: str,
+    rows: list[tuple[str, str]],
+    out: Path,
+    *,
+    success: bool,
+    notes: list[str] | None = None,
+) -> Report:
+    """The report of a command that flew a mission into the run folder ``out``: the files it
+    holds, how to open its recording ``run.rrd``, then ``notes``; exit code 3 when the mission
+    ran but failed its goal."""
+    files = ", ".join(sorted(p.name for p in out.iterdir())) if out.is_dir() else ""
+    return Report(
+        title,
+        rows,
+        notes=[f"wrote {out}/ {files}", f"open the recording with: rerun {out}/run.rrd"]
+        + (notes or []),
+        exit_code=0 if success else 3,
+    )
+
+
 @dataclass(frozen=True)
 class Command(Generic[R]):
     """One subcommand.
 
+    Its help and description are its ``run`` function's docstring, as a click command's are:
+    the first paragraph is the one line ``hydrus-pivot --help`` shows, the rest what
+    ``hydrus-pivot <name> --help`` prints above the flags (what the command does and the
+    files it writes). ``help``/``description`` given here take their place.
+
     Attributes:
         name: The subcommand (and the prefix of its default run folder).
-        help: One line for ``hydrus-pivot --help``.
-        description: What ``hydrus-pivot <name> --help`` prints above the flags: what the
-            command does and the files it writes.
         flags: The shared flag groups it takes.
         add_arguments: Adds its own flags to its subparser.
         run: Runs it from the parsed arguments and the context; writes the run folder.
         summary: The report of its result.
+        help: One line for ``hydrus-pivot --help`` (default: from ``run``'s docstring).
+        description: The text above the flags (default: from ``run``'s docstring).
+
+    Raises:
+        ValueError: Neither ``help`` nor a docstring of ``run`` says what the command does.
     """
 
     name: str
-    help: str
     flags: Flags
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace, Context], R]
     summary: Callable[[R, argparse.Namespace, Context], Report]
+    help: str = ""
     description: str = ""
+
+    def __post_init__(self) -> None:
+        head, _, body = (inspect.getdoc(self.run) or "").partition("\n\n")
+        if not self.help:
+            object.__setattr__(self, "help", " ".join(head.split()))
+        if not self.description:
+            object.__setattr__(self, "description", " ".join(body.split()))
+        if not self.help:
+            raise ValueError(f"command {self.name!r}: its run function has no docstring")
 
 
 def default_of(fn: Callable[..., Any], name: str) -> Any:

@@ -26,7 +26,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
-from .common import RunResult, grasp_shape, hover_start, max_tilt_deg, plot_on_save, saved
+from .common import RunResult, grasp_shape, hover_start, max_tilt_deg, plot_on_save, run_with_flags
 
 __all__ = ["COMMAND", "run"]
 
@@ -204,8 +204,15 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(ctx.robot, seed=ctx.seed, force=args.force)
-    return saved(result, ctx)
+    """experiment B: a human pushes the held bar (K_x = 0)
+
+    Experiment B (Sec. VII-B): the robot hovers holding a light bar; a scripted human pushes
+    it along +x for 3 s at 2 s, then along -x at 9 s; once with admittance control (K_x = 0)
+    and once with position control only. Writes metrics.json (per mode the steady velocity
+    against f/D, m/s; how far it moved, returned and ends from its start, m; max tilt, deg),
+    trajectory.npz and admittance.png.
+    """
+    return run_with_flags(run, args, ctx, ctx.robot)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -239,17 +246,5 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
 
 
 COMMAND: Command[RunResult] = Command(
-    "admittance",
-    "experiment B: a human pushes the held bar (K_x = 0)",
-    Flags.ROBOT | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Experiment B (Sec. VII-B): the robot hovers holding a light bar; a scripted human "
-        "pushes it along +x for 3 s at 2 s, then along -x at 9 s; once with admittance control "
-        "(K_x = 0) and once with position control only. Writes metrics.json (per mode the "
-        "steady velocity against f/D, m/s; how far it moved, returned and ends from its start, "
-        "m; max tilt, deg), trajectory.npz and admittance.png."
-    ),
+    "admittance", Flags.ROBOT | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

@@ -68,6 +68,15 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> EnvelopeRun:
+    """what the robot can lift and what it can pivot, over box shapes
+
+    The capability envelope: for each box shape of the grid (length 0.6 to 2.0 m, square
+    cross section 0.15 to 0.40 m, box ground mu 0.3 to 1.0) the largest mass the robot can
+    lift (grasped at the box's centre of mass, held in static hover) and pivot (the force
+    plan and a grasp feasible at every step), by bisection to 10 g, with the constraint that
+    binds. Writes capability.json, capability.parquet (one row per shape) and capability.png
+    (max mass against length, the pivot over lift ratio, binding reasons as markers).
+    """
     workers = None if args.workers is None else int(args.workers)
     result = run(ctx.robot, quick=args.quick, workers=workers)
     write_envelope(result.rows, ctx.out, ctx.robot, overwrite=ctx.overwrite, wall_s=result.wall_s)
@@ -90,19 +99,5 @@ def _summary(result: EnvelopeRun, args: argparse.Namespace, ctx: Context) -> Rep
 
 
 COMMAND: Command[EnvelopeRun] = Command(
-    "capability",
-    "what the robot can lift and what it can pivot, over box shapes",
-    Flags.ROBOT | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "The capability envelope: for each box shape of the grid (length 0.6 to 2.0 m, square "
-        "cross section 0.15 to 0.40 m, box ground mu 0.3 to 1.0) the largest mass the robot can "
-        "lift (grasped at the box's centre of mass, held in static hover) and pivot (the force "
-        "plan and a grasp feasible at every step), by bisection to 10 g, with the constraint "
-        "that binds. Writes capability.json, capability.parquet (one row per shape) and "
-        "capability.png (max mass against length, the pivot over lift ratio, binding reasons as "
-        "markers)."
-    ),
+    "capability", Flags.ROBOT | Flags.OUT, _arguments, _run, _summary
 )

@@ -4,8 +4,11 @@ phases and the grasp shape are re-exported from where they live
 
 from __future__ import annotations
 
+import argparse
+import inspect
 import math
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,6 +37,7 @@ __all__ = [
     "max_tilt_deg",
     "phase_index",
     "plot_on_save",
+    "run_with_flags",
     "saved",
     "settle_time",
 ]
@@ -105,3 +109,32 @@ def saved(result: RunResult, ctx: Context) -> RunResult:
     """``result`` after writing it to the command's run folder (``--out``, ``--overwrite``)."""
     result.save(ctx.out, overwrite=ctx.overwrite)
     return result
+
+
+def run_with_flags(
+    fn: Callable[..., RunResult],
+    args: argparse.Namespace,
+    ctx: Context,
+    *positional: Any,
+    **given: Any,
+) -> RunResult:
+    """Runs an experiment's ``fn(*positional, ...)`` from its command's flags and saves the
+    run folder (:func:`saved`).
+
+    Each keyword parameter of ``fn`` takes, unless ``given`` names it: ``seed`` the context's
+    seed, ``noise`` the opposite of ``--no-noise``, and any other the flag of the same name
+    (``--box-mass`` for ``box_mass``) where the command has one; the rest keep ``fn``'s
+    defaults.
+    """
+    flags = vars(args)
+    kwargs = dict(given)
+    for name, param in inspect.signature(fn).parameters.items():
+        if name in kwargs or param.kind is not inspect.Parameter.KEYWORD_ONLY:
+            continue
+        if name == "seed":
+            kwargs[name] = ctx.seed
+        elif name == "noise" and "no_noise" in flags:
+            kwargs[name] = not flags["no_noise"]
+        elif name in flags:
+            kwargs[name] = flags[name]
+    return saved(fn(*positional, **kwargs), ctx)

@@ -21,7 +21,7 @@ import numpy as np
 from .. import _core
 from ..commands import Command, Context, Flags, Report, add_number
 from ..errors import InvalidParamsError
-from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, saved, settle_time
+from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, run_with_flags, settle_time
 
 __all__ = ["COMMAND", "run"]
 
@@ -158,8 +158,15 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(ctx.robot, seed=ctx.seed, payload_mass=args.payload_mass)
-    return saved(result, ctx)
+    """experiment A: grasp/release with and without compensation
+
+    Experiment A (Sec. VII-A): the robot hovers, a bar is grasped between its end effectors
+    at 5 s and released at 15 s, once with contact-wrench compensation and once without.
+    Writes metrics.json (per mode the drift after each event, m, and the settling time into
+    1 cm, s, null if it never settled; the drift ratios), trajectory.npz and
+    compensation.png.
+    """
+    return run_with_flags(run, args, ctx, ctx.robot)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -190,17 +197,5 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
 
 
 COMMAND: Command[RunResult] = Command(
-    "compensation",
-    "experiment A: grasp/release with and without compensation",
-    Flags.ROBOT | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Experiment A (Sec. VII-A): the robot hovers, a bar is grasped between its end "
-        "effectors at 5 s and released at 15 s, once with contact-wrench compensation and once "
-        "without. Writes metrics.json (per mode the drift after each event, m, and the settling "
-        "time into 1 cm, s, null if it never settled; the drift ratios), trajectory.npz and "
-        "compensation.png."
-    ),
+    "compensation", Flags.ROBOT | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

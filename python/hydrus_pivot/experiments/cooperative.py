@@ -66,6 +66,7 @@ from ..commands import (
     add_number,
     add_squeeze_safety,
     fmt_array,
+    run_report,
 )
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, rotate
@@ -75,7 +76,7 @@ from ..progress import progress_bar
 from ..recording import record_cooperative
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import saved
+from .common import run_with_flags
 
 __all__ = [
     "AIR_BOX_MASS_KG",
@@ -437,16 +438,21 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(
-        ctx.robot,
-        mode=args.mode,
-        box_mass=args.box_mass,
-        height=args.height,
-        seed=ctx.seed,
-        noise=not args.no_noise,
-        squeeze_safety=args.squeeze_safety,
-    )
-    return saved(result, ctx)
+    """two robots pivot a box too heavy for one, or pivot one in the air (physics.md §13)
+
+    Cooperative pivoting with two quads, each with its own mission controller on its own
+    sensors, sharing the k-contact force plan and the phase clock; robots collide with each
+    other and the box. --mode ground: a box too heavy for one (by default 2.0 kg of the
+    paper's shape), robot 0 at the far end standing, robot 1 over the box hovering, pivoted
+    upright about its edge on the ground. --mode air: the paper's box at 0.8 kg held 0.5 m
+    up, robot 0 holding its pivot end as the pivot, robot 1 turning it upright about that
+    grasp, never touching the ground. Writes metrics.json (success, final box angle, pivot
+    slip, contacts, per robot the force error, thrust range and saturation), run.rrd (both
+    robots under world/robot_<r>/), cooperative.png (a row per robot), frames.png (four
+    frames of the 3-D scene over the run), trajectory.npz (keys robot_<r>/<name>) and
+    plan.npz. Exits 3 when the mission ran but failed.
+    """
+    return run_with_flags(run, args, ctx, ctx.robot)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -483,37 +489,15 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
         )
     rows.append(("simulated / wall", f"{m['sim_duration_s']:.1f} s / {m['wall_time_s']:.2f} s"))
     where = "in the air" if air else "on the ground"
-    return Report(
+    return run_report(
         f"{m['robots_count']} robots pivoting a {m['box_mass_kg']} kg box {where}: {verdict}",
         rows,
-        notes=[
-            f"wrote {out}/ metrics.json, run.rrd, cooperative.png, frames.png, trajectory.npz, "
-            "plan.npz",
-            f"open the recording with: rerun {out}/run.rrd",
-        ]
-        + [f"failed: {f}" for f in m["failures"]],
-        exit_code=0 if m["success"] else 3,
+        out,
+        success=m["success"],
+        notes=[f"failed: {f}" for f in m["failures"]],
     )
 
 
 COMMAND: Command[RunResult] = Command(
-    "cooperative",
-    "two robots pivot a box too heavy for one, or pivot one in the air (physics.md §13)",
-    Flags.ROBOT | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Cooperative pivoting with two quads, each with its own mission controller on its own "
-        "sensors, sharing the k-contact force plan and the phase clock; robots collide with "
-        "each other and the box. --mode ground: a box too heavy for one (by default 2.0 kg of "
-        "the paper's shape), robot 0 at the far end standing, robot 1 over the box hovering, "
-        "pivoted upright about its edge on the ground. --mode air: the paper's box at 0.8 kg "
-        "held 0.5 m up, robot 0 holding its pivot end as the pivot, robot 1 turning it upright "
-        "about that grasp, never touching the ground. Writes metrics.json (success, final box "
-        "angle, pivot slip, contacts, per robot the force error, thrust range and "
-        "saturation), run.rrd (both robots under world/robot_<r>/), cooperative.png (a row per "
-        "robot), frames.png (four frames of the 3-D scene over the run), trajectory.npz (keys "
-        "robot_<r>/<name>) and plan.npz. Exits 3 when the mission ran but failed."
-    ),
+    "cooperative", Flags.ROBOT | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

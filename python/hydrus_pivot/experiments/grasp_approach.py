@@ -20,7 +20,16 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core, recording
-from ..commands import Command, Context, Flags, Report, add_mcap, add_number, add_squeeze_safety
+from ..commands import (
+    Command,
+    Context,
+    Flags,
+    Report,
+    add_mcap,
+    add_number,
+    add_squeeze_safety,
+    run_report,
+)
 from ..commands.framework import number
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import end_effector_points
@@ -28,7 +37,7 @@ from ..metrics import pivot_metrics
 from ..phases import in_phases
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import fly_mission, saved
+from .common import fly_mission, run_with_flags
 
 __all__ = ["COMMAND", "measured_clearance", "path_clearance", "run"]
 
@@ -481,20 +490,21 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    """fly to the box, land around one end, close the grasp and verify it (then pivot)
+
+    The grasp from flight: the robot starts hovering (or standing) away from the box, flies
+    the planned approach with the grasp opened so that its spheres straddle the box end,
+    descends onto its legs, closes its joints until both FT sensors feel the faces, raises
+    the squeeze to the plan's and verifies it; a grasp that does not verify is tried again.
+    With --then-pivot the pivoting mission follows. Writes metrics.json (grasp_closed,
+    grasp_attempts, approach_time_s, min_clearance_m, box_disturbance_m,
+    ee_position_error_m, squeeze_error_fraction), run.rrd, grasp_approach.png, frames.png
+    and trajectory.npz.
+    """
     start: Any = "landed" if args.landed else (tuple(args.start) if args.start else None)
-    result = run(
-        ctx.robot,
-        ctx.box,
-        start=start,
-        end=args.end,
-        seed=ctx.seed,
-        then_pivot=args.then_pivot,
-        then_regrasp=args.then_regrasp,
-        approach={"opening": args.opening},
-        noise=not args.no_noise,
-        squeeze_safety=args.squeeze_safety,
+    return run_with_flags(
+        run, args, ctx, ctx.robot, ctx.box, start=start, approach={"opening": args.opening}
     )
-    return saved(result, ctx)
 
 
 def _cm(v: float | None) -> str:
@@ -529,33 +539,9 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             )
         )
         ok = ok and bool(pm["success"])
-    return Report(
-        "Grasp from flight",
-        rows,
-        notes=[
-            f"wrote {ctx.out}/ metrics.json, run.rrd, grasp_approach.png, frames.png, "
-            "trajectory.npz",
-            f"open the recording with: rerun {ctx.out}/run.rrd",
-        ],
-        exit_code=0 if ok else 3,
-    )
+    return run_report("Grasp from flight", rows, ctx.out, success=ok)
 
 
 COMMAND: Command[RunResult] = Command(
-    "grasp",
-    "fly to the box, land around one end, close the grasp and verify it (then pivot)",
-    Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "The grasp from flight: the robot starts hovering (or standing) away from the box, flies "
-        "the planned approach with the grasp opened so that its spheres straddle the box end, "
-        "descends onto its legs, closes its joints until both FT sensors feel the faces, raises "
-        "the squeeze to the plan's and verifies it; a grasp that does not verify is tried again. "
-        "With --then-pivot the pivoting mission follows. Writes metrics.json (grasp_closed, "
-        "grasp_attempts, approach_time_s, min_clearance_m, box_disturbance_m, "
-        "ee_position_error_m, squeeze_error_fraction), run.rrd, grasp_approach.png, frames.png "
-        "and trajectory.npz."
-    ),
+    "grasp", Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

@@ -19,7 +19,7 @@ from .. import _core
 from ..commands import JOINT_RANGE, Command, Context, Flags, Report, add_mcap, add_number
 from ..errors import InvalidParamsError
 from ..progress import progress_bar
-from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, saved
+from .common import RunResult, hover_start, max_tilt_deg, plot_on_save, run_with_flags
 
 __all__ = ["COMMAND", "run"]
 
@@ -127,15 +127,14 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(
-        ctx.robot,
-        q=args.q,
-        height=args.height,
-        duration=args.duration,
-        transform_to=args.transform,
-        seed=ctx.seed,
-    )
-    return saved(result, ctx)
+    """hover with the shape-aware LQI (optionally transforming)
+
+    Hover at a height with the shape-aware LQI, optionally morphing to another shape in
+    flight (--transform, from 2 s over 5 s). Writes metrics.json (position RMS and max error
+    after the first second, m; max tilt, deg; saturated samples), trajectory.npz and
+    hover.png.
+    """
+    return run_with_flags(run, args, ctx, ctx.robot, transform_to=args.transform)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -155,16 +154,5 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
 
 
 COMMAND: Command[RunResult] = Command(
-    "hover",
-    "hover with the shape-aware LQI (optionally transforming)",
-    Flags.ROBOT | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Hover at a height with the shape-aware LQI, optionally morphing to another shape in "
-        "flight (--transform, from 2 s over 5 s). Writes metrics.json (position RMS and max "
-        "error after the first second, m; max tilt, deg; saturated samples), trajectory.npz "
-        "and hover.png."
-    ),
+    "hover", Flags.ROBOT | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

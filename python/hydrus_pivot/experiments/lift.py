@@ -30,14 +30,14 @@ import numpy as np
 
 from .. import _core
 from ..capability import lift_grasp, limits
-from ..commands import Command, Context, Flags, Report, add_mcap, add_number, fmt_array
+from ..commands import Command, Context, Flags, Report, add_mcap, add_number, fmt_array, run_report
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, grasp_placement, rotate
 from ..metrics import grasp_in_box
 from ..progress import progress_bar
 from ..recording import record_lift
 from ..task import SQUEEZE_SAFETY
-from .common import RunResult, max_tilt_deg, saved
+from .common import RunResult, max_tilt_deg, run_with_flags
 
 __all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "LIFT_BOX_MASS_KG", "run"]
 
@@ -243,14 +243,14 @@ def _box(args: argparse.Namespace, ctx: Context) -> _core.BoxParams:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(ctx.robot, _box(args, ctx), seed=ctx.seed, lift_height=args.lift_height)
-    return saved(result, ctx)
+    """grasp the box at its centre of mass and lift it clear of the ground"""
+    return run_with_flags(run, args, ctx, ctx.robot, _box(args, ctx))
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
     m, box = result.metrics, _box(args, ctx)
     verdict = "SUCCESS" if m["success"] else "FAILED"
-    return Report(
+    return run_report(
         f"Lifting the {box.mass} kg box {args.lift_height} m clear of the ground: {verdict}",
         [
             ("grasp (lift analysis)", f"q = {fmt_array(m['q_deg'], 2)} deg at the box's CoM"),
@@ -267,21 +267,18 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
                 f"(saturated: {'yes' if m['saturated'] else 'no'})",
             ),
         ],
-        notes=[
-            f"wrote {ctx.out}/ metrics.json, trajectory.npz, lift.png, run.rrd",
-            f"open the recording with: rerun {ctx.out}/run.rrd",
-        ],
-        exit_code=0 if m["success"] else 3,
+        ctx.out,
+        success=m["success"],
     )
 
 
 COMMAND: Command[RunResult] = Command(
     "lift",
-    "grasp the box at its centre of mass and lift it clear of the ground",
     Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
     _arguments,
     _run,
     _summary,
+    # Not the docstring's: it names the lift's default mass.
     description=(
         "Lifting the box: the robot starts on the ground grasping the box lying flat at its "
         "centre of mass, in the configuration of the lift analysis (hydrus-pivot capability), "

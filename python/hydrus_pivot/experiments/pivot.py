@@ -53,6 +53,7 @@ from ..commands import (
     add_number,
     add_squeeze_safety,
     fmt_array,
+    run_report,
 )
 from ..errors import InvalidParamsError
 from ..faults import fault_metrics, parse_fault, safety_metrics
@@ -408,6 +409,16 @@ def _believed_box(args: argparse.Namespace, box: _core.BoxParams) -> _core.BoxPa
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
+    """the pivoting mission end to end (Sec. VII-C, Fig. 7)
+
+    The pivoting mission end to end (Sec. VII-C, Fig. 7): plans the grasp force, chooses the
+    grasp configuration (as `hydrus-pivot optimize` does with the same flags), then flies it
+    in the simulator: on the ground grasping the box lying flat, take-off, hover, the pivot
+    with admittance control, release, retreat. Writes metrics.json (success, final box
+    angle, force error, slips, thrust range, tilt, phase times; null where a phase was never
+    reached), run.rrd (the Rerun recording), pivot.png, trajectory.npz, plan.npz, grasp.json
+    and grasp.png. Exits 3 when the mission ran but failed.
+    """
     mission: dict[str, Any] = {}
     if args.admittance_frame is not None:
         mission["admittance_frame"] = args.admittance_frame
@@ -446,7 +457,7 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
     size = f"{box.length} x {box.width} x {box.height} m"
     assert result.grasp is not None  # run() always sets it
     grasp_q = result.grasp["q_deg"]
-    return Report(
+    return run_report(
         f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
         [
             ("grasp (optimizer)", f"q = {fmt_array(grasp_q, 2)} deg"),
@@ -476,29 +487,11 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
                 f"({m['real_time_factor']:.0f}x real time)",
             ),
         ],
-        notes=[
-            f"wrote {out}/ metrics.json, run.rrd, pivot.png, trajectory.npz, plan.npz, "
-            "grasp.json, grasp.png",
-            f"open the recording with: rerun {out}/run.rrd",
-        ],
-        exit_code=0 if m["success"] else 3,
+        out,
+        success=m["success"],
     )
 
 
 COMMAND: Command[RunResult] = Command(
-    "pivot",
-    "the pivoting mission end to end (Sec. VII-C, Fig. 7)",
-    Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "The pivoting mission end to end (Sec. VII-C, Fig. 7): plans the grasp force, chooses "
-        "the grasp configuration (as `hydrus-pivot optimize` does with the same flags), then "
-        "flies it in the simulator: on the ground grasping the box lying flat, take-off, hover, "
-        "the pivot with admittance control, release, retreat. Writes metrics.json (success, "
-        "final box angle, force error, slips, thrust range, tilt, phase times; null where a "
-        "phase was never reached), run.rrd (the Rerun recording), pivot.png, trajectory.npz, "
-        "plan.npz, grasp.json and grasp.png. Exits 3 when the mission ran but failed."
-    ),
+    "pivot", Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

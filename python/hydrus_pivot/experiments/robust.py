@@ -321,6 +321,18 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> Any:
+    """the robust-pivoting ablation: model errors and pushes, five controllers
+
+    Flies every case of a box that is not what the robot believes (length ±3 cm, pivot edge
+    3 cm off, mass ±20 %, μ 0.4/0.8 against a believed 0.5, a 2 N push along +x and one
+    across) with five controllers (position only, the paper's x/z admittance, the polar
+    admittance, each admittance with the online pivot estimation) on --seeds noise seeds, as
+    a campaign on every core. Writes the campaign folder (results.parquet, report.png, ...)
+    with ablation.png (force and θ̂ errors per case and controller) and ablation.md (the
+    tables). Exit code 3 when the default controller misses the acceptance (every run
+    succeeds unsaturated; force error <= 1 N, θ̂ error <= 0.5°, pivot slip <= 1 mm). An
+    interrupted ablation continues with `hydrus-pivot sweep --resume --out DIR`.
+    """
 
     spec = ablation_spec(args.seeds, args.case, args.controller)
     result = run_campaign(spec, ctx.out, workers=args.workers, keep_runs="failed")
@@ -351,23 +363,4 @@ def _summary(result: Any, args: argparse.Namespace, ctx: Context) -> Report:
     )
 
 
-COMMAND: Command[Any] = Command(
-    "robust",
-    "the robust-pivoting ablation: model errors and pushes, five controllers",
-    Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Flies every case of a box that is not what the robot believes (length ±3 cm, pivot "
-        "edge 3 cm off, mass ±20 %, μ 0.4/0.8 against a believed 0.5, a 2 N push along +x and "
-        "one across) with five controllers (position only, the paper's x/z admittance, the "
-        "polar admittance, each admittance with the online pivot estimation) on --seeds noise "
-        "seeds, as a campaign on every core. Writes the campaign folder (results.parquet, "
-        "report.png, ...) with ablation.png (force and θ̂ errors per case and controller) and "
-        "ablation.md (the tables). Exit code 3 when the default controller misses the "
-        "acceptance (every run succeeds unsaturated; force error <= 1 N, θ̂ error <= 0.5°, "
-        "pivot slip <= 1 mm). An interrupted ablation continues with `hydrus-pivot sweep --resume "
-        "--out DIR`."
-    ),
-)
+COMMAND: Command[Any] = Command("robust", Flags.OUT, _arguments, _run, _summary)

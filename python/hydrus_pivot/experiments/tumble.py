@@ -21,14 +21,14 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core, recording
-from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety
+from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, run_report
 from ..errors import InvalidParamsError
 from ..geometry import rotate
 from ..jsonio import json_safe
 from ..phases import in_phases
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import fly_mission, saved
+from .common import fly_mission, run_with_flags
 
 __all__ = ["COMMAND", "DEFAULT_MISSION", "energy", "plan", "run", "tumble_metrics"]
 
@@ -409,16 +409,17 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
-    result = run(
-        ctx.robot,
-        ctx.box,
-        tumbles=None if args.tumbles is None else int(args.tumbles),
-        distance=args.distance,
-        seed=ctx.seed,
-        noise=not args.no_noise,
-        squeeze_safety=args.squeeze_safety,
-    )
-    return saved(result, ctx)
+    """move a box the robot cannot lift by tumbling it end over end, regrasping between tumbles
+
+    Tumbling: the robot pivots the grasped box up about its near edge, on over the end
+    face's other edge, lowers it holding it back and lets go where its parts would reach the
+    box; the box falls onto its former top face L + H further on. Between tumbles the robot
+    grasps the new far end from flight. Writes metrics.json (success, tumbles_done,
+    box_displacement_m, final_position_error_m, final_yaw_error_deg, max_force_error_n,
+    max_edge_slip_m, max_drop_angular_speed_rad_s, max_landing_ground_force_n, total_time_s,
+    tumbles), run.rrd, tumble.png, frames.png and trajectory.npz.
+    """
+    return run_with_flags(run, args, ctx, ctx.robot, ctx.box)
 
 
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
@@ -458,31 +459,9 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
             "feasible" if m["lift_feasible"] else "infeasible: " + m["lift_message"],
         ),
     ]
-    return Report(
-        "Tumble",
-        rows,
-        notes=[
-            f"wrote {ctx.out}/ metrics.json, run.rrd, tumble.png, frames.png, trajectory.npz",
-            f"open the recording with: rerun {ctx.out}/run.rrd",
-        ],
-        exit_code=0 if m["success"] else 3,
-    )
+    return run_report("Tumble", rows, ctx.out, success=m["success"])
 
 
 COMMAND: Command[RunResult] = Command(
-    "tumble",
-    "move a box the robot cannot lift by tumbling it end over end, regrasping between tumbles",
-    Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Tumbling: the robot pivots the grasped box up about its near edge, on over the end "
-        "face's other edge, lowers it holding it back and lets go where its parts would reach "
-        "the box; the box falls onto its former top face L + H further on. Between tumbles the "
-        "robot grasps the new far end from flight. Writes metrics.json (success, tumbles_done, "
-        "box_displacement_m, final_position_error_m, final_yaw_error_deg, max_force_error_n, "
-        "max_edge_slip_m, max_drop_angular_speed_rad_s, max_landing_ground_force_n, "
-        "total_time_s, tumbles), run.rrd, tumble.png, frames.png and trajectory.npz."
-    ),
+    "tumble", Flags.ROBOT | Flags.BOX | Flags.SEED | Flags.OUT, _arguments, _run, _summary
 )

@@ -25,6 +25,15 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> tuple[Validation, list[str]]:
+    """cross-check the physics against closed forms and MuJoCo, as a report
+
+    Runs the validation checks (quasi-static pivot, onset of sliding, tipping, free flight,
+    hover statics, downwash and ground effect) in hydrus_pivot's world and in MuJoCo (when
+    installed: pip install .[validate]) against closed forms. Writes validation.md (a table
+    per check with the tolerances and their reasons), validation.json and one PNG per check
+    with a plot. Exits 3 if a check fails or did not run (the suite is complete only with
+    MuJoCo).
+    """
     v = run(quick=args.quick)
     return v, write(v, ctx.out, overwrite=ctx.overwrite)
 
@@ -55,18 +64,5 @@ def _summary(
 
 
 COMMAND: Command[tuple[Validation, list[str]]] = Command(
-    "validate",
-    "cross-check the physics against closed forms and MuJoCo, as a report",
-    Flags.OUT,
-    _arguments,
-    _run,
-    _summary,
-    description=(
-        "Runs the validation checks (quasi-static pivot, onset of sliding, tipping, free "
-        "flight, hover statics, downwash and ground effect) in hydrus_pivot's world and in "
-        "MuJoCo (when installed: pip install .[validate]) against closed forms. Writes "
-        "validation.md (a table per check with the tolerances and their reasons), "
-        "validation.json and one PNG per check with a plot. Exits 3 if a check fails or did not "
-        "run (the suite is complete only with MuJoCo)."
-    ),
+    "validate", Flags.OUT, _arguments, _run, _summary
 )
