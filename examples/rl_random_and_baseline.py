@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,18 +24,8 @@ except ImportError:
     sys.exit("this example needs the [rl] extra (Gymnasium): pip install 'hydrus-pivot[rl]'")
 
 import hydrus_pivot  # noqa: F401  (registers HydrusPivot-v0)
+from hydrus_pivot.envs import rollout
 from hydrus_pivot.jsonio import write_json
-
-
-def rollout(env: gym.Env, seed: int, policy: Callable[[], np.ndarray]) -> tuple[float, bool]:
-    """Return and success of one episode."""
-    env.reset(seed=seed)
-    total = 0.0
-    while True:
-        _, reward, terminated, truncated, info = env.step(policy())
-        total += float(reward)
-        if terminated or truncated:
-            return total, bool(info["success"])
 
 
 def main() -> None:

@@ -23,7 +23,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hydrus_pivot as hp
 import hydrus_pivot.envs as envs
-from hydrus_pivot.envs import HydrusPivotEnv
+from hydrus_pivot.envs import HydrusPivotEnv, rollout
 from hydrus_pivot.experiments import pivot
 
 
@@ -141,23 +141,13 @@ def test_zero_residual_reproduces_the_pivot_mission() -> None:
     assert abs(info["sim_time"] - reference["sim_duration_s"]) <= 1e-9
 
 
-def _episode(env: HydrusPivotEnv, seed: int, policy: Any) -> tuple[float, bool]:
-    env.reset(seed=seed)
-    total = 0.0
-    while True:
-        _, r, term, trunc, info = env.step(policy())
-        total += float(r)
-        if term or trunc:
-            return total, bool(info["success"])
-
-
 @pytest.mark.slow
 def test_random_policy_does_worse_than_the_baseline() -> None:
     env = HydrusPivotEnv(time_limit=30.0)
     rng = np.random.default_rng(0)
     seeds = range(5)
-    baseline = [_episode(env, s, lambda: np.zeros(4)) for s in seeds]
-    random = [_episode(env, s, lambda: rng.uniform(-1, 1, 4)) for s in seeds]
+    baseline = [rollout(env, s, lambda: np.zeros(4)) for s in seeds]
+    random = [rollout(env, s, lambda: rng.uniform(-1, 1, 4)) for s in seeds]
     base_rate = np.mean([ok for _, ok in baseline])
     random_rate = np.mean([ok for _, ok in random])
     assert base_rate == 1.0, baseline  # the model-based controller pivots every seed

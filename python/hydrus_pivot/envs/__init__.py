@@ -18,6 +18,7 @@ from .pivot_env import HydrusPivotEnv, Task, task_for
 from .randomisation import FACTORS
 from .registration import ENV_ID, register_envs
 from .reward import RewardWeights
+from .rollout import rollout
 from .spaces import RESIDUAL_SCALE, SETPOINT_BOUNDS
 from .vector import HydrusPivotVectorEnv
 
@@ -31,6 +32,7 @@ __all__ = [
     "RewardWeights",
     "Task",
     "register_envs",
+    "rollout",
     "task_for",
 ]
 
