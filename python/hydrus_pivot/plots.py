@@ -54,6 +54,20 @@ def _save(fig: Figure, path: str | Path, dpi: int) -> Path:
     return figstyle.save(fig, path, dpi)
 
 
+def _finish_time_panels(
+    fig: Figure, axes: Sequence[Axes], title: str, path: str | Path, dpi: int = 110
+) -> Path:
+    """A stack of panels over time, finished: the title over the top panel, the shared time
+    axis labelled under the bottom one, a grid and the legend beside every panel; written to
+    ``path``."""
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        figstyle.legend_outside(ax)
+    return _save(fig, path, dpi=dpi)
+
+
 def plot_plan(plan: PivotPlan, path: str | Path) -> Path:
     """The force plan versus box angle: grasp and ground forces, ε and both cone margins.
 
@@ -153,18 +167,15 @@ def plot_compensation(result: RunResult, cog: np.ndarray, path: str | Path) -> P
     axes[0].set_ylabel(r"position error $|p - p_{ref}|$ [cm]")
     axes[1].set_ylabel("height error [cm]")
     axes[2].set_ylabel("rotor thrust [N]")
-    axes[2].set_xlabel("time [s]")
     m = result.metrics["modes"]
-    axes[0].set_title(
+    for ax in axes:
+        _events(ax, events, labels)
+    title = (
         "Contact-wrench compensation: drift after grasp "
         f"{m['compensated']['drift_attach_m'] * 100:.1f} cm vs "
         f"{m['uncompensated']['drift_attach_m'] * 100:.1f} cm without"
     )
-    for ax in axes:
-        _events(ax, events, labels)
-        ax.grid(alpha=0.3)
-        figstyle.legend_outside(ax)
-    return _save(fig, path, dpi=110)
+    return _finish_time_panels(fig, axes, title, path)
 
 
 def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
@@ -183,15 +194,11 @@ def plot_hover(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
     for i in range(traj["thrust"].shape[1]):
         axes[2].plot(t, traj["thrust"][:, i], label=f"rotor {i + 1}")
     axes[2].set_ylabel("rotor thrust [N]")
-    axes[2].set_xlabel("time [s]")
     m = result.metrics
-    axes[0].set_title(
+    title = (
         f"Hover: RMS error {m['rms_error_m'] * 100:.2f} cm, max tilt {m['max_tilt_deg']:.1f} deg"
     )
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        figstyle.legend_outside(ax)
-    return _save(fig, path, dpi=110)
+    return _finish_time_panels(fig, axes, title, path)
 
 
 def plot_admittance(result: RunResult, cog: np.ndarray, path: str | Path) -> Path:
@@ -253,10 +260,8 @@ PHASE_COLORS = {
     "done": ("done", "#f7f7f7"),
     "aborted": ("aborted", "#ff9a9a"),
     "lower": ("lowering (hold-back)", "#b9d3ee"),
-    "approach": ("grasp from flight", "#fbf3c4"),
-    "descend": ("grasp from flight", "#fbf3c4"),
-    "close": ("grasp from flight", "#fbf3c4"),
-    "verify": ("grasp from flight", "#fbf3c4"),
+    # The grasp from flight's four phases share one shade.
+    **dict.fromkeys(("approach", "descend", "close", "verify"), ("grasp from flight", "#fbf3c4")),
 }
 
 
@@ -1142,16 +1147,12 @@ def plot_grasp_approach(
     margin = result.inputs["approach"]["margin"]
     axes[3].axhline(margin * 100, color="C3", lw=0.8, ls=":", label="margin")
     axes[3].set_ylabel("clearance [cm]")
-    axes[3].set_xlabel("time [s]")
     ok = "closed" if m["grasp_closed"] else "not closed"
-    axes[0].set_title(
+    title = (
         f"Grasp from flight: {ok} in {m['grasp_attempts']} attempt(s), box moved "
         f"{m['box_disturbance_m'] * 1000:.1f} mm"
     )
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        figstyle.legend_outside(ax)
-    return _save(fig, path, dpi=110)
+    return _finish_time_panels(fig, axes, title, path)
 
 
 def plot_tumble(
@@ -1167,6 +1168,7 @@ def plot_tumble(
     traj = result.trajectories["mission"]
     t = traj["time"]
     m = result.metrics
+    ok = "success" if m["success"] else "not a success"
     fig, axes = figstyle.subplots(4, 1, width=11.0, panel_height=2.5, sharex=True)
     for k, ax in enumerate(axes):
         _shade_phases(ax, t, traj["ctrl_phase"], labels=k == 0)
@@ -1208,13 +1210,8 @@ def plot_tumble(
             step["after"]["x"], color="0.3", lw=0.7, ls="--", label="predicted" if k == 0 else None
         )
     axes[3].set_ylabel("x [m]")
-    axes[3].set_xlabel("time [s]")
-    ok = "success" if m["success"] else "not a success"
-    axes[0].set_title(
+    title = (
         f"Tumbling: {m['tumbles_done']} tumble(s), box moved {m['box_displacement_m']:.2f} m "
         f"(off the prediction by {m['final_position_error_m'] * 100:.1f} cm): {ok}"
     )
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        figstyle.legend_outside(ax)
-    return _save(fig, path, dpi=110)
+    return _finish_time_panels(fig, axes, title, path)
