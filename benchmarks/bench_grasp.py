@@ -28,22 +28,20 @@ class NumpyGrid:
     """The model's hover quantities for a batch of joint vectors, in numpy."""
 
     def __init__(self, robot: hp.RobotParams) -> None:
-        d = robot.to_dict()
-        self.d = d
+        # The lumped bodies (end effectors merged in) come from the model: the set-up is not
+        # timed; the per-configuration maths of __call__ is the peer.
+        bodies = hp.RobotModel(robot).link_bodies()
+        self.n = len(bodies)
+        self.m = np.array([b["mass"] for b in bodies], dtype=float)
+        self.com = np.array([b["com"] for b in bodies], dtype=float)[:, :2]
+        self.mass = self.m.sum()
+        d = self.d = robot.to_dict()
         self.l = d["link_length"]
-        links = d["links"]
-        self.n = len(links)
         ee = d["end_effector"]
         a, al = ee["arm_length"], ee["arm_angle"]
         self.head = np.array([-a * math.cos(al), a * math.sin(al)])
         self.tail = np.array([self.l + a * math.cos(al), a * math.sin(al)])
-        m = np.array([lk["mass"] for lk in links], dtype=float)
-        com = np.array([lk["com"] for lk in links], dtype=float)[:, :2]
-        for i, p in ((0, self.head), (self.n - 1, self.tail)):
-            total = m[i] + ee["mass"]
-            com[i] = (com[i] * m[i] + p * ee["mass"]) / total
-            m[i] = total
-        self.m, self.com, self.mass = m, com, m.sum()
+        links = d["links"]
         self.rotor = np.array([lk["rotor"] for lk in links], dtype=float)[:, :2]
         self.drag = np.array([lk["rotor_direction"] for lk in links]) * d["m_f_rate"]
         self.base = d["baselink"] - 1

@@ -27,8 +27,8 @@ def main() -> None:
     run_dir = result.save(out / "run")
     print(f"run folder: {run_dir}", file=sys.stderr)
 
-    comp = result.metrics["modes"]["compensated"]
-    unc = result.metrics["modes"]["uncompensated"]
+    modes = result.metrics["modes"]
+    comp, unc = modes["compensated"], modes["uncompensated"]
     print(
         f"experiment_a: payload_kg={payload_mass:.2f} goal_met={result.metrics['goal_met']} "
         f"drift_attach_mm comp={1e3 * comp['drift_attach_m']:.1f} "

@@ -138,6 +138,16 @@ def command_runs(tmp_path_factory: pytest.TempPathFactory) -> CommandRuns:
     return CommandRuns(root, dirs, results)
 
 
+def assert_run_folder(out: Path, files: str) -> list[str]:
+    """The run folder ``out`` holds exactly ``files`` (names separated by spaces), none of them
+    empty; returns the sorted names."""
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(files.split()), names
+    empty = [n for n in names if (out / n).stat().st_size == 0]
+    assert not empty, f"empty files in {out}: {empty}"
+    return names
+
+
 def check_pivot_acceptance(m: dict) -> None:
     """The pivot mission's acceptance (Sec. VII-C): upright, grasp and pivot edge held, no
     saturation, force and angle errors within 2 N and 2 deg while pivoting."""

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import hydrus_pivot as hp
-from conftest import CliRun
+from conftest import CliRun, assert_run_folder
 from hydrus_pivot.cli import main
 from hydrus_pivot.experiments import cooperative, pivot
 from hydrus_pivot.experiments.common import RunResult, phase_index
@@ -126,21 +126,19 @@ def test_two_quads_pivot_the_paper_box_in_the_air(seed: int) -> None:
     assert abs(b_rm["estimated_radius_m"] - 0.98) <= 0.003, b_rm
 
 
-def test_the_command_writes_the_run_folder(tmp_path: Path) -> None:
+def test_the_command_writes_the_run_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from rerun.chunk import RrdReader
 
     out = tmp_path / "run"
     assert main(["cooperative", "--out", str(out), "--seed", "1"]) == 0
-    names = sorted(p.name for p in out.iterdir())
-    assert names == [
-        "cooperative.png",
-        "frames.png",
-        "metrics.json",
-        "plan.npz",
-        "run.rrd",
-        "trajectory.npz",
-    ]
-    assert (out / "frames.png").stat().st_size > 0
+    files = "cooperative.png frames.png metrics.json plan.npz run.rrd trajectory.npz"
+    names = assert_run_folder(out, files)
+    # The report names what the folder holds and how to open the recording.
+    printed = capsys.readouterr().out
+    assert f"wrote {out}/ {', '.join(names)}" in printed, printed
+    assert f"open the recording with: rerun {out}/run.rrd" in printed
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["success"] and len(metrics["robots"]) == 2
     assert metrics["inputs"]["box"]["mass"] == cooperative.DEFAULT_BOX_MASS_KG

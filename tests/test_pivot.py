@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import hydrus_pivot as hp
-from conftest import CliRun, check_pivot_acceptance
+from conftest import CliRun, assert_run_folder, check_pivot_acceptance
 from hydrus_pivot import _core
 from hydrus_pivot.commands import Context, fmt_array
 from hydrus_pivot.experiments import RunResult, pivot
@@ -47,16 +47,9 @@ def test_run_folder_and_recording(default_run: RunResult, tmp_path: Path) -> Non
     from rerun.chunk import RrdReader
 
     out = default_run.save(tmp_path / "run")
-    names = sorted(p.name for p in out.iterdir())
-    assert names == [
-        "grasp.json",
-        "grasp.png",
-        "metrics.json",
-        "pivot.png",
-        "plan.npz",
-        "run.rrd",
-        "trajectory.npz",
-    ]
+    assert_run_folder(
+        out, "grasp.json grasp.png metrics.json pivot.png plan.npz run.rrd trajectory.npz"
+    )
     meta = json.loads((out / "metrics.json").read_text())
     assert meta["success"] is True and "inputs" in meta
     traj = default_run.trajectories["mission"]
