@@ -18,8 +18,42 @@
 //! **Ground effect** (Cheeseman–Bennett): `T_IGE / T_OGE = 1 / (1 − (R / 4h)²)` for rotor height
 //! `h` above the ground plane, with `h` clipped below `ground_effect_min_height · R` where the
 //! formula stops being meaningful (factor ≤ 4/3 at the default 0.5).
+//!
+//! **Wind** (a `wind` fault, docs/physics.md §15): quadratic drag `½ ρ C_d A |v| v` of the air
+//! moving at `v` relative to a body: [`drag`], with the drag area of a link
+//! ([`LINK_DRAG_AREA`]) or of the box seen along the flow ([`box_drag_area`]).
 
+use hydrus_core::BoxParams;
 use nalgebra::{UnitQuaternion, Vector3};
+/// Air density of the wind's drag, kg/m³ (sea level, 15 °C).
+pub const AIR_DENSITY: f64 = 1.225;
+
+/// Frontal area of one link for the wind: its beam (0.6 m × 3 cm) and its rotor guard seen from
+/// the side (0.4 m × 2 cm) at the HYDRUS link's size, m².
+const LINK_AREA: f64 = 0.026;
+
+/// Drag coefficient of a link (a cylinder across the flow).
+const LINK_DRAG_COEFFICIENT: f64 = 1.2;
+
+/// Drag area `C_d A` of one link, m².
+pub const LINK_DRAG_AREA: f64 = LINK_DRAG_COEFFICIENT * LINK_AREA;
+
+/// Drag coefficient of the box (a bluff body).
+const BOX_DRAG_COEFFICIENT: f64 = 1.05;
+
+/// Quadratic drag of air moving at `rel` (m/s) relative to a body of drag area `cd_a` (m²), N.
+pub fn drag(rel: Vector3<f64>, cd_a: f64) -> Vector3<f64> {
+    rel * (0.5 * AIR_DENSITY * cd_a * rel.norm())
+}
+
+/// Drag area `C_d A` of box `b` turned by `rot`, seen along the unit flow direction `u`: each
+/// face pair's area times `|n · u|`, m².
+pub fn box_drag_area(b: &BoxParams, rot: &UnitQuaternion<f64>, u: &Vector3<f64>) -> f64 {
+    let area = b.width * b.height * (rot * Vector3::x()).dot(u).abs()
+        + b.length * b.height * (rot * Vector3::y()).dot(u).abs()
+        + b.length * b.width * (rot * Vector3::z()).dot(u).abs();
+    BOX_DRAG_COEFFICIENT * area
+}
 
 /// Hover-induced velocity `√(T / (2 ρ π R²))`, m/s (0 for non-positive thrust).
 pub fn induced_velocity(thrust: f64, air_density: f64, radius: f64) -> f64 {

@@ -84,19 +84,10 @@ impl World {
     /// Errors on an empty list, bad parameters, a wrong `q` length, robots of different
     /// gravity, or bodies that start inside each other (a robot inside the ground, the box or
     /// another robot, or the box inside the ground). With several robots the fields are named
-    /// `robots[i].<field>` and the parts `robot i: …`.
+    /// `robots[i].<field>` and the parts `robot i: …`. The insertion order (ground, box, then
+    /// per robot its links, spheres and joints) fixes rapier's handles and with them the
+    /// solver's order.
     pub fn new(
-        robots: &[RobotSpec],
-        box_params: Option<&BoxParams>,
-        box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
-        params: &SimParams,
-    ) -> Result<Self> {
-        Self::build(robots, box_params, box_pose, params)
-    }
-
-    /// [`World::new`]; the insertion order (ground, box, then per robot its links, spheres and
-    /// joints) fixes rapier's handles and with them the solver's order.
-    pub(super) fn build(
         robots: &[RobotSpec],
         box_params: Option<&BoxParams>,
         box_pose: Option<(Vector3<f64>, UnitQuaternion<f64>)>,

@@ -9,27 +9,9 @@ use hydrus_core::BoxParams;
 use hydrus_core::error::{HydrusError, Result};
 
 use super::{BodyRef, World};
-use crate::aero::{DownwashModel, Jet};
+use crate::aero::{DownwashModel, Jet, LINK_DRAG_AREA, box_drag_area, drag};
 use crate::convert::{rot_to_n, to_g, to_n};
 use crate::params::SimParams;
-
-/// Air density, kg/m³ (sea level, 15 °C).
-const AIR_DENSITY: f64 = 1.225;
-
-/// Frontal area of one link for the wind: its beam (0.6 m × 3 cm) and its rotor guard seen from
-/// the side (0.4 m × 2 cm) at the HYDRUS link's size, m².
-const LINK_AREA: f64 = 0.026;
-
-/// Drag coefficient of a link (a cylinder across the flow).
-const LINK_DRAG_COEFFICIENT: f64 = 1.2;
-
-/// Drag coefficient of the box (a bluff body).
-const BOX_DRAG_COEFFICIENT: f64 = 1.05;
-
-/// Quadratic drag of air moving at `rel` (m/s) on a body of drag area `cd_a` (m²), N.
-fn drag(rel: Vector3<f64>, cd_a: f64) -> Vector3<f64> {
-    rel * (0.5 * AIR_DENSITY * cd_a * rel.norm())
-}
 
 /// A wrench on a body: a force at a point (or the centre of mass) and a torque, world frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -161,10 +143,9 @@ impl World {
         self.apply_wind(t);
     }
 
-    /// Wind stage (a `wind` fault of a robot): quadratic drag `½ ρ C_d A |v| v` of the air
-    /// moving at `w − v_body` on each of the robot's links (frontal area [`LINK_AREA`]) and,
-    /// for robot 0's wind, on the box (its area seen along the relative wind), at their centres
-    /// of mass.
+    /// Wind stage (a `wind` fault of a robot): the drag of the air moving at `w − v_body`
+    /// ([`crate::aero::drag`]) on each of the robot's links and, for robot 0's wind, on the box
+    /// (its area seen along the relative wind), at their centres of mass.
     fn apply_wind(&mut self, t: f64) {
         let dt = self.params.dt;
         for r in 0..self.robots.len() {
@@ -172,7 +153,7 @@ impl World {
             for i in 0..self.robots[r].links.len() {
                 let rb = &mut self.physics.bodies[self.robots[r].links[i]];
                 let rel = w - to_n(rb.linvel());
-                rb.add_force(to_g(&drag(rel, LINK_DRAG_COEFFICIENT * LINK_AREA)), true);
+                rb.add_force(to_g(&drag(rel, LINK_DRAG_AREA)), true);
             }
             if r == 0
                 && let (Some((h, _)), Some(b)) =
@@ -182,10 +163,7 @@ impl World {
                 let rel = w - to_n(rb.linvel());
                 let rot = rot_to_n(*rb.rotation());
                 let u = rel.try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
-                let area = b.width * b.height * (rot * Vector3::x()).dot(&u).abs()
-                    + b.length * b.height * (rot * Vector3::y()).dot(&u).abs()
-                    + b.length * b.width * (rot * Vector3::z()).dot(&u).abs();
-                rb.add_force(to_g(&drag(rel, BOX_DRAG_COEFFICIENT * area)), true);
+                rb.add_force(to_g(&drag(rel, box_drag_area(b, &rot, &u))), true);
             }
         }
     }

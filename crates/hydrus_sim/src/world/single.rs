@@ -46,7 +46,7 @@ impl SimWorld {
             position: init.robot_position,
             orientation: init.robot_orientation,
         };
-        let world = World::build(std::slice::from_ref(&spec), box_params, init.box_pose, params)?;
+        let world = World::new(std::slice::from_ref(&spec), box_params, init.box_pose, params)?;
         Ok(Self { world })
     }
 
