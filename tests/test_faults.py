@@ -154,6 +154,8 @@ def test_faults_are_deterministic_and_seeded(scene: Any) -> None:
         ({"kind": "rotor", "rotor": 1, "efficiency": float("nan"), "start": 1.0}, "efficiency"),
         ({"kind": "ft_bias", "sensor": 2, "force": [0, 0, 0], "start": 1.0}, "faults[0].sensor"),
         ({"kind": "gyro_bias", "bias": [0, 0, 0], "start": 1.0, "gain": 2}, "faults[0].gain"),
+        ({"kind": "slippery_floor", "mu": 5.0, "start": 1.0}, "faults[0].mu"),
+        ({"kind": "slippery_floor", "mu": 0.1, "half_x": 0.0, "start": 1.0}, "faults[0].half_x"),
     ],
 )
 def test_bad_fault_specs_are_refused_naming_the_field(
@@ -253,7 +255,7 @@ def test_the_monitor_detects_and_rides_through(name: str) -> None:
 def test_a_healthy_mission_detects_nothing() -> None:
     r = pivot.run(seed=0)
     assert r.trajectories["mission"] is not None
-    assert r.metrics["faults"] == []
+    assert r.metrics["faults"] == [] and r.metrics["detections"] == []
 
 
 def test_a_stale_sample_is_predicted_through_a_dropout() -> None:
@@ -308,9 +310,11 @@ seed = 0
     assert rows["mocap_dropout"]["response"] == "ride_through"
     assert rows["rotor"]["response"] == "none"
     assert all(r["outcome"] in ("success", "safe_abort") for r in result.rows)
+    from hydrus_pivot.faults import SEVERITIES, fault_spec
+
     full = preset("faults")
-    assert len(full.rows()) == 16 * 3 * 3 * 3  # kinds x severities x onsets x replicates
-    from hydrus_pivot.faults import fault_spec
+    assert set(full.grid["fault.kind"]) == set(SEVERITIES)  # every kind, 17
+    assert len(full.rows()) == 17 * 3 * 3 * 3  # kinds x severities x onsets x replicates
 
     assert fault_spec("rotor", "realistic", "hover") == {
         "kind": "rotor",
@@ -371,3 +375,50 @@ def test_the_gym_env_randomises_faults_per_episode_from_its_seed() -> None:
     assert info["faults"][0]["efficiency"] == 0.6 and len(info["faults"]) == 2
     with pytest.raises(hp.InvalidParamsError, match="fault kind"):
         HydrusPivotEnv(fault_kinds=["laser"])
+
+
+def _pushed_box(patch: dict[str, Any] | None, push: float, steps: int = 1500) -> np.ndarray:
+    """The box alone on the floor (the robot far away), pushed along x by ``push`` N at its
+    centre from 0.2 s on, on a floor with the slippery ``patch`` fault from 0.1 s: its x
+    position over time."""
+    robot, box = _core.RobotParams.hydrus(), _core.BoxParams.paper()
+    far = [-5.0, 0.0, robot.leg_length, 0.0, 0.0, 0.0, 1.0]
+    q = [np.pi / 2] * 3
+    world = _core.Sim(robot, box, _core.SimParams(seed=0, noise=False), q0=q, robot_pose=far)
+    if patch is not None:
+        world.add_faults([{"kind": "slippery_floor", "start": 0.1, **patch}])
+    world.add_disturbance("box", force=[push, 0.0, 0.0], start=0.2)
+    return world.run_open_loop(np.zeros((steps, 4)), q)["box_position"][:, 0]
+
+
+def test_a_slippery_patch_lets_the_box_slide_with_its_friction() -> None:
+    # A push of 0.2 m g: held by the floor's μ = 0.5, it slides on a patch of μ = 0.1 under the
+    # box with a = F / m − μ g (Coulomb), x = a t² / 2 over the 1.3 s of the push.
+    box = _core.BoxParams.paper()
+    g = _core.RobotParams.hydrus().gravity
+    push = 0.2 * box.mass * g
+    under = {"mu": 0.1, "x": box.length / 2, "half_x": 1.0, "half_y": 1.0}
+    held = _pushed_box(None, push)
+    slid = _pushed_box(under, push)
+    elsewhere = _pushed_box({**under, "x": 5.0}, push)
+    assert abs(held[-1] - held[0]) < 1e-4 and abs(elsewhere[-1] - elsewhere[0]) < 1e-4
+    a = push / box.mass - 0.1 * g
+    t = 1.5 - 0.2
+    assert slid[-1] - slid[0] == pytest.approx(a * t**2 / 2, rel=0.03)
+    # Before its start the patch is floor like any other: the same bits.
+    assert _same(slid[:100], held[:100])
+
+
+def test_a_sliding_pivot_edge_is_detected_and_the_box_set_down() -> None:
+    # μ = 0.05 under the pivot edge from the hover: the plan asks the ground for up to
+    # |f_x| / f_z = 0.126, so the edge slides; the estimator's circle about a fixed edge no
+    # longer fits the grasp point.
+    from hydrus_pivot.faults import fault_spec
+
+    m = pivot.run(seed=0, faults=[fault_spec("slippery_floor", "severe", "hover")]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 5.0, f
+    assert m["pivot_slip_m"] > 0.05 and m["outcome"] in ("success", "safe_abort"), m["outcome"]
+    # μ = 0.2 holds the plan's forces: nothing slides and nothing is detected.
+    m = pivot.run(seed=0, faults=[fault_spec("slippery_floor", "mild", "hover")]).metrics
+    assert m["success"] and m["detections"] == [] and m["pivot_slip_m"] < 1e-3

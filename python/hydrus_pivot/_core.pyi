@@ -1192,7 +1192,7 @@ class Sim:
                 ``mocap_dropout``, ``mocap_latency``, ``mocap_outlier``, ``ft_bias``,
                 ``ft_drift``, ``ft_spike``, ``ft_saturation``, ``ft_dropout``, ``gyro_bias``,
                 ``encoder_bias``, ``servo_stall``, ``servo_compliance``, ``command_latency``,
-                ``wind``),
+                ``wind``, ``slippery_floor``: robot 0's is the floor's),
                 ``start`` (s), an optional ``duration`` (s; default to the end) and the kind's
                 settings (e.g. ``rotor`` and ``efficiency`` in [0, 1]).
 

@@ -25,6 +25,7 @@ __all__ = [
     "DETECTED_AS",
     "LEVELS",
     "ONSETS",
+    "RIDE_THROUGH",
     "SAFE_DROP_HEIGHT",
     "SEVERITIES",
     "fault_metrics",
@@ -64,6 +65,9 @@ SEVERITIES: dict[str, dict[str, dict[str, Any]]] = {
     "command_latency": _levels((0.005, 0.01, 0.03), lambda k: {"latency": k}),
     # Gusts of σ (peaks about 2–3 σ) on a mean wind across the box, 10 m length scale.
     "wind": _levels((0.5, 1.0, 2.0), lambda k: {"mean": [0.0, 1.0, 0.0], "gust": k, "scale": 10.0}),
+    # The floor under the pivot edge (the default patch) at a friction coefficient of k: the
+    # plan asks the ground for up to |f_x| / f_z = 0.126 (at 0 and 90 deg), so 0.2 holds.
+    "slippery_floor": _levels((0.2, 0.1, 0.05), lambda k: {"mu": k}),
 }
 
 
@@ -99,14 +103,19 @@ DETECTED_AS = {
     "mocap_latency": "mocap_stale",
     "mocap_outlier": "mocap_outlier",
     "ft_spike": "ft_spike",
+    "slippery_floor": "edge_slide",
 }
+
+#: The detections the controller rides through (predicting, rejecting); the others it only
+#: reports (an edge slide: the mission's abort and set-down act when the pivot cannot go on).
+RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike"})
 
 
 def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> dict[str, Any]:
     """One injected fault as the metrics list it: its kind, start and duration (s), when the
     controller's fault monitor detected it (the first detection of its kind from its start;
     None: not detected, or a kind without a detector yet) and the response (``ride_through``
-    for a detected motion-capture or FT fault, else ``none``)."""
+    for a detected fault of :data:`RIDE_THROUGH`, else ``none``)."""
     start = float(spec["start"])
     name = DETECTED_AS.get(spec["kind"])
     seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
@@ -117,7 +126,7 @@ def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> 
         "duration": spec.get("duration"),
         "detected_at_s": at,
         "detection_delay_s": None if at is None else at - start,
-        "response": "ride_through" if at is not None else "none",
+        "response": "ride_through" if at is not None and name in RIDE_THROUGH else "none",
     }
 
 

@@ -25,6 +25,10 @@
 //! | `servo_compliance` | `joint`, `factor` ∈ [0, 1] | the servo's position gains × `factor` |
 //! | `command_latency` | `latency` s | the actuators get each command `latency` late |
 //! | `wind` | `mean` [m/s; 3], `gust` σ m/s, `scale` m (10) | drag of the wind on the links and the box |
+//! | `slippery_floor` | `mu`, patch centre `x`, `y` m (0, 0), half sizes `half_x` (0.1), `half_y` (1) m | contacts with the ground inside the patch have friction `mu` (× the other body's) |
+//!
+//! The floor is the scene's: in a world of several robots the slippery floor of robot 0's
+//! faults is the one that acts (as robot 0's wind is the one on the box).
 
 use nalgebra::Vector3;
 use rand::Rng;
@@ -155,6 +159,64 @@ pub enum FaultKind {
         /// The gusts' length scale, m (their correlation time is scale / airspeed).
         scale: f64,
     },
+    /// A slippery patch of floor (by default under the pivot edge of the default layout).
+    SlipperyFloor(FloorPatch),
+}
+
+/// A rectangle of the floor (world x, y) with its own friction coefficient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorPatch {
+    /// The patch's friction coefficient (combined with the other body's by multiplication, as
+    /// the floor's own is), 1.
+    pub mu: f64,
+    /// Centre, world x and y, m.
+    pub centre: [f64; 2],
+    /// Half sizes along x and y, m.
+    pub half_size: [f64; 2],
+}
+
+impl FloorPatch {
+    /// Whether the point (world x, y, m) lies on the patch.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        (x - self.centre[0]).abs() <= self.half_size[0]
+            && (y - self.centre[1]).abs() <= self.half_size[1]
+    }
+}
+
+/// The physics hook of a slippery floor: a contact manifold between the ground collider and
+/// another one whose contact points' centroid lies on the patch gets the friction
+/// `patch.mu × the other collider's` (the floor's own multiplies the same way). Rapier's
+/// friction is one per manifold, so a manifold is on the patch or off it as a whole.
+pub(crate) struct FloorHook {
+    /// The ground collider.
+    pub(crate) ground: rapier3d_f64::prelude::ColliderHandle,
+    /// The patch active this step, if any.
+    pub(crate) patch: Option<FloorPatch>,
+}
+
+impl rapier3d_f64::prelude::PhysicsHooks for FloorHook {
+    fn modify_solver_contacts(&self, c: &mut rapier3d_f64::prelude::ContactModificationContext) {
+        let Some(patch) = self.patch else { return };
+        let other = if c.collider1 == self.ground {
+            c.collider2
+        } else if c.collider2 == self.ground {
+            c.collider1
+        } else {
+            return;
+        };
+        let n = c.solver_contacts.len();
+        if n == 0 {
+            return;
+        }
+        // Inside the hook the anchors are world points.
+        let (x, y) = c.solver_contacts.iter().fold((0.0, 0.0), |(x, y), sc| {
+            let p = (sc.anchor1 + sc.anchor2) * 0.5;
+            (x + p.x / n as f64, y + p.y / n as f64)
+        });
+        if patch.contains(x, y) {
+            *c.friction = patch.mu * c.colliders[other].friction();
+        }
+    }
 }
 
 impl FaultKind {
@@ -178,12 +240,13 @@ impl FaultKind {
             Self::ServoCompliance { .. } => "servo_compliance",
             Self::CommandLatency { .. } => "command_latency",
             Self::Wind { .. } => "wind",
+            Self::SlipperyFloor(_) => "slippery_floor",
         }
     }
 }
 
 /// Every kind's name and the settings it takes (besides `kind`, `start`, `duration`).
-pub const KINDS: [(&str, &[&str]); 17] = [
+pub const KINDS: [(&str, &[&str]); 18] = [
     ("rotor", &["rotor", "efficiency", "ramp"]),
     ("rotor_stuck", &["rotor", "thrust"]),
     ("motor_lag", &["rotor", "time_constant"]),
@@ -201,6 +264,7 @@ pub const KINDS: [(&str, &[&str]); 17] = [
     ("servo_compliance", &["joint", "factor"]),
     ("command_latency", &["latency"]),
     ("wind", &["mean", "gust", "scale"]),
+    ("slippery_floor", &["mu", "x", "y", "half_x", "half_y"]),
 ];
 
 /// One scheduled fault.
@@ -313,6 +377,14 @@ impl Fault {
                 gust: r.number("gust", 0.0, 20.0)?,
                 scale: r.optional("scale", 10.0, 0.1, 1e3)?,
             },
+            "slippery_floor" => FaultKind::SlipperyFloor(FloorPatch {
+                mu: r.number("mu", 0.0, 3.0)?,
+                centre: [r.optional("x", 0.0, -1e3, 1e3)?, r.optional("y", 0.0, -1e3, 1e3)?],
+                half_size: [
+                    r.optional("half_x", 0.1, 1e-3, 1e3)?,
+                    r.optional("half_y", 1.0, 1e-3, 1e3)?,
+                ],
+            }),
             _ => FaultKind::CommandLatency { latency: r.number("latency", 0.0, MAX_LATENCY)? },
         };
         Ok(Self { kind, start, duration })
@@ -426,6 +498,14 @@ impl FaultSet {
     /// The faults, in the order they were added.
     pub(crate) fn faults(&self) -> impl Iterator<Item = &Fault> {
         self.faults.iter().map(|(f, _)| f)
+    }
+
+    /// The slippery floor patch active at `t`, if any (the first one added).
+    pub(crate) fn floor_patch(&self, t: f64) -> Option<FloorPatch> {
+        self.faults.iter().find_map(|(f, _)| match f.kind {
+            FaultKind::SlipperyFloor(p) if f.active(t) => Some(p),
+            _ => None,
+        })
     }
 
     /// Whether there are none.

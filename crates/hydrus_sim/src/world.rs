@@ -154,7 +154,9 @@ impl World {
         }
         self.apply_downwash();
         self.apply_loads(t);
-        self.physics.step();
+        let patch = self.robots[0].faults.floor_patch(t);
+        let floor = crate::faults::FloorHook { ground: self.scene.ground, patch };
+        self.physics.step_with_events(&floor, &());
         self.step += 1;
         self.read_contacts();
         for r in 0..self.robots.len() {

@@ -45,7 +45,7 @@ controller = ["position", "paper_xz", "polar", "polar_est", "default"]
 noise_seed = [0, 1, 2]
 """,
     # Faults (docs/physics.md §15): every kind at three severities from three onsets, three
-    # seeds each (432 runs; outcome and response per row, the success map by kind and
+    # seeds each (459 runs; outcome and response per row, the success map by kind and
     # severity in the report).
     "faults": """
 name = "faults"
@@ -56,7 +56,8 @@ replicates = 3
 [grid]
 "fault.kind" = ["rotor", "motor_lag", "mocap_dropout", "mocap_latency", "mocap_outlier",
                 "ft_bias", "ft_drift", "ft_spike", "ft_saturation", "ft_dropout", "gyro_bias",
-                "encoder_bias", "servo_stall", "servo_compliance", "command_latency", "wind"]
+                "encoder_bias", "servo_stall", "servo_compliance", "command_latency", "wind",
+                "slippery_floor"]
 "fault.severity" = ["mild", "realistic", "severe"]
 "fault.onset" = ["hover", "early_pivot", "late_pivot"]
 """,

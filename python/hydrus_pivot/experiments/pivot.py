@@ -127,8 +127,9 @@ def run(
             10, "end": 12}``: a 2 N gust across the box for 2 s).
         faults: Faults to inject, each a dict of ``kind``, ``start`` (s), an optional
             ``duration`` (s) and the kind's settings (``Sim.add_faults``; e.g. ``{"kind":
-            "rotor", "rotor": 1, "efficiency": 0.7, "start": 12.0}``). Detection and responses
-            are not built yet: the metrics list each fault with ``detected_at_s`` None.
+            "rotor", "rotor": 1, "efficiency": 0.7, "start": 12.0}``). The metrics list each
+            with its ``detected_at_s`` (None for a kind without a detector yet, docs/physics.md
+            §15), and every detection of the controller (``detections``: kind, ``time_s``).
         mission: Overrides of the mission parameters (``MissionParams`` fields).
         max_duration: Simulated time limit, s.
         sim: Simulation parameters (seed, downwash and noise arguments override).
@@ -177,6 +178,7 @@ def run(
         | safety_metrics(traj, box, metrics["success"], fault_rows)
         | {
             "faults": fault_rows,
+            "detections": [{"kind": k, "time_s": float(t)} for k, t in traj["detections"]],
             "wall_time_s": wall,
             "real_time_factor": t_end / wall,
             "seed": seed,

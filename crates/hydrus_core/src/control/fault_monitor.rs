@@ -12,6 +12,10 @@
 //!   one tick is held back for a tick; if the next reading is back, it was a spike and is
 //!   dropped, if it stays, it was a step and is taken.
 //!
+//! - **A sliding pivot edge** (`edge_slide`, logged by the mission from its pivot estimator,
+//!   [`crate::control::pivot_estimator::ArcFit::sliding`]): the grasp point leaves the circle
+//!   about a fixed edge.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use crate::control::{MocapSample, Sensors, Wrench};
@@ -33,7 +37,7 @@ const EPISODE_GAP: f64 = 0.5;
 /// One detection: what and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
-    /// `mocap_stale`, `mocap_outlier` or `ft_spike`.
+    /// `mocap_stale`, `mocap_outlier`, `ft_spike` or `edge_slide`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -47,17 +51,22 @@ pub struct FaultMonitor {
     /// Per FT sensor: the last accepted reading and a reading held back as a possible spike.
     ft: [(Option<Wrench>, Option<Wrench>); 2],
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 3],
+    last_seen: [Option<f64>; 4],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
 
-const KINDS: [&str; 3] = ["mocap_stale", "mocap_outlier", "ft_spike"];
+const KINDS: [&str; 4] = ["mocap_stale", "mocap_outlier", "ft_spike", "edge_slide"];
 
 impl FaultMonitor {
     /// The detections so far, in time order (one per episode of each kind).
     pub fn detections(&self) -> &[Detection] {
         &self.detections
+    }
+
+    /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).
+    pub fn detect_edge_slide(&mut self, t: f64) {
+        self.detect(3, t);
     }
 
     fn detect(&mut self, k: usize, t: f64) {

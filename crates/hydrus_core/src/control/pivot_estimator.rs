@@ -146,6 +146,26 @@ pub const ARC_CAPACITY: usize = 512;
 /// Gauss–Newton iterations of the arc fit per kept sample.
 const GN_ITERATIONS: usize = 3;
 
+/// Weight of the newest sample in the slide statistic's running mean (about the last ten
+/// samples count).
+const SLIDE_WEIGHT: f64 = 0.1;
+
+/// A sample's squared normalised innovation counts at most this much in the slide statistic:
+/// one motion-capture outlier then cannot raise it past the gate, eight in a row can.
+const SLIDE_CLIP: f64 = 16.0;
+
+/// The slide statistic (the RMS normalised innovation of the recent samples, 1 for samples on
+/// the fitted circle) beyond which the pivot edge is taken to slide: the grasp point has left
+/// the circle about a fixed edge.
+pub const SLIDE_GATE: f64 = 3.0;
+
+/// The fit's RMS residual, in units of the sample noise, beyond which the pivot edge is taken
+/// to slide (a fixed edge leaves about 0.6 with the default 2 mm noise: 1.1–1.2 mm).
+pub const SLIDE_RESIDUAL: f64 = 1.25;
+
+/// Samples the fit must have used before it may call the edge sliding.
+const SLIDE_MIN_SAMPLES: usize = 50;
+
 /// Geometric least-squares fit of a circle in the x–z plane with a prior (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArcFit {
@@ -166,6 +186,8 @@ pub struct ArcFit {
     last: Option<Vector2<f64>>,
     used: usize,
     residual: f64,
+    /// Running mean of the clipped squared normalised innovations (see [`SLIDE_GATE`]).
+    innovation: f64,
 }
 
 impl ArcFit {
@@ -199,6 +221,7 @@ impl ArcFit {
             last: None,
             used: 0,
             residual: 0.0,
+            innovation: 1.0,
         }
     }
 
@@ -216,8 +239,12 @@ impl ArcFit {
         let c = Vector2::new(self.x[0], self.x[1]);
         let r = (g - c).norm() - self.x[2];
         let spread = (self.noise * self.noise + self.p[(2, 2)]).sqrt();
-        if self.used >= 10 && r.abs() > self.outlier * spread {
-            return false;
+        if self.used >= 10 {
+            let z2 = (r / spread).powi(2).min(SLIDE_CLIP);
+            self.innovation += SLIDE_WEIGHT * (z2 - self.innovation);
+            if r.abs() > self.outlier * spread {
+                return false;
+            }
         }
         self.first.get_or_insert(g);
         self.last = Some(g);
@@ -315,6 +342,23 @@ impl ArcFit {
     /// Samples accepted so far.
     pub fn samples(&self) -> usize {
         self.used
+    }
+
+    /// The slide statistic: the RMS of the recent samples' innovations `|g − c| − R` (before
+    /// they enter the fit, outliers included, each clipped) in units of their predicted spread;
+    /// about 1 while the grasp point stays on a circle about a fixed edge, beyond
+    /// [`SLIDE_GATE`] when the edge slides.
+    pub fn slide_statistic(&self) -> f64 {
+        self.innovation.sqrt()
+    }
+
+    /// Whether the pivot edge slides, once the fit has used [`SLIDE_MIN_SAMPLES`] samples:
+    /// the fit's RMS residual beyond [`SLIDE_RESIDUAL`] times the sample noise (a slow slide,
+    /// which the fit follows sample by sample) or the slide statistic beyond [`SLIDE_GATE`]
+    /// (a fast one).
+    pub fn sliding(&self) -> bool {
+        self.used >= SLIDE_MIN_SAMPLES
+            && (self.residual > SLIDE_RESIDUAL * self.noise || self.slide_statistic() > SLIDE_GATE)
     }
 
     /// Distance of the estimate from the prior in prior standard deviations (the largest of
@@ -528,6 +572,30 @@ impl PivotEstimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Grasp-point samples over 40° of a 1 m arc with 1 mm noise per axis (uniform,
+    /// deterministic), the edge moving along x by `slide` m over the first quarter of it:
+    /// whether the fit (2 mm sample noise, the mission's default) calls the edge sliding.
+    fn slides(slide: f64) -> bool {
+        let mut f = ArcFit::new([0.0, 0.0], 1.0, [0.05, 0.005, 0.05], 0.002, 0.001, 6.0);
+        let uniform = |k: f64| ((k * 12.9898).sin() * 43758.5453).fract().abs() - 0.5;
+        let e = 0.001 * 12f64.sqrt();
+        for k in 0..=2000 {
+            let s = k as f64 / 2000.0;
+            let a = 40f64.to_radians() * s;
+            let n = [uniform(2.0 * k as f64), uniform(2.0 * k as f64 + 1.0)];
+            // The edge slides over the first quarter of the arc, then holds (it left the patch).
+            let x0 = slide * (4.0 * s).min(1.0);
+            f.update([x0 + a.cos() + e * n[0], a.sin() + e * n[1]]);
+        }
+        f.sliding()
+    }
+
+    #[test]
+    fn a_fixed_edge_does_not_slide_and_a_sliding_one_does() {
+        assert!(!slides(0.0));
+        assert!(slides(0.05));
+    }
 
     #[test]
     fn a_sample_on_the_prior_circle_changes_nothing() {

@@ -204,6 +204,10 @@ impl MissionController {
         let takeoff = self.params.takeoff_angle_deg.to_radians();
         let Some(est) = self.estimation.as_mut() else { return };
         let learnt = est.observe(phase, elapsed, [g.x, g.z], f_box, theta, takeoff, t);
+        // The arc fit assumes a fixed edge: a grasp point that leaves its circle is a slide.
+        if est.estimator.arc().sliding() {
+            self.faults.detect_edge_slide(t);
+        }
         if !learnt || est.mode != Estimation::Replan {
             return;
         }
