@@ -422,3 +422,17 @@ def test_a_sliding_pivot_edge_is_detected_and_the_box_set_down() -> None:
     # μ = 0.2 holds the plan's forces: nothing slides and nothing is detected.
     m = pivot.run(seed=0, faults=[fault_spec("slippery_floor", "mild", "hover")]).metrics
     assert m["success"] and m["detections"] == [] and m["pivot_slip_m"] < 1e-3
+
+
+def test_a_stalled_servo_is_detected_from_its_torque_residual() -> None:
+    # The middle servo holds its angle from mid-pivot: the torque the impedance commands to it
+    # and the torque its joint carries at the measured shape and FT forces part by 4 N m.
+    from hydrus_pivot.faults import fault_spec
+
+    m = pivot.run(seed=0, faults=[fault_spec("servo_stall", "realistic", "early_pivot")]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 0.2, f
+    assert f["response"] == "none" and m["outcome"] in ("success", "safe_abort")
+    # A softer servo (half its gains) is no stall.
+    m = pivot.run(seed=0, faults=[fault_spec("servo_compliance", "realistic", "early_pivot")])
+    assert m.metrics["detections"] == [] and m.metrics["success"]

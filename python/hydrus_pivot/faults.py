@@ -104,10 +104,12 @@ DETECTED_AS = {
     "mocap_outlier": "mocap_outlier",
     "ft_spike": "ft_spike",
     "slippery_floor": "edge_slide",
+    "servo_stall": "servo_stall",
 }
 
 #: The detections the controller rides through (predicting, rejecting); the others it only
-#: reports (an edge slide: the mission's abort and set-down act when the pivot cannot go on).
+#: reports (an edge slide, a stalled servo: the mission's abort and set-down act when the
+#: pivot cannot go on).
 RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike"})
 
 

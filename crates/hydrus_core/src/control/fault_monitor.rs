@@ -16,6 +16,11 @@
 //!   [`crate::control::pivot_estimator::ArcFit::sliding`]): the grasp point leaves the circle
 //!   about a fixed edge.
 //!
+//! - **A stalled servo** (`servo_stall`, from the mission's servo residuals,
+//!   [`crate::control::interaction::InteractionController::servo_residual`]): a joint's
+//!   residual leaves its slow baseline (a running mean over [`STALL_BASELINE`]) by more than
+//!   [`STALL_GATE`] for [`STALL_HOLD`], while the robot carries the box.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use crate::control::{MocapSample, Sensors, Wrench};
@@ -31,13 +36,24 @@ pub const OUTLIER_GATE: f64 = 0.03;
 /// 5 ms low-pass lets a real contact change by at most a fifth of itself per tick).
 pub const SPIKE_GATE: f64 = 4.0;
 
+/// Change of a joint's servo residual from its baseline beyond which its servo is taken to have
+/// stalled, N·m (a healthy joint's residual moves by under 0.5 N·m over the pivot; a stall of
+/// the middle joint moves it by 4 N·m).
+pub const STALL_GATE: f64 = 2.0;
+
+/// How long the change must hold, s.
+pub const STALL_HOLD: f64 = 0.1;
+
+/// Time constant of a joint's residual baseline, s.
+pub const STALL_BASELINE: f64 = 5.0;
+
 /// How long without a detection ends an episode of a fault, s.
 const EPISODE_GAP: f64 = 0.5;
 
 /// One detection: what and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
-    /// `mocap_stale`, `mocap_outlier`, `ft_spike` or `edge_slide`.
+    /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide` or `servo_stall`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -50,18 +66,48 @@ pub struct FaultMonitor {
     accepted: Option<MocapSample>,
     /// Per FT sensor: the last accepted reading and a reading held back as a possible spike.
     ft: [(Option<Wrench>, Option<Wrench>); 2],
+    /// Per joint: the servo residual's baseline and since when it has been off it, s.
+    servos: Vec<(f64, Option<f64>)>,
+    /// When the servo residuals were last observed, s.
+    servo_time: Option<f64>,
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 4],
+    last_seen: [Option<f64>; 5],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
 
-const KINDS: [&str; 4] = ["mocap_stale", "mocap_outlier", "ft_spike", "edge_slide"];
+const KINDS: [&str; 5] = ["mocap_stale", "mocap_outlier", "ft_spike", "edge_slide", "servo_stall"];
 
 impl FaultMonitor {
     /// The detections so far, in time order (one per episode of each kind).
     pub fn detections(&self) -> &[Detection] {
         &self.detections
+    }
+
+    /// Feeds the servo residuals (N·m, one per joint) at `t`: with `armed` (the robot carries
+    /// the box and has settled) a joint whose residual leaves its baseline by [`STALL_GATE`]
+    /// for [`STALL_HOLD`] is a stalled servo; unarmed, the baselines follow the residuals.
+    pub fn observe_servos(&mut self, t: f64, residual: &[f64], armed: bool) {
+        let dt = self.servo_time.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.servo_time = Some(t);
+        if self.servos.len() != residual.len() || !armed {
+            self.servos = residual.iter().map(|r| (*r, None)).collect();
+            return;
+        }
+        let w = (dt / STALL_BASELINE).min(1.0);
+        let mut stalled = false;
+        for ((base, since), r) in self.servos.iter_mut().zip(residual) {
+            if (r - *base).abs() > STALL_GATE {
+                let t0 = *since.get_or_insert(t);
+                stalled |= t - t0 >= STALL_HOLD;
+            } else {
+                *since = None;
+            }
+            *base += w * (r - *base);
+        }
+        if stalled {
+            self.detect(4, t);
+        }
     }
 
     /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).
@@ -208,5 +254,43 @@ mod tests {
         run(&mut f, &ft(0.003, 7.0)); // held back
         assert_eq!(run(&mut f, &ft(0.004, 7.1)).ft[0].force.x, 7.1); // it stayed: a step
         assert_eq!(f.detections().len(), 1);
+    }
+
+    /// The servo watch at 100 Hz over `secs` s of residuals `r(t)`, armed from `armed_from`:
+    /// the detection times.
+    fn watch(secs: f64, armed_from: f64, r: impl Fn(f64) -> [f64; 3]) -> Vec<f64> {
+        let mut m = FaultMonitor::default();
+        for k in 0..(secs * 100.0) as usize {
+            let t = k as f64 * 0.01;
+            m.observe_servos(t, &r(t), t >= armed_from);
+        }
+        m.detections().iter().map(|d| d.time).collect()
+    }
+
+    #[test]
+    fn a_stalled_servo_is_a_step_of_its_residual_that_holds() {
+        // A healthy residual: offsets and a slow drift of 0.1 N m/s, noise of 0.2 N m.
+        let healthy = |t: f64| {
+            let n = 0.2 * ((t * 977.0).sin() * 43758.5).fract();
+            [1.0 + 0.1 * t + n, -0.9 - n, -2.2 + 0.05 * t]
+        };
+        assert!(watch(20.0, 1.0, healthy).is_empty());
+        // Joint 1 steps by 4 N m at 7 s: detected once it has held 0.1 s.
+        let stall = |t: f64| {
+            let mut r = healthy(t);
+            r[1] -= if t >= 7.0 { 4.0 } else { 0.0 };
+            r
+        };
+        let at = watch(20.0, 1.0, stall);
+        assert_eq!(at.len(), 1, "{at:?}");
+        assert!((7.1..7.12).contains(&at[0]), "{at:?}");
+        // A blip shorter than the hold is not, nor a step while unarmed.
+        let blip = |t: f64| {
+            let mut r = healthy(t);
+            r[0] += if (7.0..7.05).contains(&t) { 5.0 } else { 0.0 };
+            r
+        };
+        assert!(watch(20.0, 1.0, blip).is_empty());
+        assert!(watch(20.0, 30.0, stall).is_empty());
     }
 }

@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::flight::FlightController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result, check_non_negative, check_positive};
+use crate::model::JointStatics;
 use crate::params::Params;
 
 /// Joint-impedance gains: stiffness and damping matrices ((n−1) × (n−1), row-major).
@@ -310,6 +311,33 @@ impl InteractionController {
     /// The filtered end-effector force on the robot, world, N.
     pub fn force_estimate(&self) -> Vector3<f64> {
         self.ft.state.unwrap_or_else(Vector3::zeros)
+    }
+
+    /// The servo residual of each joint: the torque `tau_cmd` commanded to it (N·m) minus the
+    /// static torque it carries at the estimated shape with the filtered FT forces on the end
+    /// effectors (the joint statics of docs/physics.md §2.5), N·m, written into `out` (`statics`
+    /// is the solve's buffer). A healthy servo under the impedance settles where the two agree
+    /// up to a slowly varying offset (the statics take the hover thrust); a stalled one holds
+    /// its angle whatever it is told, so the residual steps. Returns false when the statics
+    /// cannot be solved (or before the FT filters have a reading).
+    pub fn servo_residual(
+        &self,
+        tau_cmd: &[f64],
+        statics: &mut JointStatics,
+        out: &mut Vec<f64>,
+    ) -> bool {
+        let (Some(f0), Some(f1)) = (self.ft_each[0].state, self.ft_each[1].state) else {
+            return false;
+        };
+        let (model, c) = (self.flight.model(), self.flight.configuration());
+        if model.joint_torques_into(c, &[f0, f1], statics).is_err()
+            || statics.torque.len() != tau_cmd.len()
+        {
+            return false;
+        }
+        out.clear();
+        out.extend(tau_cmd.iter().zip(&statics.torque).map(|(a, b)| a - b));
+        true
     }
 
     /// The two FT readings rotated into the world with the estimated attitude and shape.

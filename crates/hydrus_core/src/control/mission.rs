@@ -50,7 +50,7 @@ use crate::control::fault_monitor::{Detection, FaultMonitor};
 use crate::control::interaction::InteractionController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
-use crate::model::RobotModel;
+use crate::model::{JointStatics, RobotModel};
 use crate::params::{BoxParams, Params};
 use crate::planning::PlanOptions;
 
@@ -73,6 +73,12 @@ const FIRST_DT: f64 = 0.001;
 
 /// The smallest time step an update takes, s (two updates at the same time).
 const MIN_DT: f64 = 1e-6;
+
+/// How often the servo residuals are taken, s (the motion capture's 100 Hz).
+const SERVO_WATCH_PERIOD: f64 = 0.01;
+
+/// The servo watch is armed this long into the take-off (the lift-off's transient), s.
+const SERVO_WATCH_SETTLE: f64 = 0.5;
 
 /// For the grasp shape evaluated in `c` with its root frame at yaw `yaw` (world, rad): the CoG
 /// minus the sphere midpoint, world, m (the level robot), and the midpoint minus the CoG in the
@@ -136,6 +142,8 @@ pub struct MissionController {
     q_now: Vec<f64>,
     /// Fault detection and ride-through on the sensors.
     faults: FaultMonitor,
+    /// The servo watch: the statics' buffer, the residuals and when they were last taken, s.
+    servo_watch: (JointStatics, Vec<f64>, Option<f64>),
     /// Where a set-down takes the box, rad.
     set_down_angle: f64,
     /// Past this box angle a set-down stands the box up, rad.
@@ -210,6 +218,15 @@ impl MissionController {
             chain_error: None,
             q_now: q_grasp.to_vec(),
             faults: FaultMonitor::default(),
+            servo_watch: (
+                JointStatics {
+                    torque: Vec::new(),
+                    hover_thrust: Vec::new(),
+                    tilt_force: Vector3::zeros(),
+                },
+                Vec::new(),
+                None,
+            ),
             set_down_angle: 0.0,
             tip_angle: std::f64::consts::FRAC_PI_2,
             set_down_span: 0.0,
@@ -477,6 +494,22 @@ impl Controller for MissionController {
 }
 
 impl MissionController {
+    /// The servo watch ([`FaultMonitor::observe_servos`]) at [`SERVO_WATCH_PERIOD`]: armed while
+    /// the joints are under the impedance in a phase that carries the box, from
+    /// [`SERVO_WATCH_SETTLE`] into the take-off on.
+    fn watch_servos(&mut self, t: f64, phase: Phase, impedance: bool, cmd: &Command) {
+        let (statics, residual, last) = &mut self.servo_watch;
+        if last.is_some_and(|t0| t - t0 < SERVO_WATCH_PERIOD) {
+            return;
+        }
+        *last = Some(t);
+        let settled = phase != Phase::TakeOff || t - self.phase_start >= SERVO_WATCH_SETTLE;
+        let armed = impedance && phase.carries_box() && settled;
+        if self.inter.servo_residual(&cmd.joint_torque, statics, residual) {
+            self.faults.observe_servos(t, residual, armed);
+        }
+    }
+
     /// What the fault monitor detected so far (kind and time of each episode).
     pub fn detections(&self) -> &[Detection] {
         self.faults.detections()
@@ -525,6 +558,7 @@ impl MissionController {
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
+        self.watch_servos(t, phase, impedance, cmd);
         if let Some(g) = &self.regrasp {
             let k = g.thrust_scale(phase, t);
             cmd.thrust.iter_mut().for_each(|f| *f *= k); // idle while standing on the box
