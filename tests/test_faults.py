@@ -189,16 +189,16 @@ def test_nothing_is_half_added_when_a_spec_is_bad(
 def test_the_pivot_mission_takes_faults_and_lists_them() -> None:
     fault = {"kind": "rotor", "rotor": 1, "efficiency": 0.8, "start": 12.0}
     r = pivot.run(seed=0, faults=[fault])
-    assert r.metrics["faults"] == [
-        {
-            "kind": "rotor",
-            "start": 12.0,
-            "duration": None,
-            "detected_at_s": None,  # no detector for a weak rotor yet
-            "detection_delay_s": None,
-            "response": "none",
-        }
-    ]
+    (row,) = r.metrics["faults"]
+    delay = row.pop("detection_delay_s")
+    assert row == {
+        "kind": "rotor",
+        "start": 12.0,
+        "duration": None,
+        "detected_at_s": pytest.approx(12.0 + delay),
+        "response": "none",  # detected (the force residual), not ridden through
+    }
+    assert 0.0 < delay < 2.0
     healthy = pivot.run(seed=0)
     thrust, clean = r.trajectories["mission"]["thrust"], healthy.trajectories["mission"]["thrust"]
     n = min(len(thrust), len(clean))
@@ -436,3 +436,21 @@ def test_a_stalled_servo_is_detected_from_its_torque_residual() -> None:
     # A softer servo (half its gains) is no stall.
     m = pivot.run(seed=0, faults=[fault_spec("servo_compliance", "realistic", "early_pivot")])
     assert m.metrics["detections"] == [] and m.metrics["success"]
+
+
+@pytest.mark.parametrize(
+    ("kind", "detected_as"),
+    [("ft_bias", "ft_bias"), ("ft_drift", "ft_bias"), ("rotor", "weak_rotor")],
+)
+def test_the_force_residual_finds_a_biased_sensor_and_a_weak_rotor(
+    kind: str, detected_as: str
+) -> None:
+    # Newton's law on the robot: mass x specific force = thrust (with the ground effect) + the
+    # FT forces. A 0.5 N bias, a 0.05 N/s drift and a rotor at 80 % break it; nothing else is
+    # flagged by the same residual.
+    from hydrus_pivot.faults import fault_spec
+
+    m = pivot.run(seed=0, faults=[fault_spec(kind, "realistic", "early_pivot")]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 4.0, f
+    assert {d["kind"] for d in m["detections"]} == {detected_as}, m["detections"]

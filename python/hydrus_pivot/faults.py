@@ -105,6 +105,9 @@ DETECTED_AS = {
     "ft_spike": "ft_spike",
     "slippery_floor": "edge_slide",
     "servo_stall": "servo_stall",
+    "ft_bias": "ft_bias",
+    "ft_drift": "ft_bias",
+    "rotor": "weak_rotor",
 }
 
 #: The detections the controller rides through (predicting, rejecting); the others it only

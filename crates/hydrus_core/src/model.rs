@@ -192,6 +192,16 @@ pub struct RobotModel {
     ee_local: Option<[Vector3<f64>; 2]>,
 }
 
+/// The Cheeseman–Bennett ground-effect thrust factor `T_IGE / T_OGE = 1 / (1 − (R / 4h)²)` of
+/// a rotor of radius `radius` (m) at height `height` (m) above the ground, the height clipped
+/// below `min_height_ratio · radius` where the formula stops being meaningful (docs/physics.md
+/// §6); 1.
+pub fn ground_effect_factor(height: f64, radius: f64, min_height_ratio: f64) -> f64 {
+    let h = height.max(min_height_ratio * radius);
+    let x = radius / (4.0 * h);
+    1.0 / (1.0 - x * x)
+}
+
 /// Rotation about z by `yaw` as a 3×3 matrix.
 pub fn rot_z(yaw: f64) -> Matrix3<f64> {
     let (s, c) = yaw.sin_cos();

@@ -72,12 +72,9 @@ pub fn jet_speed(v_h: f64, radius: f64, spread: f64, s: f64, r: f64) -> f64 {
     2.0 * v_h * radius / b * (-(r / b).powi(2)).exp()
 }
 
-/// Cheeseman–Bennett thrust factor at rotor height `height` above the ground, clipped.
-pub fn ground_effect_factor(height: f64, radius: f64, min_height_ratio: f64) -> f64 {
-    let h = height.max(min_height_ratio * radius);
-    let x = radius / (4.0 * h);
-    1.0 / (1.0 - x * x)
-}
+/// The Cheeseman–Bennett factor, the one formula the world applies and the controller's fault
+/// watch predicts with.
+pub use hydrus_core::model::ground_effect_factor;
 
 /// Patches per face along the box's (x, y, z) axes.
 const PATCHES: [usize; 3] = [12, 3, 3];

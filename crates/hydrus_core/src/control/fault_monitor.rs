@@ -21,7 +21,18 @@
 //!   residual leaves its slow baseline (a running mean over [`STALL_BASELINE`]) by more than
 //!   [`STALL_GATE`] for [`STALL_HOLD`], while the robot carries the box.
 //!
+//! - **A biased FT sensor** (`ft_bias`, also its drift) and **a weak rotor** (`weak_rotor`),
+//!   from the mission's force residual: the robot's mass times the accelerometer's specific
+//!   force, minus the commanded thrust along the rotor axis (with the ground effect), minus the
+//!   FT forces, world, N — zero by Newton's law for a healthy robot, up to 0.04 N. Low-passed
+//!   over [`RESIDUAL_FILTER`]: a horizontal residual above [`FT_BIAS_GATE`], or a vertical one
+//!   below −[`WEAK_ROTOR_GATE`], held [`RESIDUAL_HOLD`], while the box is carried.
+//!   A biased FT sensor reads a force that is not there (the residual is minus the bias); a
+//!   weak rotor gives less than it is told (the residual is its deficit, downwards).
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
+
+use nalgebra::Vector3;
 
 use crate::control::{MocapSample, Sensors, Wrench};
 
@@ -47,16 +58,48 @@ pub const STALL_HOLD: f64 = 0.1;
 /// Time constant of a joint's residual baseline, s.
 pub const STALL_BASELINE: f64 = 5.0;
 
+/// Time constant of the force residual's low-pass, s.
+pub const RESIDUAL_FILTER: f64 = 1.0;
+
+/// Horizontal force residual beyond which an FT sensor is taken to be biased, N (a healthy
+/// robot's stays within 0.02 N; a 0.2 N bias reads 0.2 N).
+pub const FT_BIAS_GATE: f64 = 0.12;
+
+/// Deficit of the vertical force residual beyond which a rotor is taken to be weak, N (one
+/// rotor at 90 % leaves 0.6–0.7 N).
+pub const WEAK_ROTOR_GATE: f64 = 0.4;
+
+/// How long a residual must stay beyond its gate, s.
+pub const RESIDUAL_HOLD: f64 = 0.5;
+
+/// How long the residual must have been armed before it is judged (two filter time
+/// constants: its first sample, with which the filter starts, has faded), s.
+pub const RESIDUAL_SETTLE: f64 = 2.0;
+
 /// How long without a detection ends an episode of a fault, s.
 const EPISODE_GAP: f64 = 0.5;
 
 /// One detection: what and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
-    /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide` or `servo_stall`.
+    /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias` or
+    /// `weak_rotor`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
+}
+
+/// What the force residual's watch keeps between observations.
+#[derive(Debug, Clone, Default)]
+struct ForceWatch {
+    /// The low-passed residual, world, N.
+    filtered: Option<Vector3<f64>>,
+    /// Since when each part is off its gate (horizontal, vertical), s.
+    since: [Option<f64>; 2],
+    /// When it was last observed, s.
+    last: Option<f64>,
+    /// Since when the watch is armed, s.
+    armed_since: Option<f64>,
 }
 
 /// The monitor (see the module docs).
@@ -70,13 +113,23 @@ pub struct FaultMonitor {
     servos: Vec<(f64, Option<f64>)>,
     /// When the servo residuals were last observed, s.
     servo_time: Option<f64>,
+    /// The force residual's watch.
+    force: ForceWatch,
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 5],
+    last_seen: [Option<f64>; 7],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
 
-const KINDS: [&str; 5] = ["mocap_stale", "mocap_outlier", "ft_spike", "edge_slide", "servo_stall"];
+const KINDS: [&str; 7] = [
+    "mocap_stale",
+    "mocap_outlier",
+    "ft_spike",
+    "edge_slide",
+    "servo_stall",
+    "ft_bias",
+    "weak_rotor",
+];
 
 impl FaultMonitor {
     /// The detections so far, in time order (one per episode of each kind).
@@ -107,6 +160,48 @@ impl FaultMonitor {
         }
         if stalled {
             self.detect(4, t);
+        }
+    }
+
+    /// Feeds the force residual `r` (world, N; see the module docs) at `t`: armed (the box
+    /// carried, the robot settled) for [`RESIDUAL_SETTLE`], a horizontal low-passed residual
+    /// beyond [`FT_BIAS_GATE`] is a biased FT sensor and a vertical one below
+    /// −[`WEAK_ROTOR_GATE`] a weak rotor, each once held [`RESIDUAL_HOLD`]; before, only the
+    /// filter follows.
+    pub fn observe_force_residual(&mut self, t: f64, r: Vector3<f64>, armed: bool) {
+        let w = &mut self.force;
+        let dt = w.last.map_or(0.0, |t0| (t - t0).max(0.0));
+        let ForceWatch { filtered, since, armed_since, .. } = w;
+        w.last = Some(t);
+        if !armed {
+            // The filter starts afresh when the watch is armed: nothing of the ground phase.
+            *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
+            return;
+        }
+        let f = match filtered {
+            Some(f) => {
+                *f += (r - *f) * (dt / RESIDUAL_FILTER).min(1.0);
+                *f
+            }
+            None => *filtered.insert(r),
+        };
+        if t - *armed_since.get_or_insert(t) < RESIDUAL_SETTLE {
+            return;
+        }
+        let off = [f.xy().norm() > FT_BIAS_GATE, f.z < -WEAK_ROTOR_GATE];
+        let mut held = [false; 2];
+        for k in 0..2 {
+            if off[k] {
+                held[k] = t - *since[k].get_or_insert(t) >= RESIDUAL_HOLD;
+            } else {
+                since[k] = None;
+            }
+        }
+        if held[0] {
+            self.detect(5, t);
+        }
+        if held[1] {
+            self.detect(6, t);
         }
     }
 
@@ -292,5 +387,36 @@ mod tests {
         };
         assert!(watch(20.0, 1.0, blip).is_empty());
         assert!(watch(20.0, 30.0, stall).is_empty());
+    }
+
+    /// The force residual `r(t)` at 100 Hz for `secs` s, armed from 1 s on: the detections.
+    fn residual_watch(secs: f64, r: impl Fn(f64) -> Vector3<f64>) -> Vec<(&'static str, f64)> {
+        let mut m = FaultMonitor::default();
+        for k in 0..(secs * 100.0) as usize {
+            let t = k as f64 * 0.01;
+            m.observe_force_residual(t, r(t), t >= 1.0);
+        }
+        m.detections().iter().map(|d| (d.kind, d.time)).collect()
+    }
+
+    #[test]
+    fn a_force_residual_tells_a_biased_sensor_from_a_weak_rotor() {
+        // Newton's law holds up to noise of 0.4 N per sample: nothing.
+        let noise = |t: f64| 0.4 * (((t * 911.0).sin() * 43758.5).fract().abs() - 0.5) * 3.4;
+        let healthy = |t: f64| Vector3::new(noise(t), noise(t + 0.3), noise(t + 0.7));
+        assert!(residual_watch(20.0, healthy).is_empty());
+        // A 0.3 N horizontal residual from 8 s (a biased sensor): found once filtered and held.
+        let bias = |t: f64| healthy(t) + Vector3::new(if t >= 8.0 { -0.3 } else { 0.0 }, 0.0, 0.0);
+        let found = residual_watch(20.0, bias);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(found[0].0 == "ft_bias" && (8.5..10.0).contains(&found[0].1), "{found:?}");
+        // A 1 N deficit from 8 s (a rotor at 85 %): a weak rotor, not a bias.
+        let weak = |t: f64| healthy(t) - Vector3::z() * if t >= 8.0 { 1.0 } else { 0.0 };
+        let found = residual_watch(20.0, weak);
+        assert!(found.len() == 1 && found[0].0 == "weak_rotor", "{found:?}");
+        // A residual before the watch is armed (the legs on the ground until 1 s) counts for
+        // nothing.
+        let ground = |t: f64| healthy(t) + Vector3::new(if t < 1.0 { 5.0 } else { 0.0 }, 0.0, 0.0);
+        assert!(residual_watch(20.0, ground).is_empty());
     }
 }

@@ -50,7 +50,7 @@ use crate::control::fault_monitor::{Detection, FaultMonitor};
 use crate::control::interaction::InteractionController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
-use crate::model::{JointStatics, RobotModel};
+use crate::model::{JointStatics, RobotModel, ground_effect_factor, rot_z};
 use crate::params::{BoxParams, Params};
 use crate::planning::PlanOptions;
 
@@ -79,6 +79,10 @@ const SERVO_WATCH_PERIOD: f64 = 0.01;
 
 /// The servo watch is armed this long into the take-off (the lift-off's transient), s.
 const SERVO_WATCH_SETTLE: f64 = 0.5;
+
+/// The clip of the ground-effect model the force residual predicts with (the simulator's
+/// default `ground_effect_min_height`), in rotor radii.
+const GROUND_EFFECT_MIN_HEIGHT: f64 = 0.5;
 
 /// For the grasp shape evaluated in `c` with its root frame at yaw `yaw` (world, rad): the CoG
 /// minus the sphere midpoint, world, m (the level robot), and the midpoint minus the CoG in the
@@ -494,20 +498,39 @@ impl Controller for MissionController {
 }
 
 impl MissionController {
-    /// The servo watch ([`FaultMonitor::observe_servos`]) at [`SERVO_WATCH_PERIOD`]: armed while
-    /// the joints are under the impedance in a phase that carries the box, from
-    /// [`SERVO_WATCH_SETTLE`] into the take-off on.
-    fn watch_servos(&mut self, t: f64, phase: Phase, impedance: bool, cmd: &Command) {
+    /// The watch on what the sensors cannot see directly, at [`SERVO_WATCH_PERIOD`] and armed
+    /// while the box is carried, from [`SERVO_WATCH_SETTLE`] into the take-off on: the servo
+    /// residuals ([`FaultMonitor::observe_servos`], with the joints under the impedance) and
+    /// the force residual ([`FaultMonitor::observe_force_residual`]): the mass times the
+    /// accelerometer's specific force, minus this tick's thrust commands along the rotor axis
+    /// (each with the ground effect at its rotor's estimated height), minus the FT forces,
+    /// world, N.
+    fn watch_actuators(&mut self, s: &Sensors, phase: Phase, impedance: bool, cmd: &Command) {
+        let t = s.time;
         let (statics, residual, last) = &mut self.servo_watch;
         if last.is_some_and(|t0| t - t0 < SERVO_WATCH_PERIOD) {
             return;
         }
         *last = Some(t);
         let settled = phase != Phase::TakeOff || t - self.phase_start >= SERVO_WATCH_SETTLE;
-        let armed = impedance && phase.carries_box() && settled;
+        let carried = phase.carries_box() && settled;
         if self.inter.servo_residual(&cmd.joint_torque, statics, residual) {
-            self.faults.observe_servos(t, residual, armed);
+            self.faults.observe_servos(t, residual, impedance && carried);
         }
+        let f = self.inter.flight();
+        let (e, c, radius) = (f.estimate(), f.configuration(), f.model().params().rotor_radius);
+        let to_c = rot_z(c.cog_yaw).transpose();
+        // Each rotor's command times the ground effect at its estimated height.
+        let thrust: f64 = (cmd.thrust.iter().zip(&c.rotor_positions))
+            .map(|(f, p)| {
+                let h = e.cog.z + (e.attitude * (to_c * (p - c.cog))).z;
+                f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
+            })
+            .sum();
+        let r = e.attitude * s.imu.accel * c.total_mass
+            - e.attitude * Vector3::z() * thrust
+            - self.inter.force_estimate();
+        self.faults.observe_force_residual(t, r, carried);
     }
 
     /// What the fault monitor detected so far (kind and time of each episode).
@@ -558,7 +581,7 @@ impl MissionController {
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
-        self.watch_servos(t, phase, impedance, cmd);
+        self.watch_actuators(s, phase, impedance, cmd);
         if let Some(g) = &self.regrasp {
             let k = g.thrust_scale(phase, t);
             cmd.thrust.iter_mut().for_each(|f| *f *= k); // idle while standing on the box

@@ -146,18 +146,19 @@ pub const ARC_CAPACITY: usize = 512;
 /// Gauss–Newton iterations of the arc fit per kept sample.
 const GN_ITERATIONS: usize = 3;
 
-/// Weight of the newest sample in the slide statistic's running mean (about the last ten
+/// Weight of the newest sample in the slide statistic's running mean (about the last twenty
 /// samples count).
-const SLIDE_WEIGHT: f64 = 0.1;
+const SLIDE_WEIGHT: f64 = 0.05;
 
-/// A sample's squared normalised innovation counts at most this much in the slide statistic:
-/// one motion-capture outlier then cannot raise it past the gate, eight in a row can.
-const SLIDE_CLIP: f64 = 16.0;
+/// A sample's normalised innovation counts at most this much either way in the slide
+/// statistic: a motion-capture outlier (and the few samples its estimate spreads over) cannot
+/// raise it past the gate, a slide that keeps the grasp point off the circle can.
+const SLIDE_CLIP: f64 = 4.0;
 
-/// The slide statistic (the RMS normalised innovation of the recent samples, 1 for samples on
-/// the fitted circle) beyond which the pivot edge is taken to slide: the grasp point has left
-/// the circle about a fixed edge.
-pub const SLIDE_GATE: f64 = 3.0;
+/// The slide statistic (the running mean of the recent samples' signed normalised innovations,
+/// 0 for samples scattered about the fitted circle) beyond which, either way, the pivot edge is
+/// taken to slide: the grasp point keeps to one side of the circle about a fixed edge.
+pub const SLIDE_GATE: f64 = 2.0;
 
 /// The fit's RMS residual, in units of the sample noise, beyond which the pivot edge is taken
 /// to slide (a fixed edge leaves about 0.6 with the default 2 mm noise: 1.1–1.2 mm).
@@ -186,7 +187,7 @@ pub struct ArcFit {
     last: Option<Vector2<f64>>,
     used: usize,
     residual: f64,
-    /// Running mean of the clipped squared normalised innovations (see [`SLIDE_GATE`]).
+    /// Running mean of the clipped signed normalised innovations (see [`SLIDE_GATE`]).
     innovation: f64,
 }
 
@@ -221,7 +222,7 @@ impl ArcFit {
             last: None,
             used: 0,
             residual: 0.0,
-            innovation: 1.0,
+            innovation: 0.0,
         }
     }
 
@@ -240,8 +241,8 @@ impl ArcFit {
         let r = (g - c).norm() - self.x[2];
         let spread = (self.noise * self.noise + self.p[(2, 2)]).sqrt();
         if self.used >= 10 {
-            let z2 = (r / spread).powi(2).min(SLIDE_CLIP);
-            self.innovation += SLIDE_WEIGHT * (z2 - self.innovation);
+            let z = (r / spread).clamp(-SLIDE_CLIP, SLIDE_CLIP);
+            self.innovation += SLIDE_WEIGHT * (z - self.innovation);
             if r.abs() > self.outlier * spread {
                 return false;
             }
@@ -344,12 +345,12 @@ impl ArcFit {
         self.used
     }
 
-    /// The slide statistic: the RMS of the recent samples' innovations `|g − c| − R` (before
-    /// they enter the fit, outliers included, each clipped) in units of their predicted spread;
-    /// about 1 while the grasp point stays on a circle about a fixed edge, beyond
-    /// [`SLIDE_GATE`] when the edge slides.
+    /// The slide statistic: the running mean of the recent samples' innovations `|g − c| − R`
+    /// (before they enter the fit, outliers included, each clipped) in units of their
+    /// predicted spread; about 0 while the grasp point stays on a circle about a fixed edge,
+    /// beyond ±[`SLIDE_GATE`] when the edge slides.
     pub fn slide_statistic(&self) -> f64 {
-        self.innovation.sqrt()
+        self.innovation
     }
 
     /// Whether the pivot edge slides, once the fit has used [`SLIDE_MIN_SAMPLES`] samples:
@@ -358,7 +359,7 @@ impl ArcFit {
     /// (a fast one).
     pub fn sliding(&self) -> bool {
         self.used >= SLIDE_MIN_SAMPLES
-            && (self.residual > SLIDE_RESIDUAL * self.noise || self.slide_statistic() > SLIDE_GATE)
+            && (self.residual > SLIDE_RESIDUAL * self.noise || self.innovation.abs() > SLIDE_GATE)
     }
 
     /// Distance of the estimate from the prior in prior standard deviations (the largest of
