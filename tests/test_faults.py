@@ -191,14 +191,16 @@ def test_the_pivot_mission_takes_faults_and_lists_them() -> None:
     r = pivot.run(seed=0, faults=[fault])
     (row,) = r.metrics["faults"]
     delay = row.pop("detection_delay_s")
+    efficiency = row.pop("estimated_efficiency")
     assert row == {
         "kind": "rotor",
         "start": 12.0,
         "duration": None,
         "detected_at_s": pytest.approx(12.0 + delay),
         "response": "none",  # detected (the force residual), not ridden through
+        "isolated_rotor": 1,  # the thrust shares name it
     }
-    assert 0.0 < delay < 2.0
+    assert 0.0 < delay < 2.0 and efficiency == pytest.approx(0.8, abs=0.06)
     healthy = pivot.run(seed=0)
     thrust, clean = r.trajectories["mission"]["thrust"], healthy.trajectories["mission"]["thrust"]
     n = min(len(thrust), len(clean))
@@ -436,6 +438,18 @@ def test_a_stalled_servo_is_detected_from_its_torque_residual() -> None:
     # A softer servo (half its gains) is no stall.
     m = pivot.run(seed=0, faults=[fault_spec("servo_compliance", "realistic", "early_pivot")])
     assert m.metrics["detections"] == [] and m.metrics["success"]
+
+
+@pytest.mark.parametrize("rotor", [0, 2, 3])
+def test_a_weak_rotor_is_isolated_with_its_efficiency(rotor: int) -> None:
+    # A square allocation (n = 4): in steady flight the others make up none of a weak rotor's
+    # missing thrust, so the largest missing share names it.
+    from hydrus_pivot.faults import fault_spec
+
+    spec = fault_spec("rotor", "realistic", "early_pivot") | {"rotor": rotor}
+    (f,) = pivot.run(seed=0, faults=[spec]).metrics["faults"]
+    assert f["isolated_rotor"] == rotor, f
+    assert f["estimated_efficiency"] == pytest.approx(0.8, abs=0.06), f
 
 
 @pytest.mark.parametrize(

@@ -1171,8 +1171,10 @@ class Sim:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
             ``ctrl_f_plan_x`` …), ``phase_times`` (dict), ``abort_reason`` (str or None),
             ``final_phase``, ``gain_updates``, ``replans`` (int: force plans re-solved on the
-            estimate) and ``estimated_box`` (the box of the final plan with estimation, else
-            None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's
+            estimate), ``estimated_box`` (the box of the final plan with estimation, else
+            None), ``detections`` (``(kind, time s)`` of each episode the fault monitor
+            detected) and ``weak_rotor`` (``(rotor, estimated efficiency, time s)`` of the weak
+            rotor it isolated, or None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's
             state (NaN without). With ``approach`` also ``approach``: ``plan`` (as
             :func:`plan_approach` returns it), ``attempts``, ``closed_at``, ``touchdown_at``
             (s or None), ``check`` (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and

@@ -116,16 +116,23 @@ DETECTED_AS = {
 RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike"})
 
 
-def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> dict[str, Any]:
+def fault_metrics(
+    spec: dict[str, Any],
+    detections: list[tuple[str, float]],
+    weak_rotor: tuple[int, float, float] | None = None,
+) -> dict[str, Any]:
     """One injected fault as the metrics list it: its kind, start and duration (s), when the
     controller's fault monitor detected it (the first detection of its kind from its start;
     None: not detected, or a kind without a detector yet) and the response (``ride_through``
-    for a detected fault of :data:`RIDE_THROUGH`, else ``none``)."""
+    for a detected fault of :data:`RIDE_THROUGH`, else ``none``). A ``rotor`` fault also gets
+    the rotor the monitor isolated (``isolated_rotor``, 0-based) and its estimated
+    ``estimated_efficiency`` (None when none was found), from ``weak_rotor`` (rotor,
+    efficiency, time s)."""
     start = float(spec["start"])
     name = DETECTED_AS.get(spec["kind"])
     seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
     at = min(seen) if seen else None
-    return {
+    row = {
         "kind": spec["kind"],
         "start": start,
         "duration": spec.get("duration"),
@@ -133,6 +140,11 @@ def fault_metrics(spec: dict[str, Any], detections: list[tuple[str, float]]) -> 
         "detection_delay_s": None if at is None else at - start,
         "response": "ride_through" if at is not None and name in RIDE_THROUGH else "none",
     }
+    if spec["kind"] == "rotor":
+        found = weak_rotor is not None and weak_rotor[2] >= start - 1e-9
+        row["isolated_rotor"] = int(weak_rotor[0]) if found and weak_rotor else None
+        row["estimated_efficiency"] = float(weak_rotor[1]) if found and weak_rotor else None
+    return row
 
 
 #: The highest the box's lowest point may be when the grip opens for an abort to be safe, m.

@@ -153,6 +153,8 @@ pub fn mission_dict<'py>(
     d.set_item("replans", ctl.replans())?;
     let detections: Vec<(&str, f64)> = ctl.detections().iter().map(|d| (d.kind, d.time)).collect();
     d.set_item("detections", detections)?;
+    let weak = ctl.weak_rotor().map(|w| (w.rotor, w.efficiency, w.time));
+    d.set_item("weak_rotor", weak)?;
     Ok(d)
 }
 

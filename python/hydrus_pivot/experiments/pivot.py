@@ -171,7 +171,7 @@ def run(
         squeeze_safety=float(squeeze_safety),
     )
     t_end = float(traj["time"][-1])
-    fault_rows = [fault_metrics(f, traj["detections"]) for f in faults or []]
+    fault_rows = [fault_metrics(f, traj["detections"], traj["weak_rotor"]) for f in faults or []]
     metrics = pivot_metrics(traj, robot, box)
     metrics = (
         metrics

@@ -102,6 +102,18 @@ struct ForceWatch {
     armed_since: Option<f64>,
 }
 
+/// A weak rotor found by the force residual, isolated by the thrust shares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeakRotor {
+    /// The rotor (0-based).
+    pub rotor: usize,
+    /// Its estimated efficiency: the thrust it gives per thrust it is told, 1 (the latest
+    /// estimate, while the box is carried).
+    pub efficiency: f64,
+    /// When it was found, s.
+    pub time: f64,
+}
+
 /// The monitor (see the module docs).
 #[derive(Debug, Clone, Default)]
 pub struct FaultMonitor {
@@ -115,6 +127,11 @@ pub struct FaultMonitor {
     servo_time: Option<f64>,
     /// The force residual's watch.
     force: ForceWatch,
+    /// Per rotor, the low-passed share of its command it does not give, 1 (see
+    /// [`FaultMonitor::observe_thrust_shares`]), and when they were last observed, s.
+    shares: (Vec<f64>, Option<f64>),
+    /// The weak rotor, once found.
+    weak: Option<WeakRotor>,
     /// When each kind was last detected, s (for the episodes).
     last_seen: [Option<f64>; 7],
     /// The detections, in time order.
@@ -203,6 +220,42 @@ impl FaultMonitor {
         if held[1] {
             self.detect(6, t);
         }
+    }
+
+    /// Feeds each rotor's missing share at `t`: `1 − f_eq / (g f_cmd)`, the thrust the
+    /// equilibrium at the measured forces asks of it (`f_eq`) against what it is told times the
+    /// ground effect (`g f_cmd`). The shares of a weak rotor's command that the others make up
+    /// are zero in steady hover for a square allocation (n = 4), so once the force residual
+    /// finds a weak rotor, the one with the largest low-passed share is it, and one minus
+    /// that share its efficiency. Low-passed like the force residual.
+    pub fn observe_thrust_shares(&mut self, t: f64, shares: &[f64]) {
+        let (filtered, last) = &mut self.shares;
+        let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
+        *last = Some(t);
+        if filtered.len() != shares.len() || self.force.filtered.is_none() {
+            filtered.clone_from(&shares.to_vec());
+            return;
+        }
+        let w = (dt / RESIDUAL_FILTER).min(1.0);
+        for (s, x) in filtered.iter_mut().zip(shares) {
+            *s += w * (x - *s);
+        }
+        let found = self.last_seen[6].is_some_and(|t0| t0 == t) && self.weak.is_none();
+        if found
+            && let Some((rotor, share)) =
+                filtered.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            self.weak = Some(WeakRotor { rotor, efficiency: 1.0 - share, time: t });
+        }
+        // Once found, the estimate follows the filter (it has not settled at the finding).
+        if let Some(w) = self.weak.as_mut() {
+            w.efficiency = 1.0 - filtered[w.rotor];
+        }
+    }
+
+    /// The weak rotor the watch found, if any.
+    pub fn weak_rotor(&self) -> Option<WeakRotor> {
+        self.weak
     }
 
     /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).

@@ -388,6 +388,14 @@ impl FlightController {
         [planned[0] * on + self.ee_force_offset[0], planned[1] * on + self.ee_force_offset[1]]
     }
 
+    /// The rotor thrusts that hold the robot at the current shape and attitude estimate with
+    /// the end-effector forces `ee_force` (world, N) on it: the hover thrust of the model with
+    /// that wrench (N, one per rotor); `None` where the model cannot solve it.
+    pub fn equilibrium_thrust(&self, ee_force: &[Vector3<f64>; 2]) -> Option<Vec<f64>> {
+        let (f_c, t_c) = self.wrench_in_c(ee_force);
+        self.model.at(&self.cfg.q, f_c, t_c).ok().map(|c| c.hover_thrust)
+    }
+
     /// End-effector forces (world) as a wrench about the CoG in frame C.
     fn wrench_in_c(&self, ee_force: &[Vector3<f64>; 2]) -> (Vector3<f64>, Vector3<f64>) {
         let Some(ee) = self.cfg.ee_positions else { return (Vector3::zeros(), Vector3::zeros()) };

@@ -326,11 +326,9 @@ impl InteractionController {
         statics: &mut JointStatics,
         out: &mut Vec<f64>,
     ) -> bool {
-        let (Some(f0), Some(f1)) = (self.ft_each[0].state, self.ft_each[1].state) else {
-            return false;
-        };
+        let Some(forces) = self.force_each() else { return false };
         let (model, c) = (self.flight.model(), self.flight.configuration());
-        if model.joint_torques_into(c, &[f0, f1], statics).is_err()
+        if model.joint_torques_into(c, &forces, statics).is_err()
             || statics.torque.len() != tau_cmd.len()
         {
             return false;
@@ -338,6 +336,12 @@ impl InteractionController {
         out.clear();
         out.extend(tau_cmd.iter().zip(&statics.torque).map(|(a, b)| a - b));
         true
+    }
+
+    /// The filtered FT force on each end effector (head, tail), world, N (`None` before the
+    /// first reading).
+    pub fn force_each(&self) -> Option<[Vector3<f64>; 2]> {
+        Some([self.ft_each[0].state?, self.ft_each[1].state?])
     }
 
     /// The two FT readings rotated into the world with the estimated attitude and shape.

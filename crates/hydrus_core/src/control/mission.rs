@@ -521,16 +521,27 @@ impl MissionController {
         let (e, c, radius) = (f.estimate(), f.configuration(), f.model().params().rotor_radius);
         let to_c = rot_z(c.cog_yaw).transpose();
         // Each rotor's command times the ground effect at its estimated height.
-        let thrust: f64 = (cmd.thrust.iter().zip(&c.rotor_positions))
+        let given: Vec<f64> = (cmd.thrust.iter().zip(&c.rotor_positions))
             .map(|(f, p)| {
                 let h = e.cog.z + (e.attitude * (to_c * (p - c.cog))).z;
                 f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
             })
-            .sum();
+            .collect();
         let r = e.attitude * s.imu.accel * c.total_mass
-            - e.attitude * Vector3::z() * thrust
+            - e.attitude * Vector3::z() * given.iter().sum::<f64>()
             - self.inter.force_estimate();
         self.faults.observe_force_residual(t, r, carried);
+        let equilibrium = self.inter.force_each().and_then(|fe| f.equilibrium_thrust(&fe));
+        if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
+            let shares: Vec<f64> =
+                given.iter().zip(&f_eq).map(|(g, q)| 1.0 - q / g.max(1e-3)).collect();
+            self.faults.observe_thrust_shares(t, &shares);
+        }
+    }
+
+    /// The weak rotor the fault watch found and isolated, if any.
+    pub fn weak_rotor(&self) -> Option<crate::control::fault_monitor::WeakRotor> {
+        self.faults.weak_rotor()
     }
 
     /// What the fault monitor detected so far (kind and time of each episode).
