@@ -1171,20 +1171,20 @@ class Sim:
             The trajectory with the controller signals (``ctrl_phase``, ``ctrl_theta_est``,
             ``ctrl_f_plan_x`` …), ``phase_times`` (dict), ``abort_reason`` (str or None),
             ``final_phase``, ``gain_updates``, ``replans`` (int: force plans re-solved on the
-            estimate), ``estimated_box`` (the box of the final plan with estimation, else
-            None), ``detections`` (``(kind, time s)`` of each episode the fault monitor
-            detected) and ``weak_rotor`` (``(rotor, estimated efficiency, time s)`` of the weak
-            rotor it isolated, or None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's
-            state (NaN without). With ``approach`` also ``approach``: ``plan`` (as
-            :func:`plan_approach` returns it), ``attempts``, ``closed_at``, ``touchdown_at``
-            (s or None), ``check`` (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and
-            ``failures`` (time, reason) of each failed attempt; ``chained`` (a list of the
-            same for the grasps after the pivot) and ``chain_error`` (why the chained grasp
-            could not be planned, or None). ``transitions``: every (time s, phase entered).
-            With ``tumble`` also ``tumble`` (``tumbles``, ``stand_up``, ``stood_up`` s or None,
-            ``top_angle`` and ``release_angle`` rad, ``releases`` (time s, θ̂ rad, e₀'s x m) and
-            ``switches`` (start, end of each dwell at 90°, s)) and ``regrasps`` (each grasp from
-            flight between tumbles as ``approach`` above).
+            estimate), ``estimated_box`` (the box of the final plan with estimation, else None),
+            ``detections`` (``(kind, time s)`` of each episode the fault monitor detected) and
+            ``weak_rotor`` (``(rotor, estimated efficiency, time s)`` of the weak rotor it isolated,
+            or None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's state
+            (NaN without). With ``approach`` also ``approach``: ``plan`` (as :func:`plan_approach`
+            returns it), ``attempts``, ``closed_at``, ``touchdown_at`` (s or None), ``check``
+            (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and ``failures`` (time, reason) of
+            each failed attempt; ``chained`` (a list of the same for the grasps after the pivot) and
+            ``chain_error`` (why the chained grasp could not be planned, or None). ``transitions``:
+            every (time s, phase entered). With ``tumble`` also ``tumble`` (``tumbles``,
+            ``stand_up``, ``stood_up`` s or None, ``top_angle`` and ``release_angle`` rad,
+            ``releases`` (time s, θ̂ rad, e₀'s x m) and ``switches`` (start, end of each dwell at
+            90°, s)) and ``regrasps`` (each grasp from flight between tumbles as ``approach``
+            above).
         """
     def add_faults(self, faults: list[dict[str, Any]]) -> None:
         """Injects faults into the robot from the next step on (docs/physics.md §15).

@@ -31,7 +31,6 @@ __all__ = [
     "default_of",
     "fmt_array",
     "number",
-    "run_report",
 ]
 
 R = TypeVar("R")
@@ -93,27 +92,6 @@ class Report:
     label_width: int | None = None
     exit_code: int = 0
     json: dict[str, Any] | None = None
-
-
-def run_report(
-    title: str,
-    rows: list[tuple[str, str]],
-    out: Path,
-    *,
-    success: bool,
-    notes: list[str] | None = None,
-) -> Report:
-    """The report of a command that flew a mission into the run folder ``out``: the files it
-    holds, how to open its recording ``run.rrd``, then ``notes``; exit code 3 when the mission
-    ran but failed its goal."""
-    files = ", ".join(sorted(p.name for p in out.iterdir())) if out.is_dir() else ""
-    return Report(
-        title,
-        rows,
-        notes=[f"wrote {out}/ {files}", f"open the recording with: rerun {out}/run.rrd"]
-        + (notes or []),
-        exit_code=0 if success else 3,
-    )
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
+from ..commands import Report
 from ..errors import InfeasibleError
 from ..geometry import grasp_shape
 from ..metrics import max_tilt_deg
@@ -23,6 +24,8 @@ from ..progress import progress_bar
 from ..result import GraspSummary, RunResult
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from ..commands import Context
 
 FloatArray = npt.NDArray[np.float64]
@@ -37,6 +40,7 @@ __all__ = [
     "max_tilt_deg",
     "phase_index",
     "plot_on_save",
+    "run_report",
     "run_with_flags",
     "saved",
     "settle_time",
@@ -109,6 +113,27 @@ def saved(result: RunResult, ctx: Context) -> RunResult:
     """``result`` after writing it to the command's run folder (``--out``, ``--overwrite``)."""
     result.save(ctx.out, overwrite=ctx.overwrite)
     return result
+
+
+def run_report(
+    title: str,
+    rows: list[tuple[str, str]],
+    out: Path,
+    *,
+    success: bool,
+    notes: list[str] | None = None,
+) -> Report:
+    """The report of a command that flew a mission into the run folder ``out``: the files it
+    holds, how to open its recording ``run.rrd``, then ``notes``; exit code 3 when the mission
+    ran but failed its goal."""
+    files = ", ".join(sorted(p.name for p in out.iterdir())) if out.is_dir() else ""
+    return Report(
+        title,
+        rows,
+        notes=[f"wrote {out}/ {files}", f"open the recording with: rerun {out}/run.rrd"]
+        + (notes or []),
+        exit_code=0 if success else 3,
+    )
 
 
 def run_with_flags(

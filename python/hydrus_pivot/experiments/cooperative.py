@@ -66,7 +66,6 @@ from ..commands import (
     add_number,
     add_squeeze_safety,
     fmt_array,
-    run_report,
 )
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, rotate
@@ -76,7 +75,7 @@ from ..progress import progress_bar
 from ..recording import record_cooperative
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import run_with_flags
+from .common import run_report, run_with_flags
 
 __all__ = [
     "AIR_BOX_MASS_KG",

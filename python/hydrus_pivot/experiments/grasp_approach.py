@@ -20,16 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core, recording
-from ..commands import (
-    Command,
-    Context,
-    Flags,
-    Report,
-    add_mcap,
-    add_number,
-    add_squeeze_safety,
-    run_report,
-)
+from ..commands import Command, Context, Flags, Report, add_mcap, add_number, add_squeeze_safety
 from ..commands.framework import number
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import end_effector_points
@@ -37,7 +28,7 @@ from ..metrics import pivot_metrics
 from ..phases import in_phases
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import fly_mission, run_with_flags
+from .common import fly_mission, run_report, run_with_flags
 
 __all__ = ["COMMAND", "measured_clearance", "path_clearance", "run"]
 

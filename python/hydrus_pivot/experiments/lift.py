@@ -30,14 +30,14 @@ import numpy as np
 
 from .. import _core
 from ..capability import lift_grasp, limits
-from ..commands import Command, Context, Flags, Report, add_mcap, add_number, fmt_array, run_report
+from ..commands import Command, Context, Flags, Report, add_mcap, add_number, fmt_array
 from ..errors import InfeasibleError, InvalidParamsError
 from ..geometry import box_lowest, grasp_placement, rotate
 from ..metrics import grasp_in_box
 from ..progress import progress_bar
 from ..recording import record_lift
 from ..task import SQUEEZE_SAFETY
-from .common import RunResult, max_tilt_deg, run_with_flags
+from .common import RunResult, max_tilt_deg, run_report, run_with_flags
 
 __all__ = ["CLEARANCE_TOLERANCE_M", "COMMAND", "LIFT_BOX_MASS_KG", "run"]
 

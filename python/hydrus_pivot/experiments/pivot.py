@@ -53,7 +53,6 @@ from ..commands import (
     add_number,
     add_squeeze_safety,
     fmt_array,
-    run_report,
 )
 from ..errors import InvalidParamsError
 from ..faults import fault_metrics, parse_fault, safety_metrics
@@ -62,7 +61,7 @@ from ..jsonio import write_json
 from ..metrics import pivot_metrics
 from ..result import GraspSummary, RunResult
 from ..task import GRASP_LOAD_CASE, SQUEEZE_SAFETY, Task, prepare_task
-from .common import fly_mission, saved
+from .common import fly_mission, run_report, saved
 
 __all__ = ["COMMAND", "GRASP_LOAD_CASE", "run", "stream_to_viewer", "sweep"]
 

@@ -21,14 +21,14 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core, recording
-from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety, run_report
+from ..commands import Command, Context, Flags, Report, add_number, add_squeeze_safety
 from ..errors import InvalidParamsError
 from ..geometry import rotate
 from ..jsonio import json_safe
 from ..phases import in_phases
 from ..result import RunResult
 from ..task import SQUEEZE_SAFETY, prepare_task
-from .common import fly_mission, run_with_flags
+from .common import fly_mission, run_report, run_with_flags
 
 __all__ = ["COMMAND", "DEFAULT_MISSION", "energy", "plan", "run", "tumble_metrics"]
 
