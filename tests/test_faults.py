@@ -468,3 +468,35 @@ def test_the_force_residual_finds_a_biased_sensor_and_a_weak_rotor(
     (f,) = m["faults"]
     assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 4.0, f
     assert {d["kind"] for d in m["detections"]} == {detected_as}, m["detections"]
+
+
+def test_a_complete_rotor_loss_has_the_numbers_of_its_attainable_wrench() -> None:
+    # The quad at the mission's grasp shape: without one rotor the other three must take
+    # roll, pitch and the weight exactly (Newton and Euler about the CoG, from the rotor
+    # points and not the allocation), and their drag moments leave a yaw torque.
+    from hydrus_pivot.faults import rotor_loss
+
+    robot = hp.RobotParams.hydrus()
+    task = prepare_task(robot, hp.BoxParams.paper())
+    c = hp.RobotModel(robot).at(task.q)
+    points = np.asarray(c.rotor_positions)
+    d = robot.to_dict()
+    drag = np.array([lk["rotor_direction"] for lk in d["links"]]) * d["m_f_rate"]
+    rows = rotor_loss(robot, task.q)
+    for r in rows:
+        f = np.asarray(r["thrust"])
+        assert f[r["rotor"]] == 0.0
+        assert f.sum() == pytest.approx(c.total_mass * robot.gravity, rel=1e-9)
+        assert abs(f @ points[:, 1]) < 1e-9 and abs(f @ points[:, 0]) < 1e-9
+        assert r["yaw_moment_nm"] == pytest.approx(f @ drag, abs=1e-12)
+    # The outer rotors' partners would have to pull: no hover; the inner ones leave a spin.
+    assert [r["binding"] for r in rows] == ["thrust_min", "yaw", "yaw", "thrust_min"]
+    assert all(0.3 < abs(r["yaw_moment_nm"]) < 1.2 for r in rows)
+    # Six rotors balance yaw too wherever the five left can, within their limits.
+    hexa = hp.RobotParams.hydrus(6, True)
+    for r in rotor_loss(hexa, hexa.default_shape()):
+        left = np.delete(np.asarray(r["thrust"]), r["rotor"])
+        assert abs(r["yaw_moment_nm"]) < 1e-9
+        if r["feasible"]:
+            assert left.min() >= hexa.thrust_min - 1e-9 and left.max() <= hexa.thrust_max + 1e-9
+    assert any(r["feasible"] for r in rotor_loss(hexa, hexa.default_shape()))

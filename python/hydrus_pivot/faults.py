@@ -31,6 +31,7 @@ __all__ = [
     "fault_metrics",
     "fault_spec",
     "parse_fault",
+    "rotor_loss",
     "safety_metrics",
 ]
 
@@ -178,6 +179,77 @@ def safety_metrics(
     else:
         outcome = "unsafe"
     return {"response": response, "box_drop_height_m": drop, "outcome": outcome}
+
+
+def _balanced(q: np.ndarray, w: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Thrusts ``f`` with ``q f = w`` (4 × k, k ≥ 4): the least-norm ones, or with k = 5 the
+    point of the one-dimensional solution line farthest inside ``[lo, hi]`` (the line's
+    middle inside the limits; the least-norm point where the line misses them)."""
+    f0: np.ndarray = np.linalg.lstsq(q, w, rcond=None)[0]
+    if q.shape[1] != 5:
+        return f0
+    v: np.ndarray = np.linalg.svd(q)[2][-1]  # the null direction
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = (lo - f0) / v, (hi - f0) / v
+    t_lo = float(np.where(v != 0, np.minimum(a, b), -np.inf).max())
+    t_hi = float(np.where(v != 0, np.maximum(a, b), np.inf).min())
+    return f0 + v * ((t_lo + t_hi) / 2) if t_lo <= t_hi else f0
+
+
+def rotor_loss(robot: _core.RobotParams, q: Any) -> list[dict[str, Any]]:
+    """What the other rotors can do when one stops (thrust 0), for each rotor of ``robot`` at
+    the joint angles ``q`` (rad): the attainable hover of the remaining allocation columns
+    (eq. (3): roll, pitch and yaw torque and thrust per newton of each rotor).
+
+    With four or more rotors left the thrusts balance all four (roll, pitch, yaw, the
+    weight): with five (the hexa) the one free direction is spent on the widest margin to the
+    thrust limits, which decides feasibility exactly; with more, the least-norm thrusts are
+    taken. With three (the quad) roll, pitch and the weight take them all, and their drag
+    moments leave a yaw moment nothing balances: the robot spins up at
+    ``yaw_moment_nm / I_zz``.
+
+    Returns:
+        One dict per lost rotor: ``rotor``; ``thrust`` (N, one per rotor, 0 for the lost
+        one); ``feasible`` (every thrust within the robot's limits); ``yaw_moment_nm`` (the
+        unbalanced yaw torque, N·m); ``yaw_acceleration_rad_s2``; ``binding`` (``None`` when
+        feasible and yaw is balanced, else what fails first: ``thrust_min`` where a rotor
+        would have to pull, ``thrust_max``, or ``yaw``).
+
+    Raises:
+        InvalidParamsError: For a ``q`` of the wrong length or a shape the model refuses.
+    """
+    c = _core.RobotModel(robot).at(q)
+    alloc = np.asarray(c.allocation, dtype=float)
+    n = alloc.shape[1]
+    weight = np.array([0.0, 0.0, 0.0, c.total_mass * robot.gravity])
+    izz = float(np.asarray(c.inertia)[2, 2])
+    rows: list[dict[str, Any]] = []
+    for lost in range(n):
+        keep = [j for j in range(n) if j != lost]
+        q_keep = alloc[:, keep]
+        if len(keep) >= 4:
+            f_keep = _balanced(q_keep, weight, robot.thrust_min, robot.thrust_max)
+        else:  # roll, pitch and thrust take every rotor left; yaw is what remains
+            f_keep = np.linalg.solve(q_keep[[0, 1, 3]], weight[[0, 1, 3]])
+        thrust = np.zeros(n)
+        thrust[keep] = f_keep
+        yaw = float(alloc[2] @ thrust)
+        low = bool((f_keep < robot.thrust_min - 1e-9).any())
+        high = bool((f_keep > robot.thrust_max + 1e-9).any())
+        binding = (
+            "thrust_min" if low else "thrust_max" if high else "yaw" if abs(yaw) > 1e-6 else None
+        )
+        rows.append(
+            {
+                "rotor": lost,
+                "thrust": thrust.tolist(),
+                "feasible": not (low or high),
+                "yaw_moment_nm": yaw,
+                "yaw_acceleration_rad_s2": yaw / izz,
+                "binding": binding,
+            }
+        )
+    return rows
 
 
 def parse_fault(text: str) -> dict[str, Any]:

@@ -50,7 +50,7 @@ use crate::control::fault_monitor::{Detection, FaultMonitor};
 use crate::control::interaction::InteractionController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
-use crate::model::{JointStatics, RobotModel, ground_effect_factor, rot_z};
+use crate::model::{JointStatics, RobotModel, ground_effect_factor};
 use crate::params::{BoxParams, Params};
 use crate::planning::PlanOptions;
 
@@ -519,11 +519,11 @@ impl MissionController {
         }
         let f = self.inter.flight();
         let (e, c, radius) = (f.estimate(), f.configuration(), f.model().params().rotor_radius);
-        let to_c = rot_z(c.cog_yaw).transpose();
-        // Each rotor's command times the ground effect at its estimated height.
+        // Each rotor's command times the ground effect at its estimated height (the rotor
+        // points are relative to the CoG in frame C, whose axes the attitude turns).
         let given: Vec<f64> = (cmd.thrust.iter().zip(&c.rotor_positions))
             .map(|(f, p)| {
-                let h = e.cog.z + (e.attitude * (to_c * (p - c.cog))).z;
+                let h = e.cog.z + (e.attitude * p).z;
                 f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
             })
             .collect();
