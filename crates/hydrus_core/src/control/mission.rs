@@ -74,11 +74,11 @@ const FIRST_DT: f64 = 0.001;
 /// The smallest time step an update takes, s (two updates at the same time).
 const MIN_DT: f64 = 1e-6;
 
-/// How often the servo residuals are taken, s (the motion capture's 100 Hz).
-const SERVO_WATCH_PERIOD: f64 = 0.01;
+/// How often the actuator watch takes its residuals, s (the motion capture's 100 Hz).
+const WATCH_PERIOD: f64 = 0.01;
 
-/// The servo watch is armed this long into the take-off (the lift-off's transient), s.
-const SERVO_WATCH_SETTLE: f64 = 0.5;
+/// The actuator watch is armed this long into the take-off (the lift-off's transient), s.
+const WATCH_SETTLE: f64 = 0.5;
 
 /// The clip of the ground-effect model the force residual predicts with (the simulator's
 /// default `ground_effect_min_height`), in rotor radii.
@@ -146,8 +146,9 @@ pub struct MissionController {
     q_now: Vec<f64>,
     /// Fault detection and ride-through on the sensors.
     faults: FaultMonitor,
-    /// The servo watch: the statics' buffer, the residuals and when they were last taken, s.
-    servo_watch: (JointStatics, Vec<f64>, Option<f64>),
+    /// The actuator watch ([`Self::watch_actuators`]): the statics' buffer, the servo
+    /// residuals and when they were last taken, s.
+    actuator_watch: (JointStatics, Vec<f64>, Option<f64>),
     /// Where a set-down takes the box, rad.
     set_down_angle: f64,
     /// Past this box angle a set-down stands the box up, rad.
@@ -222,7 +223,7 @@ impl MissionController {
             chain_error: None,
             q_now: q_grasp.to_vec(),
             faults: FaultMonitor::default(),
-            servo_watch: (
+            actuator_watch: (
                 JointStatics {
                     torque: Vec::new(),
                     hover_thrust: Vec::new(),
@@ -498,21 +499,22 @@ impl Controller for MissionController {
 }
 
 impl MissionController {
-    /// The watch on what the sensors cannot see directly, at [`SERVO_WATCH_PERIOD`] and armed
-    /// while the box is carried, from [`SERVO_WATCH_SETTLE`] into the take-off on: the servo
+    /// The watch on what the sensors cannot see directly, at [`WATCH_PERIOD`] and armed
+    /// while the box is carried, from [`WATCH_SETTLE`] into the take-off on: the servo
     /// residuals ([`FaultMonitor::observe_servos`], with the joints under the impedance) and
     /// the force residual ([`FaultMonitor::observe_force_residual`]): the mass times the
-    /// accelerometer's specific force, minus this tick's thrust commands along the rotor axis
+    /// accelerometer's specific force, minus this tick's thrust commands (as the rotors get
+    /// them) along the rotor axis
     /// (each with the ground effect at its rotor's estimated height), minus the FT forces,
     /// world, N.
     fn watch_actuators(&mut self, s: &Sensors, phase: Phase, impedance: bool, cmd: &Command) {
         let t = s.time;
-        let (statics, residual, last) = &mut self.servo_watch;
-        if last.is_some_and(|t0| t - t0 < SERVO_WATCH_PERIOD) {
+        let (statics, residual, last) = &mut self.actuator_watch;
+        if last.is_some_and(|t0| t - t0 < WATCH_PERIOD) {
             return;
         }
         *last = Some(t);
-        let settled = phase != Phase::TakeOff || t - self.phase_start >= SERVO_WATCH_SETTLE;
+        let settled = phase != Phase::TakeOff || t - self.phase_start >= WATCH_SETTLE;
         let carried = phase.carries_box() && settled;
         if self.inter.servo_residual(&cmd.joint_torque, statics, residual) {
             self.faults.observe_servos(t, residual, impedance && carried);
@@ -592,13 +594,13 @@ impl MissionController {
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);
-        self.watch_actuators(s, phase, impedance, cmd);
         if let Some(g) = &self.regrasp {
             let k = g.thrust_scale(phase, t);
             cmd.thrust.iter_mut().for_each(|f| *f *= k); // idle while standing on the box
         } else if self.phase == Phase::Ground && self.profile.start == Start::Ground {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
         }
+        self.watch_actuators(s, phase, impedance, cmd);
         if !self.phase.is_over()
             && let Some(reason) = self.check_abort(s, cmd).or(self.coordination.abort)
         {
