@@ -500,3 +500,15 @@ def test_a_complete_rotor_loss_has_the_numbers_of_its_attainable_wrench() -> Non
         if r["feasible"]:
             assert left.min() >= hexa.thrust_min - 1e-9 and left.max() <= hexa.thrust_max + 1e-9
     assert any(r["feasible"] for r in rotor_loss(hexa, hexa.default_shape()))
+
+
+@pytest.mark.parametrize("kind", ["ft_dropout", "ft_saturation"])
+def test_a_frozen_or_clipped_ft_reading_is_detected(kind: str) -> None:
+    # A live reading never repeats to the bit; a held one does, and a clipped one holds its
+    # largest force component at the limit (5 N, under the 7 N the squeeze reaches).
+    from hydrus_pivot.faults import fault_spec
+
+    m = pivot.run(seed=0, faults=[fault_spec(kind, "severe", "early_pivot")]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 0.05, f
+    assert kind in {d["kind"] for d in m["detections"]}

@@ -109,6 +109,8 @@ DETECTED_AS = {
     "ft_bias": "ft_bias",
     "ft_drift": "ft_bias",
     "rotor": "weak_rotor",
+    "ft_dropout": "ft_dropout",
+    "ft_saturation": "ft_saturation",
 }
 
 #: The detections the controller rides through (predicting, rejecting); the others it only

@@ -30,6 +30,12 @@
 //!   A biased FT sensor reads a force that is not there (the residual is minus the bias); a
 //!   weak rotor gives less than it is told (the residual is its deficit, downwards).
 //!
+//! - **A frozen FT reading** (`ft_dropout`) and **a clipped one** (`ft_saturation`): a live
+//!   sensor's reading never repeats to the bit (noise, and the forces of a flying robot,
+//!   change it every tick); one that holds every component for [`FROZEN_SAMPLES`] samples of
+//!   the watch (10 ms apart) has dropped out, one that holds a force component at the same
+//!   magnitude (a limit, either sign) that long saturates. While the box is carried.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
@@ -76,14 +82,18 @@ pub const RESIDUAL_HOLD: f64 = 0.5;
 /// constants: its first sample, with which the filter starts, has faded), s.
 pub const RESIDUAL_SETTLE: f64 = 2.0;
 
+/// Consecutive samples of the watch (10 ms apart) over which a reading that does not change
+/// is frozen (30 ms).
+pub const FROZEN_SAMPLES: usize = 3;
+
 /// How long without a detection ends an episode of a fault, s.
 const EPISODE_GAP: f64 = 0.5;
 
 /// One detection: what and when.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
-    /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias` or
-    /// `weak_rotor`.
+    /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
+    /// `weak_rotor`, `ft_dropout` or `ft_saturation`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -132,13 +142,16 @@ pub struct FaultMonitor {
     shares: (Vec<f64>, Option<f64>),
     /// The weak rotor, once found.
     weak: Option<WeakRotor>,
+    /// Per FT sensor: the last reading the watch saw, and for how many samples in a row the
+    /// whole reading and its largest force component's magnitude have held.
+    frozen: [(Option<Wrench>, usize, usize); 2],
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 7],
+    last_seen: [Option<f64>; 9],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
 
-const KINDS: [&str; 7] = [
+const KINDS: [&str; 9] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -146,6 +159,8 @@ const KINDS: [&str; 7] = [
     "servo_stall",
     "ft_bias",
     "weak_rotor",
+    "ft_dropout",
+    "ft_saturation",
 ];
 
 impl FaultMonitor {
@@ -256,6 +271,35 @@ impl FaultMonitor {
     /// The weak rotor the watch found, if any.
     pub fn weak_rotor(&self) -> Option<WeakRotor> {
         self.weak
+    }
+
+    /// Feeds the raw FT readings `ft` (before the monitor's filter) at `t`, at the watch's
+    /// rate: armed, a reading that repeats to the bit for [`FROZEN_SAMPLES`] samples is a
+    /// dropout, one whose force components keep the same largest magnitude that long a
+    /// saturation (see the module docs).
+    pub fn observe_ft_readings(&mut self, t: f64, ft: &[Wrench; 2], armed: bool) {
+        let mut found = [false; 2];
+        for (k, r) in ft.iter().enumerate() {
+            let (last, whole, peak) = &mut self.frozen[k];
+            let clipped = |w: &Wrench| w.force.amax();
+            match last {
+                Some(l) if armed && l == r => *whole += 1,
+                _ => *whole = 0,
+            }
+            match last {
+                Some(l) if armed && *whole == 0 && clipped(l) == clipped(r) => *peak += 1,
+                _ => *peak = 0,
+            }
+            *last = Some(*r);
+            found[0] |= *whole + 1 >= FROZEN_SAMPLES;
+            found[1] |= *peak + 1 >= FROZEN_SAMPLES;
+        }
+        if found[0] {
+            self.detect(7, t);
+        }
+        if found[1] {
+            self.detect(8, t);
+        }
     }
 
     /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).
@@ -471,5 +515,33 @@ mod tests {
         // nothing.
         let ground = |t: f64| healthy(t) + Vector3::new(if t < 1.0 { 5.0 } else { 0.0 }, 0.0, 0.0);
         assert!(residual_watch(20.0, ground).is_empty());
+    }
+
+    #[test]
+    fn a_held_ft_reading_is_a_dropout_and_a_held_peak_a_saturation() {
+        let reading = |k: usize, peak: Option<f64>| {
+            let x = (k as f64 * 0.37).sin();
+            let mut w = Wrench {
+                force: Vector3::new(1.0 + 0.1 * x, -0.5 * x, 2.0 + x),
+                torque: Vector3::new(0.01 * x, 0.0, 0.02),
+            };
+            if let Some(p) = peak {
+                w.force.z = p;
+            }
+            w
+        };
+        let watch = |f: &dyn Fn(usize) -> [Wrench; 2], armed: bool| {
+            let mut m = FaultMonitor::default();
+            for k in 0..100 {
+                m.observe_ft_readings(k as f64 * 0.01, &f(k), armed);
+            }
+            m.detections().iter().map(|d| d.kind).collect::<Vec<_>>()
+        };
+        assert!(watch(&|k| [reading(k, None), reading(k + 7, None)], true).is_empty());
+        let held = |k: usize| [reading(k.min(50), None), reading(k + 7, None)];
+        assert_eq!(watch(&held, true), vec!["ft_dropout"]);
+        assert!(watch(&held, false).is_empty());
+        let clipped = |k: usize| [reading(k, (k >= 50).then_some(-5.0)), reading(k + 7, None)];
+        assert_eq!(watch(&clipped, true), vec!["ft_saturation"]);
     }
 }

@@ -506,7 +506,7 @@ impl MissionController {
     /// accelerometer's specific force, minus this tick's thrust commands (as the rotors get
     /// them) along the rotor axis
     /// (each with the ground effect at its rotor's estimated height), minus the FT forces,
-    /// world, N.
+    /// world, N; and the FT readings themselves ([`FaultMonitor::observe_ft_readings`]).
     fn watch_actuators(&mut self, s: &Sensors, phase: Phase, impedance: bool, cmd: &Command) {
         let t = s.time;
         let (statics, residual, last) = &mut self.actuator_watch;
@@ -533,6 +533,7 @@ impl MissionController {
             - e.attitude * Vector3::z() * given.iter().sum::<f64>()
             - self.inter.force_estimate();
         self.faults.observe_force_residual(t, r, carried);
+        self.faults.observe_ft_readings(t, &s.ft, carried);
         let equilibrium = self.inter.force_each().and_then(|fe| f.equilibrium_thrust(&fe));
         if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
             let shares: Vec<f64> =
