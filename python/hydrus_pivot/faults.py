@@ -144,9 +144,9 @@ def fault_metrics(
         "response": "ride_through" if at is not None and name in RIDE_THROUGH else "none",
     }
     if spec["kind"] == "rotor":
-        found = weak_rotor is not None and weak_rotor[2] >= start - 1e-9
-        row["isolated_rotor"] = int(weak_rotor[0]) if found and weak_rotor else None
-        row["estimated_efficiency"] = float(weak_rotor[1]) if found and weak_rotor else None
+        weak = weak_rotor if weak_rotor is not None and weak_rotor[2] >= start - 1e-9 else None
+        row["isolated_rotor"] = None if weak is None else int(weak[0])
+        row["estimated_efficiency"] = None if weak is None else float(weak[1])
     return row
 
 

@@ -186,7 +186,9 @@ impl FloorPatch {
 /// The physics hook of a slippery floor: a contact manifold between the ground collider and
 /// another one whose contact points' centroid lies on the patch gets the friction
 /// `patch.mu × the other collider's` (the floor's own multiplies the same way). Rapier's
-/// friction is one per manifold, so a manifold is on the patch or off it as a whole.
+/// friction is one per manifold, so a manifold is on the patch or off it as a whole. Rapier
+/// calls it only for the ground's contacts, and only once `World::add_fault` has flagged the
+/// ground for it (a slippery floor added): a world without one pays nothing.
 pub(crate) struct FloorHook {
     /// The ground collider.
     pub(crate) ground: rapier3d_f64::prelude::ColliderHandle,

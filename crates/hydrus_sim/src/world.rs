@@ -192,6 +192,10 @@ impl World {
             return Err(HydrusError::invalid("robot", r, format!("expected < {k}")));
         };
         let seed = rig.params.seed;
+        if let crate::faults::FaultKind::SlipperyFloor(_) = fault.kind {
+            let hook = ActiveHooks::MODIFY_SOLVER_CONTACTS;
+            self.physics.colliders[self.scene.ground].set_active_hooks(hook);
+        }
         rig.faults.add(fault, seed);
         Ok(())
     }

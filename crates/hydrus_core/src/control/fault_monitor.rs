@@ -99,6 +99,21 @@ pub struct Detection {
     pub time: f64,
 }
 
+/// Whether a condition `off` at `t` has held for `hold` s, with `since` when it began (`None`
+/// while it does not hold).
+fn held(since: &mut Option<f64>, off: bool, t: f64, hold: f64) -> bool {
+    if !off {
+        *since = None;
+        return false;
+    }
+    t - *since.get_or_insert(t) >= hold
+}
+
+/// The weight of a new sample in a first-order low-pass of time constant `tau` after `dt`, 1.
+fn follow(dt: f64, tau: f64) -> f64 {
+    (dt / tau).min(1.0)
+}
+
 /// What the force residual's watch keeps between observations.
 #[derive(Debug, Clone, Default)]
 struct ForceWatch {
@@ -151,6 +166,26 @@ pub struct FaultMonitor {
     detections: Vec<Detection>,
 }
 
+/// Index of `mocap_stale` in [`KINDS`].
+const MOCAP_STALE: usize = 0;
+/// Index of `mocap_outlier` in [`KINDS`].
+const MOCAP_OUTLIER: usize = 1;
+/// Index of `ft_spike` in [`KINDS`].
+const FT_SPIKE: usize = 2;
+/// Index of `edge_slide` in [`KINDS`].
+const EDGE_SLIDE: usize = 3;
+/// Index of `servo_stall` in [`KINDS`].
+const SERVO_STALL: usize = 4;
+/// Index of `ft_bias` in [`KINDS`].
+const FT_BIAS: usize = 5;
+/// Index of `weak_rotor` in [`KINDS`].
+const WEAK_ROTOR: usize = 6;
+/// Index of `ft_dropout` in [`KINDS`].
+const FT_DROPOUT: usize = 7;
+/// Index of `ft_saturation` in [`KINDS`].
+const FT_SATURATION: usize = 8;
+
+/// The detection kinds, by index.
 const KINDS: [&str; 9] = [
     "mocap_stale",
     "mocap_outlier",
@@ -179,19 +214,14 @@ impl FaultMonitor {
             self.servos = residual.iter().map(|r| (*r, None)).collect();
             return;
         }
-        let w = (dt / STALL_BASELINE).min(1.0);
+        let w = follow(dt, STALL_BASELINE);
         let mut stalled = false;
         for ((base, since), r) in self.servos.iter_mut().zip(residual) {
-            if (r - *base).abs() > STALL_GATE {
-                let t0 = *since.get_or_insert(t);
-                stalled |= t - t0 >= STALL_HOLD;
-            } else {
-                *since = None;
-            }
+            stalled |= held(since, (r - *base).abs() > STALL_GATE, t, STALL_HOLD);
             *base += w * (r - *base);
         }
         if stalled {
-            self.detect(4, t);
+            self.detect(SERVO_STALL, t);
         }
     }
 
@@ -206,13 +236,14 @@ impl FaultMonitor {
         let ForceWatch { filtered, since, armed_since, .. } = w;
         w.last = Some(t);
         if !armed {
-            // The filter starts afresh when the watch is armed: nothing of the ground phase.
+            // The filters start afresh when the watch is armed: nothing of the ground phase.
             *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
+            self.shares.0.clear();
             return;
         }
         let f = match filtered {
             Some(f) => {
-                *f += (r - *f) * (dt / RESIDUAL_FILTER).min(1.0);
+                *f += (r - *f) * follow(dt, RESIDUAL_FILTER);
                 *f
             }
             None => *filtered.insert(r),
@@ -220,20 +251,13 @@ impl FaultMonitor {
         if t - *armed_since.get_or_insert(t) < RESIDUAL_SETTLE {
             return;
         }
-        let off = [f.xy().norm() > FT_BIAS_GATE, f.z < -WEAK_ROTOR_GATE];
-        let mut held = [false; 2];
-        for k in 0..2 {
-            if off[k] {
-                held[k] = t - *since[k].get_or_insert(t) >= RESIDUAL_HOLD;
-            } else {
-                since[k] = None;
-            }
+        let biased = held(&mut since[0], f.xy().norm() > FT_BIAS_GATE, t, RESIDUAL_HOLD);
+        let weak = held(&mut since[1], f.z < -WEAK_ROTOR_GATE, t, RESIDUAL_HOLD);
+        if biased {
+            self.detect(FT_BIAS, t);
         }
-        if held[0] {
-            self.detect(5, t);
-        }
-        if held[1] {
-            self.detect(6, t);
+        if weak {
+            self.detect(WEAK_ROTOR, t);
         }
     }
 
@@ -242,20 +266,22 @@ impl FaultMonitor {
     /// ground effect (`g f_cmd`). The shares of a weak rotor's command that the others make up
     /// are zero in steady hover for a square allocation (n = 4), so once the force residual
     /// finds a weak rotor, the one with the largest low-passed share is it, and one minus
-    /// that share its efficiency. Low-passed like the force residual.
+    /// that share its efficiency. Low-passed like the force residual, and like it started
+    /// afresh when the watch is armed (only then are the shares worth their statics solve).
     pub fn observe_thrust_shares(&mut self, t: f64, shares: &[f64]) {
         let (filtered, last) = &mut self.shares;
         let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
         *last = Some(t);
         if filtered.len() != shares.len() || self.force.filtered.is_none() {
-            filtered.clone_from(&shares.to_vec());
+            filtered.clear();
+            filtered.extend_from_slice(shares);
             return;
         }
-        let w = (dt / RESIDUAL_FILTER).min(1.0);
+        let w = follow(dt, RESIDUAL_FILTER);
         for (s, x) in filtered.iter_mut().zip(shares) {
             *s += w * (x - *s);
         }
-        let found = self.last_seen[6].is_some_and(|t0| t0 == t) && self.weak.is_none();
+        let found = self.last_seen[WEAK_ROTOR].is_some_and(|t0| t0 == t) && self.weak.is_none();
         if found
             && let Some((rotor, share)) =
                 filtered.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
@@ -295,16 +321,16 @@ impl FaultMonitor {
             found[1] |= *peak + 1 >= FROZEN_SAMPLES;
         }
         if found[0] {
-            self.detect(7, t);
+            self.detect(FT_DROPOUT, t);
         }
         if found[1] {
-            self.detect(8, t);
+            self.detect(FT_SATURATION, t);
         }
     }
 
     /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).
     pub fn detect_edge_slide(&mut self, t: f64) {
-        self.detect(3, t);
+        self.detect(EDGE_SLIDE, t);
     }
 
     fn detect(&mut self, k: usize, t: f64) {
@@ -332,7 +358,7 @@ impl FaultMonitor {
             if let Some(a) = self.accepted {
                 let predicted = a.position + a.velocity * (m.stamp - a.stamp);
                 if (m.position - predicted).norm() > OUTLIER_GATE {
-                    self.detect(1, t);
+                    self.detect(MOCAP_OUTLIER, t);
                     m = a;
                     clean.mocap_fresh = false;
                 }
@@ -345,7 +371,7 @@ impl FaultMonitor {
         }
         let age = t - m.stamp;
         if age > STALE_AGE {
-            self.detect(0, t);
+            self.detect(MOCAP_STALE, t);
             m.position += m.velocity * age;
         }
         clean.mocap = m;
@@ -367,7 +393,7 @@ impl FaultMonitor {
                         self.ft[k].1 = Some(r);
                         a
                     } else {
-                        self.detect(2, t); // back at once: the held one was a spike
+                        self.detect(FT_SPIKE, t); // back at once: the held one was a spike
                         r
                     }
                 }

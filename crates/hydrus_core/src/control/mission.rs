@@ -534,7 +534,9 @@ impl MissionController {
             - self.inter.force_estimate();
         self.faults.observe_force_residual(t, r, carried);
         self.faults.observe_ft_readings(t, &s.ft, carried);
-        let equilibrium = self.inter.force_each().and_then(|fe| f.equilibrium_thrust(&fe));
+        // The shares need a statics solve: only while the watch is armed.
+        let equilibrium =
+            (self.inter.force_each()).filter(|_| carried).and_then(|fe| f.equilibrium_thrust(&fe));
         if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
             let shares: Vec<f64> =
                 given.iter().zip(&f_eq).map(|(g, q)| 1.0 - q / g.max(1e-3)).collect();

@@ -319,9 +319,7 @@ fn insert_ground(world: &mut PhysicsWorld, box_params: Option<&BoxParams>) -> Co
         ColliderBuilder::cuboid(50.0, 50.0, 0.5)
             .friction(mu)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .collision_groups(ground_groups())
-            // A slippery floor patch (a fault) sets the friction of its contacts.
-            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+            .collision_groups(ground_groups()),
     );
     ground
 }
