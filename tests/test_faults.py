@@ -192,15 +192,17 @@ def test_the_pivot_mission_takes_faults_and_lists_them() -> None:
     (row,) = r.metrics["faults"]
     delay = row.pop("detection_delay_s")
     efficiency = row.pop("estimated_efficiency")
+    believed = row.pop("believed_efficiency")
     assert row == {
         "kind": "rotor",
         "start": 12.0,
         "duration": None,
         "detected_at_s": pytest.approx(12.0 + delay),
-        "response": "none",  # detected (the force residual), not ridden through
+        "response": "degraded",  # detected (the force residual) and flown around
         "isolated_rotor": 1,  # the thrust shares name it
     }
     assert 0.0 < delay < 2.0 and efficiency == pytest.approx(0.8, abs=0.06)
+    assert believed == pytest.approx(efficiency, abs=0.02)
     healthy = pivot.run(seed=0)
     thrust, clean = r.trajectories["mission"]["thrust"], healthy.trajectories["mission"]["thrust"]
     n = min(len(thrust), len(clean))
@@ -310,7 +312,7 @@ seed = 0
     result = run_campaign(spec, out=tmp_path / "c", workers=1)
     rows = {r["fault.kind"]: r for r in result.rows}
     assert rows["mocap_dropout"]["response"] == "ride_through"
-    assert rows["rotor"]["response"] == "none"
+    assert rows["rotor"]["response"] == "degraded"
     assert all(r["outcome"] in ("success", "safe_abort") for r in result.rows)
     from hydrus_pivot.faults import SEVERITIES, fault_spec
 
@@ -512,3 +514,98 @@ def test_a_frozen_or_clipped_ft_reading_is_detected(kind: str) -> None:
     (f,) = m["faults"]
     assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 0.05, f
     assert kind in {d["kind"] for d in m["detections"]}
+
+
+def _first_touch_after(traj: dict[str, Any], t0: float) -> int:
+    """The sample at which the robot first touches the ground after ``t0``."""
+    touch = np.linalg.norm(np.asarray(traj["robot_ground_force"]), axis=1) > 0.5
+    return int(np.flatnonzero(touch & (np.asarray(traj["time"]) > t0))[0])
+
+
+@pytest.mark.parametrize("rotor", [0, 1])
+def test_a_rotor_lost_in_hover_keeps_attitude_by_reallocation_or_lands_no_harder_than_a_fall(
+    rotor: int,
+) -> None:
+    # Which of the two the physics allows, rotor_loss says at the grasp shape: without an
+    # inner rotor the other three balance roll, pitch and the weight (yaw is left); without an
+    # outer one a partner would have to pull. Either way the robot lands with the box down.
+    from hydrus_pivot.faults import SAFE_IMPACT_SPEED, fault_spec, rotor_loss
+
+    robot = hp.RobotParams.hydrus()
+    task = prepare_task(robot, hp.BoxParams.paper())
+    holds = rotor_loss(robot, task.q)[rotor]["binding"] in (None, "yaw")
+    assert holds == (rotor == 1)
+    spec = fault_spec("rotor", onset="hover", rotor=rotor, efficiency=0.0)
+    run = pivot.run(seed=0, faults=[spec])
+    m, traj = run.metrics, next(iter(run.trajectories.values()))
+    (f,) = m["faults"]
+    assert f["isolated_rotor"] == rotor and f["believed_efficiency"] == 0.0, f
+    assert f["detection_delay_s"] < 0.15, f  # the fast residual held 0.1 s
+    assert m["response"] == "emergency_landing" and m["box_drop_height_m"] <= 0.01, m
+    t = np.asarray(traj["time"])
+    start, touch = int(np.searchsorted(t, spec["start"])), _first_touch_after(traj, spec["start"])
+    tilt = np.hypot(traj["ctrl_roll"], traj["ctrl_pitch"])[start : touch + 1]
+    speed = m["robot_impact_speed_m_s"]
+    if holds:
+        assert np.degrees(tilt.max()) < 5.0, np.degrees(tilt.max())
+        assert speed <= SAFE_IMPACT_SPEED and m["outcome"] == "safe_abort", m
+    else:
+        # No attitude to keep: no harder than a free fall from where it hovered onto its legs.
+        z = np.asarray(traj["robot_position"])[:, 2]
+        fall = np.sqrt(2 * robot.gravity * (z[start] - z[0]))
+        assert 0.0 < speed < fall, (speed, fall)
+        assert m["outcome"] == ("safe_abort" if speed <= SAFE_IMPACT_SPEED else "unsafe")
+
+
+def test_a_weak_rotor_is_flown_around_with_its_efficiency_and_a_slower_pivot() -> None:
+    # Rotor 1 at 80 % from the early pivot: told its efficiency, the controller commands it
+    # 1/0.8 of its share, and the pivot runs at 0.8 of its rate once the response began.
+    from hydrus_pivot.faults import fault_spec
+
+    spec = fault_spec("rotor", "realistic", "early_pivot")
+    m, healthy = pivot.run(seed=0, faults=[spec]).metrics, pivot.run(seed=0).metrics
+    (f,) = m["faults"]
+    assert f["response"] == "degraded" and m["response"] == "degraded", f
+    assert m["outcome"] == "success" and m["max_force_error_n"] <= 1.0, m["max_force_error_n"]
+    assert f["believed_efficiency"] == pytest.approx(0.8, abs=0.06), f
+
+    def pivot_time(x: dict[str, Any]) -> float:
+        return float(x["phase_times_s"]["release"] - x["phase_times_s"]["pivot"])
+
+    ratio = pivot_time(m) / pivot_time(healthy)
+    assert 1.1 < ratio <= 1.0 / 0.8 + 0.02, ratio
+
+
+@pytest.mark.parametrize(
+    ("kind", "severity", "lag"),
+    [("ft_bias", "severe", 0.15), ("ft_drift", "realistic", 0.05 * 10.0)],
+)
+def test_a_found_ft_bias_is_taken_off_the_readings(kind: str, severity: str, lag: float) -> None:
+    # A 1 N bias (or 0.05 N/s of drift) on one sensor along x: once the force residual finds
+    # it, the offset follows the residual's horizontal part (10 s time constant) and the pivot
+    # reaches its end as a healthy one does (without the offset these ran into the phase
+    # timeout: the biased force held the box short of the end angle). The force error stays
+    # within the healthy run's plus what the offset has not taken yet: little of a step, and
+    # of a ramp its rate times the time constant.
+    from hydrus_pivot.faults import fault_spec
+
+    m = pivot.run(seed=0, faults=[fault_spec(kind, severity, "hover")]).metrics
+    healthy = pivot.run(seed=0).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and f["response"] == "ride_through", f
+    assert m["outcome"] == "success" and m["response"] == "ride_through", m["outcome"]
+    assert m["max_force_error_n"] <= healthy["max_force_error_n"] + lag, m["max_force_error_n"]
+
+
+def test_a_fault_spec_takes_the_settings_it_has_and_refuses_others() -> None:
+    from hydrus_pivot.campaign import preset
+    from hydrus_pivot.errors import InvalidParamsError
+    from hydrus_pivot.faults import ONSETS, fault_spec
+
+    spec = fault_spec("rotor", onset="hover", rotor=0, efficiency=0.0)
+    assert spec == {"kind": "rotor", "start": ONSETS["hover"], "rotor": 0, "efficiency": 0.0}
+    assert fault_spec("mocap_dropout", duration=0.2)["duration"] == 0.2
+    with pytest.raises(InvalidParamsError, match=r"'jump'.*'rotor'"):
+        fault_spec("rotor", jump=0.1)
+    grid = preset("rotor-loss").grid
+    assert grid["fault.rotor"] == [0, 1, 2, 3] and grid["fault.efficiency"] == [0.0]

@@ -1172,10 +1172,12 @@ class Sim:
             ``ctrl_f_plan_x`` …), ``phase_times`` (dict), ``abort_reason`` (str or None),
             ``final_phase``, ``gain_updates``, ``replans`` (int: force plans re-solved on the
             estimate), ``estimated_box`` (the box of the final plan with estimation, else None),
-            ``detections`` (``(kind, time s)`` of each episode the fault monitor detected) and
+            ``detections`` (``(kind, time s)`` of each episode the fault monitor detected),
             ``weak_rotor`` (``(rotor, estimated efficiency, time s)`` of the weak rotor it isolated,
-            or None). With estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's state
-            (NaN without). With ``approach`` also ``approach``: ``plan`` (as :func:`plan_approach`
+            or None) and ``degraded`` (``(rotor, believed efficiency, time s)`` of the weak rotor
+            the mission flew on around, efficiency 0 for a rotor taken as lost, or None). With
+            estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's state (NaN
+            without). With ``approach`` also ``approach``: ``plan`` (as :func:`plan_approach`
             returns it), ``attempts``, ``closed_at``, ``touchdown_at`` (s or None), ``check``
             (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and ``failures`` (time, reason) of
             each failed attempt; ``chained`` (a list of the same for the grasps after the pivot) and

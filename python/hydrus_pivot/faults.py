@@ -27,6 +27,7 @@ __all__ = [
     "ONSETS",
     "RIDE_THROUGH",
     "SAFE_DROP_HEIGHT",
+    "SAFE_IMPACT_SPEED",
     "SEVERITIES",
     "fault_metrics",
     "fault_spec",
@@ -73,12 +74,16 @@ SEVERITIES: dict[str, dict[str, dict[str, Any]]] = {
 
 
 def fault_spec(
-    kind: str, severity: str = "realistic", onset: str | float = "early_pivot"
+    kind: str, severity: str = "realistic", onset: str | float = "early_pivot", **fields: Any
 ) -> dict[str, Any]:
-    """The fault spec (``Sim.add_faults``) of ``kind`` at ``severity`` from ``onset``.
+    """The fault spec (``Sim.add_faults``) of ``kind`` at ``severity`` from ``onset``, with
+    ``fields`` replacing the severity's settings of the same name (or its ``duration``), e.g.
+    ``fault_spec("rotor", onset="hover", rotor=0, efficiency=0.0)``: a complete loss of
+    rotor 0 in hover.
 
     Raises:
-        InvalidParamsError: For an unknown kind, severity or onset (naming it and the choices).
+        InvalidParamsError: For an unknown kind, severity or onset (naming it and the choices),
+            or a field the kind's settings do not have.
     """
     if kind not in SEVERITIES:
         raise InvalidParamsError(f"invalid fault kind {kind!r}: one of {', '.join(SEVERITIES)}")
@@ -95,7 +100,14 @@ def fault_spec(
         raise InvalidParamsError(f"invalid fault onset {onset!r}: a name or a time in s")
     else:
         start = float(onset)
-    return {"kind": kind, "start": start, **levels[severity]}
+    settings = levels[severity]
+    for name in fields:
+        if name not in settings and name != "duration":
+            raise InvalidParamsError(
+                f"invalid fault field {name!r} of {kind!r}: one of "
+                f"{', '.join([*settings, 'duration'])}"
+            )
+    return {"kind": kind, "start": start, **settings, **fields}
 
 
 #: The fault monitor's detection of each fault kind it detects (docs/physics.md §15).
@@ -113,74 +125,126 @@ DETECTED_AS = {
     "ft_saturation": "ft_saturation",
 }
 
-#: The detections the controller rides through (predicting, rejecting); the others it only
-#: reports (an edge slide, a stalled servo: the mission's abort and set-down act when the
-#: pivot cannot go on).
-RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike"})
+#: The detections the controller rides through (predicting, rejecting, taking a found FT
+#: bias off the readings); a weak rotor it degrades around; the others it only reports (an
+#: edge slide, a stalled servo: the mission's abort and set-down act when the pivot cannot
+#: go on).
+RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike", "ft_bias"})
 
 
 def fault_metrics(
     spec: dict[str, Any],
     detections: list[tuple[str, float]],
     weak_rotor: tuple[int, float, float] | None = None,
+    degraded: tuple[int, float, float] | None = None,
 ) -> dict[str, Any]:
     """One injected fault as the metrics list it: its kind, start and duration (s), when the
     controller's fault monitor detected it (the first detection of its kind from its start;
-    None: not detected, or a kind without a detector yet) and the response (``ride_through``
-    for a detected fault of :data:`RIDE_THROUGH`, else ``none``). A ``rotor`` fault also gets
-    the rotor the monitor isolated (``isolated_rotor``, 0-based) and its estimated
-    ``estimated_efficiency`` (None when none was found), from ``weak_rotor`` (rotor,
-    efficiency, time s)."""
+    None: not detected, or a kind without a detector yet) and the response (``degraded`` for
+    a ``rotor`` fault the mission degraded around, ``ride_through`` for a detected fault of
+    :data:`RIDE_THROUGH`, else ``none``). A ``rotor`` fault also gets the rotor the monitor
+    isolated (``isolated_rotor``, 0-based) and its estimated ``estimated_efficiency`` (in
+    [0, 1]; None when none was found), from ``weak_rotor`` (rotor, efficiency, time s), and
+    the efficiency the mission last flew it with (``believed_efficiency``: 0 for a rotor taken
+    as lost; None when it did not degrade), from ``degraded`` (rotor, efficiency, time s)."""
     start = float(spec["start"])
     name = DETECTED_AS.get(spec["kind"])
     seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
     at = min(seen) if seen else None
+    response = "ride_through" if at is not None and name in RIDE_THROUGH else "none"
     row = {
         "kind": spec["kind"],
         "start": start,
         "duration": spec.get("duration"),
         "detected_at_s": at,
         "detection_delay_s": None if at is None else at - start,
-        "response": "ride_through" if at is not None and name in RIDE_THROUGH else "none",
+        "response": response,
     }
     if spec["kind"] == "rotor":
         weak = weak_rotor if weak_rotor is not None and weak_rotor[2] >= start - 1e-9 else None
         row["isolated_rotor"] = None if weak is None else int(weak[0])
-        row["estimated_efficiency"] = None if weak is None else float(weak[1])
+        # An estimate of a rotor that fell with the robot can leave [0, 1]: clipped.
+        row["estimated_efficiency"] = None if weak is None else min(max(float(weak[1]), 0.0), 1.0)
+        flown = degraded if degraded is not None and degraded[2] >= start - 1e-9 else None
+        row["believed_efficiency"] = None if flown is None else float(flown[1])
+        if flown is not None:
+            row["response"] = "degraded"
     return row
 
 
 #: The highest the box's lowest point may be when the grip opens for an abort to be safe, m.
 SAFE_DROP_HEIGHT = 0.01
 
+#: The fastest the robot's CoG may be moving when it touches the ground for a landing to be
+#: safe, m/s (the speed of a fall from 5 cm onto the legs).
+SAFE_IMPACT_SPEED = 1.0
+
+#: A robot–ground contact force above this is a touch, N.
+_TOUCH_FORCE = 0.5
+
+#: The robot's speed at a touch is the largest over this many samples before it (30 ms).
+_IMPACT_SAMPLES = 3
+
+
+def robot_impact_speed(traj: dict[str, Any]) -> float | None:
+    """The fastest the robot's CoG moved into a touch-down of the robot on the ground after
+    the take-off (each touch's largest CoG speed over the 30 ms before it), m/s; None if the
+    robot never touched the ground once airborne."""
+    phase = np.asarray(traj["ctrl_phase"]).astype(int)
+    touch = np.linalg.norm(np.asarray(traj["robot_ground_force"]), axis=1) > _TOUCH_FORCE
+    flown = np.flatnonzero(~in_phases(phase, "ground"))
+    if not flown.size:
+        return None
+    onsets = [i for i in np.flatnonzero(touch[1:] & ~touch[:-1]) + 1 if i > flown[0]]
+    if not onsets:
+        return None
+    speed = np.linalg.norm(np.asarray(traj["robot_velocity"]), axis=1)
+    return float(max(speed[max(i - _IMPACT_SAMPLES, 0) : i + 1].max() for i in onsets))
+
 
 def safety_metrics(
     traj: dict[str, Any], box: _core.BoxParams, success: bool, faults: list[dict[str, Any]]
 ) -> dict[str, Any]:
-    """How the run ended for what it carried: ``response`` (``set_down`` when the mission set
-    the box down after an abort, ``ride_through`` when it rode a detected fault through, else
+    """How the run ended for what it carried and for the robot: ``response``
+    (``emergency_landing`` when the robot could not hold its altitude and landed,
+    ``set_down`` when the mission set the box down after an abort, ``degraded`` when it flew
+    on around a weak rotor, ``ride_through`` when it rode a detected fault through, else
     ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m;
-    None if it never opened) and ``outcome`` (``success``; ``safe_abort``: aborted with the box
-    at most :data:`SAFE_DROP_HEIGHT` up when let go and every state finite; else ``unsafe``)."""
+    None if it never opened), ``robot_impact_speed_m_s`` (:func:`robot_impact_speed`) and
+    ``outcome`` (``success``; ``safe_abort``: aborted with the box at most
+    :data:`SAFE_DROP_HEIGHT` up when let go, the robot never on the ground faster than
+    :data:`SAFE_IMPACT_SPEED` and every state finite; else ``unsafe``)."""
     phase = np.asarray(traj["ctrl_phase"]).astype(int)
     opened = np.flatnonzero(in_phases(phase, "release", "aborted"))
     drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
+    impact = robot_impact_speed(traj)
     finite = all(
         bool(np.isfinite(traj[c]).all()) for c in ("link_position", "box_position", "thrust")
     )
-    if in_phases(phase, "set_down").any():
+    responses = {f["response"] for f in faults}
+    if in_phases(phase, "emergency_landing").any():
+        response = "emergency_landing"
+    elif in_phases(phase, "set_down").any():
         response = "set_down"
-    elif any(f["response"] == "ride_through" for f in faults):
+    elif "degraded" in responses:
+        response = "degraded"
+    elif "ride_through" in responses:
         response = "ride_through"
     else:
         response = "none"
-    if success and finite:
+    landed_safely = impact is None or impact <= SAFE_IMPACT_SPEED
+    if success and finite and landed_safely:
         outcome = "success"
-    elif finite and drop is not None and drop <= SAFE_DROP_HEIGHT:
+    elif finite and landed_safely and drop is not None and drop <= SAFE_DROP_HEIGHT:
         outcome = "safe_abort"
     else:
         outcome = "unsafe"
-    return {"response": response, "box_drop_height_m": drop, "outcome": outcome}
+    return {
+        "response": response,
+        "box_drop_height_m": drop,
+        "robot_impact_speed_m_s": impact,
+        "outcome": outcome,
+    }
 
 
 def _balanced(q: np.ndarray, w: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -132,7 +132,9 @@ fn body_arg(body: &Bound<'_, PyAny>) -> PyResult<BodyRef> {
 }
 
 /// A mission's trajectory (as [`trajectory_dict`]) with its controller's outcome: `phase_times`
-/// (phase name -> s), `abort_reason`, `final_phase`, `gain_updates` (s) and `replans`.
+/// (phase name -> s), `abort_reason`, `final_phase`, `gain_updates` (s), `replans`, the fault
+/// monitor's `detections` and `weak_rotor`, and `degraded` (the weak rotor the mission
+/// degraded around: rotor, believed efficiency, time s).
 pub fn mission_dict<'py>(
     py: Python<'py>,
     t: Trajectory,
@@ -155,6 +157,7 @@ pub fn mission_dict<'py>(
     d.set_item("detections", detections)?;
     let weak = ctl.weak_rotor().map(|w| (w.rotor, w.efficiency, w.time));
     d.set_item("weak_rotor", weak)?;
+    d.set_item("degraded", ctl.degraded())?;
     Ok(d)
 }
 

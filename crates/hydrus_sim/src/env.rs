@@ -178,7 +178,11 @@ impl PivotEnv {
         out.push(squeeze);
         let phase = self.controller().phase();
         // A set-down is the abort's first part: it shows as `aborted`.
-        let shown = if phase == Phase::SetDown { Phase::Aborted } else { phase };
+        let shown = if matches!(phase, Phase::SetDown | Phase::EmergencyLanding) {
+            Phase::Aborted
+        } else {
+            phase
+        };
         out.extend(Phase::GRASPED.iter().map(|p| if *p == shown { 1.0 } else { 0.0 }));
     }
 

@@ -14,7 +14,8 @@ A factor is named by a dotted path:
   ``push.body`` (default ``"box"``);
 - ``fault.kind``, ``fault.severity`` (``mild``, ``realistic``, ``severe``) and ``fault.onset``
   (``hover``, ``early_pivot``, ``late_pivot`` or s): one injected fault
-  (:func:`hydrus_pivot.faults.fault_spec`);
+  (:func:`hydrus_pivot.faults.fault_spec`); any other ``fault.<field>`` replaces that
+  setting of the severity (``fault.rotor``, ``fault.efficiency``, ``fault.duration``, …);
 - ``sim.<field>``, ``flight.<field>``, ``mission.<field>`` — any field of
   :class:`SimParams`, :class:`FlightParams` or :class:`MissionParams`, nested fields by further
   dots (``flight.lqi.z``, ``mission.admittance_params.stiffness``);
@@ -93,7 +94,6 @@ _CONTACT_FLIGHT = ("pivot", "admittance")
 #: Defaults of a push (``push.*``) that names only its force.
 PUSH_DEFAULTS: dict[str, Any] = {"start": 10.0, "duration": 2.0, "direction": [0.0, 1.0, 0.0]}
 _PUSH_FIELDS = ("force", "start", "duration", "direction", "body")
-_FAULT_FIELDS = ("kind", "severity", "onset")
 
 #: The ``run`` keyword the ``believed.pivot_offset`` factor maps to.
 PIVOT_OFFSET_KEYWORD = "believed_pivot_offset"
@@ -272,8 +272,6 @@ def build_kwargs(experiment: Experiment, values: Mapping[str, Any]) -> dict[str,
                 continue
             if head == "push" and rest not in _PUSH_FIELDS:
                 raise _factor_error(name, value, f"a push has {', '.join(_PUSH_FIELDS)}")
-            if head == "fault" and rest not in _FAULT_FIELDS:
-                raise _factor_error(name, value, f"a fault has {', '.join(_FAULT_FIELDS)}")
             _merge(groups[head], _nest(rest.split("."), value))
         elif name in kw and name not in _STRUCTURED:
             plain[name] = _check_plain(name, value, kw[name])

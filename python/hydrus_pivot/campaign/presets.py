@@ -61,6 +61,20 @@ replicates = 3
 "fault.severity" = ["mild", "realistic", "severe"]
 "fault.onset" = ["hover", "early_pivot", "late_pivot"]
 """,
+    # A complete rotor loss (docs/physics.md §15): each rotor of the quad at 0 % from each
+    # onset, three seeds each (36 runs; the response and the robot's impact speed per row).
+    "rotor-loss": """
+name = "rotor-loss"
+experiment = "pivot"
+seed = 0
+replicates = 3
+
+[grid]
+"fault.kind" = ["rotor"]
+"fault.efficiency" = [0.0]
+"fault.rotor" = [0, 1, 2, 3]
+"fault.onset" = ["hover", "early_pivot", "late_pivot"]
+""",
 }
 
 

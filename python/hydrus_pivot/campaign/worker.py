@@ -46,6 +46,8 @@ FAILURE_REASONS = (
     "infeasible plan",
     "tilt",
     "phase timeout",
+    "rotor lost",
+    "cannot hold altitude",
     "goal not reached",
     "error",
     "worker died",
@@ -121,7 +123,8 @@ def _plain(v: Any) -> Any:
 def failure_reason(status: str, metrics: dict[str, Any]) -> str | None:
     """Why a row failed, one of :data:`FAILURE_REASONS` (None for a success).
 
-    The mission's abort reason comes first (thrust saturating, grasp lost, tilt, timeout);
+    The mission's abort reason comes first (thrust saturating, grasp lost, tilt, timeout, a
+    rotor lost, a robot that cannot hold its altitude);
     without one, a grasp that slid > 2 cm on the box is a grasp slip, a pivot edge that slid
     more than :data:`PIVOT_SLIDE_M` a pivot slide, anything else the goal not reached.
     """
@@ -139,6 +142,8 @@ def failure_reason(status: str, metrics: dict[str, Any]) -> str | None:
         "grasp lost": "grasp slip",
         "tilt too large": "tilt",
         "phase timeout": "phase timeout",
+        "rotor lost": "rotor lost",
+        "cannot hold altitude": "cannot hold altitude",
     }
     if abort in by_abort:
         return by_abort[abort]

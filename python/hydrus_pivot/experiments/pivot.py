@@ -30,6 +30,11 @@ A metric of a phase the mission never reached has no value: NaN in :attr:`RunRes
 ``takeoff_drift_m`` before the take-off and ``release_drift_m`` before the release;
 ``pivot_slip_m`` and ``grasp_slip_m`` when it aborted at its first sample, ``max_thrust_n`` and
 ``min_thrust_n`` when it never left the ground.
+
+How it ended for the box and the robot (docs/physics.md §15, :func:`~hydrus_pivot.faults.
+safety_metrics`): ``faults`` (one row per injected fault), ``detections``, ``response``,
+``outcome``, ``box_drop_height_m`` (null when the grip never opened) and
+``robot_impact_speed_m_s`` (null when the robot never touched the ground once airborne).
 """
 
 from __future__ import annotations
@@ -170,7 +175,10 @@ def run(
         squeeze_safety=float(squeeze_safety),
     )
     t_end = float(traj["time"][-1])
-    fault_rows = [fault_metrics(f, traj["detections"], traj["weak_rotor"]) for f in faults or []]
+    fault_rows = [
+        fault_metrics(f, traj["detections"], traj["weak_rotor"], traj["degraded"])
+        for f in faults or []
+    ]
     metrics = pivot_metrics(traj, robot, box)
     metrics = (
         metrics

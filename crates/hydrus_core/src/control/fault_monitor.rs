@@ -78,6 +78,19 @@ pub const WEAK_ROTOR_GATE: f64 = 0.4;
 /// How long a residual must stay beyond its gate, s.
 pub const RESIDUAL_HOLD: f64 = 0.5;
 
+/// Time constant of the fast low-pass of the force residual and the thrust shares that finds
+/// a lost rotor, s.
+pub const LOSS_FILTER: f64 = 0.05;
+
+/// Deficit of the fast vertical residual beyond which (with the slow one beyond
+/// [`WEAK_ROTOR_GATE`], and the fast horizontal one under half of it) a rotor is taken to be
+/// lost (or nearly), N (the least a rotor of the default quad gives in the pivot is about
+/// 6 N)…
+pub const LOSS_GATE: f64 = 3.0;
+
+/// …held this long, s.
+pub const LOSS_HOLD: f64 = 0.1;
+
 /// How long the residual must have been armed before it is judged (two filter time
 /// constants: its first sample, with which the filter starts, has faded), s.
 pub const RESIDUAL_SETTLE: f64 = 2.0;
@@ -119,8 +132,10 @@ fn follow(dt: f64, tau: f64) -> f64 {
 struct ForceWatch {
     /// The low-passed residual, world, N.
     filtered: Option<Vector3<f64>>,
-    /// Since when each part is off its gate (horizontal, vertical), s.
-    since: [Option<f64>; 2],
+    /// The residual low-passed with [`LOSS_FILTER`], world, N.
+    fast: Option<Vector3<f64>>,
+    /// Since when each part is off its gate (horizontal, vertical, vertical fast), s.
+    since: [Option<f64>; 3],
     /// When it was last observed, s.
     last: Option<f64>,
     /// Since when the watch is armed, s.
@@ -137,7 +152,19 @@ pub struct WeakRotor {
     pub efficiency: f64,
     /// When it was found, s.
     pub time: f64,
+    /// Found by the fast residual (a rotor lost or nearly): its estimate follows the fast
+    /// shares while they read a loss (below [`LOST_BELOW`]), settled [`LOSS_SETTLE`] after the
+    /// finding.
+    pub fast: bool,
 }
+
+/// A rotor found by the fast residual whose fast estimate is below this efficiency is lost
+/// (next to nothing left); above, its estimate is the slow one, 1.
+pub const LOST_BELOW: f64 = 0.3;
+
+/// How long after a fast finding its efficiency estimate has settled (three [`LOSS_FILTER`]
+/// time constants), s.
+pub const LOSS_SETTLE: f64 = 3.0 * LOSS_FILTER;
 
 /// The monitor (see the module docs).
 #[derive(Debug, Clone, Default)]
@@ -155,6 +182,11 @@ pub struct FaultMonitor {
     /// Per rotor, the low-passed share of its command it does not give, 1 (see
     /// [`FaultMonitor::observe_thrust_shares`]), and when they were last observed, s.
     shares: (Vec<f64>, Option<f64>),
+    /// The shares low-passed with [`LOSS_FILTER`], 1.
+    fast_shares: Vec<f64>,
+    /// The weak rotor was found by the fast residual (a lost rotor): its efficiency follows
+    /// the fast shares.
+    lost: bool,
     /// The weak rotor, once found.
     weak: Option<WeakRotor>,
     /// Per FT sensor: the last reading the watch saw, and for how many samples in a row the
@@ -248,11 +280,29 @@ impl FaultMonitor {
             }
             None => *filtered.insert(r),
         };
+        let fast = match &mut w.fast {
+            Some(f) => {
+                *f += (r - *f) * follow(dt, LOSS_FILTER);
+                *f
+            }
+            None => *w.fast.insert(r),
+        };
         if t - *armed_since.get_or_insert(t) < RESIDUAL_SETTLE {
             return;
         }
+        // A lost rotor's deficit is a step that stays: the slow residual follows it past the
+        // weak rotor's gate, where a transient (a delayed command's swing) averages out.
+        // And it is along the thrust: a push on the robot (or what it makes the accelerometer
+        // read as the robot swings) is across it.
+        let stays = f.z < -WEAK_ROTOR_GATE;
+        let along = fast.xy().norm() < -fast.z / 2.0;
+        let lost = held(&mut since[2], fast.z < -LOSS_GATE && stays && along, t, LOSS_HOLD);
         let biased = held(&mut since[0], f.xy().norm() > FT_BIAS_GATE, t, RESIDUAL_HOLD);
         let weak = held(&mut since[1], f.z < -WEAK_ROTOR_GATE, t, RESIDUAL_HOLD);
+        if lost && self.weak.is_none() {
+            self.lost = true;
+            self.detect(WEAK_ROTOR, t);
+        }
         if biased {
             self.detect(FT_BIAS, t);
         }
@@ -272,26 +322,42 @@ impl FaultMonitor {
         let (filtered, last) = &mut self.shares;
         let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
         *last = Some(t);
+        let fast = &mut self.fast_shares;
         if filtered.len() != shares.len() || self.force.filtered.is_none() {
             filtered.clear();
             filtered.extend_from_slice(shares);
+            fast.clear();
+            fast.extend_from_slice(shares);
             return;
         }
-        let w = follow(dt, RESIDUAL_FILTER);
-        for (s, x) in filtered.iter_mut().zip(shares) {
+        let (w, w_fast) = (follow(dt, RESIDUAL_FILTER), follow(dt, LOSS_FILTER));
+        for ((s, f), x) in filtered.iter_mut().zip(fast.iter_mut()).zip(shares) {
             *s += w * (x - *s);
+            *f += w_fast * (x - *f);
         }
+        // A rotor found lost by the fast residual is judged by the fast shares.
+        let judged = if self.lost { &self.fast_shares } else { &self.shares.0 };
         let found = self.last_seen[WEAK_ROTOR].is_some_and(|t0| t0 == t) && self.weak.is_none();
         if found
             && let Some((rotor, share)) =
-                filtered.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
+                judged.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
         {
-            self.weak = Some(WeakRotor { rotor, efficiency: 1.0 - share, time: t });
+            self.weak =
+                Some(WeakRotor { rotor, efficiency: 1.0 - share, time: t, fast: self.lost });
         }
-        // Once found, the estimate follows the filter (it has not settled at the finding).
+        // Once found, the estimate follows the filter (it has not settled at the finding): the
+        // fast one while it reads a loss, the slow one for what a rotor has left (the fast
+        // shares are not steady enough for that).
         if let Some(w) = self.weak.as_mut() {
-            w.efficiency = 1.0 - filtered[w.rotor];
+            let fast = 1.0 - self.fast_shares[w.rotor];
+            let slow = 1.0 - self.shares.0[w.rotor];
+            w.efficiency = if w.fast && fast < LOST_BELOW { fast } else { slow };
         }
+    }
+
+    /// Whether the force residual has found a biased FT sensor.
+    pub fn ft_biased(&self) -> bool {
+        self.last_seen[FT_BIAS].is_some()
     }
 
     /// The weak rotor the watch found, if any.

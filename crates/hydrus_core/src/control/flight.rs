@@ -28,6 +28,14 @@ use crate::params::Params;
 /// start (the default, and a robot that starts in the air).
 pub const INTEGRATE_ALWAYS: f64 = -1e9;
 
+/// A lost rotor is re-allocated around while the others' hover thrusts stay within their
+/// limits and at most this fraction over the upper one, 1: the saturation policy gives up
+/// altitude before attitude, so a shape that is just short of hovering keeps its attitude and
+/// sinks slowly (the default quad's inner rotors at the late pivot ask 20.2–20.6 N of 20 N),
+/// while beyond (its outer rotors: 27–33 N) a controller that asks the impossible of the
+/// others would throw the robot about; it keeps its allocation then.
+pub const REALLOCATION_MARGIN: f64 = 0.1;
+
 /// Parameters of the flight controller (defaults from the lab's configs where they exist).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -172,6 +180,11 @@ pub struct FlightController {
     setpoint: Option<Setpoint>,
     last_time: Option<f64>,
     signals: [f64; 20],
+    /// Each rotor's believed efficiency (what it gives of what it is told, 1 = healthy).
+    efficiency: Vec<f64>,
+    /// The rotor taken as lost (efficiency 0): the gains, the feed-forward and the torque
+    /// map are those of the others alone.
+    lost: Option<usize>,
     /// Extra forces on the head and tail end effectors that the controller should cancel, world,
     /// N, on top of the planned ones (set by an outer loop, e.g. the admittance's measured-force
     /// feed-forward); applied whether or not `compensation` is on. Like the planned wrench, the
@@ -205,6 +218,7 @@ impl FlightController {
         }
         let gains = designer.design(&cfg)?;
         let torque_map = torque_map(&cfg);
+        let efficiency = vec![1.0; model.n_links()];
         Ok(Self {
             ff: cfg.hover_thrust.clone(),
             model,
@@ -230,10 +244,68 @@ impl FlightController {
             setpoint: None,
             last_time: None,
             signals: [0.0; 20],
+            efficiency,
+            lost: None,
             ee_force_offset: [Vector3::zeros(); 2],
             reference_override: None,
             setpoint_override: None,
         })
+    }
+
+    /// Takes rotor `rotor` (0-based) to give `efficiency` ∈ [0, 1] of the thrust it is told
+    /// from now on (a weak rotor the fault monitor isolated). Above 0 the thrusts are
+    /// allocated as before and that rotor's limits shrink to `efficiency` times the command
+    /// range, so its command is what it must be told for its share (its share divided by
+    /// `efficiency`). At 0 the rotor is lost: it is told nothing, and the gains, the hover
+    /// feed-forward and the gyroscopic map are redesigned at once for the others alone (with
+    /// three left, on z, roll and pitch: yaw is given up) — if the others can hover at the
+    /// current shape with the planned wrench (within [`REALLOCATION_MARGIN`]).
+    ///
+    /// # Errors
+    /// [`HydrusError::InvalidParams`] naming `rotor` (out of range, or a second lost rotor) or
+    /// `efficiency` (not in [0, 1]); [`HydrusError::Infeasible`] when the others cannot
+    /// hover (a thrust outside the limits, named) or be designed for. Nothing changes then.
+    pub fn set_rotor_efficiency(&mut self, rotor: usize, efficiency: f64) -> Result<()> {
+        if rotor >= self.efficiency.len() {
+            return Err(HydrusError::invalid("rotor", rotor, "must be below the rotor count"));
+        }
+        if !(0.0..=1.0).contains(&efficiency) {
+            return Err(HydrusError::invalid("efficiency", efficiency, "must be in [0, 1]"));
+        }
+        if efficiency == 0.0 && self.lost != Some(rotor) {
+            if self.lost.is_some() {
+                return Err(HydrusError::invalid("rotor", rotor, "one rotor is already lost"));
+            }
+            let planned = self.setpoint.as_ref().map_or([Vector3::zeros(); 2], |sp| sp.ee_force);
+            let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(&planned));
+            let hover = hover_without(&self.model.at(&self.cfg.q, f_c, t_c)?, rotor);
+            let p = self.model.params();
+            let outside = |(j, f): &(usize, &f64)| {
+                *j != rotor
+                    && !(p.thrust_min..=p.thrust_max * (1.0 + REALLOCATION_MARGIN)).contains(*f)
+            };
+            if let Some((_, f)) = hover.iter().enumerate().find(outside) {
+                return Err(HydrusError::Infeasible(format!(
+                    "without rotor {rotor} the others cannot hover at q = {:?}: one would have \
+                     to give {f:.2} N (limits {} to {} N)",
+                    self.cfg.q, p.thrust_min, p.thrust_max
+                )));
+            }
+            let reduced = without(&self.cfg, rotor);
+            let gains = self.designer.design(&reduced)?;
+            self.lost = Some(rotor);
+            self.gains = gains;
+            self.torque_map = self.torque_map_of(&self.cfg);
+            self.gain_updates.push(self.last_time.unwrap_or(0.0));
+            self.ff = hover;
+        }
+        self.efficiency[rotor] = efficiency;
+        Ok(())
+    }
+
+    /// Each rotor's believed efficiency (1 = healthy; see [`Self::set_rotor_efficiency`]).
+    pub fn rotor_efficiency(&self) -> &[f64] {
+        &self.efficiency
     }
 
     /// The current gains.
@@ -362,13 +434,17 @@ impl FlightController {
         }
         std::mem::swap(&mut self.cfg, &mut self.scratch);
         if due || moved {
-            if let Ok(g) = self.designer.design(&self.cfg) {
+            let design = match self.lost {
+                Some(i) => self.designer.design(&without(&self.cfg, i)),
+                None => self.designer.design(&self.cfg),
+            };
+            if let Ok(g) = design {
                 self.gains = g;
                 self.gain_time = t;
                 self.gain_updates.push(t);
                 self.signals[19] = 1.0;
             }
-            self.torque_map = torque_map(&self.cfg);
+            self.torque_map = self.torque_map_of(&self.cfg);
         }
         self.update_feedforward(ee_force);
     }
@@ -377,8 +453,22 @@ impl FlightController {
     fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
         let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(ee_force));
         if let Ok(c) = self.model.at(&self.cfg.q, f_c, t_c) {
-            self.ff.copy_from_slice(&c.hover_thrust);
+            match self.lost {
+                None => self.ff.copy_from_slice(&c.hover_thrust),
+                Some(i) => self.ff = hover_without(&c, i),
+            }
         }
+    }
+
+    /// [`torque_map`] of `c`, of the rotors other than the lost one (a zero row for it).
+    fn torque_map_of(&self, c: &Configuration) -> DMatrix<f64> {
+        let Some(i) = self.lost else { return torque_map(c) };
+        let m = torque_map(&without(c, i));
+        DMatrix::from_fn(c.allocation.len(), 3, |r, k| match r.cmp(&i) {
+            std::cmp::Ordering::Less => m[(r, k)],
+            std::cmp::Ordering::Equal => 0.0,
+            std::cmp::Ordering::Greater => m[(r - 1, k)],
+        })
     }
 
     /// The end-effector forces the feed-forward cancels: the planned ones when compensating,
@@ -479,38 +569,48 @@ impl FlightController {
         let mut rp = vec![0.0; n];
         let mut yw = vec![0.0; n];
         for i in 0..n {
+            // The gains of a lost rotor's design have no row for it.
+            let j = match self.lost {
+                Some(l) if i == l => continue,
+                Some(l) if i > l => i - 1,
+                _ => i,
+            };
             let part = |k: usize| {
-                g.kp(i, k) * errors[k] + g.kd(i, k) * rates[k] + g.ki(i, k) * self.lqi_int[k]
+                g.kp(j, k) * errors[k] + g.kd(j, k) * rates[k] + g.ki(j, k) * self.lqi_int[k]
             };
             base[i] = self.ff[i] + part(0);
             rp[i] = part(1) + part(2) + gyro.as_ref().map_or(0.0, |v| v[i]);
             yw[i] = if ax == 4 { part(3) } else { 0.0 };
         }
-        // Saturation policy: drop yaw and shrink the altitude part first.
+        // Saturation policy: drop yaw and shrink the altitude part first. The limits are on
+        // what each rotor gives (its efficiency times the command range); the command is what
+        // it must be told for that.
+        let eff = &self.efficiency;
+        let (hi, lo) = (|i: usize| fmax * eff[i], |i: usize| fmin * eff[i]);
         let total: Vec<f64> = (0..n).map(|i| base[i] + rp[i] + yw[i]).collect();
-        if total.iter().any(|f| *f > fmax) {
+        if (0..n).any(|i| total[i] > hi(i)) {
             let mut scale: f64 = 1.0;
             for i in 0..n {
-                if base[i] + rp[i] > fmax && base[i] > 0.0 {
-                    scale = scale.min(((fmax - rp[i]) / base[i]).max(0.0));
+                if base[i] + rp[i] > hi(i) && base[i] > 0.0 {
+                    scale = scale.min(((hi(i) - rp[i]) / base[i]).max(0.0));
                 }
             }
             for i in 0..n {
-                cmd.thrust[i] = (base[i] * scale + rp[i]).clamp(fmin, fmax);
+                cmd.thrust[i] = told((base[i] * scale + rp[i]).clamp(lo(i), hi(i)), eff[i]);
             }
         } else {
             let mut lam: f64 = 1.0;
             for i in 0..n {
                 let f0 = base[i] + rp[i];
-                if yw[i] > 0.0 && f0 + yw[i] > fmax {
-                    lam = lam.min(((fmax - f0) / yw[i]).max(0.0));
+                if yw[i] > 0.0 && f0 + yw[i] > hi(i) {
+                    lam = lam.min(((hi(i) - f0) / yw[i]).max(0.0));
                 }
-                if yw[i] < 0.0 && f0 + yw[i] < fmin {
-                    lam = lam.min(((fmin - f0) / yw[i]).max(0.0));
+                if yw[i] < 0.0 && f0 + yw[i] < lo(i) {
+                    lam = lam.min(((lo(i) - f0) / yw[i]).max(0.0));
                 }
             }
             for i in 0..n {
-                cmd.thrust[i] = (base[i] + rp[i] + lam * yw[i]).clamp(fmin, fmax);
+                cmd.thrust[i] = told((base[i] + rp[i] + lam * yw[i]).clamp(lo(i), hi(i)), eff[i]);
             }
         }
         let s = &mut self.signals;
@@ -593,6 +693,37 @@ fn torque_map(c: &Configuration) -> DMatrix<f64> {
     let q = DMatrix::from_fn(4, n, |r, j| c.allocation[j][r]);
     let pinv = q.clone().pseudo_inverse(1e-9).unwrap_or_else(|_| DMatrix::zeros(n, 4));
     pinv.columns(0, 3).into_owned()
+}
+
+/// What a rotor of efficiency `k` must be told to give `f`, N (nothing for a lost rotor).
+fn told(f: f64, k: f64) -> f64 {
+    if k > 0.0 { f / k } else { 0.0 }
+}
+
+/// `c` without rotor `i`'s allocation column (what the LQI design reads of it).
+fn without(c: &Configuration, i: usize) -> Configuration {
+    let mut r = c.clone();
+    r.allocation.remove(i);
+    r
+}
+
+/// The thrusts of the rotors other than `i` that give the wrench the hover thrust of `c`
+/// gives (0 for rotor `i`), N: with four or more left, the least-norm ones; with three, those
+/// that give its roll and pitch torque and its thrust (the yaw torque is what remains).
+fn hover_without(c: &Configuration, i: usize) -> Vec<f64> {
+    let n = c.allocation.len();
+    let q = DMatrix::from_fn(4, n, |r, j| c.allocation[j][r]);
+    let w = &q * nalgebra::DVector::from_column_slice(&c.hover_thrust);
+    let keep: Vec<usize> = (0..n).filter(|j| *j != i).collect();
+    let rows: &[usize] = if keep.len() >= 4 { &[0, 1, 2, 3] } else { &[0, 1, 3] };
+    let a = DMatrix::from_fn(rows.len(), keep.len(), |r, k| q[(rows[r], keep[k])]);
+    let b = nalgebra::DVector::from_fn(rows.len(), |r, _| w[rows[r]]);
+    let f = a.pseudo_inverse(1e-9).map_or_else(|_| nalgebra::DVector::zeros(keep.len()), |p| p * b);
+    let mut out = vec![0.0; n];
+    for (k, j) in keep.iter().enumerate() {
+        out[*j] = f[k];
+    }
+    out
 }
 
 fn wrap(a: f64) -> f64 {

@@ -260,6 +260,9 @@ pub struct InteractionController {
     /// Centre of the polar admittance frame, world, m (only x and z are used): the centre of
     /// the circle the CoG moves on about the pivot. `None`: the polar frame falls back to x, z.
     pub polar_centre: Option<Vector3<f64>>,
+    /// What the FT sensors read beyond the forces on the end effectors together (a bias an
+    /// outer watch estimated), world, N: taken off their readings, half from each.
+    pub force_offset: Vector3<f64>,
 }
 
 impl InteractionController {
@@ -295,6 +298,7 @@ impl InteractionController {
             admittance_enabled: true,
             impedance_enabled: true,
             polar_centre: None,
+            force_offset: Vector3::zeros(),
         })
     }
 
@@ -396,7 +400,10 @@ impl Controller for InteractionController {
         let dt = self.last_time.map_or(0.001, |t0| (s.time - t0).max(1e-6));
         self.last_time = Some(s.time);
         let sp = self.flight.current_setpoint(s.time);
-        let f_each = self.measured_forces(s);
+        let mut f_each = self.measured_forces(s);
+        for f in &mut f_each {
+            *f -= self.force_offset / 2.0;
+        }
         let f_hat = self.ft.update(f_each[0] + f_each[1], dt);
         let each_hat =
             [self.ft_each[0].update(f_each[0], dt), self.ft_each[1].update(f_each[1], dt)];

@@ -9,7 +9,10 @@
 //! robot's position and the box geometry and `θ_cmd` advancing at `pivot_rate` but never more
 //! than `lookahead` ahead of `θ̂`) → `Release` (joints open, planned wrench removed) →
 //! `Retreat` → `Done`. Any phase can go to `Aborted` (grasp lost, tilt too large, thrust
-//! saturating, phase timeout): the grip opens and the robot holds its position.
+//! saturating, phase timeout, a rotor lost): the grip opens and the robot holds its position,
+//! after a `SetDown` when the box is off its support; a robot that cannot hold its altitude
+//! makes an `EmergencyLanding` first (`response.rs`, with the degraded flight around a weak
+//! rotor).
 //!
 //! Robustness to a box that is not what the robot believes (docs/physics.md §8.7): with
 //! `estimation` on, a [`PivotEstimator`](crate::control::pivot_estimator::PivotEstimator) fits the arc the grasp point traces and the box's gravity
@@ -31,7 +34,8 @@
 //! [`Coordination`] is what the other robots' missions tell this one before each tick. The
 //! parts live in `mission/`: the plan table (`table.rs`), the parameters (`params.rs`), the
 //! phases (`phases.rs`), the estimation (`estimation.rs`), the abort monitor (`abort.rs`), the
-//! residual (`residual.rs`), the logged signals (`signals.rs`) and the profile (`profile.rs`).
+//! rotor-fault responses (`response.rs`), the residual (`residual.rs`), the logged signals
+//! (`signals.rs`) and the profile (`profile.rs`).
 
 mod abort;
 mod estimation;
@@ -40,6 +44,7 @@ mod phases;
 mod profile;
 mod regrasp;
 mod residual;
+mod response;
 mod signals;
 mod table;
 mod tumble;
@@ -79,6 +84,17 @@ const WATCH_PERIOD: f64 = 0.01;
 
 /// The actuator watch is armed this long into the take-off (the lift-off's transient), s.
 const WATCH_SETTLE: f64 = 0.5;
+
+/// A horizontal force residual beyond this is a push on the robot (or its swing), not a
+/// bias: the FT offset does not follow it, N.
+const BIAS_MAX: f64 = 2.0;
+
+/// Time constant with which the FT offset follows the force residual once a biased sensor is
+/// found, s. The residual cannot tell a bias from the wind's drag on the links; a shorter one
+/// follows a drift better (4 s: every 0.1 N/s drift of the faults campaign pivots) but follows
+/// the gusts' drag too (4 s: one gusty run in nine ends short of the end angle); 10 s keeps
+/// both (docs/physics.md §15).
+const BIAS_FILTER: f64 = 10.0;
 
 /// The clip of the ground-effect model the force residual predicts with (the simulator's
 /// default `ground_effect_min_height`), in rotor radii.
@@ -159,6 +175,8 @@ pub struct MissionController {
     clean: Sensors,
     /// Tumbling instead of pivoting upright.
     tumble: Option<Tumble>,
+    /// The responses to a weak rotor and to a robot that cannot hold its altitude.
+    response: response::RotorResponse,
 }
 
 impl MissionController {
@@ -237,6 +255,7 @@ impl MissionController {
             set_down_span: 0.0,
             clean: Sensors::default(),
             tumble: None,
+            response: response::RotorResponse::default(),
         })
     }
 
@@ -372,28 +391,39 @@ impl MissionController {
     /// standing past the tipping angle); otherwise the grip opens where the robot is.
     fn abort_with(&mut self, reason: AbortReason, t: f64) {
         self.abort = Some(reason);
+        if reason == AbortReason::Sinking {
+            self.begin_landing(t);
+            return;
+        }
         if self.phase.carries_box() && reason != AbortReason::GraspLost {
-            let half = std::f64::consts::FRAC_PI_2;
-            self.set_down_angle = match &self.tumble {
-                // Past 90° on e₁: back onto the end face, or past e₁ on to the release.
-                Some(tb) if self.theta_est > half => {
-                    if self.theta_est >= tb.top_angle {
-                        tb.release_angle
-                    } else {
-                        half
-                    }
-                }
-                _ if self.theta_est >= self.tip_angle => half,
-                _ => 0.0,
-            };
-            self.theta_cmd = self.theta_est.clamp(0.0, self.angle_max());
-            self.set_down_span = (self.theta_cmd - self.set_down_angle).abs();
-            self.settled_since = None;
+            self.prepare_set_down();
             self.enter(Phase::SetDown, t);
             return;
         }
         self.hold = Some(self.inter.flight().estimate().cog);
         self.enter(Phase::Aborted, t);
+    }
+
+    /// Where a set-down from θ̂ takes the box (back to the ground, or on to standing past
+    /// the tipping angle; a tumble past 90° back onto the end face or on to the release) and
+    /// the run back's start.
+    fn prepare_set_down(&mut self) {
+        let half = std::f64::consts::FRAC_PI_2;
+        self.set_down_angle = match &self.tumble {
+            // Past 90° on e₁: back onto the end face, or past e₁ on to the release.
+            Some(tb) if self.theta_est > half => {
+                if self.theta_est >= tb.top_angle {
+                    tb.release_angle
+                } else {
+                    half
+                }
+            }
+            _ if self.theta_est >= self.tip_angle => half,
+            _ => 0.0,
+        };
+        self.theta_cmd = self.theta_est.clamp(0.0, self.angle_max());
+        self.set_down_span = (self.theta_cmd - self.set_down_angle).abs();
+        self.settled_since = None;
     }
 
     /// The box angle past which its CoG is beyond the pivot edge, so that a set-down stands it
@@ -407,7 +437,9 @@ impl MissionController {
 
     /// The abort condition of this update, if any.
     fn check_abort(&mut self, s: &Sensors, cmd: &Command) -> Option<AbortReason> {
-        let (roll, pitch, _) = self.inter.flight().estimate().attitude.euler_angles();
+        let est = self.inter.flight().estimate();
+        let (roll, pitch, _) = est.attitude.euler_angles();
+        let reference = self.inter.flight().setpoint().map_or(est.cog.z, |sp| sp.position.z);
         let (_, _, squeeze) = self.table.at(self.theta_est);
         let inputs = AbortInputs {
             t: s.time,
@@ -418,7 +450,12 @@ impl MissionController {
             thrust_max: self.inter.flight().model().params().thrust_max,
             ft_force: [s.ft[0].force.norm(), s.ft[1].force.norm()],
             squeeze,
+            sink: reference - est.cog.z,
+            climb: est.cog_velocity.z,
         };
+        if self.phase.is_over() {
+            return self.monitor.sinking(&inputs).then_some(AbortReason::Sinking);
+        }
         self.monitor.check(&self.params, &inputs)
     }
 
@@ -515,7 +552,10 @@ impl MissionController {
         }
         *last = Some(t);
         let settled = phase != Phase::TakeOff || t - self.phase_start >= WATCH_SETTLE;
-        let carried = phase.carries_box() && settled;
+        // The box in the grip: carried, or coming down in a set-down or a landing.
+        let holding = self.response.landing.as_ref().is_some_and(|l| l.holding);
+        let down = phase == Phase::SetDown || (phase == Phase::EmergencyLanding && holding);
+        let carried = (phase.carries_box() || down) && settled;
         if self.inter.servo_residual(&cmd.joint_torque, statics, residual) {
             self.faults.observe_servos(t, residual, impedance && carried);
         }
@@ -529,18 +569,33 @@ impl MissionController {
                 f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
             })
             .collect();
+        // What the rotors give, with the efficiencies the controller believes.
+        let thrust: f64 = given.iter().zip(f.rotor_efficiency()).map(|(g, k)| g * k).sum();
         let r = e.attitude * s.imu.accel * c.total_mass
-            - e.attitude * Vector3::z() * given.iter().sum::<f64>()
+            - e.attitude * Vector3::z() * thrust
             - self.inter.force_estimate();
         self.faults.observe_force_residual(t, r, carried);
+        // A biased FT sensor is ridden through: the offset follows the residual's horizontal
+        // part (which it enters with the opposite sign) until the two agree again.
+        let w = (WATCH_PERIOD / BIAS_FILTER).min(1.0);
+        let r_xy = Vector3::new(r.x, r.y, 0.0);
+        let follow = carried && self.faults.ft_biased() && r_xy.norm() <= BIAS_MAX;
+        let offset_step = follow.then(|| r_xy * w);
         self.faults.observe_ft_readings(t, &s.ft, carried);
-        // The shares need a statics solve: only while the watch is armed.
-        let equilibrium =
-            (self.inter.force_each()).filter(|_| carried).and_then(|fe| f.equilibrium_thrust(&fe));
+        // The shares need a statics solve: only while the watch is armed (and nothing is left
+        // to estimate of a rotor taken as lost).
+        let lost = self.lost();
+        let equilibrium = (self.inter.force_each())
+            .filter(|_| carried && !lost)
+            .and_then(|fe| f.equilibrium_thrust(&fe));
         if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
             let shares: Vec<f64> =
                 given.iter().zip(&f_eq).map(|(g, q)| 1.0 - q / g.max(1e-3)).collect();
             self.faults.observe_thrust_shares(t, &shares);
+            self.degrade(t, &f_eq);
+        }
+        if let Some(step) = offset_step {
+            self.inter.force_offset -= step;
         }
     }
 
@@ -559,6 +614,7 @@ impl MissionController {
         let t = s.time;
         if self.last_time.is_none() {
             self.inter.flight_mut().observe(s); // a valid estimate for the first set point
+            self.note_ground();
         }
         let dt = self.last_time.map_or(FIRST_DT, |t0| (t - t0).max(MIN_DT));
         self.last_time = Some(t);
@@ -585,7 +641,9 @@ impl MissionController {
             Phase::Close => self.close(t, dt, s),
             Phase::Verify => self.verify(t, dt, s),
             Phase::SetDown => self.set_down(t, dt),
+            Phase::EmergencyLanding => self.emergency_landing(t, dt),
         };
+        self.land_if_lost(t);
         let sp = self.residual.apply(phase, sp);
         let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;
@@ -603,10 +661,19 @@ impl MissionController {
         } else if self.phase == Phase::Ground && self.profile.start == Start::Ground {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // rotors idle on the ground
         }
+        if self.response.landed {
+            cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // landed after an emergency
+        }
         self.watch_actuators(s, phase, impedance, cmd);
-        if !self.phase.is_over()
-            && let Some(reason) = self.check_abort(s, cmd).or(self.coordination.abort)
-        {
+        // Once the mission is over only a robot that cannot hold its altitude is watched for.
+        let reason = if !self.phase.is_over() {
+            self.check_abort(s, cmd).or(self.coordination.abort)
+        } else if self.watches_sinking() {
+            self.check_abort(s, cmd)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
             self.abort_with(reason, t);
         }
         self.log(f_d);

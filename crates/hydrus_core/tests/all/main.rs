@@ -11,5 +11,6 @@ mod lab_reference;
 mod lqi_closed_loop;
 mod multi_plan;
 mod pivot_estimator;
+mod rotor_loss;
 mod statics_balance;
 mod tumble;

@@ -1,6 +1,6 @@
-//! The abort monitor: the conditions under which the mission gives up (the tilt, a rotor held
-//! at its limit, a lost grasp, a phase that takes too long), checked in that order at every
-//! update of the phases that carry the box.
+//! The abort monitor: the conditions under which the mission gives up (the tilt, a robot that
+//! cannot hold its altitude, a rotor held at its limit, a lost grasp, a phase that takes too
+//! long), checked in that order at every update of the phases that carry the box.
 
 use super::params::MissionParams;
 use super::phases::Phase;
@@ -20,6 +20,11 @@ pub enum AbortReason {
     NoContact = 5,
     /// The grasp from flight did not verify in its attempts.
     GraspNotVerified = 6,
+    /// A rotor at its limit while the robot sank below its set point: it cannot hold its
+    /// altitude (the mission lands, [`super::Phase::EmergencyLanding`]).
+    Sinking = 7,
+    /// The fault monitor found a rotor that gives (next to) nothing.
+    RotorLost = 8,
 }
 
 impl AbortReason {
@@ -32,6 +37,8 @@ impl AbortReason {
             Self::Timeout => "phase timeout",
             Self::NoContact => "no contact",
             Self::GraspNotVerified => "grasp not verified",
+            Self::Sinking => "cannot hold altitude",
+            Self::RotorLost => "rotor lost",
         }
     }
 }
@@ -57,7 +64,18 @@ pub(super) struct AbortInputs<'a> {
     pub(super) ft_force: [f64; 2],
     /// The plan's squeeze per end effector at θ̂, N.
     pub(super) squeeze: f64,
+    /// How far the CoG estimate is below the set point, m (negative above it).
+    pub(super) sink: f64,
+    /// The CoG estimate's vertical velocity, m/s (up positive).
+    pub(super) climb: f64,
 }
+
+/// The CoG this far below its set point with a rotor at its limit and sinking…, m.
+pub const SINK_DEPTH: f64 = 0.1;
+/// …faster than this, m/s…
+pub const SINK_SPEED: f64 = 0.05;
+/// …for this long is a robot that cannot hold its altitude, s.
+pub const SINK_TIME: f64 = 0.5;
 
 /// How long each condition has held.
 #[derive(Debug, Clone, Default)]
@@ -66,9 +84,26 @@ pub(super) struct AbortMonitor {
     lost_since: [Option<f64>; 2],
     /// Since when a rotor has been at its limit, s.
     saturated_since: Option<f64>,
+    /// Since when the robot has sunk at its limit, s.
+    sinking_since: Option<f64>,
 }
 
 impl AbortMonitor {
+    /// Whether the robot cannot hold its altitude: a rotor at its limit in the air while the
+    /// CoG estimate has stayed more than [`SINK_DEPTH`] below its set point, sinking faster
+    /// than [`SINK_SPEED`], for [`SINK_TIME`].
+    pub(super) fn sinking(&mut self, x: &AbortInputs<'_>) -> bool {
+        let saturated = x.thrust.iter().any(|f| *f >= x.thrust_max - SATURATION_TOLERANCE);
+        let airborne = !matches!(x.phase, Phase::Ground | Phase::Close | Phase::Verify);
+        if saturated && airborne && x.sink > SINK_DEPTH && x.climb < -SINK_SPEED {
+            let since = *self.sinking_since.get_or_insert(x.t);
+            x.t - since >= SINK_TIME
+        } else {
+            self.sinking_since = None;
+            false
+        }
+    }
+
     /// The first condition that holds at this update, if any (the timers of the later ones
     /// are then not updated).
     pub(super) fn check(&mut self, p: &MissionParams, x: &AbortInputs<'_>) -> Option<AbortReason> {
@@ -77,7 +112,11 @@ impl AbortMonitor {
             return Some(AbortReason::Tilt);
         }
         let saturated = x.thrust.iter().any(|f| *f >= x.thrust_max - SATURATION_TOLERANCE);
-        if saturated && !matches!(x.phase, Phase::Ground | Phase::Close | Phase::Verify) {
+        let airborne = !matches!(x.phase, Phase::Ground | Phase::Close | Phase::Verify);
+        if self.sinking(x) {
+            return Some(AbortReason::Sinking);
+        }
+        if saturated && airborne {
             let since = *self.saturated_since.get_or_insert(t);
             if t - since > p.saturation_time {
                 return Some(AbortReason::ThrustSaturation);

@@ -42,11 +42,14 @@ pub enum Phase {
     /// A tumble's lowering: past the box's CoG over its second edge e₁, the plan's hold-back
     /// force lowers it towards the release angle.
     Lower = 13,
+    /// The robot cannot hold its altitude: it comes down with the grip as it was until the
+    /// touch-down, then idles its rotors and opens the grip ([`Phase::Aborted`]).
+    EmergencyLanding = 14,
 }
 
 impl Phase {
     /// Every phase in the order of its number (the value logged in `ctrl_phase`).
-    pub const ALL: [Phase; 14] = [
+    pub const ALL: [Phase; 15] = [
         Self::Ground,
         Self::TakeOff,
         Self::Hover,
@@ -61,6 +64,7 @@ impl Phase {
         Self::Verify,
         Self::SetDown,
         Self::Lower,
+        Self::EmergencyLanding,
     ];
 
     /// The phases of a mission that starts grasped (the first eight; the learning
@@ -70,8 +74,21 @@ impl Phase {
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         [
-            "ground", "takeoff", "hover", "pivot", "release", "retreat", "done", "aborted",
-            "approach", "descend", "close", "verify", "set_down", "lower",
+            "ground",
+            "takeoff",
+            "hover",
+            "pivot",
+            "release",
+            "retreat",
+            "done",
+            "aborted",
+            "approach",
+            "descend",
+            "close",
+            "verify",
+            "set_down",
+            "lower",
+            "emergency_landing",
         ][self as usize]
     }
 
@@ -85,10 +102,19 @@ impl Phase {
         matches!(self, Self::Pivot | Self::Lower)
     }
 
-    /// The phases after the grip opened or the mission gave up (a set-down included), where
-    /// no abort is checked.
+    /// The phases after the grip opened or the mission gave up (a set-down and an emergency
+    /// landing included), where no abort is checked but a robot that cannot hold its
+    /// altitude ([`super::AbortReason::Sinking`]).
     pub fn is_over(self) -> bool {
-        matches!(self, Self::Release | Self::Retreat | Self::Done | Self::Aborted | Self::SetDown)
+        matches!(
+            self,
+            Self::Release
+                | Self::Retreat
+                | Self::Done
+                | Self::Aborted
+                | Self::SetDown
+                | Self::EmergencyLanding
+        )
     }
 }
 
@@ -181,7 +207,7 @@ impl MissionController {
             return self.tumble_pivot(t, dt);
         }
         let p = &self.params;
-        let rate = p.pivot_rate_deg.to_radians();
+        let rate = p.pivot_rate_deg.to_radians() * self.response.rate_scale;
         let cap = self.theta_est + p.lookahead_deg.to_radians();
         let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
         let moving = next > self.theta_cmd;
@@ -219,23 +245,9 @@ impl MissionController {
     /// has stayed within [`SET_DOWN_TOLERANCE`] of it for [`SETTLE_WINDOW`], the grip opens
     /// ([`Phase::Aborted`]) where the robot is.
     pub(super) fn set_down(&mut self, t: f64, dt: f64) -> Setpoint {
-        let p = &self.params;
-        let (rate, ahead) = (p.pivot_rate_deg.to_radians(), p.lookahead_deg.to_radians());
+        let rate = self.params.pivot_rate_deg.to_radians();
         let target = self.set_down_angle;
-        let step = rate * dt;
-        let next = if target < self.theta_cmd {
-            (self.theta_cmd - step).max(target).max(self.theta_est - ahead)
-        } else {
-            (self.theta_cmd + step).min(target).min(self.theta_est + ahead)
-        };
-        let moving = (next - self.theta_cmd).abs() > 0.0;
-        let v = if moving {
-            let d = (next - self.theta_cmd).signum();
-            (self.cog_at(next + d * ANGLE_STEP) - self.cog_at(next)) / ANGLE_STEP * rate
-        } else {
-            Vector3::zeros()
-        };
-        self.theta_cmd = next;
+        let (position, v, next) = self.run_back(dt);
         let off = (self.theta_est - target).abs();
         // Given the time the run back should take and SET_DOWN_GRACE more, a box within
         // SET_DOWN_LOOSE of the ground (or of standing) is let go: a fall of a few degrees on
@@ -255,8 +267,30 @@ impl MissionController {
             _ => self.settled_since = there.then_some((t, Vector3::zeros())),
         }
         let (f_r, _, squeeze) = self.table.at(self.theta_est.clamp(0.0, self.angle_max()));
-        let position = self.cog_at(self.theta_cmd);
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
+    }
+
+    /// The plan run back for one tick of `dt` s: θ_cmd moves at `pivot_rate_deg` towards the
+    /// set-down angle, at most `lookahead_deg` from θ̂. Returns the CoG reference at the new
+    /// θ_cmd and its velocity (world, m and m/s) and the new θ_cmd (rad).
+    pub(super) fn run_back(&mut self, dt: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
+        let p = &self.params;
+        let (rate, ahead) = (p.pivot_rate_deg.to_radians(), p.lookahead_deg.to_radians());
+        let target = self.set_down_angle;
+        let step = rate * dt;
+        let next = if target < self.theta_cmd {
+            (self.theta_cmd - step).max(target).max(self.theta_est - ahead)
+        } else {
+            (self.theta_cmd + step).min(target).min(self.theta_est + ahead)
+        };
+        let v = if (next - self.theta_cmd).abs() > 0.0 {
+            let d = (next - self.theta_cmd).signum();
+            (self.cog_at(next + d * ANGLE_STEP) - self.cog_at(next)) / ANGLE_STEP * rate
+        } else {
+            Vector3::zeros()
+        };
+        self.theta_cmd = next;
+        (self.cog_at(next), v, next)
     }
 
     /// Release: opens the grip while holding position; ends after `release_time`.
@@ -331,7 +365,7 @@ impl MissionController {
             Phase::TakeOff | Phase::Hover => (p.admittance && p.compliant_takeoff, true),
             Phase::Pivot | Phase::Lower => (p.admittance, true),
             // The set-down trusts position over force (the force sensor may be what failed).
-            Phase::SetDown => (false, true),
+            Phase::SetDown | Phase::EmergencyLanding => (false, true),
             Phase::Done if self.profile.ending == Ending::Hold => (p.admittance, true),
             Phase::Done if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) => (false, true),
             Phase::Approach | Phase::Descend => (false, false),
