@@ -243,6 +243,8 @@ DETECTED = {
         {"kind": "ft_spike", "sensor": 0, "magnitude": 5.0, "rate": 2.0, "start": 8.0},
         5.0,
     ),
+    # The 1 s filter reaches the 3 mrad/s gate in about 0.36 s, then held 0.5 s.
+    "gyro_bias": ({"kind": "gyro_bias", "bias": [0.0, 0.01, 0.0], "start": 8.0}, 1.5),
 }
 
 

@@ -36,6 +36,13 @@
 //!   the watch (10 ms apart) has dropped out, one that holds a force component at the same
 //!   magnitude (a limit, either sign) that long saturates. While the box is carried.
 //!
+//! - **A biased gyro** (`gyro_bias`): on every fresh motion-capture sample that is not stale,
+//!   the gyro's rate minus the motion capture's (both in the body frame) is low-passed over
+//!   [`RESIDUAL_FILTER`]; zero for a healthy robot up to the noise (5 mrad/s per sample, 0.5
+//!   averaged), a biased gyro reads its bias. Above [`GYRO_BIAS_GATE`], held
+//!   [`RESIDUAL_HOLD`], from [`RESIDUAL_SETTLE`] on. Ride-through: from then on the filtered
+//!   difference is taken off the gyro.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
@@ -99,6 +106,14 @@ pub const RESIDUAL_SETTLE: f64 = 2.0;
 /// is frozen (30 ms).
 pub const FROZEN_SAMPLES: usize = 3;
 
+/// Gyro rate beyond the motion capture's above which the gyro is taken to be biased, rad/s (a
+/// healthy one's filtered difference stays within 0.5 mrad/s, six times under it).
+pub const GYRO_BIAS_GATE: f64 = 0.003;
+
+/// The most a motion-capture sample's gap to the last one weighs in the gyro watch's filter, s
+/// (two periods of the 100 Hz system).
+const GYRO_SAMPLE_MAX: f64 = 0.02;
+
 /// How long without a detection ends an episode of a fault, s.
 const EPISODE_GAP: f64 = 0.5;
 
@@ -106,7 +121,7 @@ const EPISODE_GAP: f64 = 0.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
     /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
-    /// `weak_rotor`, `ft_dropout` or `ft_saturation`.
+    /// `weak_rotor`, `ft_dropout`, `ft_saturation` or `gyro_bias`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -192,8 +207,11 @@ pub struct FaultMonitor {
     /// Per FT sensor: the last reading the watch saw, and for how many samples in a row the
     /// whole reading and its largest force component's magnitude have held.
     frozen: [(Option<Wrench>, usize, usize); 2],
+    /// The gyro watch: the low-passed gyro-minus-motion-capture rate (body, rad/s), when it
+    /// was last fed and first fed, s, and since when it has been beyond its gate, s.
+    gyro: (Option<Vector3<f64>>, Option<f64>, Option<f64>, Option<f64>),
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 9],
+    last_seen: [Option<f64>; 10],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
@@ -216,9 +234,11 @@ const WEAK_ROTOR: usize = 6;
 const FT_DROPOUT: usize = 7;
 /// Index of `ft_saturation` in [`KINDS`].
 const FT_SATURATION: usize = 8;
+/// Index of `gyro_bias` in [`KINDS`].
+const GYRO_BIAS: usize = 9;
 
 /// The detection kinds, by index.
-const KINDS: [&str; 9] = [
+const KINDS: [&str; 10] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -228,6 +248,7 @@ const KINDS: [&str; 9] = [
     "weak_rotor",
     "ft_dropout",
     "ft_saturation",
+    "gyro_bias",
 ];
 
 impl FaultMonitor {
@@ -360,6 +381,33 @@ impl FaultMonitor {
         self.last_seen[FT_BIAS].is_some()
     }
 
+    /// The gyro watch (see the module docs): fed on fresh samples that are not stale (`live`);
+    /// once it has found a bias, takes it off `clean`'s gyro.
+    fn watch_gyro(&mut self, s: &Sensors, clean: &mut Sensors, live: bool) {
+        let t = s.time;
+        let (filtered, last, first, since) = &mut self.gyro;
+        if s.mocap_fresh && live && clean.mocap_fresh {
+            let d = s.imu.gyro - s.mocap.angular_velocity;
+            // Each sample weighs as one of the 100 Hz stream: one after a gap no more.
+            let dt = last.map_or(0.0, |t0| (t - t0).clamp(0.0, GYRO_SAMPLE_MAX));
+            *last = Some(t);
+            let f = match filtered {
+                Some(f) => {
+                    *f += (d - *f) * follow(dt, RESIDUAL_FILTER);
+                    *f
+                }
+                None => *filtered.insert(d),
+            };
+            let settled = t - *first.get_or_insert(t) >= RESIDUAL_SETTLE;
+            if settled && held(since, f.norm() > GYRO_BIAS_GATE, t, RESIDUAL_HOLD) {
+                self.detect(GYRO_BIAS, t);
+            }
+        }
+        if let (Some(f), Some(_)) = (self.gyro.0, self.last_seen[GYRO_BIAS]) {
+            clean.imu.gyro -= f;
+        }
+    }
+
     /// The weak rotor the watch found, if any.
     pub fn weak_rotor(&self) -> Option<WeakRotor> {
         self.weak
@@ -441,6 +489,7 @@ impl FaultMonitor {
             m.position += m.velocity * age;
         }
         clean.mocap = m;
+        self.watch_gyro(s, clean, age <= STALE_AGE);
         // FT spikes.
         for k in 0..2 {
             let r = s.ft[k];
@@ -477,6 +526,35 @@ impl FaultMonitor {
 mod tests {
     use super::*;
     use nalgebra::Vector3;
+
+    /// A gyro biased by `bias` (rad/s, body) from `start` s, the motion capture's rate noisy,
+    /// over 6 s at 1 kHz: the detections and the last cleaned gyro reading (true rate 0).
+    fn gyro_watch(bias: Vector3<f64>, start: f64) -> (Vec<Detection>, Vector3<f64>) {
+        let (mut m, mut clean) = (FaultMonitor::default(), Sensors::default());
+        for k in 0..6000 {
+            let t = k as f64 * 1e-3;
+            let mut s = sensors(t, 0.0, k % 10 == 0, (k - k % 10) as f64 * 1e-3);
+            s.imu.gyro = if t >= start { bias } else { Vector3::zeros() };
+            // A deterministic stand-in for the 5 mrad/s noise of the motion capture's rate.
+            s.mocap.angular_velocity = Vector3::new(0.005, -0.005, 0.005) * (k as f64).sin();
+            m.filter(&s, &mut clean);
+        }
+        (m.detections().to_vec(), clean.imu.gyro)
+    }
+
+    #[test]
+    fn a_biased_gyro_is_found_and_its_bias_taken_off() {
+        let (none, g) = gyro_watch(Vector3::zeros(), 0.0);
+        assert!(none.is_empty() && g == Vector3::zeros(), "{none:?}");
+        let bias = Vector3::new(0.0, 0.005, 0.0);
+        let (found, g) = gyro_watch(bias, 3.0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].kind, "gyro_bias");
+        // The filter from 3 s reaches the gate at 3 + ln(5 / 2) s, then held 0.5 s.
+        let at = 3.0 + (0.005f64 / (0.005 - GYRO_BIAS_GATE)).ln() * RESIDUAL_FILTER + 0.5;
+        assert!((found[0].time - at).abs() < 0.05, "{} vs {at}", found[0].time);
+        assert!(g.norm() < 0.1 * bias.norm(), "cleaned gyro {g:?}");
+    }
 
     fn sensors(t: f64, x: f64, fresh: bool, stamp: f64) -> Sensors {
         let mut s = Sensors { time: t, mocap_fresh: fresh, ..Sensors::default() };
