@@ -524,26 +524,31 @@ def _first_touch_after(traj: dict[str, Any], t0: float) -> int:
     return int(np.flatnonzero(touch & (np.asarray(traj["time"]) > t0))[0])
 
 
-@pytest.mark.parametrize("rotor", [0, 1])
+@pytest.mark.parametrize(("n_links", "rotor"), [(4, 0), (4, 1), (6, 2)])
 def test_a_rotor_lost_in_hover_keeps_attitude_by_reallocation_or_lands_no_harder_than_a_fall(
-    rotor: int,
+    n_links: int, rotor: int
 ) -> None:
     # Which of the two the physics allows, rotor_loss says at the grasp shape: without an
-    # inner rotor the other three balance roll, pitch and the weight (yaw is left); without an
-    # outer one a partner would have to pull. Either way the robot lands with the box down.
+    # inner rotor of the quad the other three balance roll, pitch and the weight (yaw is
+    # left); without an outer one a partner would have to pull; the hexa's five balance all
+    # four without rotor 2. Either way the robot comes down with the box on the ground.
     from hydrus_pivot.faults import SAFE_IMPACT_SPEED, fault_spec, rotor_loss
 
-    robot = hp.RobotParams.hydrus()
+    robot = hp.RobotParams.hydrus(n_links, True)
     task = prepare_task(robot, hp.BoxParams.paper())
     holds = rotor_loss(robot, task.q)[rotor]["binding"] in (None, "yaw")
-    assert holds == (rotor == 1)
+    assert holds == (rotor != 0)
     spec = fault_spec("rotor", onset="hover", rotor=rotor, efficiency=0.0)
-    run = pivot.run(seed=0, faults=[spec])
+    run = pivot.run(robot=robot, seed=0, faults=[spec])
     m, traj = run.metrics, next(iter(run.trajectories.values()))
     (f,) = m["faults"]
-    assert f["isolated_rotor"] == rotor and f["believed_efficiency"] == 0.0, f
-    assert f["detection_delay_s"] < 0.15, f  # the fast residual held 0.1 s
-    assert m["response"] == "emergency_landing" and m["box_drop_height_m"] <= 0.01, m
+    assert f["isolated_rotor"] == rotor and f["detection_delay_s"] < 0.25, f
+    if n_links == 4:
+        # The quad's square allocation names the lost rotor's share exactly (the fast
+        # residual held 0.1 s); the hexa's six shares do not, and it aborts on saturation.
+        assert f["believed_efficiency"] == 0.0 and f["detection_delay_s"] < 0.15, f
+        assert m["response"] == "emergency_landing", m["response"]
+    assert m["response"] in ("emergency_landing", "set_down") and m["box_drop_height_m"] <= 0.01
     t = np.asarray(traj["time"])
     start, touch = int(np.searchsorted(t, spec["start"])), _first_touch_after(traj, spec["start"])
     tilt = np.hypot(traj["ctrl_roll"], traj["ctrl_pitch"])[start : touch + 1]
