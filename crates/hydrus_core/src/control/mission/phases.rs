@@ -271,18 +271,28 @@ impl MissionController {
     }
 
     /// The plan run back for one tick of `dt` s: θ_cmd moves at `pivot_rate_deg` towards the
-    /// set-down angle, at most `lookahead_deg` from θ̂. Returns the CoG reference at the new
+    /// set-down angle, at most `lookahead_deg` from θ̂ either way (it jumps after a box that
+    /// came down faster), never past the set-down angle or back beyond where it was. Returns the CoG reference at the new
     /// θ_cmd and its velocity (world, m and m/s) and the new θ_cmd (rad).
     pub(super) fn run_back(&mut self, dt: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
         let p = &self.params;
         let (rate, ahead) = (p.pivot_rate_deg.to_radians(), p.lookahead_deg.to_radians());
         let target = self.set_down_angle;
         let step = rate * dt;
+        // At most `lookahead_deg` ahead of θ̂, and no more behind it either: a box that came
+        // down faster than the run back (falling with a robot that sank) is not lifted again.
         let next = if target < self.theta_cmd {
-            (self.theta_cmd - step).max(target).max(self.theta_est - ahead)
+            (self.theta_cmd - step)
+                .max(target)
+                .max(self.theta_est - ahead)
+                .min(self.theta_est + ahead)
         } else {
-            (self.theta_cmd + step).min(target).min(self.theta_est + ahead)
+            (self.theta_cmd + step)
+                .min(target)
+                .min(self.theta_est + ahead)
+                .max(self.theta_est - ahead)
         };
+        let next = next.clamp(target.min(self.theta_cmd), target.max(self.theta_cmd));
         let v = if (next - self.theta_cmd).abs() > 0.0 {
             let d = (next - self.theta_cmd).signum();
             (self.cog_at(next + d * ANGLE_STEP) - self.cog_at(next)) / ANGLE_STEP * rate
