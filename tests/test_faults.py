@@ -234,6 +234,22 @@ def test_a_bad_fault_flag_exits_two_naming_it(run_cli: Any, tmp_path: Any) -> No
     assert not out.exists()
 
 
+def test_the_cli_summary_says_how_a_faulted_run_ended(run_cli: Any, tmp_path: Any) -> None:
+    # A lost inner rotor mid-pivot: found, flown around, the box set down and the robot landed;
+    # the summary's rows say so, with the numbers of metrics.json.
+    import json
+
+    out = tmp_path / "run"
+    r = run_cli("pivot", "--fault", "rotor:rotor=1,efficiency=0,start=12", "--out", str(out))
+    m = json.loads((out / "metrics.json").read_text())
+    (f,) = m["faults"]
+    assert f"from 12.0 s, detected after {f['detection_delay_s']:.2f} s, degraded" in r.out
+    speed = f"{m['robot_impact_speed_m_s']:.2f} m/s"
+    assert f"outcome             {m['outcome']} ({m['response']})" in r.out and speed in r.out
+    healthy = run_cli("pivot", "--out", str(tmp_path / "healthy"))
+    assert "outcome" not in healthy.out and "fault " not in healthy.out
+
+
 #: Each detected kind, the fault that shows it and the longest detection delay allowed, s.
 DETECTED = {
     "mocap_dropout": ({"kind": "mocap_dropout", "start": 12.0, "duration": 0.1}, 0.025),

@@ -459,6 +459,23 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     return result
 
 
+def _fault_rows(m: dict[str, Any]) -> list[tuple[str, str]]:
+    """The summary's rows on the injected faults and how the run ended (none for a healthy
+    success)."""
+    if not m["faults"] and m["outcome"] == "success":
+        return []
+    rows = []
+    for f in m["faults"]:
+        delay = f["detection_delay_s"]
+        seen = "not detected" if delay is None else f"detected after {delay:.2f} s"
+        rows.append((f"fault {f['kind']}", f"from {f['start']:.1f} s, {seen}, {f['response']}"))
+    drop, speed = m["box_drop_height_m"], m["robot_impact_speed_m_s"]
+    let_go = "never let go" if drop is None else f"let go {drop * 1000:.1f} mm up"
+    touched = "" if speed is None else f", robot on the ground at {speed:.2f} m/s"
+    rows.append(("outcome", f"{m['outcome']} ({m['response']}): box {let_go}{touched}"))
+    return rows
+
+
 def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Report:
     m, box, out = result.metrics, ctx.box, ctx.out
     phases = ", ".join(f"{k} {v:.1f}" for k, v in m["phase_times_s"].items())
@@ -469,6 +486,7 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
     return run_report(
         f"Aerial pivoting of a {size}, {box.mass} kg box: {verdict}",
         [
+            *_fault_rows(m),
             ("grasp (optimizer)", f"q = {fmt_array(grasp_q, 2)} deg"),
             ("final box angle", f"{m['final_box_angle_deg']:.2f} deg"),
             (
