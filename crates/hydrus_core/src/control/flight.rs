@@ -277,8 +277,7 @@ impl FlightController {
                 return Err(HydrusError::invalid("rotor", rotor, "one rotor is already lost"));
             }
             let planned = self.setpoint.as_ref().map_or([Vector3::zeros(); 2], |sp| sp.ee_force);
-            let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(&planned));
-            let hover = hover_without(&self.model.at(&self.cfg.q, f_c, t_c)?, rotor);
+            let hover = hover_without(&self.hover_with(&self.expected_ee_force(&planned))?, rotor);
             let p = self.model.params();
             let outside = |(j, f): &(usize, &f64)| {
                 *j != rotor
@@ -451,8 +450,7 @@ impl FlightController {
 
     /// Hover thrust at the current shape with the planned contact wrench (if compensating).
     fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
-        let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(ee_force));
-        if let Ok(c) = self.model.at(&self.cfg.q, f_c, t_c) {
+        if let Ok(c) = self.hover_with(&self.expected_ee_force(ee_force)) {
             match self.lost {
                 None => self.ff.copy_from_slice(&c.hover_thrust),
                 Some(i) => self.ff = hover_without(&c, i),
@@ -482,8 +480,14 @@ impl FlightController {
     /// the end-effector forces `ee_force` (world, N) on it: the hover thrust of the model with
     /// that wrench (N, one per rotor); `None` where the model cannot solve it.
     pub fn equilibrium_thrust(&self, ee_force: &[Vector3<f64>; 2]) -> Option<Vec<f64>> {
+        self.hover_with(ee_force).ok().map(|c| c.hover_thrust)
+    }
+
+    /// The model at the current shape with the end-effector forces `ee_force` (world, N) as a
+    /// wrench about the CoG: its hover thrust holds them.
+    fn hover_with(&self, ee_force: &[Vector3<f64>; 2]) -> Result<Configuration> {
         let (f_c, t_c) = self.wrench_in_c(ee_force);
-        self.model.at(&self.cfg.q, f_c, t_c).ok().map(|c| c.hover_thrust)
+        self.model.at(&self.cfg.q, f_c, t_c)
     }
 
     /// End-effector forces (world) as a wrench about the CoG in frame C.

@@ -66,22 +66,13 @@ pub(super) struct RotorResponse {
     pub(super) landing: Option<Landing>,
     /// Landed after an emergency landing: the rotors idle.
     pub(super) landed: bool,
-    /// A lost rotor was re-allocated around (the others can hover).
-    pub(super) reallocated: bool,
     /// The CoG height standing on the legs (a mission that starts on the ground), m.
     pub(super) ground_z: Option<f64>,
 }
 
 impl Default for RotorResponse {
     fn default() -> Self {
-        Self {
-            degraded: None,
-            rate_scale: 1.0,
-            landing: None,
-            landed: false,
-            reallocated: false,
-            ground_z: None,
-        }
+        Self { degraded: None, rate_scale: 1.0, landing: None, landed: false, ground_z: None }
     }
 }
 
@@ -107,41 +98,36 @@ impl MissionController {
     /// rotor estimated below [`DEGRADE_MIN_EFFICIENCY`] is taken as lost: the flight
     /// controller re-allocates without it and the mission aborts ([`AbortReason::RotorLost`]).
     pub(super) fn degrade(&mut self, t: f64, f_eq: &[f64]) {
+        if self.lost() {
+            return; // nothing more to follow
+        }
         let Some(w) = self.faults.weak_rotor() else { return };
         if w.fast && t - w.time < LOSS_SETTLE {
             return; // the fast estimate has not settled yet
         }
-        let k = w.efficiency.clamp(DEGRADE_MIN_EFFICIENCY, 1.0);
-        if self.lost() {
-            return; // nothing more to follow
+        let low = w.efficiency < DEGRADE_MIN_EFFICIENCY;
+        if low && w.fast {
+            // Re-allocated where the others can hover; else flown as it was (a controller
+            // that asks the impossible of the others is worse).
+            let flight = self.inter.flight_mut();
+            if flight.set_rotor_efficiency(w.rotor, 0.0).is_err() {
+                let _ = flight.set_rotor_efficiency(w.rotor, 1.0);
+            }
+            self.response.degraded = Some((w.rotor, 0.0, t));
+            self.response.rate_scale = 1.0;
+            if !self.phase.is_over() {
+                self.abort_with(AbortReason::RotorLost, t);
+            }
+            return;
         }
-        match self.response.degraded {
+        let k = w.efficiency.clamp(DEGRADE_MIN_EFFICIENCY, 1.0);
+        if self.response.degraded.is_none() {
             // Only a step found by the fast residual is a loss; a slow estimate that sinks
             // this low (a swinging command read as a deficit) is not trusted with one.
-            None if !w.fast && w.efficiency < DEGRADE_MIN_EFFICIENCY => return,
-            _ if w.fast && w.efficiency < DEGRADE_MIN_EFFICIENCY => {
-                // Re-allocated where the others can hover; else flown as it was (a
-                // controller that asks the impossible of the others is worse).
-                let flight = self.inter.flight_mut();
-                self.response.reallocated = flight.set_rotor_efficiency(w.rotor, 0.0).is_ok();
-                if !self.response.reallocated {
-                    let _ = flight.set_rotor_efficiency(w.rotor, 1.0);
-                }
-                self.response.degraded = Some((w.rotor, 0.0, t));
-                self.response.rate_scale = 1.0;
-                if !self.phase.is_over() {
-                    self.abort_with(AbortReason::RotorLost, t);
-                }
+            let fmax = self.inter.flight().model().params().thrust_max;
+            let holds = f_eq.get(w.rotor).is_some_and(|f| *f <= k * fmax * (1.0 - DEGRADE_MARGIN));
+            if low || !holds {
                 return;
-            }
-            Some(_) => {}
-            None => {
-                let fmax = self.inter.flight().model().params().thrust_max;
-                let holds =
-                    f_eq.get(w.rotor).is_some_and(|f| *f <= k * fmax * (1.0 - DEGRADE_MARGIN));
-                if !holds {
-                    return;
-                }
             }
         }
         if self.inter.flight_mut().set_rotor_efficiency(w.rotor, k).is_ok() {
