@@ -261,6 +261,8 @@ DETECTED = {
     ),
     # The 1 s filter reaches the 3 mrad/s gate in about 0.36 s, then held 0.5 s.
     "gyro_bias": ({"kind": "gyro_bias", "bias": [0.0, 0.01, 0.0], "start": 8.0}, 1.5),
+    # A step of the reading the rate does not explain: found on its tick.
+    "encoder_bias": ({"kind": "encoder_bias", "joint": 1, "bias": 0.01, "start": 8.0}, 0.002),
 }
 
 
@@ -272,6 +274,21 @@ def test_the_monitor_detects_and_rides_through(name: str) -> None:
     assert f["detected_at_s"] is not None and 0.0 <= f["detection_delay_s"] <= delay, f
     assert f["response"] == "ride_through"
     assert m["success"] and m["max_force_error_n"] <= 1.5
+
+
+def test_a_found_encoder_bias_is_taken_off_the_readings() -> None:
+    # The 0.03 rad bias of the campaign's severe level from 8 s: the encoder reads it (the
+    # recording keeps the raw reading) but the controller flies the healthy run's joints to
+    # within one count (2 pi / 8192 rad) of the 13-bit encoder.
+    healthy = pivot.run(seed=0).trajectories["mission"]
+    spec = {"kind": "encoder_bias", "joint": 1, "bias": 0.03, "start": 8.0}
+    biased = pivot.run(seed=0, faults=[spec]).trajectories["mission"]
+    n = min(len(healthy["time"]), len(biased["time"]))
+    late = healthy["time"][:n] >= 8.1
+    raw = biased["encoder"][:n][late] - healthy["encoder"][:n][late]
+    assert np.abs(raw[:, 1] - 0.03).max() < 2 * np.pi / 8192
+    drift = np.abs(biased["joint_angle"][:n] - healthy["joint_angle"][:n]).max()
+    assert drift <= 2 * np.pi / 8192, drift
 
 
 def test_a_healthy_mission_detects_nothing() -> None:
@@ -481,13 +498,17 @@ def test_the_force_residual_finds_a_biased_sensor_and_a_weak_rotor(
 ) -> None:
     # Newton's law on the robot: mass x specific force = thrust (with the ground effect) + the
     # FT forces. A 0.5 N bias, a 0.05 N/s drift and a rotor at 80 % break it; nothing else is
-    # flagged by the same residual.
+    # flagged by the same residual. A bias's part across the pivot plane reads as a lateral
+    # load on the grasp (the FT force's own watch) until the residual finds the bias.
     from hydrus_pivot.faults import fault_spec
 
     m = pivot.run(seed=0, faults=[fault_spec(kind, "realistic", "early_pivot")]).metrics
     (f,) = m["faults"]
     assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 4.0, f
-    assert {d["kind"] for d in m["detections"]} == {detected_as}, m["detections"]
+    kinds = {d["kind"] for d in m["detections"]}
+    assert kinds - {"lateral_load"} == {detected_as}, m["detections"]
+    lateral = [d["time_s"] for d in m["detections"] if d["kind"] == "lateral_load"]
+    assert all(t < f["detected_at_s"] for t in lateral), m["detections"]
 
 
 def test_a_complete_rotor_loss_has_the_numbers_of_its_attainable_wrench() -> None:

@@ -220,3 +220,26 @@ def test_estimation_is_never_worse_than_the_paper_law_over_the_mass_range(
     else:
         assert m["replans"] >= 1 and usable.any(), m
         assert m["max_theta_error_deg"] <= 2.0 and m["max_force_error_n"] <= 2.0, m
+
+
+def test_a_push_across_the_box_is_held_laterally() -> None:
+    # The 2 N push across the pivot plane (3 s mid-pivot): the FT force across is found within
+    # 0.1 s and the lateral hold keeps the pivot edge within 5 mm and theta-hat within 0.5 deg
+    # (docs/physics.md §15); without it the box yaws about one corner of its edge and the
+    # edge slides more than 10 mm.
+    from hydrus_pivot.experiments import robust
+
+    for seed in range(3):
+        m = robust.run(case="push_y", noise_seed=seed).metrics
+        where = f"seed {seed}"
+        found = [d["time_s"] for d in m["detections"] if d["kind"] == "lateral_load"]
+        assert found and 0.0 < found[0] - robust.PUSH_START_S <= 0.1, (where, found)
+        assert m["success"], where
+        assert m["pivot_slip_m"] <= 5e-3, (where, m["pivot_slip_m"])
+        assert m["max_theta_error_deg"] <= 0.5, (where, m["max_theta_error_deg"])
+    off = robust.run(case="push_y", noise_seed=0, mission={"lateral_hold": False}).metrics
+    assert off["pivot_slip_m"] > 10e-3, off["pivot_slip_m"]
+    # Still found (the hold is what is off, not the watch).
+    assert {d["kind"] for d in off["detections"]} == {"lateral_load"}
+    # A healthy pivot never finds a lateral load.
+    assert robust.run(case="exact", noise_seed=0).metrics["detections"] == []

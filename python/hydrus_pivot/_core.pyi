@@ -864,6 +864,8 @@ class MissionParams(_Params):
     """Re-plan when the estimated pivot or radius moved this far from the plan's, m."""
     replan_moment_fraction: float
     """Re-plan when the estimated moment differs by this fraction from the plan's."""
+    lateral_hold: bool
+    """Hold the grasp stiffly across the pivot plane once a lateral load on it is found."""
 
 @final
 class InteractionParams(_Params):

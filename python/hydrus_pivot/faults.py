@@ -124,16 +124,19 @@ DETECTED_AS = {
     "ft_dropout": "ft_dropout",
     "ft_saturation": "ft_saturation",
     "gyro_bias": "gyro_bias",
+    "encoder_bias": "encoder_bias",
     # The force residual cannot tell the wind's drag on the links from an FT bias: it finds an
     # unexplained horizontal force either way (and the offset follows it, slowly).
     "wind": "ft_bias",
 }
 
-#: The detections the controller rides through (predicting, rejecting, taking a found FT or
-#: gyro bias off the readings); a weak rotor it degrades around; the others it only reports (an
-#: edge slide, a stalled servo: the mission's abort and set-down act when the pivot cannot
-#: go on).
-RIDE_THROUGH = frozenset({"mocap_stale", "mocap_outlier", "ft_spike", "ft_bias", "gyro_bias"})
+#: The detections the controller rides through (predicting, rejecting, taking a found FT,
+#: gyro or encoder bias off the readings); a weak rotor it degrades around; the others it only
+#: reports (an edge slide, a stalled servo: the mission's abort and set-down act when the
+#: pivot cannot go on; a lateral load is not a fault, the mission holds against it).
+RIDE_THROUGH = frozenset(
+    {"mocap_stale", "mocap_outlier", "ft_spike", "ft_bias", "gyro_bias", "encoder_bias"}
+)
 
 
 def fault_metrics(

@@ -43,6 +43,20 @@
 //!   [`RESIDUAL_HOLD`], from [`RESIDUAL_SETTLE`] on. Ride-through: from then on the filtered
 //!   difference is taken off the gyro.
 //!
+//! - **A lateral load on the grasp** (`lateral_load`, a push across the pivot plane, a side
+//!   gust), from the mission's low-passed FT force (world): its y component beyond
+//!   [`LATERAL_GATE`] for [`LATERAL_HOLD`] while the box is carried, from [`LATERAL_SETTLE`]
+//!   into the carry on (healthy, it stays within 0.05 N once the lift-off's transient is
+//!   over), and not once an FT bias has been found. The mission's response is the lateral
+//!   hold (docs/physics.md §15).
+//!
+//! - **A biased encoder** (`encoder_bias`): a joint's reading moves in one tick by more than
+//!   its rate reading allows (the change against the rates at both ends of the tick, which
+//!   bound a monotonic rate between them), beyond [`ENCODER_GATE`] (2.6 counts of the 13-bit
+//!   encoder, whose quantisation moves a reading by at most one); the rate is the servo's own
+//!   reading, which a bias in the angle does not change. Ride-through: the steps found are
+//!   taken off the reading from then on (a bias that ends steps back and is taken off again).
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
@@ -70,6 +84,20 @@ pub const STALL_HOLD: f64 = 0.1;
 
 /// Time constant of a joint's residual baseline, s.
 pub const STALL_BASELINE: f64 = 5.0;
+
+/// A lateral FT force beyond this is a lateral load on the grasp, N (4× the healthy 0.05 N).
+pub const LATERAL_GATE: f64 = 0.2;
+/// …held this long, s.
+pub const LATERAL_HOLD: f64 = 0.02;
+/// The lateral watch is armed this long into the carry (the lift-off's transient reaches
+/// 1.3 N across), s.
+pub const LATERAL_SETTLE: f64 = 1.0;
+
+/// A joint reading that moves this much more in one tick than its rate reading allows has
+/// stepped, rad (2.6 counts of a 13-bit encoder).
+pub const ENCODER_GATE: f64 = 0.002;
+/// Ticks further apart than this are not compared (the watch starts again), s.
+const ENCODER_MAX_DT: f64 = 0.005;
 
 /// Time constant of the force residual's low-pass, s.
 pub const RESIDUAL_FILTER: f64 = 1.0;
@@ -121,7 +149,8 @@ const EPISODE_GAP: f64 = 0.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
     /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
-    /// `weak_rotor`, `ft_dropout`, `ft_saturation` or `gyro_bias`.
+    /// `weak_rotor`, `ft_dropout`, `ft_saturation`, `gyro_bias`, `lateral_load` or
+    /// `encoder_bias`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -210,8 +239,16 @@ pub struct FaultMonitor {
     /// The gyro watch: the low-passed gyro-minus-motion-capture rate (body, rad/s), when it
     /// was last fed and first fed, s, and since when it has been beyond its gate, s.
     gyro: (Option<Vector3<f64>>, Option<f64>, Option<f64>, Option<f64>),
+    /// The lateral watch: since when the carry has been armed and since when the lateral force
+    /// has been beyond its gate, s.
+    lateral: (Option<f64>, Option<f64>),
+    /// The lateral force's sign at the last observation.
+    lateral_sign: f64,
+    /// The encoder watch: per joint the last reading and rate (rad, rad/s) and the steps found
+    /// (rad, taken off the reading), and when it last looked, s.
+    encoders: (Vec<(f64, f64, f64)>, Option<f64>),
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 10],
+    last_seen: [Option<f64>; 12],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
@@ -237,8 +274,14 @@ const FT_SATURATION: usize = 8;
 /// Index of `gyro_bias` in [`KINDS`].
 const GYRO_BIAS: usize = 9;
 
+/// Index of `lateral_load` in [`KINDS`].
+const LATERAL_LOAD: usize = 10;
+
+/// Index of `encoder_bias` in [`KINDS`].
+const ENCODER_BIAS: usize = 11;
+
 /// The detection kinds, by index.
-const KINDS: [&str; 10] = [
+const KINDS: [&str; 12] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -249,6 +292,8 @@ const KINDS: [&str; 10] = [
     "ft_dropout",
     "ft_saturation",
     "gyro_bias",
+    "lateral_load",
+    "encoder_bias",
 ];
 
 impl FaultMonitor {
@@ -376,6 +421,11 @@ impl FaultMonitor {
         }
     }
 
+    /// Whether a stalled servo has been found.
+    pub fn servo_stalled(&self) -> bool {
+        self.last_seen[SERVO_STALL].is_some()
+    }
+
     /// Whether the force residual has found a biased FT sensor.
     pub fn ft_biased(&self) -> bool {
         self.last_seen[FT_BIAS].is_some()
@@ -442,6 +492,65 @@ impl FaultMonitor {
         }
     }
 
+    /// The encoder watch (see the module docs): takes the steps found so far off `clean`'s
+    /// joint angles.
+    fn watch_encoders(&mut self, s: &Sensors, clean: &mut Sensors) {
+        let (joints, last) = &mut self.encoders;
+        let dt = last.map_or(f64::INFINITY, |t0| s.time - t0);
+        *last = Some(s.time);
+        let (q, rate) = (&s.joint_angle, &s.joint_rate);
+        if joints.len() != q.len() || rate.len() != q.len() {
+            *joints = q.iter().zip(rate).map(|(a, r)| (*a, *r, 0.0)).collect();
+            return;
+        }
+        let compare = dt > 0.0 && dt <= ENCODER_MAX_DT;
+        let mut stepped = false;
+        for (j, (q0, r0, offset)) in joints.iter_mut().enumerate() {
+            let (lo, hi) = (r0.min(rate[j]) * dt, r0.max(rate[j]) * dt);
+            let moved = q[j] - *q0;
+            let jump = if moved > hi { moved - hi } else { (moved - lo).min(0.0) };
+            if compare && jump.abs() > ENCODER_GATE {
+                *offset += jump;
+                stepped = true;
+            }
+            (*q0, *r0) = (q[j], rate[j]);
+            if *offset != 0.0 {
+                clean.joint_angle[j] = q[j] - *offset;
+            }
+        }
+        if stepped {
+            self.detect(ENCODER_BIAS, s.time);
+        }
+    }
+
+    /// Feeds the low-passed FT force across the pivot plane `f_y` (world y, N) at `t`: with
+    /// `carried` (the box in the grip) for [`LATERAL_SETTLE`], beyond [`LATERAL_GATE`] for
+    /// [`LATERAL_HOLD`] it is a lateral load (logged; never once the FT sensors are found
+    /// biased); returns whether it is one now.
+    pub fn observe_lateral_force(&mut self, t: f64, f_y: f64, carried: bool) -> bool {
+        let biased = self.ft_biased();
+        let (armed, since) = &mut self.lateral;
+        if !carried {
+            *armed = None;
+            *since = None;
+            return false;
+        }
+        let settled = t - *armed.get_or_insert(t) >= LATERAL_SETTLE;
+        // One sign throughout the hold: a load, not a swing.
+        // Not on a sensor found biased: what it reads across is not to be trusted.
+        let trusted = settled && !biased;
+        let (off, sign) = (trusted && f_y.abs() > LATERAL_GATE, f_y.signum());
+        if since.is_some() && sign != self.lateral_sign {
+            *since = None;
+        }
+        self.lateral_sign = sign;
+        let found = held(since, off, t, LATERAL_HOLD);
+        if found {
+            self.detect(LATERAL_LOAD, t);
+        }
+        found
+    }
+
     /// Logs a sliding pivot edge at `t` (the mission's estimator sees it, not the sensors).
     pub fn detect_edge_slide(&mut self, t: f64) {
         self.detect(EDGE_SLIDE, t);
@@ -490,6 +599,7 @@ impl FaultMonitor {
         }
         clean.mocap = m;
         self.watch_gyro(s, clean, age <= STALE_AGE);
+        self.watch_encoders(s, clean);
         // FT spikes.
         for k in 0..2 {
             let r = s.ft[k];
@@ -523,195 +633,4 @@ impl FaultMonitor {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::Vector3;
-
-    /// A gyro biased by `bias` (rad/s, body) from `start` s, the motion capture's rate noisy,
-    /// over 6 s at 1 kHz: the detections and the last cleaned gyro reading (true rate 0).
-    fn gyro_watch(bias: Vector3<f64>, start: f64) -> (Vec<Detection>, Vector3<f64>) {
-        let (mut m, mut clean) = (FaultMonitor::default(), Sensors::default());
-        for k in 0..6000 {
-            let t = k as f64 * 1e-3;
-            let mut s = sensors(t, 0.0, k % 10 == 0, (k - k % 10) as f64 * 1e-3);
-            s.imu.gyro = if t >= start { bias } else { Vector3::zeros() };
-            // A deterministic stand-in for the 5 mrad/s noise of the motion capture's rate.
-            s.mocap.angular_velocity = Vector3::new(0.005, -0.005, 0.005) * (k as f64).sin();
-            m.filter(&s, &mut clean);
-        }
-        (m.detections().to_vec(), clean.imu.gyro)
-    }
-
-    #[test]
-    fn a_biased_gyro_is_found_and_its_bias_taken_off() {
-        let (none, g) = gyro_watch(Vector3::zeros(), 0.0);
-        assert!(none.is_empty() && g == Vector3::zeros(), "{none:?}");
-        let bias = Vector3::new(0.0, 0.005, 0.0);
-        let (found, g) = gyro_watch(bias, 3.0);
-        assert_eq!(found.len(), 1, "{found:?}");
-        assert_eq!(found[0].kind, "gyro_bias");
-        // The filter from 3 s reaches the gate at 3 + ln(5 / 2) s, then held 0.5 s.
-        let at = 3.0 + (0.005f64 / (0.005 - GYRO_BIAS_GATE)).ln() * RESIDUAL_FILTER + 0.5;
-        assert!((found[0].time - at).abs() < 0.05, "{} vs {at}", found[0].time);
-        assert!(g.norm() < 0.1 * bias.norm(), "cleaned gyro {g:?}");
-    }
-
-    fn sensors(t: f64, x: f64, fresh: bool, stamp: f64) -> Sensors {
-        let mut s = Sensors { time: t, mocap_fresh: fresh, ..Sensors::default() };
-        s.mocap.position = Vector3::new(x, 0.0, 1.0);
-        s.mocap.velocity = Vector3::new(1.0, 0.0, 0.0);
-        s.mocap.stamp = stamp;
-        s
-    }
-
-    #[test]
-    fn a_healthy_stream_passes_unchanged() {
-        let mut m = FaultMonitor::default();
-        for k in 0..200 {
-            let t = k as f64 * 0.001;
-            let stamp = (t / 0.01).floor() * 0.01;
-            let s = sensors(t, stamp, k % 10 == 0, stamp);
-            let mut clean = Sensors::default();
-            m.filter(&s, &mut clean);
-            assert_eq!(clean, s);
-        }
-        assert!(m.detections().is_empty());
-    }
-
-    /// The cleaned copy of `s`.
-    fn run(m: &mut FaultMonitor, s: &Sensors) -> Sensors {
-        let mut clean = Sensors::default();
-        m.filter(s, &mut clean);
-        clean
-    }
-
-    #[test]
-    fn a_dropout_is_predicted_through_and_detected_once() {
-        let mut m = FaultMonitor::default();
-        run(&mut m, &sensors(0.0, 0.0, true, 0.0));
-        let clean = run(&mut m, &sensors(0.1, 0.0, false, 0.0)).mocap.position.x;
-        assert!((clean - 0.1).abs() < 1e-12, "{clean}");
-        run(&mut m, &sensors(0.2, 0.0, false, 0.0));
-        assert_eq!(m.detections().len(), 1);
-        assert_eq!(m.detections()[0].kind, "mocap_stale");
-    }
-
-    #[test]
-    fn an_outlier_is_rejected_and_a_spike_dropped_but_a_step_taken() {
-        let mut m = FaultMonitor::default();
-        run(&mut m, &sensors(0.0, 0.0, true, 0.0));
-        let out = run(&mut m, &sensors(0.01, 0.5, true, 0.01)).mocap.position.x;
-        assert!(out.abs() < 0.02, "{out}");
-        assert_eq!(m.detections()[0].kind, "mocap_outlier");
-        let mut f = FaultMonitor::default();
-        let ft = |t: f64, fx: f64| {
-            let mut s = sensors(t, 0.0, false, t);
-            s.ft[0].force = Vector3::new(fx, 0.0, 0.0);
-            s
-        };
-        run(&mut f, &ft(0.0, 1.0));
-        assert_eq!(run(&mut f, &ft(0.001, 6.5)).ft[0].force.x, 1.0); // held back
-        assert_eq!(run(&mut f, &ft(0.002, 1.0)).ft[0].force.x, 1.0); // it was a spike
-        assert_eq!(f.detections().len(), 1);
-        run(&mut f, &ft(0.003, 7.0)); // held back
-        assert_eq!(run(&mut f, &ft(0.004, 7.1)).ft[0].force.x, 7.1); // it stayed: a step
-        assert_eq!(f.detections().len(), 1);
-    }
-
-    /// The servo watch at 100 Hz over `secs` s of residuals `r(t)`, armed from `armed_from`:
-    /// the detection times.
-    fn watch(secs: f64, armed_from: f64, r: impl Fn(f64) -> [f64; 3]) -> Vec<f64> {
-        let mut m = FaultMonitor::default();
-        for k in 0..(secs * 100.0) as usize {
-            let t = k as f64 * 0.01;
-            m.observe_servos(t, &r(t), t >= armed_from);
-        }
-        m.detections().iter().map(|d| d.time).collect()
-    }
-
-    #[test]
-    fn a_stalled_servo_is_a_step_of_its_residual_that_holds() {
-        // A healthy residual: offsets and a slow drift of 0.1 N m/s, noise of 0.2 N m.
-        let healthy = |t: f64| {
-            let n = 0.2 * ((t * 977.0).sin() * 43758.5).fract();
-            [1.0 + 0.1 * t + n, -0.9 - n, -2.2 + 0.05 * t]
-        };
-        assert!(watch(20.0, 1.0, healthy).is_empty());
-        // Joint 1 steps by 4 N m at 7 s: detected once it has held 0.1 s.
-        let stall = |t: f64| {
-            let mut r = healthy(t);
-            r[1] -= if t >= 7.0 { 4.0 } else { 0.0 };
-            r
-        };
-        let at = watch(20.0, 1.0, stall);
-        assert_eq!(at.len(), 1, "{at:?}");
-        assert!((7.1..7.12).contains(&at[0]), "{at:?}");
-        // A blip shorter than the hold is not, nor a step while unarmed.
-        let blip = |t: f64| {
-            let mut r = healthy(t);
-            r[0] += if (7.0..7.05).contains(&t) { 5.0 } else { 0.0 };
-            r
-        };
-        assert!(watch(20.0, 1.0, blip).is_empty());
-        assert!(watch(20.0, 30.0, stall).is_empty());
-    }
-
-    /// The force residual `r(t)` at 100 Hz for `secs` s, armed from 1 s on: the detections.
-    fn residual_watch(secs: f64, r: impl Fn(f64) -> Vector3<f64>) -> Vec<(&'static str, f64)> {
-        let mut m = FaultMonitor::default();
-        for k in 0..(secs * 100.0) as usize {
-            let t = k as f64 * 0.01;
-            m.observe_force_residual(t, r(t), t >= 1.0);
-        }
-        m.detections().iter().map(|d| (d.kind, d.time)).collect()
-    }
-
-    #[test]
-    fn a_force_residual_tells_a_biased_sensor_from_a_weak_rotor() {
-        // Newton's law holds up to noise of 0.4 N per sample: nothing.
-        let noise = |t: f64| 0.4 * (((t * 911.0).sin() * 43758.5).fract().abs() - 0.5) * 3.4;
-        let healthy = |t: f64| Vector3::new(noise(t), noise(t + 0.3), noise(t + 0.7));
-        assert!(residual_watch(20.0, healthy).is_empty());
-        // A 0.3 N horizontal residual from 8 s (a biased sensor): found once filtered and held.
-        let bias = |t: f64| healthy(t) + Vector3::new(if t >= 8.0 { -0.3 } else { 0.0 }, 0.0, 0.0);
-        let found = residual_watch(20.0, bias);
-        assert_eq!(found.len(), 1, "{found:?}");
-        assert!(found[0].0 == "ft_bias" && (8.5..10.0).contains(&found[0].1), "{found:?}");
-        // A 1 N deficit from 8 s (a rotor at 85 %): a weak rotor, not a bias.
-        let weak = |t: f64| healthy(t) - Vector3::z() * if t >= 8.0 { 1.0 } else { 0.0 };
-        let found = residual_watch(20.0, weak);
-        assert!(found.len() == 1 && found[0].0 == "weak_rotor", "{found:?}");
-        // A residual before the watch is armed (the legs on the ground until 1 s) counts for
-        // nothing.
-        let ground = |t: f64| healthy(t) + Vector3::new(if t < 1.0 { 5.0 } else { 0.0 }, 0.0, 0.0);
-        assert!(residual_watch(20.0, ground).is_empty());
-    }
-
-    #[test]
-    fn a_held_ft_reading_is_a_dropout_and_a_held_peak_a_saturation() {
-        let reading = |k: usize, peak: Option<f64>| {
-            let x = (k as f64 * 0.37).sin();
-            let mut w = Wrench {
-                force: Vector3::new(1.0 + 0.1 * x, -0.5 * x, 2.0 + x),
-                torque: Vector3::new(0.01 * x, 0.0, 0.02),
-            };
-            if let Some(p) = peak {
-                w.force.z = p;
-            }
-            w
-        };
-        let watch = |f: &dyn Fn(usize) -> [Wrench; 2], armed: bool| {
-            let mut m = FaultMonitor::default();
-            for k in 0..100 {
-                m.observe_ft_readings(k as f64 * 0.01, &f(k), armed);
-            }
-            m.detections().iter().map(|d| d.kind).collect::<Vec<_>>()
-        };
-        assert!(watch(&|k| [reading(k, None), reading(k + 7, None)], true).is_empty());
-        let held = |k: usize| [reading(k.min(50), None), reading(k + 7, None)];
-        assert_eq!(watch(&held, true), vec!["ft_dropout"]);
-        assert!(watch(&held, false).is_empty());
-        let clipped = |k: usize| [reading(k, (k >= 50).then_some(-5.0)), reading(k + 7, None)];
-        assert_eq!(watch(&clipped, true), vec!["ft_saturation"]);
-    }
-}
+mod tests;

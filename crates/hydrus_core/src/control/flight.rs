@@ -191,6 +191,9 @@ pub struct FlightController {
     /// vertical force and the moments go into the thrust feed-forward and the horizontal force
     /// into the attitude targets.
     pub ee_force_offset: [Vector3<f64>; 2],
+    /// The y axis's PID gains (`[k_p, k_i, k_d]`, 1/s², 1/s³, 1/s) while set (an outer loop's
+    /// lateral hold, docs/physics.md §15), else `FlightParams.xy_pid`'s.
+    pub lateral_pid: Option<[f64; 3]>,
     /// Position and velocity reference overrides from an outer loop (admittance), world.
     pub reference_override: Option<(Vector3<f64>, Vector3<f64>)>,
     /// A set point computed online by an outer state machine (the pivot mission); replaces
@@ -247,6 +250,7 @@ impl FlightController {
             efficiency,
             lost: None,
             ee_force_offset: [Vector3::zeros(); 2],
+            lateral_pid: None,
             reference_override: None,
             setpoint_override: None,
         })
@@ -513,6 +517,7 @@ impl FlightController {
         let e = p_ref - self.est.cog;
         let de = v_ref - self.est.cog_velocity;
         let [kp, ki, kd] = self.params.xy_pid;
+        let [kp_y, ki_y, kd_y] = self.lateral_pid.unwrap_or(self.params.xy_pid);
         if self.est.cog.z > self.params.integration_height {
             let lim = self.params.xy_integral_limit;
             self.xy_int.x = (self.xy_int.x + e.x * dt).clamp(-lim, lim);
@@ -520,7 +525,7 @@ impl FlightController {
         }
         let mut a = Vector3::new(
             kp * e.x + ki * self.xy_int.x + kd * de.x,
-            kp * e.y + ki * self.xy_int.y + kd * de.y,
+            kp_y * e.y + ki_y * self.xy_int.y + kd_y * de.y,
             0.0,
         );
         let norm = a.norm();

@@ -263,6 +263,9 @@ pub struct InteractionController {
     /// What the FT sensors read beyond the forces on the end effectors together (a bias an
     /// outer watch estimated), world, N: taken off their readings, half from each.
     pub force_offset: Vector3<f64>,
+    /// Factors on the joint impedance's stiffness and damping (`[K, D]`, 1; an outer loop's
+    /// lateral hold stiffens the grip, docs/physics.md §15), `[1, 1]` by default.
+    pub impedance_scale: [f64; 2],
 }
 
 impl InteractionController {
@@ -299,6 +302,7 @@ impl InteractionController {
             impedance_enabled: true,
             polar_centre: None,
             force_offset: Vector3::zeros(),
+            impedance_scale: [1.0, 1.0],
         })
     }
 
@@ -490,7 +494,8 @@ impl Controller for InteractionController {
                 sp.joints.iter().zip(&s.joint_angle).map(|(a, b)| a - b),
             );
             let qd = DVector::from_column_slice(&s.joint_rate);
-            let fb = k * e - d * qd;
+            let [sk, sd] = self.impedance_scale;
+            let fb = k * e * sk - d * qd * sd;
             let effort = self.flight.model().params().joint_effort;
             for j in 0..nj {
                 cmd.joint_torque[j] = (self.tau_d[j] + fb[j]).clamp(-effort, effort);

@@ -39,6 +39,7 @@
 
 mod abort;
 mod estimation;
+mod lateral;
 mod params;
 mod phases;
 mod profile;
@@ -177,6 +178,8 @@ pub struct MissionController {
     tumble: Option<Tumble>,
     /// The responses to a weak rotor and to a robot that cannot hold its altitude.
     response: response::RotorResponse,
+    /// The lateral hold is on ([`Self::hold_laterally`]).
+    lateral_hold: bool,
 }
 
 impl MissionController {
@@ -256,6 +259,7 @@ impl MissionController {
             clean: Sensors::default(),
             tumble: None,
             response: response::RotorResponse::default(),
+            lateral_hold: false,
         })
     }
 
@@ -652,6 +656,7 @@ impl MissionController {
         if !impedance {
             cmd.joint_mode = JointMode::Position;
         }
+        self.hold_laterally(t, phase);
         let f_d = sp.ee_force[0] + sp.ee_force[1];
         self.inter.flight_mut().setpoint_override = Some(sp);
         self.inter.update(s, cmd);

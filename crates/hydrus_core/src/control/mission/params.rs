@@ -79,6 +79,9 @@ pub struct MissionParams {
     /// Re-plan when the estimated gravity moment differs from the current plan's by this
     /// fraction, 1.
     pub replan_moment_fraction: f64,
+    /// Hold the grasp stiffly across the pivot plane once a lateral load on it is found (the
+    /// lateral hold, docs/physics.md §15); off: the planar mission's gains throughout.
+    pub lateral_hold: bool,
 }
 
 impl Default for MissionParams {
@@ -131,6 +134,7 @@ impl Default for MissionParams {
             estimator: PivotEstimatorParams::default(),
             replan_distance: 0.003,
             replan_moment_fraction: 0.03,
+            lateral_hold: true,
         }
     }
 }
