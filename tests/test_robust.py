@@ -237,6 +237,12 @@ def test_a_push_across_the_box_is_held_laterally() -> None:
         assert m["success"], where
         assert m["pivot_slip_m"] <= 5e-3, (where, m["pivot_slip_m"])
         assert m["max_theta_error_deg"] <= 0.5, (where, m["max_theta_error_deg"])
+    # Seed 6: the stiff lateral loop makes the force residual take the push for an FT bias; the
+    # hold stays on (letting go slid the edge 8 mm).
+    m = robust.run(case="push_y", noise_seed=6).metrics
+    kinds = [d["kind"] for d in m["detections"]]
+    assert kinds[:2] == ["lateral_load", "ft_bias"], kinds
+    assert m["success"] and m["pivot_slip_m"] <= 5e-3, m["pivot_slip_m"]
     off = robust.run(case="push_y", noise_seed=0, mission={"lateral_hold": False}).metrics
     assert off["pivot_slip_m"] > 10e-3, off["pivot_slip_m"]
     # Still found (the hold is what is off, not the watch).

@@ -12,8 +12,10 @@
 //! y axis's PID becomes [`LATERAL_PID`] and the joint impedance's gains scale by
 //! [`LATERAL_IMPEDANCE_SCALE`]. Not with a stalled servo (stiffening the other joints against
 //! one that holds its angle squeezed the box out of the grip in every stall run of the faults
-//! campaign) nor on an FT sensor found biased (a drift reads a lateral force that is not
-//! there). Healthy runs never see it (the watch never fires).
+//! campaign); the watch does not fire on an FT sensor found biased (a drift reads a lateral
+//! force that is not there), but a hold engaged before a bias is found stays on (the stiff
+//! lateral loop's tilt can make the force residual take the push itself for a bias). Healthy
+//! runs never see it (the watch never fires).
 //!
 //! [`FaultMonitor::observe_lateral_force`]: crate::control::fault_monitor::FaultMonitor::observe_lateral_force
 
@@ -42,9 +44,7 @@ impl MissionController {
         let gripped = phase.carries_box() && self.tumble.is_none();
         let f_y = self.inter.force_estimate().y;
         let load = self.faults.observe_lateral_force(t, f_y, gripped);
-        // A hold the load engaged ends once the load turns out to be an FT bias.
-        let trusted = !self.faults.servo_stalled() && !self.faults.ft_biased();
-        let allowed = gripped && self.params.lateral_hold && trusted;
+        let allowed = gripped && self.params.lateral_hold && !self.faults.servo_stalled();
         self.lateral_hold = allowed && (self.lateral_hold || load);
         let on = self.lateral_hold;
         self.inter.flight_mut().lateral_pid = on.then_some(LATERAL_PID);
