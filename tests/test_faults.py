@@ -265,6 +265,23 @@ DETECTED = {
     "encoder_bias": ({"kind": "encoder_bias", "joint": 1, "bias": 0.01, "start": 8.0}, 0.002),
 }
 
+#: Faults the monitor finds and only reports: the fault, the longest delay allowed, s.
+REPORTED = {
+    # The 3 s correlation window takes about 2 s to lean to the new delay, then held 1 s.
+    "command_latency": ({"kind": "command_latency", "latency": 0.01, "start": 8.0}, 5.0),
+    "motor_lag": ({"kind": "motor_lag", "rotor": 1, "time_constant": 0.2, "start": 8.0}, 8.0),
+}
+
+
+@pytest.mark.parametrize("name", list(REPORTED))
+def test_a_delayed_actuation_is_found_and_reported(name: str) -> None:
+    spec, delay = REPORTED[name]
+    m = pivot.run(seed=0, faults=[spec]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and 0.0 < f["detection_delay_s"] <= delay, f
+    assert f["response"] == "none" and m["success"]
+    assert {d["kind"] for d in m["detections"]} == {"actuation_delay"}, m["detections"]
+
 
 @pytest.mark.parametrize("name", list(DETECTED))
 def test_the_monitor_detects_and_rides_through(name: str) -> None:

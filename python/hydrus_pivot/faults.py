@@ -125,6 +125,10 @@ DETECTED_AS = {
     "ft_saturation": "ft_saturation",
     "gyro_bias": "gyro_bias",
     "encoder_bias": "encoder_bias",
+    # The vertical acceleration follows the thrust commands late: every rotor's by the
+    # latency, one rotor's share by a slow motor.
+    "command_latency": "actuation_delay",
+    "motor_lag": "actuation_delay",
     # The force residual cannot tell the wind's drag on the links from an FT bias: it finds an
     # unexplained horizontal force either way (and the offset follows it, slowly).
     "wind": "ft_bias",

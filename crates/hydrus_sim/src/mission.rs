@@ -420,6 +420,7 @@ pub fn mission_controller(robot: &RobotView<'_>, m: RobotMission<'_>) -> Result<
         m.pivot,
         m.grasp_box,
     )?;
+    c.set_rotor_time_constant(robot.params().rotor_time_constant);
     if let Some((belief, _, _)) = &m.estimation {
         // Past 90° − atan(h / L) the CoG is beyond the pivot edge: a set-down stands it up.
         c.set_tip_angle(std::f64::consts::FRAC_PI_2 - belief.height.atan2(belief.length));

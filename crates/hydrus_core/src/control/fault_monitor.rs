@@ -57,11 +57,17 @@
 //!   reading, which a bias in the angle does not change. Ride-through: the steps found are
 //!   taken off the reading from then on (a bias that ends steps back and is taken off again).
 //!
+//! - **A delayed actuation** (`actuation_delay`: a command latency, a slow motor): the vertical
+//!   acceleration follows the thrust commands later than the motors' own lag
+//!   ([`actuation`]).
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
 
 use crate::control::{MocapSample, Sensors, Wrench};
+
+pub mod actuation;
 
 /// The age beyond which a motion-capture sample counts as stale, s (2.5 periods at 100 Hz).
 pub const STALE_AGE: f64 = 0.025;
@@ -149,8 +155,8 @@ const EPISODE_GAP: f64 = 0.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {
     /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
-    /// `weak_rotor`, `ft_dropout`, `ft_saturation`, `gyro_bias`, `lateral_load` or
-    /// `encoder_bias`.
+    /// `weak_rotor`, `ft_dropout`, `ft_saturation`, `gyro_bias`, `lateral_load`,
+    /// `encoder_bias` or `actuation_delay`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -247,8 +253,10 @@ pub struct FaultMonitor {
     /// The encoder watch: per joint the last reading and rate (rad, rad/s) and the steps found
     /// (rad, taken off the reading), and when it last looked, s.
     encoders: (Vec<(f64, f64, f64)>, Option<f64>),
+    /// The actuation-delay watch, and the motors' time constant it assumes, s.
+    actuation: (actuation::ActuationWatch, f64),
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 12],
+    last_seen: [Option<f64>; 13],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
@@ -280,8 +288,11 @@ const LATERAL_LOAD: usize = 10;
 /// Index of `encoder_bias` in [`KINDS`].
 const ENCODER_BIAS: usize = 11;
 
+/// Index of `actuation_delay` in [`KINDS`].
+const ACTUATION_DELAY: usize = 12;
+
 /// The detection kinds, by index.
-const KINDS: [&str; 12] = [
+const KINDS: [&str; 13] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -294,6 +305,7 @@ const KINDS: [&str; 12] = [
     "gyro_bias",
     "lateral_load",
     "encoder_bias",
+    "actuation_delay",
 ];
 
 impl FaultMonitor {
@@ -520,6 +532,24 @@ impl FaultMonitor {
         }
         if stepped {
             self.detect(ENCODER_BIAS, s.time);
+        }
+    }
+
+    /// The motors' first-order time constant the actuation watch assumes, s (0 by default).
+    pub fn set_rotor_time_constant(&mut self, tau: f64) {
+        self.actuation.1 = tau.max(0.0);
+    }
+
+    /// Feeds the actuation watch ([`actuation`]) this tick's thrust commands summed times the
+    /// believed efficiencies `told` (N) and the world-vertical specific force `accel` (m/s²)
+    /// at `t`, `armed` while the box is carried past the take-off; not once a servo stall is
+    /// found (a joint that holds its angle changes how the robot and box answer the thrust:
+    /// every stall run of the faults campaign read as delayed 1 s after its stall).
+    pub fn observe_actuation(&mut self, t: f64, told: f64, accel: f64, armed: bool) {
+        let armed = armed && !self.servo_stalled();
+        let (watch, lag) = &mut self.actuation;
+        if watch.observe(t, told, accel, *lag, armed) {
+            self.detect(ACTUATION_DELAY, t);
         }
     }
 

@@ -608,6 +608,11 @@ impl MissionController {
         self.faults.weak_rotor()
     }
 
+    /// The motors' first-order time constant the fault monitor's actuation watch assumes, s.
+    pub fn set_rotor_time_constant(&mut self, tau: f64) {
+        self.faults.set_rotor_time_constant(tau);
+    }
+
     /// What the fault monitor detected so far (kind and time of each episode).
     pub fn detections(&self) -> &[Detection] {
         self.faults.detections()
@@ -670,6 +675,11 @@ impl MissionController {
             cmd.thrust.iter_mut().for_each(|f| *f = 0.0); // landed after an emergency
         }
         self.watch_actuators(s, phase, impedance, cmd);
+        let told: f64 =
+            cmd.thrust.iter().zip(self.inter.flight().rotor_efficiency()).map(|(f, k)| f * k).sum();
+        let accel = (self.inter.flight().estimate().attitude * s.imu.accel).z;
+        let past_takeoff = phase.carries_box() && phase != Phase::TakeOff;
+        self.faults.observe_actuation(t, told, accel, past_takeoff);
         // Once the mission is over only a robot that cannot hold its altitude is watched for.
         let reason = if !self.phase.is_over() {
             self.check_abort(s, cmd).or(self.coordination.abort)

@@ -267,3 +267,39 @@ fn a_biased_encoder_is_a_step_its_rate_does_not_explain() {
     // A bias under the gate is not a step.
     assert!(run(0.5 * ENCODER_GATE, 1).0.is_empty());
 }
+
+#[test]
+fn a_delayed_actuation_is_the_delay_that_explains_the_acceleration() {
+    // A thrust command that varies like a controller's (a few incommensurate tones), through
+    // the motors' 20 ms lag and `delay` ticks late, makes the vertical acceleration (1/M, plus
+    // a deterministic stand-in for the accelerometer's noise); 12 s at 1 kHz, armed from 1 s.
+    // Returns when the watch first found a delayed actuation, s.
+    let run = |delay: usize, armed_from: f64| {
+        let (mut m, lag) = (FaultMonitor::default(), 0.02);
+        m.set_rotor_time_constant(lag);
+        let (mut given, mut past) = (20.0, vec![20.0; 64]);
+        let mut found = None;
+        for k in 0..12_000 {
+            let t = k as f64 * 1e-3;
+            let told =
+                20.0 + 0.3 * (t * 37.0).sin() + 0.2 * (t * 91.0).sin() + 0.1 * (t * 211.0).sin();
+            past.rotate_right(1);
+            past[0] = told;
+            given += (past[delay] - given) * (1e-3 / (lag + 1e-3));
+            let accel = given / 4.0 - 9.81 + 0.02 * (k as f64 * 1.7).sin();
+            m.observe_actuation(t, told, accel, t >= armed_from);
+            if found.is_none() && m.detections().iter().any(|d| d.kind == "actuation_delay") {
+                found = Some(t);
+            }
+        }
+        found
+    };
+    assert_eq!(run(0, 1.0), None, "no delay");
+    assert_eq!(run(4, 1.0), None, "4 ms is under the gate");
+    assert_eq!(run(20, 20.0), None, "never armed");
+    // 10 and 30 ms: found once the sums have settled and the gate has held.
+    for delay in [10, 30] {
+        let t = run(delay, 1.0).expect("found");
+        assert!((1.0 + actuation::SETTLE..12.0).contains(&t), "{delay} ms found at {t} s");
+    }
+}

@@ -1,0 +1,109 @@
+//! The actuation-delay watch (docs/physics.md §15): how late the robot's vertical acceleration
+//! follows what its rotors were told.
+//!
+//! Every tick the sum of the thrust commands (times the believed efficiencies) is passed
+//! through the rotors' own first-order lag (the time constant the robot knows its motors by)
+//! and high-passed ([`HIGH_PASS`]), as is the accelerometer's world-vertical specific force.
+//! Their correlation at each delay of [`DELAYS`] ticks is low-passed over [`WINDOW`]; a healthy
+//! robot's is largest at no delay. A command latency delays every rotor (the correlation peaks
+//! at the latency), a slow motor one rotor's share (it peaks later, weaker). The delay with the
+//! largest correlation, at least [`DELAY_GATE`] and beating no delay by [`GAIN_GATE`], held
+//! [`HOLD`], is a delayed actuation. Armed [`SETTLE`] into the hover (the take-off's lift-off
+//! correlates at 26 ms whatever the actuators do) while the box is carried.
+
+/// The delays tried, in ticks (0, 2, …, 50 at 1 kHz).
+pub const DELAYS: usize = 26;
+/// The step between two delays tried, ticks.
+const DELAY_STEP: usize = 2;
+/// Time constant of the high-pass on both signals, s.
+pub const HIGH_PASS: f64 = 0.025;
+/// Time constant of the correlation sums' low-pass, s.
+pub const WINDOW: f64 = 3.0;
+/// The smallest delay that counts, s.
+pub const DELAY_GATE: f64 = 0.006;
+/// How much the correlation at the best delay must beat the one at no delay, 1.
+pub const GAIN_GATE: f64 = 0.02;
+/// How long the best delay must stay beyond the gates, s.
+pub const HOLD: f64 = 1.0;
+/// A gain this large is held only [`STRONG_HOLD`], 1.
+pub const STRONG_GAIN: f64 = 0.1;
+/// How long a strong gain must hold, s.
+pub const STRONG_HOLD: f64 = 0.2;
+/// How long the watch has been armed before it judges (the sums fill), s.
+pub const SETTLE: f64 = 3.0;
+
+/// The watch's state.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ActuationWatch {
+    /// The lagged command, its and the acceleration's slow means (the high-pass).
+    lagged: f64,
+    mean_x: f64,
+    mean_y: f64,
+    /// The high-passed commands of the last ticks, newest at `head`.
+    ring: Vec<f64>,
+    head: usize,
+    /// The low-passed products at each delay, and the two signals' low-passed squares.
+    xy: [f64; DELAYS],
+    xx: f64,
+    yy: f64,
+    /// The last time fed, since when armed and since when beyond the gates, s.
+    last: Option<f64>,
+    armed: Option<f64>,
+    since: Option<f64>,
+}
+
+impl ActuationWatch {
+    /// Feeds the commanded thrust `told` (N, summed over the rotors, times their believed
+    /// efficiencies) and the world-vertical specific force `accel` (m/s²) at `t`, with the
+    /// motors' time constant `lag` (s), armed or not; returns whether a delayed actuation is
+    /// found (its gates held).
+    pub(super) fn observe(&mut self, t: f64, told: f64, accel: f64, lag: f64, armed: bool) -> bool {
+        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last = Some(t);
+        if !(armed && told.is_finite() && accel.is_finite()) {
+            *self = Self { last: self.last, ..Self::default() };
+            return false;
+        }
+        if self.armed.is_none() {
+            // Start from the signals themselves: nothing of the transient before.
+            self.armed = Some(t);
+            (self.lagged, self.mean_x, self.mean_y) = (told, told, accel);
+            self.ring = vec![0.0; (DELAYS - 1) * DELAY_STEP + 1];
+        }
+        self.lagged += (told - self.lagged) * (dt / (lag + dt)).min(1.0);
+        let w = (dt / HIGH_PASS).min(1.0);
+        self.mean_x += (self.lagged - self.mean_x) * w;
+        self.mean_y += (accel - self.mean_y) * w;
+        let (x, y) = (self.lagged - self.mean_x, accel - self.mean_y);
+        let n = self.ring.len();
+        self.head = (self.head + 1) % n;
+        self.ring[self.head] = x;
+        let w = (dt / WINDOW).min(1.0);
+        for (k, s) in self.xy.iter_mut().enumerate() {
+            let past = self.ring[(self.head + n - k * DELAY_STEP) % n];
+            *s += (past * y - *s) * w;
+        }
+        self.xx += (x * x - self.xx) * w;
+        self.yy += (y * y - self.yy) * w;
+        let armed_for = t - self.armed.unwrap_or(t);
+        let norm = (self.xx * self.yy).sqrt();
+        if armed_for < SETTLE || norm <= 0.0 {
+            self.since = None;
+            return false;
+        }
+        let (best, peak) = self
+            .xy
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |b, (k, s)| if *s > b.1 { (k, *s) } else { b });
+        let delay = (best * DELAY_STEP) as f64 * dt.max(1e-6);
+        let gain = (peak - self.xy[0]) / norm;
+        if delay < DELAY_GATE || gain < GAIN_GATE {
+            self.since = None;
+            return false;
+        }
+        // A delay that stands out this much (a latency that shakes the robot) is taken sooner.
+        let hold = if gain >= STRONG_GAIN { STRONG_HOLD } else { HOLD };
+        t - *self.since.get_or_insert(t) >= hold
+    }
+}
