@@ -246,10 +246,8 @@ pub struct FaultMonitor {
     /// was last fed and first fed, s, and since when it has been beyond its gate, s.
     gyro: (Option<Vector3<f64>>, Option<f64>, Option<f64>, Option<f64>),
     /// The lateral watch: since when the carry has been armed and since when the lateral force
-    /// has been beyond its gate, s.
-    lateral: (Option<f64>, Option<f64>),
-    /// The lateral force's sign at the last observation.
-    lateral_sign: f64,
+    /// has been beyond its gate, s, and the force's sign at the last observation.
+    lateral: (Option<f64>, Option<f64>, f64),
     /// The encoder watch: per joint the last reading and rate (rad, rad/s) and the steps found
     /// (rad, taken off the reading), and when it last looked, s.
     encoders: (Vec<(f64, f64, f64)>, Option<f64>),
@@ -559,21 +557,21 @@ impl FaultMonitor {
     /// biased); returns whether it is one now.
     pub fn observe_lateral_force(&mut self, t: f64, f_y: f64, carried: bool) -> bool {
         let biased = self.ft_biased();
-        let (armed, since) = &mut self.lateral;
+        let (armed, since, last_sign) = &mut self.lateral;
         if !carried {
             *armed = None;
             *since = None;
             return false;
         }
         let settled = t - *armed.get_or_insert(t) >= LATERAL_SETTLE;
-        // One sign throughout the hold: a load, not a swing.
         // Not on a sensor found biased: what it reads across is not to be trusted.
-        let trusted = settled && !biased;
-        let (off, sign) = (trusted && f_y.abs() > LATERAL_GATE, f_y.signum());
-        if since.is_some() && sign != self.lateral_sign {
+        let off = settled && !biased && f_y.abs() > LATERAL_GATE;
+        // One sign throughout the hold: a load, not a swing.
+        let sign = f_y.signum();
+        if since.is_some() && sign != *last_sign {
             *since = None;
         }
-        self.lateral_sign = sign;
+        *last_sign = sign;
         let found = held(since, off, t, LATERAL_HOLD);
         if found {
             self.detect(LATERAL_LOAD, t);
