@@ -222,6 +222,35 @@ def test_estimation_is_never_worse_than_the_paper_law_over_the_mass_range(
         assert m["max_theta_error_deg"] <= 2.0 and m["max_force_error_n"] <= 2.0, m
 
 
+def test_a_push_along_the_box_is_carried_not_learnt_as_weight() -> None:
+    # The 2 N push along +x (3 s mid-pivot) changes the moment the grasp must hold by about
+    # 0.8 N·m, four times the moment fit's innovation gate: the fit does not take it for the
+    # box's weight (its m g a stays within 1 % through the push, where the ungated fit fell
+    # by 6 %) and the pivot's force target carries it, so the force error stays within the
+    # acceptance's 0.85 N (docs/physics.md §8.7).
+    from hydrus_pivot.experiments import robust
+
+    for seed in range(3):
+        r = robust.run(case="push_x", noise_seed=seed)
+        m, tr = r.metrics, r.trajectories["mission"]
+        where = f"seed {seed}"
+        assert m["success"] and not m["saturated"], where
+        assert m["max_force_error_n"] <= 0.85, (where, m["max_force_error_n"])
+        t, moment = tr["time"], tr["ctrl_est_moment"]
+        push = (t >= robust.PUSH_START_S) & (t <= robust.PUSH_START_S + robust.PUSH_DURATION_S)
+        before = moment[np.searchsorted(t, robust.PUSH_START_S) - 1]
+        drift = float(np.max(np.abs(moment[push] - before)) / before)
+        assert drift <= 0.01, (where, drift)
+    # Without the gate (one beyond any innovation) the fit learns the push: m g a falls and
+    # the re-plans on it raise the force error beyond the acceptance.
+    ungated = robust.run(case="push_x", noise_seed=0, mission={"estimator": {"moment_gate": 1e3}})
+    tr = ungated.trajectories["mission"]
+    t, moment = tr["time"], tr["ctrl_est_moment"]
+    before = moment[np.searchsorted(t, robust.PUSH_START_S) - 1]
+    assert np.min(moment[t <= robust.PUSH_START_S + robust.PUSH_DURATION_S]) < 0.97 * before
+    assert ungated.metrics["max_force_error_n"] > 0.85, ungated.metrics["max_force_error_n"]
+
+
 def test_a_push_across_the_box_is_held_laterally() -> None:
     # The 2 N push across the pivot plane (3 s mid-pivot): the FT force across is found within
     # 0.1 s and the lateral hold keeps the pivot edge within 5 mm and theta-hat within 0.5 deg

@@ -857,9 +857,11 @@ class MissionParams(_Params):
     estimator: dict[str, Any]
     """The pivot estimator's settings (``prior_sigma`` m, ``noise`` m, ``spacing`` m,
     ``min_arc_deg``, ``max_sigma`` m, ``prior_gate``, ``outlier_sigma``,
-    ``moment_prior_fraction``, ``moment_noise`` N·m, ``moment_interval`` s, ``lateral_force``
-    N, ``min_moment_snr``: the estimates of a box whose believed m g a is below this many
-    ``moment_noise`` are never used)."""
+    ``moment_prior_fraction``, ``moment_noise`` N·m, ``moment_interval`` s, ``moment_gate``
+    N·m: a moment sample whose innovation exceeds it plus ``outlier_sigma`` standard deviations
+    of the prediction is not learnt, its moment is added to the pivot's force target instead,
+    ``lateral_force`` N, ``min_moment_snr``: the estimates of a box whose believed m g a is
+    below this many ``moment_noise`` are never used)."""
     replan_distance: float
     """Re-plan when the estimated pivot or radius moved this far from the plan's, m."""
     replan_moment_fraction: float

@@ -632,7 +632,7 @@ impl MissionController {
         }
         self.theta_est = self.estimate_theta();
         if self.estimation.is_some() {
-            self.estimate_step(t);
+            self.estimate_step(t, dt);
             self.theta_est = self.estimate_theta();
         }
         let phase = self.phase;

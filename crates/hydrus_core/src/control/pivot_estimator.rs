@@ -71,6 +71,11 @@ pub struct PivotEstimatorParams {
     /// Time between two moment samples, s (decimation: the FT filter makes closer samples
     /// dependent).
     pub moment_interval: f64,
+    /// A moment sample whose innovation (measured minus predicted moment) exceeds this plus
+    /// `outlier_sigma` standard deviations of the prediction is ignored, N·m: a steady box's
+    /// innovations stay within 0.07 N·m once the fit has settled, while an unplanned force on
+    /// the box (a push along it) is no change of its weight and must not be learnt as one.
+    pub moment_gate: f64,
     /// No sample is used while the FT force across the pivot plane (world y) exceeds this, N:
     /// a push across the box moves the grasp point out of the plane its arc lies in.
     pub lateral_force: f64,
@@ -96,6 +101,7 @@ impl Default for PivotEstimatorParams {
             moment_prior_fraction: 0.5,
             moment_noise: 0.3,
             moment_interval: 0.02,
+            moment_gate: 0.2,
             lateral_force: 0.2,
             min_moment_snr: 3.0,
         }
@@ -117,6 +123,7 @@ impl PivotEstimatorParams {
             ("estimator.moment_prior_fraction", self.moment_prior_fraction),
             ("estimator.moment_noise", self.moment_noise),
             ("estimator.moment_interval", self.moment_interval),
+            ("estimator.moment_gate", self.moment_gate),
             ("estimator.lateral_force", self.lateral_force),
         ];
         for (f, v) in positive {
@@ -376,7 +383,11 @@ pub struct MomentFit {
     p: Matrix2<f64>,
     noise: f64,
     gravity: f64,
+    /// The innovation gate: a floor, N·m, and standard deviations of the prediction, 1.
+    gate: (f64, f64),
+    innovation: f64,
     used: usize,
+    gated: usize,
 }
 
 impl MomentFit {
@@ -388,20 +399,38 @@ impl MomentFit {
             p: Matrix2::identity() * (sigma * sigma),
             noise,
             gravity,
+            gate: (f64::INFINITY, 0.0),
+            innovation: 0.0,
             used: 0,
+            gated: 0,
         }
     }
 
+    /// The fit with an innovation gate: a sample whose innovation exceeds `floor` N·m plus
+    /// `sigmas` standard deviations of its prediction (`√(hᵀ P h)`, large while the fit is still
+    /// near its prior) is ignored.
+    pub fn with_gate(mut self, floor: f64, sigmas: f64) -> Self {
+        self.gate = (floor, sigmas);
+        self
+    }
+
     /// Feeds the measured moment `moment` (N·m, `p_R × f_R`, `a × b = a_x b_z − a_z b_x`) at box
-    /// angle `theta` rad. Returns whether it was used (finite input only).
+    /// angle `theta` rad. Returns whether it was used (finite input within the gate only).
     pub fn update(&mut self, theta: f64, moment: f64) -> bool {
         if !(theta.is_finite() && moment.is_finite()) {
             return false;
         }
         let h = Vector2::new(self.gravity * theta.cos(), -self.gravity * theta.sin());
-        let s = (h.transpose() * self.p * h)[0] + self.noise * self.noise;
+        let predicted = (h.transpose() * self.p * h)[0];
+        let innovation = moment - h.dot(&self.x);
+        self.innovation = innovation;
+        if innovation.abs() > self.gate.0 + self.gate.1 * predicted.sqrt() {
+            self.gated += 1;
+            return false;
+        }
+        let s = predicted + self.noise * self.noise;
         let k = self.p * h / s;
-        let x = self.x + k * (moment - h.dot(&self.x));
+        let x = self.x + k * innovation;
         let p = (Matrix2::identity() - k * h.transpose()) * self.p;
         let p = (p + p.transpose()) * 0.5;
         if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
@@ -432,6 +461,17 @@ impl MomentFit {
     pub fn samples(&self) -> usize {
         self.used
     }
+
+    /// The innovation of the latest finite sample (used or gated): measured minus predicted
+    /// moment, N·m.
+    pub fn innovation(&self) -> f64 {
+        self.innovation
+    }
+
+    /// Samples the innovation gate has ignored so far.
+    pub fn gated(&self) -> usize {
+        self.gated
+    }
 }
 
 /// What the pivot estimator currently reports.
@@ -461,6 +501,9 @@ pub struct PivotEstimator {
     moment: MomentFit,
     params: PivotEstimatorParams,
     last_time: Option<f64>,
+    /// The grasp force on the box (x, z), N, that the latest gated moment sample says the box
+    /// needs beyond its weight: the gated innovation as a force along the arc's tangent.
+    unexplained: [f64; 2],
     /// Whether the believed box's gravity moment stands out of the FT noise
     /// (`min_moment_snr`): else the estimate is never used.
     conditioned: bool,
@@ -488,9 +531,11 @@ impl PivotEstimator {
         let conditioned = moment_prior[0].abs() * gravity >= p.min_moment_snr * p.moment_noise;
         Ok(Self {
             arc: ArcFit::new(pivot, radius, p.prior_sigma, p.noise, p.spacing, p.outlier_sigma),
-            moment: MomentFit::new(moment_prior, sigma_m, p.moment_noise, gravity),
+            moment: MomentFit::new(moment_prior, sigma_m, p.moment_noise, gravity)
+                .with_gate(p.moment_gate, p.outlier_sigma),
             params: params.clone(),
             last_time: None,
+            unexplained: [0.0; 2],
             conditioned,
         })
     }
@@ -513,13 +558,30 @@ impl PivotEstimator {
             return false;
         }
         let e = self.estimate();
+        let gated = self.moment.gated();
         let r = [g[0] - e.pivot[0], g[1] - e.pivot[1]];
         let moment = r[0] * f_box[1] - r[1] * f_box[0];
         let used = self.moment.update(theta, moment);
-        if used {
+        let was_gated = self.moment.gated() > gated;
+        // A gated sample counts for the decimation too: the next one is `moment_interval` on.
+        if used || was_gated {
             self.last_time = Some(time);
         }
+        // The force along the tangent at the grasp whose moment about the edge is the
+        // innovation: `r × f = m` for `f = m (−r_z, r_x) / |r|²`.
+        let r2 = r[0] * r[0] + r[1] * r[1];
+        let m = if was_gated && r2 > 0.0 { self.moment.innovation() / r2 } else { 0.0 };
+        if used || was_gated {
+            self.unexplained = [-r[1] * m, r[0] * m];
+        }
         used
+    }
+
+    /// The grasp force on the box (x, z), N, beyond what its weight needs, that the latest moment
+    /// sample found when the innovation gate ignored it (a load on the box the fit does not
+    /// learn, such as a push along it); zero after a sample the fit used.
+    pub fn unexplained_force(&self) -> [f64; 2] {
+        self.unexplained
     }
 
     /// The largest FT force across the pivot plane with which samples are used, N.
@@ -615,5 +677,80 @@ mod tests {
         }
         let e = m.estimate();
         assert!((e[0] - 1.2).abs() < 1e-3 && (e[1] - 0.08).abs() < 1e-3, "{e:?}");
+    }
+
+    /// The paper box's moment terms (m a, m b) = (1.06 kg · 0.54 m, 1.06 kg · 0.13 m), kg·m, and
+    /// its exact moment at θ, N·m.
+    const PAPER: [f64; 2] = [1.06 * 0.54, 1.06 * 0.13];
+    fn paper_moment(th: f64) -> f64 {
+        9.81 * (PAPER[0] * th.cos() - PAPER[1] * th.sin())
+    }
+
+    /// θ of sample `k` of a pivot sampled every 0.05° from 6°, rad.
+    fn angle(k: usize) -> f64 {
+        (6.0 + k as f64 * 0.05).to_radians()
+    }
+
+    #[test]
+    fn the_moment_gate_learns_a_wrong_belief_but_not_a_push() {
+        // The mission's fit (noise 0.3 N·m, gate 0.2 N·m + 6 σ) believing a box 20 % lighter:
+        // the gate is wide while the fit is near its prior, so the belief is corrected.
+        let p = PivotEstimatorParams::default();
+        let prior = [0.8 * PAPER[0], 0.8 * PAPER[1]];
+        let sigma = p.moment_prior_fraction * prior[0];
+        let fit = |gate: f64| {
+            MomentFit::new(prior, sigma, p.moment_noise, 9.81).with_gate(gate, p.outlier_sigma)
+        };
+        let mut m = fit(p.moment_gate);
+        for k in 0..400 {
+            assert!(m.update(angle(k), paper_moment(angle(k))), "sample {k} gated");
+        }
+        let learnt = m.estimate()[0];
+        assert!((learnt - PAPER[0]).abs() < 0.01 * PAPER[0], "m a {learnt}");
+        // A push adding 0.8 N·m for 3 s (150 samples at 0.02 s): every sample gated, the
+        // estimate untouched; the clean samples after it are used again.
+        let before = m.estimate();
+        for k in 400..550 {
+            assert!(!m.update(angle(k), paper_moment(angle(k)) + 0.8));
+            assert!((m.innovation() - 0.8).abs() < 0.01, "{}", m.innovation());
+        }
+        assert_eq!((m.gated(), m.estimate()), (150, before));
+        assert!(m.update(angle(550), paper_moment(angle(550))));
+        // Without the gate the same push takes m g a down by more than the 3 % that re-plans.
+        let mut open = fit(f64::INFINITY);
+        for k in 0..550 {
+            let push = if k >= 400 { 0.8 } else { 0.0 };
+            open.update(angle(k), paper_moment(angle(k)) + push);
+        }
+        let drop = 1.0 - open.estimate()[0] / learnt;
+        assert!(drop > 0.03, "{drop}");
+    }
+
+    #[test]
+    fn the_unexplained_force_is_the_gated_moment_along_the_tangent() {
+        let p = PivotEstimatorParams::default();
+        let mut e = PivotEstimator::new(&p, [0.0, 0.0], 1.038, PAPER, 9.81).unwrap();
+        // The grasp point at box coordinates (1.03, 0.13) and a force with the exact moment
+        // about the edge (along the tangent) plus a radial squeeze that adds none.
+        let sample = |e: &mut PivotEstimator, k: usize, extra: f64| {
+            let th = angle(k);
+            let g = [1.03 * th.cos() - 0.13 * th.sin(), 1.03 * th.sin() + 0.13 * th.cos()];
+            let r2 = g[0] * g[0] + g[1] * g[1];
+            let m = (paper_moment(th) + extra) / r2;
+            let f = [-g[1] * m + 0.5 * g[0], g[0] * m + 0.5 * g[1]];
+            e.observe_force(g, f, th, k as f64 * p.moment_interval);
+            (g, f)
+        };
+        for k in 0..100 {
+            sample(&mut e, k, 0.0);
+            assert_eq!(e.unexplained_force(), [0.0; 2]);
+        }
+        let (g, _) = sample(&mut e, 100, 0.8);
+        let u = e.unexplained_force();
+        let moment = g[0] * u[1] - g[1] * u[0];
+        assert!((moment - 0.8).abs() < 1e-3, "{moment}");
+        assert!((g[0] * u[0] + g[1] * u[1]).abs() < 1e-12, "not tangential: {u:?}");
+        sample(&mut e, 101, 0.0);
+        assert_eq!(e.unexplained_force(), [0.0; 2]);
     }
 }

@@ -23,6 +23,10 @@ const FORCE_FIT_FROM_TAKEOFF: f64 = 0.5;
 /// A moment estimate may re-plan once it rests on this many force samples.
 const MOMENT_SAMPLES_TO_REPLAN: usize = 8;
 
+/// Time constant of the low-pass on the unexplained grasp force the pivot adds to its plan, s
+/// (ten moment samples: one noisy sample past the gate moves the force target little).
+const UNEXPLAINED_TIME_CONSTANT: f64 = 0.2;
+
 /// What the estimation needs besides the estimator: the believed box and the planner's options
 /// to re-plan with, the grasp point on the flat box and the moment of the current plan.
 pub(super) struct Estimator {
@@ -36,6 +40,11 @@ pub(super) struct Estimator {
     /// The current plan's pivot (x, z), grasp radius, m, and `m a`, kg·m.
     pub(super) planned: ([f64; 2], f64, f64),
     pub(super) replans: usize,
+    /// The low-passed unexplained grasp force on the box (x, z), N
+    /// ([`PivotEstimator::unexplained_force`]): the pivot's force target adds it.
+    pub(super) unexplained: [f64; 2],
+    /// Whether the arc fit has called the edge sliding.
+    slid: bool,
 }
 
 /// A new plan from the estimate: its table, pivot (world x, z) and grasp point in box
@@ -71,6 +80,8 @@ impl Estimator {
             ground: ([0.0, 0.0], 0),
             planned: (pivot, radius, ma),
             replans: 0,
+            unexplained: [0.0; 2],
+            slid: false,
         })
     }
 
@@ -194,8 +205,8 @@ impl MissionController {
 
     /// One estimation step (before the phase logic): feeds the estimator in the phases where
     /// the box is held and turning, and with [`Estimation::Replan`] re-plans when the estimate
-    /// has moved far enough.
-    pub(super) fn estimate_step(&mut self, t: f64) {
+    /// has moved far enough; `dt` s is the time since the last update.
+    pub(super) fn estimate_step(&mut self, t: f64, dt: f64) {
         let phase = self.phase;
         let elapsed = self.elapsed(t);
         let g = self.grasp_from_encoders();
@@ -207,6 +218,17 @@ impl MissionController {
         // The arc fit assumes a fixed edge: a grasp point that leaves its circle is a slide.
         if est.estimator.arc().sliding() {
             self.faults.detect_edge_slide(t);
+            est.slid = true;
+        }
+        // Only the pivot adds the unexplained force to its target, and only about an edge that
+        // has not slid (the moment's arm is then no longer known); elsewhere it decays.
+        let target = match phase {
+            Phase::Pivot if !est.slid => est.estimator.unexplained_force(),
+            _ => [0.0; 2],
+        };
+        let k = 1.0 - (-dt / UNEXPLAINED_TIME_CONSTANT).exp();
+        for (u, v) in est.unexplained.iter_mut().zip(target) {
+            *u += k * (v - *u);
         }
         if !learnt || est.mode != Estimation::Replan {
             return;

@@ -212,8 +212,13 @@ impl MissionController {
         let next = (self.theta_cmd + rate * dt).min(cap).min(std::f64::consts::FRAC_PI_2);
         let moving = next > self.theta_cmd;
         self.theta_cmd = self.theta_cmd.max(next);
-        let (f_r, _, squeeze) =
+        let (mut f_r, _, squeeze) =
             self.table.at(self.theta_est.clamp(0.0, std::f64::consts::FRAC_PI_2));
+        // A load on the box the moment fit did not learn (its innovation gate): the target
+        // force carries it, so the admittance does not yield to it (docs/physics.md §8.7).
+        if let Some(est) = &self.estimation {
+            f_r = [f_r[0] + est.unexplained[0], f_r[1] + est.unexplained[1]];
+        }
         let v = self.plan_velocity(moving, rate);
         if self.theta_est >= self.params.end_angle_deg.to_radians() {
             self.hold = Some(self.cog_at(self.theta_cmd));
