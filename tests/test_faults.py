@@ -382,6 +382,54 @@ seed = 0
         fault_spec("rotor", "awful")
 
 
+def test_the_path_deviation_is_the_symmetric_hausdorff_distance() -> None:
+    from scipy.spatial.distance import directed_hausdorff
+
+    from hydrus_pivot.faults import path_deviation
+
+    # Closed forms: a line and its copy 3 cm up; the same arc flown later (fewer samples at
+    # its start) lies on itself; a detour of 2 cm is its height.
+    s = np.linspace(0.0, 1.0, 501)
+    line = np.stack([s, 0 * s, 0 * s], axis=1)
+    assert path_deviation(line, line + np.array([0.0, 0.0, 0.03])) == pytest.approx(0.03, abs=1e-12)
+    arc = np.stack([np.cos(s), 0 * s, np.sin(s)], axis=1)
+    assert path_deviation(arc[40:], arc) == pytest.approx(np.linalg.norm(arc[40] - arc[0]))
+    bump = line.copy()
+    bump[250, 2] = 0.02
+    assert path_deviation(bump, line) == pytest.approx(0.02, abs=1e-12)
+    # SciPy as the oracle on random paths of different lengths (more than one block).
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(700, 3)), rng.normal(size=(333, 3))
+    want = max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
+    assert path_deviation(a, b) == pytest.approx(want, rel=1e-12)
+    with pytest.raises(hp.InvalidParamsError, match="paths"):
+        path_deviation(a, b[:, :2])
+
+
+def test_the_healthy_twin_says_whether_a_fault_changed_the_flight() -> None:
+    from hydrus_pivot.faults import CHANGED_FLIGHT_M, fault_spec
+
+    # The threshold's premise: redrawing the sensor noise moves a healthy path by less.
+    runs = [pivot.run(seed=s).trajectories["mission"]["robot_position"] for s in (0, 1)]
+    from hydrus_pivot.faults import path_deviation
+
+    noise = path_deviation(*runs)
+    assert 0.5 * CHANGED_FLIGHT_M < noise < CHANGED_FLIGHT_M, noise
+    # An FT limit the readings never reach changes nothing, bit for bit; a rotor at 60 % does,
+    # and is detected.
+    clip = fault_spec("ft_saturation", "mild", "hover")
+    m = pivot.run(seed=0, faults=[clip], healthy_twin=True).metrics
+    assert m["flight_change_m"] == 0.0 and not m["flight_changed"], m["flight_change_m"]
+    assert m["faults_undetected"] == 0 and m["healthy_outcome"] == "success"
+    weak = fault_spec("rotor", "severe", "hover")
+    m = pivot.run(seed=0, faults=[weak], healthy_twin=True).metrics
+    assert m["flight_changed"] and m["flight_change_m"] > CHANGED_FLIGHT_M, m["flight_change_m"]
+    assert m["faults"][0]["detected_at_s"] is not None and m["faults_undetected"] == 0
+    # Without the twin nothing is claimed.
+    m = pivot.run(seed=0, faults=[weak]).metrics
+    assert m["flight_change_m"] is None and m["faults_undetected"] is None
+
+
 def test_a_steady_wind_pushes_the_box_with_its_quadratic_drag(scene: Any) -> None:
     # The robot far away, the box alone on the ground in 3 m/s across it: the ground's
     # friction holds it against ½ ρ C_d A v² with A = length × height seen along y.

@@ -15,6 +15,7 @@ import math
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from .errors import InvalidParamsError
@@ -22,6 +23,7 @@ from .geometry import box_lowest
 from .phases import in_phases
 
 __all__ = [
+    "CHANGED_FLIGHT_M",
     "DETECTED_AS",
     "LEVELS",
     "ONSETS",
@@ -31,7 +33,9 @@ __all__ = [
     "SEVERITIES",
     "fault_metrics",
     "fault_spec",
+    "flight_change",
     "parse_fault",
+    "path_deviation",
     "rotor_loss",
     "safety_metrics",
 ]
@@ -255,6 +259,50 @@ def safety_metrics(
         "box_drop_height_m": drop,
         "robot_impact_speed_m_s": impact,
         "outcome": outcome,
+    }
+
+
+#: A fault changed the flight when the robot's CoG path left the same-seed healthy run's by more
+#: than this, m (or the outcome differs): redrawing the sensor noise alone (healthy runs of
+#: seeds 0–5, each against the next) moves the path by 3.7–4.6 mm, so a fault that moves it
+#: less changes the flight no more than the noise does (docs/physics.md §15).
+CHANGED_FLIGHT_M = 0.005
+
+#: Rows of the first path per block of :func:`path_deviation` (bounds its memory to a few MB).
+_PATH_BLOCK = 256
+
+
+def path_deviation(a: npt.ArrayLike, b: npt.ArrayLike) -> float:
+    """The symmetric Hausdorff distance between two sampled paths (n × 3 and m × 3 points, m):
+    the farthest any point of either lies from the other path's nearest sample. Unlike the
+    distance at equal times it does not count a path flown a little earlier or later."""
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if pa.ndim != 2 or pb.ndim != 2 or pa.shape[1] != pb.shape[1] or not (len(pa) and len(pb)):
+        raise InvalidParamsError(
+            f"invalid paths of shapes {pa.shape} and {pb.shape}: two n × d arrays of points"
+        )
+    to_b = np.empty(len(pa))
+    to_a = np.full(len(pb), np.inf)
+    for i in range(0, len(pa), _PATH_BLOCK):
+        d = np.linalg.norm(pa[i : i + _PATH_BLOCK, None, :] - pb[None, :, :], axis=-1)
+        to_b[i : i + _PATH_BLOCK] = d.min(axis=1)
+        np.minimum(to_a, d.min(axis=0), out=to_a)
+    return float(max(to_b.max(), to_a.max()))
+
+
+def flight_change(
+    faulty: dict[str, Any], healthy: dict[str, Any], outcomes: tuple[str, str]
+) -> dict[str, Any]:
+    """How much the faults changed a flight against the healthy run of the same seed (their
+    ``mission`` trajectories, and the two ``outcome`` values, faulty first):
+    ``flight_change_m`` (:func:`path_deviation` of the robot's CoG paths, m),
+    ``healthy_outcome`` and ``flight_changed`` (beyond :data:`CHANGED_FLIGHT_M`, or another
+    outcome)."""
+    change = path_deviation(faulty["robot_position"], healthy["robot_position"])
+    return {
+        "flight_change_m": change,
+        "healthy_outcome": outcomes[1],
+        "flight_changed": bool(change > CHANGED_FLIGHT_M or outcomes[0] != outcomes[1]),
     }
 
 

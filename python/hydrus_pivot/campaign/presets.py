@@ -45,13 +45,16 @@ controller = ["position", "paper_xz", "polar", "polar_est", "default"]
 noise_seed = [0, 1, 2]
 """,
     # Faults (docs/physics.md §15): every kind at three severities from three onsets, three
-    # seeds each (459 runs; outcome and response per row, the success map by kind and
-    # severity in the report).
+    # seeds each (459 runs, each with its healthy twin: outcome, response and how much the
+    # fault changed the flight per row, the success map by kind and severity in the report).
     "faults": """
 name = "faults"
 experiment = "pivot"
 seed = 0
 replicates = 3
+
+[fixed]
+healthy_twin = true
 
 [grid]
 "fault.kind" = ["rotor", "motor_lag", "mocap_dropout", "mocap_latency", "mocap_outlier",

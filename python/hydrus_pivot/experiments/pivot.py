@@ -34,7 +34,10 @@ A metric of a phase the mission never reached has no value: NaN in :attr:`RunRes
 How it ended for the box and the robot (docs/physics.md §15, :func:`~hydrus_pivot.faults.
 safety_metrics`): ``faults`` (one row per injected fault), ``detections``, ``response``,
 ``outcome``, ``box_drop_height_m`` (null when the grip never opened) and
-``robot_impact_speed_m_s`` (null when the robot never touched the ground once airborne).
+``robot_impact_speed_m_s`` (null when the robot never touched the ground once airborne). With
+``healthy_twin`` (the ``faults`` preset sets it), how much the faults changed the flight against
+the same run without them (:func:`~hydrus_pivot.faults.flight_change`): ``flight_change_m``,
+``healthy_outcome``, ``flight_changed`` and ``faults_undetected`` (null without the twin).
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ from ..commands import (
     fmt_array,
 )
 from ..errors import InvalidParamsError
-from ..faults import fault_metrics, parse_fault, safety_metrics
+from ..faults import fault_metrics, flight_change, parse_fault, safety_metrics
 from ..grasp import grasp_json
 from ..jsonio import write_json
 from ..metrics import pivot_metrics
@@ -105,6 +108,7 @@ def run(
     sim: _core.SimParams | None = None,
     flight: _core.FlightParams | None = None,
     spawn: bool = False,
+    healthy_twin: bool = False,
 ) -> RunResult:
     """Plans, chooses the grasp and flies the mission; returns metrics and the trajectory.
 
@@ -141,6 +145,11 @@ def run(
         spawn: Once :meth:`RunResult.save` has written the run (``run.rrd`` included), also
             stream the recording to a spawned Rerun viewer; when no viewer can be reached this
             is a ``RuntimeWarning``, the run folder is written all the same.
+        healthy_twin: With faults, fly the same run (seed, disturbances, everything) once more
+            without them and report how much they changed the flight
+            (:func:`~hydrus_pivot.faults.flight_change`: ``flight_change_m``,
+            ``healthy_outcome``, ``flight_changed``, and ``faults_undetected``, the faults
+            never detected in a flight they changed); None without it. Doubles the run's cost.
 
     Raises:
         InvalidParamsError: For bad inputs.
@@ -158,31 +167,45 @@ def run(
     sim = (sim or _core.SimParams()).replace(seed=seed, downwash_gain=downwash_gain, noise=noise)
     flight = (flight or _core.FlightParams.contact()).replace(compensation=compensation)
     params = {**(mission or {}), "admittance": admittance}
-    world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
-    for d in disturbances or []:
-        world.add_disturbance(**d)
-    world.add_faults(list(faults or []))
-    traj, wall = fly_mission(
-        world,
-        "pivot mission",
-        max_duration,
-        plan.core,
-        q,
-        params,
-        flight,
-        box_model=box_model,
-        believed_pivot_offset=float(believed_pivot_offset),
-        squeeze_safety=float(squeeze_safety),
-    )
+
+    def fly(with_faults: list[dict[str, Any]], label: str) -> tuple[dict[str, Any], float]:
+        world = _core.Sim(robot, box, sim, q0=q, robot_pose=pose)
+        for d in disturbances or []:
+            world.add_disturbance(**d)
+        world.add_faults(with_faults)
+        return fly_mission(
+            world,
+            label,
+            max_duration,
+            plan.core,
+            q,
+            params,
+            flight,
+            box_model=box_model,
+            believed_pivot_offset=float(believed_pivot_offset),
+            squeeze_safety=float(squeeze_safety),
+        )
+
+    traj, wall = fly(list(faults or []), "pivot mission")
     t_end = float(traj["time"][-1])
     fault_rows = [
         fault_metrics(f, traj["detections"], traj["weak_rotor"], traj["degraded"])
         for f in faults or []
     ]
     metrics = pivot_metrics(traj, robot, box)
+    metrics |= safety_metrics(traj, box, metrics["success"], fault_rows)
+    change: dict[str, Any] = dict.fromkeys(
+        ("flight_change_m", "healthy_outcome", "flight_changed", "faults_undetected")
+    )
+    if healthy_twin and faults:
+        twin, _ = fly([], "healthy twin")
+        twin_outcome = safety_metrics(twin, box, pivot_metrics(twin, robot, box)["success"], [])
+        change = flight_change(traj, twin, (metrics["outcome"], twin_outcome["outcome"]))
+        missed = [f for f in fault_rows if f["detected_at_s"] is None]
+        change["faults_undetected"] = len(missed) if change["flight_changed"] else 0
     metrics = (
         metrics
-        | safety_metrics(traj, box, metrics["success"], fault_rows)
+        | change
         | {
             "faults": fault_rows,
             "detections": [{"kind": k, "time_s": float(t)} for k, t in traj["detections"]],
@@ -211,6 +234,7 @@ def run(
         "max_duration": max_duration,
         "sim": sim.to_dict(),
         "flight": flight.to_dict(),
+        "healthy_twin": healthy_twin,
     }
     arrays = {k: v for k, v in traj.items() if isinstance(v, np.ndarray)}
     result = RunResult("pivot", metrics, {"mission": arrays}, inputs, grasp=grasp, plan=plan)
