@@ -666,6 +666,29 @@ def test_a_rotor_lost_in_hover_keeps_attitude_by_reallocation_or_lands_no_harder
         assert m["outcome"] == ("safe_abort" if speed <= SAFE_IMPACT_SPEED else "unsafe")
 
 
+def test_a_rotor_lost_late_in_the_pivot_lets_go_of_the_standing_box_and_lands_alone() -> None:
+    # Rotor 1 lost at 17 s (θ ≈ 65°, beyond shed_angle_deg = 50°): running the box back to the
+    # ground would take 13 s the three rotors cannot carry it for; the mission lets go at once
+    # (the box's edge on the ground, its lowest point within 1 cm of it) and lands alone, no
+    # faster than the safe 1 m/s. Holding on (shed_angle_deg = 90) the robot goes down with
+    # the box as it falls and lands faster than that.
+    from hydrus_pivot.faults import SAFE_DROP_HEIGHT, SAFE_IMPACT_SPEED, fault_spec
+    from hydrus_pivot.phases import in_phases
+
+    spec = fault_spec("rotor", onset="late_pivot", rotor=1, efficiency=0.0)
+    run = pivot.run(seed=0, faults=[spec])
+    m, traj = run.metrics, run.trajectories["mission"]
+    assert m["response"] == "emergency_landing" and m["outcome"] == "safe_abort", m
+    assert m["robot_impact_speed_m_s"] <= SAFE_IMPACT_SPEED, m["robot_impact_speed_m_s"]
+    assert abs(m["box_drop_height_m"]) <= SAFE_DROP_HEIGHT, m["box_drop_height_m"]
+    landing = in_phases(np.asarray(traj["ctrl_phase"]).astype(int), "emergency_landing")
+    assert landing.any() and np.all(np.asarray(traj["ctrl_squeeze_cmd"])[landing] == 0.0)
+    assert not in_phases(np.asarray(traj["ctrl_phase"]).astype(int), "set_down").any()
+    held = pivot.run(seed=0, faults=[spec], mission={"shed_angle_deg": 90.0}).metrics
+    assert held["robot_impact_speed_m_s"] > SAFE_IMPACT_SPEED, held["robot_impact_speed_m_s"]
+    assert held["outcome"] == "unsafe"
+
+
 def test_a_weak_rotor_is_flown_around_with_its_efficiency_and_a_slower_pivot() -> None:
     # Rotor 1 at 80 % from the early pivot: told its efficiency, the controller commands it
     # 1/0.8 of its share, and the pivot runs at 0.8 of its rate once the response began.

@@ -868,6 +868,9 @@ class MissionParams(_Params):
     """Re-plan when the estimated moment differs by this fraction from the plan's."""
     lateral_hold: bool
     """Hold the grasp stiffly across the pivot plane once a lateral load on it is found."""
+    shed_angle_deg: float
+    """A rotor lost (or a robot that cannot hold its altitude) with the box standing at least
+    this far up lets go of it at once and lands alone, deg (90: never)."""
 
 @final
 class InteractionParams(_Params):

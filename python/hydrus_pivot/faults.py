@@ -224,13 +224,19 @@ def safety_metrics(
     (``emergency_landing`` when the robot could not hold its altitude and landed,
     ``set_down`` when the mission set the box down after an abort, ``degraded`` when it flew
     on around a weak rotor, ``ride_through`` when it rode a detected fault through, else
-    ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m;
+    ``none``), ``box_drop_height_m`` (the box's lowest point when the grip began to open, m:
+    at the release, the abort, or the start of an emergency landing that lets go of the box;
     None if it never opened), ``robot_impact_speed_m_s`` (:func:`robot_impact_speed`) and
     ``outcome`` (``success``; ``safe_abort``: aborted with the box at most
     :data:`SAFE_DROP_HEIGHT` up when let go, the robot never on the ground faster than
     :data:`SAFE_IMPACT_SPEED` and every state finite; else ``unsafe``)."""
     phase = np.asarray(traj["ctrl_phase"]).astype(int)
     opened = np.flatnonzero(in_phases(phase, "release", "aborted"))
+    # An emergency landing that lets go of the box (beyond `shed_angle_deg`) opens the grip at
+    # its start: no squeeze from its first sample on.
+    landing = np.flatnonzero(in_phases(phase, "emergency_landing"))
+    if landing.size and np.asarray(traj["ctrl_squeeze_cmd"])[landing[0]] <= 0.0:
+        opened = np.sort(np.append(opened, landing[0]))
     drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
     impact = robot_impact_speed(traj)
     finite = all(

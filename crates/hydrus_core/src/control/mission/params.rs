@@ -82,6 +82,10 @@ pub struct MissionParams {
     /// Hold the grasp stiffly across the pivot plane once a lateral load on it is found (the
     /// lateral hold, docs/physics.md §15); off: the planar mission's gains throughout.
     pub lateral_hold: bool,
+    /// A rotor lost (or a robot that cannot hold its altitude) with the box standing at θ̂ of
+    /// at least this lets go of the box at once and lands alone, deg: the run back would take
+    /// longer than the robot can carry it (docs/physics.md §15); 90 never lets go.
+    pub shed_angle_deg: f64,
 }
 
 impl Default for MissionParams {
@@ -135,6 +139,7 @@ impl Default for MissionParams {
             replan_distance: 0.003,
             replan_moment_fraction: 0.03,
             lateral_hold: true,
+            shed_angle_deg: 50.0,
         }
     }
 }

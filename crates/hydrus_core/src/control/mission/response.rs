@@ -15,6 +15,9 @@
 //!   comes down. With the box in the grip the grip stays closed and the set point runs the
 //!   plan back as the set-down does (the box comes down along its arc with the robot), then
 //!   sinks at [`LANDING_SPEED`]; without it, the set point sinks from where the landing began.
+//!   A box standing at `shed_angle_deg` or beyond is let go at the landing's start (its edge
+//!   rests on the ground; the run back would outlast what the rotors left can carry), and a
+//!   rotor lost there lands at once instead of setting the box down first.
 //!   A robot falling faster than that gets every newton its rotors have left after the
 //!   attitude (the flight controller's saturation policy). At the touch-down (the rule of the
 //!   grasp from flight's descent: the estimate held [`TOUCH_ERROR`] above the sinking set
@@ -115,7 +118,11 @@ impl MissionController {
             }
             self.response.degraded = Some((w.rotor, 0.0, t));
             self.response.rate_scale = 1.0;
-            if !self.phase.is_over() {
+            if self.phase.carries_box() && self.sheds() {
+                // Too far up to be run back on what is left: let go and land alone.
+                self.abort = Some(AbortReason::RotorLost);
+                self.begin_landing(t);
+            } else if !self.phase.is_over() {
                 self.abort_with(AbortReason::RotorLost, t);
             }
             return;
@@ -158,7 +165,8 @@ impl MissionController {
 
     /// Begins the emergency landing at `t` from the phase the mission is in.
     pub(super) fn begin_landing(&mut self, t: f64) {
-        let holding = self.phase.carries_box() || self.phase == Phase::SetDown;
+        let carrying = self.phase.carries_box() || self.phase == Phase::SetDown;
+        let holding = carrying && !self.sheds();
         if holding && self.phase != Phase::SetDown {
             self.prepare_set_down();
         }
@@ -170,6 +178,13 @@ impl MissionController {
             down_at: None,
         });
         self.enter(Phase::EmergencyLanding, t);
+    }
+
+    /// Whether an emergency lets go of the box at once: θ̂ at or beyond `shed_angle_deg`
+    /// (the box's edge is on the ground; it topples from there, as it would with the robot).
+    /// Not in a tumble, whose set-downs stand the box on its end face or lay it over.
+    fn sheds(&self) -> bool {
+        self.tumble.is_none() && self.theta_est >= self.params.shed_angle_deg.to_radians()
     }
 
     /// Whether the monitor should watch for a robot that cannot hold its altitude in a phase
