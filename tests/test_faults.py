@@ -382,6 +382,22 @@ seed = 0
         fault_spec("rotor", "awful")
 
 
+def test_a_wind_across_is_found_as_a_lateral_drift_before_the_force_residual() -> None:
+    # Wind of 1 m/s across the box with gusts of 0.5 m/s from the hover: its drag on the links
+    # pushes the robot across the pivot plane, which the FT sensors do not carry. The drift
+    # watch (the low-passed CoG error across beyond 1 cm for 0.5 s) finds it before the force
+    # residual's FT-bias finding, which the response rides through as before.
+    from hydrus_pivot.faults import fault_spec
+
+    for seed in (0, 1):
+        m = pivot.run(seed=seed, faults=[fault_spec("wind", "mild", "hover")]).metrics
+        kinds = [d["kind"] for d in m["detections"]]
+        assert kinds[0] == "lateral_drift" and "ft_bias" in kinds, (seed, kinds)
+        (f,) = m["faults"]
+        assert f["detected_at_s"] == m["detections"][0]["time_s"], (f, m["detections"])
+        assert f["response"] == "ride_through", f
+
+
 def test_the_path_deviation_is_the_symmetric_hausdorff_distance() -> None:
     from scipy.spatial.distance import directed_hausdorff
 

@@ -114,8 +114,9 @@ def fault_spec(
     return {"kind": kind, "start": start, **settings, **fields}
 
 
-#: The fault monitor's detection of each fault kind it detects (docs/physics.md §15).
-DETECTED_AS = {
+#: The fault monitor's detection of each fault kind it detects, or the detections that find it
+#: (docs/physics.md §15).
+DETECTED_AS: dict[str, str | tuple[str, ...]] = {
     "mocap_dropout": "mocap_stale",
     "mocap_latency": "mocap_stale",
     "mocap_outlier": "mocap_outlier",
@@ -134,8 +135,9 @@ DETECTED_AS = {
     "command_latency": "actuation_delay",
     "motor_lag": "actuation_delay",
     # The force residual cannot tell the wind's drag on the links from an FT bias: it finds an
-    # unexplained horizontal force either way (and the offset follows it, slowly).
-    "wind": "ft_bias",
+    # unexplained horizontal force either way (and the offset follows it, slowly). A wind too
+    # weak for it still pushes the robot across the pivot plane: a lateral drift.
+    "wind": ("ft_bias", "lateral_drift"),
 }
 
 #: The detections the controller rides through (predicting, rejecting, taking a found FT,
@@ -154,19 +156,21 @@ def fault_metrics(
     degraded: tuple[int, float, float] | None = None,
 ) -> dict[str, Any]:
     """One injected fault as the metrics list it: its kind, start and duration (s), when the
-    controller's fault monitor detected it (the first detection of its kind from its start;
-    None: not detected, or a kind without a detector yet) and the response (``degraded`` for
-    a ``rotor`` fault the mission degraded around, ``ride_through`` for a detected fault of
-    :data:`RIDE_THROUGH`, else ``none``). A ``rotor`` fault also gets the rotor the monitor
-    isolated (``isolated_rotor``, 0-based) and its estimated ``estimated_efficiency`` (in
-    [0, 1]; None when none was found), from ``weak_rotor`` (rotor, efficiency, time s), and
-    the efficiency the mission last flew it with (``believed_efficiency``: 0 for a rotor taken
-    as lost; None when it did not degrade), from ``degraded`` (rotor, efficiency, time s)."""
+    controller's fault monitor detected it (the first of the detections that find its kind,
+    :data:`DETECTED_AS`, from its start; None: not detected, or a kind without a detector yet)
+    and the response (``degraded`` for a ``rotor`` fault the mission degraded around,
+    ``ride_through`` when one of its detections is of :data:`RIDE_THROUGH`, else ``none``).
+    A ``rotor`` fault also gets the rotor the monitor isolated (``isolated_rotor``, 0-based)
+    and its estimated ``estimated_efficiency`` (in [0, 1]; None when none was found), from
+    ``weak_rotor`` (rotor, efficiency, time s), and the efficiency the mission last flew it
+    with (``believed_efficiency``: 0 for a rotor taken as lost; None when it did not degrade),
+    from ``degraded`` (rotor, efficiency, time s)."""
     start = float(spec["start"])
-    name = DETECTED_AS.get(spec["kind"])
-    seen = [t for kind, t in detections if kind == name and t >= start - 1e-9]
-    at = min(seen) if seen else None
-    response = "ride_through" if at is not None and name in RIDE_THROUGH else "none"
+    found = DETECTED_AS.get(spec["kind"], ())
+    names = (found,) if isinstance(found, str) else found
+    seen = [(t, kind) for kind, t in detections if kind in names and t >= start - 1e-9]
+    at = min(seen)[0] if seen else None
+    response = "ride_through" if any(k in RIDE_THROUGH for _, k in seen) else "none"
     row = {
         "kind": spec["kind"],
         "start": start,

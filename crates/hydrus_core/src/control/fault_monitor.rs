@@ -61,6 +61,12 @@
 //!   acceleration follows the thrust commands later than the motors' own lag
 //!   ([`actuation`]).
 //!
+//! - **A lateral drift** (`lateral_drift`: a force across the pivot plane on the robot that the
+//!   FT sensors do not carry, such as wind on the links): the CoG's position error across
+//!   (estimate minus set point, world y), low-passed over [`DRIFT_FILTER`], beyond
+//!   [`DRIFT_GATE`] for [`DRIFT_HOLD`] while the box is carried, from [`LATERAL_SETTLE`] into
+//!   the carry on (healthy, within 5.0–6.5 mm). Reported only.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
@@ -98,6 +104,14 @@ pub const LATERAL_HOLD: f64 = 0.02;
 /// The lateral watch is armed this long into the carry (the lift-off's transient reaches
 /// 1.3 N across), s.
 pub const LATERAL_SETTLE: f64 = 1.0;
+
+/// Time constant of the low-pass on the CoG's position error across the pivot plane, s.
+pub const DRIFT_FILTER: f64 = 0.2;
+/// A low-passed position error across beyond this is a drift (an unexplained force pushes the
+/// robot sideways), m: healthy carries stay within 5.0–6.5 mm (20 seeds, unfiltered).
+pub const DRIFT_GATE: f64 = 0.01;
+/// …held this long, s.
+pub const DRIFT_HOLD: f64 = 0.5;
 
 /// A joint reading that moves this much more in one tick than its rate reading allows has
 /// stepped, rad (2.6 counts of a 13-bit encoder).
@@ -156,7 +170,7 @@ const EPISODE_GAP: f64 = 0.5;
 pub struct Detection {
     /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
     /// `weak_rotor`, `ft_dropout`, `ft_saturation`, `gyro_bias`, `lateral_load`,
-    /// `encoder_bias` or `actuation_delay`.
+    /// `encoder_bias`, `actuation_delay` or `lateral_drift`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -248,13 +262,16 @@ pub struct FaultMonitor {
     /// The lateral watch: since when the carry has been armed and since when the lateral force
     /// has been beyond its gate, s, and the force's sign at the last observation.
     lateral: (Option<f64>, Option<f64>, f64),
+    /// The drift watch: since when armed (the carry, [`LATERAL_SETTLE`]), the low-passed error
+    /// across, m, when last fed and since when beyond its gate, s.
+    drift: (Option<f64>, f64, Option<f64>, Option<f64>),
     /// The encoder watch: per joint the last reading and rate (rad, rad/s) and the steps found
     /// (rad, taken off the reading), and when it last looked, s.
     encoders: (Vec<(f64, f64, f64)>, Option<f64>),
     /// The actuation-delay watch, and the motors' time constant it assumes, s.
     actuation: (actuation::ActuationWatch, f64),
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 13],
+    last_seen: [Option<f64>; 14],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
@@ -289,8 +306,11 @@ const ENCODER_BIAS: usize = 11;
 /// Index of `actuation_delay` in [`KINDS`].
 const ACTUATION_DELAY: usize = 12;
 
+/// Index of `lateral_drift` in [`KINDS`].
+const LATERAL_DRIFT: usize = 13;
+
 /// The detection kinds, by index.
-const KINDS: [&str; 13] = [
+const KINDS: [&str; 14] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -304,6 +324,7 @@ const KINDS: [&str; 13] = [
     "lateral_load",
     "encoder_bias",
     "actuation_delay",
+    "lateral_drift",
 ];
 
 impl FaultMonitor {
@@ -548,6 +569,30 @@ impl FaultMonitor {
         let (watch, lag) = &mut self.actuation;
         if watch.observe(t, told, accel, *lag, armed) {
             self.detect(ACTUATION_DELAY, t);
+        }
+    }
+
+    /// Feeds the CoG's position error across the pivot plane `e_y` (estimate minus set point,
+    /// world y, m) at `t`: with `carried` for [`LATERAL_SETTLE`], low-passed with
+    /// [`DRIFT_FILTER`] and beyond [`DRIFT_GATE`] for [`DRIFT_HOLD`], it is a lateral drift
+    /// (logged: a force across the robot that the FT sensors do not carry, such as wind on the
+    /// links).
+    pub fn observe_drift(&mut self, t: f64, e_y: f64, carried: bool) {
+        let (armed, filtered, last, since) = &mut self.drift;
+        let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
+        *last = Some(t);
+        if !(carried && e_y.is_finite()) {
+            (*armed, *filtered, *since) = (None, 0.0, None);
+            return;
+        }
+        let settled = t - *armed.get_or_insert(t) >= LATERAL_SETTLE;
+        *filtered += (e_y - *filtered) * (dt / DRIFT_FILTER).min(1.0);
+        if !(settled && filtered.abs() > DRIFT_GATE) {
+            *since = None;
+            return;
+        }
+        if t - *since.get_or_insert(t) >= DRIFT_HOLD {
+            self.detect(LATERAL_DRIFT, t);
         }
     }
 

@@ -222,6 +222,36 @@ fn a_lateral_load_is_found_once_the_carry_has_settled() {
 }
 
 #[test]
+fn a_lateral_drift_is_a_filtered_error_across_held_beyond_its_gate() {
+    // The CoG's error across over 4 s at 1 kHz, carried from 0 s on: the first detection time.
+    let watch = |e: &dyn Fn(f64) -> f64, carried: &dyn Fn(f64) -> bool| {
+        let mut m = FaultMonitor::default();
+        for k in 0..4000 {
+            let t = k as f64 * 1e-3;
+            m.observe_drift(t, e(t), carried(t));
+        }
+        m.detections().iter().find(|d| d.kind == "lateral_drift").map(|d| d.time)
+    };
+    let always = |_: f64| true;
+    // A healthy carry's 6.5 mm (its largest over 20 seeds), oscillating or steady, never fires;
+    // nor a 2 cm error over before the settle, nor a 5 cm outlier of 50 ms.
+    assert_eq!(watch(&|t| 0.0065 * (t * 3.0).sin(), &always), None);
+    assert_eq!(watch(&|_| 0.0065, &always), None);
+    assert_eq!(watch(&|t| if t < 0.9 { 0.02 } else { 0.0 }, &always), None);
+    assert_eq!(watch(&|t| if (2.0..2.05).contains(&t) { 0.05 } else { 0.0 }, &always), None);
+    // A 2 cm step from 2 s: the filtered error passes the gate at τ ln 2 (half of the step),
+    // then the hold; either sign.
+    let expected = 2.0 + DRIFT_FILTER * 2f64.ln() + DRIFT_HOLD;
+    for sign in [1.0, -1.0] {
+        let at = watch(&|t| if t >= 2.0 { sign * 0.02 } else { 0.0 }, &always).expect("found");
+        assert!((at - expected).abs() < 3e-3, "{at} against {expected}");
+    }
+    // Not carried, nothing; a non-finite error disarms the watch like a release.
+    assert_eq!(watch(&|_| 0.02, &|_| false), None);
+    assert_eq!(watch(&|t| if t < 3.0 { f64::NAN } else { 0.02 }, &always), None);
+}
+
+#[test]
 fn a_biased_encoder_is_a_step_its_rate_does_not_explain() {
     // Two joints over 3 s at 1 kHz, read by a 13-bit encoder: one swings (1 rad/s peaks, a
     // rate that jumps by 4 rad/s at 1 s as at an impact), the other holds. A `bias` steps on

@@ -44,6 +44,9 @@ impl MissionController {
         let gripped = phase.carries_box() && self.tumble.is_none();
         let f_y = self.inter.force_estimate().y;
         let load = self.faults.observe_lateral_force(t, f_y, gripped);
+        let flight = self.inter.flight();
+        let e_y = flight.setpoint().map_or(f64::NAN, |sp| flight.estimate().cog.y - sp.position.y);
+        self.faults.observe_drift(t, e_y, gripped);
         let allowed = gripped && self.params.lateral_hold && !self.faults.servo_stalled();
         self.lateral_hold = allowed && (self.lateral_hold || load);
         let on = self.lateral_hold;
