@@ -220,12 +220,12 @@ impl MissionController {
             self.faults.detect_edge_slide(t);
             est.slid = true;
         }
-        // Only the pivot adds the unexplained force to its target, and only about an edge that
-        // has not slid (the moment's arm is then no longer known); elsewhere it decays.
-        let target = match phase {
-            Phase::Pivot if !est.slid => est.estimator.unexplained_force(),
-            _ => [0.0; 2],
-        };
+        // Only the pivot of a re-planning mission adds the unexplained force to its target (an
+        // observing robot of a cooperative mission carries a share of the box's moment, which
+        // its fit does not explain), and only about an edge that has not slid (the moment's arm
+        // is then no longer known); elsewhere it decays.
+        let acts = phase == Phase::Pivot && est.mode == Estimation::Replan && !est.slid;
+        let target = if acts { est.estimator.unexplained_force() } else { [0.0; 2] };
         let k = 1.0 - (-dt / UNEXPLAINED_TIME_CONSTANT).exp();
         for (u, v) in est.unexplained.iter_mut().zip(target) {
             *u += k * (v - *u);
