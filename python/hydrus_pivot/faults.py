@@ -240,8 +240,8 @@ def safety_metrics(
     # its start: no squeeze from its first sample on.
     landing = np.flatnonzero(in_phases(phase, "emergency_landing"))
     if landing.size and np.asarray(traj["ctrl_squeeze_cmd"])[landing[0]] <= 0.0:
-        opened = np.sort(np.append(opened, landing[0]))
-    drop = float(box_lowest(traj, box)[opened[0]]) if opened.size else None
+        opened = np.append(opened, landing[0])
+    drop = float(box_lowest(traj, box)[opened.min()]) if opened.size else None
     impact = robot_impact_speed(traj)
     finite = all(
         bool(np.isfinite(traj[c]).all()) for c in ("link_position", "box_position", "thrust")
@@ -283,7 +283,7 @@ _PATH_BLOCK = 256
 
 
 def path_deviation(a: npt.ArrayLike, b: npt.ArrayLike) -> float:
-    """The symmetric Hausdorff distance between two sampled paths (n × 3 and m × 3 points, m):
+    """The symmetric Hausdorff distance between two sampled paths (n × d and m × d points, m):
     the farthest any point of either lies from the other path's nearest sample. Unlike the
     distance at equal times it does not count a path flown a little earlier or later."""
     pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

@@ -199,8 +199,8 @@ def run(
     )
     if healthy_twin and faults:
         twin, _ = fly([], "healthy twin")
-        twin_outcome = safety_metrics(twin, box, pivot_metrics(twin, robot, box)["success"], [])
-        change = flight_change(traj, twin, (metrics["outcome"], twin_outcome["outcome"]))
+        twin_safety = safety_metrics(twin, box, pivot_metrics(twin, robot, box)["success"], [])
+        change = flight_change(traj, twin, (metrics["outcome"], twin_safety["outcome"]))
         missed = [f for f in fault_rows if f["detected_at_s"] is None]
         change["faults_undetected"] = len(missed) if change["flight_changed"] else 0
     metrics = (

@@ -586,12 +586,8 @@ impl FaultMonitor {
             return;
         }
         let settled = t - *armed.get_or_insert(t) >= LATERAL_SETTLE;
-        *filtered += (e_y - *filtered) * (dt / DRIFT_FILTER).min(1.0);
-        if !(settled && filtered.abs() > DRIFT_GATE) {
-            *since = None;
-            return;
-        }
-        if t - *since.get_or_insert(t) >= DRIFT_HOLD {
+        *filtered += (e_y - *filtered) * follow(dt, DRIFT_FILTER);
+        if held(since, settled && filtered.abs() > DRIFT_GATE, t, DRIFT_HOLD) {
             self.detect(LATERAL_DRIFT, t);
         }
     }

@@ -558,20 +558,18 @@ impl PivotEstimator {
             return false;
         }
         let e = self.estimate();
-        let gated = self.moment.gated();
+        let gated_before = self.moment.gated();
         let r = [g[0] - e.pivot[0], g[1] - e.pivot[1]];
         let moment = r[0] * f_box[1] - r[1] * f_box[0];
         let used = self.moment.update(theta, moment);
-        let was_gated = self.moment.gated() > gated;
-        // A gated sample counts for the decimation too: the next one is `moment_interval` on.
-        if used || was_gated {
+        let gated = self.moment.gated() > gated_before;
+        if used || gated {
+            // A gated sample counts for the decimation too: the next one is `moment_interval`
+            // on. What it leaves unexplained is the force along the tangent at the grasp whose
+            // moment about the edge is the innovation: `r × f = m` for `f = m (−r_z, r_x) / |r|²`.
             self.last_time = Some(time);
-        }
-        // The force along the tangent at the grasp whose moment about the edge is the
-        // innovation: `r × f = m` for `f = m (−r_z, r_x) / |r|²`.
-        let r2 = r[0] * r[0] + r[1] * r[1];
-        let m = if was_gated && r2 > 0.0 { self.moment.innovation() / r2 } else { 0.0 };
-        if used || was_gated {
+            let r2 = r[0] * r[0] + r[1] * r[1];
+            let m = if gated && r2 > 0.0 { self.moment.innovation() / r2 } else { 0.0 };
             self.unexplained = [-r[1] * m, r[0] * m];
         }
         used
