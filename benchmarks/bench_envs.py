@@ -9,6 +9,9 @@ ground phase, take-off, hover, the pivot and the release, 2,350 env steps = 23.5
 - the sync and async vector envs with 2 workers, and the native batched env
   (``vector_entry_point``: both worlds in one Rust call, rayon over the worlds), as env steps
   per second summed over the worlds;
+- the native env with one world (the baseline of the batch's scaling);
+- MuJoCo alone on ``bench_sim``'s grasped pivot scene, ``mj_step(nstep=10)`` per env step (the
+  physics a MuJoCo-based env would pay at this rate, with nothing else);
 - the physics and controller cost of one tick, from a ``Sim.run_mission`` of the same mission
   (what bounds every row: an env step is 10 ticks);
 - gym-pybullet-drones' ``HoverAviary`` step (one Crazyflie, PyBullet at 240 Hz, 30 Hz
@@ -68,11 +71,29 @@ def _single() -> Any:
     return lambda: env.step(zero)
 
 
-def _vector(mode: str) -> Any:
-    vec = gym.make_vec("HydrusPivot-v0", num_envs=2, vectorization_mode=mode)
+def _vector(mode: str, n: int = 2) -> Any:
+    vec = gym.make_vec("HydrusPivot-v0", num_envs=n, vectorization_mode=mode)
     vec.reset(seed=0)
-    zero = np.zeros((2, 4), dtype=np.float32)
+    zero = np.zeros((n, 4), dtype=np.float32)
     return lambda: vec.step(zero)
+
+
+def _mujoco_loop() -> Any:
+    """MuJoCo alone on the grasped pivot scene of ``bench_sim`` (the same MJCF), one
+    ``mj_step(..., nstep=10)`` from Python per env step: what a MuJoCo-based env's physics
+    costs at this control rate, with nothing else."""
+    import mujoco
+
+    from bench_sim import scene
+    from hydrus_pivot.validate import world_mjcf
+
+    robot, box, q, pose, thrust = scene()
+    m = mujoco.MjModel.from_xml_string(world_mjcf(robot, box, hp.SimParams(), q=q, robot_pose=pose))
+    d = mujoco.MjData(m)
+    d.act[: robot.n_links] = thrust
+    d.ctrl[:] = np.r_[thrust, q]
+    mujoco.mj_forward(m, d)
+    return lambda: mujoco.mj_step(m, d, nstep=10)
 
 
 def _hover_aviary() -> tuple[float, float] | None:
@@ -108,6 +129,10 @@ def main() -> str:
     ):
         wall, cpu = _rate(lambda m=mode: _vector(m), STEPS)
         rows.append((name, (2 * wall, 2 * cpu), mode != "async"))
+    one = _rate(lambda: _vector("vector_entry_point", 1), STEPS)
+    rows.append(("native batched env, 1 world", one, True))
+    mj = _rate(lambda: _mujoco_loop(), STEPS)
+    rows.append(("MuJoCo alone, same scene: mj_step(nstep=10) per env step", mj, True))
     run = pivot.run(seed=0)
     ticks = run.metrics["sim_duration_s"] / hp.SimParams().dt
     tick_us = run.metrics["wall_time_s"] / ticks * 1e6
@@ -137,7 +162,14 @@ def main() -> str:
             f"| gym-pybullet-drones HoverAviary (30 Hz control) | {rate:,.0f} | "
             f"{1e6 / rate:.0f} | {rate / 30.0:.1f} | {cpu:,.0f} |"
         )
+    by = {name: rate for name, (rate, _), _ in rows}
+    native2 = by["native batched env, 2 worlds per Rust call"]
     lines += [
+        "",
+        f"Native batched env, 2 worlds over 1 world: {native2 / one[0]:.2f}× "
+        f"(goal ≥ 1.8× on 2 cores); over the single env: "
+        f"{native2 / by['single env (gymnasium.make)']:.2f}×. Single env over the MuJoCo-only "
+        f"loop: {by['single env (gymnasium.make)'] / mj[0]:.2f}× (goal ≥ 1.0×).",
         "",
         f"One physics tick (rapier step, sensors, mission controller, recording) costs "
         f"{tick_us:.0f} µs over the whole mission: 10 ticks, {10 * tick_us:.0f} µs, are the "

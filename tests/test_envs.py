@@ -266,6 +266,50 @@ def test_native_vector_env_autoresets_on_the_next_step() -> None:
     assert (info["sim_time"] == 0.0).all()
 
 
+def _same_info(a: dict[str, Any], b: dict[str, Any], where: str) -> None:
+    """Two vector infos hold the same keys, dtypes, shapes and values (nested dicts too)."""
+    assert a.keys() == b.keys(), where
+    for key, x in a.items():
+        y = b[key]
+        if isinstance(x, dict):
+            _same_info(x, y, f"{where}/{key}")
+            continue
+        assert x.dtype == y.dtype and x.shape == y.shape, f"{where}/{key}"
+        if x.dtype == object:
+            assert all((p is None and q is None) or p == q for p, q in zip(x, y, strict=True)), (
+                f"{where}/{key}"
+            )
+        else:
+            assert np.array_equal(x, y, equal_nan=True), f"{where}/{key}"
+
+
+def test_native_vector_env_info_is_gymnasiums_layout_through_an_autoreset() -> None:
+    """The native env builds the true state's info arrays for all worlds at once; they must be
+    what Gymnasium's per-world ``_add_info`` of the sync vector env gives, key for key, dtype
+    for dtype, through the pivot's start, a truncation and the next-step autoreset."""
+    kwargs = {"time_limit": 0.3, "randomize": {"box_mass": (0.9, 1.2)}}
+    sync = gym.make_vec("HydrusPivot-v0", num_envs=2, vectorization_mode="sync", **kwargs)
+    native = gym.make_vec(
+        "HydrusPivot-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs
+    )
+    _, info_s = sync.reset(seed=3)
+    _, info_n = native.reset(seed=3)
+    _same_info(info_s, info_n, "reset")
+    rng = np.random.default_rng(1)
+    ended, autoreset = False, False
+    for k in range(40):  # 0.3 s at 100 Hz, then the autoreset and ten more steps
+        a = rng.uniform(-1, 1, (2, 4))
+        *_, term_s, trunc_s, info_s = sync.step(a)
+        *_, term_n, trunc_n, info_n = native.step(a)
+        assert np.array_equal(trunc_s, trunc_n) and np.array_equal(term_s, term_n)
+        _same_info(info_s, info_n, f"step {k}")
+        autoreset |= ended and "faults" in info_n  # a reset world's info came through
+        ended |= bool(trunc_s.any())
+    assert ended and autoreset
+    sync.close()
+    native.close()
+
+
 def test_step_batch_refuses_a_stepper_listed_twice() -> None:
     env = HydrusPivotEnv()
     env.reset(seed=0)

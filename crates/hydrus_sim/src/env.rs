@@ -237,5 +237,27 @@ pub fn step_batch(envs: &mut [&mut PivotEnv], residuals: Vec<Residual>) -> Resul
             format!("expected one per environment ({})", envs.len()),
         ));
     }
-    envs.par_iter_mut().zip(residuals).map(|(e, r)| e.step(r)).collect()
+    let run = || envs.par_iter_mut().zip(residuals).map(|(e, r)| e.step(r)).collect();
+    BATCH_POOL.with(|pool| match pool {
+        Some(pool) => pool.install(run),
+        None => run(),
+    })
+}
+
+thread_local! {
+    /// The pool [`step_batch`] runs in, one per calling thread: as many workers as rayon's
+    /// global pool, the calling thread one of them. A batch then starts on the caller at once
+    /// and only the other worlds wait for a sleeping worker to wake (tens of µs on a shared
+    /// machine), where the global pool's would first wake one worker to take the batch and
+    /// then another for its second half. None on a thread already in a pool (the batch then
+    /// runs in that pool).
+    static BATCH_POOL: Option<rayon::ThreadPool> = if rayon::current_thread_index().is_some() {
+        None
+    } else {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(rayon::current_num_threads())
+            .use_current_thread()
+            .build()
+            .ok()
+    };
 }

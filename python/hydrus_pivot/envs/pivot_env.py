@@ -102,6 +102,12 @@ def task_for(
 FAULT_TIMES = (4.0, 17.0)
 
 
+#: Keys of the true state that the info gives as a Python value, not as its slice of the state:
+#: ``force_error`` (N, None outside the pivot), ``phase`` (the phase's name) and
+#: ``abort_reason`` (its name, None unless aborted).
+SCALAR_TRUTH_INFO = frozenset({"force_error", "phase", "abort_reason"})
+
+
 class HydrusPivotEnv(gym.Env[Any, Any]):
     """Aerial pivoting with HYDRUS (see the module docs and the README's "Learning" section).
 
@@ -421,6 +427,11 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             raise InvalidParamsError(
                 f"invalid `action` of shape {np.shape(action)}: expected {self.action_space.shape}"
             )
+        return self._map_actions(a)
+
+    def _map_actions(self, a: FloatArray) -> tuple[FloatArray | None, FloatArray | None]:
+        """The stepper's (residual, set point) for normalised actions ``a`` (float64, the
+        action's width last; one action or one row per world), checked."""
         if not np.isfinite(a).all():
             raise InvalidParamsError(f"invalid `action` = {a.tolist()}: must be finite")
         if (np.abs(a) > 1.0 + ACTION_TOLERANCE).any():
@@ -434,9 +445,11 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         return None, self._sp_lo + (a + 1.0) / 2.0 * (self._sp_hi - self._sp_lo)
 
     def _finish(
-        self, obs: FloatArray, truth: FloatArray
+        self, obs: FloatArray, truth: FloatArray, *, truth_info: bool = True
     ) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Reward, ending and info of the state after a step."""
+        """Reward, ending and info of the state after a step (the info without the true
+        state's arrays when ``truth_info`` is False: the vector env adds them for all worlds
+        at once)."""
         stepper = self._require()
         v = truth.tolist()  # scalars as Python floats: cheaper to index than the array
         at = self._truth_at
@@ -476,7 +489,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             failure=failure is not None,
         )
         self._theta, self._edge = theta, edge
-        info = self._info(truth, v, failure, success, time)
+        info = self._info(truth, v, failure, success, time, truth_info=truth_info)
         if (terminated or truncated) and not self._done:
             self._done = True
             if self.render_mode == "rerun":
@@ -500,8 +513,12 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         failure: str | None,
         success: bool,
         time: float,
+        *,
+        truth_info: bool = True,
     ) -> dict[str, Any]:
-        info: dict[str, Any] = {k: truth[sl] for k, sl in self._truth_slices.items()}
+        info: dict[str, Any] = (
+            {k: truth[sl] for k, sl in self._truth_slices.items()} if truth_info else {}
+        )
         err = v[self._truth_at["force_error"]]
         info["force_error"] = err if math.isfinite(err) else None  # None outside the pivot
         phase = int(v[self._truth_at["phase"]])

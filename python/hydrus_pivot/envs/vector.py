@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from .. import _core
 from ..errors import InvalidParamsError
-from .pivot_env import HydrusPivotEnv
+from .pivot_env import SCALAR_TRUTH_INFO, HydrusPivotEnv
 
 __all__ = ["HydrusPivotVectorEnv"]
 
@@ -91,28 +91,22 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
             raise InvalidParamsError(
                 f"invalid `actions` of shape {actions.shape}: expected {self.action_space.shape}"
             )
-        live = [i for i in range(self.num_envs) if not self._ended[i]]
-        steppers, residuals, setpoints = [], [], []
-        for i in live:
-            env = self.envs[i]
-            r, sp = env._action_args(actions[i])
-            steppers.append(env._require())
-            residuals.append(r)
-            setpoints.append(sp)
+        live = np.flatnonzero(~self._ended)
+        first = self.envs[0]
+        infos: dict[str, Any] = {}
         results: dict[int, tuple[Any, float, bool, bool, dict[str, Any]]] = {}
-        if live:
+        if live.size:
+            residuals, setpoints = first._map_actions(actions[live])
             obs, truth, _ = _core.step_batch(
-                steppers,
-                residuals=np.array(residuals) if self._residual_mode else None,
-                setpoints=None if self._residual_mode else np.array(setpoints),
+                [self.envs[i]._require() for i in live], residuals=residuals, setpoints=setpoints
             )
-            for k, i in enumerate(live):
-                results[i] = self.envs[i]._finish(obs[k], truth[k])
+            infos = self._truth_infos(live, truth)
+            for k, i in enumerate(live.tolist()):
+                results[i] = self.envs[i]._finish(obs[k], truth[k], truth_info=False)
         observations: list[Any] = []
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        infos: dict[str, Any] = {}
         for i, env in enumerate(self.envs):
             if i in results:
                 o, reward, term, trunc, info = results[i]
@@ -123,6 +117,26 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
             infos = self._add_info(infos, info, i)
         self._ended = terminated | truncated
         return self._stack(observations), rewards, terminated, truncated, infos
+
+    def _truth_infos(self, live: npt.NDArray[np.intp], truth: npt.NDArray[Any]) -> dict[str, Any]:
+        """The true state's arrays of the info for the stepped worlds ``live`` (rows of
+        ``truth``), as Gymnasium's ``_add_info`` would lay them out (one row per world, a
+        mask of the worlds that have it), in one slice per key instead of one per world; the
+        keys the info gives as a Python value (``SCALAR_TRUTH_INFO``) left to it."""
+        infos: dict[str, Any] = {}
+        every = live.size == self.num_envs
+        mask = np.zeros(self.num_envs, dtype=np.bool_)
+        mask[live] = True
+        for key, sl in self.envs[0]._truth_slices.items():
+            if key in SCALAR_TRUTH_INFO:
+                continue
+            if every:
+                array = truth[:, sl].copy()
+            else:
+                array = np.zeros((self.num_envs, sl.stop - sl.start))
+                array[live] = truth[:, sl]
+            infos[key], infos[f"_{key}"] = array, mask.copy()
+        return infos
 
     def _stack(self, observations: list[Any]) -> Any:
         if isinstance(observations[0], dict):

@@ -62,6 +62,19 @@ fn zero_residual_reproduces_the_mission_and_the_batch_the_single_env() {
     let n = robot.n_links();
     assert_eq!(oa.len(), truth_layout(n).iter().map(|(_, w)| w).sum::<usize>());
     assert!(oc.iter().zip(&o1).all(|(x, y)| x.to_bits() == y.to_bits()));
+    // Called from a thread of another rayon pool, the batch runs in that pool: the same again.
+    let (mut d, mut e) = (env(&robot, &b, &mission, false), env(&robot, &b, &mission, false));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        for _ in 0..500 {
+            step_batch(&mut [&mut d, &mut e], vec![push.clone(), Residual::default()]).unwrap();
+        }
+    });
+    let (mut od, mut oe) = (Vec::new(), Vec::new());
+    d.truth(&mut od);
+    e.truth(&mut oe);
+    assert!(od.iter().zip(&o1).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(oe.iter().zip(&oa).all(|(x, y)| x.to_bits() == y.to_bits()));
     // The world without the residual is the single env's at the same time (row 499).
     let angle = &flown.trajectory.column("box_angle").unwrap().data;
     assert_eq!(oa[0].to_bits(), angle[499].to_bits());
