@@ -52,7 +52,7 @@ fmt: install  ## format Rust and Python sources
 
 bench: install  ## side-by-side benchmarks against the peers (numpy, SciPy, cvxpy, MuJoCo, ...)
 	$(PIP) --no-build-isolation -e '.[test,bench]'
-	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/run_all.py --write benchmarks/results.md
 
 profile:  ## instructions per physics step by stage (callgrind; load-independent)
 	$(PY) benchmarks/profile_step.py
