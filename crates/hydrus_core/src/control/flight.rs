@@ -14,8 +14,9 @@
 //! altitude part (feed-forward and z terms) is shrunk until it fits; otherwise the yaw part is
 //! scaled down until every rotor is within its limits.
 
-use nalgebra::{DMatrix, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 
 use crate::control::lqi::{LqiDesigner, LqiGains, LqiWeights};
 use crate::control::reference::{Reference, Setpoint};
@@ -23,6 +24,10 @@ use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
 use crate::model::{Configuration, RobotModel, rot_z};
 use crate::params::Params;
+
+/// One value per rotor (thrusts, N), inline for up to 8 rotors: the attitude loop's
+/// per-tick scratch.
+type RotorValues = SmallVec<[f64; 8]>;
 
 /// An integration height below any height a robot reaches, m: the integrators run from the
 /// start (the default, and a robot that starts in the air).
@@ -172,6 +177,9 @@ pub struct FlightController {
     ff: Vec<f64>,
     /// pinv(Q) restricted to the torque rows (n × 3), for the gyroscopic feed-forward.
     torque_map: DMatrix<f64>,
+    /// Reused buffers of the gyroscopic feed-forward: the moment ω × Iω (3) and the thrusts
+    /// that cancel it (n), so a control tick does not allocate.
+    gyro_scratch: (DVector<f64>, DVector<f64>),
     attitude: Option<UnitQuaternion<f64>>,
     est: Estimate,
     xy_int: Vector3<f64>,
@@ -221,7 +229,8 @@ impl FlightController {
         }
         let gains = designer.design(&cfg)?;
         let torque_map = torque_map(&cfg);
-        let efficiency = vec![1.0; model.n_links()];
+        let model_links = model.n_links();
+        let efficiency = vec![1.0; model_links];
         Ok(Self {
             ff: cfg.hover_thrust.clone(),
             model,
@@ -234,6 +243,7 @@ impl FlightController {
             scratch: cfg.clone(),
             cfg,
             torque_map,
+            gyro_scratch: (DVector::zeros(3), DVector::zeros(model_links)),
             attitude: None,
             est: Estimate {
                 cog: Vector3::zeros(),
@@ -567,16 +577,18 @@ impl FlightController {
         let gyro = if self.params.gyro_feedforward {
             let i = self.cfg.inertia;
             let w = self.est.rate;
-            let m = w.cross(&(i * w));
-            Some(&self.torque_map * nalgebra::DVector::from_column_slice(m.as_slice()))
+            let (m, out) = &mut self.gyro_scratch;
+            m.copy_from(&w.cross(&(i * w)));
+            self.torque_map.mul_to(m, out);
+            Some(&*out)
         } else {
             None
         };
         let fmax = self.model.params().thrust_max;
         let fmin = self.model.params().thrust_min;
-        let mut base = vec![0.0; n];
-        let mut rp = vec![0.0; n];
-        let mut yw = vec![0.0; n];
+        let mut base = RotorValues::from_elem(0.0, n);
+        let mut rp = RotorValues::from_elem(0.0, n);
+        let mut yw = RotorValues::from_elem(0.0, n);
         for i in 0..n {
             // The gains of a lost rotor's design have no row for it.
             let j = match self.lost {
@@ -596,7 +608,7 @@ impl FlightController {
         // it must be told for that.
         let eff = &self.efficiency;
         let (hi, lo) = (|i: usize| fmax * eff[i], |i: usize| fmin * eff[i]);
-        let total: Vec<f64> = (0..n).map(|i| base[i] + rp[i] + yw[i]).collect();
+        let total: RotorValues = (0..n).map(|i| base[i] + rp[i] + yw[i]).collect();
         if (0..n).any(|i| total[i] > hi(i)) {
             let mut scale: f64 = 1.0;
             for i in 0..n {

@@ -266,6 +266,9 @@ pub struct InteractionController {
     /// Factors on the joint impedance's stiffness and damping (`[K, D]`, 1; an outer loop's
     /// lateral hold stiffens the grip, docs/physics.md §15), `[1, 1]` by default.
     pub impedance_scale: [f64; 2],
+    /// Reused buffers of the joint impedance (n − 1 each): the angle error, the joint rates,
+    /// the feedback torque and its damping part, so a control tick does not allocate.
+    impedance_scratch: [DVector<f64>; 4],
 }
 
 impl InteractionController {
@@ -294,6 +297,7 @@ impl InteractionController {
             ft_each: [LowPass3::new(tau), LowPass3::new(tau)],
             p_ref: None,
             tau_d: vec![0.0; nj],
+            impedance_scratch: std::array::from_fn(|_| DVector::zeros(nj)),
             tau_key: None,
             last_time: None,
             names,
@@ -489,13 +493,23 @@ impl Controller for InteractionController {
         if let Some((k, d)) = self.impedance.as_ref().filter(|_| self.impedance_enabled) {
             cmd.joint_mode = JointMode::Torque;
             let nj = sp.joints.len();
-            let e = DVector::from_iterator(
-                nj,
-                sp.joints.iter().zip(&s.joint_angle).map(|(a, b)| a - b),
-            );
-            let qd = DVector::from_column_slice(&s.joint_rate);
+            let [e, qd, fb, damp] = &mut self.impedance_scratch;
+            for v in [&mut *e, &mut *qd, &mut *fb, &mut *damp] {
+                if v.len() != nj {
+                    *v = DVector::zeros(nj);
+                }
+            }
+            for (j, (a, b)) in sp.joints.iter().zip(&s.joint_angle).enumerate() {
+                e[j] = a - b;
+            }
+            qd.copy_from_slice(&s.joint_rate);
             let [sk, sd] = self.impedance_scale;
-            let fb = k * e * sk - d * qd * sd;
+            // fb = K e sk − D q̇ sd, the same products in the same order as the expression.
+            k.mul_to(e, fb);
+            *fb *= sk;
+            d.mul_to(qd, damp);
+            *damp *= sd;
+            *fb -= &*damp;
             let effort = self.flight.model().params().joint_effort;
             for j in 0..nj {
                 cmd.joint_torque[j] = (self.tau_d[j] + fb[j]).clamp(-effort, effort);

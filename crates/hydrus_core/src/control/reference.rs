@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 
 use crate::error::{HydrusError, Result};
 
@@ -43,6 +44,10 @@ pub struct Reference {
     keys: Vec<Keyframe>,
 }
 
+/// Joint angles of a set point, rad: held inline (a set point is made and copied every control
+/// tick without touching the heap) for up to 8 joints, on the heap beyond.
+pub type Joints = SmallVec<[f64; 8]>;
+
 /// The reference at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setpoint {
@@ -53,7 +58,7 @@ pub struct Setpoint {
     /// Yaw target, rad.
     pub yaw: f64,
     /// Joint targets, rad.
-    pub joints: Vec<f64>,
+    pub joints: Joints,
     /// Planned end-effector forces, world, N.
     pub ee_force: [Vector3<f64>; 2],
     /// Commanded squeeze per end effector, N.
@@ -127,7 +132,7 @@ impl Reference {
                 position: Vector3::from(k.position),
                 velocity: Vector3::zeros(),
                 yaw: k.yaw,
-                joints: k.joints.clone(),
+                joints: Joints::from_slice(&k.joints),
                 ee_force,
                 squeeze: held.squeeze,
             };

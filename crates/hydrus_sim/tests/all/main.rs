@@ -4,6 +4,7 @@
 mod common;
 
 mod aero_world;
+mod allocations;
 mod closed_loop;
 mod coop_mission;
 mod determinism;

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::MissionController;
 use super::profile::{Ending, Start};
-use crate::control::reference::Setpoint;
+use crate::control::reference::{Joints, Setpoint};
 use crate::error::{HydrusError, Result};
 use crate::model::RobotModel;
 
@@ -419,7 +419,7 @@ impl MissionController {
             position,
             velocity,
             yaw: self.yaw,
-            joints: joints.to_vec(),
+            joints: Joints::from_slice(joints),
             ee_force: [f, f],
             squeeze,
         }

@@ -17,7 +17,7 @@ use super::MissionController;
 use super::abort::AbortReason;
 use super::phases::{Phase, smoothstep};
 use crate::control::Sensors;
-use crate::control::reference::{Keyframe, Reference, Setpoint};
+use crate::control::reference::{Joints, Keyframe, Reference, Setpoint};
 use crate::error::Result;
 use crate::model::RobotModel;
 use crate::params::BoxParams;
@@ -126,7 +126,7 @@ fn standing(position: Vector3<f64>, yaw: f64, joints: Vec<f64>, squeeze: f64) ->
         position,
         velocity: Vector3::zeros(),
         yaw,
-        joints,
+        joints: Joints::from_vec(joints),
         ee_force: [Vector3::zeros(); 2],
         squeeze,
     }
