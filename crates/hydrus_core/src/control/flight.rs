@@ -464,12 +464,17 @@ impl FlightController {
 
     /// Hover thrust at the current shape with the planned contact wrench (if compensating).
     fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
-        if let Ok(c) = self.hover_with(&self.expected_ee_force(ee_force)) {
+        // The model with that wrench, evaluated into the spare configuration (free between
+        // two model refreshes), as `hover_with` would give it.
+        let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(ee_force));
+        let mut c = std::mem::take(&mut self.scratch);
+        if self.model.evaluate_into(&self.cfg.q, f_c, t_c, &mut c).is_ok() {
             match self.lost {
                 None => self.ff.copy_from_slice(&c.hover_thrust),
                 Some(i) => self.ff = hover_without(&c, i),
             }
         }
+        self.scratch = c;
     }
 
     /// [`torque_map`] of `c`, of the rotors other than the lost one (a zero row for it).
@@ -493,8 +498,16 @@ impl FlightController {
     /// The rotor thrusts that hold the robot at the current shape and attitude estimate with
     /// the end-effector forces `ee_force` (world, N) on it: the hover thrust of the model with
     /// that wrench (N, one per rotor); `None` where the model cannot solve it.
-    pub fn equilibrium_thrust(&self, ee_force: &[Vector3<f64>; 2]) -> Option<Vec<f64>> {
-        self.hover_with(ee_force).ok().map(|c| c.hover_thrust)
+    /// The model is evaluated into `scratch` (a caller's reused configuration: no allocation
+    /// once it has held one of this robot).
+    pub fn equilibrium_thrust<'a>(
+        &self,
+        ee_force: &[Vector3<f64>; 2],
+        scratch: &'a mut Configuration,
+    ) -> Option<&'a [f64]> {
+        let (f_c, t_c) = self.wrench_in_c(ee_force);
+        self.model.evaluate_into(&self.cfg.q, f_c, t_c, scratch).ok()?;
+        Some(&scratch.hover_thrust)
     }
 
     /// The model at the current shape with the end-effector forces `ee_force` (world, N) as a

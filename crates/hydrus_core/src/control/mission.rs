@@ -116,6 +116,8 @@ fn grasp_offsets(c: &crate::model::Configuration, yaw: f64) -> (Vector3<f64>, Ve
 /// The pivot mission controller.
 pub struct MissionController {
     inter: InteractionController,
+    /// The model configuration the actuator watch's statics solve reuses every tick.
+    equilibrium_scratch: crate::model::Configuration,
     table: PivotTable,
     params: MissionParams,
     profile: MissionProfile,
@@ -212,6 +214,7 @@ impl MissionController {
         let signals = SignalBlock::new(inter.signal_names());
         Ok(Self {
             inter,
+            equilibrium_scratch: crate::model::Configuration::default(),
             table,
             params,
             profile,
@@ -567,7 +570,7 @@ impl MissionController {
         let (e, c, radius) = (f.estimate(), f.configuration(), f.model().params().rotor_radius);
         // Each rotor's command times the ground effect at its estimated height (the rotor
         // points are relative to the CoG in frame C, whose axes the attitude turns).
-        let given: Vec<f64> = (cmd.thrust.iter().zip(&c.rotor_positions))
+        let given: smallvec::SmallVec<[f64; 8]> = (cmd.thrust.iter().zip(&c.rotor_positions))
             .map(|(f, p)| {
                 let h = e.cog.z + (e.attitude * p).z;
                 f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
@@ -589,11 +592,12 @@ impl MissionController {
         // The shares need a statics solve: only while the watch is armed (and nothing is left
         // to estimate of a rotor taken as lost).
         let lost = self.lost();
-        let equilibrium = (self.inter.force_each())
+        let equilibrium: Option<smallvec::SmallVec<[f64; 8]>> = (self.inter.force_each())
             .filter(|_| carried && !lost)
-            .and_then(|fe| f.equilibrium_thrust(&fe));
+            .and_then(|fe| f.equilibrium_thrust(&fe, &mut self.equilibrium_scratch))
+            .map(smallvec::SmallVec::from_slice);
         if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
-            let shares: Vec<f64> =
+            let shares: smallvec::SmallVec<[f64; 8]> =
                 given.iter().zip(&f_eq).map(|(g, q)| 1.0 - q / g.max(1e-3)).collect();
             self.faults.observe_thrust_shares(t, &shares);
             self.degrade(t, &f_eq);

@@ -30,10 +30,10 @@ fn a_control_tick_allocates_nothing_and_the_world_only_what_rapier_does() {
         stepped.unwrap();
         ticks.push((phase, control, physics));
     }
-    // The control law itself (set point, impedance, attitude loop, allocation) runs on reused
-    // buffers; what still allocates is the work at the sensors' and the model's rates (the
-    // model refresh at each motion-capture sample, the estimators, the gain updates), about one
-    // tick in ten. Before the buffers every tick allocated (16-17 blocks).
+    // The control law (set point, impedance, attitude loop, feed-forward, the actuator watch's
+    // statics) runs on reused buffers; what still allocates is the periodic heavy work (the
+    // gain redesign at the gain rate, the pivot's re-planning QPs), 1.6 blocks a tick on
+    // average. Before the buffers every tick allocated (16-17 blocks).
     for phase in [Phase::Ground, Phase::TakeOff, Phase::Hover, Phase::Pivot] {
         let of: Vec<u64> = ticks.iter().skip(100).filter(|t| t.0 == phase).map(|t| t.1).collect();
         assert!(of.len() > 300, "{phase:?}: {} ticks", of.len());
