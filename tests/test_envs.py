@@ -283,11 +283,19 @@ def _same_info(a: dict[str, Any], b: dict[str, Any], where: str) -> None:
             assert np.array_equal(x, y, equal_nan=True), f"{where}/{key}"
 
 
-def test_native_vector_env_info_is_gymnasiums_layout_through_an_autoreset() -> None:
-    """The native env builds the true state's info arrays for all worlds at once; they must be
-    what Gymnasium's per-world ``_add_info`` of the sync vector env gives, key for key, dtype
-    for dtype, through the pivot's start, a truncation and the next-step autoreset."""
-    kwargs = {"time_limit": 0.3, "randomize": {"box_mass": (0.9, 1.2)}}
+@pytest.mark.parametrize("observation_mode", ["flat", "dict"])
+def test_native_vector_env_info_is_gymnasiums_layout_through_an_autoreset(
+    observation_mode: str,
+) -> None:
+    """The native env maps the observations and builds the info's arrays for all worlds at
+    once; they must be what the sync vector env gives (each world's own env, Gymnasium's
+    per-world ``_add_info``), key for key, dtype for dtype, through the pivot's start, a
+    truncation and the next-step autoreset."""
+    kwargs = {
+        "time_limit": 0.3,
+        "randomize": {"box_mass": (0.9, 1.2)},
+        "observation_mode": observation_mode,
+    }
     sync = gym.make_vec("HydrusPivot-v0", num_envs=2, vectorization_mode="sync", **kwargs)
     native = gym.make_vec(
         "HydrusPivot-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs
@@ -299,9 +307,17 @@ def test_native_vector_env_info_is_gymnasiums_layout_through_an_autoreset() -> N
     ended, autoreset = False, False
     for k in range(40):  # 0.3 s at 100 Hz, then the autoreset and ten more steps
         a = rng.uniform(-1, 1, (2, 4))
-        *_, term_s, trunc_s, info_s = sync.step(a)
-        *_, term_n, trunc_n, info_n = native.step(a)
+        obs_s, r_s, term_s, trunc_s, info_s = sync.step(a)
+        obs_n, r_n, term_n, trunc_n, info_n = native.step(a)
         assert np.array_equal(trunc_s, trunc_n) and np.array_equal(term_s, term_n)
+        assert np.array_equal(r_s, r_n), f"step {k}"
+        if observation_mode == "dict":
+            assert obs_s.keys() == obs_n.keys()
+            for key in obs_s:
+                assert obs_s[key].dtype == obs_n[key].dtype, key
+                assert np.array_equal(obs_s[key], obs_n[key]), f"step {k}: {key}"
+        else:
+            assert obs_s.dtype == obs_n.dtype and np.array_equal(obs_s, obs_n), f"step {k}"
         _same_info(info_s, info_n, f"step {k}")
         autoreset |= ended and "faults" in info_n  # a reset world's info came through
         ended |= bool(trunc_s.any())

@@ -102,10 +102,14 @@ def task_for(
 FAULT_TIMES = (4.0, 17.0)
 
 
-#: Keys of the true state that the info gives as a Python value, not as its slice of the state:
-#: ``force_error`` (N, None outside the pivot), ``phase`` (the phase's name) and
-#: ``abort_reason`` (its name, None unless aborted).
-SCALAR_TRUTH_INFO = frozenset({"force_error", "phase", "abort_reason"})
+#: The info's Python values, in the order of :meth:`HydrusPivotEnv._info_values`:
+#: ``force_error`` (N, None outside the pivot), ``phase`` (the phase's name), ``abort_reason``
+#: (its name, None unless aborted), ``success``, ``failure`` (why the episode failed, or None)
+#: and ``sim_time`` (s). The first three replace the true state's entries of the same names.
+INFO_VALUES = ("force_error", "phase", "abort_reason", "success", "failure", "sim_time")
+
+#: The info's Python values of one step, in the order of :data:`INFO_VALUES`.
+InfoValues = tuple[float | None, str, str | None, bool, str | None, float]
 
 
 class HydrusPivotEnv(gym.Env[Any, Any]):
@@ -331,7 +335,7 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         com = truth[self._truth_slices["robot_com"]]
         yaw = _core.grasp_yaw(self._model, task.q) + self._model.at(task.q).cog_yaw
         self._grasp_setpoint = np.concatenate([com, [yaw], task.q])
-        info = self._info(truth, v, None, False, float(obs[0]))
+        info = self._info(truth, self._info_values(v, None, False, float(obs[0])))
         info["faults"] = self._faults
         return self._observation(obs), info
 
@@ -445,11 +449,16 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
         return None, self._sp_lo + (a + 1.0) / 2.0 * (self._sp_hi - self._sp_lo)
 
     def _finish(
-        self, obs: FloatArray, truth: FloatArray, *, truth_info: bool = True
+        self, obs: FloatArray, truth: FloatArray
     ) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Reward, ending and info of the state after a step (the info without the true
-        state's arrays when ``truth_info`` is False: the vector env adds them for all worlds
-        at once)."""
+        """Observation, reward, ending and info of the state after a step."""
+        reward, terminated, truncated, values = self._outcome(obs, truth)
+        info = self._info(truth, values)
+        return self._observation(obs), reward, terminated, truncated, info
+
+    def _outcome(self, obs: FloatArray, truth: FloatArray) -> tuple[float, bool, bool, InfoValues]:
+        """Reward, ending and the info's Python values (:data:`INFO_VALUES`) of the state
+        after a step (``obs`` and ``truth`` one world's rows); advances the episode's state."""
         stepper = self._require()
         v = truth.tolist()  # scalars as Python floats: cheaper to index than the array
         at = self._truth_at
@@ -489,47 +498,50 @@ class HydrusPivotEnv(gym.Env[Any, Any]):
             failure=failure is not None,
         )
         self._theta, self._edge = theta, edge
-        info = self._info(truth, v, failure, success, time, truth_info=truth_info)
+        values = self._info_values(v, failure, success, time)
         if (terminated or truncated) and not self._done:
             self._done = True
             if self.render_mode == "rerun":
                 self.render()
-        return self._observation(obs), reward, terminated, truncated, info
+        return reward, terminated, truncated, values
 
     def _observation(self, obs: FloatArray) -> Any:
+        """The observation of one world's row (or of a batch of rows, one per world)."""
         flat = np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
         if self.observation_mode == "flat":
             return flat
         out, at = {}, 0
         for name, w in self._obs_layout:
-            out[name] = flat[at : at + w]
+            out[name] = flat[..., at : at + w]
             at += w
         return out
 
-    def _info(
-        self,
-        truth: FloatArray,
-        v: list[float],
-        failure: str | None,
-        success: bool,
-        time: float,
-        *,
-        truth_info: bool = True,
-    ) -> dict[str, Any]:
-        info: dict[str, Any] = (
-            {k: truth[sl] for k, sl in self._truth_slices.items()} if truth_info else {}
-        )
+    def _info_values(
+        self, v: list[float], failure: str | None, success: bool, time: float
+    ) -> InfoValues:
+        """The info's Python values (:data:`INFO_VALUES`, in that order) of the true state
+        ``v`` (a list)."""
         err = v[self._truth_at["force_error"]]
-        info["force_error"] = err if math.isfinite(err) else None  # None outside the pivot
         phase = int(v[self._truth_at["phase"]])
-        info["phase"] = _core.PHASES[phase]
         stepper = self._stepper
-        info["abort_reason"] = stepper.abort_reason if stepper and phase == _ABORTED else None
-        info["success"] = success
-        info["failure"] = failure
-        info["sim_time"] = time
-        info["factors"] = dict(self._episode.factors) if self._episode else {}
+        return (
+            err if math.isfinite(err) else None,  # None outside the pivot
+            _core.PHASES[phase],
+            stepper.abort_reason if stepper and phase == _ABORTED else None,
+            success,
+            failure,
+            time,
+        )
+
+    def _info(self, truth: FloatArray, values: InfoValues) -> dict[str, Any]:
+        info: dict[str, Any] = {k: truth[sl] for k, sl in self._truth_slices.items()}
+        info.update(zip(INFO_VALUES, values, strict=True))
+        info["factors"] = self._factors()
         return info
+
+    def _factors(self) -> dict[str, float]:
+        """The episode's randomised factors (a fresh dict; empty without randomisation)."""
+        return dict(self._episode.factors) if self._episode else {}
 
 
 def _view_limits(scene: dict[str, Any], box: _core.BoxParams) -> tuple[FloatArray, FloatArray]:

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from .. import _core
 from ..errors import InvalidParamsError
-from .pivot_env import SCALAR_TRUTH_INFO, HydrusPivotEnv
+from .pivot_env import INFO_VALUES, HydrusPivotEnv
 
 __all__ = ["HydrusPivotVectorEnv"]
 
@@ -80,7 +80,7 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
             observations.append(obs)
             infos = self._add_info(infos, info, i)
         self._ended[:] = False
-        return self._stack(observations), infos
+        return self._stack(observations, None, {}), infos
 
     def step(
         self, actions: Any
@@ -94,54 +94,96 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
         live = np.flatnonzero(~self._ended)
         first = self.envs[0]
         infos: dict[str, Any] = {}
-        results: dict[int, tuple[Any, float, bool, bool, dict[str, Any]]] = {}
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        stepped: dict[int, Any] = {}  # world -> its row of the batch's observation
+        values: dict[int, tuple[Any, ...]] = {}  # world -> its info's Python values
+        batch: Any = None
         if live.size:
             residuals, setpoints = first._map_actions(actions[live])
             obs, truth, _ = _core.step_batch(
                 [self.envs[i]._require() for i in live], residuals=residuals, setpoints=setpoints
             )
             infos = self._truth_infos(live, truth)
+            batch = first._observation(obs)
             for k, i in enumerate(live.tolist()):
-                results[i] = self.envs[i]._finish(obs[k], truth[k], truth_info=False)
+                rewards[i], terminated[i], truncated[i], values[i] = self.envs[i]._outcome(
+                    obs[k], truth[k]
+                )
+                stepped[i] = k
         observations: list[Any] = []
-        rewards = np.zeros(self.num_envs)
-        terminated = np.zeros(self.num_envs, dtype=bool)
-        truncated = np.zeros(self.num_envs, dtype=bool)
+        resets: dict[int, dict[str, Any]] = {}
         for i, env in enumerate(self.envs):
-            if i in results:
-                o, reward, term, trunc, info = results[i]
-                rewards[i], terminated[i], truncated[i] = reward, term, trunc
+            if i in stepped:
+                observations.append(None)
             else:
-                o, info = env.reset()
-            observations.append(o)
-            infos = self._add_info(infos, info, i)
+                o, resets[i] = env.reset()
+                observations.append(o)
+        self._add_values(infos, values, resets)
+        for i, env in enumerate(self.envs):
+            infos = self._add_info(infos, resets.get(i) or {"factors": env._factors()}, i)
         self._ended = terminated | truncated
-        return self._stack(observations), rewards, terminated, truncated, infos
+        return self._stack(observations, batch, stepped), rewards, terminated, truncated, infos
 
     def _truth_infos(self, live: npt.NDArray[np.intp], truth: npt.NDArray[Any]) -> dict[str, Any]:
         """The true state's arrays of the info for the stepped worlds ``live`` (rows of
         ``truth``), as Gymnasium's ``_add_info`` would lay them out (one row per world, a
         mask of the worlds that have it), in one slice per key instead of one per world; the
-        keys the info gives as a Python value (``SCALAR_TRUTH_INFO``) left to it."""
+        keys the info gives as a Python value (``INFO_VALUES``) left to it."""
         infos: dict[str, Any] = {}
-        every = live.size == self.num_envs
+        if live.size == self.num_envs:
+            rows = truth.copy()
+        else:
+            rows = np.zeros((self.num_envs, truth.shape[1]))
+            rows[live] = truth
         mask = np.zeros(self.num_envs, dtype=np.bool_)
         mask[live] = True
         for key, sl in self.envs[0]._truth_slices.items():
-            if key in SCALAR_TRUTH_INFO:
-                continue
-            if every:
-                array = truth[:, sl].copy()
-            else:
-                array = np.zeros((self.num_envs, sl.stop - sl.start))
-                array[live] = truth[:, sl]
-            infos[key], infos[f"_{key}"] = array, mask.copy()
+            if key not in INFO_VALUES:
+                infos[key], infos[f"_{key}"] = rows[:, sl], mask.copy()
         return infos
 
-    def _stack(self, observations: list[Any]) -> Any:
-        if isinstance(observations[0], dict):
-            return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
-        return np.stack(observations)
+    def _add_values(
+        self,
+        infos: dict[str, Any],
+        values: dict[int, tuple[Any, ...]],
+        resets: dict[int, dict[str, Any]],
+    ) -> None:
+        """The info's Python values (:data:`~hydrus_pivot.envs.pivot_env.INFO_VALUES`) of
+        every world, stepped (``values``) or reset (``resets``), into ``infos`` as Gymnasium's
+        ``_add_info`` lays them out: one array per key whose type is the first world's value's
+        (a number: that dtype; anything else: objects), with a mask of the worlds."""
+        rows = [
+            values[i] if i in values else tuple(resets[i][k] for k in INFO_VALUES)
+            for i in range(self.num_envs)
+        ]
+        every = np.ones(self.num_envs, dtype=np.bool_)
+        for key, column in zip(INFO_VALUES, zip(*rows, strict=True), strict=True):
+            kind = type(column[0])
+            if kind in (int, float, bool) or issubclass(kind, np.number):
+                array = np.array(column, dtype=kind)  # None in a float column: NaN, as there
+            else:
+                array = np.empty(self.num_envs, dtype=object)
+                array[:] = column
+            infos[key], infos[f"_{key}"] = array, every.copy()
+
+    def _stack(self, observations: list[Any], batch: Any, stepped: dict[int, int]) -> Any:
+        """The worlds' observations in one array (or one per key): the stepped worlds' rows
+        of ``batch`` (their observation, mapped for all at once), the others' from their
+        ``observations`` entry (a reset's)."""
+
+        def row(i: int, o: Any, key: str | None = None) -> Any:
+            if i not in stepped:
+                return o if key is None else o[key]
+            return batch[stepped[i]] if key is None else batch[key][stepped[i]]
+
+        if self.envs[0].observation_mode != "flat":
+            keys = batch.keys() if batch is not None else observations[0].keys()
+            return {k: np.stack([row(i, o, k) for i, o in enumerate(observations)]) for k in keys}
+        if len(stepped) == self.num_envs:
+            return batch
+        return np.stack([row(i, o) for i, o in enumerate(observations)])
 
     def close_extras(self, **kwargs: Any) -> None:
         """Drops the worlds."""
