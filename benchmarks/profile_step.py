@@ -1,12 +1,14 @@
-"""Instructions per physics step of the grasped pivot scene, by stage (`make profile`).
+"""Instructions per physics step and per mission tick, by stage (`make profile`).
 
 Runs the `pivot_step` example (crates/hydrus_sim/examples/pivot_step.rs: the pivot mission's
 grasp of the paper box, rotors at 80 % of hover, open loop) under callgrind twice, for
 ``SHORT`` and ``LONG`` steps, and divides the difference of each stage's inclusive instruction
 count by the difference of steps: the set-up (grasp optimizer, world build) cancels, and the
-counts do not move with the machine's load as wall-clock times do. Prints a markdown table.
+counts do not move with the machine's load as wall-clock times do. The `mission_tick` example
+(the default mission flown tick by tick) is counted the same way over the pivot's first 5 s, so
+the controller's share of a tick stands next to the world's step. Prints markdown tables.
 
-Needs valgrind (callgrind_annotate) and a release build of the example (built here).
+Needs valgrind (callgrind_annotate) and release builds of the examples (built here).
 """
 
 from __future__ import annotations
@@ -61,46 +63,93 @@ def _stage(rows: list[tuple[int, str]], needle: str) -> int:
     return max(found, default=0)
 
 
-def profile() -> str:
-    """The markdown table of instructions per step by stage."""
-    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
-        return "valgrind (callgrind) is not installed: no profile"
+#: The mission's tick (the `mission_tick` example: the default pivot mission flown by hand,
+#: one controller update and one world step a tick), counted between 7,000 and 12,000 ticks:
+#: the pivot's first 5 s, the box carried in flight.
+MISSION_SHORT, MISSION_LONG = 7000, 12000
+
+MISSION_STAGES = [
+    ("world step (World::step)", "hydrus_sim::world::World::step"),
+    ("controller update (MissionController)", "MissionController as hydrus_core::control::Contr"),
+    ("  flight controller tick", "FlightController::tick"),
+    ("    model refresh and gain redesign", "FlightController::update_model"),
+    ("      LQI gain redesign (15 Hz)", "LqiDesigner::design"),
+    ("  actuator watch's statics solve", "FlightController::equilibrium_thrust"),
+    ("  fault monitor", "FaultMonitor::observe"),
+]  # fmt: skip
+
+
+def _counts(
+    example: str, lengths: tuple[int, int], extra: list[str]
+) -> dict[int, list[tuple[int, str]]]:
+    """callgrind's inclusive listing of `example` run for each of `lengths` (its first argument)."""
     subprocess.run(
-        ["cargo", "build", "--locked", "--release", "-q", "-p", "hydrus_sim", "--example",
-         "pivot_step"],
+        ["cargo", "build", "--locked", "--release", "-q", "-p", "hydrus_sim", "--example", example],
         cwd=ROOT,
         check=True,
     )  # fmt: skip
-    exe = ROOT / "target" / "release" / "examples" / "pivot_step"
+    exe = ROOT / "target" / "release" / "examples" / example
     counts = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for steps in (SHORT, LONG):
-            out = Path(tmp) / f"callgrind.{steps}"
+        for n in lengths:
+            out = Path(tmp) / f"callgrind.{n}"
             subprocess.run(
-                ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe),
-                 str(steps), "1"],
+                ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n),
+                 *extra],
                 capture_output=True,
                 check=True,
             )  # fmt: skip
-            counts[steps] = _inclusive(out)
+            counts[n] = _inclusive(out)
+    return counts
+
+
+def _table(
+    counts: dict[int, list[tuple[int, str]]],
+    lengths: tuple[int, int],
+    stages: list[tuple[str, str]],
+    reference: int,
+    unit: str,
+) -> list[str]:
+    """Rows `| stage | instructions per unit | share of stages[reference] |`."""
+    short, long = lengths
+    per = {
+        name: (_stage(counts[long], needle) - _stage(counts[short], needle)) / (long - short)
+        for name, needle in stages
+    }
+    ref_name = stages[reference][0]
+    ref = per[ref_name] or 1.0
+    lines = [
+        f"| stage | instructions per {unit} | share of {ref_name.split(' (')[0]} |",
+        "|---|---:|---:|",
+    ]
+    lines += [
+        f"| {name} | {value:,.0f} | {100 * value / ref:.0f} % |" for name, value in per.items()
+    ]
+    return lines
+
+
+def profile() -> str:
+    """The markdown tables of instructions per physics step and per mission tick by stage."""
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return "valgrind (callgrind) is not installed: no profile"
+    step = _counts("pivot_step", (SHORT, LONG), ["1"])
+    mission = _counts("mission_tick", (MISSION_SHORT, MISSION_LONG), [])
     lines = [
         f"### Instructions per physics step of the grasped pivot scene (callgrind, "
         f"({LONG} − {SHORT}) steps)",
         "",
-        "| stage | instructions per step | share of World::step |",
-        "|---|---:|---:|",
-    ]
-    per_step = {
-        name: (_stage(counts[LONG], needle) - _stage(counts[SHORT], needle)) / (LONG - SHORT)
-        for name, needle in STAGES
-    }
-    world = per_step[STAGES[1][0]] or 1.0
-    for name, value in per_step.items():
-        lines.append(f"| {name} | {value:,.0f} | {100 * value / world:.0f} % |")
-    lines += [
+        *_table(step, (SHORT, LONG), STAGES, 1, "step"),
         "",
         "Inclusive counts: a stage holds what it calls (the solver's set-up runs some of its "
         "passes; memset is counted in whichever stage calls it as well).",
+        "",
+        f"### Instructions per tick of the default mission in the pivot (callgrind, "
+        f"({MISSION_LONG} − {MISSION_SHORT}) ticks)",
+        "",
+        *_table(mission, (MISSION_SHORT, MISSION_LONG), MISSION_STAGES, 0, "tick"),
+        "",
+        "The box carried in flight (no feet on the ground: fewer contacts than the grasped "
+        "scene above). The controller's share of a tick is its row over the world's step.",
     ]
     return "\n".join(lines)
 
