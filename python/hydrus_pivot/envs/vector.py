@@ -97,7 +97,7 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        stepped: dict[int, Any] = {}  # world -> its row of the batch's observation
+        stepped: dict[int, int] = {}  # world -> its row of the batch's observation
         values: dict[int, tuple[Any, ...]] = {}  # world -> its info's Python values
         batch: Any = None
         if live.size:
@@ -178,11 +178,11 @@ class HydrusPivotVectorEnv(gym.vector.VectorEnv[Any, Any, Any]):
                 return o if key is None else o[key]
             return batch[stepped[i]] if key is None else batch[key][stepped[i]]
 
+        if len(stepped) == self.num_envs:
+            return batch  # every world stepped: the batch's rows are the worlds in order
         if self.envs[0].observation_mode != "flat":
             keys = batch.keys() if batch is not None else observations[0].keys()
             return {k: np.stack([row(i, o, k) for i, o in enumerate(observations)]) for k in keys}
-        if len(stepped) == self.num_envs:
-            return batch
         return np.stack([row(i, o) for i, o in enumerate(observations)])
 
     def close_extras(self, **kwargs: Any) -> None:
