@@ -68,15 +68,15 @@ def _stage(rows: list[tuple[int, str]], needle: str) -> int:
 #: the pivot's first 5 s, the box carried in flight.
 MISSION_SHORT, MISSION_LONG = 7000, 12000
 
-MISSION_STAGES = [
-    ("world step (World::step)", "hydrus_sim::world::World::step"),
-    ("controller update (MissionController)", "MissionController as hydrus_core::control::Contr"),
-    ("  flight controller tick", "FlightController::tick"),
-    ("    model refresh and gain redesign", "FlightController::update_model"),
-    ("      LQI gain redesign (15 Hz)", "LqiDesigner::design"),
-    ("  actuator watch's statics solve", "FlightController::equilibrium_thrust"),
-    ("  fault monitor", "FaultMonitor::observe"),
-]  # fmt: skip
+MISSION_STAGES = {
+    "world step (World::step)": "hydrus_sim::world::World::step",
+    "controller update (MissionController)": "MissionController as hydrus_core::control::Contr",
+    "  flight controller tick": "FlightController::tick",
+    "    model refresh and gain redesign": "FlightController::update_model",
+    "      LQI gain redesign (15 Hz)": "LqiDesigner::design",
+    "  actuator watch's statics solve": "FlightController::equilibrium_thrust",
+    "  fault monitor": "FaultMonitor::observe",
+}
 
 
 def _counts(
@@ -146,7 +146,7 @@ def profile() -> str:
         f"### Instructions per tick of the default mission in the pivot (callgrind, "
         f"({MISSION_LONG} − {MISSION_SHORT}) ticks)",
         "",
-        *_table(mission, (MISSION_SHORT, MISSION_LONG), MISSION_STAGES, 0, "tick"),
+        *_table(mission, (MISSION_SHORT, MISSION_LONG), list(MISSION_STAGES.items()), 0, "tick"),
         "",
         "The box carried in flight (no feet on the ground: fewer contacts than the grasped "
         "scene above). The controller's share of a tick is its row over the world's step.",
