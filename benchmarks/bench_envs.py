@@ -84,15 +84,9 @@ def _mujoco_loop() -> Any:
     costs at this control rate, with nothing else."""
     import mujoco
 
-    from bench_sim import scene
-    from hydrus_pivot.validate import world_mjcf
+    from bench_sim import mujoco_scene, scene
 
-    robot, box, q, pose, thrust = scene()
-    m = mujoco.MjModel.from_xml_string(world_mjcf(robot, box, hp.SimParams(), q=q, robot_pose=pose))
-    d = mujoco.MjData(m)
-    d.act[: robot.n_links] = thrust
-    d.ctrl[:] = np.r_[thrust, q]
-    mujoco.mj_forward(m, d)
+    m, d = mujoco_scene(*scene())
     return lambda: mujoco.mj_step(m, d, nstep=10)
 
 

@@ -63,15 +63,23 @@ def time_hydrus(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ig
     return round_
 
 
+def mujoco_scene(robot, box, q, pose, thrust) -> tuple[mujoco.MjModel, mujoco.MjData]:  # type: ignore[no-untyped-def]
+    """The scene in MuJoCo (``world_mjcf`` of the same world), the rotors spun up as
+    ``set_rotor_state`` does and the controls set (thrusts, then the servos' joint targets)."""
+    m = mujoco.MjModel.from_xml_string(world_mjcf(robot, box, hp.SimParams(), q=q, robot_pose=pose))
+    d = mujoco.MjData(m)
+    d.act[: robot.n_links] = thrust
+    d.ctrl[:] = np.r_[thrust, q]
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
 def time_mujoco(robot, box, q, pose, thrust) -> Callable[[], float]:  # type: ignore[no-untyped-def]
     """A round: STEPS steps of ``rollout`` from the state after WARMUP steps; s per step."""
     from mujoco import rollout
 
-    m = mujoco.MjModel.from_xml_string(world_mjcf(robot, box, hp.SimParams(), q=q, robot_pose=pose))
-    d = mujoco.MjData(m)
-    d.act[: robot.n_links] = thrust  # the rotors spun up, as ``set_rotor_state`` does
-    mujoco.mj_forward(m, d)
-    ctrl = np.tile(np.r_[thrust, q], (STEPS, 1))  # thrusts, then the servos' joint targets
+    m, d = mujoco_scene(robot, box, q, pose, thrust)
+    ctrl = np.tile(d.ctrl, (STEPS, 1))
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.zeros(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state, spec)

@@ -25,9 +25,9 @@ use crate::error::{HydrusError, Result};
 use crate::model::{Configuration, RobotModel, rot_z};
 use crate::params::Params;
 
-/// One value per rotor (thrusts, N), inline for up to 8 rotors: the attitude loop's
-/// per-tick scratch.
-type RotorValues = SmallVec<[f64; 8]>;
+/// One value per rotor (thrusts, N), inline for up to 8 rotors: the per-tick scratch of the
+/// attitude loop and the mission's actuator watch.
+pub(crate) type RotorValues = SmallVec<[f64; 8]>;
 
 /// An integration height below any height a robot reaches, m: the integrators run from the
 /// start (the default, and a robot that starts in the air).
@@ -464,11 +464,9 @@ impl FlightController {
 
     /// Hover thrust at the current shape with the planned contact wrench (if compensating).
     fn update_feedforward(&mut self, ee_force: &[Vector3<f64>; 2]) {
-        // The model with that wrench, evaluated into the spare configuration (free between
-        // two model refreshes), as `hover_with` would give it.
-        let (f_c, t_c) = self.wrench_in_c(&self.expected_ee_force(ee_force));
+        // Into the spare configuration (free between two model refreshes).
         let mut c = std::mem::take(&mut self.scratch);
-        if self.model.evaluate_into(&self.cfg.q, f_c, t_c, &mut c).is_ok() {
+        if self.hover_into(&self.expected_ee_force(ee_force), &mut c).is_ok() {
             match self.lost {
                 None => self.ff.copy_from_slice(&c.hover_thrust),
                 Some(i) => self.ff = hover_without(&c, i),
@@ -505,16 +503,22 @@ impl FlightController {
         ee_force: &[Vector3<f64>; 2],
         scratch: &'a mut Configuration,
     ) -> Option<&'a [f64]> {
-        let (f_c, t_c) = self.wrench_in_c(ee_force);
-        self.model.evaluate_into(&self.cfg.q, f_c, t_c, scratch).ok()?;
+        self.hover_into(ee_force, scratch).ok()?;
         Some(&scratch.hover_thrust)
     }
 
     /// The model at the current shape with the end-effector forces `ee_force` (world, N) as a
     /// wrench about the CoG: its hover thrust holds them.
     fn hover_with(&self, ee_force: &[Vector3<f64>; 2]) -> Result<Configuration> {
+        let mut c = Configuration::default();
+        self.hover_into(ee_force, &mut c)?;
+        Ok(c)
+    }
+
+    /// [`FlightController::hover_with`] written into `out` (its buffers reused).
+    fn hover_into(&self, ee_force: &[Vector3<f64>; 2], out: &mut Configuration) -> Result<()> {
         let (f_c, t_c) = self.wrench_in_c(ee_force);
-        self.model.at(&self.cfg.q, f_c, t_c)
+        self.model.evaluate_into(&self.cfg.q, f_c, t_c, out)
     }
 
     /// End-effector forces (world) as a wrench about the CoG in frame C.

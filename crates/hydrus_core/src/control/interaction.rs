@@ -494,11 +494,6 @@ impl Controller for InteractionController {
             cmd.joint_mode = JointMode::Torque;
             let nj = sp.joints.len();
             let [e, qd, fb, damp] = &mut self.impedance_scratch;
-            for v in [&mut *e, &mut *qd, &mut *fb, &mut *damp] {
-                if v.len() != nj {
-                    *v = DVector::zeros(nj);
-                }
-            }
             for (j, (a, b)) in sp.joints.iter().zip(&s.joint_angle).enumerate() {
                 e[j] = a - b;
             }

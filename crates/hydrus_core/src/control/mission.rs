@@ -53,6 +53,7 @@ mod tumble;
 use nalgebra::Vector3;
 
 use crate::control::fault_monitor::{Detection, FaultMonitor};
+use crate::control::flight::RotorValues;
 use crate::control::interaction::InteractionController;
 use crate::control::{Command, Controller, JointMode, Sensors};
 use crate::error::{HydrusError, Result};
@@ -570,7 +571,7 @@ impl MissionController {
         let (e, c, radius) = (f.estimate(), f.configuration(), f.model().params().rotor_radius);
         // Each rotor's command times the ground effect at its estimated height (the rotor
         // points are relative to the CoG in frame C, whose axes the attitude turns).
-        let given: smallvec::SmallVec<[f64; 8]> = (cmd.thrust.iter().zip(&c.rotor_positions))
+        let given: RotorValues = (cmd.thrust.iter().zip(&c.rotor_positions))
             .map(|(f, p)| {
                 let h = e.cog.z + (e.attitude * p).z;
                 f * ground_effect_factor(h, radius, GROUND_EFFECT_MIN_HEIGHT)
@@ -592,12 +593,12 @@ impl MissionController {
         // The shares need a statics solve: only while the watch is armed (and nothing is left
         // to estimate of a rotor taken as lost).
         let lost = self.lost();
-        let equilibrium: Option<smallvec::SmallVec<[f64; 8]>> = (self.inter.force_each())
+        let equilibrium: Option<RotorValues> = (self.inter.force_each())
             .filter(|_| carried && !lost)
             .and_then(|fe| f.equilibrium_thrust(&fe, &mut self.equilibrium_scratch))
-            .map(smallvec::SmallVec::from_slice);
+            .map(RotorValues::from_slice);
         if let Some(f_eq) = equilibrium.filter(|f_eq| f_eq.len() == given.len()) {
-            let shares: smallvec::SmallVec<[f64; 8]> =
+            let shares: RotorValues =
                 given.iter().zip(&f_eq).map(|(g, q)| 1.0 - q / g.max(1e-3)).collect();
             self.faults.observe_thrust_shares(t, &shares);
             self.degrade(t, &f_eq);
