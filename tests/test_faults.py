@@ -283,6 +283,20 @@ def test_a_delayed_actuation_is_found_and_reported(name: str) -> None:
     assert {d["kind"] for d in m["detections"]} == {"actuation_delay"}, m["detections"]
 
 
+def test_a_latency_that_shakes_the_robot_is_named_before_its_grasp_slips() -> None:
+    # 30 ms from late in the pivot: the yaw oscillates, growing, and the grasp slips about
+    # 0.9 s after the onset, before the vertical correlation's 3 s window has turned; the body
+    # rates' oscillation watch names it first (held 0.3 s once the growth is beyond its gates).
+    spec = {"kind": "command_latency", "latency": 0.03, "start": 17.0}
+    m = pivot.run(seed=0, faults=[spec]).metrics
+    (f,) = m["faults"]
+    assert f["detected_at_s"] is not None and 0.3 < f["detection_delay_s"] < 0.8, f
+    slips = [d["time_s"] for d in m["detections"] if d["kind"] in ("edge_slide", "servo_stall")]
+    assert m["abort_reason"] == "grasp lost" and m["outcome"] == "safe_abort", m["abort_reason"]
+    assert f["detected_at_s"] < m["phase_times_s"]["aborted"], (f, m["phase_times_s"])
+    assert slips and f["detected_at_s"] < max(slips), (f, m["detections"])
+
+
 @pytest.mark.parametrize("name", list(DETECTED))
 def test_the_monitor_detects_and_rides_through(name: str) -> None:
     spec, delay = DETECTED[name]

@@ -58,7 +58,8 @@
 //!   taken off the reading from then on (a bias that ends steps back and is taken off again).
 //!
 //! - **A delayed actuation** (`actuation_delay`: a command latency, a slow motor): the vertical
-//!   acceleration follows the thrust commands later than the motors' own lag
+//!   acceleration follows the thrust commands later than the motors' own lag, or the body
+//!   rates oscillate with a growing amplitude, a loop whose delay has taken its phase margin
 //!   ([`actuation`]).
 //!
 //! - **A lateral drift** (`lateral_drift`: a force across the pivot plane on the robot that the
@@ -270,6 +271,8 @@ pub struct FaultMonitor {
     encoders: (Vec<(f64, f64, f64)>, Option<f64>),
     /// The actuation-delay watch, and the motors' time constant it assumes, s.
     actuation: (actuation::ActuationWatch, f64),
+    /// The body rates' oscillation watch (a delay that shakes the robot).
+    oscillation: actuation::OscillationWatch,
     /// When each kind was last detected, s (for the episodes).
     last_seen: [Option<f64>; 14],
     /// The detections, in time order.
@@ -560,14 +563,26 @@ impl FaultMonitor {
     }
 
     /// Feeds the actuation watch ([`actuation`]) this tick's thrust commands summed times the
-    /// believed efficiencies `told` (N) and the world-vertical specific force `accel` (m/s²)
-    /// at `t`, `armed` while the box is carried past the take-off; not once a servo stall is
-    /// found (a joint that holds its angle changes how the robot and box answer the thrust:
-    /// every stall run of the faults campaign read as delayed 1 s after its stall).
-    pub fn observe_actuation(&mut self, t: f64, told: f64, accel: f64, armed: bool) {
+    /// believed efficiencies `told` (N), the world-vertical specific force `accel` (m/s²) and
+    /// the gyro's body rates `rates` (rad/s) at `t`, `armed` while the box is carried past the
+    /// take-off; not once a servo stall is found (a joint that holds its angle changes how the
+    /// robot and box answer the thrust: every stall run of the faults campaign read as delayed
+    /// 1 s after its stall), and the rates not once a weak rotor is found.
+    pub fn observe_actuation(
+        &mut self,
+        t: f64,
+        told: f64,
+        accel: f64,
+        rates: &Vector3<f64>,
+        armed: bool,
+    ) {
         let armed = armed && !self.servo_stalled();
         let (watch, lag) = &mut self.actuation;
-        if watch.observe(t, told, accel, *lag, armed) {
+        let late = watch.observe(t, told, accel, *lag, armed);
+        // A weak rotor's loss shakes the robot too (a lost one's step in torque held the
+        // rates' ratio 0.2 s after the loss in 16 of the 36 complete losses).
+        let shaking = armed && self.last_seen[WEAK_ROTOR].is_none();
+        if self.oscillation.observe(t, rates, shaking) || late {
             self.detect(ACTUATION_DELAY, t);
         }
     }

@@ -684,7 +684,7 @@ impl MissionController {
             cmd.thrust.iter().zip(self.inter.flight().rotor_efficiency()).map(|(f, k)| f * k).sum();
         let accel = (self.inter.flight().estimate().attitude * s.imu.accel).z;
         let past_takeoff = phase.carries_box() && phase != Phase::TakeOff;
-        self.faults.observe_actuation(t, told, accel, past_takeoff);
+        self.faults.observe_actuation(t, told, accel, &s.imu.gyro, past_takeoff);
         // Once the mission is over only a robot that cannot hold its altitude is watched for.
         let reason = if !self.phase.is_over() {
             self.check_abort(s, cmd).or(self.coordination.abort)

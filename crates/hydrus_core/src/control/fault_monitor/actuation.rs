@@ -10,6 +10,17 @@
 //! largest correlation, at least [`DELAY_GATE`] and beating no delay by [`GAIN_GATE`], held
 //! [`HOLD`], is a delayed actuation. Armed [`SETTLE`] into the hover (the take-off's lift-off
 //! correlates at 26 ms whatever the actuators do) while the box is carried.
+//!
+//! A delay that takes the attitude loop's phase margin makes the loop oscillate with a growing
+//! amplitude before the correlation's window has turned (a 30 ms command latency late in the
+//! pivot shakes the robot in yaw at about 10 Hz, doubling every 0.1 s, and its grasp slips
+//! within a second, while the vertical correlation still peaks at no delay). So the body
+//! rates are watched too ([`OscillationWatch`]): high-passed ([`RATE_HIGH_PASS`]), their power
+//! over [`OSC_FAST`] against the one over [`OSC_SLOW`]; an amplitude growing that fast keeps
+//! the fast RMS beyond [`OSC_RATIO`] times the slow one, and beyond [`OSC_AMPLITUDE`], for
+//! [`OSC_HOLD`]. A transient (a contact, a gust) decays and does not hold both.
+
+use nalgebra::Vector3;
 
 /// The delays tried, in ticks (0, 2, …, 50 at 1 kHz).
 pub const DELAYS: usize = 26;
@@ -105,5 +116,63 @@ impl ActuationWatch {
         // A delay that stands out this much (a latency that shakes the robot) is taken sooner.
         let hold = if gain >= STRONG_GAIN { STRONG_HOLD } else { HOLD };
         t - *self.since.get_or_insert(t) >= hold
+    }
+}
+
+/// Time constant of the high-pass on the body rates, s.
+pub const RATE_HIGH_PASS: f64 = 0.05;
+/// Time constant of the rates' fast power, s.
+pub const OSC_FAST: f64 = 0.1;
+/// Time constant of the rates' slow power, s.
+pub const OSC_SLOW: f64 = 3.0;
+/// How much the fast RMS must exceed the slow one, 1.
+pub const OSC_RATIO: f64 = 3.0;
+/// The smallest fast RMS that counts, rad/s (healthy and other faults' carries stay below 0.21
+/// at their peaks but never hold the ratio with it).
+pub const OSC_AMPLITUDE: f64 = 0.03;
+/// How long both gates must hold, s.
+pub const OSC_HOLD: f64 = 0.3;
+/// How long the oscillation watch has been armed before it judges (the slow power fills), s.
+pub const OSC_SETTLE: f64 = 1.0;
+
+/// The oscillation watch's state: a growing oscillation of the body rates.
+#[derive(Debug, Clone, Default)]
+pub(super) struct OscillationWatch {
+    /// The rates' slow mean (the high-pass), rad/s, and their fast and slow power, rad²/s².
+    mean: Vector3<f64>,
+    fast: f64,
+    slow: f64,
+    /// The last time fed, since when armed and since when beyond the gates, s.
+    last: Option<f64>,
+    armed: Option<f64>,
+    since: Option<f64>,
+}
+
+impl OscillationWatch {
+    /// Feeds the gyro's body rates `rates` (rad/s) at `t`, armed or not; returns whether a
+    /// growing oscillation is found (both gates held [`OSC_HOLD`]).
+    pub(super) fn observe(&mut self, t: f64, rates: &Vector3<f64>, armed: bool) -> bool {
+        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last = Some(t);
+        if !(armed && rates.iter().all(|w| w.is_finite())) {
+            *self = Self { last: self.last, ..Self::default() };
+            return false;
+        }
+        if self.armed.is_none() {
+            self.armed = Some(t);
+            self.mean = *rates;
+        }
+        self.mean += (rates - self.mean) * (dt / RATE_HIGH_PASS).min(1.0);
+        let power = (rates - self.mean).norm_squared();
+        self.fast += (power - self.fast) * (dt / OSC_FAST).min(1.0);
+        self.slow += (power - self.slow) * (dt / OSC_SLOW).min(1.0);
+        let settled = t - self.armed.unwrap_or(t) >= OSC_SETTLE;
+        let growing = self.fast > OSC_RATIO * OSC_RATIO * self.slow
+            && self.fast > OSC_AMPLITUDE * OSC_AMPLITUDE;
+        if !(settled && growing) {
+            self.since = None;
+            return false;
+        }
+        t - *self.since.get_or_insert(t) >= OSC_HOLD
     }
 }

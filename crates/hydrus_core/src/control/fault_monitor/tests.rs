@@ -317,7 +317,7 @@ fn a_delayed_actuation_is_the_delay_that_explains_the_acceleration() {
             past[0] = told;
             given += (past[delay] - given) * (1e-3 / (lag + 1e-3));
             let accel = given / 4.0 - 9.81 + 0.02 * (k as f64 * 1.7).sin();
-            m.observe_actuation(t, told, accel, t >= armed_from);
+            m.observe_actuation(t, told, accel, &Vector3::zeros(), t >= armed_from);
             if found.is_none() && m.detections().iter().any(|d| d.kind == "actuation_delay") {
                 found = Some(t);
             }
@@ -332,4 +332,49 @@ fn a_delayed_actuation_is_the_delay_that_explains_the_acceleration() {
         let t = run(delay, 1.0).expect("found");
         assert!((1.0 + actuation::SETTLE..12.0).contains(&t), "{delay} ms found at {t} s");
     }
+}
+
+#[test]
+fn a_growing_oscillation_is_found_when_it_outgrows_the_slow_power() {
+    // Body rates of a 10 Hz yaw oscillation whose amplitude grows as e^(λ t) from 1 mrad/s at
+    // 2 s, on a deterministic stand-in for the gyro's noise; armed from 0. With both powers
+    // following p ∝ e^(2λt), the fast one is p / (1 + 2λ FAST) and the slow one
+    // p / (1 + 2λ SLOW), so the RMS ratio settles at sqrt((1 + 2λ SLOW) / (1 + 2λ FAST)): beyond
+    // the gate for λ above (R² − 1) / (2 (SLOW − R² FAST)) = 1.9 /s, never below it.
+    use actuation::{OSC_AMPLITUDE, OSC_FAST, OSC_HOLD, OSC_RATIO, OSC_SLOW};
+    let r2 = OSC_RATIO * OSC_RATIO;
+    let critical = (r2 - 1.0) / (2.0 * (OSC_SLOW - r2 * OSC_FAST));
+    assert!((critical - 1.9).abs() < 0.05, "{critical}");
+    let run = |rate: f64, decaying: bool| {
+        let mut m = FaultMonitor::default();
+        for k in 0..10_000 {
+            let t = k as f64 * 1e-3;
+            let grow = if decaying {
+                // A kick to 0.5 rad/s at 3 s that decays at `rate`.
+                if t < 3.0 { 0.0 } else { 0.5 * (-rate * (t - 3.0)).exp() }
+            } else {
+                (1e-3 * (rate * (t - 2.0)).exp()).min(2.0) * f64::from(u8::from(t >= 2.0))
+            };
+            let noise = 2e-3 * (k as f64 * 1.7).sin();
+            let rates =
+                Vector3::new(noise, -noise, grow * (t * 20.0 * std::f64::consts::PI).sin() + noise);
+            m.observe_actuation(t, 20.0, 0.0, &rates, true);
+            if let Some(d) = m.detections().iter().find(|d| d.kind == "actuation_delay") {
+                return Some(d.time);
+            }
+        }
+        None
+    };
+    assert_eq!(run(1.5, false), None, "growing slower than the gate");
+    for rate in [4.0, 7.0] {
+        let t = run(rate, false).expect("found");
+        // Found once the amplitude is beyond the gate (its RMS is amplitude / √2; the fast
+        // power lags it by about 1 / (2λ + 1 / FAST)) and both gates have held.
+        let reached = 2.0 + (OSC_AMPLITUDE * 2f64.sqrt() / 1e-3).ln() / rate;
+        assert!(
+            (reached + OSC_HOLD - 0.05..reached + OSC_HOLD + 0.3).contains(&t),
+            "λ = {rate}: {t} s"
+        );
+    }
+    assert_eq!(run(7.0, true), None, "a decaying kick");
 }
