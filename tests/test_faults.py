@@ -696,16 +696,47 @@ def test_a_rotor_lost_in_hover_keeps_attitude_by_reallocation_or_lands_no_harder
         assert m["outcome"] == ("safe_abort" if speed <= SAFE_IMPACT_SPEED else "unsafe")
 
 
-def test_a_rotor_lost_late_in_the_pivot_lets_go_of_the_standing_box_and_lands_alone() -> None:
-    # Rotor 1 lost at 17 s (θ ≈ 65°, beyond shed_angle_deg = 50°): running the box back to the
-    # ground would take 13 s the three rotors cannot carry it for; the mission lets go at once
-    # (the box's edge on the ground, its lowest point within 1 cm of it) and lands alone, no
-    # faster than the safe 1 m/s. Holding on (shed_angle_deg = 90) the robot goes down with
-    # the box as it falls and lands faster than that.
+def test_an_impact_is_the_fall_onto_the_ground_or_the_box() -> None:
+    # A robot that stands on its legs, flies, and drops from 9 cm onto the box lying under it
+    # (a contact other than the grasp's: `robot_box_force`), then steps onto the ground at
+    # 0.3 m/s: its impact speed is the free fall's sqrt(2 g h), the faster of the two touches.
+    from hydrus_pivot.faults import robot_impact_speed
+    from hydrus_pivot.phases import phase_index
+
+    g, h, dt = 9.81, 0.09, 0.01
+    t = np.arange(0.0, 4.0, dt)
+    fall = np.sqrt(2 * h / g)  # s
+    v = np.zeros((t.size, 3))
+    falling = (t >= 2.0) & (t < 2.0 + fall)
+    v[falling, 2] = -g * (t[falling] - 2.0)
+    v[(t >= 3.0) & (t < 3.1), 2] = -0.3
+    ground, box = np.zeros((t.size, 3)), np.zeros((t.size, 3))
+    ground[t < 0.5, 2] = 30.0  # on its legs before the take-off: not an impact
+    box[t >= 2.0 + fall, 2] = 30.0
+    ground[t >= 3.1, 2] = 30.0
+    phase = np.where(t < 0.5, phase_index("ground"), phase_index("emergency_landing"))
+    traj = {"ctrl_phase": phase, "robot_ground_force": ground, "robot_box_force": box}
+    traj["robot_velocity"] = v
+    assert robot_impact_speed(traj) == pytest.approx(np.sqrt(2 * g * h), rel=0.1)
+    traj["robot_box_force"] = np.zeros_like(box)  # only the step onto the ground
+    assert robot_impact_speed(traj) == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("rotor", [1, 2])
+def test_a_rotor_lost_late_in_the_pivot_lets_go_of_the_standing_box_and_lands_alone(
+    rotor: int,
+) -> None:
+    # An inner rotor lost at 17 s (θ ≈ 65°, beyond shed_angle_deg = 50°): running the box back
+    # to the ground would take 13 s the three rotors cannot carry it for; the mission lets go at
+    # once (the box's edge on the ground, its lowest point within 1 cm of it) and lands alone,
+    # no faster than the safe 1 m/s onto the ground or the box that fell under it. Rotor 2's
+    # share reads its loss only until the others saturate: judged by the lowest reading since
+    # the finding it is re-allocated in time. Holding on (shed_angle_deg = 90) the robot goes
+    # down with the box as it falls and lands faster than that.
     from hydrus_pivot.faults import SAFE_DROP_HEIGHT, SAFE_IMPACT_SPEED, fault_spec
     from hydrus_pivot.phases import in_phases
 
-    spec = fault_spec("rotor", onset="late_pivot", rotor=1, efficiency=0.0)
+    spec = fault_spec("rotor", onset="late_pivot", rotor=rotor, efficiency=0.0)
     run = pivot.run(seed=0, faults=[spec])
     m, traj = run.metrics, run.trajectories["mission"]
     assert m["response"] == "emergency_landing" and m["outcome"] == "safe_abort", m

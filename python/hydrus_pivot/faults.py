@@ -206,11 +206,13 @@ _IMPACT_SAMPLES = 3
 
 
 def robot_impact_speed(traj: dict[str, Any]) -> float | None:
-    """The fastest the robot's CoG moved into a touch-down of the robot on the ground after
-    the take-off (each touch's largest CoG speed over the 30 ms before it), m/s; None if the
-    robot never touched the ground once airborne."""
+    """The fastest the robot's CoG moved into a touch-down of the robot on the ground or on
+    the box (a contact other than the grasp's) after the take-off (each touch's largest CoG
+    speed over the 30 ms before it), m/s; None if the robot never touched either once
+    airborne."""
     phase = np.asarray(traj["ctrl_phase"]).astype(int)
     touch = np.linalg.norm(np.asarray(traj["robot_ground_force"]), axis=1) > _TOUCH_FORCE
+    touch |= np.linalg.norm(np.asarray(traj["robot_box_force"]), axis=1) > _TOUCH_FORCE
     flown = np.flatnonzero(~in_phases(phase, "ground"))
     if not flown.size:
         return None
@@ -232,7 +234,7 @@ def safety_metrics(
     at the release, the abort, or the start of an emergency landing that lets go of the box;
     None if it never opened), ``robot_impact_speed_m_s`` (:func:`robot_impact_speed`) and
     ``outcome`` (``success``; ``safe_abort``: aborted with the box at most
-    :data:`SAFE_DROP_HEIGHT` up when let go, the robot never on the ground faster than
+    :data:`SAFE_DROP_HEIGHT` up when let go, the robot never onto the ground or the box faster than
     :data:`SAFE_IMPACT_SPEED` and every state finite; else ``unsafe``)."""
     phase = np.asarray(traj["ctrl_phase"]).astype(int)
     opened = np.flatnonzero(in_phases(phase, "release", "aborted"))

@@ -249,6 +249,8 @@ pub struct FaultMonitor {
     shares: (Vec<f64>, Option<f64>),
     /// The shares low-passed with [`LOSS_FILTER`], 1.
     fast_shares: Vec<f64>,
+    /// The lowest fast estimate of the weak rotor from its finding until it is judged, 1.
+    lowest_fast: f64,
     /// The weak rotor was found by the fast residual (a lost rotor): its efficiency follows
     /// the fast shares.
     lost: bool,
@@ -444,6 +446,7 @@ impl FaultMonitor {
         {
             self.weak =
                 Some(WeakRotor { rotor, efficiency: 1.0 - share, time: t, fast: self.lost });
+            self.lowest_fast = 1.0 - self.fast_shares[rotor];
         }
         // Once found, the estimate follows the filter (it has not settled at the finding): the
         // fast one while it reads a loss, the slow one for what a rotor has left (the fast
@@ -451,6 +454,13 @@ impl FaultMonitor {
         if let Some(w) = self.weak.as_mut() {
             let fast = 1.0 - self.fast_shares[w.rotor];
             let slow = 1.0 - self.shares.0[w.rotor];
+            // Until it is judged, the lowest fast estimate since the finding: a lost rotor's
+            // share reads its loss at once, and then less as the others saturate and the
+            // robot leaves the equilibrium the shares are taken at.
+            if w.fast && t - w.time <= LOSS_SETTLE {
+                self.lowest_fast = self.lowest_fast.min(fast);
+            }
+            let fast = fast.min(self.lowest_fast);
             w.efficiency = if w.fast && fast < LOST_BELOW { fast } else { slow };
         }
     }

@@ -378,3 +378,44 @@ fn a_growing_oscillation_is_found_when_it_outgrows_the_slow_power() {
     }
     assert_eq!(run(7.0, true), None, "a decaying kick");
 }
+
+#[test]
+fn a_lost_rotor_is_judged_by_its_lowest_share_while_the_others_saturate() {
+    // Rotor 2 of four gives nothing from 8 s: a 16 N deficit, found by the fast residual. Its
+    // missing share reads the loss (1.0) at once; 0.1 s later the others saturate and the robot
+    // leaves the equilibrium the shares are taken at, and the share sinks to `after` before
+    // the estimate is judged (LOSS_SETTLE after the finding). Returns the estimate then.
+    let judged = |after: f64, lost: f64| {
+        let mut m = FaultMonitor::default();
+        let mut found = None;
+        for k in 0..1000 {
+            let t = k as f64 * 0.01;
+            let deficit = if t >= 8.0 { 16.0 * lost } else { 0.0 };
+            m.observe_force_residual(t, -Vector3::z() * deficit, t >= 1.0);
+            let share = if t < 8.0 {
+                0.0
+            } else if t < 8.25 {
+                lost
+            } else {
+                after
+            };
+            m.observe_thrust_shares(t, &[0.0, 0.0, share, 0.0]);
+            if let Some(w) = m.weak_rotor() {
+                found.get_or_insert(w.time);
+                if t - w.time >= LOSS_SETTLE + 0.1 {
+                    assert!(w.fast && w.rotor == 2, "{w:?}");
+                    return (w.efficiency, w.time);
+                }
+            }
+        }
+        panic!("not found: {found:?}")
+    };
+    // Found within the fast gates (0.1 s held, the filter's 50 ms reaching 3 of 16 N).
+    let (k, t) = judged(0.5, 1.0);
+    assert!((8.1..8.2).contains(&t), "found at {t} s");
+    // The latest share would read 0.5 left: the lowest since the finding says lost.
+    assert!(k < LOST_BELOW, "judged {k}");
+    // A rotor that keeps 60 % (its share 0.4 throughout) is not lost, and is estimated so.
+    let (k, _) = judged(0.4, 0.4);
+    assert!(k >= LOST_BELOW, "judged {k}");
+}

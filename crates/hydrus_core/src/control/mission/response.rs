@@ -22,8 +22,9 @@
 //!   attitude (the flight controller's saturation policy). At the touch-down (the rule of the
 //!   grasp from flight's descent: the estimate held [`TOUCH_ERROR`] above the sinking set
 //!   point, nearly still, for [`TOUCH_WINDOW`], and in a mission that started on the ground
-//!   within [`STANDING_TOLERANCE`] of its standing height; or, still or not, [`BLOCKED_LAG`]
-//!   above the sinking set point) the rotors idle and the grip opens ([`Phase::Aborted`]).
+//!   within [`STANDING_TOLERANCE`] of its standing height; or [`BLOCKED_LAG`] above the sinking
+//!   set point, still or rocking but no longer coming down faster than [`BLOCKED_SPEED`]) the
+//!   rotors idle and the grip opens ([`Phase::Aborted`]).
 //!
 //! [`FlightController::set_rotor_efficiency`]: crate::control::flight::FlightController::set_rotor_efficiency
 
@@ -50,6 +51,10 @@ pub const STANDING_TOLERANCE: f64 = 0.05;
 /// A robot this far above its sinking set point stands on something (the ground, the box)
 /// whether or not it is still, m (the set point is 0.67 s of sinking below it).
 pub const BLOCKED_LAG: f64 = 0.2;
+/// …and not coming down faster than this, m/s (a robot on three rotors lags its set point by
+/// that much while it still descends: idled then, 9 cm above the box it fell onto the box at
+/// 1.0 m/s).
+pub const BLOCKED_SPEED: f64 = 0.1;
 /// The lowest efficiency a degraded rotor is believed to have (below, found fast, it is lost),
 /// 1.
 pub const DEGRADE_MIN_EFFICIENCY: f64 = LOST_BELOW;
@@ -223,7 +228,9 @@ impl MissionController {
             && est.cog.z - position.z > TOUCH_ERROR
             && est.cog_velocity.z.abs() < TOUCH_SPEED;
         // Or the set point has sunk so far below it that it stands on something.
-        let blocked = sinking_from.is_some() && est.cog.z - position.z > BLOCKED_LAG;
+        let blocked = sinking_from.is_some()
+            && est.cog.z - position.z > BLOCKED_LAG
+            && est.cog_velocity.z.abs() < BLOCKED_SPEED;
         let landing = self.response.landing.as_mut().expect("checked above");
         let since = if held { *landing.touch_since.get_or_insert(t) } else { t };
         if !held {
