@@ -43,6 +43,46 @@ pub const STRONG_HOLD: f64 = 0.2;
 /// How long the watch has been armed before it judges (the sums fill), s.
 pub const SETTLE: f64 = 3.0;
 
+/// A watch's times: when it was last fed, since when it is armed and since when its gates have
+/// held, s.
+#[derive(Debug, Clone, Copy, Default)]
+struct Clock {
+    last: Option<f64>,
+    armed: Option<f64>,
+    since: Option<f64>,
+}
+
+impl Clock {
+    /// Notes a feed at `t`; returns the time since the last one (0 at the first), s.
+    fn tick(&mut self, t: f64) -> f64 {
+        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last = Some(t);
+        dt
+    }
+
+    /// A clock that keeps only the last feed (disarmed).
+    fn disarmed(self) -> Self {
+        Self { last: self.last, ..Self::default() }
+    }
+
+    /// Arms the clock at `t` if it is not; returns whether it has just been armed.
+    fn arm(&mut self, t: f64) -> bool {
+        let fresh = self.armed.is_none();
+        self.armed.get_or_insert(t);
+        fresh
+    }
+
+    /// How long it has been armed at `t`, s.
+    fn armed_for(&self, t: f64) -> f64 {
+        t - self.armed.unwrap_or(t)
+    }
+
+    /// Whether the gates, `open` at `t`, have held for `hold` s.
+    fn held(&mut self, t: f64, open: bool, hold: f64) -> bool {
+        super::held(&mut self.since, open, t, hold)
+    }
+}
+
 /// The watch's state.
 #[derive(Debug, Clone, Default)]
 pub(super) struct ActuationWatch {
@@ -57,10 +97,7 @@ pub(super) struct ActuationWatch {
     xy: [f64; DELAYS],
     xx: f64,
     yy: f64,
-    /// The last time fed, since when armed and since when beyond the gates, s.
-    last: Option<f64>,
-    armed: Option<f64>,
-    since: Option<f64>,
+    clock: Clock,
 }
 
 impl ActuationWatch {
@@ -69,15 +106,13 @@ impl ActuationWatch {
     /// motors' time constant `lag` (s), armed or not; returns whether a delayed actuation is
     /// found (its gates held).
     pub(super) fn observe(&mut self, t: f64, told: f64, accel: f64, lag: f64, armed: bool) -> bool {
-        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
-        self.last = Some(t);
+        let dt = self.clock.tick(t);
         if !(armed && told.is_finite() && accel.is_finite()) {
-            *self = Self { last: self.last, ..Self::default() };
+            *self = Self { clock: self.clock.disarmed(), ..Self::default() };
             return false;
         }
-        if self.armed.is_none() {
+        if self.clock.arm(t) {
             // Start from the signals themselves: nothing of the transient before.
-            self.armed = Some(t);
             (self.lagged, self.mean_x, self.mean_y) = (told, told, accel);
             self.ring = vec![0.0; (DELAYS - 1) * DELAY_STEP + 1];
         }
@@ -96,11 +131,9 @@ impl ActuationWatch {
         }
         self.xx += (x * x - self.xx) * w;
         self.yy += (y * y - self.yy) * w;
-        let armed_for = t - self.armed.unwrap_or(t);
         let norm = (self.xx * self.yy).sqrt();
-        if armed_for < SETTLE || norm <= 0.0 {
-            self.since = None;
-            return false;
+        if self.clock.armed_for(t) < SETTLE || norm <= 0.0 {
+            return self.clock.held(t, false, HOLD);
         }
         let (best, peak) = self
             .xy
@@ -109,13 +142,9 @@ impl ActuationWatch {
             .fold((0, f64::NEG_INFINITY), |b, (k, s)| if *s > b.1 { (k, *s) } else { b });
         let delay = (best * DELAY_STEP) as f64 * dt.max(1e-6);
         let gain = (peak - self.xy[0]) / norm;
-        if delay < DELAY_GATE || gain < GAIN_GATE {
-            self.since = None;
-            return false;
-        }
         // A delay that stands out this much (a latency that shakes the robot) is taken sooner.
         let hold = if gain >= STRONG_GAIN { STRONG_HOLD } else { HOLD };
-        t - *self.since.get_or_insert(t) >= hold
+        self.clock.held(t, delay >= DELAY_GATE && gain >= GAIN_GATE, hold)
     }
 }
 
@@ -142,37 +171,28 @@ pub(super) struct OscillationWatch {
     mean: Vector3<f64>,
     fast: f64,
     slow: f64,
-    /// The last time fed, since when armed and since when beyond the gates, s.
-    last: Option<f64>,
-    armed: Option<f64>,
-    since: Option<f64>,
+    clock: Clock,
 }
 
 impl OscillationWatch {
     /// Feeds the gyro's body rates `rates` (rad/s) at `t`, armed or not; returns whether a
     /// growing oscillation is found (both gates held [`OSC_HOLD`]).
     pub(super) fn observe(&mut self, t: f64, rates: &Vector3<f64>, armed: bool) -> bool {
-        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
-        self.last = Some(t);
+        let dt = self.clock.tick(t);
         if !(armed && rates.iter().all(|w| w.is_finite())) {
-            *self = Self { last: self.last, ..Self::default() };
+            *self = Self { clock: self.clock.disarmed(), ..Self::default() };
             return false;
         }
-        if self.armed.is_none() {
-            self.armed = Some(t);
+        if self.clock.arm(t) {
             self.mean = *rates;
         }
         self.mean += (rates - self.mean) * (dt / RATE_HIGH_PASS).min(1.0);
         let power = (rates - self.mean).norm_squared();
         self.fast += (power - self.fast) * (dt / OSC_FAST).min(1.0);
         self.slow += (power - self.slow) * (dt / OSC_SLOW).min(1.0);
-        let settled = t - self.armed.unwrap_or(t) >= OSC_SETTLE;
+        let settled = self.clock.armed_for(t) >= OSC_SETTLE;
         let growing = self.fast > OSC_RATIO * OSC_RATIO * self.slow
             && self.fast > OSC_AMPLITUDE * OSC_AMPLITUDE;
-        if !(settled && growing) {
-            self.since = None;
-            return false;
-        }
-        t - *self.since.get_or_insert(t) >= OSC_HOLD
+        self.clock.held(t, settled && growing, OSC_HOLD)
     }
 }
