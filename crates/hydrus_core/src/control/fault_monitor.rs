@@ -589,8 +589,8 @@ impl FaultMonitor {
         let armed = armed && !self.servo_stalled();
         let (watch, lag) = &mut self.actuation;
         let late = watch.observe(t, told, accel, *lag, armed);
-        // A weak rotor's loss shakes the robot too (a lost one's step in torque held the
-        // rates' ratio 0.2 s after the loss in 16 of the 36 complete losses).
+        // A weak rotor's loss shakes the robot too (a lost one's step in torque fired the
+        // oscillation watch, with a 0.2 s hold, in 16 of the 36 complete losses).
         let shaking = armed && self.last_seen[WEAK_ROTOR].is_none();
         if self.oscillation.observe(t, rates, shaking) || late {
             self.detect(ACTUATION_DELAY, t);
