@@ -187,6 +187,13 @@ fn held(since: &mut Option<f64>, off: bool, t: f64, hold: f64) -> bool {
     t - *since.get_or_insert(t) >= hold
 }
 
+/// The time since a watch was `last` fed (0 the first time), s; notes `t` as the last feed.
+fn elapsed(last: &mut Option<f64>, t: f64) -> f64 {
+    let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
+    *last = Some(t);
+    dt
+}
+
 /// The weight of a new sample in a first-order low-pass of time constant `tau` after `dt`, 1.
 fn follow(dt: f64, tau: f64) -> f64 {
     (dt / tau).min(1.0)
@@ -342,8 +349,7 @@ impl FaultMonitor {
     /// the box and has settled) a joint whose residual leaves its baseline by [`STALL_GATE`]
     /// for [`STALL_HOLD`] is a stalled servo; unarmed, the baselines follow the residuals.
     pub fn observe_servos(&mut self, t: f64, residual: &[f64], armed: bool) {
-        let dt = self.servo_time.map_or(0.0, |t0| (t - t0).max(0.0));
-        self.servo_time = Some(t);
+        let dt = elapsed(&mut self.servo_time, t);
         if self.servos.len() != residual.len() || !armed {
             self.servos = residual.iter().map(|r| (*r, None)).collect();
             return;
@@ -366,9 +372,8 @@ impl FaultMonitor {
     /// filter follows.
     pub fn observe_force_residual(&mut self, t: f64, r: Vector3<f64>, armed: bool) {
         let w = &mut self.force;
-        let dt = w.last.map_or(0.0, |t0| (t - t0).max(0.0));
+        let dt = elapsed(&mut w.last, t);
         let ForceWatch { filtered, since, armed_since, .. } = w;
-        w.last = Some(t);
         if !armed {
             // The filters start afresh when the watch is armed: nothing of the ground phase.
             *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
@@ -422,8 +427,7 @@ impl FaultMonitor {
     /// afresh when the watch is armed (only then are the shares worth their statics solve).
     pub fn observe_thrust_shares(&mut self, t: f64, shares: &[f64]) {
         let (filtered, last) = &mut self.shares;
-        let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
-        *last = Some(t);
+        let dt = elapsed(last, t);
         let fast = &mut self.fast_shares;
         if filtered.len() != shares.len() || self.force.filtered.is_none() {
             filtered.clear();
@@ -604,8 +608,7 @@ impl FaultMonitor {
     /// links).
     pub fn observe_drift(&mut self, t: f64, e_y: f64, carried: bool) {
         let (armed, filtered, last, since) = &mut self.drift;
-        let dt = last.map_or(0.0, |t0| (t - t0).max(0.0));
-        *last = Some(t);
+        let dt = elapsed(last, t);
         if !(carried && e_y.is_finite()) {
             (*armed, *filtered, *since) = (None, 0.0, None);
             return;

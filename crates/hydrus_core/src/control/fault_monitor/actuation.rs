@@ -22,6 +22,8 @@
 
 use nalgebra::Vector3;
 
+use super::follow;
+
 /// The delays tried, in ticks (0, 2, …, 50 at 1 kHz).
 pub const DELAYS: usize = 26;
 /// The step between two delays tried, ticks.
@@ -55,9 +57,7 @@ struct Clock {
 impl Clock {
     /// Notes a feed at `t`; returns the time since the last one (0 at the first), s.
     fn tick(&mut self, t: f64) -> f64 {
-        let dt = self.last.map_or(0.0, |t0| (t - t0).max(0.0));
-        self.last = Some(t);
-        dt
+        super::elapsed(&mut self.last, t)
     }
 
     /// A clock that keeps only the last feed (disarmed).
@@ -117,14 +117,14 @@ impl ActuationWatch {
             self.ring = vec![0.0; (DELAYS - 1) * DELAY_STEP + 1];
         }
         self.lagged += (told - self.lagged) * (dt / (lag + dt)).min(1.0);
-        let w = (dt / HIGH_PASS).min(1.0);
+        let w = follow(dt, HIGH_PASS);
         self.mean_x += (self.lagged - self.mean_x) * w;
         self.mean_y += (accel - self.mean_y) * w;
         let (x, y) = (self.lagged - self.mean_x, accel - self.mean_y);
         let n = self.ring.len();
         self.head = (self.head + 1) % n;
         self.ring[self.head] = x;
-        let w = (dt / WINDOW).min(1.0);
+        let w = follow(dt, WINDOW);
         for (k, s) in self.xy.iter_mut().enumerate() {
             let past = self.ring[(self.head + n - k * DELAY_STEP) % n];
             *s += (past * y - *s) * w;
@@ -186,10 +186,10 @@ impl OscillationWatch {
         if self.clock.arm(t) {
             self.mean = *rates;
         }
-        self.mean += (rates - self.mean) * (dt / RATE_HIGH_PASS).min(1.0);
+        self.mean += (rates - self.mean) * follow(dt, RATE_HIGH_PASS);
         let power = (rates - self.mean).norm_squared();
-        self.fast += (power - self.fast) * (dt / OSC_FAST).min(1.0);
-        self.slow += (power - self.slow) * (dt / OSC_SLOW).min(1.0);
+        self.fast += (power - self.fast) * follow(dt, OSC_FAST);
+        self.slow += (power - self.slow) * follow(dt, OSC_SLOW);
         let settled = self.clock.armed_for(t) >= OSC_SETTLE;
         let growing = self.fast > OSC_RATIO * OSC_RATIO * self.slow
             && self.fast > OSC_AMPLITUDE * OSC_AMPLITUDE;
