@@ -412,6 +412,24 @@ def test_a_wind_across_is_found_as_a_lateral_drift_before_the_force_residual() -
         assert f["response"] == "ride_through", f
 
 
+def test_a_wind_after_the_release_is_found_as_an_external_force() -> None:
+    # Wind of 1 m/s across with gusts of 1 m/s from late in the pivot: in the carry's last
+    # 5 s its drag stays under the force residual's and the drift watch's gates (seeds 0, 2),
+    # but once the grip has let go the force residual without the FT forces is the drag itself
+    # (0.29-0.30 N, a healthy free flight's within 0.032 N): found a settle (2 s) and a hold
+    # (0.5 s) into the retreat, and it is the fault's detection.
+    from hydrus_pivot.faults import fault_spec
+
+    for seed in (0, 2):
+        m = pivot.run(seed=seed, faults=[fault_spec("wind", "realistic", "late_pivot")]).metrics
+        found = [d["time_s"] for d in m["detections"] if d["kind"] == "external_force"]
+        assert found, (seed, m["detections"])
+        retreat = m["phase_times_s"]["retreat"]
+        assert retreat + 2.5 - 0.02 <= found[0] <= retreat + 2.5 + 0.2, (found, retreat)
+        (f,) = m["faults"]
+        assert f["detected_at_s"] == found[0], (f, m["detections"])
+
+
 def test_the_path_deviation_is_the_symmetric_hausdorff_distance() -> None:
     from scipy.spatial.distance import directed_hausdorff
 

@@ -136,8 +136,9 @@ DETECTED_AS: dict[str, str | tuple[str, ...]] = {
     "motor_lag": "actuation_delay",
     # The force residual cannot tell the wind's drag on the links from an FT bias: it finds an
     # unexplained horizontal force either way (and the offset follows it, slowly). A wind too
-    # weak for it still pushes the robot across the pivot plane: a lateral drift.
-    "wind": ("ft_bias", "lateral_drift"),
+    # weak for it still pushes the robot across the pivot plane: a lateral drift. Once the grip
+    # has let go, the residual without the FT forces is the wind's drag: an external force.
+    "wind": ("ft_bias", "lateral_drift", "external_force"),
 }
 
 #: The detections the controller rides through (predicting, rejecting, taking a found FT,

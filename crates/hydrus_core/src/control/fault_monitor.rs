@@ -68,6 +68,13 @@
 //!   [`DRIFT_GATE`] for [`DRIFT_HOLD`] while the box is carried, from [`LATERAL_SETTLE`] into
 //!   the carry on (healthy, within 5.0–6.5 mm). Reported only.
 //!
+//! - **An external force in free flight** (`external_force`: wind on the links once the grip
+//!   has let go): the force residual without the FT forces (the mass times the
+//!   accelerometer's specific force, minus the thrust along the rotor axis), low-passed over
+//!   [`RESIDUAL_FILTER`], its horizontal part beyond [`EXTERNAL_FORCE_GATE`] for
+//!   [`RESIDUAL_HOLD`], from [`RESIDUAL_SETTLE`] into the free flight on. An FT bias does not
+//!   enter it (nothing is held). Reported only.
+//!
 //! Each detection is logged once per episode of the fault (kind and time).
 
 use nalgebra::Vector3;
@@ -127,6 +134,13 @@ pub const RESIDUAL_FILTER: f64 = 1.0;
 /// robot's stays within 0.02 N; a 0.2 N bias reads 0.2 N).
 pub const FT_BIAS_GATE: f64 = 0.12;
 
+/// Horizontal force on the free-flying robot beyond which something pushes it (wind), N: the
+/// low-passed residual of the healthy pivot's retreat and hover stays within 0.032 N (seeds
+/// 0–9), and none of the faults campaign's 432 runs of the other kinds holds 0.05 N for
+/// [`RESIDUAL_HOLD`]; a wind of 1 m/s across with gusts of σ = 1 m/s reads 0.08–0.30 N, with
+/// σ = 0.5 m/s 0.11–0.18 N.
+pub const EXTERNAL_FORCE_GATE: f64 = 0.06;
+
 /// Deficit of the vertical force residual beyond which a rotor is taken to be weak, N (one
 /// rotor at 90 % leaves 0.6–0.7 N).
 pub const WEAK_ROTOR_GATE: f64 = 0.4;
@@ -171,7 +185,7 @@ const EPISODE_GAP: f64 = 0.5;
 pub struct Detection {
     /// `mocap_stale`, `mocap_outlier`, `ft_spike`, `edge_slide`, `servo_stall`, `ft_bias`,
     /// `weak_rotor`, `ft_dropout`, `ft_saturation`, `gyro_bias`, `lateral_load`,
-    /// `encoder_bias`, `actuation_delay` or `lateral_drift`.
+    /// `encoder_bias`, `actuation_delay`, `lateral_drift` or `external_force`.
     pub kind: &'static str,
     /// When, s.
     pub time: f64,
@@ -251,6 +265,8 @@ pub struct FaultMonitor {
     servo_time: Option<f64>,
     /// The force residual's watch.
     force: ForceWatch,
+    /// The free flight's force watch (its filter, its horizontal part's hold, its arming).
+    free: ForceWatch,
     /// Per rotor, the low-passed share of its command it does not give, 1 (see
     /// [`FaultMonitor::observe_thrust_shares`]), and when they were last observed, s.
     shares: (Vec<f64>, Option<f64>),
@@ -283,7 +299,7 @@ pub struct FaultMonitor {
     /// The body rates' oscillation watch (a delay that shakes the robot).
     oscillation: actuation::OscillationWatch,
     /// When each kind was last detected, s (for the episodes).
-    last_seen: [Option<f64>; 14],
+    last_seen: [Option<f64>; 15],
     /// The detections, in time order.
     detections: Vec<Detection>,
 }
@@ -321,8 +337,11 @@ const ACTUATION_DELAY: usize = 12;
 /// Index of `lateral_drift` in [`KINDS`].
 const LATERAL_DRIFT: usize = 13;
 
+/// Index of `external_force` in [`KINDS`].
+const EXTERNAL_FORCE: usize = 14;
+
 /// The detection kinds, by index.
-const KINDS: [&str; 14] = [
+const KINDS: [&str; 15] = [
     "mocap_stale",
     "mocap_outlier",
     "ft_spike",
@@ -337,6 +356,7 @@ const KINDS: [&str; 14] = [
     "encoder_bias",
     "actuation_delay",
     "lateral_drift",
+    "external_force",
 ];
 
 impl FaultMonitor {
@@ -598,6 +618,26 @@ impl FaultMonitor {
         let shaking = armed && self.last_seen[WEAK_ROTOR].is_none();
         if self.oscillation.observe(t, rates, shaking) || late {
             self.detect(ACTUATION_DELAY, t);
+        }
+    }
+
+    /// Feeds the force on the robot that its thrust does not explain `r` (world, N: the
+    /// force residual without the FT forces) at `t`: armed (the robot flies free, nothing in
+    /// the grip) for [`RESIDUAL_SETTLE`], its low-passed horizontal part beyond
+    /// [`EXTERNAL_FORCE_GATE`] for [`RESIDUAL_HOLD`] is an external force (logged).
+    pub fn observe_free_force(&mut self, t: f64, r: Vector3<f64>, armed: bool) {
+        let w = &mut self.free;
+        let dt = elapsed(&mut w.last, t);
+        if !(armed && r.iter().all(|x| x.is_finite())) {
+            *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
+            return;
+        }
+        let f = w.filtered.get_or_insert(r);
+        *f += (r - *f) * follow(dt, RESIDUAL_FILTER);
+        let settled = t - *w.armed_since.get_or_insert(t) >= RESIDUAL_SETTLE;
+        let off = settled && f.xy().norm() > EXTERNAL_FORCE_GATE;
+        if held(&mut w.since[0], off, t, RESIDUAL_HOLD) {
+            self.detect(EXTERNAL_FORCE, t);
         }
     }
 

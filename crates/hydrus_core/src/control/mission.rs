@@ -551,7 +551,9 @@ impl MissionController {
     /// accelerometer's specific force, minus this tick's thrust commands (as the rotors get
     /// them) along the rotor axis
     /// (each with the ground effect at its rotor's estimated height), minus the FT forces,
-    /// world, N; and the FT readings themselves ([`FaultMonitor::observe_ft_readings`]).
+    /// world, N; the same without the FT forces while the robot flies free
+    /// ([`FaultMonitor::observe_free_force`]); and the FT readings themselves
+    /// ([`FaultMonitor::observe_ft_readings`]).
     fn watch_actuators(&mut self, s: &Sensors, phase: Phase, impedance: bool, cmd: &Command) {
         let t = s.time;
         let (statics, residual, last) = &mut self.actuator_watch;
@@ -579,10 +581,11 @@ impl MissionController {
             .collect();
         // What the rotors give, with the efficiencies the controller believes.
         let thrust: f64 = given.iter().zip(f.rotor_efficiency()).map(|(g, k)| g * k).sum();
-        let r = e.attitude * s.imu.accel * c.total_mass
-            - e.attitude * Vector3::z() * thrust
-            - self.inter.force_estimate();
+        let unexplained =
+            e.attitude * s.imu.accel * c.total_mass - e.attitude * Vector3::z() * thrust;
+        let r = unexplained - self.inter.force_estimate();
         self.faults.observe_force_residual(t, r, carried);
+        self.faults.observe_free_force(t, unexplained, self.flies_free(phase));
         // A biased FT sensor is ridden through: the offset follows the residual's horizontal
         // part (which it enters with the opposite sign) until the two agree again.
         let w = (WATCH_PERIOD / BIAS_FILTER).min(1.0);

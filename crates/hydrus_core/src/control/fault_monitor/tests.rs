@@ -252,6 +252,43 @@ fn a_lateral_drift_is_a_filtered_error_across_held_beyond_its_gate() {
 }
 
 #[test]
+fn an_external_force_is_the_free_flights_unexplained_horizontal_force_held_beyond_its_gate() {
+    // The residual without the FT forces at the watch's 10 ms over 6 s: the first detection.
+    let watch = |r: &dyn Fn(f64) -> Vector3<f64>, armed: &dyn Fn(f64) -> bool| {
+        let mut m = FaultMonitor::default();
+        for k in 0..600 {
+            let t = k as f64 * 0.01;
+            m.observe_free_force(t, r(t), armed(t));
+        }
+        m.detections().iter().find(|d| d.kind == "external_force").map(|d| d.time)
+    };
+    let always = |_: f64| true;
+    // A healthy free flight's 0.032 N (its largest over ten seeds), steady or swinging, never
+    // fires; nor a vertical deficit of 1 N (a weak rotor's), nor a 0.3 N push unarmed.
+    assert_eq!(watch(&|_| Vector3::new(0.032, 0.0, 0.0), &always), None);
+    assert_eq!(watch(&|t| Vector3::new(0.0, 0.03 * (t * 5.0).sin(), 0.0), &always), None);
+    assert_eq!(watch(&|_| Vector3::new(0.0, 0.0, -1.0), &always), None);
+    assert_eq!(watch(&|_| Vector3::new(0.0, 0.3, 0.0), &|_| false), None);
+    // A 0.3 N push across from 3 s: the first-order filter passes the gate at τ ln(F / (F − G)),
+    // then the hold.
+    let (f, g) = (0.3, EXTERNAL_FORCE_GATE);
+    let expected = 3.0 + RESIDUAL_FILTER * (f / (f - g)).ln() + RESIDUAL_HOLD;
+    let at = watch(&|t| Vector3::new(0.0, if t >= 3.0 { f } else { 0.0 }, 0.0), &always);
+    let at = at.expect("found");
+    assert!((at - expected).abs() < 0.02, "{at} against {expected}");
+    // Pushed from the start, it waits for the settle; disarmed (the grip closes again) at
+    // 1.5 s and armed again at 2 s, its filter and settle start afresh.
+    let push = |_: f64| Vector3::new(f, 0.0, 0.0);
+    let at = watch(&push, &always).expect("found");
+    assert!((at - RESIDUAL_SETTLE - RESIDUAL_HOLD).abs() < 0.015, "{at}");
+    let gap = |t: f64| !(1.5..2.0).contains(&t);
+    let at = watch(&push, &gap).expect("found");
+    assert!((at - 2.0 - RESIDUAL_SETTLE - RESIDUAL_HOLD).abs() < 0.015, "{at}");
+    // A non-finite residual disarms it like a closed grip.
+    assert_eq!(watch(&|t| if t < 5.0 { Vector3::x() * f64::NAN } else { push(t) }, &always), None);
+}
+
+#[test]
 fn a_biased_encoder_is_a_step_its_rate_does_not_explain() {
     // Two joints over 3 s at 1 kHz, read by a 13-bit encoder: one swings (1 rad/s peaks, a
     // rate that jumps by 4 rad/s at 1 s as at an impact), the other holds. A `bias` steps on

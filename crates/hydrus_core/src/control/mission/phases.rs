@@ -347,6 +347,19 @@ impl MissionController {
         self.retreated(1.0)
     }
 
+    /// Whether the robot flies free in `phase`, nothing in its grip and away from the box: the
+    /// retreat, the hover after it, and a grasp from flight's approach.
+    pub(super) fn flies_free(&self, phase: Phase) -> bool {
+        match phase {
+            Phase::Retreat | Phase::Approach => true,
+            Phase::Done => {
+                self.regrasp.as_ref().is_none_or(|g| g.then_pivot())
+                    && self.profile.ending != Ending::Hold
+            }
+            _ => false,
+        }
+    }
+
     /// Aborted: opens the grip as the release does and holds where the abort happened.
     pub(super) fn aborted(&mut self, t: f64) -> Setpoint {
         self.open_grip(t)
