@@ -228,6 +228,31 @@ struct ForceWatch {
     armed_since: Option<f64>,
 }
 
+impl ForceWatch {
+    /// The watch disarmed at `t`: only the last feed kept, its filters start afresh when it is
+    /// armed again.
+    fn disarmed(t: f64) -> Self {
+        Self { last: Some(t), ..Self::default() }
+    }
+
+    /// Whether it has been armed for [`RESIDUAL_SETTLE`] at `t` (armed now if it was not).
+    fn settled(&mut self, t: f64) -> bool {
+        t - *self.armed_since.get_or_insert(t) >= RESIDUAL_SETTLE
+    }
+}
+
+/// `r` low-passed into `state` with the new sample's weight `w` (the first sample starts the
+/// filter); returns the filtered value.
+fn low_pass(state: &mut Option<Vector3<f64>>, r: Vector3<f64>, w: f64) -> Vector3<f64> {
+    match state {
+        Some(f) => {
+            *f += (r - *f) * w;
+            *f
+        }
+        None => *state.insert(r),
+    }
+}
+
 /// A weak rotor found by the force residual, isolated by the thrust shares.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WeakRotor {
@@ -393,28 +418,15 @@ impl FaultMonitor {
     pub fn observe_force_residual(&mut self, t: f64, r: Vector3<f64>, armed: bool) {
         let w = &mut self.force;
         let dt = elapsed(&mut w.last, t);
-        let ForceWatch { filtered, since, armed_since, .. } = w;
         if !armed {
             // The filters start afresh when the watch is armed: nothing of the ground phase.
-            *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
+            *w = ForceWatch::disarmed(t);
             self.shares.0.clear();
             return;
         }
-        let f = match filtered {
-            Some(f) => {
-                *f += (r - *f) * follow(dt, RESIDUAL_FILTER);
-                *f
-            }
-            None => *filtered.insert(r),
-        };
-        let fast = match &mut w.fast {
-            Some(f) => {
-                *f += (r - *f) * follow(dt, LOSS_FILTER);
-                *f
-            }
-            None => *w.fast.insert(r),
-        };
-        if t - *armed_since.get_or_insert(t) < RESIDUAL_SETTLE {
+        let f = low_pass(&mut w.filtered, r, follow(dt, RESIDUAL_FILTER));
+        let fast = low_pass(&mut w.fast, r, follow(dt, LOSS_FILTER));
+        if !w.settled(t) {
             return;
         }
         // A lost rotor's deficit is a step that stays: the slow residual follows it past the
@@ -423,6 +435,7 @@ impl FaultMonitor {
         // read as the robot swings) is across it.
         let stays = f.z < -WEAK_ROTOR_GATE;
         let along = fast.xy().norm() < -fast.z / 2.0;
+        let since = &mut w.since;
         let lost = held(&mut since[2], fast.z < -LOSS_GATE && stays && along, t, LOSS_HOLD);
         let biased = held(&mut since[0], f.xy().norm() > FT_BIAS_GATE, t, RESIDUAL_HOLD);
         let weak = held(&mut since[1], f.z < -WEAK_ROTOR_GATE, t, RESIDUAL_HOLD);
@@ -629,13 +642,11 @@ impl FaultMonitor {
         let w = &mut self.free;
         let dt = elapsed(&mut w.last, t);
         if !(armed && r.iter().all(|x| x.is_finite())) {
-            *w = ForceWatch { last: Some(t), ..ForceWatch::default() };
+            *w = ForceWatch::disarmed(t);
             return;
         }
-        let f = w.filtered.get_or_insert(r);
-        *f += (r - *f) * follow(dt, RESIDUAL_FILTER);
-        let settled = t - *w.armed_since.get_or_insert(t) >= RESIDUAL_SETTLE;
-        let off = settled && f.xy().norm() > EXTERNAL_FORCE_GATE;
+        let f = low_pass(&mut w.filtered, r, follow(dt, RESIDUAL_FILTER));
+        let off = w.settled(t) && f.xy().norm() > EXTERNAL_FORCE_GATE;
         if held(&mut w.since[0], off, t, RESIDUAL_HOLD) {
             self.detect(EXTERNAL_FORCE, t);
         }

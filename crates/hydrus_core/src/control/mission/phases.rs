@@ -336,7 +336,7 @@ impl MissionController {
     /// Done: hovers at the end of the retreat. Ending with [`Ending::Hold`]: holds the box at
     /// the pivot's last set point with the grasp, the squeeze and the planned force of θ_cmd.
     pub(super) fn done(&self) -> Setpoint {
-        if self.regrasp.as_ref().is_some_and(|g| !g.then_pivot()) {
+        if self.holds_grasp_at_end() {
             return self.hold_grasp();
         }
         if self.profile.ending == Ending::Hold {
@@ -347,15 +347,18 @@ impl MissionController {
         self.retreated(1.0)
     }
 
+    /// Whether the mission ends holding the grasp from flight it closed (one not followed by
+    /// a pivot).
+    fn holds_grasp_at_end(&self) -> bool {
+        self.regrasp.as_ref().is_some_and(|g| !g.then_pivot())
+    }
+
     /// Whether the robot flies free in `phase`, nothing in its grip and away from the box: the
     /// retreat, the hover after it, and a grasp from flight's approach.
     pub(super) fn flies_free(&self, phase: Phase) -> bool {
         match phase {
             Phase::Retreat | Phase::Approach => true,
-            Phase::Done => {
-                self.regrasp.as_ref().is_none_or(|g| g.then_pivot())
-                    && self.profile.ending != Ending::Hold
-            }
+            Phase::Done => !self.holds_grasp_at_end() && self.profile.ending != Ending::Hold,
             _ => false,
         }
     }
