@@ -148,7 +148,18 @@ def test_two_tumbles_leave_the_box_where_the_sequence_planner_puts_it() -> None:
     assert m["box_displacement_m"] == pytest.approx(2 * 1.34, abs=0.05)
     assert m["final_yaw_error_deg"] < 3.0 and m["max_edge_slip_m"] < 0.005
     assert 0.0 <= m["max_corner_lift_m"] < 0.01
-    # Every tumble away from the switch within the force error the pivot keeps.
-    assert all(t["max_force_error_off_switch_n"] < 1.0 for t in m["tumbles"])
+    # Every tumble within 1 N of its planned force, the switch at 90° included (the seat puts
+    # the box on its end face before the force changes branch).
+    assert all(t["max_force_error_n"] < 1.0 for t in m["tumbles"]), m["tumbles"]
+    # Where each switch began the box stood on its end face: its long axis vertical within
+    # 0.25°, from the simulated box (not the robot's θ̂, which the second tumble's grasp from
+    # flight biases by about 0.5°).
+    traj = r.trajectories["mission"]
+    q = np.asarray(traj["box_quaternion"])
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    axis_z = 2.0 * (x * z - w * y)  # the world z of the box's long axis
+    for t in m["tumbles"]:
+        k = int(np.searchsorted(traj["time"], t["switch_s"][0]))
+        assert abs(abs(axis_z[k]) - 1.0) < 1.0 - math.cos(math.radians(0.25)), t["switch_s"]
     # The energy per metre is the induced power's integral over the displacement.
     assert m["energy_per_metre_j_m"] == pytest.approx(m["energy_j"] / m["box_displacement_m"])

@@ -682,6 +682,21 @@ class TumbleParams(_Params):
     """Factor on the plan's W_δ over the over phase (1: the up phase's)."""
     switch_time: float
     """Dwell at 90° while the planned force changes from e₀'s branch to e₁'s, s."""
+    seat_from_deg: float
+    """How far short of 90° the seat begins (θ_cmd holds, the tangential spring goes out, the
+    force leads towards e₁'s), deg."""
+    seat_lead: float
+    """Fraction of the switch's force step the seat's force leads e₀'s hold-back by."""
+    seat_ramp_time: float
+    """Over how long the seat's lead comes in and the tangential spring goes out, s."""
+    seat_tolerance_deg: float
+    """θ̂ within this of 90° stands on the end face (the switch begins), deg."""
+    seat_stall_deg: float
+    """Or θ̂'s mean over ``seat_stall_time`` moving by at most this from the block before, deg."""
+    seat_stall_time: float
+    """The averaging time of the stall test, s."""
+    seat_stall_from_deg: float
+    """The stall test counts only within this of 90°, deg."""
     over_rate_deg: float
     """Rate of θ_cmd past the switch, deg/s."""
     lift_band_deg: float

@@ -35,14 +35,23 @@ __all__ = ["COMMAND", "DEFAULT_MISSION", "energy", "plan", "run", "tumble_metric
 FloatArray = npt.NDArray[np.float64]
 
 #: The mission settings a tumble flies with unless overridden (``MissionParams`` fields):
-#: the admittance in the pivot's polar frame about the active edge and 1.5× its damping.
-#: Measured on the paper box, 2 tumbles, seeds 0-2 (docs/physics.md §16): with the x–z
-#: admittance the lowering's force error reached 1.25 N and the push over e₁ rocked the box on
-#: its end face; with these 0.40-0.55 N over the lowering.
+#: the admittance in the pivot's polar frame about the active edge and 1.5× its damping, twice
+#: the joint impedance's stiffness and 5/3 its damping, and 60 s per phase (the pivot phase
+#: runs from the ground over e₁, the seat on the end face included). Measured (docs/physics.md
+#: §16): with the x–z admittance the lowering's force error reached 1.25 N and the push over
+#: e₁ rocked the box on its end face (the polar frame: 0.40-0.55 N); with the pivot's joint
+#: impedance (20, 3) the second tumble of the 1.4 kg box failed in 12 of 24 seeds, with
+#: (40, 5) in none.
 DEFAULT_MISSION: dict[str, Any] = {
     "admittance_frame": "pivot_polar",
     "polar_damping": [22.5, 30.0],
+    "impedance_gains": [40.0, 5.0],
+    "phase_timeout": 60.0,
 }
+
+#: The simulated time a tumble's run allows per tumble (and stand-up) unless told, s: a
+#: tumble and the grasp from flight after it take 70-75 s.
+TIME_PER_TUMBLE = 90.0
 
 #: Half-width of the window about 90° (the switch from e₀ to e₁, where the box stands on its
 #: end face and the contact force changes branch), deg: the force error outside it is
@@ -269,7 +278,7 @@ def run(
         noise: Sensor noise on/off.
         downwash_gain: Rotor downwash on the box (0 off).
         squeeze_safety: The plan's squeeze safety factor.
-        max_duration: Simulated time limit, s (default 75 s per tumble).
+        max_duration: Simulated time limit, s (default 90 s per tumble).
 
     Raises:
         InvalidParamsError: For bad inputs (both or a bad ``tumbles``/``distance``).
@@ -297,7 +306,7 @@ def run(
     params = {**DEFAULT_MISSION, **(mission or {})}
     sim = _core.SimParams().replace(seed=seed, noise=noise, downwash_gain=downwash_gain)
     world = _core.Sim(robot, box, sim, q0=task.q, robot_pose=task.pose)
-    duration = max_duration if max_duration is not None else 75.0 * (n + int(stand_up))
+    duration = max_duration if max_duration is not None else TIME_PER_TUMBLE * (n + int(stand_up))
     traj, wall = fly_mission(
         world,
         "tumble mission",

@@ -266,6 +266,10 @@ pub struct InteractionController {
     /// Factors on the joint impedance's stiffness and damping (`[K, D]`, 1; an outer loop's
     /// lateral hold stiffens the grip, docs/physics.md §15), `[1, 1]` by default.
     pub impedance_scale: [f64; 2],
+    /// The polar admittance's tangential spring K instead of its configured one, N/m (`None`:
+    /// the configured): an outer state machine sets it to 0 where the set point's position
+    /// must not press (a tumble's box standing on its end face, docs/physics.md §16).
+    pub tangential_stiffness: Option<f64>,
     /// Reused buffers of the joint impedance (n − 1 each): the angle error, the joint rates,
     /// the feedback torque and its damping part, so a control tick does not allocate.
     impedance_scratch: [DVector<f64>; 4],
@@ -307,6 +311,7 @@ impl InteractionController {
             polar_centre: None,
             force_offset: Vector3::zeros(),
             impedance_scale: [1.0, 1.0],
+            tangential_stiffness: None,
         })
     }
 
@@ -439,7 +444,11 @@ impl Controller for InteractionController {
                 }
                 let dev = e.dot(&(f_hat - f_d));
                 let dev = if dev.abs() < a.force_deadband { 0.0 } else { dev };
-                let r = (a.stiffness[k] * e.dot(&(sp.position - p_hat)) + dev) / a.damping[k];
+                let stiffness = match self.tangential_stiffness {
+                    Some(k_t) if k == 1 => k_t,
+                    _ => a.stiffness[k],
+                };
+                let r = (stiffness * e.dot(&(sp.position - p_hat)) + dev) / a.damping[k];
                 rate += e * r.clamp(-a.max_speed, a.max_speed);
             }
             *p_ref += rate * dt;

@@ -6,6 +6,10 @@
 //! more tumbles to go, the grasp from flight takes the far end of the box where the tumble laid
 //! it (`L + H` towards −x, upside down, the same axis) and the next tumble follows.
 //!
+//! Before the switch the box is seated on its end face ([`Seat`]: θ_cmd held, the tangential
+//! spring out, the force leading towards e₁'s branch) so that the force changes branch while
+//! the box stands there; at the switch's end the yaw reference becomes the measured yaw.
+//!
 //! θ̂ comes from the robot's CoG estimate about e₀ until the switch (the dwell at 90°) is over
 //! and about e₁ after it; the mission's pivot edge stays e₀ (the plan's grasp points are
 //! relative to it), the admittance's polar centre follows the active edge. A stand-up after the
@@ -22,7 +26,7 @@ use crate::control::reference::Setpoint;
 use crate::error::{HydrusError, Result};
 use crate::params::BoxParams;
 use crate::planning::approach::{ApproachParams, BoxEnd, BoxPose};
-use crate::planning::tumble::TumblePlan;
+use crate::planning::tumble::{Seat, TumblePlan};
 
 /// Most tumbles one mission flies.
 pub const MAX_TUMBLES: usize = 20;
@@ -56,6 +60,12 @@ pub struct Tumble {
     switch_start: Option<f64>,
     /// Whether the current tumble is past its switch (the plan's e₁ branch).
     switched: bool,
+    /// How the box is seated on its end face before the switch.
+    seat: Seat,
+    /// When the current tumble began seating its box, s.
+    seating: Option<f64>,
+    /// Whether θ̂ stands still while the box is seated.
+    still: Stillness,
 }
 
 impl Tumble {
@@ -94,12 +104,23 @@ impl Tumble {
             over_rate: plan.over_rate_deg.to_radians(),
             switch_start: None,
             switched: false,
+            seat: plan.seat,
+            seating: None,
+            still: Stillness::default(),
         })
     }
 
     /// Tumbles to fly in all.
     pub fn total(&self) -> usize {
         self.total
+    }
+
+    /// Whether the box being seated at θ̂ `theta` (rad) at `t` (s) stands on its end face: θ̂
+    /// within the seat's tolerance of 90°, or standing still near it ([`Stillness`]).
+    fn seated(&mut self, t: f64, theta: f64) -> bool {
+        let half = std::f64::consts::FRAC_PI_2;
+        let still = self.still.update(t, theta, &self.seat);
+        theta >= half - self.seat.tolerance_deg.to_radians() || still
     }
 
     /// Whether a stand-up follows the last tumble.
@@ -110,6 +131,37 @@ impl Tumble {
     /// Whether the current pivot is the final stand-up.
     pub(super) fn standing_up(&self) -> bool {
         self.stand_up && self.releases.len() >= self.total
+    }
+}
+
+/// Whether θ̂ stands still near 90° while a box is seated: θ̂ averaged over blocks of the
+/// seat's `stall_time`, the mean of a block within `stall_from_deg` of 90° and within
+/// `stall_deg` of the block's before. θ̂ is noisy by ±0.15° sample to sample; a leaning box
+/// turns by about 0.3° in such a block.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Stillness {
+    /// The current block's start (s), sum of θ̂ (rad) and count.
+    block: Option<(f64, f64, u32)>,
+    /// The last block's mean, rad.
+    last: Option<f64>,
+}
+
+impl Stillness {
+    /// Adds θ̂ `theta` (rad) at `t` (s); whether the block it ends stood still.
+    fn update(&mut self, t: f64, theta: f64, seat: &Seat) -> bool {
+        let (start, sum, n) = self.block.get_or_insert((t, 0.0, 0));
+        *sum += theta;
+        *n += 1;
+        if t - *start < seat.stall_time {
+            return false;
+        }
+        let mean = *sum / f64::from(*n);
+        let near = mean >= std::f64::consts::FRAC_PI_2 - seat.stall_from_deg.to_radians();
+        let still =
+            near && self.last.is_some_and(|m| (mean - m).abs() <= seat.stall_deg.to_radians());
+        self.block = None;
+        self.last = Some(mean);
+        still
     }
 }
 
@@ -140,16 +192,20 @@ impl From<&TumblePlan> for PivotTable {
 
 impl MissionController {
     /// A tumble's pivot and lowering: as the pivot (θ_cmd at `pivot_rate_deg`, at most
-    /// `lookahead_deg` ahead of θ̂, the planned force at θ̂), with θ_cmd held at 90° until the
-    /// box stands on its end face (θ̂ within the pivot's `90° − end_angle_deg` of it); there
-    /// the force blends from e₀'s branch to e₁'s over `switch_time` and θ_cmd goes on. The
-    /// pivot ends when the CoG is over e₁ (on into `Lower`), the lowering as close to the
-    /// release angle as the pivot ends short of 90°.
+    /// `lookahead_deg` ahead of θ̂, the planned force at θ̂) up to the seat, `seat_from_deg`
+    /// short of 90°: θ_cmd holds at 90°, the tangential spring is off and the force leads e₀'s
+    /// hold-back towards e₁'s by `seat_lead` of the step, until the box stands on its end face
+    /// (θ̂ within `seat_tolerance_deg` of 90°, or standing still). There the force blends from
+    /// the seat's to e₁'s branch over `switch_time` and θ_cmd goes on. The pivot ends when the
+    /// CoG is over e₁ (on into `Lower`), the lowering as close to the release angle as the
+    /// pivot ends short of 90°.
     pub(super) fn tumble_pivot(&mut self, t: f64, dt: f64) -> Setpoint {
         let half = std::f64::consts::FRAC_PI_2;
         let margin = (90.0 - self.params.end_angle_deg).max(0.0).to_radians();
         let cap = self.theta_est + self.params.lookahead_deg.to_radians();
         let pivot_rate = self.params.pivot_rate_deg.to_radians();
+        let theta = self.theta_est;
+        let est_yaw = self.inter.flight().estimate().attitude.euler_angles().2;
         let Some(tb) = self.tumble.as_mut() else { unreachable!("a tumble's pivot") };
         let rate = if tb.switched { tb.over_rate } else { pivot_rate };
         let (top, release) = (tb.top_angle, tb.release_angle);
@@ -159,27 +215,57 @@ impl MissionController {
         self.theta_cmd =
             if tb.switch_start.is_some() && !tb.switched { half } else { self.theta_cmd.max(next) };
         let lookup = if tb.switched {
-            self.theta_est.clamp(half + SWITCH_GAP, release)
+            theta.clamp(half + SWITCH_GAP, release)
         } else {
-            self.theta_est.clamp(0.0, half)
+            theta.clamp(0.0, half)
         };
         let (mut f_r, _, squeeze) = self.table.at(lookup);
-        // Once begun, the dwell runs to its end whatever θ̂ does (the box rocks on its face).
-        let dwelling = !tb.switched
-            && (tb.switch_start.is_some()
-                || (self.theta_cmd >= half && self.theta_est >= half - margin));
-        if dwelling {
-            let t0 = *tb.switch_start.get_or_insert(t);
-            let s = if tb.switch_time > 0.0 { smoothstep((t - t0) / tb.switch_time) } else { 1.0 };
-            let (f_over, _, _) = self.table.at(half + SWITCH_GAP);
-            f_r = [f_r[0] + (f_over[0] - f_r[0]) * s, f_r[1] + (f_over[1] - f_r[1]) * s];
-            if s >= 1.0 {
-                tb.switched = true;
-                tb.switches.push((t0, t));
+        // Once begun, the seat and the dwell run to their end whatever θ̂ does (the box rocks
+        // on its face).
+        if !tb.switched && theta >= half - tb.seat.from_deg.to_radians() {
+            tb.seating.get_or_insert(t);
+        }
+        // The seat's lead comes in and the tangential spring goes out over its ramp: stopped
+        // at once, the robot's momentum along the arc pressed the box by 1 N.
+        let ramp = tb.seating.map_or(0.0, |t0| {
+            if tb.seat.ramp_time > 0.0 { smoothstep((t - t0) / tb.seat.ramp_time) } else { 1.0 }
+        });
+        let (f_face, _, _) = self.table.at(half);
+        let (f_over, _, _) = self.table.at(half + SWITCH_GAP);
+        let lead = tb.seat.lead * ramp;
+        let toward_e1 = |share: f64| {
+            [
+                f_face[0] + (f_over[0] - f_face[0]) * share,
+                f_face[1] + (f_over[1] - f_face[1]) * share,
+            ]
+        };
+        if tb.seating.is_some() && tb.switch_start.is_none() {
+            f_r =
+                [f_r[0] + (f_over[0] - f_face[0]) * lead, f_r[1] + (f_over[1] - f_face[1]) * lead];
+            if tb.seated(t, theta) {
+                tb.switch_start = Some(t);
             }
         }
-        let switched = tb.switched;
-        let v = if dwelling { Vector3::zeros() } else { self.plan_velocity(moving, rate) };
+        if let Some(t0) = tb.switch_start.filter(|_| !tb.switched) {
+            let s = if tb.switch_time > 0.0 { smoothstep((t - t0) / tb.switch_time) } else { 1.0 };
+            f_r = toward_e1(lead + (1.0 - lead) * s);
+            if s >= 1.0 {
+                tb.switched = true;
+                tb.seating = None;
+                tb.switches.push((t0, t));
+                // Standing on its end face the box is held in yaw by the ground, and so is the
+                // robot that holds it: a yaw reference still off by the 2–3° the pivot left
+                // (the box on one corner of e₀ after a grasp from flight) would push the box's
+                // yaw through the whole lowering, and twist it about e₁'s corner near its end.
+                self.yaw = est_yaw;
+            }
+        }
+        let (switched, seating) = (tb.switched, tb.seating.is_some());
+        // The plan's set point at 90° lies off the face by the grasp's error along the box: its
+        // spring would press the standing box by that.
+        let spring = self.params.polar_stiffness[1];
+        self.inter.tangential_stiffness = seating.then_some(spring * (1.0 - ramp));
+        let v = if seating { Vector3::zeros() } else { self.plan_velocity(moving, rate) };
         if self.phase == Phase::Pivot && switched && self.theta_est >= top {
             self.enter(Phase::Lower, t);
         } else if self.phase == Phase::Lower && self.theta_est >= release - margin {
@@ -288,6 +374,49 @@ impl MissionController {
         if let Some(tb) = self.tumble.as_mut() {
             tb.switch_start = None;
             tb.switched = false;
+            tb.seating = None;
+            tb.still = Stillness::default();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seat() -> Seat {
+        Seat {
+            from_deg: 5.0,
+            lead: 0.1,
+            ramp_time: 1.0,
+            tolerance_deg: 0.0,
+            stall_deg: 0.1,
+            stall_time: 1.0,
+            stall_from_deg: 1.5,
+        }
+    }
+
+    /// θ̂ at 1 kHz from `theta(t)` (deg) with ±0.15° of deterministic jitter; the first time it
+    /// stood still, s.
+    fn first_still(theta: impl Fn(f64) -> f64, until: f64) -> Option<f64> {
+        let (mut s, seat) = (Stillness::default(), seat());
+        (0..(until * 1000.0) as usize).find_map(|k| {
+            let t = k as f64 * 1e-3;
+            let jitter = 0.15 * (k as f64 * 0.7).sin();
+            s.update(t, (theta(t) + jitter).to_radians(), &seat).then_some(t)
+        })
+    }
+
+    #[test]
+    fn a_box_standing_still_near_its_face_is_seated_after_two_blocks_and_a_turning_one_never() {
+        // Standing at 89.5° (a θ̂ biased 0.5° low): the second block's mean is the first's.
+        let t = first_still(|_| 89.5, 10.0).expect("a still θ̂ is seated");
+        assert!((t - 2.0).abs() < 0.01, "seated at {t} s");
+        // Turning at the lead's 0.3°/s: 0.3° between block means, never still.
+        assert_eq!(first_still(|t| 87.0 + 0.3 * t, 9.0), None);
+        // Still but 2° short of 90°: outside `stall_from_deg`, the box leans.
+        assert_eq!(first_still(|_| 88.0, 10.0), None);
+        // Just slow enough: 0.09° per block.
+        assert!(first_still(|t| 89.0 + 0.09 * t, 5.0).is_some());
     }
 }

@@ -31,8 +31,38 @@ pub struct TumbleParams {
     /// paper box reaches 0.41 of its normal at 161° (the cone is 0.5), with 0.1 of it 0.08.
     pub over_smoothing: f64,
     /// How long the mission holds the box standing on its end face at 90° while the planned
-    /// force changes from the hold-back on e₀ to the push on e₁, s.
+    /// force changes from the hold-back on e₀ to the push on e₁, s. The robot pushes sideways
+    /// by tilting, and its attitude follows a change of force about 0.5 s late: over 1 s the
+    /// 2.1 N step of the paper box left the force up to 1 N behind its plan (measured in
+    /// docs/physics.md §16).
     pub switch_time: f64,
+    /// How far short of 90° the seat begins, deg: θ_cmd holds at 90°, the polar admittance's
+    /// tangential spring is off (the plan's set point at 90° lies a centimetre or so off the
+    /// face, and the spring would press the box by that) and the planned force leads e₀'s
+    /// hold-back towards e₁'s by `seat_lead` of the step, so the box settles onto its end face
+    /// at the admittance's speed (`seat_lead` × the step / D) instead of the pivot's.
+    pub seat_from_deg: f64,
+    /// Fraction of the step from e₀'s branch to e₁'s at 90° by which the seat's force leads the
+    /// hold-back.
+    pub seat_lead: f64,
+    /// Over how long the seat's lead comes in and the tangential spring goes out, s: stopped at
+    /// once, the robot's momentum along the arc (7 cm/s in the pivot) pressed the box by 1 N.
+    pub seat_ramp_time: f64,
+    /// The box stands on its end face (the switch's dwell begins) once θ̂ is within this of 90°,
+    /// deg. 0 by default: in a first tumble θ̂ reads about 0.1° high, and at 0.1° the blend
+    /// began with the box still 0.15° short of its face.
+    pub seat_tolerance_deg: f64,
+    /// Or once θ̂'s mean over `seat_stall_time` differs from its mean over the time before by
+    /// at most this, deg: the lead turns a leaning box at about 0.3°/s, so a θ̂ that stands
+    /// still stands on the face (a θ̂ biased by a pivot edge believed off, after a grasp from
+    /// flight, may never come within `seat_tolerance_deg`: measured 0.5° short).
+    pub seat_stall_deg: f64,
+    /// The averaging time of the stall test, s.
+    pub seat_stall_time: f64,
+    /// The stall test counts only within this of 90°, deg: where the seat begins the robot
+    /// stops the pivot's motion, and the box may stand still leaning for a few seconds
+    /// (measured at 88.4–88.5°, 1.4 kg) before the lead moves it.
+    pub seat_stall_from_deg: f64,
     /// Rate of θ_cmd past the switch (the push and the lowering), deg/s (the pivot's
     /// `pivot_rate_deg` before it).
     pub over_rate_deg: f64,
@@ -60,7 +90,14 @@ impl Default for TumbleParams {
             max_drop_rate: 4.0,
             clearance_step_deg: 0.25,
             over_smoothing: 0.1,
-            switch_time: 1.0,
+            switch_time: 3.0,
+            seat_from_deg: 5.0,
+            seat_lead: 0.1,
+            seat_ramp_time: 1.0,
+            seat_tolerance_deg: 0.0,
+            seat_stall_deg: 0.1,
+            seat_stall_time: 1.0,
+            seat_stall_from_deg: 1.5,
             over_rate_deg: 5.0,
             min_squeeze: 3.0,
             lift_band_deg: 0.0,
