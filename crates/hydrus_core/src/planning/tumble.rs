@@ -134,46 +134,9 @@ pub struct TumblePlan {
     pub drop: DropPrediction,
     /// How far one tumble moves the box along its axis, `L + H`, m (towards −x).
     pub displacement: f64,
-    /// The mission's dwell at the switch, s (`switch_time`).
-    pub switch_time: f64,
-    /// The mission's rate past the switch, deg/s (`over_rate_deg`).
-    pub over_rate_deg: f64,
-    /// How the mission seats the box on its end face before the switch.
-    pub seat: Seat,
-}
-
-/// How the mission seats the box on its end face before the switch (the `seat_*` fields of
-/// [`TumbleParams`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Seat {
-    /// How far short of 90° the seat begins, deg.
-    pub from_deg: f64,
-    /// Fraction of the switch's force step the seat's force leads the hold-back by.
-    pub lead: f64,
-    /// Over how long the lead comes in and the tangential spring goes out, s.
-    pub ramp_time: f64,
-    /// θ̂ within this of 90° stands on the face, deg.
-    pub tolerance_deg: f64,
-    /// Or θ̂'s mean moving by at most this, deg, ...
-    pub stall_deg: f64,
-    /// ... from one block of this long to the next, s, ...
-    pub stall_time: f64,
-    /// ... within this of 90°, deg.
-    pub stall_from_deg: f64,
-}
-
-impl From<&TumbleParams> for Seat {
-    fn from(p: &TumbleParams) -> Self {
-        Self {
-            from_deg: p.seat_from_deg,
-            lead: p.seat_lead,
-            ramp_time: p.seat_ramp_time,
-            tolerance_deg: p.seat_tolerance_deg,
-            stall_deg: p.seat_stall_deg,
-            stall_time: p.seat_stall_time,
-            stall_from_deg: p.seat_stall_from_deg,
-        }
-    }
+    /// The settings planned with; the mission reads its switch, its rate past it and its seat
+    /// on the end face from them (`switch_time`, `over_rate_deg`, the `seat_*` fields).
+    pub settings: TumbleParams,
 }
 
 /// World x–z of the active edge relative to e₀'s start, m: e₀ `(0, 0)`, e₁ `(−H, 0)`.
@@ -449,9 +412,7 @@ pub fn plan_tumble(
         clearance,
         drop,
         displacement: b.length + b.height,
-        switch_time: params.switch_time,
-        over_rate_deg: params.over_rate_deg,
-        seat: Seat::from(params),
+        settings: params.clone(),
     };
     for (edge, span) in [(0u8, &plan_up), (1u8, &plan_over)] {
         let ew = edge_world(b, edge);

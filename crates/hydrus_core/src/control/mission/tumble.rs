@@ -6,7 +6,8 @@
 //! more tumbles to go, the grasp from flight takes the far end of the box where the tumble laid
 //! it (`L + H` towards −x, upside down, the same axis) and the next tumble follows.
 //!
-//! Before the switch the box is seated on its end face ([`Seat`]: θ_cmd held, the tangential
+//! Before the switch the box is seated on its end face (the `seat_*` fields of
+//! [`TumbleParams`]: θ_cmd held, the tangential
 //! spring out, the force leading towards e₁'s branch) so that the force changes branch while
 //! the box stands there; at the switch's end the yaw reference becomes the measured yaw.
 //!
@@ -26,7 +27,7 @@ use crate::control::reference::Setpoint;
 use crate::error::{HydrusError, Result};
 use crate::params::BoxParams;
 use crate::planning::approach::{ApproachParams, BoxEnd, BoxPose};
-use crate::planning::tumble::{Seat, TumblePlan};
+use crate::planning::tumble::{TumbleParams, TumblePlan};
 
 /// Most tumbles one mission flies.
 pub const MAX_TUMBLES: usize = 20;
@@ -52,16 +53,13 @@ pub struct Tumble {
     pub releases: Vec<(f64, f64, Vector3<f64>)>,
     /// Each switch from e₀ to e₁: (start of the dwell, its end), s.
     pub switches: Vec<(f64, f64)>,
-    /// The dwell at the switch, s.
-    switch_time: f64,
-    /// θ_cmd's rate past the switch, rad/s.
-    over_rate: f64,
+    /// The switch's dwell (`switch_time`), θ_cmd's rate past it (`over_rate_deg`) and the seat
+    /// on the end face before it (`seat_*`).
+    settings: TumbleParams,
     /// When the current tumble's dwell began, s.
     switch_start: Option<f64>,
     /// Whether the current tumble is past its switch (the plan's e₁ branch).
     switched: bool,
-    /// How the box is seated on its end face before the switch.
-    seat: Seat,
     /// When the current tumble began seating its box, s.
     seating: Option<f64>,
     /// Whether θ̂ stands still while the box is seated.
@@ -100,11 +98,9 @@ impl Tumble {
             approach,
             releases: Vec::new(),
             switches: Vec::new(),
-            switch_time: plan.switch_time,
-            over_rate: plan.over_rate_deg.to_radians(),
+            settings: plan.settings.clone(),
             switch_start: None,
             switched: false,
-            seat: plan.seat,
             seating: None,
             still: Stillness::default(),
         })
@@ -119,8 +115,8 @@ impl Tumble {
     /// within the seat's tolerance of 90°, or standing still near it ([`Stillness`]).
     fn seated(&mut self, t: f64, theta: f64) -> bool {
         let half = std::f64::consts::FRAC_PI_2;
-        let still = self.still.update(t, theta, &self.seat);
-        theta >= half - self.seat.tolerance_deg.to_radians() || still
+        let still = self.still.update(t, theta, &self.settings);
+        theta >= half - self.settings.seat_tolerance_deg.to_radians() || still
     }
 
     /// Whether a stand-up follows the last tumble.
@@ -134,9 +130,9 @@ impl Tumble {
     }
 }
 
-/// Whether θ̂ stands still near 90° while a box is seated: θ̂ averaged over blocks of the
-/// seat's `stall_time`, the mean of a block within `stall_from_deg` of 90° and within
-/// `stall_deg` of the block's before. θ̂ is noisy by ±0.15° sample to sample; a leaning box
+/// Whether θ̂ stands still near 90° while a box is seated: θ̂ averaged over blocks of
+/// `seat_stall_time`, the mean of a block within `seat_stall_from_deg` of 90° and within
+/// `seat_stall_deg` of the block's before. θ̂ is noisy by ±0.15° sample to sample; a leaning box
 /// turns by about 0.3° in such a block.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Stillness {
@@ -148,17 +144,17 @@ struct Stillness {
 
 impl Stillness {
     /// Adds θ̂ `theta` (rad) at `t` (s); whether the block it ends stood still.
-    fn update(&mut self, t: f64, theta: f64, seat: &Seat) -> bool {
+    fn update(&mut self, t: f64, theta: f64, seat: &TumbleParams) -> bool {
         let (start, sum, n) = self.block.get_or_insert((t, 0.0, 0));
         *sum += theta;
         *n += 1;
-        if t - *start < seat.stall_time {
+        if t - *start < seat.seat_stall_time {
             return false;
         }
         let mean = *sum / f64::from(*n);
-        let near = mean >= std::f64::consts::FRAC_PI_2 - seat.stall_from_deg.to_radians();
+        let near = mean >= std::f64::consts::FRAC_PI_2 - seat.seat_stall_from_deg.to_radians();
         let still =
-            near && self.last.is_some_and(|m| (mean - m).abs() <= seat.stall_deg.to_radians());
+            near && self.last.is_some_and(|m| (mean - m).abs() <= seat.seat_stall_deg.to_radians());
         self.block = None;
         self.last = Some(mean);
         still
@@ -205,9 +201,9 @@ impl MissionController {
         let cap = self.theta_est + self.params.lookahead_deg.to_radians();
         let pivot_rate = self.params.pivot_rate_deg.to_radians();
         let theta = self.theta_est;
-        let est_yaw = self.inter.flight().estimate().attitude.euler_angles().2;
         let Some(tb) = self.tumble.as_mut() else { unreachable!("a tumble's pivot") };
-        let rate = if tb.switched { tb.over_rate } else { pivot_rate };
+        let cfg = &tb.settings;
+        let rate = if tb.switched { cfg.over_rate_deg.to_radians() } else { pivot_rate };
         let (top, release) = (tb.top_angle, tb.release_angle);
         let limit = if tb.switched { release } else { half };
         let next = (self.theta_cmd + rate * dt).min(cap).min(limit);
@@ -222,17 +218,18 @@ impl MissionController {
         let (mut f_r, _, squeeze) = self.table.at(lookup);
         // Once begun, the seat and the dwell run to their end whatever θ̂ does (the box rocks
         // on its face).
-        if !tb.switched && theta >= half - tb.seat.from_deg.to_radians() {
+        if !tb.switched && theta >= half - cfg.seat_from_deg.to_radians() {
             tb.seating.get_or_insert(t);
         }
         // The seat's lead comes in and the tangential spring goes out over its ramp: stopped
         // at once, the robot's momentum along the arc pressed the box by 1 N.
         let ramp = tb.seating.map_or(0.0, |t0| {
-            if tb.seat.ramp_time > 0.0 { smoothstep((t - t0) / tb.seat.ramp_time) } else { 1.0 }
+            if cfg.seat_ramp_time > 0.0 { smoothstep((t - t0) / cfg.seat_ramp_time) } else { 1.0 }
         });
         let (f_face, _, _) = self.table.at(half);
         let (f_over, _, _) = self.table.at(half + SWITCH_GAP);
-        let lead = tb.seat.lead * ramp;
+        let lead = cfg.seat_lead * ramp;
+        let switch_time = cfg.switch_time;
         let toward_e1 = |share: f64| {
             [
                 f_face[0] + (f_over[0] - f_face[0]) * share,
@@ -246,8 +243,9 @@ impl MissionController {
                 tb.switch_start = Some(t);
             }
         }
+        let mut anchor_yaw = false;
         if let Some(t0) = tb.switch_start.filter(|_| !tb.switched) {
-            let s = if tb.switch_time > 0.0 { smoothstep((t - t0) / tb.switch_time) } else { 1.0 };
+            let s = if switch_time > 0.0 { smoothstep((t - t0) / switch_time) } else { 1.0 };
             f_r = toward_e1(lead + (1.0 - lead) * s);
             if s >= 1.0 {
                 tb.switched = true;
@@ -257,10 +255,13 @@ impl MissionController {
                 // robot that holds it: a yaw reference still off by the 2–3° the pivot left
                 // (the box on one corner of e₀ after a grasp from flight) would push the box's
                 // yaw through the whole lowering, and twist it about e₁'s corner near its end.
-                self.yaw = est_yaw;
+                anchor_yaw = true;
             }
         }
         let (switched, seating) = (tb.switched, tb.seating.is_some());
+        if anchor_yaw {
+            self.yaw = self.inter.flight().estimate().attitude.euler_angles().2;
+        }
         // The plan's set point at 90° lies off the face by the grasp's error along the box: its
         // spring would press the standing box by that.
         let spring = self.params.polar_stiffness[1];
@@ -384,15 +385,12 @@ impl MissionController {
 mod tests {
     use super::*;
 
-    fn seat() -> Seat {
-        Seat {
-            from_deg: 5.0,
-            lead: 0.1,
-            ramp_time: 1.0,
-            tolerance_deg: 0.0,
-            stall_deg: 0.1,
-            stall_time: 1.0,
-            stall_from_deg: 1.5,
+    fn seat() -> TumbleParams {
+        TumbleParams {
+            seat_stall_deg: 0.1,
+            seat_stall_time: 1.0,
+            seat_stall_from_deg: 1.5,
+            ..TumbleParams::default()
         }
     }
 
