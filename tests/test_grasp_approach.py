@@ -115,6 +115,9 @@ def test_a_hovering_start_grasps_in_one_attempt_without_touching_the_box(yaw: fl
     # box all the way (the plan keeps 3 cm).
     assert m["min_clearance_m"] > 0.0
     assert m["ee_position_error_m"] <= 0.01
+    # The closing squares the grasp: the spheres 0.8-1.1 mm apart along the box from the
+    # world's poses (2.1 and 7.5 mm from these two starts before the joints squared it).
+    assert m["grasp_skew_m"] <= 1.5e-3
 
 
 def test_a_landed_start_then_pivot_turns_the_box_upright() -> None:

@@ -16,6 +16,8 @@ import hydrus_pivot as hp
 from hydrus_pivot import _core
 from hydrus_pivot.errors import InfeasibleError, InvalidParamsError
 from hydrus_pivot.experiments import tumble
+from hydrus_pivot.geometry import grasp_skew, rotate
+from hydrus_pivot.phases import phase_index
 
 
 @pytest.fixture(scope="module")
@@ -163,3 +165,40 @@ def test_two_tumbles_leave_the_box_where_the_sequence_planner_puts_it() -> None:
         assert abs(abs(axis_z[k]) - 1.0) < 1.0 - math.cos(math.radians(0.25)), t["switch_s"]
     # The energy per metre is the induced power's integral over the displacement.
     assert m["energy_per_metre_j_m"] == pytest.approx(m["energy_j"] / m["box_displacement_m"])
+
+
+def test_a_box_the_quad_cannot_lift_tumbles_twice_on_square_grasps_and_a_fitted_edge() -> None:
+    """The 1.4 kg box (1.8× the quad's lift limit), seed 0: the grasp from flight between the
+    tumbles closes square to the box, so the box does not turn about a corner of its edge; the
+    arc fit re-anchors the edge where the box really stands (it lands 1.2-1.5 cm short of where
+    the plan puts it), so each switch begins with the box on its face and stays within 1 N."""
+    robot = _core.RobotParams.hydrus()
+    box = _core.BoxParams.paper().replace(mass=1.4)
+    r = tumble.run(box=box, tumbles=2, seed=0)
+    m = r.metrics
+    assert m["success"] and m["tumbles_done"] == 2, m
+    assert all(t["max_force_error_n"] < 1.0 for t in m["tumbles"]), m["tumbles"]
+    traj = r.trajectories["mission"]
+    t = np.asarray(traj["time"])
+    # The regrasp's spheres along the box, from the world's poses (1.1-1.7 mm over seeds 0-11;
+    # 3.3-5.1 mm before the closing squared them).
+    verified = np.nonzero(np.asarray(traj["ctrl_phase"]) == phase_index("verify"))[0]
+    assert len(verified) > 0
+    skew = grasp_skew(traj, robot.to_dict(), int(verified[-1]))
+    assert skew < 2.5e-3, skew
+    # The second tumble's box keeps its yaw from the take-off to the switch (it swung by
+    # -2.8 to +1.8 deg about one corner of its edge when the grasp closed skewed).
+    q = np.asarray(traj["box_quaternion"])
+    y_box = rotate(q, np.array([0.0, 1.0, 0.0]))
+    yaw = np.degrees(np.arctan2(-y_box[:, 0], y_box[:, 1]))
+    second = m["tumbles"][1]
+    window = (t >= second["start_s"]) & (t <= second["switch_s"][0])
+    assert np.ptp(yaw[window]) < 0.5, np.ptp(yaw[window])
+    # Where each switch began, the mission's e0 is the simulated box's near bottom edge within
+    # 3 mm (the box turned 180 deg between the tumbles: its local corners swap).
+    half = np.array([box.length / 2.0, 0.0, box.height / 2.0])
+    for i, tb in enumerate(m["tumbles"]):
+        k = int(np.searchsorted(t, tb["switch_s"][0]))
+        corner = -half if i % 2 == 0 else half
+        e0 = traj["box_position"][k] + rotate(q[k], corner)
+        assert abs(traj["ctrl_pivot_x"][k] - e0[0]) < 3e-3, (i, traj["ctrl_pivot_x"][k], e0)

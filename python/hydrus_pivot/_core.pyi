@@ -1201,10 +1201,12 @@ class Sim:
             estimation the signals ``ctrl_est_pivot_x`` … carry the estimator's state (NaN
             without). With ``approach`` also ``approach``: ``plan`` (as :func:`plan_approach`
             returns it), ``attempts``, ``closed_at``, ``touchdown_at`` (s or None), ``check``
-            (``squeeze_error``, ``normal_angle_deg``, ``slip_m``) and ``failures`` (time, reason) of
-            each failed attempt; ``chained`` (a list of the same for the grasps after the pivot) and
-            ``chain_error`` (why the chained grasp could not be planned, or None). ``transitions``:
-            every (time s, phase entered). With ``tumble`` also ``tumble`` (``tumbles``,
+            (``squeeze_error``, ``normal_angle_deg``, ``slip_m``, ``skew_m``: how far the head
+            sphere's centre lies along the box from the tail's, m) and ``failures`` (time,
+            reason) of each failed attempt; ``chained`` (a list of the same for the grasps after
+            the pivot) and ``chain_error`` (why the chained grasp could not be planned, or None).
+            ``transitions``: every (time s, phase entered). With ``tumble`` also ``tumble``
+            (``tumbles``,
             ``stand_up``, ``stood_up`` s or None, ``top_angle`` and ``release_angle`` rad,
             ``releases`` (time s, θ̂ rad, e₀'s x m) and ``switches`` (start, end of each dwell at
             90°, s)) and ``regrasps`` (each grasp from flight between tumbles as ``approach``

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from .errors import InfeasibleError
+from .errors import InfeasibleError, InvalidParamsError
 
 __all__ = [
     "GUARD_SAMPLES",
@@ -21,6 +21,7 @@ __all__ = [
     "end_effector_points",
     "grasp_placement",
     "grasp_shape",
+    "grasp_skew",
     "guard_circle",
     "rotate",
 ]
@@ -69,6 +70,31 @@ def end_effector_points(robot: dict[str, Any]) -> list[tuple[int, FloatArray]]:
         (0, np.array([-ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
         (n - 1, np.array([ll + ee["arm_length"] * c, ee["arm_length"] * s, ee["height"]])),
     ]
+
+
+def grasp_skew(traj: dict[str, Any], robot: dict[str, Any], k: int) -> float:
+    """How far apart along the box the two sphere centres sit at sample ``k`` of a recorded run,
+    from the world's link and box poses, m (0: the grasp line square to the box).
+
+    Measured along ``ẑ × ŷ_box``: the side faces the spheres hold are the box's ±y faces, so
+    this is the horizontal direction along them, for a box lying flat (its long axis) and one
+    standing on its end alike.
+
+    Args:
+        traj: ``Sim.run_mission``'s trajectory (``link_position``, ``link_quaternion``,
+            ``box_quaternion``).
+        robot: ``RobotParams.to_dict()`` (with end effectors).
+        k: The sample.
+    """
+    points = end_effector_points(robot)
+    if not points:
+        raise InvalidParamsError("robot.end_effector: None (a grasp needs end effectors)")
+    lp, lq = traj["link_position"][k], traj["link_quaternion"][k]
+    centres = [lp[i] + rotate(lq[i], p) for i, p in points]
+    y_box = rotate(traj["box_quaternion"][k], np.array([0.0, 1.0, 0.0]))
+    along = np.cross([0.0, 0.0, 1.0], y_box)
+    along /= max(float(np.linalg.norm(along)), 1e-12)
+    return abs(float(np.dot(centres[0] - centres[1], along)))
 
 
 def guard_circle(robot: dict[str, Any], link: int, samples: int = GUARD_SAMPLES) -> FloatArray:

@@ -100,6 +100,7 @@ pub(crate) fn regrasp_dict<'py>(py: Python<'py>, g: &Regrasp) -> PyResult<Bound<
             cd.set_item("squeeze_error", c.squeeze_error)?;
             cd.set_item("normal_angle_deg", c.normal_angle_deg)?;
             cd.set_item("slip_m", c.slip)?;
+            cd.set_item("skew_m", c.skew)?;
             a.set_item("check", cd)?;
         }
         None => a.set_item("check", py.None())?,

@@ -23,7 +23,7 @@ from .. import _core, recording
 from ..commands import Command, Context, Flags, Report, add_mcap, add_number, add_squeeze_safety
 from ..commands.framework import number
 from ..errors import InfeasibleError, InvalidParamsError
-from ..geometry import end_effector_points
+from ..geometry import end_effector_points, grasp_skew
 from ..metrics import pivot_metrics
 from ..phases import in_phases
 from ..result import RunResult
@@ -396,11 +396,12 @@ def _metrics(
     before = t <= (closed_at if closed_at is not None else t[-1])
     bp = traj["box_position"]
     disturbance = float(np.linalg.norm(bp[before] - bp[0], axis=1).max())
-    ee_err = None
+    ee_err = skew = None
     if closed_at is not None:
         k = int(np.searchsorted(t, closed_at))
         spheres = _Geometry(robot.to_dict()).recorded(traj, k)["spheres"]
         ee_err = float(np.linalg.norm(spheres - np.asarray(plan["grasp_points"]), axis=1).max())
+        skew = grasp_skew(traj, robot.to_dict(), k)
     check = a["check"]
     touch = a["touchdown_at"]
     out: dict[str, Any] = {
@@ -412,6 +413,7 @@ def _metrics(
         "planned_min_clearance_m": float(plan["min_clearance"]),
         "box_disturbance_m": disturbance,
         "ee_position_error_m": ee_err,
+        "grasp_skew_m": skew,
         "squeeze_error_fraction": None if check is None else float(check["squeeze_error"]),
         "verification": check,
         "failures": [{"time_s": t_, "reason": r} for t_, r in a["failures"]],
@@ -489,8 +491,8 @@ def _run(args: argparse.Namespace, ctx: Context) -> RunResult:
     the squeeze to the plan's and verifies it; a grasp that does not verify is tried again.
     With --then-pivot the pivoting mission follows. Writes metrics.json (grasp_closed,
     grasp_attempts, approach_time_s, min_clearance_m, box_disturbance_m,
-    ee_position_error_m, squeeze_error_fraction), run.rrd, grasp_approach.png, frames.png
-    and trajectory.npz.
+    ee_position_error_m, grasp_skew_m, squeeze_error_fraction), run.rrd, grasp_approach.png,
+    frames.png and trajectory.npz.
     """
     start: Any = "landed" if args.landed else (tuple(args.start) if args.start else None)
     return run_with_flags(
@@ -513,6 +515,7 @@ def _summary(result: RunResult, args: argparse.Namespace, ctx: Context) -> Repor
         ),
         ("box disturbed by", _cm(m["box_disturbance_m"])),
         ("end-effector error", _cm(m["ee_position_error_m"])),
+        ("spheres apart along the box", _cm(m["grasp_skew_m"])),
         (
             "squeeze error",
             "-" if m["squeeze_error_fraction"] is None else f"{m['squeeze_error_fraction']:.1%}",

@@ -266,13 +266,24 @@ pub struct InteractionController {
     /// Factors on the joint impedance's stiffness and damping (`[K, D]`, 1; an outer loop's
     /// lateral hold stiffens the grip, docs/physics.md §15), `[1, 1]` by default.
     pub impedance_scale: [f64; 2],
-    /// The polar admittance's tangential spring K instead of its configured one, N/m (`None`:
-    /// the configured): an outer state machine sets it to 0 where the set point's position
-    /// must not press (a tumble's box standing on its end face, docs/physics.md §16).
-    pub tangential_stiffness: Option<f64>,
+    /// The polar admittance's tangential axis as an outer state machine overrides it (`None`:
+    /// as configured; a tumble's box seated on its end face, docs/physics.md §16).
+    pub tangential: Option<Tangential>,
     /// Reused buffers of the joint impedance (n − 1 each): the angle error, the joint rates,
     /// the feedback torque and its damping part, so a control tick does not allocate.
     impedance_scratch: [DVector<f64>; 4],
+}
+
+/// An override of the polar admittance's tangential axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tangential {
+    /// The spring K instead of the configured one, N/m (0 where the set point's position must
+    /// not press).
+    pub stiffness: f64,
+    /// The axis moves its reference only towards this world direction (unit or not; only its
+    /// sense along the axis counts): a box standing on its end face pushes back when it lands
+    /// there, and an admittance that gave way would pull it off the face again.
+    pub towards: Vector3<f64>,
 }
 
 impl InteractionController {
@@ -311,7 +322,7 @@ impl InteractionController {
             polar_centre: None,
             force_offset: Vector3::zeros(),
             impedance_scale: [1.0, 1.0],
-            tangential_stiffness: None,
+            tangential: None,
         })
     }
 
@@ -444,11 +455,12 @@ impl Controller for InteractionController {
                 }
                 let dev = e.dot(&(f_hat - f_d));
                 let dev = if dev.abs() < a.force_deadband { 0.0 } else { dev };
-                let stiffness = match self.tangential_stiffness {
-                    Some(k_t) if k == 1 => k_t,
-                    _ => a.stiffness[k],
-                };
-                let r = (stiffness * e.dot(&(sp.position - p_hat)) + dev) / a.damping[k];
+                let over = self.tangential.filter(|_| k == 1);
+                let stiffness = over.map_or(a.stiffness[k], |o| o.stiffness);
+                let mut r = (stiffness * e.dot(&(sp.position - p_hat)) + dev) / a.damping[k];
+                if over.is_some_and(|o| r * e.dot(&o.towards) < 0.0) {
+                    r = 0.0;
+                }
                 rate += e * r.clamp(-a.max_speed, a.max_speed);
             }
             *p_ref += rate * dt;
@@ -612,6 +624,79 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The tangential distance (m) the polar admittance's reference moves in 0.3 s when the
+    /// end effectors push together with the world force `push` (N) from the start, its centre
+    /// 1 m below the robot (the tangent is then ∓x), the axis overridden by `tangential`.
+    fn tangential_travel(push: Vector3<f64>, tangential: Option<Tangential>) -> f64 {
+        use crate::RobotModel;
+        use crate::control::flight::FlightParams;
+        use crate::control::reference::Reference;
+        use crate::control::{Command, Controller, MocapSample, Wrench};
+        use crate::params::RobotParams;
+        use nalgebra::UnitQuaternion;
+        let q = vec![1.35, 1.4, 1.35];
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let flight = FlightController::new(
+            model,
+            FlightParams::default(),
+            Reference::hold([0.0, 0.0, 1.0], 0.0, q.clone()),
+            &q,
+        )
+        .unwrap();
+        let admittance =
+            AdmittanceParams { frame: AdmittanceFrame::PivotPolar, ..AdmittanceParams::default() };
+        let ip = InteractionParams { impedance: None, admittance: Some(admittance) };
+        let mut ctl = InteractionController::new(flight, &ip).unwrap();
+        ctl.tangential = tangential;
+        let mut s = Sensors {
+            mocap: MocapSample {
+                position: Vector3::new(0.0, 0.0, 1.0),
+                orientation: UnitQuaternion::identity(),
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::zeros(),
+                stamp: 0.0,
+            },
+            mocap_fresh: true,
+            joint_angle: q.clone(),
+            joint_rate: vec![0.0; 3],
+            ..Sensors::default()
+        };
+        let mut cmd = Command::new(4, &q);
+        ctl.update(&s, &mut cmd);
+        ctl.polar_centre = Some(ctl.flight.estimate().cog - Vector3::z());
+        let start = ctl.p_ref.unwrap_or_else(|| ctl.flight.estimate().cog);
+        for k in 1..=300 {
+            s.time = k as f64 * 1e-3;
+            s.mocap.stamp = s.time;
+            // Each sensor reads half the push in its own link's axes.
+            let world = ctl.measured_forces(&Sensors {
+                ft: [Wrench { force: Vector3::x(), torque: Vector3::zeros() }; 2],
+                ..s.clone()
+            });
+            for (k, w) in world.iter().enumerate() {
+                let yaw = w.y.atan2(w.x);
+                s.ft[k].force =
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -yaw) * push / 2.0;
+            }
+            ctl.update(&s, &mut cmd);
+        }
+        ctl.p_ref.map_or(0.0, |p| p.x - start.x)
+    }
+
+    #[test]
+    fn a_one_sided_tangential_axis_gives_way_only_towards_its_direction() {
+        let push = Vector3::new(2.0, 0.0, 0.0);
+        // As configured the reference follows a push either way along the tangent.
+        let (plus, minus) = (tangential_travel(push, None), tangential_travel(-push, None));
+        assert!(plus.abs() > 1e-3 && minus.abs() > 1e-3 && plus * minus < 0.0, "{plus} {minus}");
+        // Overridden towards −x it follows only the push that moves it that way.
+        let over = Some(Tangential { stiffness: 0.0, towards: -Vector3::x() });
+        let (p, m) = (tangential_travel(push, over), tangential_travel(-push, over));
+        let (towards, away) = if plus < 0.0 { (p, m) } else { (m, p) };
+        assert!(towards < -1e-3, "towards −x: {towards}");
+        assert!(away.abs() < 1e-9, "away from −x: {away}");
     }
 
     #[test]

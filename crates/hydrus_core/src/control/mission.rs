@@ -663,7 +663,7 @@ impl MissionController {
         self.land_if_lost(t);
         let sp = self.residual.apply(phase, sp);
         if !matches!(phase, Phase::Pivot | Phase::Lower) {
-            self.inter.tangential_stiffness = None;
+            self.inter.tangential = None;
         }
         let (admittance, impedance) = self.modes(phase);
         self.inter.admittance_enabled = admittance;

@@ -369,6 +369,15 @@ impl ArcFit {
             && (self.residual > SLIDE_RESIDUAL * self.noise || self.innovation.abs() > SLIDE_GATE)
     }
 
+    /// Whether the fit is determined well enough to replace its prior under `p`: the arc covers
+    /// `min_arc_deg`, the posterior standard deviations are below `max_sigma` and the estimate
+    /// lies within `prior_gate` of the prior.
+    pub fn determined(&self, p: &PivotEstimatorParams) -> bool {
+        self.arc_deg() >= p.min_arc_deg
+            && self.sigma().iter().all(|s| *s <= p.max_sigma)
+            && self.prior_distance() <= p.prior_gate
+    }
+
     /// Distance of the estimate from the prior in prior standard deviations (the largest of
     /// the centre x, centre z and radius ratios).
     pub fn prior_distance(&self) -> f64 {
@@ -597,11 +606,7 @@ impl PivotEstimator {
     /// [`Self::conditioned`], the arc covers `min_arc_deg`, the posterior standard deviations
     /// are below `max_sigma` and the estimate lies within `prior_gate` of the prior.
     pub fn usable(&self) -> bool {
-        let p = &self.params;
-        self.conditioned
-            && self.arc.arc_deg() >= p.min_arc_deg
-            && self.arc.sigma().iter().all(|s| *s <= p.max_sigma)
-            && self.arc.prior_distance() <= p.prior_gate
+        self.conditioned && self.arc.determined(&self.params)
     }
 
     /// The current estimate (the prior's geometry until the fit is usable).

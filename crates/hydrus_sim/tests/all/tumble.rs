@@ -13,11 +13,14 @@ use hydrus_sim::{SimParams, Trajectory};
 use crate::common::paper_mission;
 
 /// One tumble of the paper box from its grasped start with the tumble's mission settings (the
-/// polar admittance, 1.5× its damping).
+/// polar admittance, 1.5× its damping, the stiffer grip, 60 s a phase: the pivot runs from the
+/// ground over e₁, the seat and the 5 s switch included; `experiments.tumble.DEFAULT_MISSION`).
 fn one_tumble() -> (Trajectory, Vec<(f64, Phase)>, f64, f64) {
     let (robot, b, _, mut mission) = paper_mission();
     mission.params.admittance_frame = AdmittanceFrame::PivotPolar;
     mission.params.polar_damping = [22.5, 30.0];
+    mission.params.impedance_gains = [40.0, 5.0];
+    mission.params.phase_timeout = 60.0;
     mission.tumble = Some(TumbleSpec {
         params: TumbleParams::default(),
         tumbles: 1,

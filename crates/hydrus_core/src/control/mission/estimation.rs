@@ -189,7 +189,7 @@ impl Estimator {
 impl MissionController {
     /// The grasp midpoint from the estimated pose and the encoder shape (forward kinematics at
     /// the joint encoders), world, m.
-    fn grasp_from_encoders(&self) -> Vector3<f64> {
+    pub(super) fn grasp_from_encoders(&self) -> Vector3<f64> {
         let f = self.inter.flight();
         let c = f.configuration();
         let e = f.estimate();

@@ -19,7 +19,7 @@ use super::phases::{Phase, smoothstep};
 use crate::control::Sensors;
 use crate::control::reference::{Joints, Keyframe, Reference, Setpoint};
 use crate::error::Result;
-use crate::model::RobotModel;
+use crate::model::{Configuration, RobotModel};
 use crate::params::BoxParams;
 use crate::planning::approach::{
     ApproachParams, ApproachPlan, ApproachStart, BoxEnd, BoxPose, plan_approach, toward_separation,
@@ -46,6 +46,15 @@ const SQUEEZE_GAIN: f64 = 3.0;
 /// Range of the squeeze command's scale over the plan's.
 const SQUEEZE_SCALE: (f64, f64) = (0.5, 2.0);
 
+/// Rate of the closing's squaring: the joints' correction moves the tail sphere along the box
+/// by this fraction of the measured skew per second, 1/s. Measured (grasps from flight of the
+/// paper box and between tumbles at 1.4 kg): at 5 /s the root's motion while the joints close
+/// outran it (3.4 mm left from one start), at 30 /s it overshot (2.8 mm from another).
+const SQUARING_RATE: f64 = 15.0;
+
+/// Largest squaring correction of any joint, rad.
+const SQUARING_LIMIT: f64 = 0.1;
+
 /// What the verification measured.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GraspCheck {
@@ -58,6 +67,9 @@ pub struct GraspCheck {
     /// Largest drift of either sphere between the window's first and last quarters (their
     /// mean positions), m.
     pub slip: f64,
+    /// How far the head sphere's centre lies along the box from the tail's (over the window's
+    /// last quarter, along `ẑ × n_head`), m: 0 when the grasp line is square to the box axis.
+    pub skew: f64,
 }
 
 /// What the verification accumulates over its window: the forces over its second half (the
@@ -112,6 +124,8 @@ impl VerifyWindow {
             let drift = mean(&self.last, self.lasts, k) - mean(&self.first, self.firsts, k);
             c.slip = c.slip.max(drift.norm());
         }
+        let axis = Vector3::z().cross(&normals[0]).normalize();
+        c.skew = (mean(&self.last, self.lasts, 0) - mean(&self.last, self.lasts, 1)).dot(&axis);
         // The squeeze is the internal force, the mean of the two normals (their difference is a
         // push on the box that the ground's friction takes).
         c.squeeze_error = (normal_sum / 2.0 - squeeze).abs() / squeeze;
@@ -197,6 +211,8 @@ pub struct Regrasp {
     /// The CoG standing in the grasp shape with the spheres on the faces, world, m.
     grasp_cog: Vector3<f64>,
     q_target: Vec<f64>,
+    /// The squaring's correction of the closing path's joint targets, rad (n − 1).
+    square: Vec<f64>,
     contact_at: Option<f64>,
     verify: Option<VerifyWindow>,
     /// The squeeze command over the plan's, from the force feedback.
@@ -237,6 +253,7 @@ impl Regrasp {
             reference: plan.reference.clone(),
             descent_start: plan.descent_start,
             q_target: plan.q_open.clone(),
+            square: vec![0.0; plan.q_open.len()],
             plan,
             params,
             then_pivot,
@@ -390,6 +407,7 @@ impl MissionController {
             g.touched_at = t;
             g.touchdown_at = Some(t);
             g.close = 0.0;
+            g.square.fill(0.0);
             g.contact_at = None;
             g.verify = None;
             g.q_target = g.plan.q_open.clone();
@@ -417,11 +435,18 @@ impl MissionController {
     }
 
     /// Close: the joints from the open shape towards the closed limit until both spheres touch,
-    /// then the squeeze rises to the plan's.
+    /// then the squeeze rises to the plan's. On the way the joints square the grasp: the root,
+    /// on its legs, lags the references by up to a degree of yaw, and the sphere that touches
+    /// first sticks, so the open-loop path closed the spheres 2-7.5 mm apart along the box
+    /// (the box then turns about one corner of its edge in the pivot, docs/physics.md §14); a
+    /// correction of the joint targets, integrated at [`SQUARING_RATE`] on the skew the
+    /// robot's estimate measures, moves the tail sphere along the box against it.
     pub(super) fn close(&mut self, t: f64, dt: f64, s: &Sensors) -> Setpoint {
         let here = self.hold.unwrap_or_else(|| self.inter.flight().estimate().cog);
         let (_, _, squeeze_plan) = self.table.at(0.0);
         let grasp_yaw = self.yaw;
+        let head_normal = self.rg().plan.face_normals[0];
+        let squaring = self.skew_and_squaring(&s.joint_angle, head_normal);
         let g = self.rg();
         let p = g.params.clone();
         // The CoG and yaw references follow the shape from the open landing to the grasp's.
@@ -444,8 +469,18 @@ impl MissionController {
             None => {
                 g.close = (g.close + dt / p.close_time).min(1.0);
                 let k = g.close;
-                g.q_target =
+                let mut path =
                     closing_path(&g.plan.q_open, &g.plan.q_grasp, &g.q_limit, g.at_grasp, k);
+                if let Some((skew, dir)) = &squaring {
+                    let step = (SQUARING_RATE * dt).min(1.0) * skew;
+                    for (c, d) in g.square.iter_mut().zip(dir) {
+                        *c = (*c + step * d).clamp(-SQUARING_LIMIT, SQUARING_LIMIT);
+                    }
+                }
+                for (q, c) in path.iter_mut().zip(&g.square) {
+                    *q += c;
+                }
+                g.q_target = path;
                 if k >= 1.0 {
                     next = Some(Err(AbortReason::NoContact));
                 }
@@ -470,14 +505,42 @@ impl MissionController {
         standing(position, yaw, q, squeeze)
     }
 
+    /// The root's position (world, m) and orientation the robot's own estimate gives in the
+    /// configuration `c` (its CoG frame turned back by the shape's CoG yaw).
+    fn root_estimate(&self, c: &Configuration) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let e = self.inter.flight().estimate();
+        let root_rot = e.attitude * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -c.cog_yaw);
+        (e.cog - root_rot * c.cog, root_rot)
+    }
+
     /// The sphere centres the robot's own estimate puts them at (pose and encoders), world, m.
     fn sphere_estimate(&self, q: &[f64]) -> Option<[Vector3<f64>; 2]> {
         let model = self.inter.flight().model();
         let c = model.at(q, Vector3::zeros(), Vector3::zeros()).ok()?;
-        let e = self.inter.flight().estimate();
-        let root_rot = e.attitude * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -c.cog_yaw);
-        let root = e.cog - root_rot * c.cog;
+        let (root, root_rot) = self.root_estimate(&c);
         c.ee_positions.map(|p| [root + root_rot * p[0], root + root_rot * p[1]])
+    }
+
+    /// The spheres' skew along the box at the encoders' angles `q` (rad; m, as
+    /// [`GraspCheck::skew`], from the robot's estimate; the box axis `ẑ × head_normal`) and the
+    /// joint motion that moves the tail sphere 1 m along that axis with the least joint motion
+    /// (rad/m; the head sphere sits on the root link, the joints move only the tail); `None`
+    /// without end effectors or where the joints cannot move the tail along the box.
+    fn skew_and_squaring(&self, q: &[f64], head_normal: Vector3<f64>) -> Option<(f64, Vec<f64>)> {
+        let model = self.inter.flight().model();
+        let c = model.at(q, Vector3::zeros(), Vector3::zeros()).ok()?;
+        let (_, root_rot) = self.root_estimate(&c);
+        let (p, jac) = (c.ee_positions?, c.ee_jacobians.as_ref()?);
+        let axis = Vector3::z().cross(&head_normal).normalize();
+        let skew = (root_rot * (p[0] - p[1])).dot(&axis);
+        // The tail's planar Jacobian (row-major 2 × (n + 2); the joints' columns from 3 on)
+        // along the axis in the root frame.
+        let a = root_rot.inverse() * axis;
+        let cols = q.len() + 3;
+        let j: Vec<f64> =
+            (0..q.len()).map(|i| a.x * jac[1][3 + i] + a.y * jac[1][cols + 3 + i]).collect();
+        let norm2: f64 = j.iter().map(|v| v * v).sum();
+        (norm2 > 1e-9).then(|| (skew, j.iter().map(|v| v / norm2).collect()))
     }
 
     /// Verify: holds the squeeze for `verify_time` and checks it.

@@ -7,15 +7,19 @@
 //! it (`L + H` towards −x, upside down, the same axis) and the next tumble follows.
 //!
 //! Before the switch the box is seated on its end face (the `seat_*` fields of
-//! [`TumbleParams`]: θ_cmd held, the tangential
-//! spring out, the force leading towards e₁'s branch) so that the force changes branch while
-//! the box stands there; at the switch's end the yaw reference becomes the measured yaw.
+//! [`TumbleParams`]: θ_cmd held, the tangential spring out and the admittance giving way only
+//! towards the face, the force leading towards e₁'s branch) so that the force changes branch
+//! while the box stands there; where the seat begins, e₀ and the grasp's place along the box are
+//! re-anchored on the circle the grasp point traced about e₀ (after a grasp from flight both
+//! are believed where the plan meant the box to land, 1.2–1.5 cm off); at the switch's end the
+//! yaw reference becomes the measured yaw.
 //!
 //! θ̂ comes from the robot's CoG estimate about e₀ until the switch (the dwell at 90°) is over
 //! and about e₁ after it; the mission's pivot edge stays e₀ (the plan's grasp points are
 //! relative to it), the admittance's polar centre follows the active edge. A stand-up after the
-//! last tumble is the pivot's own law on the e₀ branch. A tumble runs without the online estimation (its arc fit
-//! has one circle; past 90° the grasp point turns about another centre).
+//! last tumble is the pivot's own law on the e₀ branch. A tumble runs without the online
+//! estimation's re-planning (its arc fit has one circle; past 90° the grasp point turns about
+//! another centre): the mission fits e₀'s circle up to the seat only.
 
 use nalgebra::Vector3;
 
@@ -23,6 +27,8 @@ use super::MissionController;
 use super::phases::{Phase, smoothstep};
 use super::regrasp::Chain;
 use super::table::PivotTable;
+use crate::control::interaction::Tangential;
+use crate::control::pivot_estimator::ArcFit;
 use crate::control::reference::Setpoint;
 use crate::error::{HydrusError, Result};
 use crate::params::BoxParams;
@@ -64,6 +70,13 @@ pub struct Tumble {
     seating: Option<f64>,
     /// Whether θ̂ stands still while the box is seated.
     still: Stillness,
+    /// The plan's grasp point along the box from e₀, m.
+    planned_grasp: f64,
+    /// The circle the grasp point traces about e₀ in the current tumble's up phase (x–z).
+    arc: Option<ArcFit>,
+    /// The seat's re-anchoring: e₀'s x (world, m) and the grasp's distance along the box
+    /// from it (m), as believed and as the arc fit found them.
+    anchor: Option<([f64; 2], [f64; 2])>,
 }
 
 impl Tumble {
@@ -103,6 +116,9 @@ impl Tumble {
             switched: false,
             seating: None,
             still: Stillness::default(),
+            planned_grasp: plan.grasp_point.first().map_or(0.0, |p| p[0]),
+            arc: None,
+            anchor: None,
         })
     }
 
@@ -201,6 +217,10 @@ impl MissionController {
         let cap = self.theta_est + self.params.lookahead_deg.to_radians();
         let pivot_rate = self.params.pivot_rate_deg.to_radians();
         let theta = self.theta_est;
+        let grasp = self.grasp_from_encoders();
+        let believed = [self.pivot.x, self.grasp_box[0]];
+        let (pivot_z, b_z) = (self.pivot.z, self.grasp_box[1]);
+        let est = &self.params.estimator;
         let Some(tb) = self.tumble.as_mut() else { unreachable!("a tumble's pivot") };
         let cfg = &tb.settings;
         let rate = if tb.switched { cfg.over_rate_deg.to_radians() } else { pivot_rate };
@@ -218,8 +238,30 @@ impl MissionController {
         let (mut f_r, _, squeeze) = self.table.at(lookup);
         // Once begun, the seat and the dwell run to their end whatever θ̂ does (the box rocks
         // on its face).
-        if !tb.switched && theta >= half - cfg.seat_from_deg.to_radians() {
-            tb.seating.get_or_insert(t);
+        // Up to the seat the grasp point traces a circle about e₀; where the seat begins, the
+        // fitted circle re-anchors e₀ and the grasp's place along the box (after a grasp from
+        // flight both are believed where the box was meant to land: 1.2–1.5 cm off, θ̂ then
+        // 0.75° low on the face).
+        let arc = tb.arc.get_or_insert_with(|| {
+            let radius = believed[1].hypot(b_z);
+            ArcFit::new(
+                [believed[0], pivot_z],
+                radius,
+                est.prior_sigma,
+                est.noise,
+                est.spacing,
+                est.outlier_sigma,
+            )
+        });
+        if !tb.switched && tb.seating.is_none() {
+            arc.update([grasp.x, grasp.z]);
+            if theta >= half - cfg.seat_from_deg.to_radians() {
+                tb.seating = Some(t);
+                let (c, r) = arc.estimate();
+                tb.anchor = arc
+                    .determined(est)
+                    .then(|| (believed, [c[0], (r * r - b_z * b_z).max(0.0).sqrt()]));
+            }
         }
         // The seat's lead comes in and the tangential spring goes out over its ramp: stopped
         // at once, the robot's momentum along the arc pressed the box by 1 N.
@@ -244,6 +286,11 @@ impl MissionController {
             }
         }
         let mut anchor_yaw = false;
+        // The re-anchoring comes in over the seat's ramp (a step would move the set point).
+        let anchored = tb
+            .anchor
+            .filter(|_| !tb.switched)
+            .map(|(a, b)| [a[0] + (b[0] - a[0]) * ramp, a[1] + (b[1] - a[1]) * ramp]);
         if let Some(t0) = tb.switch_start.filter(|_| !tb.switched) {
             let s = if switch_time > 0.0 { smoothstep((t - t0) / switch_time) } else { 1.0 };
             f_r = toward_e1(lead + (1.0 - lead) * s);
@@ -259,22 +306,29 @@ impl MissionController {
             }
         }
         let (switched, seating) = (tb.switched, tb.seating.is_some());
+        if let Some([x, b]) = anchored {
+            self.pivot.x = x;
+            self.grasp_box[0] = b;
+        }
         if anchor_yaw {
             self.yaw = self.inter.flight().estimate().attitude.euler_angles().2;
         }
-        // The plan's set point at 90° lies off the face by the grasp's error along the box: its
-        // spring would press the standing box by that.
+        // Seated, the tangential spring is out (its set point's error would press the standing
+        // box) and the admittance gives way only towards the face: the box lands on it at the
+        // lead's 1 cm/s and pushes back, and an admittance that followed that push pulled it
+        // off the face again (it rebounded 0.15° and landed two or three times in the blend).
         let spring = self.params.polar_stiffness[1];
-        self.inter.tangential_stiffness = seating.then_some(spring * (1.0 - ramp));
+        self.inter.tangential = seating
+            .then_some(Tangential { stiffness: spring * (1.0 - ramp), towards: -Vector3::x() });
         let v = if seating { Vector3::zeros() } else { self.plan_velocity(moving, rate) };
         if self.phase == Phase::Pivot && switched && self.theta_est >= top {
             self.enter(Phase::Lower, t);
         } else if self.phase == Phase::Lower && self.theta_est >= release - margin {
-            self.hold = Some(self.cog_at(self.theta_cmd));
+            self.hold = Some(self.tumble_cog_at(self.theta_cmd));
             self.tumble_released(t);
             self.enter(Phase::Release, t);
         }
-        let position = self.cog_at(self.theta_cmd);
+        let position = self.tumble_cog_at(self.theta_cmd);
         self.setpoint(position, v, &self.q_grasp, Some(f_r), squeeze)
     }
 
@@ -298,6 +352,13 @@ impl MissionController {
         self.estimation = None;
         self.tumble = Some(tumble);
         Ok(self)
+    }
+
+    /// The CoG set point at box angle `theta` (rad; [`Self::cog_at`]) with the grasp where the
+    /// switch found it along the box, world, m.
+    fn tumble_cog_at(&self, theta: f64) -> Vector3<f64> {
+        let shift = self.tumble.as_ref().map_or(0.0, |tb| self.grasp_box[0] - tb.planned_grasp);
+        self.cog_at(theta) + Vector3::new(theta.cos(), 0.0, theta.sin()) * shift
     }
 
     /// The largest box angle of the plan, rad: 90°, or a tumble's release angle.
@@ -368,6 +429,7 @@ impl MissionController {
     pub(super) fn next_tumble(&mut self) {
         let Some(tb) = &self.tumble else { return };
         self.pivot.x -= tb.belief.length + tb.belief.height;
+        self.grasp_box[0] = tb.planned_grasp;
         self.theta_cmd = 0.0;
         self.theta_est = 0.0;
         self.settled_since = None;
@@ -377,6 +439,8 @@ impl MissionController {
             tb.switched = false;
             tb.seating = None;
             tb.still = Stillness::default();
+            tb.arc = None;
+            tb.anchor = None;
         }
     }
 }

@@ -33,8 +33,9 @@ pub struct TumbleParams {
     /// How long the mission holds the box standing on its end face at 90° while the planned
     /// force changes from the hold-back on e₀ to the push on e₁, s. The robot pushes sideways
     /// by tilting, and its attitude follows a change of force about 0.5 s late: over 1 s the
-    /// 2.1 N step of the paper box left the force up to 1 N behind its plan (measured in
-    /// docs/physics.md §16).
+    /// 2.1 N step of the paper box left the force up to 1 N behind its plan; over 3 s a box
+    /// that lands on its face and rebounds still went beyond 1 N at 1.4 kg in 1 of 12 seeds,
+    /// over 5 s in none of 24 (measured in docs/physics.md §16).
     pub switch_time: f64,
     /// How far short of 90° the seat begins, deg: θ_cmd holds at 90°, the polar admittance's
     /// tangential spring is off (the plan's set point at 90° lies a centimetre or so off the
@@ -54,8 +55,9 @@ pub struct TumbleParams {
     pub seat_tolerance_deg: f64,
     /// Or once θ̂'s mean over `seat_stall_time` differs from its mean over the time before by
     /// at most this, deg: the lead turns a leaning box at about 0.3°/s, so a θ̂ that stands
-    /// still stands on the face (a θ̂ biased by a pivot edge believed off, after a grasp from
-    /// flight, may never come within `seat_tolerance_deg`: measured 0.5° short).
+    /// still stands on the face (a θ̂ biased by a pivot edge believed off may never come within
+    /// `seat_tolerance_deg`: after a grasp from flight 0.5–0.95° short before the seat's
+    /// re-anchoring took the bias out; the test stays for an arc fit too poor to use).
     pub seat_stall_deg: f64,
     /// The averaging time of the stall test, s.
     pub seat_stall_time: f64,
@@ -90,7 +92,7 @@ impl Default for TumbleParams {
             max_drop_rate: 4.0,
             clearance_step_deg: 0.25,
             over_smoothing: 0.1,
-            switch_time: 3.0,
+            switch_time: 5.0,
             seat_from_deg: 5.0,
             seat_lead: 0.1,
             seat_ramp_time: 1.0,
