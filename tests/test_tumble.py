@@ -90,6 +90,12 @@ def test_the_sequence_planner_and_its_refusals() -> None:
 def test_a_tumble_the_robot_cannot_fly_is_refused_before_take_off() -> None:
     with pytest.raises(InfeasibleError, match=r"tumble over phase.*release_margin"):
         tumble.run(tumble={"release_margin": 0.2})
+    # A box 0.65 m tall stands on its end face with its CoG over e1 only at 90 + atan(H/L)
+    # = 121 deg: the robot's parts reach the box before that, and a release there falls back.
+    tall = hp.BoxParams(height=0.65)
+    over_e1 = 90.0 + math.degrees(math.atan(tall.height / tall.length))
+    with pytest.raises(InfeasibleError, match=rf"tumble over phase.*e₁ at {over_e1:.1f}°"):
+        tumble.run(box=tall)
     with pytest.raises(InfeasibleError, match=r"tumble release.*max_drop_rate"):
         tumble.plan(tumble={"max_drop_rate": 1.0})
     with pytest.raises(InvalidParamsError, match="tilt_limit_deg"):
