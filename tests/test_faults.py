@@ -283,6 +283,21 @@ def test_a_delayed_actuation_is_found_and_reported(name: str) -> None:
     assert {d["kind"] for d in m["detections"]} == {"actuation_delay"}, m["detections"]
 
 
+def test_a_slow_motor_from_late_in_the_pivot_is_found_in_the_free_flight_after_it() -> None:
+    # 0.2 s from 17 s (the faults preset's severe level, late onset): the pivot ends about 5 s
+    # later, before the correlation has leaned to the delay; the watch pauses while the grip
+    # opens and goes on from its sums in the retreat. A healthy release read as a delay when
+    # the watch was fed through it (every healthy seed 0-23, 0.1-1.0 s into the release).
+    spec = {"kind": "motor_lag", "rotor": 1, "time_constant": 0.2, "start": 17.0}
+    m = pivot.run(seed=0, faults=[spec]).metrics
+    (f,) = m["faults"]
+    times = m["phase_times_s"]
+    assert f["detected_at_s"] is not None, f
+    assert times["retreat"] < f["detected_at_s"] < times["done"], (f, times)
+    assert m["success"] and f["response"] == "none"
+    assert pivot.run(seed=0).metrics["detections"] == []
+
+
 def test_a_latency_that_shakes_the_robot_is_named_before_its_grasp_slips() -> None:
     # 30 ms from late in the pivot: the yaw oscillates, growing, and the grasp slips about
     # 0.9 s after the onset, before the vertical correlation's 3 s window has turned; the body
@@ -574,6 +589,13 @@ def test_a_sliding_pivot_edge_is_detected_and_the_box_set_down() -> None:
     # μ = 0.2 holds the plan's forces: nothing slides and nothing is detected.
     m = pivot.run(seed=0, faults=[fault_spec("slippery_floor", "mild", "hover")]).metrics
     assert m["success"] and m["detections"] == [] and m["pivot_slip_m"] < 1e-3
+    # μ = 0.1 lets the edge creep 2.3 mm in the hover and the pivot's first degrees, then it
+    # holds; the fit follows the creep (its residual that of a fixed edge) but puts the edge
+    # 15 mm below the floor (a healthy fit stays within 4.5 mm of it, seeds 0-59).
+    m = pivot.run(seed=0, faults=[fault_spec("slippery_floor", "realistic", "hover")]).metrics
+    (f,) = m["faults"]
+    assert 1e-3 < m["pivot_slip_m"] < 5e-3 and m["success"], m["pivot_slip_m"]
+    assert f["detected_at_s"] is not None and f["detection_delay_s"] <= 6.0, f
 
 
 def test_a_stalled_servo_is_detected_from_its_torque_residual() -> None:

@@ -274,8 +274,10 @@ def test_a_push_across_the_box_is_held_laterally() -> None:
     assert m["success"] and m["pivot_slip_m"] <= 5e-3, m["pivot_slip_m"]
     off = robust.run(case="push_y", noise_seed=0, mission={"lateral_hold": False}).metrics
     assert off["pivot_slip_m"] > 10e-3, off["pivot_slip_m"]
-    # Still found (the hold is what is off, not the watch), and the soft loop lets the robot
-    # drift across the pivot plane with the push (the drift watch, beyond 1 cm).
-    assert {d["kind"] for d in off["detections"]} == {"lateral_load", "lateral_drift"}
+    # Still found (the hold is what is off, not the watch), the soft loop lets the robot
+    # drift across the pivot plane with the push (the drift watch, beyond 1 cm), and the slide
+    # it causes takes the fitted edge off the floor (edge_slide).
+    kinds = {d["kind"] for d in off["detections"]}
+    assert kinds == {"lateral_load", "lateral_drift", "edge_slide"}, kinds
     # A healthy pivot never finds a lateral load.
     assert robust.run(case="exact", noise_seed=0).metrics["detections"] == []

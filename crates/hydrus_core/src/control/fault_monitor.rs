@@ -14,7 +14,7 @@
 //!
 //! - **A sliding pivot edge** (`edge_slide`, logged by the mission from its pivot estimator,
 //!   [`crate::control::pivot_estimator::ArcFit::sliding`]): the grasp point leaves the circle
-//!   about a fixed edge.
+//!   about a fixed edge, or the fitted edge leaves the floor.
 //!
 //! - **A stalled servo** (`servo_stall`, from the mission's servo residuals,
 //!   [`crate::control::interaction::InteractionController::servo_residual`]): a joint's
@@ -611,24 +611,28 @@ impl FaultMonitor {
 
     /// Feeds the actuation watch ([`actuation`]) this tick's thrust commands summed times the
     /// believed efficiencies `told` (N), the world-vertical specific force `accel` (m/s²) and
-    /// the gyro's body rates `rates` (rad/s) at `t`, `armed` while the box is carried past the
-    /// take-off; not once a servo stall is found (a joint that holds its angle changes how the
-    /// robot and box answer the thrust: every stall run of the faults campaign read as delayed
-    /// 1 s after its stall), and the rates not once a weak rotor is found.
+    /// the gyro's body rates `rates` (rad/s) at `t`, as `feed` says (on while the box is
+    /// carried past the take-off and in the free flight after its release, paused while the
+    /// grip opens); not once a servo stall is found (a joint that holds its angle changes how
+    /// the robot and box answer the thrust: every stall run of the faults campaign read as
+    /// delayed 1 s after its stall). The rates are watched only while `carried`, and not once
+    /// a weak rotor is found.
     pub fn observe_actuation(
         &mut self,
         t: f64,
         told: f64,
         accel: f64,
         rates: &Vector3<f64>,
-        armed: bool,
+        feed: actuation::Feed,
+        carried: bool,
     ) {
-        let armed = armed && !self.servo_stalled();
+        let stalled = self.servo_stalled();
+        let feed = if stalled { actuation::Feed::Off } else { feed };
         let (watch, lag) = &mut self.actuation;
-        let late = watch.observe(t, told, accel, *lag, armed);
+        let late = watch.observe(t, told, accel, *lag, feed);
         // A weak rotor's loss shakes the robot too (a lost one's step in torque fired the
         // oscillation watch, with a 0.2 s hold, in 16 of the 36 complete losses).
-        let shaking = armed && self.last_seen[WEAK_ROTOR].is_none();
+        let shaking = carried && !stalled && self.last_seen[WEAK_ROTOR].is_none();
         if self.oscillation.observe(t, rates, shaking) || late {
             self.detect(ACTUATION_DELAY, t);
         }

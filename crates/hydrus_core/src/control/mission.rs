@@ -52,6 +52,7 @@ mod tumble;
 
 use nalgebra::Vector3;
 
+use crate::control::fault_monitor::actuation::Feed;
 use crate::control::fault_monitor::{Detection, FaultMonitor};
 use crate::control::flight::RotorValues;
 use crate::control::interaction::InteractionController;
@@ -690,7 +691,17 @@ impl MissionController {
             cmd.thrust.iter().zip(self.inter.flight().rotor_efficiency()).map(|(f, k)| f * k).sum();
         let accel = (self.inter.flight().estimate().attitude * s.imu.accel).z;
         let past_takeoff = phase.carries_box() && phase != Phase::TakeOff;
-        self.faults.observe_actuation(t, told, accel, &s.imu.gyro, past_takeoff);
+        // On into the free flight after the release (paused while the grip opens): a slow
+        // motor from late in the pivot needs more of the correlation's window than the pivot
+        // has left.
+        let feed = if past_takeoff || (phase != Phase::Approach && self.flies_free(phase)) {
+            Feed::On
+        } else if phase == Phase::Release {
+            Feed::Paused
+        } else {
+            Feed::Off
+        };
+        self.faults.observe_actuation(t, told, accel, &s.imu.gyro, feed, past_takeoff);
         // Once the mission is over only a robot that cannot hold its altitude is watched for.
         let reason = if !self.phase.is_over() {
             self.check_abort(s, cmd).or(self.coordination.abort)

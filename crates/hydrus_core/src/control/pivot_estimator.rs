@@ -174,6 +174,15 @@ pub const SLIDE_RESIDUAL: f64 = 1.25;
 /// Samples the fit must have used before it may call the edge sliding.
 const SLIDE_MIN_SAMPLES: usize = 50;
 
+/// How far the fitted centre may leave the height of its prior (the ground the robot stood on,
+/// the best-known part of the prior), in prior standard deviations of that height, before the
+/// edge is taken to have slid. On a short arc the centre and the radius trade: an edge that
+/// creeps a few millimetres early in the pivot (a slippery floor in the hover) bends the
+/// arc the fit sees, which then puts the edge 7.6–22 mm below the floor for the rest of the
+/// pivot while its residual stays that of a fixed edge; a fixed edge's fit keeps within
+/// 3.0 mm of it (0.6 of the default 5 mm) in healthy pivots (docs/physics.md §15).
+pub const SLIDE_HEIGHT: f64 = 1.2;
+
 /// Geometric least-squares fit of a circle in the x–z plane with a prior (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArcFit {
@@ -362,11 +371,15 @@ impl ArcFit {
 
     /// Whether the pivot edge slides, once the fit has used [`SLIDE_MIN_SAMPLES`] samples:
     /// the fit's RMS residual beyond [`SLIDE_RESIDUAL`] times the sample noise (a slow slide,
-    /// which the fit follows sample by sample) or the slide statistic beyond [`SLIDE_GATE`]
-    /// (a fast one).
+    /// which the fit follows sample by sample), the slide statistic beyond [`SLIDE_GATE`]
+    /// (a fast one), or the fitted centre off its prior's height by more than
+    /// [`SLIDE_HEIGHT`] prior standard deviations (a creep early on the arc).
     pub fn sliding(&self) -> bool {
+        let off_height = (self.x[1] - self.prior[1]).abs() > SLIDE_HEIGHT * self.prior_sigma[1];
         self.used >= SLIDE_MIN_SAMPLES
-            && (self.residual > SLIDE_RESIDUAL * self.noise || self.innovation.abs() > SLIDE_GATE)
+            && (self.residual > SLIDE_RESIDUAL * self.noise
+                || self.innovation.abs() > SLIDE_GATE
+                || off_height)
     }
 
     /// Whether the fit is determined well enough to replace its prior under `p`: the arc covers
@@ -639,11 +652,17 @@ impl PivotEstimator {
 mod tests {
     use super::*;
 
-    /// Grasp-point samples over 40° of a 1 m arc with 1 mm noise per axis (uniform,
-    /// deterministic), the edge moving along x by `slide` m over the first quarter of it:
-    /// whether the fit (2 mm sample noise, the mission's default) calls the edge sliding.
+    /// Whether the fit of [`slid_fit`] calls the edge sliding.
     fn slides(slide: f64) -> bool {
-        let mut f = ArcFit::new([0.0, 0.0], 1.0, [0.05, 0.005, 0.05], 0.002, 0.001, 6.0);
+        slid_fit(slide).sliding()
+    }
+
+    /// The fit (the mission's defaults: 2 mm sample noise, the prior's sigmas) of grasp-point
+    /// samples over 40° of a 1 m arc with 1 mm noise per axis (uniform, deterministic), the
+    /// edge moving along x by `slide` m over the first quarter of it.
+    fn slid_fit(slide: f64) -> ArcFit {
+        let p = PivotEstimatorParams::default();
+        let mut f = ArcFit::new([0.0, 0.0], 1.0, p.prior_sigma, p.noise, p.spacing, 6.0);
         let uniform = |k: f64| ((k * 12.9898).sin() * 43758.5453).fract().abs() - 0.5;
         let e = 0.001 * 12f64.sqrt();
         for k in 0..=2000 {
@@ -654,13 +673,31 @@ mod tests {
             let x0 = slide * (4.0 * s).min(1.0);
             f.update([x0 + a.cos() + e * n[0], a.sin() + e * n[1]]);
         }
-        f.sliding()
+        f
     }
 
     #[test]
     fn a_fixed_edge_does_not_slide_and_a_sliding_one_does() {
         assert!(!slides(0.0));
         assert!(slides(0.05));
+    }
+
+    #[test]
+    fn an_edge_that_crept_early_on_the_arc_is_found_by_the_height_of_its_fit() {
+        // 3 mm away from the grasp over the first 10 degrees (as on the slippery floor), then
+        // held: the fit follows it sample by sample (its residual and innovations those of a
+        // fixed edge), and the short arc's trade between centre and radius takes its centre
+        // below the floor, off the prior's height by more than SLIDE_HEIGHT of the prior's
+        // 5 mm, where a fixed edge's stays.
+        let p = PivotEstimatorParams::default();
+        let gate = SLIDE_HEIGHT * p.prior_sigma[1];
+        let (fixed, crept) = (slid_fit(0.0), slid_fit(-0.003));
+        assert!(fixed.estimate().0[1].abs() < gate / 2.0, "{:?}", fixed.estimate());
+        let (c, _) = crept.estimate();
+        assert!(c[1] < -gate, "centre {c:?}");
+        assert!(crept.residual_rms() <= SLIDE_RESIDUAL * p.noise, "{}", crept.residual_rms());
+        assert!(crept.slide_statistic().abs() <= SLIDE_GATE, "{}", crept.slide_statistic());
+        assert!(crept.sliding() && !fixed.sliding());
     }
 
     #[test]

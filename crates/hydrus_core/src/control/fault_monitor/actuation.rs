@@ -9,7 +9,9 @@
 //! at the latency), a slow motor one rotor's share (it peaks later, weaker). The delay with the
 //! largest correlation, at least [`DELAY_GATE`] and beating no delay by [`GAIN_GATE`], held
 //! [`HOLD`], is a delayed actuation. Armed [`SETTLE`] into the hover (the take-off's lift-off
-//! correlates at 26 ms whatever the actuators do) while the box is carried.
+//! correlates at 26 ms whatever the actuators do) while the box is carried, and on into the
+//! free flight after its release ([`Feed`]: a slow motor from late in the pivot needs more of
+//! the window than the pivot has left), paused while the grip opens.
 //!
 //! A delay that takes the attitude loop's phase margin makes the loop oscillate with a growing
 //! amplitude before the correlation's window has turned (a 30 ms command latency late in the
@@ -83,6 +85,20 @@ impl Clock {
     }
 }
 
+/// How a tick feeds the actuation watch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feed {
+    /// Not watched: the watch starts afresh when next fed.
+    Off,
+    /// Watched: the correlation sums grow (while the box is carried past the take-off, and in
+    /// the free flight after its release).
+    On,
+    /// The grip opening: the sums are kept but neither fed nor judged (the load leaving the
+    /// grip moves the acceleration, not the thrust: a healthy release read as a delay); the
+    /// next watched tick goes on from them.
+    Paused,
+}
+
 /// The watch's state.
 #[derive(Debug, Clone, Default)]
 pub(super) struct ActuationWatch {
@@ -97,21 +113,27 @@ pub(super) struct ActuationWatch {
     xy: [f64; DELAYS],
     xx: f64,
     yy: f64,
+    /// Whether the last tick paused the watch.
+    paused: bool,
     clock: Clock,
 }
 
 impl ActuationWatch {
     /// Feeds the commanded thrust `told` (N, summed over the rotors, times their believed
     /// efficiencies) and the world-vertical specific force `accel` (m/s²) at `t`, with the
-    /// motors' time constant `lag` (s), armed or not; returns whether a delayed actuation is
+    /// motors' time constant `lag` (s), as `feed` says; returns whether a delayed actuation is
     /// found (its gates held).
-    pub(super) fn observe(&mut self, t: f64, told: f64, accel: f64, lag: f64, armed: bool) -> bool {
+    pub(super) fn observe(&mut self, t: f64, told: f64, accel: f64, lag: f64, feed: Feed) -> bool {
         let dt = self.clock.tick(t);
-        if !(armed && told.is_finite() && accel.is_finite()) {
+        if feed == Feed::Paused && self.clock.armed.is_some() {
+            self.paused = true;
+            return self.clock.held(t, false, HOLD);
+        }
+        if !(feed == Feed::On && told.is_finite() && accel.is_finite()) {
             *self = Self { clock: self.clock.disarmed(), ..Self::default() };
             return false;
         }
-        if self.clock.arm(t) {
+        if self.clock.arm(t) || std::mem::take(&mut self.paused) {
             // Start from the signals themselves: nothing of the transient before.
             (self.lagged, self.mean_x, self.mean_y) = (told, told, accel);
             self.ring = vec![0.0; (DELAYS - 1) * DELAY_STEP + 1];

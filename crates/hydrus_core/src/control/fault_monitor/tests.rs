@@ -1,6 +1,7 @@
 //! The fault monitor's detections and ride-through, on synthetic signals.
 
 use super::*;
+use actuation::Feed;
 use nalgebra::Vector3;
 
 /// A gyro biased by `bias` (rad/s, body) from `start` s, the motion capture's rate noisy,
@@ -354,7 +355,8 @@ fn a_delayed_actuation_is_the_delay_that_explains_the_acceleration() {
             past[0] = told;
             given += (past[delay] - given) * (1e-3 / (lag + 1e-3));
             let accel = given / 4.0 - 9.81 + 0.02 * (k as f64 * 1.7).sin();
-            m.observe_actuation(t, told, accel, &Vector3::zeros(), t >= armed_from);
+            let feed = if t >= armed_from { Feed::On } else { Feed::Off };
+            m.observe_actuation(t, told, accel, &Vector3::zeros(), feed, true);
             if found.is_none() && m.detections().iter().any(|d| d.kind == "actuation_delay") {
                 found = Some(t);
             }
@@ -369,6 +371,59 @@ fn a_delayed_actuation_is_the_delay_that_explains_the_acceleration() {
         let t = run(delay, 1.0).expect("found");
         assert!((1.0 + actuation::SETTLE..12.0).contains(&t), "{delay} ms found at {t} s");
     }
+}
+
+#[test]
+fn the_grip_opening_pauses_the_actuation_watch_and_the_free_flight_goes_on_from_its_sums() {
+    // The signals of the test above: the acceleration follows the lagged command `delay` ticks
+    // late; within `odd` (s) the command's tones are five times larger (a controller answering
+    // a load that leaves the grip) and the acceleration follows them `late_in` ticks late. Fed
+    // On but for `paused` (s), Paused there. Returns when the watch first found a delay, s.
+    let run = |delay: usize, odd: (f64, f64), late_in: usize, paused: (f64, f64)| {
+        let (mut m, lag) = (FaultMonitor::default(), 0.02);
+        m.set_rotor_time_constant(lag);
+        let (mut given, mut past) = (20.0, vec![20.0; 64]);
+        for k in 0..12_000 {
+            let t = k as f64 * 1e-3;
+            let in_odd = (odd.0..odd.1).contains(&t);
+            let a = if in_odd { 5.0 } else { 1.0 };
+            let tones = 0.3 * (t * 37.0).sin() + 0.2 * (t * 91.0).sin() + 0.1 * (t * 211.0).sin();
+            let told = 20.0 + a * tones;
+            past.rotate_right(1);
+            past[0] = told;
+            let d = if in_odd { late_in } else { delay };
+            given += (past[d] - given) * (1e-3 / (lag + 1e-3));
+            let accel = given / 4.0 - 9.81 + 0.02 * (k as f64 * 1.7).sin();
+            let feed = if t < 1.0 {
+                Feed::Off
+            } else if (paused.0..paused.1).contains(&t) {
+                Feed::Paused
+            } else {
+                Feed::On
+            };
+            m.observe_actuation(t, told, accel, &Vector3::zeros(), feed, true);
+            if let Some(d) = m.detections().iter().find(|d| d.kind == "actuation_delay") {
+                return Some(d.time);
+            }
+        }
+        None
+    };
+    let never = (0.0, 0.0);
+    // A healthy robot whose acceleration answers 30 ms late for 1.5 s from 6 s: found when
+    // watched, not when paused there, and the healthy flight after the pause does not find it
+    // either.
+    let release = (6.0, 7.5);
+    let t = run(0, release, 30, never).expect("watched through, the odd stretch is a delay");
+    assert!(release.0 < t && t < release.1 + 1.0, "found at {t} s");
+    assert_eq!(run(0, release, 30, release), None, "paused over it");
+    // A 10 ms delay watched from 1 s and paused from 3.5 s, before the sums settle, to 5 s:
+    // the watch goes on from its sums, judging at once (a fresh one would judge from 8 s), and
+    // finds the delay as soon as it does unpaused less the paused time at most.
+    let paused = (3.5, 5.0);
+    let fed = run(10, never, 0, never).expect("found unpaused");
+    let t = run(10, never, 0, paused).expect("found after the pause");
+    assert!(paused.1 < t && t < paused.1 + actuation::SETTLE, "found at {t} s");
+    assert!(t <= fed + (paused.1 - paused.0) + 0.1, "found at {t} s, {fed} s unpaused");
 }
 
 #[test]
@@ -395,7 +450,7 @@ fn a_growing_oscillation_is_found_when_it_outgrows_the_slow_power() {
             let noise = 2e-3 * (k as f64 * 1.7).sin();
             let rates =
                 Vector3::new(noise, -noise, grow * (t * 20.0 * std::f64::consts::PI).sin() + noise);
-            m.observe_actuation(t, 20.0, 0.0, &rates, true);
+            m.observe_actuation(t, 20.0, 0.0, &rates, Feed::On, true);
             if let Some(d) = m.detections().iter().find(|d| d.kind == "actuation_delay") {
                 return Some(d.time);
             }
