@@ -1206,11 +1206,10 @@ class Sim:
             reason) of each failed attempt; ``chained`` (a list of the same for the grasps after
             the pivot) and ``chain_error`` (why the chained grasp could not be planned, or None).
             ``transitions``: every (time s, phase entered). With ``tumble`` also ``tumble``
-            (``tumbles``,
-            ``stand_up``, ``stood_up`` s or None, ``top_angle`` and ``release_angle`` rad,
-            ``releases`` (time s, θ̂ rad, e₀'s x m) and ``switches`` (start, end of each dwell at
-            90°, s)) and ``regrasps`` (each grasp from flight between tumbles as ``approach``
-            above).
+            (``tumbles``, ``stand_up``, ``stood_up`` s or None, ``top_angle`` and
+            ``release_angle`` rad, ``releases`` (time s, θ̂ rad, e₀'s x m) and ``switches``
+            (start, end of each dwell at 90°, s)) and ``regrasps`` (each grasp from flight
+            between tumbles as ``approach`` above).
         """
     def add_faults(self, faults: list[dict[str, Any]]) -> None:
         """Injects faults into the robot from the next step on (docs/physics.md §15).

@@ -243,15 +243,7 @@ impl MissionController {
         // flight both are believed where the box was meant to land: 1.2–1.5 cm off, θ̂ then
         // 0.75° low on the face).
         let arc = tb.arc.get_or_insert_with(|| {
-            let radius = believed[1].hypot(b_z);
-            ArcFit::new(
-                [believed[0], pivot_z],
-                radius,
-                est.prior_sigma,
-                est.noise,
-                est.spacing,
-                est.outlier_sigma,
-            )
+            ArcFit::from_params([believed[0], pivot_z], believed[1].hypot(b_z), est)
         });
         if !tb.switched && tb.seating.is_none() {
             arc.update([grasp.x, grasp.z]);
@@ -272,15 +264,11 @@ impl MissionController {
         let (f_over, _, _) = self.table.at(half + SWITCH_GAP);
         let lead = cfg.seat_lead * ramp;
         let switch_time = cfg.switch_time;
-        let toward_e1 = |share: f64| {
-            [
-                f_face[0] + (f_over[0] - f_face[0]) * share,
-                f_face[1] + (f_over[1] - f_face[1]) * share,
-            ]
-        };
+        // The switch's force step, from e₀'s branch at 90° to e₁'s.
+        let step = [f_over[0] - f_face[0], f_over[1] - f_face[1]];
+        let toward_e1 = |share: f64| [f_face[0] + step[0] * share, f_face[1] + step[1] * share];
         if tb.seating.is_some() && tb.switch_start.is_none() {
-            f_r =
-                [f_r[0] + (f_over[0] - f_face[0]) * lead, f_r[1] + (f_over[1] - f_face[1]) * lead];
+            f_r = [f_r[0] + step[0] * lead, f_r[1] + step[1] * lead];
             if tb.seated(t, theta) {
                 tb.switch_start = Some(t);
             }
